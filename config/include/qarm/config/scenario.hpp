@@ -1,0 +1,37 @@
+#pragma once
+// A closed-loop run on the simulated plant: robot, gains, plant, initial state, trajectory.
+
+#include <string>
+#include <vector>
+
+#include "qarm/config/gains_loader.hpp"
+#include "qarm/controller/robot_model.hpp"
+#include "qarm/controller/trajectory.hpp"
+#include "qarm/controller/types.hpp"
+#include "qarm/sim_backend/plant.hpp"
+
+namespace qarm::config {
+
+struct Scenario {
+  std::string source_file;
+  std::string name;
+  std::string description;
+  controller::RobotModel robot;
+  ControllerConfig controller;
+  controller::DynamicsOptions controller_model;  ///< what the law's nominal model includes
+  double duration_s = 0.0;
+  double control_period_s = 0.002;
+  sim::PlantOptions plant;
+  controller::JointState initial;
+  std::vector<controller::JointTrajectory> trajectory;
+  int telemetry_decimation = 1;  ///< write every k-th control period
+
+  /// Number of control periods the run lasts.
+  [[nodiscard]] long cycles() const;
+};
+
+/// Loads a scenario and the robot and gain files it names (paths relative to the scenario
+/// file), validating each and the rules across them; throws ConfigError.
+Scenario load_scenario(const std::string& path);
+
+}  // namespace qarm::config

@@ -1,0 +1,23 @@
+# The paper's simulation, situation S2 (Section IV, Figs. 3-5): Q2 and Q3 start at 0.1 rad.
+# Model error Delta M = 0.2 M, Delta C = 0.1 C, Delta G = 0.3 G; no friction, no actuator
+# limits, ideal sensors, as the paper states its simulation.
+name: paper_sim_s2
+robot: ../robots/qarm.yaml
+gains: ../gains/paper_sim.yaml
+duration_s: 60
+control:
+  period_s: 0.002                     # the paper's 2 ms step
+plant:
+  substeps: 10                        # RK4 steps of 0.2 ms per control period
+  model_error: {delta_M: 0.2, delta_C: 0.1, delta_G: 0.3}
+  friction: false
+  torque_saturation: false
+  encoder_quantisation: false
+initial_state:
+  q_rad: [0.0, 0.1, 0.1, 0.0]
+  dq_rad_s: [0.0, 0.0, 0.0, 0.0]
+trajectory:
+  - {type: constant, value_rad: 0.0}
+  - {type: sinusoid, amplitude_rad: 0.5, period_s: 7.5}    # 0.5 sin(4 pi t / 15)
+  - {type: sinusoid, amplitude_rad: 0.5, period_s: 15.0}   # 0.5 sin(2 pi t / 15)
+  - {type: constant, value_rad: 0.0}

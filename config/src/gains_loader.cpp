@@ -1,0 +1,73 @@
+#include "qarm/config/gains_loader.hpp"
+
+#include "yaml_reader.hpp"
+
+namespace qarm::config {
+namespace {
+
+controller::PerformanceSpec read_performance(MapReader& top, std::size_t n) {
+  MapReader perf = top.map("performance");
+  controller::PerformanceSpec spec;
+  spec.preset_time_s = perf.number("preset_time_s", positive());
+  const auto gamma = perf.numbers("gamma_per_s", n, positive(), true);
+  const auto lambda0 = perf.numbers("lambda0_rad", n, positive(), true);
+  const auto lambda_inf = perf.numbers("lambda_inf_rad", n, positive(), true);
+  const auto h_u = perf.numbers("h_u", n, at_least(1.0), true);
+  const auto c2 = perf.numbers("velocity_bound_rad_s", n, positive_or_infinity(), true);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (lambda0[i] < lambda_inf[i]) {
+      perf.fail("lambda0_rad", "lambda0 must be >= lambda_inf for every joint (3); joint " +
+                                   std::to_string(i + 1) + " has " + std::to_string(lambda0[i]) +
+                                   " < " + std::to_string(lambda_inf[i]));
+    }
+    spec.joints.push_back({{lambda0[i], lambda_inf[i], gamma[i]}, h_u[i], c2[i]});
+  }
+  perf.finish();
+  return spec;
+}
+
+}  // namespace
+
+ControllerConfig load_gains(const std::string& path, int joint_count) {
+  const auto n = static_cast<std::size_t>(joint_count);
+  MapReader top(load_yaml_file(path), path, "");
+  ControllerConfig config;
+  config.source_file = path;
+  config.law = top.choice("controller", {"adaptive_ppc"});
+  config.ppc.performance = read_performance(top, n);
+
+  MapReader law = top.map("adaptive_ppc");
+  const auto k1 = law.numbers("K1", n, positive(), true);
+  const auto k2 = law.numbers("K2", n, positive(), true);
+  const auto kd = law.numbers("Kd", n, positive(), true);
+  Rule bd_rule = greater_than(1.0);
+  bd_rule.extra = "must be a finite number > 1 (B_d - I positive definite, (24))";
+  const auto bd = law.numbers("Bd", n, bd_rule, true);
+  const auto h2 = law.numbers("h2", n, at_least(1.0), true);
+  for (std::size_t i = 0; i < n; ++i) config.ppc.gains.push_back({k1[i], k2[i], kd[i], bd[i], h2[i]});
+
+  const std::string alphadot =
+      law.choice("alphadot", {"consistent_prediction", "model_prediction", "backward_difference"},
+                 "consistent_prediction");
+  config.ppc.alphadot = alphadot == "backward_difference" ? controller::AlphaDotMethod::BackwardDifference
+                        : alphadot == "model_prediction"  ? controller::AlphaDotMethod::ModelPrediction
+                                                          : controller::AlphaDotMethod::ConsistentPrediction;
+  config.ppc.alphadot_filter_time_constant_s =
+      law.number_or("alphadot_filter_time_constant_s", 0.0, non_negative());
+  if (config.ppc.alphadot_filter_time_constant_s > 0.0 &&
+      config.ppc.alphadot != controller::AlphaDotMethod::BackwardDifference) {
+    law.fail("alphadot_filter_time_constant_s", "applies only to alphadot: backward_difference");
+  }
+  const std::string adaptive = law.choice(
+      "adaptive_discretisation", {"exponential", "implicit_euler", "explicit_euler"}, "exponential");
+  config.ppc.adaptive = adaptive == "explicit_euler"   ? controller::AdaptiveDiscretisation::ExplicitEuler
+                        : adaptive == "implicit_euler" ? controller::AdaptiveDiscretisation::ImplicitEuler
+                                                       : controller::AdaptiveDiscretisation::Exponential;
+  Rule threshold{0.0, false, 1.0, false, false, {}};
+  config.ppc.barrier_threshold = law.number_or("barrier_threshold", 1e-6, threshold);
+  law.finish();
+  top.finish();
+  return config;
+}
+
+}  // namespace qarm::config

@@ -1,0 +1,138 @@
+#include "qarm/config/scenario.hpp"
+
+#include <cmath>
+#include <filesystem>
+
+#include "qarm/config/robot_loader.hpp"
+#include "yaml_reader.hpp"
+
+namespace qarm::config {
+namespace {
+
+std::string resolve(const std::string& scenario_path, const std::string& relative) {
+  const std::filesystem::path p(relative);
+  if (p.is_absolute()) return relative;
+  return (std::filesystem::path(scenario_path).parent_path() / p).lexically_normal().string();
+}
+
+std::string referenced_file(MapReader& top, std::string_view key) {
+  const std::string path = resolve(top.file(), top.text(key));
+  if (!std::filesystem::is_regular_file(path)) top.fail(key, "names a file that does not exist: " + path);
+  return path;
+}
+
+void read_plant(MapReader& top, const controller::RobotModel& robot, sim::PlantOptions& plant) {
+  MapReader p = top.map_or_empty("plant");
+  plant.substeps = static_cast<int>(p.integer_or("substeps", 10, in_range(1, 1000)));
+  plant.seed = static_cast<std::uint64_t>(p.integer_or("seed", 1, non_negative()));
+  Rule delta = greater_than(-1.0);
+  delta.extra = "must be a finite number > -1 (the true term is (1 + delta) times the nominal)";
+  MapReader error = p.map_or_empty("model_error");
+  plant.delta_mass = error.number_or("delta_M", 0.0, delta);
+  plant.delta_coriolis = error.number_or("delta_C", 0.0, delta);
+  plant.delta_gravity = error.number_or("delta_G", 0.0, delta);
+  error.finish();
+  plant.friction = p.boolean_or("friction", false);
+  plant.coulomb_smoothing_velocity_rad_s =
+      p.number_or("coulomb_smoothing_velocity_rad_s", 0.01, positive());
+  plant.true_model.include_rotor_inertia = p.boolean_or("rotor_inertia", false);
+  plant.true_model.payload_kg = p.number_or("payload_kg", 0.0, non_negative());
+  if (plant.true_model.payload_kg > robot.payload_max_kg) {
+    p.fail("payload_kg", "must not exceed the robot's payload_max_kg of " +
+                             std::to_string(robot.payload_max_kg) + " (" + robot.source_file + ")");
+  }
+  plant.torque_saturation = p.boolean_or("torque_saturation", false);
+  plant.encoder_quantisation = p.boolean_or("encoder_quantisation", false);
+  plant.position_noise_counts = p.number_or("position_noise_counts", 0.0, non_negative());
+  plant.velocity_noise_rad_s = p.number_or("velocity_noise_rad_s", 0.0, non_negative());
+  p.finish();
+}
+
+void read_initial_state(MapReader& top, const Scenario& s, controller::JointState& initial) {
+  const auto n = static_cast<std::size_t>(s.robot.joint_count());
+  MapReader init = top.map("initial_state");
+  const auto q = init.numbers("q_rad", n, finite());
+  const auto dq = init.numbers_or_zero("dq_rad_s", n, finite());
+  initial.position.resize(static_cast<Eigen::Index>(n));
+  initial.velocity.resize(static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& lim = s.robot.limits[i];
+    if (q[i] < lim.position_min_rad || q[i] > lim.position_max_rad) {
+      init.fail("q_rad", "joint " + std::to_string(i + 1) + " must start inside its position limits [" +
+                             std::to_string(lim.position_min_rad) + ", " +
+                             std::to_string(lim.position_max_rad) + "] rad");
+    }
+    const double c2 = s.controller.ppc.performance.joints[i].velocity_bound_rad_s;
+    if (std::abs(dq[i]) >= c2) {
+      init.fail("dq_rad_s", "joint " + std::to_string(i + 1) +
+                                " must start below its velocity bound c2 = " + std::to_string(c2) +
+                                " rad/s (Theorem 1 needs |x2(0)| < c2)");
+    }
+    initial.position[static_cast<Eigen::Index>(i)] = q[i];
+    initial.velocity[static_cast<Eigen::Index>(i)] = dq[i];
+  }
+  init.finish();
+}
+
+controller::JointTrajectory read_joint_trajectory(MapReader& j) {
+  controller::JointTrajectory t;
+  const std::string type = j.choice("type", {"constant", "sinusoid", "paper_experiment"});
+  if (type == "constant") {
+    t.kind = controller::TrajectoryKind::Constant;
+    t.offset_rad = j.number("value_rad", finite());
+  } else if (type == "sinusoid") {
+    t.kind = controller::TrajectoryKind::Sinusoid;
+    t.amplitude_rad = j.number("amplitude_rad", finite());
+    t.period_s = j.number("period_s", positive());
+    t.phase_rad = j.number_or("phase_rad", 0.0, finite());
+    t.offset_rad = j.number_or("offset_rad", 0.0, finite());
+    t.slope_rad_s = j.number_or("slope_rad_s", 0.0, finite());
+  } else {
+    t = controller::JointTrajectory::paper_experiment();
+  }
+  j.finish();
+  return t;
+}
+
+}  // namespace
+
+long Scenario::cycles() const { return std::lround(duration_s / control_period_s); }
+
+Scenario load_scenario(const std::string& path) {
+  MapReader top(load_yaml_file(path), path, "");
+  Scenario s;
+  s.source_file = path;
+  s.name = top.text_or("name", std::filesystem::path(path).stem().string());
+  s.description = top.text_or("description", "");
+  s.robot = load_robot_model(referenced_file(top, "robot"));
+  const int n = s.robot.joint_count();
+  s.controller = load_gains(referenced_file(top, "gains"), n);
+
+  s.duration_s = top.number("duration_s", positive());
+  MapReader control = top.map_or_empty("control");
+  s.control_period_s = control.number_or("period_s", 0.002, in_range(1e-5, 0.1));
+  if (s.control_period_s > s.duration_s) control.fail("period_s", "must not exceed duration_s");
+  control.finish();
+  s.controller.ppc.control_period_s = s.control_period_s;
+
+  MapReader model = top.map_or_empty("controller_model");
+  s.controller_model.include_rotor_inertia = model.boolean_or("rotor_inertia", false);
+  s.controller_model.payload_kg = model.number_or("payload_kg", 0.0, non_negative());
+  model.finish();
+
+  read_plant(top, s.robot, s.plant);
+  s.plant.nominal_model = s.controller_model;
+  read_initial_state(top, s, s.initial);
+
+  for (MapReader& j : top.map_sequence("trajectory", static_cast<std::size_t>(n),
+                                       static_cast<std::size_t>(n))) {
+    s.trajectory.push_back(read_joint_trajectory(j));
+  }
+  MapReader telemetry = top.map_or_empty("telemetry");
+  s.telemetry_decimation = static_cast<int>(telemetry.integer_or("decimation", 1, in_range(1, 1000000)));
+  telemetry.finish();
+  top.finish();
+  return s;
+}
+
+}  // namespace qarm::config

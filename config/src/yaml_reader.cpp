@@ -1,0 +1,279 @@
+#include "yaml_reader.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+namespace qarm::config {
+namespace {
+
+std::string format_number(double v) {
+  if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
+  std::ostringstream out;
+  out.precision(12);
+  out << v;
+  return out.str();
+}
+
+}  // namespace
+
+bool Rule::accepts(double v) const {
+  if (std::isnan(v)) return false;
+  if (std::isinf(v)) {
+    if (!allow_infinity) return false;
+    if (v < 0 && min) return false;
+    return v < 0 || !max;
+  }
+  if (min && (min_inclusive ? v < *min : v <= *min)) return false;
+  if (max && (max_inclusive ? v > *max : v >= *max)) return false;
+  return true;
+}
+
+std::string Rule::describe(bool integer) const {
+  if (!extra.empty()) return extra;
+  std::string kind = integer ? "an integer" : (allow_infinity ? "a number" : "a finite number");
+  std::string text = "must be " + kind;
+  if (min && max) {
+    text += std::string(" in ") + (min_inclusive ? "[" : "(") + format_number(*min) + ", " +
+            format_number(*max) + (max_inclusive ? "]" : ")");
+  } else if (min) {
+    text += std::string(min_inclusive ? " >= " : " > ") + format_number(*min);
+  } else if (max) {
+    text += std::string(max_inclusive ? " <= " : " < ") + format_number(*max);
+  }
+  if (allow_infinity) text += " or .inf";
+  return text;
+}
+
+Rule finite() { return {}; }
+Rule positive() { return {0.0, false, std::nullopt, true, false, {}}; }
+Rule non_negative() { return {0.0, true, std::nullopt, true, false, {}}; }
+Rule greater_than(double bound) { return {bound, false, std::nullopt, true, false, {}}; }
+Rule at_least(double bound) { return {bound, true, std::nullopt, true, false, {}}; }
+Rule in_range(double lo, double hi) { return {lo, true, hi, true, false, {}}; }
+Rule positive_or_infinity() { return {0.0, false, std::nullopt, true, true, {}}; }
+
+YAML::Node load_yaml_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) {
+    throw ConfigError(path, 0, 0, "", std::filesystem::exists(path) ? "cannot be read"
+                                                                    : "file does not exist", "");
+  }
+  try {
+    YAML::Node root = YAML::Load(in);
+    if (!root.IsDefined() || root.IsNull()) throw ConfigError(path, 0, 0, "", "file is empty", "");
+    return root;
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path, e.mark.line + 1, e.mark.column + 1, "", "YAML syntax: " + e.msg, "");
+  }
+}
+
+std::string describe_value(const YAML::Node& node) {
+  if (!node.IsDefined() || node.IsNull()) return "nothing";
+  if (node.IsScalar()) return "'" + node.Scalar() + "'";
+  if (node.IsSequence()) return "a list of " + std::to_string(node.size());
+  return "a map";
+}
+
+void fail_at(const std::string& file, const YAML::Node& node, const std::string& key,
+             const std::string& rule, const std::string& value) {
+  const YAML::Mark mark = node.IsDefined() ? node.Mark() : YAML::Mark::null_mark();
+  const bool known = mark.line >= 0 && !mark.is_null();
+  throw ConfigError(file, known ? mark.line + 1 : 0, known ? mark.column + 1 : 0, key, rule, value);
+}
+
+MapReader::MapReader(YAML::Node node, std::string file, std::string path)
+    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {
+  if (!node_.IsMap()) {
+    fail_at(file_, node_, path_.empty() ? "(top level)" : path_, "must be a map of keys",
+            describe_value(node_));
+  }
+}
+
+std::string MapReader::key_path(std::string_view key) const {
+  return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
+}
+
+bool MapReader::has(std::string_view key) const { return node_[std::string(key)].IsDefined(); }
+
+YAML::Node MapReader::optional(std::string_view key) {
+  read_.emplace(key);
+  const YAML::Node& lookup = node_;  // const access: never inserts the key
+  return lookup[std::string(key)];
+}
+
+YAML::Node MapReader::required(std::string_view key) {
+  YAML::Node n = optional(key);
+  if (!n.IsDefined()) fail_at(file_, node_, key_path(key), "is required", "");
+  return n;
+}
+
+void MapReader::fail(std::string_view key, const std::string& rule) const {
+  const YAML::Node& lookup = node_;
+  const YAML::Node n = lookup[std::string(key)];
+  fail_at(file_, n.IsDefined() ? n : node_, key_path(key), rule,
+          n.IsDefined() ? describe_value(n) : "");
+}
+
+double MapReader::scalar_number(const YAML::Node& n, const std::string& key,
+                                const Rule& rule) const {
+  double v = std::numeric_limits<double>::quiet_NaN();
+  if (!n.IsScalar()) fail_at(file_, n, key, rule.describe(), describe_value(n));
+  try {
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    fail_at(file_, n, key, rule.describe(), describe_value(n));
+  }
+  if (!rule.accepts(v)) fail_at(file_, n, key, rule.describe(), describe_value(n));
+  return v;
+}
+
+double MapReader::number(std::string_view key, const Rule& rule) {
+  return scalar_number(required(key), key_path(key), rule);
+}
+
+double MapReader::number_or(std::string_view key, double fallback, const Rule& rule) {
+  const YAML::Node n = optional(key);
+  return n.IsDefined() ? scalar_number(n, key_path(key), rule) : fallback;
+}
+
+std::int64_t MapReader::integer(std::string_view key, const Rule& rule) {
+  const YAML::Node n = required(key);
+  std::int64_t v = 0;
+  try {
+    if (!n.IsScalar()) throw YAML::Exception(n.Mark(), "not a scalar");
+    v = n.as<std::int64_t>();
+  } catch (const YAML::Exception&) {
+    fail_at(file_, n, key_path(key), rule.describe(true), describe_value(n));
+  }
+  if (!rule.accepts(static_cast<double>(v))) {
+    fail_at(file_, n, key_path(key), rule.describe(true), describe_value(n));
+  }
+  return v;
+}
+
+std::int64_t MapReader::integer_or(std::string_view key, std::int64_t fallback, const Rule& rule) {
+  return has(key) ? integer(key, rule) : (read_.emplace(key), fallback);
+}
+
+bool MapReader::boolean_or(std::string_view key, bool fallback) {
+  const YAML::Node n = optional(key);
+  if (!n.IsDefined()) return fallback;
+  try {
+    if (n.IsScalar()) return n.as<bool>();
+  } catch (const YAML::Exception&) {
+  }
+  fail_at(file_, n, key_path(key), "must be true or false", describe_value(n));
+}
+
+std::string MapReader::text(std::string_view key) {
+  const YAML::Node n = required(key);
+  if (!n.IsScalar() || n.Scalar().empty()) {
+    fail_at(file_, n, key_path(key), "must be a non-empty string", describe_value(n));
+  }
+  return n.Scalar();
+}
+
+std::string MapReader::text_or(std::string_view key, std::string fallback) {
+  return has(key) ? text(key) : (read_.emplace(key), fallback);
+}
+
+std::string MapReader::choice(std::string_view key, std::initializer_list<std::string_view> allowed,
+                              std::string_view fallback) {
+  std::string options;
+  for (std::string_view a : allowed) options += (options.empty() ? "" : ", ") + std::string(a);
+  const std::string rule = "must be one of: " + options;
+  if (!has(key) && !fallback.empty()) {
+    read_.emplace(key);
+    return std::string(fallback);
+  }
+  const YAML::Node n = required(key);
+  if (n.IsScalar()) {
+    for (std::string_view a : allowed) {
+      if (n.Scalar() == a) return n.Scalar();
+    }
+  }
+  fail_at(file_, n, key_path(key), rule, describe_value(n));
+}
+
+std::vector<double> MapReader::numbers(std::string_view key, std::size_t count, const Rule& rule,
+                                       bool broadcast) {
+  const YAML::Node n = required(key);
+  const std::string name = key_path(key);
+  if (broadcast && n.IsScalar()) return std::vector<double>(count, scalar_number(n, name, rule));
+  if (!n.IsSequence() || n.size() != count) {
+    fail_at(file_, n, name,
+            "must be a list of " + std::to_string(count) + " numbers (one per joint" +
+                std::string(broadcast ? ", or one number for all" : "") + ")",
+            describe_value(n));
+  }
+  std::vector<double> out;
+  out.reserve(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    out.push_back(scalar_number(n[i], name + "[" + std::to_string(i) + "]", rule));
+  }
+  return out;
+}
+
+std::vector<double> MapReader::numbers_or_zero(std::string_view key, std::size_t count,
+                                               const Rule& rule) {
+  if (has(key)) return numbers(key, count, rule);
+  read_.emplace(key);
+  return std::vector<double>(count, 0.0);
+}
+
+std::array<double, 3> MapReader::vector3(std::string_view key, const Rule& rule) {
+  const YAML::Node n = required(key);
+  const std::string name = key_path(key);
+  if (!n.IsSequence() || n.size() != 3) {
+    fail_at(file_, n, name, "must be a list of 3 numbers [x, y, z]", describe_value(n));
+  }
+  return {scalar_number(n[0], name + "[0]", rule), scalar_number(n[1], name + "[1]", rule),
+          scalar_number(n[2], name + "[2]", rule)};
+}
+
+MapReader MapReader::map(std::string_view key) {
+  return MapReader(required(key), file_, key_path(key));
+}
+
+MapReader MapReader::map_or_empty(std::string_view key) {
+  const YAML::Node n = optional(key);
+  return MapReader(n.IsDefined() ? n : YAML::Node(YAML::NodeType::Map), file_, key_path(key));
+}
+
+std::vector<MapReader> MapReader::map_sequence(std::string_view key, std::size_t min_count,
+                                               std::size_t max_count) {
+  const YAML::Node n = required(key);
+  const std::string name = key_path(key);
+  if (!n.IsSequence() || n.size() < min_count || n.size() > max_count) {
+    fail_at(file_, n, name,
+            "must be a list of " + std::to_string(min_count) + " to " + std::to_string(max_count) +
+                " entries",
+            describe_value(n));
+  }
+  std::vector<MapReader> out;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    out.emplace_back(n[i], file_, name + "[" + std::to_string(i) + "]");
+  }
+  return out;
+}
+
+void MapReader::finish() const {
+  std::set<std::string, std::less<>> seen;
+  for (const auto& entry : node_) {
+    const std::string key = entry.first.as<std::string>();
+    if (!seen.insert(key).second) {
+      fail_at(file_, entry.first, key_path(key), "appears twice in the same map", "");
+    }
+    if (!read_.contains(key)) {
+      std::string known;
+      for (const auto& k : read_) known += (known.empty() ? "" : ", ") + k;
+      fail_at(file_, entry.first, key_path(key), "is not a known key here (known: " + known + ")",
+              "");
+    }
+  }
+}
+
+}  // namespace qarm::config

@@ -1,0 +1,99 @@
+#pragma once
+// A declared-schema reader over yaml-cpp: every key is read with its type and rule, unknown or
+// repeated keys are refused, and every failure is a ConfigError naming file:line:column.
+
+#include <yaml-cpp/yaml.h>
+
+#include <array>
+#include <cstdint>
+#include <initializer_list>
+#include <optional>
+#include <set>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "qarm/config/config_error.hpp"
+
+namespace qarm::config {
+
+/// A numeric rule: optional lower and upper bounds, and whether +-infinity is allowed.
+struct Rule {
+  std::optional<double> min;
+  bool min_inclusive = true;
+  std::optional<double> max;
+  bool max_inclusive = true;
+  bool allow_infinity = false;
+  std::string extra;  ///< replaces the generated text, for rules bounds cannot say
+
+  [[nodiscard]] bool accepts(double v) const;
+  [[nodiscard]] std::string describe(bool integer = false) const;
+};
+
+Rule finite();
+Rule positive();
+Rule non_negative();
+Rule greater_than(double bound);
+Rule at_least(double bound);
+Rule in_range(double lo, double hi);
+Rule positive_or_infinity();
+
+/// Parses a file; a syntax error becomes a ConfigError at its line and column.
+YAML::Node load_yaml_file(const std::string& path);
+
+[[noreturn]] void fail_at(const std::string& file, const YAML::Node& node, const std::string& key,
+                          const std::string& rule, const std::string& value);
+std::string describe_value(const YAML::Node& node);
+
+class MapReader {
+ public:
+  /// `path` is the dotted key of this map inside the file ("" for the top level).
+  MapReader(YAML::Node node, std::string file, std::string path);
+
+  double number(std::string_view key, const Rule& rule);
+  double number_or(std::string_view key, double fallback, const Rule& rule);
+  std::int64_t integer(std::string_view key, const Rule& rule);
+  std::int64_t integer_or(std::string_view key, std::int64_t fallback, const Rule& rule);
+  bool boolean_or(std::string_view key, bool fallback);
+  std::string text(std::string_view key);
+  std::string text_or(std::string_view key, std::string fallback);
+  /// One of `allowed`; `fallback` empty means the key is required.
+  std::string choice(std::string_view key, std::initializer_list<std::string_view> allowed,
+                     std::string_view fallback = {});
+  /// Exactly `count` numbers, each checked; a single scalar is repeated for every entry when
+  /// `broadcast` is set (per-joint values that are all the same).
+  std::vector<double> numbers(std::string_view key, std::size_t count, const Rule& rule,
+                              bool broadcast = false);
+  /// As numbers(), but an absent key reads as all zeros.
+  std::vector<double> numbers_or_zero(std::string_view key, std::size_t count, const Rule& rule);
+  std::array<double, 3> vector3(std::string_view key, const Rule& rule);
+  MapReader map(std::string_view key);
+  /// A map that may be absent: absent reads as an empty map.
+  MapReader map_or_empty(std::string_view key);
+  /// The entries of a required sequence, each as a map.
+  std::vector<MapReader> map_sequence(std::string_view key, std::size_t min_count,
+                                      std::size_t max_count);
+
+  [[nodiscard]] bool has(std::string_view key) const;
+  /// Fails at `key` (or at this map when absent) with `rule`; for checks across keys.
+  [[noreturn]] void fail(std::string_view key, const std::string& rule) const;
+  /// Refuses keys this schema did not read. Call after reading every key.
+  void finish() const;
+
+  [[nodiscard]] const std::string& file() const { return file_; }
+  [[nodiscard]] const std::string& path() const { return path_; }
+  [[nodiscard]] std::string key_path(std::string_view key) const;
+  [[nodiscard]] const YAML::Node& node() const { return node_; }
+
+ private:
+  YAML::Node required(std::string_view key);
+  YAML::Node optional(std::string_view key);
+  double scalar_number(const YAML::Node& n, const std::string& key, const Rule& rule) const;
+
+  YAML::Node node_;
+  std::string file_;
+  std::string path_;
+  std::set<std::string, std::less<>> read_;
+};
+
+}  // namespace qarm::config

@@ -1,0 +1,109 @@
+#pragma once
+// The adaptive prescribed performance controller of the paper, equations (3), (8)-(25).
+
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Cholesky>
+
+#include "qarm/controller/dynamics.hpp"
+#include "qarm/controller/joint_controller.hpp"
+#include "qarm/controller/performance_envelope.hpp"
+
+namespace qarm::controller {
+
+/// How alphadot_1, the time derivative of the virtual control (20), is obtained. The paper
+/// does not say; alpha_1 depends on x_2, whose derivative contains the torque itself.
+enum class AlphaDotMethod {
+  BackwardDifference,    ///< (alpha_1[k] - alpha_1[k-1]) / T, optionally low-pass filtered
+  ModelPrediction,       ///< exact total derivative, xdot_2 = M^-1 tau[k-1] + f + d_hat
+  ConsistentPrediction,  ///< exact total derivative, xdot_2 the one (25) itself commands
+};
+
+/// How the adaptive law (24) d_hat' = K_d Omega_2 z_2 - B_d d_hat is stepped over one period.
+enum class AdaptiveDiscretisation {
+  ExplicitEuler,  ///< d_hat += T (K_d Omega_2 z_2 - B_d d_hat)
+  ImplicitEuler,  ///< d_hat = (d_hat + T K_d Omega_2 z_2) / (1 + T B_d)
+  Exponential,    ///< exact for an input held over the period (zero-order hold)
+};
+
+std::string_view to_string(AlphaDotMethod method) noexcept;
+std::string_view to_string(AdaptiveDiscretisation method) noexcept;
+
+/// The prescribed performance of one joint: envelope (3), h_u of (12), velocity bound c_2.
+struct JointPerformance {
+  EnvelopeParameters envelope;
+  double h_u = 1.0;                 ///< h_1(0); > 1 lets the initial error be arbitrary
+  double velocity_bound_rad_s = 0;  ///< c_2 [rad/s]; +infinity leaves the joint unconstrained
+};
+
+struct PerformanceSpec {
+  std::vector<JointPerformance> joints;
+  double preset_time_s = 1.0;  ///< T_p [s]
+
+  /// The error bound h_1(t) lambda(t) [rad] of joint i; real-time safe.
+  [[nodiscard]] double error_bound(int joint, double t_s) const noexcept;
+  /// lambda(t) [rad] of joint i; real-time safe.
+  [[nodiscard]] double envelope(int joint, double t_s) const noexcept;
+};
+
+struct PpcJointGains {
+  double k1 = 0.0;  ///< K_1 of (20) [1/s]
+  double k2 = 0.0;  ///< K_2 of (25) [1/s]
+  double kd = 0.0;  ///< K_d of (24)
+  double bd = 2.0;  ///< B_d of (24) [1/s]; B_d - 1 > 0
+  double h2 = 1.0;  ///< h_2 of (11); 1 gives the strongest velocity guarantee
+};
+
+struct PpcParameters {
+  PerformanceSpec performance;
+  std::vector<PpcJointGains> gains;
+  double control_period_s = 0.002;
+  AlphaDotMethod alphadot = AlphaDotMethod::ConsistentPrediction;
+  double alphadot_filter_time_constant_s = 0.0;  ///< BackwardDifference only; 0 = unfiltered
+  AdaptiveDiscretisation adaptive = AdaptiveDiscretisation::Exponential;
+  double barrier_threshold = 1e-6;  ///< g_1 or g_2 at or below this is a barrier fault
+};
+
+/// Per-joint intermediate quantities of the last step, for telemetry and tests.
+struct PpcJointDiagnostics {
+  double error = 0, error_bound = 0;
+  double g1 = 0, g2 = 0, omega1 = 0, omega2 = 0, beta1 = 0, beta2 = 0;
+  double z1 = 0, z2 = 0, alpha1 = 0, alphadot1 = 0;
+};
+
+class AdaptivePpcController final : public JointController {
+ public:
+  /// `nominal` is the model the law believes in (M, C dq, G of (2)); it must outlive this.
+  AdaptivePpcController(PpcParameters parameters, RigidBodyDynamics& nominal);
+
+  void reset(const JointState& initial) noexcept override;
+  StepResult step(double t_s, const JointState& state, const ReferenceSample& reference,
+                  JointVector& torque) noexcept override;
+  [[nodiscard]] const JointVector& lumped_uncertainty_estimate() const noexcept override {
+    return d_hat_;
+  }
+  [[nodiscard]] const PpcJointDiagnostics& diagnostics(int joint) const noexcept {
+    return diagnostics_[static_cast<std::size_t>(joint)];
+  }
+  [[nodiscard]] const PpcParameters& parameters() const noexcept { return parameters_; }
+
+ private:
+  StepResult transform_joint(int i, double t_s, const JointState& state,
+                             const ReferenceSample& reference) noexcept;
+  StepResult predict_alphadot() noexcept;
+  void update_adaptive_law() noexcept;
+
+  PpcParameters parameters_;
+  RigidBodyDynamics& nominal_;
+  int n_;
+  JointVector d_hat_, previous_torque_, previous_alpha1_, filtered_alphadot_;
+  JointVector alphadot_without_acceleration_, alpha1_velocity_slope_;
+  JointVector command_, coriolis_, gravity_, acceleration_;
+  JointMatrix mass_;
+  Eigen::LDLT<JointMatrix> mass_factor_;
+  std::vector<PpcJointDiagnostics> diagnostics_;
+  bool first_step_ = true;
+};
+
+}  // namespace qarm::controller

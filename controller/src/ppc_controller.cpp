@@ -1,0 +1,226 @@
+#include "qarm/controller/ppc_controller.hpp"
+
+#include <cmath>
+#include <utility>
+
+#include "dual_number.hpp"
+#include "qarm/controller/ppc_terms.hpp"
+
+namespace qarm::controller {
+namespace {
+
+bool all_finite(const JointVector& v) noexcept { return v.allFinite(); }
+
+}  // namespace
+
+std::string_view to_string(AlphaDotMethod method) noexcept {
+  switch (method) {
+    case AlphaDotMethod::BackwardDifference: return "backward_difference";
+    case AlphaDotMethod::ModelPrediction: return "model_prediction";
+    case AlphaDotMethod::ConsistentPrediction: return "consistent_prediction";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(AdaptiveDiscretisation method) noexcept {
+  switch (method) {
+    case AdaptiveDiscretisation::ExplicitEuler: return "explicit_euler";
+    case AdaptiveDiscretisation::ImplicitEuler: return "implicit_euler";
+    case AdaptiveDiscretisation::Exponential: return "exponential";
+  }
+  return "unknown";
+}
+
+double PerformanceSpec::error_bound(int joint, double t_s) const noexcept {
+  const JointPerformance& p = joints[static_cast<std::size_t>(joint)];
+  return position_shape_parameter(p.h_u, t_s, preset_time_s).value *
+         performance_envelope(p.envelope, t_s).value;
+}
+
+double PerformanceSpec::envelope(int joint, double t_s) const noexcept {
+  return performance_envelope(joints[static_cast<std::size_t>(joint)].envelope, t_s).value;
+}
+
+AdaptivePpcController::AdaptivePpcController(PpcParameters parameters, RigidBodyDynamics& nominal)
+    : parameters_(std::move(parameters)),
+      nominal_(nominal),
+      n_(nominal.joint_count()),
+      mass_factor_(n_),
+      diagnostics_(static_cast<std::size_t>(n_)) {
+  for (JointVector* v : {&d_hat_, &previous_torque_, &previous_alpha1_, &filtered_alphadot_,
+                         &alphadot_without_acceleration_, &alpha1_velocity_slope_, &command_,
+                         &coriolis_, &gravity_, &acceleration_}) {
+    v->setZero(n_);
+  }
+  mass_.setZero(n_, n_);
+}
+
+void AdaptivePpcController::reset(const JointState& /*initial*/) noexcept {
+  d_hat_.setZero(n_);
+  previous_torque_.setZero(n_);
+  previous_alpha1_.setZero(n_);
+  filtered_alphadot_.setZero(n_);
+  first_step_ = true;
+}
+
+// (10)-(20) for joint i: fills its diagnostics, and the two parts of alphadot_1 that do not
+// depend on the method: the part without xdot_2 and the slope d alpha_1 / d x_2.
+StepResult AdaptivePpcController::transform_joint(int i, double t_s, const JointState& state,
+                                                  const ReferenceSample& reference) noexcept {
+  const auto idx = static_cast<std::size_t>(i);
+  const JointPerformance& perf = parameters_.performance.joints[idx];
+  const PpcJointGains& gains = parameters_.gains[idx];
+  const TimeSample lambda = performance_envelope(perf.envelope, t_s);             // (3)
+  const TimeSample h1 = position_shape_parameter(perf.h_u, t_s,                   // (12)
+                                                 parameters_.performance.preset_time_s);
+  const double e = reference.position[i] - state.position[i];
+  const double x2 = state.velocity[i];
+
+  // Every argument of alpha_1 carries its time derivative, except x_2, whose derivative is
+  // what the alphadot method decides; seeding it with 0 gives the rest of alphadot_1.
+  const PositionTerms<Dual> p = position_terms<Dual>(
+      Dual(e, reference.velocity[i] - x2), Dual(h1.value, h1.first), Dual(h1.first, h1.second),
+      Dual(lambda.value, lambda.first), Dual(lambda.first, lambda.second),
+      Dual(reference.velocity[i], reference.acceleration[i]));
+  const VelocityTerms<Dual> v = velocity_terms<Dual>(Dual(x2, 0.0), gains.h2,
+                                                     perf.velocity_bound_rad_s);
+
+  PpcJointDiagnostics& d = diagnostics_[idx];
+  d.error = e;
+  d.error_bound = h1.value * lambda.value;
+  d.g1 = p.g1.value;
+  d.g2 = v.g2.value;
+  if (!(d.g1 > parameters_.barrier_threshold)) return StepResult::fault(FaultReason::PositionBarrier, i);
+  if (!(d.g2 > parameters_.barrier_threshold)) return StepResult::fault(FaultReason::VelocityBarrier, i);
+
+  const Dual alpha1 = virtual_control(p, v, gains.k1);  // (20)
+  d.omega1 = p.omega1.value;
+  d.omega2 = v.omega2.value;
+  d.beta1 = p.beta1.value;
+  d.beta2 = v.beta2.value;
+  d.z1 = p.psi1.value;                 // (18) z_1 = psi_1
+  d.alpha1 = alpha1.value;
+  d.z2 = v.psi2.value - alpha1.value;  // (18) z_2 = psi_2 - alpha_1
+  alphadot_without_acceleration_[i] = alpha1.derivative;
+
+  // d alpha_1 / d x_2: alpha_1 depends on x_2 only through g_2 in (Omega_1 G_2)^-1.
+  const VelocityTerms<Dual> dv = velocity_terms<Dual>(Dual(x2, 1.0), gains.h2,
+                                                      perf.velocity_bound_rad_s);
+  const PositionTerms<Dual> frozen{Dual(p.g1.value), Dual(p.gp1.value), Dual(p.psi1.value),
+                                   Dual(p.omega1.value), Dual(p.beta1.value)};
+  alpha1_velocity_slope_[i] = virtual_control(frozen, dv, gains.k1).derivative;
+  return StepResult::ok();
+}
+
+StepResult AdaptivePpcController::predict_alphadot() noexcept {
+  const double period = parameters_.control_period_s;
+  switch (parameters_.alphadot) {
+    case AlphaDotMethod::BackwardDifference: {
+      const double tc = parameters_.alphadot_filter_time_constant_s;
+      const double blend = tc > 0.0 ? period / (tc + period) : 1.0;
+      for (int i = 0; i < n_; ++i) {
+        auto& d = diagnostics_[static_cast<std::size_t>(i)];
+        const double raw = first_step_ ? 0.0 : (d.alpha1 - previous_alpha1_[i]) / period;
+        filtered_alphadot_[i] += blend * (raw - filtered_alphadot_[i]);
+        d.alphadot1 = filtered_alphadot_[i];
+      }
+      return StepResult::ok();
+    }
+    case AlphaDotMethod::ModelPrediction: {
+      // xdot_2 = M^-1 tau[k-1] + f + d_hat, f = M^-1 (-C dq - G): the torque still applied.
+      mass_factor_.compute(mass_);
+      if (mass_factor_.info() != Eigen::Success) return StepResult::fault(FaultReason::DynamicsFailure);
+      acceleration_ = mass_factor_.solve(previous_torque_ - coriolis_ - gravity_) + d_hat_;
+      for (int i = 0; i < n_; ++i) {
+        auto& d = diagnostics_[static_cast<std::size_t>(i)];
+        d.alphadot1 = alphadot_without_acceleration_[i] + alpha1_velocity_slope_[i] * acceleration_[i];
+      }
+      return StepResult::ok();
+    }
+    case AlphaDotMethod::ConsistentPrediction: {
+      // The acceleration (25) commands is Omega_2^-1 (alphadot_1 - beta_2 - K_2 z_2 +
+      // G_2 Omega_1 z_1), and alphadot_1 = a_0 + a_1 xdot_2: solve the pair per joint.
+      for (int i = 0; i < n_; ++i) {
+        auto& d = diagnostics_[static_cast<std::size_t>(i)];
+        const double a0 = alphadot_without_acceleration_[i];
+        const double a1 = alpha1_velocity_slope_[i];
+        const double denominator = d.omega2 - a1;
+        if (!(denominator > parameters_.barrier_threshold)) {
+          return StepResult::fault(FaultReason::SingularPrediction, i);
+        }
+        const double k2 = parameters_.gains[static_cast<std::size_t>(i)].k2;
+        const double xdot2 = (a0 - d.beta2 - k2 * d.z2 + d.g2 * d.omega1 * d.z1) / denominator;
+        d.alphadot1 = a0 + a1 * xdot2;
+      }
+      return StepResult::ok();
+    }
+  }
+  return StepResult::fault(FaultReason::SingularPrediction);
+}
+
+void AdaptivePpcController::update_adaptive_law() noexcept {
+  const double period = parameters_.control_period_s;
+  for (int i = 0; i < n_; ++i) {
+    const PpcJointGains& g = parameters_.gains[static_cast<std::size_t>(i)];
+    const PpcJointDiagnostics& d = diagnostics_[static_cast<std::size_t>(i)];
+    const double drive = g.kd * d.omega2 * d.z2;  // (24) K_d Omega_2 z_2
+    switch (parameters_.adaptive) {
+      case AdaptiveDiscretisation::ExplicitEuler:
+        d_hat_[i] += period * adaptive_law_rate(g.kd, g.bd, d.omega2, d.z2, d_hat_[i]);
+        break;
+      case AdaptiveDiscretisation::ImplicitEuler:
+        d_hat_[i] = (d_hat_[i] + period * drive) / (1.0 + period * g.bd);
+        break;
+      case AdaptiveDiscretisation::Exponential: {
+        const double decay = std::exp(-g.bd * period);
+        d_hat_[i] = decay * d_hat_[i] + (1.0 - decay) / g.bd * drive;
+        break;
+      }
+    }
+  }
+}
+
+StepResult AdaptivePpcController::step(double t_s, const JointState& state,
+                                       const ReferenceSample& reference,
+                                       JointVector& torque) noexcept {
+  torque.setZero(n_);
+  if (!all_finite(state.position) || !all_finite(state.velocity)) {
+    return StepResult::fault(FaultReason::NonFiniteState);
+  }
+  if (!all_finite(reference.position) || !all_finite(reference.velocity) ||
+      !all_finite(reference.acceleration)) {
+    return StepResult::fault(FaultReason::NonFiniteReference);
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (const StepResult r = transform_joint(i, t_s, state, reference); !r.is_ok()) return r;
+  }
+  if (!nominal_.mass_matrix(state.position, mass_) ||
+      !nominal_.coriolis_torques(state.position, state.velocity, coriolis_) ||
+      !nominal_.gravity_torques(state.position, gravity_)) {
+    return StepResult::fault(FaultReason::DynamicsFailure);
+  }
+  if (const StepResult r = predict_alphadot(); !r.is_ok()) return r;
+
+  for (int i = 0; i < n_; ++i) {
+    const PpcJointDiagnostics& d = diagnostics_[static_cast<std::size_t>(i)];
+    const double k2 = parameters_.gains[static_cast<std::size_t>(i)].k2;
+    command_[i] = commanded_acceleration(d.alphadot1, d.beta2, k2, d.z2, d.g2, d.omega1, d.z1,
+                                         d.omega2) - d_hat_[i];
+  }
+  // (25) tau = -M (f + d_hat) + M Omega_2^-1 (alphadot_1 - beta_2 - K_2 z_2 + G_2 Omega_1 z_1)
+  //          = C dq + G + M (Omega_2^-1 (...) - d_hat)
+  torque.noalias() = mass_ * command_;
+  torque += coriolis_ + gravity_;
+  if (!torque.allFinite()) {
+    torque.setZero(n_);
+    return StepResult::fault(FaultReason::NonFiniteCommand);
+  }
+
+  update_adaptive_law();
+  for (int i = 0; i < n_; ++i) previous_alpha1_[i] = diagnostics_[static_cast<std::size_t>(i)].alpha1;
+  previous_torque_ = torque;
+  first_step_ = false;
+  return StepResult::ok();
+}
+
+}  // namespace qarm::controller

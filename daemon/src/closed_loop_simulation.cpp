@@ -1,0 +1,107 @@
+#include "qarm/daemon/closed_loop_simulation.hpp"
+
+#include <chrono>
+
+#include "qarm/controller/ppc_controller.hpp"
+#include "qarm/controller/trajectory.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+std::vector<double> torque_limits(const controller::RobotModel& robot) {
+  std::vector<double> out;
+  for (const auto& l : robot.limits) out.push_back(l.torque_instantaneous_nm);
+  return out;
+}
+
+}  // namespace
+
+ClosedLoopSimulation::ClosedLoopSimulation(const config::Scenario& scenario)
+    : scenario_(scenario),
+      plant_(scenario.robot, scenario.plant, scenario.initial),
+      hardware_(plant_),
+      nominal_(scenario.robot, scenario.controller_model),
+      statistics_(scenario.controller.ppc.performance, torque_limits(scenario.robot)),
+      cycles_(scenario.cycles()) {
+  controller_ = std::make_unique<controller::AdaptivePpcController>(scenario.controller.ppc, nominal_);
+  const int n = scenario.robot.joint_count();
+  state_.position.setZero(n);
+  state_.velocity.setZero(n);
+  reference_.position.setZero(n);
+  reference_.velocity.setZero(n);
+  reference_.acceleration.setZero(n);
+  torque_.setZero(n);
+  sample_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    sample_.dq_bound[i] = scenario.controller.ppc.performance.joints[static_cast<std::size_t>(i)]
+                              .velocity_bound_rad_s;
+  }
+  // Start-up: read the state before any torque, then enable.
+  hardware_.read(state_);
+  controller_->reset(state_);
+  hardware_.enable();
+}
+
+ClosedLoopSimulation::~ClosedLoopSimulation() = default;
+
+void ClosedLoopSimulation::record_fault(double t_s, int joint, std::string_view reason) noexcept {
+  hardware_.disable();
+  torque_.setZero();
+  fault_ = FaultRecord{t_s, joint, reason};
+}
+
+bool ClosedLoopSimulation::step() noexcept {
+  if (fault_ || cycle_ >= cycles_) return false;
+  const double t = static_cast<double>(cycle_) * scenario_.control_period_s;
+  hardware_.read(state_);
+  controller::evaluate_trajectory(scenario_.trajectory, t, reference_);
+  const controller::StepResult result = controller_->step(t, state_, reference_, torque_);
+  if (!result.is_ok()) {
+    record_fault(t, result.joint, controller::to_string(result.reason));
+  } else {
+    hardware_.write(torque_);
+  }
+
+  sample_.t_s = t;
+  sample_.xd = reference_.position;
+  sample_.q = state_.position;
+  sample_.e = reference_.position - state_.position;
+  sample_.dq = state_.velocity;
+  sample_.tau = torque_;
+  sample_.dhat = controller_->lumped_uncertainty_estimate();
+  for (int i = 0; i < static_cast<int>(sample_.bound.size()); ++i) {
+    sample_.bound[i] = scenario_.controller.ppc.performance.error_bound(i, t);
+  }
+  if (!plant_.lumped_uncertainty(hardware_.held_torque(), sample_.d)) sample_.d.setConstant(0.0);
+  statistics_.add(sample_);
+  ++cycle_;
+  if (fault_) return false;
+  if (!hardware_.advance(scenario_.control_period_s)) {
+    record_fault(t, -1, "plant_integration_failed");
+    return false;
+  }
+  return cycle_ < cycles_;
+}
+
+SimulationResult run_simulation(const config::Scenario& scenario, CsvTelemetryWriter* telemetry) {
+  const auto start = std::chrono::steady_clock::now();
+  ClosedLoopSimulation sim(scenario);
+  const long decimation = scenario.telemetry_decimation;
+  bool running = true;
+  while (running) {
+    running = sim.step();
+    if (telemetry != nullptr && ((sim.cycle() - 1) % decimation == 0 || sim.fault())) {
+      telemetry->write(sim.last_sample());
+    }
+  }
+  SimulationResult result;
+  result.joints = sim.statistics().joints();
+  result.fault = sim.fault();
+  result.samples = sim.statistics().samples();
+  result.sim_seconds = static_cast<double>(result.samples) * scenario.control_period_s;
+  result.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace qarm::daemon

@@ -1,0 +1,108 @@
+// qarm-model: M(q), C(q, dq) dq, G(q) and the end-effector position of a robot file at a state.
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "qarm/config/config_error.hpp"
+#include "qarm/config/robot_loader.hpp"
+#include "qarm/controller/dynamics.hpp"
+
+namespace {
+
+std::vector<double> parse_list(const std::string& text, const std::string& name) {
+  std::vector<double> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    try {
+      std::size_t used = 0;
+      out.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw CLI::ValidationError(name, "'" + item + "' is not a number");
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Print the QArm's dynamics terms at a joint state (encoder coordinates)."};
+  std::string robot_path;
+  std::string q_text;
+  std::string dq_text;
+  bool json = false;
+  bool rotor = false;
+  double payload = 0.0;
+  app.add_option("--robot", robot_path, "Robot model file")->required();
+  app.add_option("--q", q_text, "Joint angles [rad], comma separated, one per joint")->required();
+  app.add_option("--dq", dq_text, "Joint velocities [rad/s], comma separated (default 0)");
+  app.add_flag("--json", json, "Print JSON");
+  app.add_flag("--rotor-inertia", rotor, "Include the reflected rotor inertia in M");
+  app.add_option("--payload", payload, "Payload [kg] at the last frame")->check(CLI::NonNegativeNumber);
+  CLI11_PARSE(app, argc, argv);
+
+  qarm::controller::RobotModel model;
+  try {
+    model = qarm::config::load_robot_model(robot_path);
+  } catch (const qarm::config::ConfigError& e) {
+    std::fprintf(stderr, "qarm-model: configuration error: %s\n", e.what());
+    return 2;
+  }
+  const int n = model.joint_count();
+  std::vector<double> q;
+  std::vector<double> dq;
+  try {
+    q = parse_list(q_text, "--q");
+    dq = dq_text.empty() ? std::vector<double>(static_cast<std::size_t>(n), 0.0) : parse_list(dq_text, "--dq");
+  } catch (const CLI::Error& e) {
+    return app.exit(e);
+  }
+  if (static_cast<int>(q.size()) != n || static_cast<int>(dq.size()) != n) {
+    std::fprintf(stderr, "qarm-model: --q and --dq need %d values each (got %zu and %zu)\n", n,
+                 q.size(), dq.size());
+    return 2;
+  }
+
+  qarm::controller::RigidBodyDynamics dynamics(model, {rotor, payload});
+  qarm::controller::JointVector qv = Eigen::Map<const Eigen::VectorXd>(q.data(), n);
+  qarm::controller::JointVector dqv = Eigen::Map<const Eigen::VectorXd>(dq.data(), n);
+  qarm::controller::JointMatrix mass;
+  qarm::controller::JointVector coriolis;
+  qarm::controller::JointVector gravity;
+  Eigen::Vector3d tip;
+  if (!dynamics.mass_matrix(qv, mass) || !dynamics.coriolis_torques(qv, dqv, coriolis) ||
+      !dynamics.gravity_torques(qv, gravity) || !dynamics.end_effector_position(qv, tip)) {
+    std::fprintf(stderr, "qarm-model: the dynamics solver refused this state\n");
+    return 1;
+  }
+
+  if (json) {
+    nlohmann::json out;
+    out["robot"] = model.name;
+    out["q_rad"] = q;
+    out["dq_rad_s"] = dq;
+    nlohmann::json m = nlohmann::json::array();
+    for (int r = 0; r < n; ++r) {
+      std::vector<double> row;
+      for (int c = 0; c < n; ++c) row.push_back(mass(r, c));
+      m.push_back(row);
+    }
+    out["mass_matrix_kg_m2"] = m;
+    out["coriolis_torque_nm"] = std::vector<double>(coriolis.data(), coriolis.data() + n);
+    out["gravity_torque_nm"] = std::vector<double>(gravity.data(), gravity.data() + n);
+    out["end_effector_position_m"] = {tip.x(), tip.y(), tip.z()};
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  const Eigen::IOFormat fmt(6, 0, "  ", "\n", "  [", "]");
+  std::cout << "M(q) [kg m^2]:\n" << mass.format(fmt) << "\n";
+  std::cout << "C(q, dq) dq [N m]:\n" << coriolis.transpose().format(fmt) << "\n";
+  std::cout << "G(q) [N m]:\n" << gravity.transpose().format(fmt) << "\n";
+  std::cout << "end effector [m]:\n" << tip.transpose().format(fmt) << "\n";
+  return 0;
+}

@@ -1,0 +1,74 @@
+// qarm-sim: runs one scenario closed loop on the simulated plant, on a virtual clock, and
+// writes DIR/telemetry.csv and DIR/summary.json.
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "qarm/config/config_error.hpp"
+#include "qarm/config/scenario.hpp"
+#include "qarm/daemon/closed_loop_simulation.hpp"
+
+namespace {
+
+void print_summary(const qarm::config::Scenario& s, const qarm::daemon::SimulationResult& r) {
+  std::printf("%s: %.3f s simulated in %.3f s wall (%.0fx real time), %ld samples\n",
+              s.name.c_str(), r.sim_seconds, r.wall_seconds,
+              r.wall_seconds > 0 ? r.sim_seconds / r.wall_seconds : 0.0, r.samples);
+  std::printf("joint  max|e|/lambda  env.viol  peak|dq|  bound  vel.viol  peak|tau|  limit  mean|d-dhat|\n");
+  for (std::size_t i = 0; i < r.joints.size(); ++i) {
+    const auto& j = r.joints[i];
+    std::printf("Q%-4zu  %13.3f  %8ld  %8.3f  %5.2f  %8ld  %9.2f  %5.1f  %12.4f\n", i + 1,
+                j.max_error_ratio_after_tp, j.envelope_violations_after_tp, j.peak_abs_velocity,
+                j.velocity_bound, j.velocity_bound_violations, j.peak_abs_torque, j.torque_limit,
+                j.mean_abs_uncertainty_error);
+  }
+  if (r.fault) {
+    std::printf("FAULT at t = %.3f s, joint %s: %.*s\n", r.fault->t_s,
+                r.fault->joint >= 0 ? std::to_string(r.fault->joint + 1).c_str() : "-",
+                static_cast<int>(r.fault->reason.size()), r.fault->reason.data());
+  } else {
+    std::printf("no fault\n");
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Run a scenario closed loop on the simulated QArm, faster than real time."};
+  std::string scenario_path;
+  std::string out_dir;
+  bool quiet = false;
+  app.add_option("scenario", scenario_path, "Scenario file (config/scenarios/*.yaml)")->required();
+  app.add_option("--out", out_dir, "Directory for telemetry.csv and summary.json")->required();
+  app.add_flag("--quiet", quiet, "Do not print the summary table");
+  CLI11_PARSE(app, argc, argv);
+
+  qarm::config::Scenario scenario;
+  try {
+    scenario = qarm::config::load_scenario(scenario_path);
+  } catch (const qarm::config::ConfigError& e) {
+    std::fprintf(stderr, "qarm-sim: configuration error: %s\n", e.what());
+    return 2;
+  }
+  try {
+    std::filesystem::create_directories(out_dir);
+    qarm::daemon::CsvTelemetryWriter csv((std::filesystem::path(out_dir) / "telemetry.csv").string(),
+                                         scenario.robot.joint_count());
+    const qarm::daemon::SimulationResult result = qarm::daemon::run_simulation(scenario, &csv);
+    csv.close();
+    const nlohmann::json summary = qarm::daemon::summary_json(
+        result.joints, result.fault, result.samples, result.sim_seconds, result.wall_seconds);
+    const auto summary_path = std::filesystem::path(out_dir) / "summary.json";
+    std::ofstream(summary_path) << summary.dump(2) << "\n";
+    if (!quiet) print_summary(scenario, result);
+    return result.fault ? 1 : 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "qarm-sim: %s\n", e.what());
+    return 3;
+  }
+}

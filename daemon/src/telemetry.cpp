@@ -1,0 +1,148 @@
+#include "qarm/daemon/telemetry.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+namespace qarm::daemon {
+
+void TelemetrySample::resize(int n) {
+  for (JointVector* v : {&xd, &q, &e, &bound, &dq, &dq_bound, &tau, &dhat, &d}) v->setZero(n);
+}
+
+RunStatistics::RunStatistics(const controller::PerformanceSpec& performance,
+                             std::vector<double> torque_limits)
+    : performance_(performance),
+      joints_(performance.joints.size()),
+      uncertainty_error_sum_(performance.joints.size(), 0.0),
+      squared_error_sum_(performance.joints.size(), 0.0) {
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    joints_[i].velocity_bound = performance.joints[i].velocity_bound_rad_s;
+    joints_[i].torque_limit = i < torque_limits.size() ? torque_limits[i] : 0.0;
+  }
+}
+
+void RunStatistics::add(const TelemetrySample& s) noexcept {
+  ++samples_;
+  // A sample counts as after T_p from T_p on, where h_1 = 1 and the bound is lambda itself.
+  const bool after_tp = s.t_s >= performance_.preset_time_s - 1e-9;
+  if (after_tp) ++samples_after_tp_;
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    const auto j = static_cast<Eigen::Index>(i);
+    JointStatistics& st = joints_[i];
+    const double abs_dq = std::abs(s.dq[j]);
+    st.peak_abs_velocity = std::max(st.peak_abs_velocity, abs_dq);
+    if (!(abs_dq < st.velocity_bound)) ++st.velocity_bound_violations;
+    st.peak_abs_torque = std::max(st.peak_abs_torque, std::abs(s.tau[j]));
+    if (!after_tp) continue;
+    const double lambda = performance_.envelope(static_cast<int>(i), s.t_s);
+    const double ratio = std::abs(s.e[j]) / lambda;
+    st.max_error_ratio_after_tp = std::max(st.max_error_ratio_after_tp, ratio);
+    if (!(ratio < 1.0)) ++st.envelope_violations_after_tp;
+    uncertainty_error_sum_[i] += std::abs(s.d[j] - s.dhat[j]);
+    squared_error_sum_[i] += s.e[j] * s.e[j];
+  }
+}
+
+std::vector<JointStatistics> RunStatistics::joints() const {
+  std::vector<JointStatistics> out = joints_;
+  if (samples_after_tp_ == 0) return out;
+  const auto count = static_cast<double>(samples_after_tp_);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    out[i].mean_abs_uncertainty_error = uncertainty_error_sum_[i] / count;
+    out[i].rms_error_after_tp = std::sqrt(squared_error_sum_[i] / count);
+  }
+  return out;
+}
+
+namespace {
+
+// JSON has no infinity: an unconstrained velocity bound is written as null.
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+}  // namespace
+
+nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
+                            const std::optional<FaultRecord>& fault, long samples,
+                            double sim_seconds, double wall_seconds) {
+  nlohmann::json out;
+  nlohmann::json list = nlohmann::json::array();
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    const JointStatistics& j = joints[i];
+    list.push_back({{"joint", i + 1},
+                    {"envelope_violations_after_tp", j.envelope_violations_after_tp},
+                    {"max_error_ratio_after_tp", j.max_error_ratio_after_tp},
+                    {"rms_error_after_tp", j.rms_error_after_tp},
+                    {"peak_abs_velocity", j.peak_abs_velocity},
+                    {"velocity_bound", finite_or_null(j.velocity_bound)},
+                    {"velocity_bound_violations", j.velocity_bound_violations},
+                    {"peak_abs_torque", j.peak_abs_torque},
+                    {"torque_limit", j.torque_limit},
+                    {"mean_abs_uncertainty_error", j.mean_abs_uncertainty_error}});
+  }
+  out["joints"] = list;
+  if (fault) {
+    out["fault"] = {{"time", fault->t_s},
+                    {"joint", fault->joint >= 0 ? nlohmann::json(fault->joint + 1) : nlohmann::json()},
+                    {"reason", fault->reason}};
+  } else {
+    out["fault"] = nullptr;
+  }
+  out["samples"] = samples;
+  out["sim_seconds"] = sim_seconds;
+  out["wall_seconds"] = wall_seconds;
+  return out;
+}
+
+CsvTelemetryWriter::CsvTelemetryWriter(const std::string& path, int joint_count)
+    : path_(path), joint_count_(joint_count) {
+  file_ = std::fopen(path.c_str(), "w");
+  if (file_ == nullptr) {
+    throw std::runtime_error("cannot write telemetry to " + path + ": " + std::strerror(errno));
+  }
+  const std::string h = header(joint_count);
+  std::fputs(h.c_str(), file_);
+}
+
+CsvTelemetryWriter::~CsvTelemetryWriter() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+std::string CsvTelemetryWriter::header(int joint_count) {
+  std::string h = "t";
+  for (int i = 1; i <= joint_count; ++i) {
+    for (const char* c : {"xd", "q", "e", "bound", "dq", "dq_bound", "tau", "dhat", "d"}) {
+      h += ",";
+      h += c;
+      h += "_" + std::to_string(i);
+    }
+  }
+  return h + "\n";
+}
+
+void CsvTelemetryWriter::write(const TelemetrySample& s) {
+  std::fprintf(file_, "%.6f", s.t_s);
+  for (Eigen::Index i = 0; i < joint_count_; ++i) {
+    for (const JointVector* v : {&s.xd, &s.q, &s.e, &s.bound, &s.dq, &s.dq_bound, &s.tau, &s.dhat, &s.d}) {
+      const double x = (*v)[i];
+      if (std::isinf(x)) {
+        std::fputs(x > 0 ? ",inf" : ",-inf", file_);
+      } else {
+        std::fprintf(file_, ",%.9g", x);
+      }
+    }
+  }
+  std::fputc('\n', file_);
+}
+
+void CsvTelemetryWriter::close() {
+  if (file_ == nullptr) return;
+  const bool failed = std::ferror(file_) != 0;
+  const int rc = std::fclose(file_);
+  file_ = nullptr;
+  if (failed || rc != 0) throw std::runtime_error("writing telemetry to " + path_ + " failed");
+}
+
+}  // namespace qarm::daemon

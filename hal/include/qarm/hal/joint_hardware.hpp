@@ -1,0 +1,43 @@
+#pragma once
+// The hardware seam: read joint state, write torques, enable and disable. The simulated plant,
+// the USB driver and test doubles are implementations; the loop calls them through here.
+
+#include <cstdint>
+#include <string_view>
+
+#include "qarm/controller/types.hpp"
+
+namespace qarm::hal {
+
+enum class HalStatus : std::uint8_t {
+  Ok,
+  Timeout,       ///< no answer within the transfer timeout
+  Disconnected,  ///< the device is gone
+  DeviceFault,   ///< the device reports a fault (over-current, e-stop, watchdog, ...)
+  BadFrame,      ///< a malformed answer was received and discarded
+};
+
+std::string_view to_string(HalStatus status) noexcept;
+
+class JointHardware {
+ public:
+  JointHardware() = default;
+  virtual ~JointHardware() = default;
+  JointHardware(const JointHardware&) = delete;
+  JointHardware& operator=(const JointHardware&) = delete;
+  JointHardware(JointHardware&&) = delete;
+  JointHardware& operator=(JointHardware&&) = delete;
+
+  [[nodiscard]] virtual int joint_count() const noexcept = 0;
+  /// Latest joint state in encoder coordinates, position [rad], velocity [rad/s]; real-time safe.
+  virtual HalStatus read(controller::JointState& state) noexcept = 0;
+  /// Joint torques [N m] to hold until the next write; ignored while disabled. Real-time safe.
+  virtual HalStatus write(const controller::JointVector& torque) noexcept = 0;
+  /// Allows torque; real-time safe.
+  virtual HalStatus enable() noexcept = 0;
+  /// Removes torque at once; real-time safe.
+  virtual HalStatus disable() noexcept = 0;
+  [[nodiscard]] virtual bool enabled() const noexcept = 0;
+};
+
+}  // namespace qarm::hal

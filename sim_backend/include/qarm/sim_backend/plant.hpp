@@ -1,0 +1,91 @@
+#pragma once
+// The simulated QArm: the true dynamics the controller does not know exactly.
+//   (1 + dM) M(q) qdd + (1 + dC) C(q, dq) dq + (1 + dG) G(q) + F(dq) = sat(tau)
+// M, C, G from KDL (optionally with reflected rotor inertia and a payload), friction
+// F = Bv dq + Bc tanh(dq / v_s) (Coulomb smoothed over v_s), integrated by fixed-step RK4 with
+// the torque held over each control period; the measurement adds 12-bit quantisation and
+// seeded Gaussian noise.
+
+#include <cstdint>
+#include <random>
+
+#include <Eigen/Cholesky>
+
+#include "qarm/controller/dynamics.hpp"
+#include "qarm/controller/robot_model.hpp"
+#include "qarm/controller/types.hpp"
+
+namespace qarm::sim {
+
+using controller::JointMatrix;
+using controller::JointState;
+using controller::JointVector;
+
+struct PlantOptions {
+  controller::DynamicsOptions true_model;     ///< what the plant has (rotor inertia, payload)
+  controller::DynamicsOptions nominal_model;  ///< what the controller believes, for d
+  double delta_mass = 0.0;       ///< Delta M = delta_mass * M
+  double delta_coriolis = 0.0;   ///< Delta C = delta_coriolis * C
+  double delta_gravity = 0.0;    ///< Delta G = delta_gravity * G
+  bool friction = false;
+  double coulomb_smoothing_velocity_rad_s = 0.01;  ///< v_s of tanh(dq / v_s)
+  bool torque_saturation = false;  ///< clamp at the instantaneous torque limit
+  bool encoder_quantisation = false;
+  double position_noise_counts = 0.0;  ///< std. dev. of encoder noise, before quantisation
+  double velocity_noise_rad_s = 0.0;   ///< std. dev. of velocity-channel noise
+  int substeps = 10;                   ///< RK4 steps per control period
+  std::uint64_t seed = 1;
+};
+
+class SimulatedPlant {
+ public:
+  /// Builds both dynamics models; throws std::invalid_argument on a bad model or options.
+  SimulatedPlant(const controller::RobotModel& model, const PlantOptions& options,
+                 const JointState& initial);
+  SimulatedPlant(const SimulatedPlant&) = delete;
+  SimulatedPlant& operator=(const SimulatedPlant&) = delete;
+
+  [[nodiscard]] int joint_count() const noexcept { return n_; }
+
+  /// Holds `torque` [N m] (saturated if enabled) for `period_s` and integrates; real-time
+  /// safe. Returns false if the dynamics could not be evaluated (state left unchanged).
+  bool advance(const JointVector& torque, double period_s) noexcept;
+
+  /// What the sensors report: quantised, noisy encoder angle [rad] and velocity [rad/s];
+  /// real-time safe.
+  void measure(JointState& measured) noexcept;
+
+  /// The true lumped uncertainty d = qdd - M^-1 (tau - C dq - G) of (2), with the nominal
+  /// model and the torque the joints actually receive [rad/s^2]; real-time safe.
+  bool lumped_uncertainty(const JointVector& torque, JointVector& d) noexcept;
+
+  /// Kinetic plus potential energy of the true plant [J]; real-time safe.
+  bool mechanical_energy(double& energy) noexcept;
+
+  /// The torque sat(tau) the joints receive for a command [N m]; real-time safe.
+  void saturate(const JointVector& torque, JointVector& applied) const noexcept;
+
+  [[nodiscard]] const JointState& true_state() const noexcept { return state_; }
+  [[nodiscard]] double time_s() const noexcept { return time_s_; }
+  [[nodiscard]] const PlantOptions& options() const noexcept { return options_; }
+
+ private:
+  bool acceleration(const JointVector& q, const JointVector& dq, const JointVector& torque,
+                    JointVector& qdd) noexcept;
+  double gaussian() noexcept;
+
+  controller::RobotModel model_;
+  PlantOptions options_;
+  int n_;
+  controller::RigidBodyDynamics true_dynamics_;
+  controller::RigidBodyDynamics nominal_dynamics_;
+  JointState state_;
+  double time_s_ = 0.0;
+  JointVector applied_, coriolis_, gravity_, rhs_;
+  JointVector k1q_, k1v_, k2q_, k2v_, k3q_, k3v_, k4q_, k4v_, q_tmp_, dq_tmp_, qdd_;
+  JointMatrix mass_;
+  Eigen::LDLT<JointMatrix> mass_factor_;
+  std::mt19937_64 rng_;
+};
+
+}  // namespace qarm::sim
