@@ -1,1 +1,40 @@
 find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One executable per folder of tests; every test case is registered with ctest.
+function(qarm_add_test_executable name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} qarm_test_support GTest::gtest GTest::gtest_main)
+  qarm_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
+                       PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endfunction()
+
+add_library(qarm_test_support STATIC support/test_paths.cpp)
+target_include_directories(qarm_test_support PUBLIC support)
+target_compile_definitions(qarm_test_support PRIVATE
+  QARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" QARM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_link_libraries(qarm_test_support PUBLIC GTest::gtest)
+
+qarm_add_test_executable(controller_tests
+  SOURCES controller/constraining_function_test.cpp controller/performance_envelope_test.cpp
+          controller/ppc_terms_test.cpp controller/dynamics_test.cpp
+          controller/trajectory_test.cpp controller/ppc_controller_test.cpp
+  LIBS qarm::controller qarm::config)
+qarm_add_test_executable(sim_backend_tests
+  SOURCES sim_backend/plant_test.cpp
+  LIBS qarm::sim_backend qarm::config)
+qarm_add_test_executable(config_tests
+  SOURCES config/robot_loader_test.cpp config/robot_values_test.cpp config/gains_loader_test.cpp
+          config/scenario_loader_test.cpp config/scenario_values_test.cpp
+  LIBS qarm::config)
+qarm_add_test_executable(daemon_tests
+  SOURCES daemon/closed_loop_test.cpp daemon/telemetry_test.cpp daemon/qarm_sim_cli_test.cpp
+  LIBS qarm::daemon)
+add_dependencies(daemon_tests qarm-sim qarm-model)
+
+# Replaces the global allocator to count allocations, so it gets a process of its own.
+qarm_add_test_executable(allocation_tests
+  SOURCES support/allocation_counter.cpp daemon/allocation_test.cpp
+  LIBS qarm::daemon)

@@ -1,5 +1,6 @@
 #include "yaml_reader.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -56,6 +57,7 @@ Rule in_range(double lo, double hi) { return {lo, true, hi, true, false, {}}; }
 Rule positive_or_infinity() { return {0.0, false, std::nullopt, true, true, {}}; }
 
 YAML::Node load_yaml_file(const std::string& path) {
+  if (std::filesystem::is_directory(path)) throw ConfigError(path, 0, 0, "", "is a directory, not a file", "");
   std::ifstream in(path);
   if (!in) {
     throw ConfigError(path, 0, 0, "", std::filesystem::exists(path) ? "cannot be read"
@@ -98,16 +100,55 @@ std::string MapReader::key_path(std::string_view key) const {
 
 bool MapReader::has(std::string_view key) const { return node_[std::string(key)].IsDefined(); }
 
+namespace {
+
+// Levenshtein distance, to point at a likely misspelling of a required key.
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
 YAML::Node MapReader::optional(std::string_view key) {
   read_.emplace(key);
   const YAML::Node& lookup = node_;  // const access: never inserts the key
-  return lookup[std::string(key)];
+  YAML::Node value = lookup[std::string(key)];
+  if (value.IsDefined() && value.IsNull()) {
+    // No key of any schema takes an empty value; yaml-cpp places an empty value's mark on
+    // the next line, so report at the key itself.
+    for (const auto& entry : node_) {
+      if (entry.first.IsScalar() && entry.first.Scalar() == key) {
+        fail_at(file_, entry.first, key_path(key), "has no value", "");
+      }
+    }
+    fail_at(file_, node_, key_path(key), "has no value", "");
+  }
+  return value;
 }
 
 YAML::Node MapReader::required(std::string_view key) {
   YAML::Node n = optional(key);
-  if (!n.IsDefined()) fail_at(file_, node_, key_path(key), "is required", "");
-  return n;
+  if (n.IsDefined()) return n;
+  for (const auto& entry : node_) {
+    if (!entry.first.IsScalar()) continue;
+    const std::string& present = entry.first.Scalar();
+    // Short keys (K1, Kd, Bd) are too alike to guess between.
+    if (key.size() >= 5 && !read_.contains(present) && edit_distance(present, key) <= 2) {
+      fail_at(file_, entry.first, key_path(key), "is required; '" + present + "' is not a known key here, a misspelling?", "");
+    }
+  }
+  fail_at(file_, node_, key_path(key), "is required", "");
 }
 
 void MapReader::fail(std::string_view key, const std::string& rule) const {
@@ -263,6 +304,10 @@ std::vector<MapReader> MapReader::map_sequence(std::string_view key, std::size_t
 void MapReader::finish() const {
   std::set<std::string, std::less<>> seen;
   for (const auto& entry : node_) {
+    if (entry.first.IsSequence() || entry.first.IsMap()) {  // as<std::string> would throw
+      fail_at(file_, entry.first, path_.empty() ? "(top level)" : path_,
+              "has a key that is not plain text", describe_value(entry.first));
+    }
     const std::string key = entry.first.as<std::string>();
     if (!seen.insert(key).second) {
       fail_at(file_, entry.first, key_path(key), "appears twice in the same map", "");

@@ -55,6 +55,7 @@ bool ClosedLoopSimulation::step() noexcept {
   const double t = static_cast<double>(cycle_) * scenario_.control_period_s;
   hardware_.read(state_);
   controller::evaluate_trajectory(scenario_.trajectory, t, reference_);
+  sample_.dhat = controller_->lumped_uncertainty_estimate();  // the d_hat this torque uses
   const controller::StepResult result = controller_->step(t, state_, reference_, torque_);
   if (!result.is_ok()) {
     record_fault(t, result.joint, controller::to_string(result.reason));
@@ -68,7 +69,6 @@ bool ClosedLoopSimulation::step() noexcept {
   sample_.e = reference_.position - state_.position;
   sample_.dq = state_.velocity;
   sample_.tau = torque_;
-  sample_.dhat = controller_->lumped_uncertainty_estimate();
   for (int i = 0; i < static_cast<int>(sample_.bound.size()); ++i) {
     sample_.bound[i] = scenario_.controller.ppc.performance.error_bound(i, t);
   }
@@ -88,17 +88,20 @@ SimulationResult run_simulation(const config::Scenario& scenario, CsvTelemetryWr
   ClosedLoopSimulation sim(scenario);
   const long decimation = scenario.telemetry_decimation;
   bool running = true;
+  long samples = 0;
   while (running) {
     running = sim.step();
-    if (telemetry != nullptr && ((sim.cycle() - 1) % decimation == 0 || sim.fault())) {
-      telemetry->write(sim.last_sample());
+    if ((sim.cycle() - 1) % decimation == 0 || sim.fault()) {
+      ++samples;
+      if (telemetry != nullptr) telemetry->write(sim.last_sample());
     }
   }
   SimulationResult result;
   result.joints = sim.statistics().joints();
   result.fault = sim.fault();
-  result.samples = sim.statistics().samples();
-  result.sim_seconds = static_cast<double>(result.samples) * scenario.control_period_s;
+  result.cycles = sim.cycle();
+  result.samples = samples;
+  result.sim_seconds = static_cast<double>(result.cycles) * scenario.control_period_s;
   result.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;

@@ -16,9 +16,11 @@
 namespace {
 
 void print_summary(const qarm::config::Scenario& s, const qarm::daemon::SimulationResult& r) {
-  std::printf("%s: %.3f s simulated in %.3f s wall (%.0fx real time), %ld samples\n",
+  std::printf("%s: %.3f s simulated in %.3f s wall (%.1fx real time), %ld cycles of %.4g s, "
+              "%ld samples\n",
               s.name.c_str(), r.sim_seconds, r.wall_seconds,
-              r.wall_seconds > 0 ? r.sim_seconds / r.wall_seconds : 0.0, r.samples);
+              r.wall_seconds > 0 ? r.sim_seconds / r.wall_seconds : 0.0, r.cycles,
+              s.control_period_s, r.samples);
   std::printf("joint  max|e|/lambda  env.viol  peak|dq|  bound  vel.viol  peak|tau|  limit  mean|d-dhat|\n");
   for (std::size_t i = 0; i < r.joints.size(); ++i) {
     const auto& j = r.joints[i];
@@ -62,7 +64,7 @@ int main(int argc, char** argv) {
     const qarm::daemon::SimulationResult result = qarm::daemon::run_simulation(scenario, &csv);
     csv.close();
     const nlohmann::json summary = qarm::daemon::summary_json(
-        result.joints, result.fault, result.samples, result.sim_seconds, result.wall_seconds);
+        result.joints, result.fault, result.cycles, result.samples, result.sim_seconds, result.wall_seconds);
     const auto summary_path = std::filesystem::path(out_dir) / "summary.json";
     std::ofstream(summary_path) << summary.dump(2) << "\n";
     if (!quiet) print_summary(scenario, result);

@@ -48,6 +48,7 @@ void RunStatistics::add(const TelemetrySample& s) noexcept {
 
 std::vector<JointStatistics> RunStatistics::joints() const {
   std::vector<JointStatistics> out = joints_;
+  for (JointStatistics& j : out) j.samples_after_tp = samples_after_tp_;
   if (samples_after_tp_ == 0) return out;
   const auto count = static_cast<double>(samples_after_tp_);
   for (std::size_t i = 0; i < out.size(); ++i) {
@@ -65,22 +66,25 @@ nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::js
 }  // namespace
 
 nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
-                            const std::optional<FaultRecord>& fault, long samples,
-                            double sim_seconds, double wall_seconds) {
+                            const std::optional<FaultRecord>& fault, long cycles,
+                            long samples, double sim_seconds, double wall_seconds) {
   nlohmann::json out;
   nlohmann::json list = nlohmann::json::array();
   for (std::size_t i = 0; i < joints.size(); ++i) {
     const JointStatistics& j = joints[i];
+    // A run that ended before T_p has no after-T_p figures: null, not a reassuring 0.
+    const bool after_tp = j.samples_after_tp > 0;
+    const auto void_if_none = [after_tp](double v) { return after_tp ? nlohmann::json(v) : nlohmann::json(); };
     list.push_back({{"joint", i + 1},
                     {"envelope_violations_after_tp", j.envelope_violations_after_tp},
-                    {"max_error_ratio_after_tp", j.max_error_ratio_after_tp},
-                    {"rms_error_after_tp", j.rms_error_after_tp},
+                    {"max_error_ratio_after_tp", void_if_none(j.max_error_ratio_after_tp)},
+                    {"rms_error_after_tp", void_if_none(j.rms_error_after_tp)},
                     {"peak_abs_velocity", j.peak_abs_velocity},
                     {"velocity_bound", finite_or_null(j.velocity_bound)},
                     {"velocity_bound_violations", j.velocity_bound_violations},
                     {"peak_abs_torque", j.peak_abs_torque},
                     {"torque_limit", j.torque_limit},
-                    {"mean_abs_uncertainty_error", j.mean_abs_uncertainty_error}});
+                    {"mean_abs_uncertainty_error", void_if_none(j.mean_abs_uncertainty_error)}});
   }
   out["joints"] = list;
   if (fault) {
@@ -90,6 +94,7 @@ nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
   } else {
     out["fault"] = nullptr;
   }
+  out["cycles"] = cycles;
   out["samples"] = samples;
   out["sim_seconds"] = sim_seconds;
   out["wall_seconds"] = wall_seconds;
@@ -114,9 +119,10 @@ std::string CsvTelemetryWriter::header(int joint_count) {
   std::string h = "t";
   for (int i = 1; i <= joint_count; ++i) {
     for (const char* c : {"xd", "q", "e", "bound", "dq", "dq_bound", "tau", "dhat", "d"}) {
-      h += ",";
+      h += ',';
       h += c;
-      h += "_" + std::to_string(i);
+      h += '_';
+      h += std::to_string(i);
     }
   }
   return h + "\n";

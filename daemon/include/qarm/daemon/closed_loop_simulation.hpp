@@ -55,7 +55,8 @@ class ClosedLoopSimulation {
 struct SimulationResult {
   std::vector<JointStatistics> joints;
   std::optional<FaultRecord> fault;
-  long samples = 0;
+  long cycles = 0;   ///< control periods run; the statistics cover every one
+  long samples = 0;  ///< telemetry rows (every decimation-th cycle, and the fault cycle)
   double sim_seconds = 0.0;
   double wall_seconds = 0.0;
 };

@@ -43,6 +43,7 @@ struct JointStatistics {
   double torque_limit = 0.0;
   double mean_abs_uncertainty_error = 0.0;
   double rms_error_after_tp = 0.0;
+  long samples_after_tp = 0;  ///< 0 when the run ended before T_p: the after-T_p figures are void
 };
 
 /// Folds samples into the figures of the run summary; allocation-free after construction.
@@ -64,10 +65,11 @@ class RunStatistics {
   long samples_after_tp_ = 0;
 };
 
-/// The run summary as JSON: per-joint statistics, fault (or null), samples, sim and wall time.
+/// The run summary as JSON: per-joint statistics, fault (or null), control cycles, telemetry
+/// samples, simulated and wall seconds.
 nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
-                            const std::optional<FaultRecord>& fault, long samples,
-                            double sim_seconds, double wall_seconds);
+                            const std::optional<FaultRecord>& fault, long cycles,
+                            long samples, double sim_seconds, double wall_seconds);
 
 /// Writes telemetry.csv: a header, then one row a sample. Not real-time safe (file I/O).
 class CsvTelemetryWriter {

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Set up a Debian 12 machine for qarmd, build it (Release), and run one of its jobs.
+#   scripts/dev.sh run    build, then run the paper's simulation S1 on the simulated plant
+#   scripts/dev.sh test   build, then run the whole test suite through ctest
+#   scripts/dev.sh build  build only
+# Installs missing Debian packages first (needs root, or sudo).
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+root=$(pwd)
+build_dir=${QARM_BUILD_DIR:-$root/build/release}
+
+packages=(
+  cmake g++ ninja-build pkg-config
+  libeigen3-dev liborocos-kdl-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
+  libspdlog-dev libfmt-dev libusb-1.0-0-dev libsystemd-dev libboost-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  python3 python3-matplotlib python3-numpy
+)
+
+install_missing_packages() {
+  local missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  ((${#missing[@]} == 0)) && return 0
+  echo "Installing: ${missing[*]}"
+  local sudo=""
+  [[ $(id -u) -ne 0 ]] && sudo=sudo
+  $sudo apt-get update
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y --no-install-recommends "${missing[@]}"
+}
+
+build() {
+  cmake -S "$root" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release
+  cmake --build "$build_dir"
+}
+
+case "${1:-run}" in
+  run)
+    install_missing_packages
+    build
+    "$build_dir/daemon/qarm-sim" "$root/config/scenarios/paper_sim_s1.yaml" --out "$root/out/paper_sim_s1"
+    echo "Telemetry and summary: $root/out/paper_sim_s1/"
+    ;;
+  test)
+    install_missing_packages
+    build
+    ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
+    ;;
+  build)
+    install_missing_packages
+    build
+    ;;
+  *)
+    echo "usage: $0 [run|test|build]" >&2
+    exit 2
+    ;;
+esac

@@ -1,0 +1,94 @@
+// Zero heap allocations in the cycle: the controller step, the plant, the whole closed loop.
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "allocation_counter.hpp"
+#include "qarm/config/scenario.hpp"
+#include "qarm/daemon/closed_loop_simulation.hpp"
+#include "test_paths.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+config::Scenario s2_at_500hz() {
+  config::Scenario s = config::load_scenario(test::source_path("config/scenarios/paper_sim_s2.yaml"));
+  s.control_period_s = 0.002;
+  s.controller.ppc.control_period_s = 0.002;
+  s.plant.substeps = 10;
+  return s;
+}
+
+long allocations_over_cycles(ClosedLoopSimulation& sim, int cycles) {
+  for (int k = 0; k < 3; ++k) sim.step();  // lazily initialised library state, if any
+  test::start_counting_allocations();
+  bool running = true;
+  for (int k = 0; k < cycles && running; ++k) running = sim.step();
+  const long count = test::stop_counting_allocations();
+  EXPECT_TRUE(running) << "the run ended early: the cycles counted are not the ones asked for";
+  return count;
+}
+
+TEST(Allocation, CounterSeesAnAllocation) {
+  test::start_counting_allocations();
+  std::vector<double> v(100);
+  asm volatile("" : : "g"(v.data()) : "memory");  // keep the allocation from being elided
+  const long count = test::stop_counting_allocations();
+  EXPECT_GE(count, 1);
+}
+
+TEST(Allocation, ClosedLoopCyclesDoNotAllocate) {
+  const config::Scenario s = s2_at_500hz();
+  ClosedLoopSimulation sim(s);
+  EXPECT_EQ(allocations_over_cycles(sim, 5000), 0);
+}
+
+TEST(Allocation, EveryAlphaDotMethodAndAdaptiveDiscretisationIsAllocationFree) {
+  using controller::AdaptiveDiscretisation;
+  using controller::AlphaDotMethod;
+  for (const auto method : {AlphaDotMethod::BackwardDifference, AlphaDotMethod::ModelPrediction,
+                            AlphaDotMethod::ConsistentPrediction}) {
+    for (const auto adaptive : {AdaptiveDiscretisation::ExplicitEuler,
+                                AdaptiveDiscretisation::ImplicitEuler, AdaptiveDiscretisation::Exponential}) {
+      config::Scenario s = s2_at_500hz();
+      s.controller.ppc.alphadot = method;
+      s.controller.ppc.adaptive = adaptive;
+      s.controller.ppc.alphadot_filter_time_constant_s =
+          method == AlphaDotMethod::BackwardDifference ? 0.004 : 0.0;
+      ClosedLoopSimulation sim(s);
+      EXPECT_EQ(allocations_over_cycles(sim, 1000), 0)
+          << controller::to_string(method) << " / " << controller::to_string(adaptive);
+    }
+  }
+}
+
+TEST(Allocation, PlantWithEveryEffectOnIsAllocationFree) {
+  config::Scenario s = s2_at_500hz();
+  s.plant.friction = true;
+  s.plant.torque_saturation = true;
+  s.plant.encoder_quantisation = true;
+  s.plant.position_noise_counts = 0.5;
+  s.plant.velocity_noise_rad_s = 0.001;
+  // Rotor inertia and payload in the plant and, so that the law can hold the arm, in its model.
+  s.plant.true_model = {true, 0.2};
+  s.controller_model = s.plant.true_model;
+  s.plant.nominal_model = s.plant.true_model;
+  ClosedLoopSimulation sim(s);
+  EXPECT_EQ(allocations_over_cycles(sim, 2000), 0);
+}
+
+TEST(Allocation, FaultPathDoesNotAllocate) {
+  config::Scenario s = s2_at_500hz();
+  s.initial.position[2] = 0.7;  // |e| > h_u lambda0 = 0.6 rad: a barrier fault at once
+  ClosedLoopSimulation sim(s);
+  test::start_counting_allocations();
+  while (sim.step()) {
+  }
+  const long count = test::stop_counting_allocations();
+  ASSERT_TRUE(sim.fault().has_value());
+  EXPECT_EQ(count, 0);
+}
+
+}  // namespace
+}  // namespace qarm::daemon

@@ -1,0 +1,76 @@
+// Closed-loop behaviour of the paper's scenarios on the simulated plant.
+
+#include <gtest/gtest.h>
+
+#include "qarm/config/scenario.hpp"
+#include "qarm/daemon/closed_loop_simulation.hpp"
+#include "test_paths.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+config::Scenario scenario(const std::string& name) {
+  return config::load_scenario(test::source_path("config/scenarios/" + name + ".yaml"));
+}
+
+TEST(ClosedLoop, PaperScenarioS2StaysInsideTheEnvelopeAfterTpWithNoFault) {
+  const config::Scenario s = scenario("paper_sim_s2");
+  const SimulationResult r = run_simulation(s, nullptr);
+  ASSERT_FALSE(r.fault.has_value()) << r.fault->reason << " at " << r.fault->t_s;
+  EXPECT_EQ(r.cycles, s.cycles());
+  EXPECT_EQ(r.samples, 30000);
+  for (std::size_t i = 0; i < r.joints.size(); ++i) {
+    EXPECT_EQ(r.joints[i].envelope_violations_after_tp, 0) << "joint " << i + 1;
+    EXPECT_LT(r.joints[i].max_error_ratio_after_tp, 1.0) << "joint " << i + 1;
+    EXPECT_EQ(r.joints[i].velocity_bound_violations, 0) << "joint " << i + 1;
+  }
+  // Q2 and Q3 track the paper's sinusoids, so they move and need torque.
+  EXPECT_GT(r.joints[1].peak_abs_velocity, 0.3);
+  EXPECT_GT(r.joints[2].peak_abs_torque, 0.5);
+}
+
+TEST(ClosedLoop, SampledAt500HzThePaperGainsHitTheVelocityBarrierInS1AndReportIt) {
+  // CONTROL_NOTES: the paper's gains, sampled at 500 Hz, drive a velocity state onto its
+  // barrier in S1. The law must say so, with zero torque, never emit inf or NaN.
+  config::Scenario s = scenario("paper_sim_s1");
+  s.control_period_s = 0.002;
+  s.controller.ppc.control_period_s = 0.002;
+  s.plant.substeps = 10;
+  s.telemetry_decimation = 1;
+  ClosedLoopSimulation sim(s);
+  while (sim.step()) {
+    const TelemetrySample& x = sim.last_sample();
+    ASSERT_TRUE(x.tau.allFinite()) << x.t_s;
+  }
+  ASSERT_TRUE(sim.fault().has_value());
+  EXPECT_EQ(sim.fault()->reason, "velocity_barrier");
+  EXPECT_EQ(sim.fault()->joint, 2);
+  EXPECT_LT(sim.fault()->t_s, 0.5);
+  EXPECT_TRUE(sim.last_sample().tau.isZero());
+}
+
+TEST(ClosedLoop, RunsAreDeterministicForASeed) {
+  // S2 sampled at 500 Hz with every sensor and actuator effect on, noise included.
+  config::Scenario s = scenario("paper_sim_s2");
+  s.duration_s = 2.0;
+  s.control_period_s = 0.002;
+  s.controller.ppc.control_period_s = 0.002;
+  s.plant.substeps = 10;
+  s.plant.friction = true;
+  s.plant.torque_saturation = true;
+  s.plant.encoder_quantisation = true;
+  s.plant.position_noise_counts = 0.3;
+  s.plant.velocity_noise_rad_s = 0.002;
+  const SimulationResult a = run_simulation(s, nullptr);
+  const SimulationResult b = run_simulation(s, nullptr);
+  ASSERT_FALSE(a.fault.has_value()) << a.fault->reason;
+  EXPECT_EQ(a.cycles, 1000);
+  ASSERT_EQ(a.joints.size(), b.joints.size());
+  for (std::size_t i = 0; i < a.joints.size(); ++i) {
+    EXPECT_EQ(a.joints[i].peak_abs_torque, b.joints[i].peak_abs_torque);
+    EXPECT_EQ(a.joints[i].mean_abs_uncertainty_error, b.joints[i].mean_abs_uncertainty_error);
+  }
+}
+
+}  // namespace
+}  // namespace qarm::daemon

@@ -1,0 +1,125 @@
+// The command-line tools as a user runs them: exit status, files written, messages.
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "test_paths.hpp"
+
+namespace {
+
+struct Outcome {
+  int status = -1;
+  std::string output;  // stdout and stderr
+};
+
+Outcome run(const std::string& command) {
+  Outcome o;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return o;
+  std::array<char, 4096> buffer{};
+  while (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) o.output += buffer.data();
+  const int raw = pclose(pipe);
+  o.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return o;
+}
+
+std::string read(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  if (at == std::string::npos) throw std::runtime_error("'" + from + "' is not in the text");
+  return text.replace(at, from.size(), to);
+}
+
+// The paper's S2 shortened to `duration`, referring to the shipped robot and gains.
+std::string short_s2(const std::string& duration) {
+  std::string text = read(qarm::test::source_path("config/scenarios/paper_sim_s2.yaml"));
+  text = replaced(text, "../robots/qarm.yaml", qarm::test::source_path("config/robots/qarm.yaml"));
+  text = replaced(text, "../gains/paper_sim.yaml", qarm::test::source_path("config/gains/paper_sim.yaml"));
+  return replaced(text, "duration_s: 60", "duration_s: " + duration);
+}
+
+const std::string kSim = qarm::test::binary_path("daemon/qarm-sim");
+const std::string kModel = qarm::test::binary_path("daemon/qarm-model");
+
+TEST(QarmSimCli, WritesTelemetryAndSummaryAndExitsZero) {
+  const std::string scenario = qarm::test::write_file("s2.yaml", short_s2("0.5"));
+  const auto out = qarm::test::scratch_directory() / "out";
+  const Outcome o = run(kSim + " " + scenario + " --out " + out.string());
+  ASSERT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("no fault"), std::string::npos);
+  std::ifstream csv(out / "telemetry.csv");
+  std::string line;
+  long rows = 0;
+  std::getline(csv, line);
+  EXPECT_EQ(line.substr(0, 30), "t,xd_1,q_1,e_1,bound_1,dq_1,dq");
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_EQ(rows, 250);  // 0.5 s / 0.2 ms = 2500 cycles, every 10th written
+  const auto summary = nlohmann::json::parse(read((out / "summary.json").string()));
+  EXPECT_TRUE(summary["fault"].is_null());
+  EXPECT_EQ(summary["samples"], 250);
+  EXPECT_EQ(summary["cycles"], 2500);
+  EXPECT_DOUBLE_EQ(summary["sim_seconds"].get<double>(), 0.5);
+  EXPECT_EQ(summary["joints"].size(), 4u);
+}
+
+TEST(QarmSimCli, AFaultedRunExitsNonZeroAndNamesTheFault) {
+  std::string text = short_s2("1");
+  text = replaced(text, "period_s: 0.0002", "period_s: 0.002");
+  text = replaced(text, "q_rad: [0.0, 0.1, 0.1, 0.0]", "q_rad: [0.0, 0.3, 0.3, 0.0]");
+  text = replaced(text, "substeps: 1 ", "substeps: 10 ");
+  const std::string scenario = qarm::test::write_file("s1_500hz.yaml", text);
+  const auto out = qarm::test::scratch_directory() / "out";
+  const Outcome o = run(kSim + " " + scenario + " --out " + out.string());
+  EXPECT_EQ(o.status, 1) << o.output;
+  EXPECT_NE(o.output.find("FAULT at t ="), std::string::npos) << o.output;
+  const auto summary = nlohmann::json::parse(read((out / "summary.json").string()));
+  EXPECT_EQ(summary["fault"]["reason"], "velocity_barrier");
+  EXPECT_EQ(summary["fault"]["joint"], 3);
+}
+
+TEST(QarmSimCli, ABadScenarioExitsTwoNamingFileLineAndKey) {
+  const std::string text = replaced(short_s2("1"), "substeps: 1 ", "substeps: 0 ");
+  const std::string scenario = qarm::test::write_file("bad.yaml", text);
+  const Outcome o = run(kSim + " " + scenario + " --out " + (qarm::test::scratch_directory() / "o").string());
+  EXPECT_EQ(o.status, 2);
+  std::istringstream lines(text);
+  std::string l;
+  int line_number = 0;
+  for (int n = 1; std::getline(lines, l); ++n) {
+    if (l.find("substeps: 0") != std::string::npos) line_number = n;
+  }
+  EXPECT_NE(o.output.find(scenario + ":" + std::to_string(line_number) + ":"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("key 'plant.substeps'"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("in [1, 1000]"), std::string::npos) << o.output;
+}
+
+TEST(QarmModelCli, PrintsDynamicsAsJson) {
+  const Outcome o = run(kModel + " --robot " + qarm::test::source_path("config/robots/qarm.yaml") +
+                        " --q 0,0,0,0 --dq 0,1,0,0 --json");
+  ASSERT_EQ(o.status, 0) << o.output;
+  const auto j = nlohmann::json::parse(o.output);
+  EXPECT_NEAR(j["end_effector_position_m"][0].get<double>(), 0.45, 1e-12);
+  EXPECT_NEAR(j["end_effector_position_m"][2].get<double>(), 0.49, 1e-12);
+  EXPECT_EQ(j["mass_matrix_kg_m2"].size(), 4u);
+  EXPECT_LT(j["gravity_torque_nm"][1].get<double>(), 0.0);
+  EXPECT_EQ(j["coriolis_torque_nm"].size(), 4u);
+}
+
+TEST(QarmModelCli, RefusesAWrongNumberOfAngles) {
+  const Outcome o = run(kModel + " --robot " + qarm::test::source_path("config/robots/qarm.yaml") + " --q 0,0");
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.output.find("need 4 values"), std::string::npos) << o.output;
+}
+
+}  // namespace

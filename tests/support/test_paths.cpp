@@ -1,0 +1,34 @@
+#include "test_paths.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+namespace qarm::test {
+
+std::string source_path(const std::string& relative) {
+  return (std::filesystem::path(QARM_SOURCE_DIR) / relative).string();
+}
+
+std::string binary_path(const std::string& relative) {
+  return (std::filesystem::path(QARM_BINARY_DIR) / relative).string();
+}
+
+std::filesystem::path scratch_directory() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string name = info != nullptr
+                               ? std::string(info->test_suite_name()) + "." + info->name()
+                               : std::string("no_test");
+  const auto dir = std::filesystem::temp_directory_path() / "qarm-tests" / name;
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+std::string write_file(const std::string& name, const std::string& text) {
+  const auto path = scratch_directory() / name;
+  std::filesystem::create_directories(path.parent_path());
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+}  // namespace qarm::test
