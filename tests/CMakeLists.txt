@@ -34,7 +34,10 @@ qarm_add_test_executable(daemon_tests
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model)
 
-# Replaces the global allocator to count allocations, so it gets a process of its own.
-qarm_add_test_executable(allocation_tests
-  SOURCES support/allocation_counter.cpp daemon/allocation_test.cpp
-  LIBS qarm::daemon)
+# Interposes malloc to count allocations, so it gets a process of its own; the sanitizers
+# interpose malloc themselves, so under them the count is not taken.
+if(NOT QARM_SANITIZE)
+  qarm_add_test_executable(allocation_tests
+    SOURCES support/allocation_counter.cpp daemon/allocation_test.cpp
+    LIBS qarm::daemon)
+endif()
