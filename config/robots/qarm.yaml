@@ -37,7 +37,8 @@ joints:
       torque_continuous_nm: 5.3
     friction: {viscous_nm_s_per_rad: 0.0457, coulomb_nm: 0.6701}
     actuator:
-      torque_per_current_nm_per_a: 2.409       # 21.2 N m / 8.8 A, two XM540-W270-R
+      torque_per_current_nm_per_a: 2.409       # 21.2 N m / 8.8 A, two XM540-W270-R (user manual);
+                                               # Quanser's Simulink model uses 1.5 x 2.409 = 3.61
       reflected_rotor_inertia_kg_m2: 0.56
       encoder_counts_per_rev: 4096
 

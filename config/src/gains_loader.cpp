@@ -63,6 +63,18 @@ ControllerConfig load_gains(const std::string& path, int joint_count) {
   config.ppc.adaptive = adaptive == "explicit_euler"   ? controller::AdaptiveDiscretisation::ExplicitEuler
                         : adaptive == "implicit_euler" ? controller::AdaptiveDiscretisation::ImplicitEuler
                                                        : controller::AdaptiveDiscretisation::Exponential;
+  const std::string step = law.choice("velocity_step", {"tangent", "secant"}, "tangent");
+  config.ppc.velocity_step =
+      step == "secant" ? controller::VelocityStep::Secant : controller::VelocityStep::Tangent;
+  config.ppc.clip_at_torque_limits = law.boolean_or("clip_at_torque_limits", false);
+  const std::string windup =
+      law.choice("anti_windup", {"none", "conditional_integration"}, "none");
+  config.ppc.anti_windup = windup == "conditional_integration"
+                               ? controller::AntiWindup::ConditionalIntegration
+                               : controller::AntiWindup::None;
+  if (config.ppc.anti_windup != controller::AntiWindup::None && !config.ppc.clip_at_torque_limits) {
+    law.fail("anti_windup", "needs clip_at_torque_limits: true (the law only knows of clipping it does itself)");
+  }
   Rule threshold{0.0, false, 1.0, false, false, {}};
   config.ppc.barrier_threshold = law.number_or("barrier_threshold", 1e-6, threshold);
   law.finish();

@@ -1,6 +1,7 @@
 #include "qarm/controller/ppc_controller.hpp"
 
 #include <cmath>
+#include <stdexcept>
 #include <utility>
 
 #include "dual_number.hpp"
@@ -31,6 +32,14 @@ std::string_view to_string(AdaptiveDiscretisation method) noexcept {
   return "unknown";
 }
 
+std::string_view to_string(VelocityStep method) noexcept {
+  return method == VelocityStep::Secant ? "secant" : "tangent";
+}
+
+std::string_view to_string(AntiWindup method) noexcept {
+  return method == AntiWindup::ConditionalIntegration ? "conditional_integration" : "none";
+}
+
 double PerformanceSpec::error_bound(int joint, double t_s) const noexcept {
   const JointPerformance& p = joints[static_cast<std::size_t>(joint)];
   return position_shape_parameter(p.h_u, t_s, preset_time_s).value *
@@ -53,6 +62,10 @@ AdaptivePpcController::AdaptivePpcController(PpcParameters parameters, RigidBody
     v->setZero(n_);
   }
   mass_.setZero(n_, n_);
+  if (parameters_.clip_at_torque_limits &&
+      parameters_.torque_limits_nm.size() != static_cast<std::size_t>(n_)) {
+    throw std::invalid_argument("clipping at torque limits needs one limit per joint");
+  }
 }
 
 void AdaptivePpcController::reset(const JointState& /*initial*/) noexcept {
@@ -98,6 +111,7 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
   d.omega2 = v.omega2.value;
   d.beta1 = p.beta1.value;
   d.beta2 = v.beta2.value;
+  d.psi2 = v.psi2.value;
   d.z1 = p.psi1.value;                 // (18) z_1 = psi_1
   d.alpha1 = alpha1.value;
   d.z2 = v.psi2.value - alpha1.value;  // (18) z_2 = psi_2 - alpha_1
@@ -163,6 +177,7 @@ void AdaptivePpcController::update_adaptive_law() noexcept {
   for (int i = 0; i < n_; ++i) {
     const PpcJointGains& g = parameters_.gains[static_cast<std::size_t>(i)];
     const PpcJointDiagnostics& d = diagnostics_[static_cast<std::size_t>(i)];
+    if (d.torque_clipped && parameters_.anti_windup == AntiWindup::ConditionalIntegration) continue;
     const double drive = g.kd * d.omega2 * d.z2;  // (24) K_d Omega_2 z_2
     switch (parameters_.adaptive) {
       case AdaptiveDiscretisation::ExplicitEuler:
@@ -201,11 +216,22 @@ StepResult AdaptivePpcController::step(double t_s, const JointState& state,
   }
   if (const StepResult r = predict_alphadot(); !r.is_ok()) return r;
 
+  const double period = parameters_.control_period_s;
   for (int i = 0; i < n_; ++i) {
-    const PpcJointDiagnostics& d = diagnostics_[static_cast<std::size_t>(i)];
-    const double k2 = parameters_.gains[static_cast<std::size_t>(i)].k2;
-    command_[i] = commanded_acceleration(d.alphadot1, d.beta2, k2, d.z2, d.g2, d.omega1, d.z1,
-                                         d.omega2) - d_hat_[i];
+    const auto idx = static_cast<std::size_t>(i);
+    const PpcJointDiagnostics& d = diagnostics_[idx];
+    const double k2 = parameters_.gains[idx].k2;
+    double acceleration = commanded_acceleration(d.alphadot1, d.beta2, k2, d.z2, d.g2, d.omega1,
+                                                 d.z1, d.omega2);
+    if (parameters_.velocity_step == VelocityStep::Secant) {
+      // omega_2 * acceleration is the rate r of psi_2 that (25) asks for; aim one period ahead.
+      const double psi2_next = d.psi2 + period * d.omega2 * acceleration;
+      const double x2_next = inverse_velocity_transform(
+          psi2_next, parameters_.gains[idx].h2,
+          parameters_.performance.joints[idx].velocity_bound_rad_s);
+      acceleration = (x2_next - state.velocity[i]) / period;
+    }
+    command_[i] = acceleration - d_hat_[i];
   }
   // (25) tau = -M (f + d_hat) + M Omega_2^-1 (alphadot_1 - beta_2 - K_2 z_2 + G_2 Omega_1 z_1)
   //          = C dq + G + M (Omega_2^-1 (...) - d_hat)
@@ -214,6 +240,16 @@ StepResult AdaptivePpcController::step(double t_s, const JointState& state,
   if (!torque.allFinite()) {
     torque.setZero(n_);
     return StepResult::fault(FaultReason::NonFiniteCommand);
+  }
+  for (int i = 0; i < n_; ++i) {
+    auto& d = diagnostics_[static_cast<std::size_t>(i)];
+    d.torque_clipped = false;
+    if (!parameters_.clip_at_torque_limits) continue;
+    const double limit = parameters_.torque_limits_nm[static_cast<std::size_t>(i)];
+    if (std::abs(torque[i]) > limit) {
+      torque[i] = std::copysign(limit, torque[i]);
+      d.torque_clipped = true;
+    }
   }
 
   update_adaptive_law();

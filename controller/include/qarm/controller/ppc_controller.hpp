@@ -27,7 +27,23 @@ enum class AdaptiveDiscretisation {
   Exponential,    ///< exact for an input held over the period (zero-order hold)
 };
 
+/// How the acceleration that moves psi_2 at the rate (25) asks for is formed. Beyond the paper
+/// (docs/control.md): the paper's continuous law divides by the tangent omega_2.
+enum class VelocityStep {
+  Tangent,  ///< the paper: xdot_2 = Omega_2^-1 r, r = alphadot_1 - beta_2 - K_2 z_2 + G_2 Omega_1 z_1
+  Secant,   ///< xdot_2 = (psi_2^-1(psi_2 + T r) - x_2) / T: the velocity one period ahead is
+            ///< the one whose psi_2 is on the commanded path, and is always inside h_2 c_2
+};
+
+/// What the adaptive law does while the law's own torque is clipped at an actuator limit.
+enum class AntiWindup {
+  None,                    ///< (24) as it stands
+  ConditionalIntegration,  ///< d_hat of a clipped joint is held for that period
+};
+
 std::string_view to_string(AlphaDotMethod method) noexcept;
+std::string_view to_string(VelocityStep method) noexcept;
+std::string_view to_string(AntiWindup method) noexcept;
 std::string_view to_string(AdaptiveDiscretisation method) noexcept;
 
 /// The prescribed performance of one joint: envelope (3), h_u of (12), velocity bound c_2.
@@ -63,13 +79,19 @@ struct PpcParameters {
   double alphadot_filter_time_constant_s = 0.0;  ///< BackwardDifference only; 0 = unfiltered
   AdaptiveDiscretisation adaptive = AdaptiveDiscretisation::Exponential;
   double barrier_threshold = 1e-6;  ///< g_1 or g_2 at or below this is a barrier fault
+  // Beyond the paper; the defaults are the paper's law. docs/control.md says why each exists.
+  VelocityStep velocity_step = VelocityStep::Tangent;
+  bool clip_at_torque_limits = false;  ///< clip tau at +-torque_limits_nm inside the law
+  std::vector<double> torque_limits_nm;  ///< per joint; set from the robot model by the loader
+  AntiWindup anti_windup = AntiWindup::None;
 };
 
 /// Per-joint intermediate quantities of the last step, for telemetry and tests.
 struct PpcJointDiagnostics {
   double error = 0, error_bound = 0;
   double g1 = 0, g2 = 0, omega1 = 0, omega2 = 0, beta1 = 0, beta2 = 0;
-  double z1 = 0, z2 = 0, alpha1 = 0, alphadot1 = 0;
+  double psi2 = 0, z1 = 0, z2 = 0, alpha1 = 0, alphadot1 = 0;
+  bool torque_clipped = false;
 };
 
 class AdaptivePpcController final : public JointController {

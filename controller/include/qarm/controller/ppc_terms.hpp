@@ -3,6 +3,7 @@
 // controller can also evaluate them on dual numbers (exact time derivatives). All maps of the
 // paper are diagonal, so each piece is a scalar function of one joint's quantities.
 
+#include <algorithm>
 #include <cmath>
 
 #include "qarm/controller/constraining_function.hpp"
@@ -69,6 +70,30 @@ VelocityTerms<Scalar> velocity_terms(const Scalar& x2, double h2, double c2) {
   t.beta2 = t.gp2 * h2_dot * x2 * x2 / (c2 * h2 * h2 * g2_sq) +
             t.gp2 * c2_dot * x2 * x2 / (h2 * c2 * c2 * g2_sq);
   return t;
+}
+
+/// The x_2 [rad/s] whose psi_2 = x_2 / g(x_2 / (h_2 c_2)) is `psi2`: the inverse of (10),
+/// always strictly inside (-h_2 c_2, h_2 c_2). psi_2 is strictly increasing in x_2, so a
+/// safeguarded Newton iteration on u = x_2 / (h_2 c_2) converges; at most 60 steps, no heap.
+inline double inverse_velocity_transform(double psi2, double h2, double c2) noexcept {
+  if (!std::isfinite(c2)) return psi2;
+  const double bound = h2 * c2;
+  const double target = psi2 / bound;  // u / g(u) = target
+  double lo = -1.0;
+  double hi = 1.0;
+  double u = std::clamp(target, -0.5, 0.5);
+  for (int k = 0; k < 60; ++k) {
+    const double g = constraining_function(u);
+    const double residual = u / g - target;
+    if (residual > 0.0) hi = u; else lo = u;
+    // d(u/g)/du = (g - u g') / g^2
+    const double slope = (g - u * constraining_function_slope(u)) / (g * g);
+    double next = u - residual / slope;
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    if (std::abs(next - u) < 1e-15) return next * bound;
+    u = next;
+  }
+  return u * bound;
 }
 
 /// (20) alpha_1 = (Omega_1 G_2)^-1 (K_1 z_1 + beta_1), one joint, with z_1 = psi_1 (18).

@@ -59,7 +59,9 @@ class SimulatedPlant {
   /// model and the torque the joints actually receive [rad/s^2]; real-time safe.
   bool lumped_uncertainty(const JointVector& torque, JointVector& d) noexcept;
 
-  /// Kinetic plus potential energy of the true plant [J]; real-time safe.
+  /// Kinetic plus potential energy of the true plant [J]; real-time safe. Conserved without
+  /// friction and torque only when delta_coriolis equals delta_mass (otherwise the scaled
+  /// plant is not a Lagrangian system).
   bool mechanical_energy(double& energy) noexcept;
 
   /// The torque sat(tau) the joints receive for a command [N m]; real-time safe.
