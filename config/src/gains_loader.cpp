@@ -26,17 +26,7 @@ controller::PerformanceSpec read_performance(MapReader& top, std::size_t n) {
   return spec;
 }
 
-}  // namespace
-
-ControllerConfig load_gains(const std::string& path, int joint_count) {
-  const auto n = static_cast<std::size_t>(joint_count);
-  MapReader top(load_yaml_file(path), path, "");
-  ControllerConfig config;
-  config.source_file = path;
-  config.law = top.choice("controller", {"adaptive_ppc"});
-  config.ppc.performance = read_performance(top, n);
-
-  MapReader law = top.map("adaptive_ppc");
+void read_adaptive_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
   const auto k1 = law.numbers("K1", n, positive(), true);
   const auto k2 = law.numbers("K2", n, positive(), true);
   const auto kd = law.numbers("Kd", n, positive(), true);
@@ -75,11 +65,83 @@ ControllerConfig load_gains(const std::string& path, int joint_count) {
   if (config.ppc.anti_windup != controller::AntiWindup::None && !config.ppc.clip_at_torque_limits) {
     law.fail("anti_windup", "needs clip_at_torque_limits: true (the law only knows of clipping it does itself)");
   }
+  Rule fraction{0.0, true, 1.0, false, false, {}};
+  fraction.extra = "must be a fraction of c2 in [0, 1) (0 = no cap, the paper's law)";
+  config.ppc.velocity_demand_limit = law.number_or("velocity_demand_limit", 0.0, fraction);
+  config.ppc.friction_compensation = law.boolean_or("friction_compensation", false);
+  config.ppc.friction_smoothing_velocity_rad_s =
+      law.number_or("friction_smoothing_velocity_rad_s", 0.01, positive());
   Rule threshold{0.0, false, 1.0, false, false, {}};
   config.ppc.barrier_threshold = law.number_or("barrier_threshold", 1e-6, threshold);
   law.finish();
+}
+
+
+void read_pd_gravity(MapReader& law, std::size_t n, ControllerConfig& config) {
+  config.pd_gravity.kp = law.numbers("Kp", n, positive(), true);
+  config.pd_gravity.kd = law.numbers("Kd", n, non_negative(), true);
+  law.finish();
+}
+
+void read_computed_torque(MapReader& law, std::size_t n, ControllerConfig& config) {
+  config.computed_torque.kp = law.numbers("Kp", n, positive(), true);
+  config.computed_torque.kv = law.numbers("Kv", n, positive(), true);
+  law.finish();
+}
+
+void read_classic_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
+  auto& g = config.classic_ppc;
+  g.k1 = law.numbers("k1", n, positive(), true);
+  g.k2 = law.numbers("k2", n, positive(), true);
+  g.rho2_0_rad_s = law.numbers("rho2_0_rad_s", n, positive(), true);
+  g.rho2_inf_rad_s = law.numbers("rho2_inf_rad_s", n, positive(), true);
+  g.rho2_decay_per_s = law.numbers("rho2_decay_per_s", n, positive(), true);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (g.rho2_0_rad_s[i] < g.rho2_inf_rad_s[i]) {
+      law.fail("rho2_0_rad_s", "must be >= rho2_inf_rad_s for every joint");
+    }
+  }
+  g.gravity_compensation = law.boolean_or("gravity_compensation", true);
+  law.finish();
+}
+
+}  // namespace
+
+ControllerConfig load_gains(const std::string& path, int joint_count) {
+  const auto n = static_cast<std::size_t>(joint_count);
+  MapReader top(load_yaml_file(path), path, "");
+  ControllerConfig config;
+  config.source_file = path;
+  config.law = top.choice("controller", {"adaptive_ppc", "pd_gravity", "computed_torque", "classic_ppc"});
+  config.ppc.performance = read_performance(top, n);
+  MapReader law = top.map(config.law);
+  if (config.law == "adaptive_ppc") read_adaptive_ppc(law, n, config);
+  if (config.law == "pd_gravity") read_pd_gravity(law, n, config);
+  if (config.law == "computed_torque") read_computed_torque(law, n, config);
+  if (config.law == "classic_ppc") read_classic_ppc(law, n, config);
   top.finish();
   return config;
+}
+
+void attach_robot_data(ControllerConfig& config, const controller::RobotModel& robot) {
+  config.ppc.torque_limits_nm.clear();
+  for (const auto& limit : robot.limits) config.ppc.torque_limits_nm.push_back(limit.torque_instantaneous_nm);
+  config.ppc.friction = robot.friction;
+}
+
+std::unique_ptr<controller::JointController> make_controller(const ControllerConfig& config,
+                                                             controller::RigidBodyDynamics& nominal) {
+  if (config.law == "pd_gravity") {
+    return std::make_unique<controller::PdGravityController>(config.pd_gravity, nominal);
+  }
+  if (config.law == "computed_torque") {
+    return std::make_unique<controller::ComputedTorqueController>(config.computed_torque, nominal);
+  }
+  if (config.law == "classic_ppc") {
+    return std::make_unique<controller::ClassicPpcController>(config.classic_ppc,
+                                                              config.ppc.performance, nominal);
+  }
+  return std::make_unique<controller::AdaptivePpcController>(config.ppc, nominal);
 }
 
 }  // namespace qarm::config

@@ -107,9 +107,7 @@ Scenario load_scenario(const std::string& path) {
   s.robot = load_robot_model(referenced_file(top, "robot"));
   const int n = s.robot.joint_count();
   s.controller = load_gains(referenced_file(top, "gains"), n);
-  for (const auto& limit : s.robot.limits) {
-    s.controller.ppc.torque_limits_nm.push_back(limit.torque_instantaneous_nm);
-  }
+  attach_robot_data(s.controller, s.robot);
 
   s.duration_s = top.number("duration_s", positive());
   MapReader control = top.map_or_empty("control");

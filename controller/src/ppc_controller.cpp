@@ -1,5 +1,6 @@
 #include "qarm/controller/ppc_controller.hpp"
 
+#include <array>
 #include <cmath>
 #include <stdexcept>
 #include <utility>
@@ -55,16 +56,21 @@ AdaptivePpcController::AdaptivePpcController(PpcParameters parameters, RigidBody
       nominal_(nominal),
       n_(nominal.joint_count()),
       mass_factor_(n_),
+      clip_factor_(n_),
       diagnostics_(static_cast<std::size_t>(n_)) {
   for (JointVector* v : {&d_hat_, &previous_torque_, &previous_alpha1_, &filtered_alphadot_,
                          &alphadot_without_acceleration_, &alpha1_velocity_slope_, &command_,
-                         &coriolis_, &gravity_, &acceleration_}) {
+                         &coriolis_, &gravity_, &bias_, &acceleration_}) {
     v->setZero(n_);
   }
   mass_.setZero(n_, n_);
   if (parameters_.clip_at_torque_limits &&
       parameters_.torque_limits_nm.size() != static_cast<std::size_t>(n_)) {
     throw std::invalid_argument("clipping at torque limits needs one limit per joint");
+  }
+  if (parameters_.friction_compensation &&
+      parameters_.friction.size() != static_cast<std::size_t>(n_)) {
+    throw std::invalid_argument("friction compensation needs one friction model per joint");
   }
 }
 
@@ -106,7 +112,27 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
   if (!(d.g1 > parameters_.barrier_threshold)) return StepResult::fault(FaultReason::PositionBarrier, i);
   if (!(d.g2 > parameters_.barrier_threshold)) return StepResult::fault(FaultReason::VelocityBarrier, i);
 
-  const Dual alpha1 = virtual_control(p, v, gains.k1);  // (20)
+  Dual alpha1 = virtual_control(p, v, gains.k1);  // (20)
+  // d alpha_1 / d x_2: alpha_1 depends on x_2 only through g_2 in (Omega_1 G_2)^-1.
+  const VelocityTerms<Dual> dv = velocity_terms<Dual>(Dual(x2, 1.0), gains.h2,
+                                                      perf.velocity_bound_rad_s);
+  const PositionTerms<Dual> frozen{Dual(p.g1.value), Dual(p.gp1.value), Dual(p.psi1.value),
+                                   Dual(p.omega1.value), Dual(p.beta1.value)};
+  double alpha1_slope = virtual_control(frozen, dv, gains.k1).derivative;
+
+  // Beyond the paper: cap the velocity alpha_1 stands for at a fraction of c_2, so that the
+  // law never asks for more speed than the actuators can take back within a period or two.
+  d.velocity_demand_limited = false;
+  const double cap = parameters_.velocity_demand_limit;
+  const double c2 = perf.velocity_bound_rad_s;
+  if (cap > 0.0 && std::isfinite(c2)) {
+    const double demanded = inverse_velocity_transform(alpha1.value, gains.h2, c2);
+    if (std::abs(demanded) > cap * c2) {
+      alpha1 = Dual(velocity_terms<double>(std::copysign(cap * c2, demanded), gains.h2, c2).psi2, 0.0);
+      alpha1_slope = 0.0;  // a constant demand does not move with x_2
+      d.velocity_demand_limited = true;
+    }
+  }
   d.omega1 = p.omega1.value;
   d.omega2 = v.omega2.value;
   d.beta1 = p.beta1.value;
@@ -116,13 +142,7 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
   d.alpha1 = alpha1.value;
   d.z2 = v.psi2.value - alpha1.value;  // (18) z_2 = psi_2 - alpha_1
   alphadot_without_acceleration_[i] = alpha1.derivative;
-
-  // d alpha_1 / d x_2: alpha_1 depends on x_2 only through g_2 in (Omega_1 G_2)^-1.
-  const VelocityTerms<Dual> dv = velocity_terms<Dual>(Dual(x2, 1.0), gains.h2,
-                                                      perf.velocity_bound_rad_s);
-  const PositionTerms<Dual> frozen{Dual(p.g1.value), Dual(p.gp1.value), Dual(p.psi1.value),
-                                   Dual(p.omega1.value), Dual(p.beta1.value)};
-  alpha1_velocity_slope_[i] = virtual_control(frozen, dv, gains.k1).derivative;
+  alpha1_velocity_slope_[i] = alpha1_slope;
   return StepResult::ok();
 }
 
@@ -144,7 +164,7 @@ StepResult AdaptivePpcController::predict_alphadot() noexcept {
       // xdot_2 = M^-1 tau[k-1] + f + d_hat, f = M^-1 (-C dq - G): the torque still applied.
       mass_factor_.compute(mass_);
       if (mass_factor_.info() != Eigen::Success) return StepResult::fault(FaultReason::DynamicsFailure);
-      acceleration_ = mass_factor_.solve(previous_torque_ - coriolis_ - gravity_) + d_hat_;
+      acceleration_ = mass_factor_.solve(previous_torque_ - bias_) + d_hat_;
       for (int i = 0; i < n_; ++i) {
         auto& d = diagnostics_[static_cast<std::size_t>(i)];
         d.alphadot1 = alphadot_without_acceleration_[i] + alpha1_velocity_slope_[i] * acceleration_[i];
@@ -195,6 +215,61 @@ void AdaptivePpcController::update_adaptive_law() noexcept {
   }
 }
 
+// Beyond the paper. Clipping one joint's torque changes every joint's acceleration through
+// M^-1, so a joint at its limit would drag the others off their commands. Instead the clipped
+// joints are held at their limits and the free joints' torques are solved for so that, in the
+// nominal model, the free joints still get exactly their commanded accelerations:
+//   M_SS qdd_S = tau_S - h_S - M_SF a_F,   tau_F = M_FF a_F + M_FS qdd_S + h_F,
+// one joint a round while a free torque comes out past its limit (at most n rounds).
+void AdaptivePpcController::clip_torque(JointVector& torque) noexcept {
+  const auto& limits = parameters_.torque_limits_nm;
+  std::array<bool, kMaxJoints> clipped{};
+  for (int round = 0; round < n_; ++round) {
+    // One joint a round, the worst first: a joint past its limit only through another's
+    // demand comes back inside once that one is held.
+    int worst = -1;
+    double worst_ratio = 1.0;
+    for (int i = 0; i < n_; ++i) {
+      const double ratio = std::abs(torque[i]) / limits[static_cast<std::size_t>(i)];
+      if (!clipped[static_cast<std::size_t>(i)] && ratio > worst_ratio) {
+        worst = i;
+        worst_ratio = ratio;
+      }
+    }
+    if (worst < 0) return;
+    clipped[static_cast<std::size_t>(worst)] = true;
+    diagnostics_[static_cast<std::size_t>(worst)].torque_clipped = true;
+    torque[worst] = std::copysign(limits[static_cast<std::size_t>(worst)], torque[worst]);
+    // Free joints F get command_ (their acceleration); clipped joints S get the acceleration
+    // their fixed torque produces. Solve the S block for it.
+    int s_count = 0;
+    std::array<int, kMaxJoints> s_index{};
+    for (int i = 0; i < n_; ++i) {
+      if (clipped[static_cast<std::size_t>(i)]) s_index[static_cast<std::size_t>(s_count++)] = i;
+    }
+    if (s_count == n_) return;  // every joint at its limit: nothing left to solve for
+    JointMatrix mss(s_count, s_count);
+    JointVector rhs(s_count);
+    for (int a = 0; a < s_count; ++a) {
+      const int ia = s_index[static_cast<std::size_t>(a)];
+      rhs[a] = torque[ia] - bias_[ia];
+      for (int j = 0; j < n_; ++j) {
+        if (!clipped[static_cast<std::size_t>(j)]) rhs[a] -= mass_(ia, j) * command_[j];
+      }
+      for (int b = 0; b < s_count; ++b) mss(a, b) = mass_(ia, s_index[static_cast<std::size_t>(b)]);
+    }
+    clip_factor_.compute(mss);
+    const JointVector qdd_s = clip_factor_.solve(rhs);
+    acceleration_ = command_;
+    for (int a = 0; a < s_count; ++a) acceleration_[s_index[static_cast<std::size_t>(a)]] = qdd_s[a];
+    for (int i = 0; i < n_; ++i) {
+      if (!clipped[static_cast<std::size_t>(i)]) {
+        torque[i] = mass_.row(i).dot(acceleration_) + bias_[i];
+      }
+    }
+  }
+}
+
 StepResult AdaptivePpcController::step(double t_s, const JointState& state,
                                        const ReferenceSample& reference,
                                        JointVector& torque) noexcept {
@@ -213,6 +288,16 @@ StepResult AdaptivePpcController::step(double t_s, const JointState& state,
       !nominal_.coriolis_torques(state.position, state.velocity, coriolis_) ||
       !nominal_.gravity_torques(state.position, gravity_)) {
     return StepResult::fault(FaultReason::DynamicsFailure);
+  }
+  // h = C dq + G, plus (beyond the paper) the identified friction at the reference velocity.
+  bias_ = coriolis_ + gravity_;
+  if (parameters_.friction_compensation) {
+    for (int i = 0; i < n_; ++i) {
+      const JointFriction& f = parameters_.friction[static_cast<std::size_t>(i)];
+      const double v = reference.velocity[i];
+      bias_[i] += f.viscous_nm_s_per_rad * v +
+                  f.coulomb_nm * std::tanh(v / parameters_.friction_smoothing_velocity_rad_s);
+    }
   }
   if (const StepResult r = predict_alphadot(); !r.is_ok()) return r;
 
@@ -236,21 +321,13 @@ StepResult AdaptivePpcController::step(double t_s, const JointState& state,
   // (25) tau = -M (f + d_hat) + M Omega_2^-1 (alphadot_1 - beta_2 - K_2 z_2 + G_2 Omega_1 z_1)
   //          = C dq + G + M (Omega_2^-1 (...) - d_hat)
   torque.noalias() = mass_ * command_;
-  torque += coriolis_ + gravity_;
+  torque += bias_;
   if (!torque.allFinite()) {
     torque.setZero(n_);
     return StepResult::fault(FaultReason::NonFiniteCommand);
   }
-  for (int i = 0; i < n_; ++i) {
-    auto& d = diagnostics_[static_cast<std::size_t>(i)];
-    d.torque_clipped = false;
-    if (!parameters_.clip_at_torque_limits) continue;
-    const double limit = parameters_.torque_limits_nm[static_cast<std::size_t>(i)];
-    if (std::abs(torque[i]) > limit) {
-      torque[i] = std::copysign(limit, torque[i]);
-      d.torque_clipped = true;
-    }
-  }
+  for (auto& d : diagnostics_) d.torque_clipped = false;
+  if (parameters_.clip_at_torque_limits) clip_torque(torque);
 
   update_adaptive_law();
   for (int i = 0; i < n_; ++i) previous_alpha1_[i] = diagnostics_[static_cast<std::size_t>(i)].alpha1;

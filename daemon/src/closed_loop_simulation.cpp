@@ -23,7 +23,7 @@ ClosedLoopSimulation::ClosedLoopSimulation(const config::Scenario& scenario)
       nominal_(scenario.robot, scenario.controller_model),
       statistics_(scenario.controller.ppc.performance, torque_limits(scenario.robot)),
       cycles_(scenario.cycles()) {
-  controller_ = std::make_unique<controller::AdaptivePpcController>(scenario.controller.ppc, nominal_);
+  controller_ = config::make_controller(scenario.controller, nominal_);
   const int n = scenario.robot.joint_count();
   state_.position.setZero(n);
   state_.velocity.setZero(n);

@@ -9,6 +9,7 @@
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/joint_controller.hpp"
 #include "qarm/controller/performance_envelope.hpp"
+#include "qarm/controller/robot_model.hpp"
 
 namespace qarm::controller {
 
@@ -84,6 +85,12 @@ struct PpcParameters {
   bool clip_at_torque_limits = false;  ///< clip tau at +-torque_limits_nm inside the law
   std::vector<double> torque_limits_nm;  ///< per joint; set from the robot model by the loader
   AntiWindup anti_windup = AntiWindup::None;
+  /// > 0: the velocity alpha_1 asks for is capped at this fraction of c_2; 0 = the paper.
+  double velocity_demand_limit = 0.0;
+  /// Adds the robot file's friction Bv xdot_d + Bc tanh(xdot_d / v_s) to the model's C dq + G.
+  bool friction_compensation = false;
+  std::vector<JointFriction> friction;  ///< per joint; set from the robot model by the loader
+  double friction_smoothing_velocity_rad_s = 0.01;
 };
 
 /// Per-joint intermediate quantities of the last step, for telemetry and tests.
@@ -92,6 +99,7 @@ struct PpcJointDiagnostics {
   double g1 = 0, g2 = 0, omega1 = 0, omega2 = 0, beta1 = 0, beta2 = 0;
   double psi2 = 0, z1 = 0, z2 = 0, alpha1 = 0, alphadot1 = 0;
   bool torque_clipped = false;
+  bool velocity_demand_limited = false;
 };
 
 class AdaptivePpcController final : public JointController {
@@ -115,15 +123,17 @@ class AdaptivePpcController final : public JointController {
                              const ReferenceSample& reference) noexcept;
   StepResult predict_alphadot() noexcept;
   void update_adaptive_law() noexcept;
+  void clip_torque(JointVector& torque) noexcept;
 
   PpcParameters parameters_;
   RigidBodyDynamics& nominal_;
   int n_;
   JointVector d_hat_, previous_torque_, previous_alpha1_, filtered_alphadot_;
   JointVector alphadot_without_acceleration_, alpha1_velocity_slope_;
-  JointVector command_, coriolis_, gravity_, acceleration_;
+  JointVector command_, coriolis_, gravity_, bias_, acceleration_;
   JointMatrix mass_;
   Eigen::LDLT<JointMatrix> mass_factor_;
+  Eigen::LDLT<JointMatrix> clip_factor_;
   std::vector<PpcJointDiagnostics> diagnostics_;
   bool first_step_ = true;
 };
