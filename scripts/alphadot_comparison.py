@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Runs the paper's simulation S1-S3 with each alphadot method, at the fine reproduction step
 (0.2 ms) and sampled at 500 Hz, and prints one table row per run from qarm-sim's summary.
 

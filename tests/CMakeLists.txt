@@ -21,6 +21,8 @@ qarm_add_test_executable(controller_tests
   SOURCES controller/constraining_function_test.cpp controller/performance_envelope_test.cpp
           controller/ppc_terms_test.cpp controller/dynamics_test.cpp
           controller/trajectory_test.cpp controller/ppc_controller_test.cpp
+          controller/sampled_law_options_test.cpp controller/baseline_controllers_test.cpp
+          controller/velocity_estimator_test.cpp
   LIBS qarm::controller qarm::config)
 qarm_add_test_executable(sim_backend_tests
   SOURCES sim_backend/plant_test.cpp
@@ -28,11 +30,13 @@ qarm_add_test_executable(sim_backend_tests
 qarm_add_test_executable(config_tests
   SOURCES config/robot_loader_test.cpp config/robot_values_test.cpp config/gains_loader_test.cpp
           config/scenario_loader_test.cpp config/scenario_values_test.cpp
+          config/law_options_test.cpp config/estimator_options_test.cpp
   LIBS qarm::config)
 qarm_add_test_executable(daemon_tests
   SOURCES daemon/closed_loop_test.cpp daemon/telemetry_test.cpp daemon/qarm_sim_cli_test.cpp
+          daemon/sweep_test.cpp daemon/grid_test.cpp
   LIBS qarm::daemon)
-add_dependencies(daemon_tests qarm-sim qarm-model)
+add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
 
 # Interposes malloc to count allocations, so it gets a process of its own; the sanitizers
 # interpose malloc themselves, so under them the count is not taken.

@@ -12,8 +12,8 @@ performance:
 
 classic_ppc:                       # Bechlioulis-Rovithakis low-complexity PPC
   k1: 5                            # rad/s: alpha = -k1 T(e1 / lambda)
-  k2: 10                           # N m: tau = -k2 T((dq - alpha) / rho2) + G(q)
-  rho2_0_rad_s: 20                 # velocity-error envelope, above any initial alpha
-  rho2_inf_rad_s: 2
+  k2: [1, 10, 4, 0.05]             # N m: tau = -k2 T((dq - alpha) / rho2) + G(q), by link inertia
+  rho2_0_rad_s: 40                 # velocity-error envelope, above any initial alpha
+  rho2_inf_rad_s: 20               # wide: only the position envelope is the benchmark
   rho2_decay_per_s: 2
   gravity_compensation: true

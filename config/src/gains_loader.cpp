@@ -98,7 +98,9 @@ void read_classic_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
   g.rho2_decay_per_s = law.numbers("rho2_decay_per_s", n, positive(), true);
   for (std::size_t i = 0; i < n; ++i) {
     if (g.rho2_0_rad_s[i] < g.rho2_inf_rad_s[i]) {
-      law.fail("rho2_0_rad_s", "must be >= rho2_inf_rad_s for every joint");
+      law.fail("rho2_0_rad_s", "must be >= rho2_inf_rad_s for every joint; joint " + std::to_string(i + 1) +
+                                   " has " + std::to_string(g.rho2_0_rad_s[i]) + " < " +
+                                   std::to_string(g.rho2_inf_rad_s[i]));
     }
   }
   g.gravity_compensation = law.boolean_or("gravity_compensation", true);

@@ -129,6 +129,31 @@ Scenario load_scenario(const std::string& path) {
                                        static_cast<std::size_t>(n))) {
     s.trajectory.push_back(read_joint_trajectory(j));
   }
+  MapReader estimator = top.map_or_empty("velocity_estimator");
+  const std::string kind =
+      estimator.choice("kind", {"channel", "difference", "tracking_observer"}, "channel");
+  auto& ve = s.velocity_estimator;
+  ve.kind = kind == "difference"          ? controller::VelocityEstimatorKind::Difference
+            : kind == "tracking_observer" ? controller::VelocityEstimatorKind::TrackingObserver
+                                          : controller::VelocityEstimatorKind::Channel;
+  ve.period_s = s.control_period_s;
+  ve.filter_cutoff_hz = estimator.number_or("filter_cutoff_hz", 0.0, non_negative());
+  Rule bandwidth = positive();
+  bandwidth.max = 0.5 / s.control_period_s;
+  bandwidth.extra = "must be > 0 and <= 0.5 / control.period_s (the observer's stability)";
+  ve.bandwidth_rad_s = estimator.number_or("bandwidth_rad_s", 100.0, bandwidth);
+  ve.damping = estimator.number_or("damping", 1.0, in_range(0.1, 2.0));
+  // Options of another kind would be silently ignored: refuse them.
+  if (ve.kind != controller::VelocityEstimatorKind::Difference && estimator.has("filter_cutoff_hz")) {
+    estimator.fail("filter_cutoff_hz", "applies only to kind: difference");
+  }
+  for (const char* key : {"bandwidth_rad_s", "damping"}) {
+    if (ve.kind != controller::VelocityEstimatorKind::TrackingObserver && estimator.has(key)) {
+      estimator.fail(key, "applies only to kind: tracking_observer");
+    }
+  }
+  estimator.finish();
+
   MapReader telemetry = top.map_or_empty("telemetry");
   s.telemetry_decimation = static_cast<int>(telemetry.integer_or("decimation", 1, in_range(1, 1000000)));
   telemetry.finish();

@@ -21,6 +21,7 @@ ClosedLoopSimulation::ClosedLoopSimulation(const config::Scenario& scenario)
       plant_(scenario.robot, scenario.plant, scenario.initial),
       hardware_(plant_),
       nominal_(scenario.robot, scenario.controller_model),
+      estimator_(scenario.velocity_estimator, scenario.robot.joint_count()),
       statistics_(scenario.controller.ppc.performance, torque_limits(scenario.robot)),
       cycles_(scenario.cycles()) {
   controller_ = config::make_controller(scenario.controller, nominal_);
@@ -38,6 +39,8 @@ ClosedLoopSimulation::ClosedLoopSimulation(const config::Scenario& scenario)
   }
   // Start-up: read the state before any torque, then enable.
   hardware_.read(state_);
+  estimator_.reset(state_.position);
+  estimator_.update(state_);
   controller_->reset(state_);
   hardware_.enable();
 }
@@ -54,6 +57,7 @@ bool ClosedLoopSimulation::step() noexcept {
   if (fault_ || cycle_ >= cycles_) return false;
   const double t = static_cast<double>(cycle_) * scenario_.control_period_s;
   hardware_.read(state_);
+  estimator_.update(state_);
   controller::evaluate_trajectory(scenario_.trajectory, t, reference_);
   sample_.dhat = controller_->lumped_uncertainty_estimate();  // the d_hat this torque uses
   const controller::StepResult result = controller_->step(t, state_, reference_, torque_);
@@ -68,6 +72,9 @@ bool ClosedLoopSimulation::step() noexcept {
   sample_.q = state_.position;
   sample_.e = reference_.position - state_.position;
   sample_.dq = state_.velocity;
+  sample_.has_true_state = true;
+  sample_.q_true = plant_.true_state().position;
+  sample_.dq_true = plant_.true_state().velocity;
   sample_.tau = torque_;
   for (int i = 0; i < static_cast<int>(sample_.bound.size()); ++i) {
     sample_.bound[i] = scenario_.controller.ppc.performance.error_bound(i, t);

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "qarm/config/config_error.hpp"
+#include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/closed_loop_simulation.hpp"
 
@@ -45,7 +46,12 @@ int main(int argc, char** argv) {
   std::string scenario_path;
   std::string out_dir;
   bool quiet = false;
+  std::string gains_path;
+  std::vector<double> initial_q;
   app.add_option("scenario", scenario_path, "Scenario file (config/scenarios/*.yaml)")->required();
+  app.add_option("--gains", gains_path, "Gain file to use instead of the scenario's");
+  app.add_option("--initial-q", initial_q, "Initial joint angles [rad] instead of the scenario's")
+      ->delimiter(',');
   app.add_option("--out", out_dir, "Directory for telemetry.csv and summary.json")->required();
   app.add_flag("--quiet", quiet, "Do not print the summary table");
   CLI11_PARSE(app, argc, argv);
@@ -53,6 +59,25 @@ int main(int argc, char** argv) {
   qarm::config::Scenario scenario;
   try {
     scenario = qarm::config::load_scenario(scenario_path);
+    if (!gains_path.empty()) {
+      scenario.controller = qarm::config::load_gains(gains_path, scenario.robot.joint_count());
+      scenario.controller.ppc.control_period_s = scenario.control_period_s;
+      qarm::config::attach_robot_data(scenario.controller, scenario.robot);
+    }
+    if (!initial_q.empty()) {
+      if (static_cast<int>(initial_q.size()) != scenario.robot.joint_count()) {
+        std::fprintf(stderr, "qarm-sim: --initial-q needs %d values\n", scenario.robot.joint_count());
+        return 2;
+      }
+      for (std::size_t i = 0; i < initial_q.size(); ++i) {
+        const auto& lim = scenario.robot.limits[i];
+        if (initial_q[i] < lim.position_min_rad || initial_q[i] > lim.position_max_rad) {
+          std::fprintf(stderr, "qarm-sim: --initial-q: joint %zu is outside its position limits\n", i + 1);
+          return 2;
+        }
+        scenario.initial.position[static_cast<Eigen::Index>(i)] = initial_q[i];
+      }
+    }
   } catch (const qarm::config::ConfigError& e) {
     std::fprintf(stderr, "qarm-sim: configuration error: %s\n", e.what());
     return 2;

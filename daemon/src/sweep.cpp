@@ -1,5 +1,6 @@
 #include "qarm/daemon/sweep.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -15,7 +16,10 @@ namespace qarm::daemon {
 bool SweepRun::passed() const {
   if (result.fault) return false;
   for (const JointStatistics& j : result.joints) {
-    if (j.envelope_violations_after_tp > 0 || j.velocity_bound_violations > 0) return false;
+    if (j.envelope_violations_after_tp > 0 || j.velocity_bound_violations > 0 ||
+        j.true_envelope_violations_after_tp > 0 || j.true_velocity_bound_violations > 0) {
+      return false;
+    }
   }
   return true;
 }
@@ -188,10 +192,10 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
     bool env = false, vel = false;
     for (std::size_t i = 0; i < r.result.joints.size() && i < n; ++i) {
       const JointStatistics& j = r.result.joints[i];
-      env = env || j.envelope_violations_after_tp > 0;
-      vel = vel || j.velocity_bound_violations > 0;
-      worst_ratio[i] = std::max(worst_ratio[i], j.max_error_ratio_after_tp);
-      worst_velocity[i] = std::max(worst_velocity[i], j.peak_abs_velocity);
+      env = env || j.envelope_violations_after_tp > 0 || j.true_envelope_violations_after_tp > 0;
+      vel = vel || j.velocity_bound_violations > 0 || j.true_velocity_bound_violations > 0;
+      worst_ratio[i] = std::max({worst_ratio[i], j.max_error_ratio_after_tp, j.true_max_error_ratio_after_tp});
+      worst_velocity[i] = std::max({worst_velocity[i], j.peak_abs_velocity, j.true_peak_abs_velocity});
       worst_torque[i] = std::max(worst_torque[i], j.peak_abs_torque);
     }
     faulted += r.result.fault ? 1 : 0;

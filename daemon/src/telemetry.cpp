@@ -9,7 +9,9 @@
 namespace qarm::daemon {
 
 void TelemetrySample::resize(int n) {
-  for (JointVector* v : {&xd, &q, &e, &bound, &dq, &dq_bound, &tau, &dhat, &d}) v->setZero(n);
+  for (JointVector* v : {&xd, &q, &e, &bound, &dq, &dq_bound, &tau, &dhat, &d, &q_true, &dq_true}) {
+    v->setZero(n);
+  }
 }
 
 RunStatistics::RunStatistics(const controller::PerformanceSpec& performance,
@@ -36,11 +38,22 @@ void RunStatistics::add(const TelemetrySample& s) noexcept {
     st.peak_abs_velocity = std::max(st.peak_abs_velocity, abs_dq);
     if (!(abs_dq < st.velocity_bound)) ++st.velocity_bound_violations;
     st.peak_abs_torque = std::max(st.peak_abs_torque, std::abs(s.tau[j]));
+    if (s.has_true_state) {
+      st.has_true_state = true;
+      const double true_dq = std::abs(s.dq_true[j]);
+      st.true_peak_abs_velocity = std::max(st.true_peak_abs_velocity, true_dq);
+      if (!(true_dq < st.velocity_bound)) ++st.true_velocity_bound_violations;
+    }
     if (!after_tp) continue;
     const double lambda = performance_.envelope(static_cast<int>(i), s.t_s);
     const double ratio = std::abs(s.e[j]) / lambda;
     st.max_error_ratio_after_tp = std::max(st.max_error_ratio_after_tp, ratio);
     if (!(ratio < 1.0)) ++st.envelope_violations_after_tp;
+    if (s.has_true_state) {
+      const double true_ratio = std::abs(s.xd[j] - s.q_true[j]) / lambda;
+      st.true_max_error_ratio_after_tp = std::max(st.true_max_error_ratio_after_tp, true_ratio);
+      if (!(true_ratio < 1.0)) ++st.true_envelope_violations_after_tp;
+    }
     uncertainty_error_sum_[i] += std::abs(s.d[j] - s.dhat[j]);
     squared_error_sum_[i] += s.e[j] * s.e[j];
   }
@@ -85,6 +98,13 @@ nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
                     {"peak_abs_torque", j.peak_abs_torque},
                     {"torque_limit", j.torque_limit},
                     {"mean_abs_uncertainty_error", void_if_none(j.mean_abs_uncertainty_error)}});
+    if (j.has_true_state) {
+      list.back()["true_state"] = {
+          {"envelope_violations_after_tp", j.true_envelope_violations_after_tp},
+          {"max_error_ratio_after_tp", void_if_none(j.true_max_error_ratio_after_tp)},
+          {"peak_abs_velocity", j.true_peak_abs_velocity},
+          {"velocity_bound_violations", j.true_velocity_bound_violations}};
+    }
   }
   out["joints"] = list;
   if (fault) {

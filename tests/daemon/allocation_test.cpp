@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "allocation_counter.hpp"
+#include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/closed_loop_simulation.hpp"
 #include "test_paths.hpp"
@@ -76,6 +77,29 @@ TEST(Allocation, PlantWithEveryEffectOnIsAllocationFree) {
   s.plant.nominal_model = s.plant.true_model;
   ClosedLoopSimulation sim(s);
   EXPECT_EQ(allocations_over_cycles(sim, 2000), 0);
+}
+
+TEST(Allocation, ShippedSampledLawAndEstimatorAreAllocationFree) {
+  // Secant step, demand cap, coupling-aware clipping, anti-windup, friction compensation, and
+  // the velocity observer: every option beyond the paper, as shipped.
+  for (const char* file : {"config/scenarios/qarm_sim_500hz.yaml",
+                           "config/scenarios/qarm_sim_500hz_encoder_velocity.yaml",
+                           "config/scenarios/qarm_hw.yaml"}) {
+    const config::Scenario s = config::load_scenario(test::source_path(file));
+    ClosedLoopSimulation sim(s);
+    EXPECT_EQ(allocations_over_cycles(sim, 2000), 0) << file;
+  }
+}
+
+TEST(Allocation, BaselineControllersAreAllocationFree) {
+  for (const char* gains : {"config/gains/baseline_pd_gravity.yaml", "config/gains/baseline_computed_torque.yaml",
+                            "config/gains/baseline_classic_ppc.yaml"}) {
+    config::Scenario s = s2_at_500hz();
+    s.controller = config::load_gains(test::source_path(gains), 4);
+    s.controller.ppc.control_period_s = s.control_period_s;
+    ClosedLoopSimulation sim(s);
+    EXPECT_EQ(allocations_over_cycles(sim, 500), 0) << gains;
+  }
 }
 
 TEST(Allocation, FaultPathDoesNotAllocate) {

@@ -8,6 +8,7 @@
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/controller/trajectory.hpp"
 #include "qarm/controller/types.hpp"
+#include "qarm/controller/velocity_estimator.hpp"
 #include "qarm/sim_backend/plant.hpp"
 
 namespace qarm::config {
@@ -24,6 +25,7 @@ struct Scenario {
   sim::PlantOptions plant;
   controller::JointState initial;
   std::vector<controller::JointTrajectory> trajectory;
+  controller::VelocityEstimatorOptions velocity_estimator;  ///< where the law's velocity comes from
   int telemetry_decimation = 1;  ///< write every k-th control period
 
   /// Number of control periods the run lasts.

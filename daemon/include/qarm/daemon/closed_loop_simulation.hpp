@@ -9,6 +9,7 @@
 #include "qarm/config/scenario.hpp"
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/joint_controller.hpp"
+#include "qarm/controller/velocity_estimator.hpp"
 #include "qarm/daemon/telemetry.hpp"
 #include "qarm/sim_backend/simulated_hardware.hpp"
 
@@ -41,6 +42,7 @@ class ClosedLoopSimulation {
   sim::SimulatedJointHardware hardware_;
   controller::RigidBodyDynamics nominal_;
   std::unique_ptr<controller::JointController> controller_;
+  controller::VelocityEstimator estimator_;
   controller::JointState state_;
   controller::ReferenceSample reference_;
   controller::JointVector torque_;

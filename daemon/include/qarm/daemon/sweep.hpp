@@ -34,7 +34,8 @@ struct SweepRun {
   std::vector<double> initial_q;
   SimulationResult result;
 
-  /// No fault, no envelope violation after T_p, no velocity-bound violation.
+  /// No fault, no envelope violation after T_p, no velocity-bound violation, judged on what
+  /// the sensors report and on the true state alike.
   [[nodiscard]] bool passed() const;
 };
 

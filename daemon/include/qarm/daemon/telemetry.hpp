@@ -21,6 +21,10 @@ using controller::JointVector;
 struct TelemetrySample {
   double t_s = 0.0;
   JointVector xd, q, e, bound, dq, dq_bound, tau, dhat, d;
+  /// The plant's true position and velocity, when the run is simulated (not written to CSV;
+  /// the statistics also judge the true state, which sensors see only up to quantisation).
+  bool has_true_state = false;
+  JointVector q_true, dq_true;
 
   /// Sizes every vector for n joints, zeroed. Call before the loop; the loop only writes.
   void resize(int n);
@@ -44,6 +48,12 @@ struct JointStatistics {
   double mean_abs_uncertainty_error = 0.0;
   double rms_error_after_tp = 0.0;
   long samples_after_tp = 0;  ///< 0 when the run ended before T_p: the after-T_p figures are void
+  // The same judged on the true state, when known (simulation).
+  bool has_true_state = false;
+  long true_envelope_violations_after_tp = 0;
+  double true_max_error_ratio_after_tp = 0.0;
+  double true_peak_abs_velocity = 0.0;
+  long true_velocity_bound_violations = 0;
 };
 
 /// Folds samples into the figures of the run summary; allocation-free after construction.

@@ -1,0 +1,30 @@
+# Gains for the QArm itself on the paper's experiment (Section V): its trajectory, envelope
+# (gamma 0.5, lambda0 0.2, lambda_inf 0.05 rad) and velocity bound c2 = 1 rad/s, below the
+# servos' pi/2 rad/s. Measured on the simulated arm of config/scenarios/qarm_hw.yaml (500 Hz,
+# torque limits, 12-bit encoders, friction, rotor inertia, the paper's model error) over the
+# grid q2, q3 in {-0.5, -0.4, ..., 0.5} rad: docs/reproduction.md gives the result and command.
+# The paper's experiment gains fault within 12 ms on that plant (docs/control.md).
+controller: adaptive_ppc
+
+performance:                        # the paper's experiment, unchanged but for h_u
+  preset_time_s: 1.0
+  gamma_per_s: 0.5
+  lambda0_rad: 0.2
+  lambda_inf_rad: 0.05
+  h_u: 10.0                         # paper 3: c2 = 1 rad/s cannot close 0.5 rad inside 3 lambda(t)
+  velocity_bound_rad_s: [.inf, 1.0, 1.0, .inf]
+
+adaptive_ppc:
+  K1: [5, 11, 10, 5]                # paper's experiment [1, 25, 70, 1]
+  K2: [50, 150, 150, 50]            # paper's experiment [1, 30, 55, 1]
+  Kd: [1, 2000, 2000, 1]            # paper's experiment [1, 15, 15, 1]
+  Bd: 2.0
+  h2: 1.5
+  alphadot: consistent_prediction
+  adaptive_discretisation: exponential
+  # Beyond the paper (docs/control.md):
+  velocity_step: secant             # aim psi_2 one period ahead instead of dividing by omega_2
+  velocity_demand_limit: 0.7        # alpha_1 never asks for more than 0.7 c2
+  clip_at_torque_limits: true       # the law clips at the robot file's limits, coupling-aware
+  anti_windup: conditional_integration
+  friction_compensation: true       # the robot file's friction at the reference velocity

@@ -1,0 +1,160 @@
+// The changes beyond the paper for a sampled 500 Hz loop: secant velocity step, velocity
+// demand cap, coupling-aware torque clipping with anti-windup, friction compensation.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/LU>
+#include <cmath>
+#include <random>
+
+#include "qarm/config/gains_loader.hpp"
+#include "qarm/config/robot_loader.hpp"
+#include "qarm/controller/ppc_controller.hpp"
+#include "qarm/controller/ppc_terms.hpp"
+#include "test_paths.hpp"
+
+namespace qarm::controller {
+namespace {
+
+TEST(InverseVelocityTransform, UndoesPsiTwoAndStaysInsideTheBarrier) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-0.999, 0.999);
+  for (int k = 0; k < 2000; ++k) {
+    const double x2 = u(rng) * 1.5 * 2.5;
+    const double psi2 = velocity_terms<double>(x2, 1.5, 2.5).psi2;
+    EXPECT_NEAR(inverse_velocity_transform(psi2, 1.5, 2.5), x2, 1e-9 * (1 + std::abs(x2))) << psi2;
+  }
+  for (double psi : {1e3, -1e3, 1e8, -1e8}) {
+    const double x2 = inverse_velocity_transform(psi, 1.0, 2.5);
+    EXPECT_LT(std::abs(x2), 2.5) << psi;
+    EXPECT_GT(std::abs(x2), 2.0) << psi;
+  }
+  EXPECT_EQ(inverse_velocity_transform(7.0, 1.0, std::numeric_limits<double>::infinity()), 7.0);
+}
+
+class SampledLawTest : public ::testing::Test {
+ protected:
+  SampledLawTest()
+      : model_(config::load_robot_model(test::source_path("config/robots/qarm.yaml"))), dynamics_(model_, {}) {
+    config::ControllerConfig c = config::load_gains(test::source_path("config/gains/paper_sim.yaml"), 4);
+    config::attach_robot_data(c, model_);
+    params_ = c.ppc;
+    params_.control_period_s = 0.002;
+    state_.position = Eigen::Vector4d(0.0, 0.3, 0.3, 0.0);
+    state_.velocity = Eigen::Vector4d(0.0, 0.5, -0.2, 0.0);
+    reference_.position = Eigen::Vector4d::Zero();
+    reference_.velocity = Eigen::Vector4d(0.0, 0.2, 0.1, 0.0);
+    reference_.acceleration = Eigen::Vector4d::Zero();
+  }
+
+  // The acceleration the law commands, read back from its torque through the model.
+  JointVector commanded_acceleration(const JointVector& torque) {
+    JointMatrix m;
+    JointVector c, g;
+    EXPECT_TRUE(dynamics_.mass_matrix(state_.position, m));
+    EXPECT_TRUE(dynamics_.coriolis_torques(state_.position, state_.velocity, c));
+    EXPECT_TRUE(dynamics_.gravity_torques(state_.position, g));
+    return m.inverse() * (torque - c - g);
+  }
+
+  RobotModel model_;
+  RigidBodyDynamics dynamics_;
+  PpcParameters params_;
+  JointState state_;
+  ReferenceSample reference_;
+  JointVector torque_;
+};
+
+TEST_F(SampledLawTest, SecantStepAimsPsiTwoOnePeriodAhead) {
+  params_.velocity_step = VelocityStep::Secant;
+  AdaptivePpcController law(params_, dynamics_);
+  ASSERT_TRUE(law.step(0.0, state_, reference_, torque_).is_ok());
+  const JointVector a = commanded_acceleration(torque_);  // d_hat = 0 on the first step
+  for (int i : {1, 2}) {
+    const auto& d = law.diagnostics(i);
+    // The tangent law's psi_2 rate r = omega_2 * (its acceleration); the secant's next x_2 has
+    // psi_2 = psi_2 + T r.
+    const double r = d.alphadot1 - d.beta2 - params_.gains[static_cast<std::size_t>(i)].k2 * d.z2 + d.g2 * d.omega1 * d.z1;
+    const double x2_next = state_.velocity[i] + 0.002 * a[i];
+    EXPECT_NEAR(velocity_terms<double>(x2_next, 1.5, 2.5).psi2, d.psi2 + 0.002 * r, 1e-6) << i;
+  }
+}
+
+TEST_F(SampledLawTest, VelocityDemandIsCappedAtAFractionOfTheBound) {
+  params_.velocity_demand_limit = 0.6;
+  for (auto& g : params_.gains) g.k1 = 60.0;  // stiff enough that the errors ask for speed
+  AdaptivePpcController law(params_, dynamics_);
+  state_.position = Eigen::Vector4d(0.0, -0.5, 0.5, 0.0);
+  ASSERT_TRUE(law.step(0.0, state_, reference_, torque_).is_ok());
+  for (int i : {1, 2}) {
+    const auto& d = law.diagnostics(i);
+    EXPECT_TRUE(d.velocity_demand_limited) << i;
+    EXPECT_NEAR(std::abs(inverse_velocity_transform(d.alpha1, 1.5, 2.5)), 0.6 * 2.5, 1e-9) << i;
+  }
+  EXPECT_FALSE(law.diagnostics(0).velocity_demand_limited);  // c2 = inf: nothing to cap
+}
+
+TEST_F(SampledLawTest, ClippingHoldsTheWorstJointAndKeepsTheOthersOnTheirCommands) {
+  // The unclipped law, then the clipped one on the same state: every joint left free gets the
+  // acceleration the unclipped law commanded for it.
+  AdaptivePpcController free_law(params_, dynamics_);
+  ASSERT_TRUE(free_law.step(0.0, state_, reference_, torque_).is_ok());
+  const JointVector wanted = commanded_acceleration(torque_);
+  const JointVector unclipped = torque_;
+  params_.torque_limits_nm = {10.6, 0.5 * std::abs(unclipped[1]), 10.6, 4.1};
+  params_.clip_at_torque_limits = true;
+  AdaptivePpcController law(params_, dynamics_);
+  ASSERT_TRUE(law.step(0.0, state_, reference_, torque_).is_ok());
+  EXPECT_TRUE(law.diagnostics(1).torque_clipped);
+  EXPECT_DOUBLE_EQ(std::abs(torque_[1]), params_.torque_limits_nm[1]);
+  const JointVector got = commanded_acceleration(torque_);
+  for (int i : {0, 2, 3}) {
+    EXPECT_FALSE(law.diagnostics(i).torque_clipped) << i;
+    EXPECT_NEAR(got[i], wanted[i], 1e-6 * (1 + std::abs(wanted[i]))) << i;
+  }
+}
+
+TEST_F(SampledLawTest, AntiWindupHoldsTheEstimateOfAClippedJoint) {
+  params_.clip_at_torque_limits = true;
+  params_.torque_limits_nm = {10.6, 1e-3, 10.6, 4.1};
+  params_.anti_windup = AntiWindup::ConditionalIntegration;
+  AdaptivePpcController law(params_, dynamics_);
+  ASSERT_TRUE(law.step(0.0, state_, reference_, torque_).is_ok());
+  ASSERT_TRUE(law.diagnostics(1).torque_clipped);
+  EXPECT_EQ(law.lumped_uncertainty_estimate()[1], 0.0);
+  EXPECT_NE(law.lumped_uncertainty_estimate()[2], 0.0);  // the free joint still adapts
+}
+
+TEST_F(SampledLawTest, FrictionCompensationAddsTheModelFrictionAtTheReferenceVelocity) {
+  AdaptivePpcController plain(params_, dynamics_);
+  ASSERT_TRUE(plain.step(0.0, state_, reference_, torque_).is_ok());
+  const JointVector without = torque_;
+  params_.friction_compensation = true;
+  AdaptivePpcController compensated(params_, dynamics_);
+  ASSERT_TRUE(compensated.step(0.0, state_, reference_, torque_).is_ok());
+  for (int i = 0; i < 4; ++i) {
+    const auto& f = model_.friction[static_cast<std::size_t>(i)];
+    const double v = reference_.velocity[i];
+    EXPECT_NEAR(torque_[i] - without[i], f.viscous_nm_s_per_rad * v + f.coulomb_nm * std::tanh(v / 0.01), 1e-9) << i;
+  }
+}
+
+TEST_F(SampledLawTest, DefaultsAreThePapersLaw) {
+  const PpcParameters defaults;
+  EXPECT_EQ(defaults.velocity_step, VelocityStep::Tangent);
+  EXPECT_EQ(defaults.velocity_demand_limit, 0.0);
+  EXPECT_FALSE(defaults.clip_at_torque_limits);
+  EXPECT_EQ(defaults.anti_windup, AntiWindup::None);
+  EXPECT_FALSE(defaults.friction_compensation);
+  EXPECT_EQ(params_.velocity_step, VelocityStep::Tangent);  // paper_sim.yaml sets none of them
+  EXPECT_FALSE(params_.clip_at_torque_limits);
+}
+
+TEST_F(SampledLawTest, ClippingWithoutLimitsIsRefusedAtConstruction) {
+  params_.clip_at_torque_limits = true;
+  params_.torque_limits_nm.clear();
+  EXPECT_THROW(AdaptivePpcController(params_, dynamics_), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace qarm::controller

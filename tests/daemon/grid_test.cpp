@@ -1,0 +1,80 @@
+// The guarantees at a real 500 Hz on the shipped gains, over the grid of initial positions,
+// and the paper's reproduction at the fine step.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+#include <thread>
+
+#include "qarm/config/scenario.hpp"
+#include "qarm/daemon/sweep.hpp"
+#include "test_paths.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+// `count` points of the grid q2, q3 in {-0.5, ..., 0.5}, drawn without replacement, seeded.
+std::vector<std::pair<double, double>> grid_subset(std::size_t count, std::uint64_t seed) {
+  std::vector<std::pair<double, double>> all;
+  for (int a = -5; a <= 5; ++a) {
+    for (int b = -5; b <= 5; ++b) all.emplace_back(a / 10.0, b / 10.0);
+  }
+  std::mt19937_64 rng(seed);
+  std::shuffle(all.begin(), all.end(), rng);
+  all.resize(count);
+  return all;
+}
+
+void expect_every_point_holds(const std::string& scenario_file, std::size_t count, std::uint64_t seed) {
+  const config::Scenario base = config::load_scenario(test::source_path(scenario_file));
+  std::vector<SweepRun> all;
+  for (const auto& [q2, q3] : grid_subset(count, seed)) {
+    SweepSpec spec;
+    spec.base = base;
+    spec.axes = {{1, {q2}}, {2, {q3}}};
+    all.push_back(run_sweep(spec, 1, nullptr).front());
+  }
+  for (const SweepRun& r : all) {
+    EXPECT_TRUE(r.passed()) << scenario_file << " from q2 = " << r.initial_q[1] << ", q3 = " << r.initial_q[2]
+                            << (r.result.fault ? std::string(": ") + std::string(r.result.fault->reason) : "");
+    EXPECT_EQ(r.result.cycles, base.cycles());
+  }
+}
+
+TEST(Grid500Hz, ShippedGainsHoldOnASeededSubsetOfTheGrid) {
+  expect_every_point_holds("config/scenarios/qarm_sim_500hz.yaml", 25, 2026);
+}
+
+TEST(Grid500Hz, HardwareGainsHoldOnASeededSubsetOfTheGrid) {
+  expect_every_point_holds("config/scenarios/qarm_hw.yaml", 10, 7);
+}
+
+TEST(Grid500Hz, CornersOfTheGridHold) {
+  const config::Scenario base = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  SweepSpec spec;
+  spec.base = base;
+  spec.axes = {{1, {-0.5, 0.5}}, {2, {-0.5, 0.5}}};
+  const auto runs = run_sweep(spec, static_cast<int>(std::max(1U, std::thread::hardware_concurrency())), nullptr);
+  ASSERT_EQ(runs.size(), 4u);
+  for (const SweepRun& r : runs) EXPECT_TRUE(r.passed()) << r.initial_q[1] << ", " << r.initial_q[2];
+}
+
+class FineReproduction : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(FineReproduction, PaperScenarioStaysInsideTheEnvelopeAfterTp) {
+  const config::Scenario s = config::load_scenario(test::source_path(std::string("config/scenarios/") + GetParam() + ".yaml"));
+  ASSERT_DOUBLE_EQ(s.control_period_s, 0.0002);
+  const SimulationResult r = run_simulation(s, nullptr);
+  ASSERT_FALSE(r.fault.has_value()) << r.fault->reason;
+  for (std::size_t i = 0; i < r.joints.size(); ++i) {
+    EXPECT_EQ(r.joints[i].envelope_violations_after_tp, 0) << i + 1;
+    EXPECT_EQ(r.joints[i].true_envelope_violations_after_tp, 0) << i + 1;
+    EXPECT_EQ(r.joints[i].velocity_bound_violations, 0) << i + 1;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(PaperSimulation, FineReproduction, ::testing::Values("paper_sim_s1", "paper_sim_s3"));
+
+}  // namespace
+}  // namespace qarm::daemon

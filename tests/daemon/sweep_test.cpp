@@ -1,0 +1,84 @@
+#include "qarm/daemon/sweep.hpp"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "test_paths.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+TEST(Sweep, ParsesRangesInclusiveOfTheEnd) {
+  const auto v = parse_values("-0.5:0.5:0.1");
+  ASSERT_EQ(v.size(), 11u);
+  EXPECT_DOUBLE_EQ(v.front(), -0.5);
+  EXPECT_DOUBLE_EQ(v[3], -0.2);
+  EXPECT_DOUBLE_EQ(v.back(), 0.5);
+  EXPECT_EQ(parse_values("0.1,0.3"), (std::vector<double>{0.1, 0.3}));
+  EXPECT_EQ(parse_values("2"), std::vector<double>{2.0});
+}
+
+TEST(Sweep, RefusesMalformedValues) {
+  EXPECT_THROW(parse_values("0.1,x"), std::invalid_argument);
+  EXPECT_THROW(parse_values("0:1"), std::invalid_argument);
+  EXPECT_THROW(parse_values("1:0:0.1"), std::invalid_argument);
+  EXPECT_THROW(parse_values("0:1:0"), std::invalid_argument);
+  EXPECT_THROW(parse_values(""), std::invalid_argument);
+}
+
+TEST(Sweep, ExpandsTheCartesianProductOverGainsAndSeeds) {
+  SweepSpec spec;
+  spec.base = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  spec.axes = {{1, {-0.1, 0.0, 0.1}}, {2, {0.2, 0.3}}};
+  spec.gain_files = {test::source_path("config/gains/qarm_sim_500hz.yaml"),
+                     test::source_path("config/gains/baseline_pd_gravity.yaml")};
+  spec.seeds = {1, 2};
+  std::vector<config::Scenario> scenarios;
+  const auto runs = expand_sweep(spec, scenarios);
+  ASSERT_EQ(runs.size(), 24u);
+  ASSERT_EQ(scenarios.size(), 24u);
+  EXPECT_EQ(scenarios[23].controller.law, "pd_gravity");
+  EXPECT_EQ(scenarios[23].plant.seed, 2u);
+  EXPECT_DOUBLE_EQ(scenarios[23].initial.position[1], 0.1);
+  EXPECT_DOUBLE_EQ(scenarios[23].initial.position[2], 0.3);
+  EXPECT_EQ(scenarios[0].controller.ppc.torque_limits_nm.size(), 4u);
+}
+
+TEST(Sweep, RefusesPointsOutsideTheJointLimits) {
+  SweepSpec spec;
+  spec.base = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  spec.axes = {{1, {2.0}}};
+  std::vector<config::Scenario> scenarios;
+  EXPECT_THROW(expand_sweep(spec, scenarios), std::invalid_argument);
+  spec.axes = {{7, {0.0}}};
+  EXPECT_THROW(expand_sweep(spec, scenarios), std::invalid_argument);
+}
+
+TEST(Sweep, WritesARowPerRunAndCountsFailures) {
+  SweepSpec spec;
+  spec.base = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  spec.base.duration_s = 0.5;
+  spec.axes = {{1, {0.0}}, {2, {0.0, 0.7}}};  // e(0) = 0, and -0.7 rad on Q3
+  spec.gain_files = {test::source_path("config/gains/baseline_classic_ppc.yaml")};  // needs |e(0)| < 0.2
+  long reported = 0;
+  const auto runs = run_sweep(spec, 2, [&](long done, long total, long) { reported = std::max(reported, done); EXPECT_EQ(total, 2); });
+  EXPECT_EQ(reported, 2);
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_TRUE(runs[0].passed());
+  EXPECT_FALSE(runs[1].passed());
+  ASSERT_TRUE(runs[1].result.fault.has_value());
+  EXPECT_EQ(runs[1].result.fault->reason, "position_barrier");
+  const std::string row = sweep_csv_row(runs[1]);
+  EXPECT_NE(row.find(",0,0,3,position_barrier"), std::string::npos) << row;  // not passed, t = 0, Q3
+  const std::string header = sweep_csv_header(4);
+  EXPECT_EQ(std::count(header.begin(), header.end(), ','), std::count(row.begin(), row.end(), ','));
+  const auto summary = sweep_summary(runs, 1.0);
+  EXPECT_EQ(summary["runs"], 2);
+  EXPECT_EQ(summary["passed"], 1);
+  EXPECT_EQ(summary["faulted"], 1);
+  EXPECT_EQ(summary["failures"].size(), 1u);
+}
+
+}  // namespace
+}  // namespace qarm::daemon
