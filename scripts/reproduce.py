@@ -3,10 +3,11 @@
 fine step, the deployed 500 Hz case for every controller on S1-S3 and on the grid of initial
 positions, the hardware configuration's grid, and the grid with velocity from encoder counts.
 
-Usage: scripts/reproduce.py [--build build/release] [--jobs N] [--skip-grids]
+Usage: scripts/reproduce.py [--build build/release] [--jobs N] [--skip-grids] [--reuse]
 Takes about half an hour on two cores (the grids are 121 runs of 60 s each).
 """
 import argparse
+import csv
 import json
 import os
 import pathlib
@@ -46,28 +47,42 @@ def fault_text(s):
     return "none" if f is None else f"{f['reason']} Q{f['joint']} at {f['time']:.3f} s"
 
 
+def reuse(args, out):
+    return args.reuse and (pathlib.Path(out) / "summary.json").exists()
+
+
 def sim(args, scenario, out, *extra):
-    run([args.build / "daemon/qarm-sim", ROOT / scenario, "--out", out, "--quiet", *extra])
+    if not reuse(args, out):
+        run([args.build / "daemon/qarm-sim", ROOT / scenario, "--out", out, "--quiet", *extra])
     return summary(out)
 
 
 def sweep(args, scenario, out, *extra):
-    run([args.build / "daemon/qarm-sweep", ROOT / scenario, "--out", out, "--jobs", args.jobs, *GRID, *extra])
-    return summary(out)
+    if not reuse(args, out):
+        run([args.build / "daemon/qarm-sweep", ROOT / scenario, "--out", out, "--jobs", args.jobs, *GRID, *extra])
+    s = summary(out)
+    # Mean over the runs that did not fault of their RMS error after T_p, from runs.csv.
+    with open(pathlib.Path(out) / "runs.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if not r["fault_reason"]]
+    s["mean_rms_error"] = [sum(float(r[f"rms_error_{j}"]) for r in rows) / len(rows) if rows else None for j in (2, 3)]
+    return s
 
 
 def grid_row(label, s):
     worst_ratio = s["worst_max_error_ratio_after_tp"]
     worst_v = s["worst_peak_abs_velocity"]
     worst_tau = s["worst_peak_abs_torque"]
+    rms = s["mean_rms_error"]
     return (f"| {label} | {s['runs']} | {s['passed']} | {s['faulted']} | {s['with_envelope_violations']} | "
             f"{s['with_velocity_bound_violations']} | {fmt(worst_ratio[1])} / {fmt(worst_ratio[2])} | "
+            f"{fmt(rms[0], 5)} / {fmt(rms[1], 5)} | "
             f"{fmt(worst_v[1])} / {fmt(worst_v[2])} | {fmt(worst_tau[1], 1)} / {fmt(worst_tau[2], 1)} |")
 
 
 GRID_HEADER = ("| controller | runs | passed | faulted | with envelope violations | with velocity violations | "
-               "worst max \\|e\\|/lambda Q2 / Q3 | worst peak \\|dq\\| Q2 / Q3 [rad/s] | worst peak \\|tau\\| Q2 / Q3 [N m] |\n"
-               "|---|---|---|---|---|---|---|---|---|")
+               "worst max \\|e\\|/lambda Q2 / Q3 | mean RMS e after Tp Q2 / Q3 [rad] (runs without fault) | "
+               "worst peak \\|dq\\| Q2 / Q3 [rad/s] | worst peak \\|tau\\| Q2 / Q3 [N m] |\n"
+               "|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main():
@@ -75,6 +90,7 @@ def main():
     parser.add_argument("--build", type=pathlib.Path, default=ROOT / "build/release")
     parser.add_argument("--jobs", default=str(os.cpu_count() or 1))
     parser.add_argument("--skip-grids", action="store_true", help="S1-S3 only (a few minutes)")
+    parser.add_argument("--reuse", action="store_true", help="keep runs already in out/reproduction; only redo tables and figures")
     args = parser.parse_args()
     FIGURES.mkdir(parents=True, exist_ok=True)
     lines = ["# Reproduction report", "",
@@ -142,11 +158,8 @@ def main():
                   "`config/scenarios/qarm_sim_500hz_encoder_velocity.yaml`: the same plant, and the law's",
                   "velocity from a second-order tracking observer on the 12-bit encoder angle (bandwidth",
                   "200 rad/s, damping 1; `docs/control.md`).", "", GRID_HEADER]
-        for label, gains in [("500 Hz gains (lambda_inf = 0.005 rad)", "config/gains/qarm_sim_500hz.yaml"),
-                             ("500 Hz gains, lambda_inf = 0.01 rad", "config/gains/qarm_sim_500hz_encoder_velocity.yaml")]:
-            tag = pathlib.Path(gains).stem
-            s = sweep(args, "config/scenarios/qarm_sim_500hz_encoder_velocity.yaml", OUT / f"grid_encoder_{tag}", "--gains", ROOT / gains)
-            lines.append(grid_row(label, s))
+        s = sweep(args, "config/scenarios/qarm_sim_500hz_encoder_velocity.yaml", OUT / "grid_encoder_qarm_sim_500hz")
+        lines.append(grid_row("adaptive PPC, 500 Hz gains", s))
         lines.append("")
 
         lines += ["## 5. The hardware configuration: the paper's experiment", "",

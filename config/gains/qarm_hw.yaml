@@ -23,7 +23,7 @@ adaptive_ppc:
   alphadot: consistent_prediction
   adaptive_discretisation: exponential
   # Beyond the paper (docs/control.md):
-  velocity_step: secant             # aim psi_2 one period ahead instead of dividing by omega_2
+  velocity_step: tangent            # the paper's; secant measured no better (docs/control.md)
   velocity_demand_limit: 0.7        # alpha_1 never asks for more than 0.7 c2
   clip_at_torque_limits: true       # the law clips at the robot file's limits, coupling-aware
   anti_windup: conditional_integration

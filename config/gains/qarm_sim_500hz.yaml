@@ -16,15 +16,15 @@ performance:                        # the paper's, unchanged
   velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]
 
 adaptive_ppc:
-  K1: [5, 11, 10, 5]                # paper [1, 11, 10, 1]
-  K2: [50, 150, 150, 50]            # paper [1, 19, 21, 1]: damps the (z2, d_hat) loop at 2 ms
-  Kd: [1, 2000, 2000, 1]            # paper [1, 2000, 5000, 1]
+  K1: [1, 11, 10, 1]                # the paper's
+  K2: [1, 150, 150, 1]              # paper [1, 19, 21, 1]: keeps the (z2, d_hat) loop stable at 2 ms
+  Kd: [1, 2000, 5000, 1]            # the paper's
   Bd: 2.0
   h2: 1.5
   alphadot: consistent_prediction
   adaptive_discretisation: exponential
   # Beyond the paper (docs/control.md):
-  velocity_step: secant             # aim psi_2 one period ahead instead of dividing by omega_2
+  velocity_step: tangent            # the paper's; secant measured no better here (docs/control.md)
   velocity_demand_limit: 0.6        # alpha_1 never asks for more than 0.6 c2
   clip_at_torque_limits: true       # the law clips at the robot file's limits, coupling-aware
   anti_windup: conditional_integration

@@ -120,18 +120,10 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
                                    Dual(p.omega1.value), Dual(p.beta1.value)};
   double alpha1_slope = virtual_control(frozen, dv, gains.k1).derivative;
 
-  // Beyond the paper: cap the velocity alpha_1 stands for at a fraction of c_2, so that the
-  // law never asks for more speed than the actuators can take back within a period or two.
-  d.velocity_demand_limited = false;
-  const double cap = parameters_.velocity_demand_limit;
-  const double c2 = perf.velocity_bound_rad_s;
-  if (cap > 0.0 && std::isfinite(c2)) {
-    const double demanded = inverse_velocity_transform(alpha1.value, gains.h2, c2);
-    if (std::abs(demanded) > cap * c2) {
-      alpha1 = Dual(velocity_terms<double>(std::copysign(cap * c2, demanded), gains.h2, c2).psi2, 0.0);
-      alpha1_slope = 0.0;  // a constant demand does not move with x_2
-      d.velocity_demand_limited = true;
-    }
+  d.velocity_demand_limited = cap_velocity_demand(i, alpha1.value);
+  if (d.velocity_demand_limited) {
+    alpha1.derivative = 0.0;
+    alpha1_slope = 0.0;
   }
   d.omega1 = p.omega1.value;
   d.omega2 = v.omega2.value;
@@ -144,6 +136,20 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
   alphadot_without_acceleration_[i] = alpha1.derivative;
   alpha1_velocity_slope_[i] = alpha1_slope;
   return StepResult::ok();
+}
+
+// Beyond the paper: caps the velocity alpha_1 stands for, psi_2^-1(alpha_1), at a fraction of
+// c_2, so that the law never asks for more speed than the actuators can take back within a
+// period or two. A capped demand is constant: no time derivative, no slope in x_2.
+bool AdaptivePpcController::cap_velocity_demand(int i, double& alpha1) const noexcept {
+  const double cap = parameters_.velocity_demand_limit;
+  const double c2 = parameters_.performance.joints[static_cast<std::size_t>(i)].velocity_bound_rad_s;
+  if (!(cap > 0.0) || !std::isfinite(c2)) return false;
+  const double h2 = parameters_.gains[static_cast<std::size_t>(i)].h2;
+  const double demanded = inverse_velocity_transform(alpha1, h2, c2);
+  if (std::abs(demanded) <= cap * c2) return false;
+  alpha1 = velocity_terms<double>(std::copysign(cap * c2, demanded), h2, c2).psi2;
+  return true;
 }
 
 StepResult AdaptivePpcController::predict_alphadot() noexcept {

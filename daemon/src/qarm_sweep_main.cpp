@@ -54,6 +54,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   qarm::daemon::SweepSpec spec;
+  std::vector<qarm::config::Scenario> scenarios;
+  std::vector<qarm::daemon::SweepRun> runs;
   try {
     spec.base = qarm::config::load_scenario(scenario_path);
     if (duration > 0.0) spec.base.duration_s = duration;
@@ -65,6 +67,7 @@ int main(int argc, char** argv) {
         spec.seeds.push_back(static_cast<std::uint64_t>(s));
       }
     }
+    runs = qarm::daemon::expand_sweep(spec, scenarios);
   } catch (const qarm::config::ConfigError& e) {
     std::fprintf(stderr, "qarm-sweep: configuration error: %s\n", e.what());
     return 2;
@@ -89,7 +92,7 @@ int main(int argc, char** argv) {
   };
 
   try {
-    const std::vector<qarm::daemon::SweepRun> runs = qarm::daemon::run_sweep(spec, jobs, progress);
+    qarm::daemon::run_expanded(runs, scenarios, jobs, progress);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::filesystem::create_directories(out_dir);
     std::ofstream csv(std::filesystem::path(out_dir) / "runs.csv");

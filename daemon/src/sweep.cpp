@@ -127,6 +127,12 @@ std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs,
                                 const std::function<void(long, long, long)>& progress) {
   std::vector<config::Scenario> scenarios;
   std::vector<SweepRun> runs = expand_sweep(spec, scenarios);
+  run_expanded(runs, scenarios, jobs, progress);
+  return runs;
+}
+
+void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, int jobs,
+                  const std::function<void(long, long, long)>& progress) {
   std::atomic<long> next{0};
   std::atomic<long> done{0};
   std::atomic<long> failed{0};
@@ -144,7 +150,6 @@ std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs,
   const int count = std::max(1, std::min<int>(jobs, static_cast<int>(total)));
   for (int t = 0; t < count; ++t) threads.emplace_back(worker);
   for (auto& t : threads) t.join();
-  return runs;
 }
 
 std::string sweep_csv_header(int joint_count) {

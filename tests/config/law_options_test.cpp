@@ -67,14 +67,16 @@ TEST(GainsLoader, LoadsShippedSampledRateGainsWithTheirLawOptions) {
   struct Shipped {
     const char* name;
     double demand_limit, gamma, lambda_inf, h_u, c2;
+    std::vector<double> k1, k2, kd;
   };
-  for (const Shipped& f : {Shipped{"qarm_sim_500hz", 0.6, 2.0, 0.005, 5.0, 2.5},
-                           Shipped{"qarm_sim_500hz_encoder_velocity", 0.6, 2.0, 0.01, 5.0, 2.5},
-                           Shipped{"qarm_hw", 0.7, 0.5, 0.05, 10.0, 1.0}}) {
+  const std::vector<double> paper_k1{1, 11, 10, 1}, sampled_k2{1, 150, 150, 1}, paper_kd{1, 2000, 5000, 1};
+  for (const Shipped& f :
+       {Shipped{"qarm_sim_500hz", 0.6, 2.0, 0.005, 5.0, 2.5, paper_k1, sampled_k2, paper_kd},
+        Shipped{"qarm_hw", 0.7, 0.5, 0.05, 10.0, 1.0, {5, 11, 10, 5}, {50, 150, 150, 50}, {1, 2000, 2000, 1}}}) {
     SCOPED_TRACE(f.name);
     const ControllerConfig c = load_gains(shipped_gains_path(f.name), 4);
     EXPECT_EQ(c.law, "adaptive_ppc");
-    EXPECT_EQ(c.ppc.velocity_step, VelocityStep::Secant);
+    EXPECT_EQ(c.ppc.velocity_step, VelocityStep::Tangent);
     EXPECT_DOUBLE_EQ(c.ppc.velocity_demand_limit, f.demand_limit);
     EXPECT_TRUE(c.ppc.clip_at_torque_limits);
     EXPECT_EQ(c.ppc.anti_windup, AntiWindup::ConditionalIntegration);
@@ -82,11 +84,10 @@ TEST(GainsLoader, LoadsShippedSampledRateGainsWithTheirLawOptions) {
     EXPECT_DOUBLE_EQ(c.ppc.friction_smoothing_velocity_rad_s, 0.01);
     ASSERT_EQ(c.ppc.gains.size(), 4U);
     ASSERT_EQ(c.ppc.performance.joints.size(), 4U);
-    const std::vector<double> k1{5, 11, 10, 5}, k2{50, 150, 150, 50}, kd{1, 2000, 2000, 1};
     for (std::size_t i = 0; i < 4; ++i) {
-      EXPECT_DOUBLE_EQ(c.ppc.gains[i].k1, k1[i]);
-      EXPECT_DOUBLE_EQ(c.ppc.gains[i].k2, k2[i]);
-      EXPECT_DOUBLE_EQ(c.ppc.gains[i].kd, kd[i]);
+      EXPECT_DOUBLE_EQ(c.ppc.gains[i].k1, f.k1[i]);
+      EXPECT_DOUBLE_EQ(c.ppc.gains[i].k2, f.k2[i]);
+      EXPECT_DOUBLE_EQ(c.ppc.gains[i].kd, f.kd[i]);
       EXPECT_DOUBLE_EQ(c.ppc.performance.joints[i].envelope.gamma, f.gamma);
       EXPECT_DOUBLE_EQ(c.ppc.performance.joints[i].envelope.lambda_inf, f.lambda_inf);
       EXPECT_DOUBLE_EQ(c.ppc.performance.joints[i].h_u, f.h_u);
@@ -102,7 +103,7 @@ TEST(GainsLoader, ReadsEveryVelocityStep) {
 }
 
 TEST(GainsLoader, RejectsUnknownVelocityStep) {
-  expect_replacement_rejected("qarm_sim_500hz", "velocity_step: secant", "velocity_step: midpoint",
+  expect_replacement_rejected("qarm_sim_500hz", "velocity_step: tangent", "velocity_step: midpoint",
                               "adaptive_ppc.velocity_step", "must be one of: tangent, secant");
 }
 

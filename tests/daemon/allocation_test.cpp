@@ -82,12 +82,21 @@ TEST(Allocation, PlantWithEveryEffectOnIsAllocationFree) {
 TEST(Allocation, ShippedSampledLawAndEstimatorAreAllocationFree) {
   // Secant step, demand cap, coupling-aware clipping, anti-windup, friction compensation, and
   // the velocity observer: every option beyond the paper, as shipped.
-  for (const char* file : {"config/scenarios/qarm_sim_500hz.yaml",
-                           "config/scenarios/qarm_sim_500hz_encoder_velocity.yaml",
-                           "config/scenarios/qarm_hw.yaml"}) {
+  for (const char* file : {"config/scenarios/qarm_sim_500hz.yaml", "config/scenarios/qarm_hw.yaml"}) {
     const config::Scenario s = config::load_scenario(test::source_path(file));
     ClosedLoopSimulation sim(s);
     EXPECT_EQ(allocations_over_cycles(sim, 2000), 0) << file;
+  }
+  // The estimators, on a run that holds with them: the 500 Hz gains from S2's start with an
+  // unquantised encoder.
+  using controller::VelocityEstimatorKind;
+  for (const auto kind : {VelocityEstimatorKind::Difference, VelocityEstimatorKind::TrackingObserver}) {
+    config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+    s.plant.encoder_quantisation = false;
+    s.initial.position = Eigen::Vector4d(0.0, 0.1, 0.1, 0.0);
+    s.velocity_estimator = {kind, 0.002, 100.0, 200.0, 1.0};
+    ClosedLoopSimulation sim(s);
+    EXPECT_EQ(allocations_over_cycles(sim, 2000), 0) << controller::to_string(kind);
   }
 }
 

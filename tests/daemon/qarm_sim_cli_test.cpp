@@ -51,6 +51,7 @@ std::string short_s2(const std::string& duration) {
 
 const std::string kSim = qarm::test::binary_path("daemon/qarm-sim");
 const std::string kModel = qarm::test::binary_path("daemon/qarm-model");
+const std::string kSweep = qarm::test::binary_path("daemon/qarm-sweep");
 
 TEST(QarmSimCli, WritesTelemetryAndSummaryAndExitsZero) {
   const std::string scenario = qarm::test::write_file("s2.yaml", short_s2("0.5"));
@@ -120,6 +121,42 @@ TEST(QarmModelCli, RefusesAWrongNumberOfAngles) {
   const Outcome o = run(kModel + " --robot " + qarm::test::source_path("config/robots/qarm.yaml") + " --q 0,0");
   EXPECT_EQ(o.status, 2);
   EXPECT_NE(o.output.find("need 4 values"), std::string::npos) << o.output;
+}
+
+TEST(QarmSweepCli, RunsTheGridAndWritesARowPerRun) {
+  const auto out = qarm::test::scratch_directory() / "grid";
+  const Outcome o = run(kSweep + " " + qarm::test::source_path("config/scenarios/qarm_sim_500hz.yaml") +
+                        " --grid q2=0.1,0.2 --grid q3=-0.1 --duration 1.5 --jobs 2 --out " + out.string());
+  ASSERT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("2 runs: 2 passed, 0 faulted"), std::string::npos) << o.output;
+  std::ifstream csv(out / "runs.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line.substr(0, 35), "run,gains,seed,q0_1,q0_2,q0_3,q0_4,");
+  long rows = 0;
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_EQ(rows, 2);
+  const auto summary = nlohmann::json::parse(read((out / "summary.json").string()));
+  EXPECT_EQ(summary["passed"], 2);
+}
+
+TEST(QarmSweepCli, AFailedRunMakesTheExitStatusOne) {
+  const auto out = qarm::test::scratch_directory() / "grid";
+  const Outcome o = run(kSweep + " " + qarm::test::source_path("config/scenarios/qarm_sim_500hz.yaml") +
+                        " --gains " + qarm::test::source_path("config/gains/baseline_classic_ppc.yaml") +
+                        " --grid q3=0.5 --duration 0.2 --out " + out.string());
+  EXPECT_EQ(o.status, 1) << o.output;
+  EXPECT_NE(o.output.find("1 faulted"), std::string::npos) << o.output;
+}
+
+TEST(QarmSweepCli, RefusesAMalformedGrid) {
+  const std::string scenario = qarm::test::source_path("config/scenarios/qarm_sim_500hz.yaml");
+  const std::string out = (qarm::test::scratch_directory() / "grid").string();
+  for (const char* bad : {"q2=0:1", "x2=0.1", "q2=a,b", "q9=0.1", "q2=3.0"}) {
+    const Outcome o = run(kSweep + " " + scenario + " --grid " + bad + " --out " + out);
+    EXPECT_EQ(o.status, 2) << bad << ": " << o.output;
+    EXPECT_NE(o.output.find("qarm-sweep: "), std::string::npos) << o.output;
+  }
 }
 
 }  // namespace

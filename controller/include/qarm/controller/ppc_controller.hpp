@@ -122,6 +122,7 @@ class AdaptivePpcController final : public JointController {
   StepResult transform_joint(int i, double t_s, const JointState& state,
                              const ReferenceSample& reference) noexcept;
   StepResult predict_alphadot() noexcept;
+  bool cap_velocity_demand(int i, double& alpha1) const noexcept;
   void update_adaptive_law() noexcept;
   void clip_torque(JointVector& torque) noexcept;
 

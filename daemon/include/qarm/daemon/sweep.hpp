@@ -46,10 +46,14 @@ std::vector<double> parse_values(const std::string& text);
 /// throws std::invalid_argument naming the first bad point.
 std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Scenario>& scenarios);
 
-/// Runs every scenario with `jobs` worker threads; `progress(done, total, failed)` is called
-/// from the workers after each run (serialise inside it if it prints).
+/// Expands and runs every scenario with `jobs` worker threads; `progress(done, total, failed)`
+/// is called from the workers after each run (serialise inside it if it prints).
 std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs,
                                 const std::function<void(long, long, long)>& progress);
+
+/// Runs an expanded grid, filling each run's result.
+void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, int jobs,
+                  const std::function<void(long, long, long)>& progress);
 
 /// The CSV header and one row per run, and the sweep summary.
 std::string sweep_csv_header(int joint_count);
