@@ -121,7 +121,10 @@ def main():
 
     # 2. Deployed 500 Hz, S1-S3, every controller.
     lines += ["## 2. Deployed: 500 Hz, torque held, torque limits, 12-bit encoders, friction, model error", "",
-              "`config/scenarios/qarm_sim_500hz.yaml` with each gain file (`qarm-sim --gains ... --initial-q ...`).", "",
+              "`config/scenarios/qarm_sim_500hz.yaml` with each gain file (`qarm-sim --gains ... --initial-q ...`).",
+              "Peak |tau| is the torque the law commanded: the 500 Hz gains clip their own at the limits",
+              "(21.2, 10.6 N m); for the other laws the plant clips, and a faulted run's peak is what the law",
+              "asked for in its last cycles before the barrier.", "",
               "| controller | run | fault | envelope violations after Tp (Q2, Q3) | max \\|e\\|/lambda | RMS e after Tp Q2, Q3 [rad] | peak \\|dq\\| Q2, Q3 | velocity violations | peak \\|tau\\| Q2, Q3 [N m] |",
               "|---|---|---|---|---|---|---|---|---|"]
     for label, gains in CONTROLLERS:
