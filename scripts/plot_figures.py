@@ -5,6 +5,8 @@
       PREFIX_tracking.png (Fig. 3: x_d and q, and e inside +-bound, for Q2 and Q3),
       PREFIX_velocity.png (Fig. 4: dq against +-c2), PREFIX_uncertainty.png (Fig. 5: d and
       d_hat for the first run, and d - d_hat), from DIR/telemetry.csv of each run.
+  plot_figures.py compare  --out FILE.png  LABEL=DIR [LABEL=DIR ...]
+      |e| of Q2 and Q3 on a log scale against lambda(t), one line per run (one per controller).
   plot_figures.py grid  --out FILE.png  SWEEP_DIR [TITLE]
       worst |e|/lambda after T_p of Q2 and Q3 over the initial positions, faults marked.
 """
@@ -16,6 +18,7 @@ import pathlib
 import matplotlib
 
 matplotlib.use("Agg")
+import matplotlib.colors  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 
 JOINTS = (2, 3)
@@ -90,6 +93,25 @@ def runs(args):
     plt.close(fig)
 
 
+def compare(args):
+    data = [(label, load(d)) for label, d in (item.split("=", 1) for item in args.runs)]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for col, j in enumerate(JOINTS):
+        ax = axes[col]
+        for label, d in data:
+            ax.semilogy(d["t"], [max(abs(e), 1e-6) for e in d[f"e_{j}"]], lw=0.8, label=label)
+        d0 = data[0][1]
+        ax.semilogy(d0["t"], d0[f"bound_{j}"], "k--", lw=1.2, label=r"$h_1\lambda$ (envelope)")
+        ax.set_title(f"Q{j} |error| against the envelope")
+        ax.set_xlabel("t [s]")
+        ax.set_ylim(1e-5, 1.0)
+    axes[0].set_ylabel("rad")
+    axes[1].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+    plt.close(fig)
+
+
 def grid(args):
     with open(pathlib.Path(args.sweep) / "runs.csv", newline="") as f:
         rows = list(csv.DictReader(f))
@@ -106,9 +128,13 @@ def grid(args):
     fig, ax = plt.subplots(figsize=(6, 5))
     step2 = (q2[1] - q2[0]) if len(q2) > 1 else 1
     step3 = (q3[1] - q3[0]) if len(q3) > 1 else 1
-    image = ax.imshow(worst, origin="lower", vmin=0, vmax=1, cmap="viridis",
+    # Log colours around 1: below 1 the run stayed inside the envelope, above it did not.
+    norm = matplotlib.colors.LogNorm(vmin=0.05, vmax=20)
+    image = ax.imshow([[max(v, 0.05) if v == v else v for v in row] for row in worst], origin="lower",
+                      norm=norm, cmap="RdYlGn_r",
                       extent=(q2[0] - step2 / 2, q2[-1] + step2 / 2, q3[0] - step3 / 2, q3[-1] + step3 / 2))
-    fig.colorbar(image, ax=ax, label=r"worst $|e|/\lambda$ after $T_p$ (Q2, Q3)")
+    bar = fig.colorbar(image, ax=ax, label=r"worst $|e|/\lambda$ after $T_p$ (Q2, Q3); > 1 left the envelope")
+    bar.ax.axhline(1.0, color="k", lw=1)
     if faults:
         ax.scatter([a for a, _ in faults], [b for _, b in faults], marker="x", color="red", label="fault")
         ax.legend(loc="upper right", fontsize=8)
@@ -126,12 +152,15 @@ def main():
     p = sub.add_parser("runs")
     p.add_argument("--out", required=True)
     p.add_argument("runs", nargs="+")
+    c = sub.add_parser("compare")
+    c.add_argument("--out", required=True)
+    c.add_argument("runs", nargs="+")
     g = sub.add_parser("grid")
     g.add_argument("--out", required=True)
     g.add_argument("sweep")
     g.add_argument("title", nargs="?")
     args = parser.parse_args()
-    runs(args) if args.command == "runs" else grid(args)
+    {"runs": runs, "compare": compare, "grid": grid}[args.command](args)
 
 
 if __name__ == "__main__":

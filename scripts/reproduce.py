@@ -141,6 +141,10 @@ def main():
                          f"{fmt(j[1]['peak_abs_torque'], 1)}, {fmt(j[2]['peak_abs_torque'], 1)} |")
     run(["/usr/bin/python3", ROOT / "scripts/plot_figures.py", "runs", "--out", FIGURES / "deployed_500hz",
          *(f"{n}={OUT / f'deployed_qarm_sim_500hz_{n}'}" for n in SITUATIONS)])
+    run(["/usr/bin/python3", ROOT / "scripts/plot_figures.py", "compare", "--out", FIGURES / "deployed_compare_s1.png",
+         *(f"{label}={OUT / f'deployed_{pathlib.Path(gains).stem}_S1'}" for label, gains in CONTROLLERS)])
+    lines += ["", "Every controller from S1, |e| against the envelope (a faulted run's line ends at its fault):", "",
+              "![comparison](figures/deployed_compare_s1.png)", ""]
     lines += ["", "The 500 Hz gains on S1-S3 (`config/gains/qarm_sim_500hz.yaml`):", "",
               "![tracking](figures/deployed_500hz_tracking.png)", "![velocity](figures/deployed_500hz_velocity.png)", ""]
 
@@ -153,9 +157,13 @@ def main():
             tag = pathlib.Path(gains).stem
             s = sweep(args, "config/scenarios/qarm_sim_500hz.yaml", OUT / f"grid_{tag}", "--gains", ROOT / gains)
             lines.append(grid_row(label, s))
-        run(["/usr/bin/python3", ROOT / "scripts/plot_figures.py", "grid", "--out", FIGURES / "grid_qarm_sim_500hz.png",
-             OUT / "grid_qarm_sim_500hz", "500 Hz gains, paper envelope (lambda_inf = 0.005 rad)"])
-        lines += ["", "![grid](figures/grid_qarm_sim_500hz.png)", ""]
+        lines += ["", "Worst |e| / lambda after T_p over the grid, per controller (red crosses: faults):", ""]
+        for label, gains in CONTROLLERS:
+            tag = pathlib.Path(gains).stem
+            run(["/usr/bin/python3", ROOT / "scripts/plot_figures.py", "grid", "--out", FIGURES / f"grid_{tag}.png",
+                 OUT / f"grid_{tag}", label])
+            lines.append(f"![grid {label}](figures/grid_{tag}.png)")
+        lines.append("")
 
         lines += ["## 4. Velocity from encoder counts instead of a velocity channel", "",
                   "`config/scenarios/qarm_sim_500hz_encoder_velocity.yaml`: the same plant, and the law's",
