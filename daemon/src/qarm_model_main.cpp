@@ -4,43 +4,23 @@
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "qarm/config/config_error.hpp"
 #include "qarm/config/robot_loader.hpp"
 #include "qarm/controller/dynamics.hpp"
 
-namespace {
-
-std::vector<double> parse_list(const std::string& text, const std::string& name) {
-  std::vector<double> out;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    try {
-      std::size_t used = 0;
-      out.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw CLI::ValidationError(name, "'" + item + "' is not a number");
-    }
-  }
-  return out;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Print the QArm's dynamics terms at a joint state (encoder coordinates)."};
   std::string robot_path;
-  std::string q_text;
-  std::string dq_text;
+  std::vector<double> q;
+  std::vector<double> dq;
   bool json = false;
   bool rotor = false;
   double payload = 0.0;
   app.add_option("--robot", robot_path, "Robot model file")->required();
-  app.add_option("--q", q_text, "Joint angles [rad], comma separated, one per joint")->required();
-  app.add_option("--dq", dq_text, "Joint velocities [rad/s], comma separated (default 0)");
+  app.add_option("--q", q, "Joint angles [rad], comma separated, one per joint")->required()->delimiter(',');
+  app.add_option("--dq", dq, "Joint velocities [rad/s], comma separated (default 0)")->delimiter(',');
   app.add_flag("--json", json, "Print JSON");
   app.add_flag("--rotor-inertia", rotor, "Include the reflected rotor inertia in M");
   app.add_option("--payload", payload, "Payload [kg] at the last frame")->check(CLI::NonNegativeNumber);
@@ -54,14 +34,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const int n = model.joint_count();
-  std::vector<double> q;
-  std::vector<double> dq;
-  try {
-    q = parse_list(q_text, "--q");
-    dq = dq_text.empty() ? std::vector<double>(static_cast<std::size_t>(n), 0.0) : parse_list(dq_text, "--dq");
-  } catch (const CLI::Error& e) {
-    return app.exit(e);
-  }
+  if (dq.empty()) dq.assign(static_cast<std::size_t>(n), 0.0);
   if (static_cast<int>(q.size()) != n || static_cast<int>(dq.size()) != n) {
     std::fprintf(stderr, "qarm-model: --q and --dq need %d values each (got %zu and %zu)\n", n,
                  q.size(), dq.size());

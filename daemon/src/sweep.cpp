@@ -210,10 +210,7 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
       ++passed;
     } else {
       nlohmann::json f = {{"run", r.index}, {"gains", r.gains}, {"seed", r.seed}, {"initial_q", r.initial_q}};
-      f["fault"] = r.result.fault ? nlohmann::json{{"time", r.result.fault->t_s},
-                                                   {"joint", r.result.fault->joint + 1},
-                                                   {"reason", r.result.fault->reason}}
-                                  : nlohmann::json();
+      f["fault"] = fault_json(r.result.fault);
       failures.push_back(f);
     }
   }

@@ -78,6 +78,13 @@ nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::js
 
 }  // namespace
 
+nlohmann::json fault_json(const std::optional<FaultRecord>& fault) {
+  if (!fault) return nullptr;
+  return {{"time", fault->t_s},
+          {"joint", fault->joint >= 0 ? nlohmann::json(fault->joint + 1) : nlohmann::json()},
+          {"reason", fault->reason}};
+}
+
 nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
                             const std::optional<FaultRecord>& fault, long cycles,
                             long samples, double sim_seconds, double wall_seconds) {
@@ -107,13 +114,7 @@ nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
     }
   }
   out["joints"] = list;
-  if (fault) {
-    out["fault"] = {{"time", fault->t_s},
-                    {"joint", fault->joint >= 0 ? nlohmann::json(fault->joint + 1) : nlohmann::json()},
-                    {"reason", fault->reason}};
-  } else {
-    out["fault"] = nullptr;
-  }
+  out["fault"] = fault_json(fault);
   out["cycles"] = cycles;
   out["samples"] = samples;
   out["sim_seconds"] = sim_seconds;

@@ -75,6 +75,9 @@ class RunStatistics {
   long samples_after_tp_ = 0;
 };
 
+/// A fault as JSON: null, or time [s], joint (1-based, null when not joint-specific), reason.
+nlohmann::json fault_json(const std::optional<FaultRecord>& fault);
+
 /// The run summary as JSON: per-joint statistics, fault (or null), control cycles, telemetry
 /// samples, simulated and wall seconds.
 nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
