@@ -11,6 +11,7 @@ endif()
 
 option(QARM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(QARM_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(QARM_WERROR "Treat compiler warnings as errors" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(QarmWarnings)
