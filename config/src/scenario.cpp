@@ -161,4 +161,10 @@ Scenario load_scenario(const std::string& path) {
   return s;
 }
 
+void use_gains(Scenario& scenario, const std::string& path) {
+  scenario.controller = load_gains(path, scenario.robot.joint_count());
+  scenario.controller.ppc.control_period_s = scenario.control_period_s;
+  attach_robot_data(scenario.controller, scenario.robot);
+}
+
 }  // namespace qarm::config

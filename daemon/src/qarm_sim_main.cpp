@@ -59,11 +59,7 @@ int main(int argc, char** argv) {
   qarm::config::Scenario scenario;
   try {
     scenario = qarm::config::load_scenario(scenario_path);
-    if (!gains_path.empty()) {
-      scenario.controller = qarm::config::load_gains(gains_path, scenario.robot.joint_count());
-      scenario.controller.ppc.control_period_s = scenario.control_period_s;
-      qarm::config::attach_robot_data(scenario.controller, scenario.robot);
-    }
+    if (!gains_path.empty()) qarm::config::use_gains(scenario, gains_path);
     if (!initial_q.empty()) {
       if (static_cast<int>(initial_q.size()) != scenario.robot.joint_count()) {
         std::fprintf(stderr, "qarm-sim: --initial-q needs %d values\n", scenario.robot.joint_count());

@@ -70,9 +70,7 @@ std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Sc
   }
   for (const std::string& file : spec.gain_files) {
     config::Scenario s = spec.base;
-    s.controller = config::load_gains(file, s.robot.joint_count());
-    s.controller.ppc.control_period_s = s.control_period_s;
-    config::attach_robot_data(s.controller, s.robot);
+    config::use_gains(s, file);
     by_gains.push_back(std::move(s));
     gain_names.push_back(file);
   }

@@ -104,8 +104,7 @@ TEST(Allocation, BaselineControllersAreAllocationFree) {
   for (const char* gains : {"config/gains/baseline_pd_gravity.yaml", "config/gains/baseline_computed_torque.yaml",
                             "config/gains/baseline_classic_ppc.yaml"}) {
     config::Scenario s = s2_at_500hz();
-    s.controller = config::load_gains(test::source_path(gains), 4);
-    s.controller.ppc.control_period_s = s.control_period_s;
+    config::use_gains(s, test::source_path(gains));
     ClosedLoopSimulation sim(s);
     EXPECT_EQ(allocations_over_cycles(sim, 500), 0) << gains;
   }

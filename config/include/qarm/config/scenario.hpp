@@ -36,4 +36,8 @@ struct Scenario {
 /// file), validating each and the rules across them; throws ConfigError.
 Scenario load_scenario(const std::string& path);
 
+/// Replaces the scenario's gain file by `path` (validated for its robot, given the robot's
+/// torque limits and friction and the scenario's control period); throws ConfigError.
+void use_gains(Scenario& scenario, const std::string& path);
+
 }  // namespace qarm::config
