@@ -4,10 +4,10 @@
 #include <filesystem>
 
 #include "qarm/config/robot_loader.hpp"
+#include "scenario_sections.hpp"
 #include "yaml_reader.hpp"
 
 namespace qarm::config {
-namespace {
 
 std::string resolve(const std::string& scenario_path, const std::string& relative) {
   const std::filesystem::path p(relative);
@@ -74,6 +74,8 @@ void read_initial_state(MapReader& top, const Scenario& s, controller::JointStat
   init.finish();
 }
 
+namespace {
+
 controller::JointTrajectory read_joint_trajectory(MapReader& j) {
   controller::JointTrajectory t;
   const std::string type = j.choice("type", {"constant", "sinusoid", "paper_experiment"});
@@ -96,6 +98,50 @@ controller::JointTrajectory read_joint_trajectory(MapReader& j) {
 
 }  // namespace
 
+std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joint_count) {
+  std::vector<controller::JointTrajectory> out;
+  for (MapReader& j : top.map_sequence("trajectory", static_cast<std::size_t>(joint_count),
+                                       static_cast<std::size_t>(joint_count))) {
+    out.push_back(read_joint_trajectory(j));
+  }
+  return out;
+}
+
+controller::VelocityEstimatorOptions read_velocity_estimator(MapReader& top, double control_period_s) {
+  MapReader estimator = top.map_or_empty("velocity_estimator");
+  const std::string kind =
+      estimator.choice("kind", {"channel", "difference", "tracking_observer"}, "channel");
+  controller::VelocityEstimatorOptions ve;
+  ve.kind = kind == "difference"          ? controller::VelocityEstimatorKind::Difference
+            : kind == "tracking_observer" ? controller::VelocityEstimatorKind::TrackingObserver
+                                          : controller::VelocityEstimatorKind::Channel;
+  ve.period_s = control_period_s;
+  ve.filter_cutoff_hz = estimator.number_or("filter_cutoff_hz", 0.0, non_negative());
+  Rule bandwidth = positive();
+  bandwidth.max = 0.5 / control_period_s;
+  bandwidth.extra = "must be > 0 and <= 0.5 / control.period_s (the observer's stability)";
+  ve.bandwidth_rad_s = estimator.number_or("bandwidth_rad_s", 100.0, bandwidth);
+  ve.damping = estimator.number_or("damping", 1.0, in_range(0.1, 2.0));
+  // Options of another kind would be silently ignored: refuse them.
+  if (ve.kind != controller::VelocityEstimatorKind::Difference && estimator.has("filter_cutoff_hz")) {
+    estimator.fail("filter_cutoff_hz", "applies only to kind: difference");
+  }
+  for (const char* key : {"bandwidth_rad_s", "damping"}) {
+    if (ve.kind != controller::VelocityEstimatorKind::TrackingObserver && estimator.has(key)) {
+      estimator.fail(key, "applies only to kind: tracking_observer");
+    }
+  }
+  estimator.finish();
+  return ve;
+}
+
+void read_controller_model(MapReader& top, controller::DynamicsOptions& model_options) {
+  MapReader model = top.map_or_empty("controller_model");
+  model_options.include_rotor_inertia = model.boolean_or("rotor_inertia", false);
+  model_options.payload_kg = model.number_or("payload_kg", 0.0, non_negative());
+  model.finish();
+}
+
 long Scenario::cycles() const { return std::lround(duration_s / control_period_s); }
 
 Scenario load_scenario(const std::string& path) {
@@ -116,43 +162,13 @@ Scenario load_scenario(const std::string& path) {
   control.finish();
   s.controller.ppc.control_period_s = s.control_period_s;
 
-  MapReader model = top.map_or_empty("controller_model");
-  s.controller_model.include_rotor_inertia = model.boolean_or("rotor_inertia", false);
-  s.controller_model.payload_kg = model.number_or("payload_kg", 0.0, non_negative());
-  model.finish();
-
+  read_controller_model(top, s.controller_model);
   read_plant(top, s.robot, s.plant);
   s.plant.nominal_model = s.controller_model;
   read_initial_state(top, s, s.initial);
 
-  for (MapReader& j : top.map_sequence("trajectory", static_cast<std::size_t>(n),
-                                       static_cast<std::size_t>(n))) {
-    s.trajectory.push_back(read_joint_trajectory(j));
-  }
-  MapReader estimator = top.map_or_empty("velocity_estimator");
-  const std::string kind =
-      estimator.choice("kind", {"channel", "difference", "tracking_observer"}, "channel");
-  auto& ve = s.velocity_estimator;
-  ve.kind = kind == "difference"          ? controller::VelocityEstimatorKind::Difference
-            : kind == "tracking_observer" ? controller::VelocityEstimatorKind::TrackingObserver
-                                          : controller::VelocityEstimatorKind::Channel;
-  ve.period_s = s.control_period_s;
-  ve.filter_cutoff_hz = estimator.number_or("filter_cutoff_hz", 0.0, non_negative());
-  Rule bandwidth = positive();
-  bandwidth.max = 0.5 / s.control_period_s;
-  bandwidth.extra = "must be > 0 and <= 0.5 / control.period_s (the observer's stability)";
-  ve.bandwidth_rad_s = estimator.number_or("bandwidth_rad_s", 100.0, bandwidth);
-  ve.damping = estimator.number_or("damping", 1.0, in_range(0.1, 2.0));
-  // Options of another kind would be silently ignored: refuse them.
-  if (ve.kind != controller::VelocityEstimatorKind::Difference && estimator.has("filter_cutoff_hz")) {
-    estimator.fail("filter_cutoff_hz", "applies only to kind: difference");
-  }
-  for (const char* key : {"bandwidth_rad_s", "damping"}) {
-    if (ve.kind != controller::VelocityEstimatorKind::TrackingObserver && estimator.has(key)) {
-      estimator.fail(key, "applies only to kind: tracking_observer");
-    }
-  }
-  estimator.finish();
+  s.trajectory = read_trajectory(top, n);
+  s.velocity_estimator = read_velocity_estimator(top, s.control_period_s);
 
   MapReader telemetry = top.map_or_empty("telemetry");
   s.telemetry_decimation = static_cast<int>(telemetry.integer_or("decimation", 1, in_range(1, 1000000)));

@@ -22,14 +22,7 @@ void print_summary(const qarm::config::Scenario& s, const qarm::daemon::Simulati
               s.name.c_str(), r.sim_seconds, r.wall_seconds,
               r.wall_seconds > 0 ? r.sim_seconds / r.wall_seconds : 0.0, r.cycles,
               s.control_period_s, r.samples);
-  std::printf("joint  max|e|/lambda  env.viol  peak|dq|  bound  vel.viol  peak|tau|  limit  mean|d-dhat|\n");
-  for (std::size_t i = 0; i < r.joints.size(); ++i) {
-    const auto& j = r.joints[i];
-    std::printf("Q%-4zu  %13.3f  %8ld  %8.3f  %5.2f  %8ld  %9.2f  %5.1f  %12.4f\n", i + 1,
-                j.max_error_ratio_after_tp, j.envelope_violations_after_tp, j.peak_abs_velocity,
-                j.velocity_bound, j.velocity_bound_violations, j.peak_abs_torque, j.torque_limit,
-                j.mean_abs_uncertainty_error);
-  }
+  qarm::daemon::print_joint_table(stdout, r.joints);
   if (r.fault) {
     std::printf("FAULT at t = %.3f s, joint %s: %.*s\n", r.fault->t_s,
                 r.fault->joint >= 0 ? std::to_string(r.fault->joint + 1).c_str() : "-",

@@ -122,6 +122,17 @@ nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
   return out;
 }
 
+void print_joint_table(std::FILE* out, const std::vector<JointStatistics>& joints) {
+  std::fprintf(out, "joint  max|e|/lambda  env.viol  peak|dq|  bound  vel.viol  peak|tau|  limit  mean|d-dhat|\n");
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    const auto& j = joints[i];
+    std::fprintf(out, "Q%-4zu  %13.3f  %8ld  %8.3f  %5.2f  %8ld  %9.2f  %5.1f  %12.4f\n", i + 1,
+                 j.max_error_ratio_after_tp, j.envelope_violations_after_tp, j.peak_abs_velocity,
+                 j.velocity_bound, j.velocity_bound_violations, j.peak_abs_torque, j.torque_limit,
+                 j.mean_abs_uncertainty_error);
+  }
+}
+
 CsvTelemetryWriter::CsvTelemetryWriter(const std::string& path, int joint_count)
     : path_(path), joint_count_(joint_count) {
   file_ = std::fopen(path.c_str(), "w");

@@ -84,6 +84,9 @@ nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
                             const std::optional<FaultRecord>& fault, long cycles,
                             long samples, double sim_seconds, double wall_seconds);
 
+/// The per-joint figures as a table, one row a joint, for a terminal.
+void print_joint_table(std::FILE* out, const std::vector<JointStatistics>& joints);
+
 /// Writes telemetry.csv: a header, then one row a sample. Not real-time safe (file I/O).
 class CsvTelemetryWriter {
  public:

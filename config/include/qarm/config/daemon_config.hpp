@@ -1,0 +1,76 @@
+#pragma once
+// qarmd's configuration (config/qarmd.yaml): the files it loads, the backend, the loop's timing
+// and real-time set-up, telemetry and the supervisor's safety limits, validated at load.
+
+#include <cstdint>
+#include <string>
+
+#include "qarm/config/scenario.hpp"
+
+namespace qarm::config {
+
+enum class Backend : std::uint8_t { Simulated };
+enum class ClockKind : std::uint8_t { Real, Virtual };
+/// What happens when SCHED_FIFO, mlockall or the CPU affinity cannot be had.
+enum class RealtimePolicy : std::uint8_t { Required, BestEffort };
+
+/// The graded overrun policy: either count reached is a safe stop (torque off).
+struct OverrunPolicy {
+  int max_consecutive = 3;  ///< this many overruns in a row
+  int max_in_window = 10;   ///< or this many within window_cycles
+  int window_cycles = 500;
+};
+
+struct LoopConfig {
+  double rate_hz = 500.0;
+  ClockKind clock = ClockKind::Real;
+  double duration_s = 0.0;  ///< 0: run until SIGTERM/SIGINT
+  int priority = 80;        ///< SCHED_FIFO priority, 1..99
+  int cpu = -1;             ///< CPU the loop thread is pinned to; -1: any
+  RealtimePolicy realtime = RealtimePolicy::BestEffort;
+  OverrunPolicy overruns;
+
+  [[nodiscard]] std::int64_t period_ns() const;
+};
+
+struct TelemetryConfig {
+  std::string directory;     ///< telemetry.csv and summary.json go here
+  int decimation = 1;        ///< every k-th cycle is written
+  int queue_capacity = 8192; ///< samples the loop may be ahead of the writer
+};
+
+/// How the run ends on a stop request or at the end of its duration: the reference is slowed
+/// to rest along its path over decelerate_s, held for hold_s, then torque goes off. Both 0:
+/// torque off at once.
+struct StopConfig {
+  double decelerate_s = 0.5;
+  double hold_s = 0.5;
+};
+
+/// What the supervisor checks every cycle.
+struct SafetyConfig {
+  double velocity_limit_factor = 1.2;  ///< hard limit = factor * c2 (factor * the robot's speed where c2 = inf)
+  double position_margin_rad = 0.0;    ///< the position limits, shrunk by this
+  double torque_overload_s = 0.1;      ///< |tau| above the continuous rating longer than this: fault
+  bool envelope_fault = true;          ///< |e| >= lambda after T_p: fault
+  double encoder_jump_rad = 0.05;      ///< a position step larger than this in one cycle: fault
+  double frozen_sensor_motion_rad = 0.003;  ///< motion the reported velocity implies while the position stays put
+  int hal_error_cycles = 1;            ///< this many failed reads in a row: fault
+  StopConfig stop;
+};
+
+struct DaemonConfig {
+  std::string source_file;
+  Backend backend = Backend::Simulated;
+  /// Robot, gains, trajectory, estimator, and for the simulated backend its plant and initial
+  /// state; duration_s and control_period_s follow `loop`.
+  Scenario run;
+  LoopConfig loop;
+  TelemetryConfig telemetry;
+  SafetyConfig safety;
+};
+
+/// Loads config/qarmd.yaml and every file it names (paths relative to it); throws ConfigError.
+DaemonConfig load_daemon_config(const std::string& path);
+
+}  // namespace qarm::config

@@ -1,0 +1,103 @@
+#include "qarm/config/daemon_config.hpp"
+
+#include <cmath>
+
+#include "qarm/config/robot_loader.hpp"
+#include "scenario_sections.hpp"
+#include "yaml_reader.hpp"
+
+namespace qarm::config {
+namespace {
+
+void read_loop(MapReader& top, LoopConfig& loop) {
+  MapReader l = top.map_or_empty("loop");
+  loop.rate_hz = l.number_or("rate_hz", 500.0, in_range(10.0, 10000.0));
+  loop.clock = l.choice("clock", {"real", "virtual"}, "real") == "virtual" ? ClockKind::Virtual
+                                                                           : ClockKind::Real;
+  loop.duration_s = l.number_or("duration_s", 0.0, non_negative());
+  loop.priority = static_cast<int>(l.integer_or("priority", 80, in_range(1, 99)));
+  loop.cpu = static_cast<int>(l.integer_or("cpu", -1, in_range(-1, 1023)));
+  loop.realtime = l.choice("realtime", {"required", "best_effort"}, "best_effort") == "required"
+                      ? RealtimePolicy::Required
+                      : RealtimePolicy::BestEffort;
+  MapReader o = l.map_or_empty("overruns");
+  loop.overruns.max_consecutive = static_cast<int>(o.integer_or("max_consecutive", 3, in_range(1, 100000)));
+  loop.overruns.max_in_window = static_cast<int>(o.integer_or("max_in_window", 10, in_range(1, 1024)));
+  loop.overruns.window_cycles = static_cast<int>(o.integer_or("window_cycles", 500, in_range(1, 10000000)));
+  if (loop.overruns.max_in_window > loop.overruns.window_cycles) {
+    o.fail("max_in_window", "must not exceed window_cycles");
+  }
+  o.finish();
+  l.finish();
+}
+
+void read_telemetry(MapReader& top, TelemetryConfig& t) {
+  MapReader m = top.map("telemetry");
+  t.directory = m.text("directory");
+  t.decimation = static_cast<int>(m.integer_or("decimation", 1, in_range(1, 1000000)));
+  t.queue_capacity = static_cast<int>(m.integer_or("queue_capacity", 8192, in_range(16, 1048576)));
+  m.finish();
+}
+
+void read_safety(MapReader& top, SafetyConfig& s) {
+  MapReader m = top.map_or_empty("safety");
+  // The hard limit must sit above the law's own bound c2, or it would fault a run the law
+  // keeps inside its guarantee.
+  Rule factor = greater_than(1.0);
+  factor.extra = "must be a finite number > 1 (the hard limit sits above c2)";
+  s.velocity_limit_factor = m.number_or("velocity_limit_factor", 1.2, factor);
+  s.position_margin_rad = m.number_or("position_margin_rad", 0.0, in_range(0.0, 0.5));
+  s.torque_overload_s = m.number_or("torque_overload_s", 0.1, in_range(0.0, 0.1));
+  s.envelope_fault = m.boolean_or("envelope_fault", true);
+  s.encoder_jump_rad = m.number_or("encoder_jump_rad", 0.05, positive());
+  s.frozen_sensor_motion_rad = m.number_or("frozen_sensor_motion_rad", 0.003, positive());
+  s.hal_error_cycles = static_cast<int>(m.integer_or("hal_error_cycles", 1, in_range(1, 1000)));
+  MapReader stop = m.map_or_empty("stop");
+  s.stop.decelerate_s = stop.number_or("decelerate_s", 0.5, in_range(0.0, 10.0));
+  s.stop.hold_s = stop.number_or("hold_s", 0.5, in_range(0.0, 60.0));
+  stop.finish();
+  m.finish();
+}
+
+}  // namespace
+
+std::int64_t LoopConfig::period_ns() const { return std::llround(1e9 / rate_hz); }
+
+DaemonConfig load_daemon_config(const std::string& path) {
+  MapReader top(load_yaml_file(path), path, "");
+  DaemonConfig c;
+  c.source_file = path;
+  Scenario& s = c.run;
+  s.source_file = path;
+  s.name = top.text_or("name", "qarmd");
+  s.robot = load_robot_model(referenced_file(top, "robot"));
+  const int n = s.robot.joint_count();
+  s.controller = load_gains(referenced_file(top, "gains"), n);
+  attach_robot_data(s.controller, s.robot);
+
+  read_loop(top, c.loop);
+  s.control_period_s = 1.0 / c.loop.rate_hz;
+  s.duration_s = c.loop.duration_s;
+  s.controller.ppc.control_period_s = s.control_period_s;
+  read_controller_model(top, s.controller_model);
+  s.trajectory = read_trajectory(top, n);
+  s.velocity_estimator = read_velocity_estimator(top, s.control_period_s);
+
+  MapReader backend = top.map("backend");
+  backend.choice("kind", {"simulated"});
+  c.backend = Backend::Simulated;
+  MapReader simulated = backend.map("simulated");
+  read_plant(simulated, s.robot, s.plant);
+  s.plant.nominal_model = s.controller_model;
+  read_initial_state(simulated, s, s.initial);
+  simulated.finish();
+  backend.finish();
+
+  read_telemetry(top, c.telemetry);
+  s.telemetry_decimation = c.telemetry.decimation;
+  read_safety(top, c.safety);
+  top.finish();
+  return c;
+}
+
+}  // namespace qarm::config

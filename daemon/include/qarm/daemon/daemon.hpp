@@ -1,0 +1,94 @@
+#pragma once
+// qarmd put together: the control loop on its real-time thread, the telemetry writer on
+// another, the run summary at the end. main() adds the command line and the signals; tests
+// drive it in-process with their own hardware and clock.
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "qarm/config/daemon_config.hpp"
+#include "qarm/daemon/control_loop.hpp"
+#include "qarm/daemon/realtime.hpp"
+#include "qarm/daemon/telemetry_writer.hpp"
+
+namespace spdlog {
+class logger;
+}
+
+namespace qarm::daemon {
+
+/// qarmd's exit status.
+enum ExitCode : int {
+  kExitOk = 0,              ///< the run ended as asked: duration reached or stopped by signal
+  kExitFault = 1,           ///< the supervisor latched a fault
+  kExitConfigError = 2,     ///< a configuration file broke a rule
+  kExitOutputError = 3,     ///< telemetry or summary could not be written
+  kExitRealtimeRefused = 4, ///< real-time set-up failed and loop.realtime is required
+};
+
+struct DaemonOptions {
+  std::string telemetry_directory;  ///< telemetry.csv and summary.json go here
+  bool live_status = false;         ///< draw the one-line status on stdout
+  std::shared_ptr<spdlog::logger> logger;
+  std::size_t prefault_heap_bytes = 32u << 20;
+  std::size_t prefault_stack_bytes = 512u << 10;
+};
+
+struct DaemonResult {
+  int exit_code = kExitOk;
+  SupervisorState state = SupervisorState::Initialising;
+  std::optional<FaultRecord> fault;
+  long cycles = 0;
+  long samples_written = 0;
+  long samples_dropped = 0;
+  std::string error;     ///< why exit_code is kExitOutputError or kExitRealtimeRefused
+  nlohmann::json summary;
+};
+
+class Daemon {
+ public:
+  /// Opens the telemetry file and builds the loop; throws std::runtime_error (unwritable
+  /// telemetry) or std::invalid_argument (a model the dynamics refuse).
+  Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock,
+         GroundTruth* truth, DaemonOptions options);
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  /// Real-time set-up and both threads. Returns when the loop has started (or was refused).
+  void start();
+  void request_stop() noexcept { loop_.request_stop(); }
+  void request_torque_off() noexcept { loop_.request_torque_off(); }
+  [[nodiscard]] bool finished() const noexcept { return refused_ || loop_.finished(); }
+  [[nodiscard]] SupervisorState state() const noexcept { return loop_.state(); }
+  /// Waits for both threads, writes summary.json and returns what happened. Call once.
+  DaemonResult join();
+
+  [[nodiscard]] const ControlLoop& loop() const noexcept { return loop_; }
+  [[nodiscard]] const RealtimeReport& realtime() const noexcept { return realtime_; }
+
+ private:
+  void log_realtime_report() const;
+  nlohmann::json summary(double wall_seconds) const;
+
+  const config::DaemonConfig& config_;
+  LoopClock& clock_;
+  DaemonOptions options_;
+  TelemetryChannel channel_;
+  TelemetryWriter writer_;
+  ControlLoop loop_;
+  RealtimeReport realtime_;
+  bool refused_ = false;
+  std::thread loop_thread_;
+  std::thread writer_thread_;
+  std::int64_t start_ns_ = 0;
+};
+
+/// Times [ns] of a histogram as JSON [us]: p50, p99, p99.9, max, mean, count.
+nlohmann::json histogram_json(const LatencyHistogram& histogram);
+
+}  // namespace qarm::daemon

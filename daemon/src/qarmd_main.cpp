@@ -1,0 +1,160 @@
+// qarmd: the QArm's real-time control daemon. Loads config/qarmd.yaml and the files it names,
+// runs the adaptive PPC law at a fixed rate against the configured hardware, and writes
+// telemetry.csv and summary.json. SIGTERM/SIGINT stop it under control; a second one takes
+// the torque off at once.
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+
+#include "qarm/config/config_error.hpp"
+#include "qarm/config/daemon_config.hpp"
+#include "qarm/daemon/config_report.hpp"
+#include "qarm/daemon/daemon.hpp"
+#include "qarm/daemon/logging.hpp"
+#include "qarm/daemon/simulated_backend.hpp"
+
+namespace {
+
+using namespace qarm::daemon;
+
+void print_histogram_row(const char* name, const LatencyHistogram& h) {
+  const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
+  std::printf("%-13s %9.1f %9.1f %9.1f %9.1f\n", name, us(h.quantile(0.5)), us(h.quantile(0.99)),
+              us(h.quantile(0.999)), us(h.max()));
+}
+
+void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon, const DaemonResult& r) {
+  const auto& loop = daemon.loop();
+  const double sim_s = static_cast<double>(r.cycles) * config.run.control_period_s;
+  std::printf("qarmd: %ld cycles (%.3f s at %.0f Hz, %s clock), final state %.*s\n", r.cycles, sim_s,
+              config.loop.rate_hz, config.loop.clock == qarm::config::ClockKind::Real ? "real" : "virtual",
+              static_cast<int>(to_string(r.state).size()), to_string(r.state).data());
+  std::printf("telemetry: %ld samples written, %ld dropped, in %s\n", r.samples_written, r.samples_dropped,
+              config.telemetry.directory.c_str());
+  print_joint_table(stdout, loop.statistics().joints());
+  const LoopTiming& t = loop.timing();
+  std::printf("timing [us]        p50       p99     p99.9       max\n");
+  print_histogram_row("wake latency", t.wake_latency);
+  print_histogram_row("compute", t.compute);
+  print_histogram_row("HAL I/O", t.hal_io);
+  std::printf("overruns: %ld (missed periods %ld, longest run %d)\n", t.overruns, t.missed_periods,
+              t.max_consecutive_overruns);
+  if (r.fault) {
+    std::printf("FAULT at t = %.3f s, joint %s: %.*s\n", r.fault->t_s,
+                r.fault->joint >= 0 ? std::to_string(r.fault->joint + 1).c_str() : "-",
+                static_cast<int>(r.fault->reason.size()), r.fault->reason.data());
+  } else {
+    std::printf("no fault\n");
+  }
+}
+
+// Signals are taken synchronously on the main thread: every other thread has them blocked.
+sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  return set;
+}
+
+void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log) {
+  int received = 0;
+  const timespec poll{0, 50'000'000};
+  while (!daemon.finished()) {
+    siginfo_t info{};
+    const int sig = sigtimedwait(&signals, &info, &poll);
+    if (sig <= 0) continue;
+    ++received;
+    if (received == 1) {
+      log.info("{}: controlled stop (a second signal takes the torque off at once)", strsignal(sig));
+      daemon.request_stop();
+    } else {
+      log.warn("{} again: torque off now", strsignal(sig));
+      daemon.request_torque_off();
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"qarmd: real-time adaptive prescribed performance control of the Quanser QArm."};
+  std::string config_path = "config/qarmd.yaml";
+  std::optional<double> duration;
+  std::string clock_name;
+  std::string telemetry_dir;
+  bool check_only = false;
+  app.add_option("--config", config_path, "Daemon configuration file")->capture_default_str();
+  app.add_option("--duration", duration, "Run for S seconds, then stop (0: until SIGTERM/SIGINT)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--clock", clock_name, "real (wall time, 500 Hz) or virtual (as fast as it computes)")
+      ->check(CLI::IsMember({"real", "virtual"}));
+  app.add_option("--telemetry", telemetry_dir, "Directory for telemetry.csv and summary.json");
+  app.add_flag("--check-config", check_only, "Validate every file, print the resolved configuration, exit");
+  app.set_version_flag("--version", std::string("qarmd ") + QARM_VERSION);
+  CLI11_PARSE(app, argc, argv);
+
+  qarm::config::DaemonConfig config;
+  try {
+    config = qarm::config::load_daemon_config(config_path);
+  } catch (const qarm::config::ConfigError& e) {
+    std::fprintf(stderr, "qarmd: configuration error: %s\n", e.what());
+    return kExitConfigError;
+  }
+  if (duration) {
+    config.loop.duration_s = *duration;
+    config.run.duration_s = *duration;
+  }
+  if (!clock_name.empty()) {
+    config.loop.clock = clock_name == "virtual" ? qarm::config::ClockKind::Virtual : qarm::config::ClockKind::Real;
+  }
+  if (!telemetry_dir.empty()) config.telemetry.directory = telemetry_dir;
+  if (check_only) {
+    std::cout << resolved_config_json(config).dump(2) << "\n";
+    std::fprintf(stderr, "qarmd: %s and every file it names are valid\n", config_path.c_str());
+    return kExitOk;
+  }
+
+  const sigset_t signals = stop_signals();
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // before any thread, the logger's included
+  const bool journal = journal_requested();
+  auto logger = make_logger(journal);
+
+  MonotonicClock real_clock;
+  VirtualClock virtual_clock;
+  LoopClock& clock = config.loop.clock == qarm::config::ClockKind::Real
+                         ? static_cast<LoopClock&>(real_clock)
+                         : static_cast<LoopClock&>(virtual_clock);
+  DaemonResult result;
+  try {
+    SimulatedBackend backend(config.run, clock);
+    DaemonOptions options;
+    options.telemetry_directory = config.telemetry.directory;
+    options.live_status = !journal && isatty(STDOUT_FILENO) == 1;
+    options.logger = logger;
+    logger->info("{}: {} on the simulated plant at {:.0f} Hz, {}", config_path, config.run.controller.law,
+                 config.loop.rate_hz,
+                 config.loop.duration_s > 0 ? fmt::format("for {:.3f} s", config.loop.duration_s)
+                                            : std::string("until stopped"));
+    Daemon daemon(config, backend, clock, &backend, options);
+    daemon.start();
+    wait_for_end(daemon, signals, *logger);
+    result = daemon.join();
+    logger->flush();
+    spdlog::shutdown();
+    print_report(config, daemon, result);
+  } catch (const std::exception& e) {
+    logger->error("{}", e.what());
+    spdlog::shutdown();
+    std::fprintf(stderr, "qarmd: %s\n", e.what());
+    return kExitOutputError;
+  }
+  if (!result.error.empty()) std::fprintf(stderr, "qarmd: %s\n", result.error.c_str());
+  return result.exit_code;
+}

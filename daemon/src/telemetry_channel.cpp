@@ -1,0 +1,25 @@
+#include "qarm/daemon/telemetry_channel.hpp"
+
+namespace qarm::daemon {
+
+TelemetryChannel::TelemetryChannel(int sample_capacity, int joint_count)
+    : samples_(static_cast<std::size_t>(sample_capacity)), events_(1024), joint_count_(joint_count) {}
+
+bool TelemetryChannel::push(const TelemetryRecord& record) noexcept {
+  if (!samples_.push(record)) {
+    dropped_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  pushed_.fetch_add(1, std::memory_order_relaxed);
+  return true;
+}
+
+bool TelemetryChannel::push(const LoopEvent& event) noexcept {
+  if (!events_.push(event)) {
+    events_dropped_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  return true;
+}
+
+}  // namespace qarm::daemon
