@@ -37,6 +37,10 @@ qarm_add_test_executable(daemon_tests
           daemon/sweep_test.cpp daemon/grid_test.cpp
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
+qarm_add_test_executable(qarmd_tests
+  SOURCES daemon/qarmd_test.cpp
+  LIBS qarm::daemon)
+add_dependencies(qarmd_tests qarmd)
 
 # Interposes malloc to count allocations, so it gets a process of its own; the sanitizers
 # interpose malloc themselves, so under them the count is not taken.

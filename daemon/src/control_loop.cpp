@@ -235,7 +235,7 @@ void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latenc
   timing_.wake_latency.add(record_.wake_latency_ns);
   timing_.hal_io.add(record_.hal_io_ns);
   timing_.compute.add(record_.compute_ns);
-  if (final || index % config_.telemetry.decimation == 0) channel_.push(record_);
+  if (final || index % config_.telemetry.decimation == 0) channel_.push(record_, !clock_.is_real());
 }
 
 bool ControlLoop::account_overrun(long index, double t_s, std::int64_t deadline_ns, std::int64_t end_ns) noexcept {

@@ -28,16 +28,16 @@ TelemetryWriter::TelemetryWriter(TelemetryChannel& channel, const std::string& c
 TelemetryWriter::~TelemetryWriter() = default;
 
 void TelemetryWriter::run() noexcept {
+  for (;;) {
+    // Read the flag first: whatever was pushed before close() is then seen by drain().
+    const bool closed = channel_.closed();
+    const bool busy = drain();
+    if (live_status_ && monotonic_now_ns() >= next_status_ns_) show_status(false);
+    if (closed && !busy) break;
+    if (!busy) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (live_status_) show_status(true);
   try {
-    for (;;) {
-      // Read the flag first: whatever was pushed before close() is then seen by drain().
-      const bool closed = channel_.closed();
-      const bool busy = drain();
-      if (live_status_ && monotonic_now_ns() >= next_status_ns_) show_status(false);
-      if (closed && !busy) break;
-      if (!busy) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    }
-    if (live_status_) show_status(true);
     csv_.close();
   } catch (const std::exception& e) {
     error_ = e.what();

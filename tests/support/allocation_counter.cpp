@@ -15,9 +15,12 @@ namespace {
 
 std::atomic<bool> counting{false};
 std::atomic<long> allocations{0};
+thread_local bool counting_this_thread = false;
+thread_local long allocations_this_thread = 0;
 
 void note() noexcept {
   if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1, std::memory_order_relaxed);
+  if (counting_this_thread) ++allocations_this_thread;
 }
 
 }  // namespace
@@ -32,6 +35,16 @@ void start_counting_allocations() {
 long stop_counting_allocations() {
   counting.store(false);
   return allocations.load();
+}
+
+void start_counting_allocations_on_this_thread() {
+  allocations_this_thread = 0;
+  counting_this_thread = true;
+}
+
+long stop_counting_allocations_on_this_thread() {
+  counting_this_thread = false;
+  return allocations_this_thread;
 }
 
 }  // namespace qarm::test

@@ -9,4 +9,9 @@ void start_counting_allocations();
 /// Turns counting off and returns the allocations made since start.
 long stop_counting_allocations();
 
+/// As above, but counts only the allocations the calling thread makes (the loop thread's,
+/// while other threads write files and logs).
+void start_counting_allocations_on_this_thread();
+long stop_counting_allocations_on_this_thread();
+
 }  // namespace qarm::test

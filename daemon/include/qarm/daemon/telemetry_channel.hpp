@@ -42,8 +42,10 @@ class TelemetryChannel {
   /// Allocates both queues; `joint_count` sizes every record.
   TelemetryChannel(int sample_capacity, int joint_count);
 
-  /// Loop side; never blocks, returns false (and counts) when the queue is full. Real-time safe.
-  bool push(const TelemetryRecord& record) noexcept;
+  /// Loop side; returns false (and counts a drop) when the queue is full. Real-time safe.
+  /// With `wait_when_full` it yields until there is room instead: for the virtual clock,
+  /// which has no deadline to miss, so its telemetry is lossless.
+  bool push(const TelemetryRecord& record, bool wait_when_full = false) noexcept;
   bool push(const LoopEvent& event) noexcept;
   /// Loop side: nothing more will be pushed.
   void close() noexcept { closed_.store(true, std::memory_order_release); }

@@ -1,0 +1,62 @@
+#pragma once
+// Running qarmd in-process for tests: the shipped config/qarmd.yaml on the virtual clock,
+// telemetry into the test's scratch directory, a hardware wrapper of the test's choosing.
+
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
+
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "qarm/config/daemon_config.hpp"
+#include "qarm/daemon/daemon.hpp"
+#include "qarm/daemon/simulated_backend.hpp"
+#include "test_paths.hpp"
+
+namespace qarm::test {
+
+/// config/qarmd.yaml on the virtual clock for `duration_s`, writing to the scratch directory;
+/// with `immediate_stop` the run ends at its duration with the torque off at once.
+inline config::DaemonConfig daemon_config(double duration_s, bool immediate_stop = true) {
+  config::DaemonConfig c = config::load_daemon_config(source_path("config/qarmd.yaml"));
+  c.loop.clock = config::ClockKind::Virtual;
+  c.loop.duration_s = duration_s;
+  c.run.duration_s = duration_s;
+  c.telemetry.directory = (scratch_directory() / "telemetry").string();
+  if (immediate_stop) c.safety.stop = {0.0, 0.0};
+  return c;
+}
+
+inline std::shared_ptr<spdlog::logger> quiet_logger() {
+  return std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
+}
+
+/// The rows of telemetry.csv after its header.
+inline std::vector<std::string> telemetry_rows(const config::DaemonConfig& c) {
+  std::ifstream in(c.telemetry.directory + "/telemetry.csv");
+  std::vector<std::string> rows;
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) rows.push_back(line);
+  return rows;
+}
+
+/// Runs the daemon on the simulated plant; `wrap` may put a hardware in front of the plant
+/// (it gets the plant's backend and returns what the loop talks to).
+inline daemon::DaemonResult run_daemon(
+    const config::DaemonConfig& c, daemon::LoopClock& clock,
+    const std::function<hal::JointHardware&(daemon::SimulatedBackend&)>& wrap = {}) {
+  daemon::SimulatedBackend backend(c.run, clock);
+  hal::JointHardware& hardware = wrap ? wrap(backend) : backend;
+  daemon::DaemonOptions options;
+  options.telemetry_directory = c.telemetry.directory;
+  options.logger = quiet_logger();
+  daemon::Daemon d(c, hardware, clock, &backend, options);
+  d.start();
+  return d.join();
+}
+
+}  // namespace qarm::test

@@ -1,0 +1,302 @@
+// qarmd in-process on the virtual clock: the same run as qarm-sim, and the supervisor's answer
+// to every injected fault and overrun.
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "daemon_test_support.hpp"
+#include "fault_injecting_hardware.hpp"
+#include "qarm/config/scenario.hpp"
+#include "qarm/daemon/closed_loop_simulation.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+using test::FaultInjectingHardware;
+using test::InjectedFault;
+
+TEST(Qarmd, SixtySecondsOfS1GiveTheSameSummaryAsQarmSim) {
+  const config::DaemonConfig c = test::daemon_config(60.0);
+  VirtualClock clock;
+  const DaemonResult r = test::run_daemon(c, clock);
+  EXPECT_EQ(r.exit_code, kExitOk) << r.error;
+  EXPECT_FALSE(r.fault);
+  EXPECT_EQ(r.cycles, 30000);
+  EXPECT_EQ(r.samples_written, 30000);
+  EXPECT_EQ(r.samples_dropped, 0);
+  EXPECT_EQ(test::telemetry_rows(c).size(), 30000u);
+
+  // qarm-sim on the scenario file that describes the same run.
+  const config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  const SimulationResult sim = run_simulation(s, nullptr);
+  const nlohmann::json expected = summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
+  for (const char* key : {"joints", "fault", "cycles", "samples", "sim_seconds"}) {
+    EXPECT_EQ(r.summary[key], expected[key]) << key;
+  }
+  EXPECT_EQ(r.summary["telemetry"]["samples_dropped"], 0);
+  EXPECT_EQ(r.summary["state"], "ready");
+}
+
+struct FaultCase {
+  const char* name;
+  InjectedFault fault;
+  long from_cycle;
+  int joint;  // 0-based
+  double size;
+  const char* reason;
+  long max_detection_cycles;  // detected within this many cycles of the injection
+};
+
+class InjectedFaults : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(InjectedFaults, EndLatchedWithTorqueOffAndCompleteTelemetry) {
+  const FaultCase& f = GetParam();
+  const config::DaemonConfig c = test::daemon_config(20.0);
+  VirtualClock clock;
+  std::unique_ptr<FaultInjectingHardware> injector;
+  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
+    injector = std::make_unique<FaultInjectingHardware>(backend, f.fault, f.from_cycle, f.joint, f.size);
+    return *injector;
+  });
+  ASSERT_TRUE(r.fault) << f.name;
+  EXPECT_EQ(r.exit_code, kExitFault);
+  EXPECT_EQ(r.state, SupervisorState::Fault);
+  EXPECT_EQ(r.fault->reason, f.reason);
+  const long detected = std::lround(r.fault->t_s / c.run.control_period_s);
+  EXPECT_GE(detected, f.from_cycle);
+  EXPECT_LE(detected, f.from_cycle + f.max_detection_cycles);
+  if (f.joint >= 0) {
+    EXPECT_EQ(r.fault->joint, f.joint);
+  }
+
+  // Safe torque: nothing non-zero written from the detecting cycle on, the hardware disabled.
+  EXPECT_LT(injector->last_nonzero_write_cycle(), detected);
+  EXPECT_EQ(injector->last_written().cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_FALSE(injector->enabled());
+
+  // Complete telemetry: one row a cycle up to and including the detecting one, tau = 0 there.
+  const auto rows = test::telemetry_rows(c);
+  EXPECT_EQ(static_cast<long>(rows.size()), detected + 1);
+  EXPECT_EQ(r.samples_written, detected + 1);
+  EXPECT_EQ(r.samples_dropped, 0);
+  ASSERT_FALSE(rows.empty());
+  EXPECT_DOUBLE_EQ(std::stod(rows.back().substr(0, rows.back().find(','))), r.fault->t_s);
+  EXPECT_EQ(r.summary["fault"]["reason"], f.reason);
+}
+
+// Q2 moves fastest (0.42 rad/s) around t = 7.5 s, where a frozen reading shows soonest.
+INSTANTIATE_TEST_SUITE_P(
+    Supervisor, InjectedFaults,
+    ::testing::Values(
+        FaultCase{"NanReading", InjectedFault::NanReading, 1000, 1, 0.0, "non_finite_state", 0},
+        FaultCase{"EncoderJump", InjectedFault::EncoderJump, 1000, 2, 0.2, "encoder_jump", 0},
+        FaultCase{"FrozenSensor", InjectedFault::FrozenSensor, 3750, 1, 0.0, "frozen_sensor", 6},
+        FaultCase{"EnvelopeExit", InjectedFault::PositionOffset, 2500, 2, 0.02, "envelope_exit", 0},
+        FaultCase{"TorqueSaturationHeld", InjectedFault::WeakActuator, 100, 1, 0.2, "torque_overload", 80},
+        FaultCase{"VelocityLimit", InjectedFault::VelocityOffset, 1000, 1, 5.0, "velocity_limit", 0},
+        FaultCase{"ReadTimeout", InjectedFault::ReadTimeout, 1000, -1, 0.0, "hal_timeout", 0}),
+    [](const ::testing::TestParamInfo<FaultCase>& param) { return std::string(param.param.name); });
+
+TEST(Qarmd, ToleratesFailedReadsUpToTheConfiguredCountThenFaults) {
+  config::DaemonConfig c = test::daemon_config(20.0);
+  c.safety.hal_error_cycles = 3;
+  VirtualClock clock;
+  std::unique_ptr<FaultInjectingHardware> injector;
+  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
+    injector = std::make_unique<FaultInjectingHardware>(backend, InjectedFault::ReadTimeout, 1000, -1, 0.0);
+    return *injector;
+  });
+  ASSERT_TRUE(r.fault);
+  EXPECT_EQ(r.fault->reason, "hal_timeout");
+  EXPECT_NEAR(r.fault->t_s, 1002 * c.run.control_period_s, 1e-9);
+  EXPECT_LT(injector->last_nonzero_write_cycle(), 1000);  // a stale reading runs no law
+  EXPECT_EQ(test::telemetry_rows(c).size(), 1003u);
+}
+
+struct StartUpCase {
+  const char* name;
+  InjectedFault fault;
+  double size;
+  const char* reason;
+};
+
+class StartUp : public ::testing::TestWithParam<StartUpCase> {};
+
+TEST_P(StartUp, ABadFirstReadingNeverEnablesTorque) {
+  const StartUpCase& f = GetParam();
+  const config::DaemonConfig c = test::daemon_config(5.0);
+  VirtualClock clock;
+  std::unique_ptr<FaultInjectingHardware> injector;
+  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
+    injector = std::make_unique<FaultInjectingHardware>(backend, f.fault, -1, 1, f.size);
+    return *injector;
+  });
+  ASSERT_TRUE(r.fault);
+  EXPECT_EQ(r.fault->reason, f.reason);
+  EXPECT_EQ(r.state, SupervisorState::Fault);
+  EXPECT_EQ(r.cycles, 0);
+  EXPECT_EQ(injector->enable_calls(), 0);
+  EXPECT_EQ(injector->last_nonzero_write_cycle(), -1);
+  EXPECT_EQ(r.exit_code, kExitFault);
+  EXPECT_TRUE(test::telemetry_rows(c).empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Supervisor, StartUp,
+    ::testing::Values(StartUpCase{"ReadFails", InjectedFault::ReadTimeout, 0.0, "hal_timeout"},
+                      StartUpCase{"NaN", InjectedFault::NanReading, 0.0, "non_finite_state"},
+                      StartUpCase{"OutsideLimits", InjectedFault::PositionOffset, 3.0, "position_limit"},
+                      StartUpCase{"MovingTooFast", InjectedFault::VelocityOffset, 3.0, "start_velocity"}),
+    [](const ::testing::TestParamInfo<StartUpCase>& param) { return std::string(param.param.name); });
+
+// Wakes late by `late_ns` on the listed cycles (counted as sleeps: one a cycle run).
+class LateClock final : public VirtualClock {
+ public:
+  LateClock(std::set<long> late_cycles, std::int64_t late_ns) : late_(std::move(late_cycles)), late_ns_(late_ns) {}
+  void sleep_until(std::int64_t deadline_ns) noexcept override {
+    VirtualClock::sleep_until(deadline_ns);
+    if (late_.count(sleeps_++) > 0) advance(late_ns_);
+  }
+
+ private:
+  std::set<long> late_;
+  std::int64_t late_ns_;
+  long sleeps_ = 0;
+};
+
+TEST(Overruns, AnIsolatedOverrunIsCountedAndTheRunGoesOn) {
+  const config::DaemonConfig c = test::daemon_config(5.0);
+  LateClock clock({1000}, 3'000'000);
+  const DaemonResult r = test::run_daemon(c, clock);
+  EXPECT_FALSE(r.fault);
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_EQ(r.summary["overruns"]["count"], 1);
+  EXPECT_EQ(r.summary["overruns"]["missed_periods"], 1);
+  EXPECT_EQ(r.summary["overruns"]["first_cycles"], nlohmann::json::array({1000}));
+  EXPECT_GE(r.summary["timing_us"]["wake_latency"]["max"].get<double>(), 3000.0);
+  // The skipped period has no sample: every cycle run has one.
+  EXPECT_EQ(r.cycles, 2499);
+  EXPECT_EQ(r.samples_written, 2499);
+}
+
+TEST(Overruns, ConsecutiveOverrunsStopTheArm) {
+  const config::DaemonConfig c = test::daemon_config(5.0);  // max_consecutive: 3
+  LateClock clock({1000, 1001, 1002}, 3'000'000);
+  const DaemonResult r = test::run_daemon(c, clock);
+  ASSERT_TRUE(r.fault);
+  EXPECT_EQ(r.fault->reason, "overrun_consecutive");
+  EXPECT_EQ(r.summary["overruns"]["count"], 3);
+  EXPECT_EQ(r.summary["overruns"]["max_consecutive"], 3);
+  EXPECT_EQ(r.state, SupervisorState::Fault);
+}
+
+TEST(Overruns, TooManyWithinTheWindowStopTheArm) {
+  const config::DaemonConfig c = test::daemon_config(20.0);  // 10 within 500 cycles
+  std::set<long> late;
+  for (long k = 0; k < 10; ++k) late.insert(1000 + 20 * k);
+  LateClock clock(late, 3'000'000);
+  const DaemonResult r = test::run_daemon(c, clock);
+  ASSERT_TRUE(r.fault);
+  EXPECT_EQ(r.fault->reason, "overrun_window");
+  EXPECT_EQ(r.summary["overruns"]["count"], 10);
+  EXPECT_EQ(r.summary["overruns"]["max_consecutive"], 1);
+}
+
+TEST(Overruns, SpreadBeyondTheWindowAreTolerated) {
+  const config::DaemonConfig c = test::daemon_config(20.0);
+  std::set<long> late;
+  for (long k = 0; k < 12; ++k) late.insert(500 + 60 * k);  // 10 of them span 540 cycles
+  LateClock clock(late, 3'000'000);
+  const DaemonResult r = test::run_daemon(c, clock);
+  EXPECT_FALSE(r.fault);
+  EXPECT_EQ(r.summary["overruns"]["count"], 12);
+}
+
+TEST(Stop, DeceleratesAlongThePathHoldsThenTurnsTorqueOff) {
+  const config::DaemonConfig c = test::daemon_config(3.0, false);  // stop: 0.5 s + 0.5 s
+  VirtualClock clock;
+  std::unique_ptr<FaultInjectingHardware> probe;
+  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
+    probe = std::make_unique<FaultInjectingHardware>(backend, InjectedFault::None, 0, 0, 0.0);
+    return *probe;
+  });
+  EXPECT_FALSE(r.fault);
+  EXPECT_EQ(r.exit_code, kExitOk);
+  const auto& t = r.summary["transitions"];
+  ASSERT_EQ(t.size(), 4u);
+  EXPECT_EQ(t[2]["to"], "stopping");
+  EXPECT_EQ(t[2]["cause"], "duration_reached");
+  EXPECT_DOUBLE_EQ(t[2]["time"].get<double>(), 3.0);
+  EXPECT_EQ(t[3]["to"], "ready");
+  EXPECT_EQ(t[3]["cause"], "stop_complete");
+  EXPECT_DOUBLE_EQ(t[3]["time"].get<double>(), 4.0);
+  EXPECT_FALSE(probe->enabled());
+  EXPECT_EQ(probe->last_written().cwiseAbs().maxCoeff(), 0.0);
+
+  // xd_2 (column 1 + 9 = 10): smooth through the stop, constant over the hold.
+  const auto rows = test::telemetry_rows(c);
+  ASSERT_EQ(rows.size(), 2000u);
+  const auto xd2 = [&](std::size_t row) {
+    std::stringstream in(rows[row]);
+    std::string field;
+    for (int k = 0; k <= 10; ++k) std::getline(in, field, ',');
+    return std::stod(field);
+  };
+  double largest_step = 0.0;
+  for (std::size_t k = 1400; k < 1750; ++k) largest_step = std::max(largest_step, std::abs(xd2(k + 1) - xd2(k)));
+  EXPECT_LT(largest_step, 0.42 * 0.002 * 1.01);  // never faster than the reference's own peak rate
+  EXPECT_EQ(xd2(1760), xd2(1999));
+  EXPECT_NE(xd2(1500), xd2(1740));  // it moved while slowing down
+}
+
+TEST(Stop, ARequestMidRunStopsUnderControl) {
+  config::DaemonConfig c = test::daemon_config(0.0, false);  // until stopped
+  VirtualClock clock;
+  SimulatedBackend backend(c.run, clock);
+  DaemonOptions options;
+  options.telemetry_directory = c.telemetry.directory;
+  options.logger = test::quiet_logger();
+  Daemon d(c, backend, clock, &backend, options);
+  d.start();
+  while (d.state() != SupervisorState::Running) std::this_thread::yield();
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  d.request_stop();
+  const DaemonResult r = d.join();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_FALSE(r.fault);
+  const auto& t = r.summary["transitions"];
+  ASSERT_EQ(t.size(), 4u);
+  EXPECT_EQ(t[2]["cause"], "stop_requested");
+  EXPECT_EQ(t[3]["cause"], "stop_complete");
+  EXPECT_NEAR(t[3]["time"].get<double>() - t[2]["time"].get<double>(), 1.0, 1e-9);
+  EXPECT_EQ(static_cast<long>(test::telemetry_rows(c).size()), r.cycles);
+}
+
+TEST(Stop, TorqueOffRequestEndsAStopAtOnce) {
+  config::DaemonConfig c = test::daemon_config(1.0, false);
+  c.safety.stop.hold_s = 60.0;
+  VirtualClock clock;
+  SimulatedBackend backend(c.run, clock);
+  DaemonOptions options;
+  options.telemetry_directory = c.telemetry.directory;
+  options.logger = test::quiet_logger();
+  Daemon d(c, backend, clock, &backend, options);
+  d.start();
+  while (d.state() != SupervisorState::Stopping && !d.finished()) std::this_thread::yield();
+  d.request_torque_off();
+  const DaemonResult r = d.join();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  const auto& t = r.summary["transitions"];
+  ASSERT_EQ(t.size(), 4u);
+  EXPECT_EQ(t[3]["from"], "stopping");
+  EXPECT_EQ(t[3]["cause"], "torque_off_requested");
+  EXPECT_LT(t[3]["time"].get<double>(), 61.0);
+  EXPECT_FALSE(backend.enabled());
+}
+
+}  // namespace
+}  // namespace qarm::daemon
