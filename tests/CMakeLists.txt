@@ -30,7 +30,7 @@ qarm_add_test_executable(sim_backend_tests
 qarm_add_test_executable(config_tests
   SOURCES config/robot_loader_test.cpp config/robot_values_test.cpp config/gains_loader_test.cpp
           config/scenario_loader_test.cpp config/scenario_values_test.cpp
-          config/law_options_test.cpp config/estimator_options_test.cpp
+          config/law_options_test.cpp config/estimator_options_test.cpp config/daemon_config_test.cpp
   LIBS qarm::config)
 qarm_add_test_executable(daemon_tests
   SOURCES daemon/closed_loop_test.cpp daemon/telemetry_test.cpp daemon/qarm_sim_cli_test.cpp
@@ -38,7 +38,8 @@ qarm_add_test_executable(daemon_tests
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
 qarm_add_test_executable(qarmd_tests
-  SOURCES daemon/qarmd_test.cpp
+  SOURCES daemon/qarmd_test.cpp daemon/qarmd_cli_test.cpp daemon/supervisor_test.cpp
+          daemon/latency_histogram_test.cpp
   LIBS qarm::daemon)
 add_dependencies(qarmd_tests qarmd)
 

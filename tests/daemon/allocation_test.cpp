@@ -2,12 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <thread>
 #include <vector>
 
 #include "allocation_counter.hpp"
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/closed_loop_simulation.hpp"
+#include "daemon_test_support.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {
@@ -120,6 +122,84 @@ TEST(Allocation, FaultPathDoesNotAllocate) {
   const long count = test::stop_counting_allocations();
   ASSERT_TRUE(sim.fault().has_value());
   EXPECT_EQ(count, 0);
+}
+
+}  // namespace
+}  // namespace qarm::daemon
+
+namespace qarm::daemon {
+namespace {
+
+// Passes the plant through and counts the loop thread's allocations between two reads.
+class CountingHardware final : public hal::JointHardware {
+ public:
+  CountingHardware(hal::JointHardware& inner, long first_read, long last_read)
+      : inner_(inner), first_(first_read), last_(last_read) {}
+  [[nodiscard]] int joint_count() const noexcept override { return inner_.joint_count(); }
+  hal::HalStatus read(controller::JointState& state) noexcept override {
+    if (reads_ == first_) test::start_counting_allocations_on_this_thread();
+    if (reads_ == last_) counted_ = test::stop_counting_allocations_on_this_thread();
+    ++reads_;
+    return inner_.read(state);
+  }
+  hal::HalStatus write(const controller::JointVector& torque) noexcept override { return inner_.write(torque); }
+  hal::HalStatus enable() noexcept override { return inner_.enable(); }
+  hal::HalStatus disable() noexcept override { return inner_.disable(); }
+  [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
+  [[nodiscard]] long counted() const noexcept { return counted_; }
+  [[nodiscard]] long reads() const noexcept { return reads_; }
+
+ private:
+  hal::JointHardware& inner_;
+  long first_, last_;
+  long reads_ = 0;
+  long counted_ = -1;
+};
+
+long loop_thread_allocations(config::DaemonConfig c, LoopClock& clock, long first, long last) {
+  std::unique_ptr<CountingHardware> counter;
+  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
+    counter = std::make_unique<CountingHardware>(backend, first, last);
+    return *counter;
+  });
+  EXPECT_FALSE(r.fault);
+  EXPECT_GT(counter->reads(), last) << "the run ended before the counted cycles did";
+  return counter->counted();
+}
+
+TEST(Allocation, PerThreadCounterSeesOnlyItsOwnThread) {
+  test::start_counting_allocations_on_this_thread();
+  std::thread other([] {
+    std::vector<double> v(100);
+    asm volatile("" : : "g"(v.data()) : "memory");
+  });
+  other.join();
+  const long before = test::stop_counting_allocations_on_this_thread();
+  test::start_counting_allocations_on_this_thread();
+  std::vector<double> mine(100);
+  asm volatile("" : : "g"(mine.data()) : "memory");
+  const long after = test::stop_counting_allocations_on_this_thread();
+  EXPECT_LE(before, 1);  // std::thread's own state is allocated by this thread
+  EXPECT_GE(after, 1);
+}
+
+TEST(Allocation, TheLoopThreadDoesNotAllocateWhileRunning) {
+  VirtualClock clock;
+  // 5000 cycles from 2 s on: the law, the supervisor, the plant, telemetry and event pushes.
+  EXPECT_EQ(loop_thread_allocations(test::daemon_config(15.0), clock, 1000, 6000), 0);
+}
+
+TEST(Allocation, TheLoopThreadDoesNotAllocateOnTheRealClockEither) {
+  config::DaemonConfig c = test::daemon_config(1.5);
+  c.loop.clock = config::ClockKind::Real;
+  MonotonicClock clock;
+  EXPECT_EQ(loop_thread_allocations(c, clock, 50, 650), 0);
+}
+
+TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStopping) {
+  config::DaemonConfig c = test::daemon_config(2.0, false);  // stops from 2 s to 3 s
+  VirtualClock clock;
+  EXPECT_EQ(loop_thread_allocations(c, clock, 900, 1400), 0);
 }
 
 }  // namespace

@@ -20,6 +20,12 @@ std::filesystem::path scratch_directory() {
                                ? std::string(info->test_suite_name()) + "." + info->name()
                                : std::string("no_test");
   const auto dir = std::filesystem::temp_directory_path() / "qarm-tests" / name;
+  // Emptied on the test's first call, so nothing a previous run left behind is read back.
+  static std::string emptied_for;
+  if (emptied_for != name) {
+    std::filesystem::remove_all(dir);
+    emptied_for = name;
+  }
   std::filesystem::create_directories(dir);
   return dir;
 }

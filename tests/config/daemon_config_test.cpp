@@ -1,0 +1,145 @@
+// qarmd's configuration file: the shipped one, the defaults, and each rule, with the error at
+// the offending key's line.
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "config_test_support.hpp"
+#include "qarm/config/daemon_config.hpp"
+
+namespace qarm::test {
+namespace {
+
+using config::load_daemon_config;
+
+// config/qarmd.yaml with its files made absolute, so it can be written anywhere.
+std::string shipped_daemon_text() {
+  std::string text = read_text(source_path("config/qarmd.yaml"));
+  text = replaced(text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
+  return replaced(text, "gains: gains/qarm_sim_500hz.yaml",
+                  "gains: " + source_path("config/gains/qarm_sim_500hz.yaml"));
+}
+
+void expect_daemon_error(const std::string& from, const std::string& to, const std::string& key,
+                         const std::string& rule,
+                         std::source_location where = std::source_location::current()) {
+  const std::string text = replaced(shipped_daemon_text(), from, to);
+  const std::string path = write_file("qarmd.yaml", text);
+  expect_config_error([&] { (void)load_daemon_config(path); }, {path, key, rule, line_of(text, to)}, where);
+}
+
+TEST(DaemonConfig, LoadsTheShippedConfiguration) {
+  const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd.yaml"));
+  EXPECT_EQ(c.backend, config::Backend::Simulated);
+  EXPECT_DOUBLE_EQ(c.loop.rate_hz, 500.0);
+  EXPECT_EQ(c.loop.period_ns(), 2'000'000);
+  EXPECT_DOUBLE_EQ(c.run.control_period_s, 0.002);
+  EXPECT_DOUBLE_EQ(c.run.controller.ppc.control_period_s, 0.002);
+  EXPECT_EQ(c.loop.clock, config::ClockKind::Real);
+  EXPECT_EQ(c.loop.priority, 80);
+  EXPECT_EQ(c.loop.cpu, 1);
+  EXPECT_EQ(c.loop.realtime, config::RealtimePolicy::BestEffort);
+  EXPECT_EQ(c.loop.overruns.max_consecutive, 3);
+  EXPECT_EQ(c.loop.overruns.max_in_window, 10);
+  EXPECT_EQ(c.loop.overruns.window_cycles, 500);
+  EXPECT_EQ(c.telemetry.directory, "out/qarmd");
+  EXPECT_EQ(c.telemetry.decimation, 1);
+  EXPECT_DOUBLE_EQ(c.safety.velocity_limit_factor, 1.2);
+  EXPECT_DOUBLE_EQ(c.safety.torque_overload_s, 0.1);
+  EXPECT_DOUBLE_EQ(c.safety.stop.decelerate_s, 0.5);
+  EXPECT_DOUBLE_EQ(c.safety.stop.hold_s, 0.5);
+  ASSERT_EQ(c.run.trajectory.size(), 4u);
+  EXPECT_DOUBLE_EQ(c.run.initial.position[1], 0.3);
+  EXPECT_TRUE(c.run.plant.friction);
+  EXPECT_DOUBLE_EQ(c.run.plant.delta_gravity, 0.3);
+  EXPECT_EQ(c.run.controller.law, "adaptive_ppc");
+}
+
+TEST(DaemonConfig, DescribesTheSameRunAsTheScenarioItMirrors) {
+  const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd.yaml"));
+  const config::Scenario s = config::load_scenario(source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  EXPECT_EQ(c.run.initial.position, s.initial.position);
+  EXPECT_EQ(c.run.plant.substeps, s.plant.substeps);
+  EXPECT_EQ(c.run.plant.encoder_quantisation, s.plant.encoder_quantisation);
+  EXPECT_EQ(c.run.plant.torque_saturation, s.plant.torque_saturation);
+  EXPECT_EQ(c.run.controller.source_file, s.controller.source_file);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(c.run.trajectory[i].kind, s.trajectory[i].kind);
+    EXPECT_EQ(c.run.trajectory[i].amplitude_rad, s.trajectory[i].amplitude_rad);
+    EXPECT_EQ(c.run.trajectory[i].period_s, s.trajectory[i].period_s);
+  }
+}
+
+TEST(DaemonConfig, AppliesDefaultsToOptionalSections) {
+  const std::string text =
+      "robot: " + source_path("config/robots/qarm.yaml") + "\n" +
+      "gains: " + source_path("config/gains/qarm_sim_500hz.yaml") + "\n" +
+      "trajectory: [{type: constant, value_rad: 0}, {type: constant, value_rad: 0},\n"
+      "             {type: constant, value_rad: 0}, {type: constant, value_rad: 0}]\n"
+      "backend: {kind: simulated, simulated: {initial_state: {q_rad: [0, 0, 0, 0]}}}\n"
+      "telemetry: {directory: out}\n";
+  const config::DaemonConfig c = load_daemon_config(write_file("qarmd.yaml", text));
+  EXPECT_DOUBLE_EQ(c.loop.rate_hz, 500.0);
+  EXPECT_EQ(c.loop.clock, config::ClockKind::Real);
+  EXPECT_DOUBLE_EQ(c.loop.duration_s, 0.0);
+  EXPECT_EQ(c.loop.cpu, -1);
+  EXPECT_EQ(c.loop.realtime, config::RealtimePolicy::BestEffort);
+  EXPECT_EQ(c.telemetry.queue_capacity, 8192);
+  EXPECT_TRUE(c.safety.envelope_fault);
+  EXPECT_EQ(c.safety.hal_error_cycles, 1);
+  EXPECT_FALSE(c.run.plant.friction);
+}
+
+TEST(DaemonConfig, RejectsLoopValuesOutOfRange) {
+  expect_daemon_error("priority: 80", "priority: 120", "loop.priority", "must be an integer in [1, 99]");
+  expect_daemon_error("priority: 80", "priority: 0", "loop.priority", "must be an integer in [1, 99]");
+  expect_daemon_error("rate_hz: 500", "rate_hz: 5", "loop.rate_hz", "must be a finite number in [10, 10000]");
+  expect_daemon_error("cpu: 1 ", "cpu: -2 ", "loop.cpu", "must be an integer in [-1, 1023]");
+  expect_daemon_error("duration_s: 0 ", "duration_s: -1 ", "loop.duration_s", "must be a finite number >= 0");
+}
+
+TEST(DaemonConfig, RejectsUnknownChoices) {
+  expect_daemon_error("clock: real ", "clock: wall ", "loop.clock", "must be one of");
+  expect_daemon_error("realtime: best_effort", "realtime: maybe", "loop.realtime", "must be one of");
+  expect_daemon_error("kind: simulated", "kind: usb", "backend.kind", "must be one of");
+}
+
+TEST(DaemonConfig, RejectsAnOverrunWindowSmallerThanItsCount) {
+  expect_daemon_error("max_in_window: 10, window_cycles: 500", "max_in_window: 10, window_cycles: 5",
+                      "loop.overruns.max_in_window", "must not exceed window_cycles");
+}
+
+TEST(DaemonConfig, RejectsSafetyValuesThatWouldWeakenTheLimits) {
+  expect_daemon_error("velocity_limit_factor: 1.2", "velocity_limit_factor: 1.0",
+                      "safety.velocity_limit_factor", "hard limit sits above c2");
+  expect_daemon_error("torque_overload_s: 0.1", "torque_overload_s: 0.5", "safety.torque_overload_s",
+                      "must be a finite number in [0, 0.1]");
+  expect_daemon_error("hal_error_cycles: 1", "hal_error_cycles: 0", "safety.hal_error_cycles",
+                      "must be an integer in [1, 1000]");
+  expect_daemon_error("encoder_jump_rad: 0.05", "encoder_jump_rad: 0", "safety.encoder_jump_rad",
+                      "must be a finite number > 0");
+  expect_daemon_error("hold_s: 0.5", "hold_s: -1", "safety.stop.hold_s", "must be a finite number in [0, 60]");
+}
+
+TEST(DaemonConfig, RejectsUnknownKeysAndMissingSections) {
+  const std::string text = shipped_daemon_text();
+  const std::string extra = replaced(text, "  decimation: 1 ", "  format: csv\n  decimation: 1 ");
+  const std::string extra_path = write_file("extra.yaml", extra);
+  expect_config_error([&] { (void)load_daemon_config(extra_path); },
+                      {extra_path, "telemetry.format", "is not a known key here", line_of(extra, "format: csv")});
+  const std::string no_telemetry = text.substr(0, unique_position(text, "telemetry:")) +
+                                   text.substr(unique_position(text, "safety:"));
+  const std::string path = write_file("qarmd.yaml", no_telemetry);
+  // Reported at the top-level map, which starts at its first key.
+  expect_config_error([&] { (void)load_daemon_config(path); },
+                      {path, "telemetry", "is required", line_of(no_telemetry, "name: qarmd_sim")});
+}
+
+TEST(DaemonConfig, ChecksTheFilesItNames) {
+  expect_daemon_error("robot: " + source_path("config/robots/qarm.yaml"), "robot: /nonexistent/robot.yaml",
+                      "robot", "names a file that does not exist");
+}
+
+}  // namespace
+}  // namespace qarm::test

@@ -1,0 +1,209 @@
+// qarmd as a user runs it: its options, its exit status on a bad file, and signals.
+
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "test_paths.hpp"
+
+extern char** environ;
+
+namespace {
+
+const std::string kQarmd = qarm::test::binary_path("daemon/qarmd");
+
+struct Outcome {
+  int status = -1;
+  std::string output;
+};
+
+Outcome run(const std::string& command) {
+  Outcome o;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return o;
+  std::array<char, 4096> buffer{};
+  while (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) o.output += buffer.data();
+  const int raw = pclose(pipe);
+  o.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return o;
+}
+
+std::string read(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  if (at == std::string::npos) throw std::runtime_error("'" + from + "' is not in the text");
+  return text.replace(at, from.size(), to);
+}
+
+// config/qarmd.yaml with its files made absolute, so it can live in the scratch directory.
+std::string shipped_config() {
+  std::string text = read(qarm::test::source_path("config/qarmd.yaml"));
+  text = replaced(text, "robot: robots/qarm.yaml", "robot: " + qarm::test::source_path("config/robots/qarm.yaml"));
+  return replaced(text, "gains: gains/qarm_sim_500hz.yaml",
+                  "gains: " + qarm::test::source_path("config/gains/qarm_sim_500hz.yaml"));
+}
+
+long count_lines(const std::string& path) {
+  std::ifstream in(path);
+  long n = 0;
+  std::string line;
+  while (std::getline(in, line)) ++n;
+  return n;
+}
+
+// Starts qarmd with `args`, its output going to `log`.
+pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<char*> argv;
+  std::vector<std::string> storage = {kQarmd};
+  storage.insert(storage.end(), args.begin(), args.end());
+  for (auto& a : storage) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid = -1;
+  posix_spawn(&pid, kQarmd.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  return pid;
+}
+
+// Waits until `path` has at least `lines` lines; false if `pid` exits first or a minute passed.
+bool wait_for_lines(pid_t pid, const std::string& path, long lines) {
+  for (int i = 0; i < 6000; ++i) {
+    if (count_lines(path) >= lines) return true;
+    if (waitpid(pid, nullptr, WNOHANG) == pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+int wait_exit(pid_t pid) {
+  int raw = 0;
+  waitpid(pid, &raw, 0);
+  return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+}
+
+TEST(QarmdCli, PrintsItsVersion) {
+  const Outcome o = run(kQarmd + " --version");
+  EXPECT_EQ(o.status, 0);
+  EXPECT_EQ(o.output.rfind("qarmd 0.", 0), 0u) << o.output;
+}
+
+TEST(QarmdCli, CheckConfigPrintsTheResolvedConfigurationAndExitsZero) {
+  const Outcome o = run("(cd " + qarm::test::source_path("") + " && " + kQarmd + " --check-config 2>/dev/null)");
+  ASSERT_EQ(o.status, 0) << o.output;
+  const nlohmann::json c = nlohmann::json::parse(o.output);
+  EXPECT_EQ(c["loop"]["rate_hz"], 500.0);
+  EXPECT_EQ(c["loop"]["period_ns"], 2000000);
+  EXPECT_EQ(c["backend"]["kind"], "simulated");
+  EXPECT_EQ(c["controller"]["law"], "adaptive_ppc");
+  ASSERT_EQ(c["joints"].size(), 4u);
+  EXPECT_DOUBLE_EQ(c["joints"][1]["hard_velocity_limit_rad_s"].get<double>(), 1.2 * 2.5);
+  EXPECT_EQ(c["joints"][1]["gains"]["K2"], 150.0);
+  EXPECT_TRUE(c["joints"][0]["velocity_bound_c2_rad_s"].is_null());
+}
+
+TEST(QarmdCli, ABadConfigurationExitsTwoNamingFileLineKeyAndRule) {
+  const std::string text = replaced(shipped_config(), "priority: 80", "priority: 120");
+  const std::string path = qarm::test::write_file("qarmd.yaml", text);
+  int line = 0;
+  std::istringstream lines(text);
+  std::string l;
+  for (int n = 1; std::getline(lines, l); ++n) {
+    if (l.find("priority: 120") != std::string::npos) line = n;
+  }
+  for (const std::string& extra : {std::string(" --check-config"), std::string(" --clock virtual")}) {
+    const Outcome o = run(kQarmd + " --config " + path + extra);
+    EXPECT_EQ(o.status, 2) << o.output;
+    EXPECT_NE(o.output.find(path + ":" + std::to_string(line) + ":"), std::string::npos) << o.output;
+    EXPECT_NE(o.output.find("loop.priority"), std::string::npos) << o.output;
+    EXPECT_NE(o.output.find("120"), std::string::npos) << o.output;
+  }
+}
+
+TEST(QarmdCli, AMissingGainFileIsAConfigurationError) {
+  const std::string text = replaced(shipped_config(), qarm::test::source_path("config/gains/qarm_sim_500hz.yaml"),
+                                    "/nonexistent/gains.yaml");
+  const Outcome o = run(kQarmd + " --check-config --config " + qarm::test::write_file("qarmd.yaml", text));
+  EXPECT_EQ(o.status, 2) << o.output;
+  EXPECT_NE(o.output.find("key 'gains'"), std::string::npos) << o.output;
+}
+
+TEST(QarmdCli, RunsForItsDurationOnTheVirtualClock) {
+  const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
+  const auto out = qarm::test::scratch_directory() / "out";
+  const Outcome o = run(kQarmd + " --config " + config + " --clock virtual --duration 2 --telemetry " + out.string());
+  ASSERT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("running -> stopping"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("wake latency"), std::string::npos) << o.output;
+  const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()));
+  EXPECT_EQ(s["cycles"], 1500);  // 2 s, then 0.5 s slowing down and 0.5 s held
+  EXPECT_EQ(count_lines((out / "telemetry.csv").string()), 1501);
+  EXPECT_EQ(s["realtime"]["clock"], "virtual");
+}
+
+TEST(QarmdCli, SigtermMidRunStopsUnderControlWithCompleteTelemetry) {
+  const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
+  const auto out = qarm::test::scratch_directory() / "out";
+  const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
+  const pid_t pid = spawn({"--config", config, "--clock", "virtual", "--duration", "0", "--telemetry", out.string()}, log);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_for_lines(pid, (out / "telemetry.csv").string(), 2000)) << read(log);
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid), 0) << read(log);
+
+  const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()));
+  EXPECT_TRUE(s["fault"].is_null());
+  EXPECT_EQ(s["state"], "ready");
+  const auto& t = s["transitions"];
+  ASSERT_EQ(t.size(), 4u) << s.dump(2);
+  EXPECT_EQ(t[2]["cause"], "stop_requested");
+  EXPECT_EQ(t[3]["cause"], "stop_complete");
+  // Every cycle's row is in the file, the last one whole.
+  EXPECT_EQ(count_lines((out / "telemetry.csv").string()), s["cycles"].get<long>() + 1);
+  EXPECT_EQ(s["telemetry"]["samples_dropped"], 0);
+  const std::string csv = read((out / "telemetry.csv").string());
+  ASSERT_FALSE(csv.empty());
+  EXPECT_EQ(csv.back(), '\n');
+  EXPECT_NE(read(log).find("controlled stop"), std::string::npos);
+}
+
+TEST(QarmdCli, ASecondSignalTakesTheTorqueOffAtOnce) {
+  const std::string config =
+      qarm::test::write_file("qarmd.yaml", replaced(shipped_config(), "hold_s: 0.5", "hold_s: 60"));
+  const auto out = qarm::test::scratch_directory() / "out";
+  const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
+  const pid_t pid = spawn({"--config", config, "--clock", "virtual", "--duration", "0", "--telemetry", out.string()}, log);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_for_lines(pid, (out / "telemetry.csv").string(), 1000)) << read(log);
+  kill(pid, SIGINT);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(pid, SIGINT);
+  EXPECT_EQ(wait_exit(pid), 0) << read(log);
+  const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()));
+  const auto& t = s["transitions"];
+  ASSERT_EQ(t.size(), 4u) << s.dump(2);
+  EXPECT_EQ(t[3]["from"], "stopping");
+  EXPECT_EQ(t[3]["cause"], "torque_off_requested");
+  EXPECT_EQ(count_lines((out / "telemetry.csv").string()), s["cycles"].get<long>() + 1);
+}
+
+}  // namespace

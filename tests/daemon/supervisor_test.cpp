@@ -1,0 +1,143 @@
+// The supervisor's checks one by one, on hand-made readings and commands.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "qarm/config/daemon_config.hpp"
+#include "qarm/daemon/supervisor.hpp"
+#include "test_paths.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+class SupervisorChecks : public ::testing::Test {
+ protected:
+  SupervisorChecks()
+      : config_(config::load_daemon_config(test::source_path("config/qarmd.yaml"))),
+        supervisor_(config_.safety, config_.run.robot, config_.run.controller.ppc.performance, 0.002) {
+    state_.position.setZero(4);
+    state_.velocity.setZero(4);
+    reference_.position.setZero(4);
+    reference_.velocity.setZero(4);
+    reference_.acceleration.setZero(4);
+    torque_.setZero(4);
+    EXPECT_TRUE(supervisor_.check_start(state_).ok);
+  }
+
+  config::DaemonConfig config_;
+  Supervisor supervisor_;
+  controller::JointState state_;
+  controller::ReferenceSample reference_;
+  controller::JointVector torque_;
+};
+
+TEST_F(SupervisorChecks, PassesAQuietReading) {
+  EXPECT_TRUE(supervisor_.check_reading(2.0, state_, reference_).ok);
+  EXPECT_TRUE(supervisor_.check_command(torque_).ok);
+}
+
+TEST_F(SupervisorChecks, RefusesPositionsPastTheLimits) {
+  state_.position[2] = 1.32;  // Q3 max is +75 deg = 1.309 rad
+  reference_.position[2] = 1.32;
+  // Move there in small steps, so the encoder-jump check does not fire first.
+  Verdict v;
+  controller::JointState s = state_;
+  for (double q = 0.0; q <= 1.32 && v.ok; q += 0.01) {
+    s.position[2] = q;
+    reference_.position[2] = q;
+    v = supervisor_.check_reading(0.5, s, reference_);
+  }
+  EXPECT_FALSE(v.ok);
+  EXPECT_EQ(v.reason, "position_limit");
+  EXPECT_EQ(v.joint, 2);
+  EXPECT_NEAR(v.limit, 1.3089969389957472, 1e-12);
+}
+
+TEST_F(SupervisorChecks, RefusesVelocitiesAtTheHardLimit) {
+  EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(1), 3.0);              // 1.2 c2
+  EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(0), 1.2 * M_PI / 2);  // c2 = inf: the rated speed
+  state_.velocity[1] = 2.99;
+  state_.position[1] = 0.006;
+  EXPECT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok);
+  state_.velocity[1] = -3.0;
+  state_.position[1] = 0.0;
+  const Verdict v = supervisor_.check_reading(0.5, state_, reference_);
+  EXPECT_EQ(v.reason, "velocity_limit");
+  EXPECT_EQ(v.joint, 1);
+}
+
+TEST_F(SupervisorChecks, SeesAnEncoderJump) {
+  state_.position[3] = 0.06;
+  const Verdict v = supervisor_.check_reading(0.5, state_, reference_);
+  EXPECT_EQ(v.reason, "encoder_jump");
+  EXPECT_EQ(v.joint, 3);
+}
+
+TEST_F(SupervisorChecks, SeesAReadingThatStopsMovingWhileItsVelocitySaysItMoves) {
+  state_.velocity[1] = 0.5;  // 1 mrad a cycle, yet the position stays put
+  Verdict v;
+  int cycles = 0;
+  while (v.ok && cycles < 100) {
+    v = supervisor_.check_reading(0.5, state_, reference_);
+    ++cycles;
+  }
+  EXPECT_EQ(v.reason, "frozen_sensor");
+  EXPECT_EQ(cycles, 3);  // 0.003 rad of implied motion
+  // Standing still with zero velocity is not frozen.
+  state_.velocity.setZero();
+  EXPECT_TRUE(supervisor_.check_start(state_).ok);
+  for (int k = 0; k < 1000; ++k) ASSERT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok);
+}
+
+TEST_F(SupervisorChecks, UsesTheEnvelopeAsAFaultDetectorOnlyAfterThePresetTime) {
+  reference_.position[1] = 0.05;  // lambda(1 s) = 0.031 rad; before T_p the law's barrier governs
+  EXPECT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok);
+  const Verdict v = supervisor_.check_reading(1.0, state_, reference_);
+  EXPECT_EQ(v.reason, "envelope_exit");
+  EXPECT_EQ(v.joint, 1);
+  EXPECT_NEAR(v.value, 0.05, 1e-12);
+  EXPECT_NEAR(v.limit, 0.195 * std::exp(-2.0) + 0.005, 1e-12);
+}
+
+TEST_F(SupervisorChecks, RefusesNonFiniteReadingsAndCommands) {
+  state_.velocity[0] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(supervisor_.check_reading(0.5, state_, reference_).reason, "non_finite_state");
+  torque_[2] = std::nan("");
+  EXPECT_EQ(supervisor_.check_command(torque_).reason, "non_finite_command");
+}
+
+TEST_F(SupervisorChecks, ClampsTorqueToTheInstantaneousRating) {
+  torque_ << 50.0, -50.0, 1.0, 0.0;
+  EXPECT_TRUE(supervisor_.check_command(torque_).ok);
+  EXPECT_DOUBLE_EQ(torque_[0], 10.6);
+  EXPECT_DOUBLE_EQ(torque_[1], -21.2);
+  EXPECT_DOUBLE_EQ(torque_[2], 1.0);
+}
+
+TEST_F(SupervisorChecks, AllowsTheInstantaneousRatingForATenthOfASecondOnly) {
+  int cycles = 0;
+  Verdict v;
+  while (v.ok && cycles < 1000) {
+    torque_ << 0.0, 10.0, 0.0, 0.0;  // above Q2's continuous 5.3 N m
+    v = supervisor_.check_command(torque_);
+    ++cycles;
+  }
+  EXPECT_EQ(v.reason, "torque_overload");
+  EXPECT_EQ(v.joint, 1);
+  EXPECT_EQ(cycles, 51);  // 50 cycles are 0.1 s: the 51st is beyond it
+  // A cycle below the continuous rating resets the allowance.
+  for (int k = 0; k < 500; ++k) {
+    torque_ << 0.0, k % 40 == 0 ? 1.0 : 10.0, 0.0, 0.0;
+    ASSERT_TRUE(supervisor_.check_command(torque_).ok) << k;
+  }
+}
+
+TEST_F(SupervisorChecks, AtStartRequiresVelocityBelowC2) {
+  state_.velocity[2] = 2.5;
+  EXPECT_EQ(supervisor_.check_start(state_).reason, "start_velocity");
+}
+
+}  // namespace
+}  // namespace qarm::daemon
