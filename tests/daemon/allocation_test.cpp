@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <thread>
 #include <vector>
 
@@ -168,19 +169,26 @@ long loop_thread_allocations(config::DaemonConfig c, LoopClock& clock, long firs
 }
 
 TEST(Allocation, PerThreadCounterSeesOnlyItsOwnThread) {
-  test::start_counting_allocations_on_this_thread();
-  std::thread other([] {
-    std::vector<double> v(100);
-    asm volatile("" : : "g"(v.data()) : "memory");
+  std::atomic<bool> go{false}, done{false};
+  std::thread other([&] {
+    while (!go.load()) std::this_thread::yield();
+    for (int k = 0; k < 100; ++k) {
+      std::vector<double> v(100);
+      asm volatile("" : : "g"(v.data()) : "memory");
+    }
+    done.store(true);
   });
+  test::start_counting_allocations_on_this_thread();
+  go.store(true);
+  while (!done.load()) std::this_thread::yield();
+  const long others = test::stop_counting_allocations_on_this_thread();
   other.join();
-  const long before = test::stop_counting_allocations_on_this_thread();
   test::start_counting_allocations_on_this_thread();
   std::vector<double> mine(100);
   asm volatile("" : : "g"(mine.data()) : "memory");
-  const long after = test::stop_counting_allocations_on_this_thread();
-  EXPECT_LE(before, 1);  // std::thread's own state is allocated by this thread
-  EXPECT_GE(after, 1);
+  const long own = test::stop_counting_allocations_on_this_thread();
+  EXPECT_EQ(others, 0);
+  EXPECT_GE(own, 1);
 }
 
 TEST(Allocation, TheLoopThreadDoesNotAllocateWhileRunning) {
