@@ -50,3 +50,9 @@ if(NOT QARM_SANITIZE)
     SOURCES support/allocation_counter.cpp daemon/allocation_test.cpp
     LIBS qarm::daemon)
 endif()
+
+# Google Benchmark: what one cycle's pieces cost (docs/performance.md). Not a test: run it by hand.
+find_package(benchmark REQUIRED)
+add_executable(qarm-benchmarks benchmarks/qarm_benchmarks.cpp)
+target_link_libraries(qarm-benchmarks PRIVATE qarm::daemon qarm_test_support benchmark::benchmark)
+qarm_set_warnings(qarm-benchmarks)

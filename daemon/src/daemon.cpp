@@ -24,9 +24,10 @@ std::string join_lines(const std::vector<std::string>& lines) {
 
 nlohmann::json histogram_json(const LatencyHistogram& h) {
   const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
-  return {{"p50", us(h.quantile(0.50))},   {"p99", us(h.quantile(0.99))},
-          {"p99_9", us(h.quantile(0.999))}, {"max", us(h.max())},
-          {"mean", h.mean() * 1e-3},        {"count", h.count()}};
+  return {{"p50", us(h.quantile(0.50))},     {"p90", us(h.quantile(0.90))},
+          {"p99", us(h.quantile(0.99))},     {"p99_9", us(h.quantile(0.999))},
+          {"p99_99", us(h.quantile(0.9999))}, {"max", us(h.max())},
+          {"mean", h.mean() * 1e-3},          {"count", h.count()}};
 }
 
 Daemon::Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock,

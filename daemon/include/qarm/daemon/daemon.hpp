@@ -88,7 +88,7 @@ class Daemon {
   std::int64_t start_ns_ = 0;
 };
 
-/// Times [ns] of a histogram as JSON [us]: p50, p99, p99.9, max, mean, count.
+/// Times [ns] of a histogram as JSON [us]: p50, p90, p99, p99.9, p99.99, max, mean, count.
 nlohmann::json histogram_json(const LatencyHistogram& histogram);
 
 }  // namespace qarm::daemon
