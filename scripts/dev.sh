@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Set up a Debian 12 machine for qarmd, build it (Release), and run one of its jobs.
-#   scripts/dev.sh run    build, then run the paper's simulation S1 on the simulated plant
+#   scripts/dev.sh run    build, then run qarmd for 10 s in real time on the simulated plant
 #   scripts/dev.sh test   build, then run the whole test suite through ctest
 #   scripts/dev.sh build  build only
 # Installs missing Debian packages first (needs root, or sudo).
@@ -40,8 +40,8 @@ case "${1:-run}" in
   run)
     install_missing_packages
     build
-    "$build_dir/daemon/qarm-sim" "$root/config/scenarios/paper_sim_s1.yaml" --out "$root/out/paper_sim_s1"
-    echo "Telemetry and summary: $root/out/paper_sim_s1/"
+    "$build_dir/daemon/qarmd" --config "$root/config/qarmd.yaml" --duration 10 --telemetry "$root/out/qarmd"
+    echo "Telemetry and summary: $root/out/qarmd/"
     ;;
   test)
     install_missing_packages
