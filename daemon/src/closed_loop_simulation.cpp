@@ -6,37 +6,20 @@
 #include "qarm/controller/trajectory.hpp"
 
 namespace qarm::daemon {
-namespace {
-
-std::vector<double> torque_limits(const controller::RobotModel& robot) {
-  std::vector<double> out;
-  for (const auto& l : robot.limits) out.push_back(l.torque_instantaneous_nm);
-  return out;
-}
-
-}  // namespace
-
 ClosedLoopSimulation::ClosedLoopSimulation(const config::Scenario& scenario)
     : scenario_(scenario),
       plant_(scenario.robot, scenario.plant, scenario.initial),
       hardware_(plant_),
       nominal_(scenario.robot, scenario.controller_model),
       estimator_(scenario.velocity_estimator, scenario.robot.joint_count()),
-      statistics_(scenario.controller.ppc.performance, torque_limits(scenario.robot)),
+      statistics_(scenario.controller.ppc.performance, instantaneous_torque_limits(scenario.robot)),
       cycles_(scenario.cycles()) {
   controller_ = config::make_controller(scenario.controller, nominal_);
   const int n = scenario.robot.joint_count();
-  state_.position.setZero(n);
-  state_.velocity.setZero(n);
-  reference_.position.setZero(n);
-  reference_.velocity.setZero(n);
-  reference_.acceleration.setZero(n);
+  state_.set_zero(n);
+  reference_.set_zero(n);
   torque_.setZero(n);
-  sample_.resize(n);
-  for (int i = 0; i < n; ++i) {
-    sample_.dq_bound[i] = scenario.controller.ppc.performance.joints[static_cast<std::size_t>(i)]
-                              .velocity_bound_rad_s;
-  }
+  sample_.prepare(scenario.controller.ppc.performance);
   // Start-up: read the state before any torque, then enable.
   hardware_.read(state_);
   estimator_.reset(state_.position);

@@ -9,12 +9,6 @@
 namespace qarm::daemon {
 namespace {
 
-std::vector<double> torque_limits(const controller::RobotModel& robot) {
-  std::vector<double> out;
-  for (const auto& l : robot.limits) out.push_back(l.torque_instantaneous_nm);
-  return out;
-}
-
 std::string_view hal_fault_reason(hal::HalStatus status) noexcept {
   switch (status) {
     case hal::HalStatus::Ok: return "hal_ok";
@@ -39,7 +33,7 @@ ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware&
       estimator_(config.run.velocity_estimator, config.run.robot.joint_count()),
       supervisor_(config.safety, config.run.robot, config.run.controller.ppc.performance,
                   config.run.control_period_s),
-      statistics_(config.run.controller.ppc.performance, torque_limits(config.run.robot)),
+      statistics_(config.run.controller.ppc.performance, instantaneous_torque_limits(config.run.robot)),
       period_ns_(config.loop.period_ns()),
       period_s_(config.run.control_period_s),
       duration_cycles_(config.loop.duration_s > 0.0
@@ -47,18 +41,11 @@ ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware&
                            : 0) {
   controller_ = config::make_controller(config.run.controller, nominal_);
   const int n = config.run.robot.joint_count();
-  state_.position.setZero(n);
-  state_.velocity.setZero(n);
-  reference_.position.setZero(n);
-  reference_.velocity.setZero(n);
-  reference_.acceleration.setZero(n);
+  state_.set_zero(n);
+  reference_.set_zero(n);
   torque_.setZero(n);
   zero_torque_.setZero(n);
-  record_.sample.resize(n);
-  for (int i = 0; i < n; ++i) {
-    record_.sample.dq_bound[i] =
-        config.run.controller.ppc.performance.joints[static_cast<std::size_t>(i)].velocity_bound_rad_s;
-  }
+  record_.sample.prepare(config.run.controller.ppc.performance);
 }
 
 ControlLoop::~ControlLoop() = default;

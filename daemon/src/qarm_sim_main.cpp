@@ -23,13 +23,7 @@ void print_summary(const qarm::config::Scenario& s, const qarm::daemon::Simulati
               r.wall_seconds > 0 ? r.sim_seconds / r.wall_seconds : 0.0, r.cycles,
               s.control_period_s, r.samples);
   qarm::daemon::print_joint_table(stdout, r.joints);
-  if (r.fault) {
-    std::printf("FAULT at t = %.3f s, joint %s: %.*s\n", r.fault->t_s,
-                r.fault->joint >= 0 ? std::to_string(r.fault->joint + 1).c_str() : "-",
-                static_cast<int>(r.fault->reason.size()), r.fault->reason.data());
-  } else {
-    std::printf("no fault\n");
-  }
+  qarm::daemon::print_fault(stdout, r.fault);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <ctime>
 #include <iostream>
+#include <stdexcept>
 
 #include "qarm/config/config_error.hpp"
 #include "qarm/config/daemon_config.hpp"
@@ -45,13 +46,7 @@ void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon
   print_histogram_row("HAL I/O", t.hal_io);
   std::printf("overruns: %ld (missed periods %ld, longest run %d)\n", t.overruns, t.missed_periods,
               t.max_consecutive_overruns);
-  if (r.fault) {
-    std::printf("FAULT at t = %.3f s, joint %s: %.*s\n", r.fault->t_s,
-                r.fault->joint >= 0 ? std::to_string(r.fault->joint + 1).c_str() : "-",
-                static_cast<int>(r.fault->reason.size()), r.fault->reason.data());
-  } else {
-    std::printf("no fault\n");
-  }
+  qarm::daemon::print_fault(stdout, r.fault);
 }
 
 // Signals are taken synchronously on the main thread: every other thread has them blocked.
@@ -149,6 +144,12 @@ int main(int argc, char** argv) {
     logger->flush();
     spdlog::shutdown();
     print_report(config, daemon, result);
+  } catch (const std::invalid_argument& e) {
+    // The files were valid one by one, but the dynamics or the law refused what they make.
+    logger->error("{}", e.what());
+    spdlog::shutdown();
+    std::fprintf(stderr, "qarmd: configuration error: %s\n", e.what());
+    return kExitConfigError;
   } catch (const std::exception& e) {
     logger->error("{}", e.what());
     spdlog::shutdown();

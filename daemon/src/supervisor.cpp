@@ -56,6 +56,7 @@ Verdict Supervisor::check_start(const controller::JointState& state) noexcept {
   previous_position_ = state.position;
   frozen_motion_.setZero();
   overload_s_.setZero();
+  first_reading_ = true;
   return Verdict::pass();
 }
 
@@ -69,7 +70,7 @@ Verdict Supervisor::check_reading(double t_s, const controller::JointState& stat
     const double step = std::abs(q - previous_position_[i]);
     // A reading that did not move while its own velocity says it should have: the sensor
     // (or the link to it) has stopped updating.
-    frozen_motion_[i] = step == 0.0 ? frozen_motion_[i] + std::abs(dq) * period_s_ : 0.0;
+    frozen_motion_[i] = step == 0.0 && !first_reading_ ? frozen_motion_[i] + std::abs(dq) * period_s_ : 0.0;
     if (!std::isfinite(q) || !std::isfinite(dq)) {
       verdict = Verdict::fail("non_finite_state", i, q, 0.0);
     } else if (step > safety_.encoder_jump_rad) {
@@ -87,6 +88,7 @@ Verdict Supervisor::check_reading(double t_s, const controller::JointState& stat
     }
   }
   previous_position_ = state.position;
+  first_reading_ = false;
   return verdict;
 }
 

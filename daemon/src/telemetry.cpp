@@ -14,6 +14,29 @@ void TelemetrySample::resize(int n) {
   }
 }
 
+void TelemetrySample::prepare(const controller::PerformanceSpec& performance) {
+  resize(static_cast<int>(performance.joints.size()));
+  for (std::size_t i = 0; i < performance.joints.size(); ++i) {
+    dq_bound[static_cast<Eigen::Index>(i)] = performance.joints[i].velocity_bound_rad_s;
+  }
+}
+
+std::vector<double> instantaneous_torque_limits(const controller::RobotModel& robot) {
+  std::vector<double> out;
+  for (const auto& l : robot.limits) out.push_back(l.torque_instantaneous_nm);
+  return out;
+}
+
+void print_fault(std::FILE* out, const std::optional<FaultRecord>& fault) {
+  if (!fault) {
+    std::fprintf(out, "no fault\n");
+    return;
+  }
+  std::fprintf(out, "FAULT at t = %.3f s, joint %s: %.*s\n", fault->t_s,
+               fault->joint >= 0 ? std::to_string(fault->joint + 1).c_str() : "-",
+               static_cast<int>(fault->reason.size()), fault->reason.data());
+}
+
 RunStatistics::RunStatistics(const controller::PerformanceSpec& performance,
                              std::vector<double> torque_limits)
     : performance_(performance),

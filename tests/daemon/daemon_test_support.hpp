@@ -14,6 +14,7 @@
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/daemon.hpp"
 #include "qarm/daemon/simulated_backend.hpp"
+#include "fault_injecting_hardware.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::test {
@@ -57,6 +58,22 @@ inline daemon::DaemonResult run_daemon(
   daemon::Daemon d(c, hardware, clock, &backend, options);
   d.start();
   return d.join();
+}
+
+/// A run with a FaultInjectingHardware in front of the plant, kept for inspection.
+struct InjectedRun {
+  daemon::DaemonResult result;
+  std::unique_ptr<FaultInjectingHardware> hardware;
+};
+
+inline InjectedRun run_with_fault(const config::DaemonConfig& c, daemon::LoopClock& clock, InjectedFault fault,
+                                  long from_cycle, int joint, double size) {
+  InjectedRun run;
+  run.result = run_daemon(c, clock, [&](daemon::SimulatedBackend& backend) -> hal::JointHardware& {
+    run.hardware = std::make_unique<FaultInjectingHardware>(backend, fault, from_cycle, joint, size);
+    return *run.hardware;
+  });
+  return run;
 }
 
 }  // namespace qarm::test

@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_support.hpp"
 #include "test_paths.hpp"
 
 extern char** environ;
@@ -23,33 +24,12 @@ namespace {
 
 const std::string kQarmd = qarm::test::binary_path("daemon/qarmd");
 
-struct Outcome {
-  int status = -1;
-  std::string output;
-};
+using qarm::test::Outcome;
 
-Outcome run(const std::string& command) {
-  Outcome o;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return o;
-  std::array<char, 4096> buffer{};
-  while (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) o.output += buffer.data();
-  const int raw = pclose(pipe);
-  o.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  return o;
-}
-
-std::string read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::string replaced(std::string text, const std::string& from, const std::string& to) {
-  const auto at = text.find(from);
-  if (at == std::string::npos) throw std::runtime_error("'" + from + "' is not in the text");
-  return text.replace(at, from.size(), to);
+Outcome run(const std::string& command) { return qarm::test::run_command(command); }
+std::string read(const std::string& path) { return qarm::test::read_whole_file(path); }
+std::string replaced(const std::string& text, const std::string& from, const std::string& to) {
+  return qarm::test::replace_first(text, from, to);
 }
 
 // config/qarmd.yaml with its files made absolute, so it can live in the scratch directory.

@@ -57,11 +57,9 @@ TEST_P(InjectedFaults, EndLatchedWithTorqueOffAndCompleteTelemetry) {
   const FaultCase& f = GetParam();
   const config::DaemonConfig c = test::daemon_config(20.0);
   VirtualClock clock;
-  std::unique_ptr<FaultInjectingHardware> injector;
-  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
-    injector = std::make_unique<FaultInjectingHardware>(backend, f.fault, f.from_cycle, f.joint, f.size);
-    return *injector;
-  });
+  test::InjectedRun run = test::run_with_fault(c, clock, f.fault, f.from_cycle, f.joint, f.size);
+  const DaemonResult& r = run.result;
+  FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault) << f.name;
   EXPECT_EQ(r.exit_code, kExitFault);
   EXPECT_EQ(r.state, SupervisorState::Fault);
@@ -105,11 +103,9 @@ TEST(Qarmd, ToleratesFailedReadsUpToTheConfiguredCountThenFaults) {
   config::DaemonConfig c = test::daemon_config(20.0);
   c.safety.hal_error_cycles = 3;
   VirtualClock clock;
-  std::unique_ptr<FaultInjectingHardware> injector;
-  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
-    injector = std::make_unique<FaultInjectingHardware>(backend, InjectedFault::ReadTimeout, 1000, -1, 0.0);
-    return *injector;
-  });
+  test::InjectedRun run = test::run_with_fault(c, clock, InjectedFault::ReadTimeout, 1000, -1, 0.0);
+  const DaemonResult& r = run.result;
+  FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault);
   EXPECT_EQ(r.fault->reason, "hal_timeout");
   EXPECT_NEAR(r.fault->t_s, 1002 * c.run.control_period_s, 1e-9);
@@ -130,11 +126,9 @@ TEST_P(StartUp, ABadFirstReadingNeverEnablesTorque) {
   const StartUpCase& f = GetParam();
   const config::DaemonConfig c = test::daemon_config(5.0);
   VirtualClock clock;
-  std::unique_ptr<FaultInjectingHardware> injector;
-  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
-    injector = std::make_unique<FaultInjectingHardware>(backend, f.fault, -1, 1, f.size);
-    return *injector;
-  });
+  test::InjectedRun run = test::run_with_fault(c, clock, f.fault, -1, 1, f.size);
+  const DaemonResult& r = run.result;
+  FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault);
   EXPECT_EQ(r.fault->reason, f.reason);
   EXPECT_EQ(r.state, SupervisorState::Fault);
@@ -219,11 +213,9 @@ TEST(Overruns, SpreadBeyondTheWindowAreTolerated) {
 TEST(Stop, DeceleratesAlongThePathHoldsThenTurnsTorqueOff) {
   const config::DaemonConfig c = test::daemon_config(3.0, false);  // stop: 0.5 s + 0.5 s
   VirtualClock clock;
-  std::unique_ptr<FaultInjectingHardware> probe;
-  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
-    probe = std::make_unique<FaultInjectingHardware>(backend, InjectedFault::None, 0, 0, 0.0);
-    return *probe;
-  });
+  test::InjectedRun run = test::run_with_fault(c, clock, InjectedFault::None, 0, 0, 0.0);
+  const DaemonResult& r = run.result;
+  FaultInjectingHardware* probe = run.hardware.get();
   EXPECT_FALSE(r.fault);
   EXPECT_EQ(r.exit_code, kExitOk);
   const auto& t = r.summary["transitions"];

@@ -84,7 +84,7 @@ TEST_F(SupervisorChecks, SeesAReadingThatStopsMovingWhileItsVelocitySaysItMoves)
     ++cycles;
   }
   EXPECT_EQ(v.reason, "frozen_sensor");
-  EXPECT_EQ(cycles, 3);  // 0.003 rad of implied motion
+  EXPECT_EQ(cycles, 4);  // the first reading may repeat the start frame; then 3 x 1 mrad
   // Standing still with zero velocity is not frozen.
   state_.velocity.setZero();
   EXPECT_TRUE(supervisor_.check_start(state_).ok);
@@ -132,6 +132,13 @@ TEST_F(SupervisorChecks, AllowsTheInstantaneousRatingForATenthOfASecondOnly) {
     torque_ << 0.0, k % 40 == 0 ? 1.0 : 10.0, 0.0, 0.0;
     ASSERT_TRUE(supervisor_.check_command(torque_).ok) << k;
   }
+}
+
+TEST_F(SupervisorChecks, TheFirstReadingMayRepeatTheStartUpFrame) {
+  state_.velocity[1] = 2.0;  // 4 mrad a cycle: two repeats would be frozen
+  ASSERT_TRUE(supervisor_.check_start(state_).ok);
+  EXPECT_TRUE(supervisor_.check_reading(0.0, state_, reference_).ok);
+  EXPECT_EQ(supervisor_.check_reading(0.002, state_, reference_).reason, "frozen_sensor");
 }
 
 TEST_F(SupervisorChecks, AtStartRequiresVelocityBelowC2) {

@@ -18,6 +18,12 @@ using JointMatrix =
 struct JointState {
   JointVector position;
   JointVector velocity;
+
+  /// Sizes both vectors for n joints, zeroed; for set-up before the loop.
+  void set_zero(int n) {
+    position.setZero(n);
+    velocity.setZero(n);
+  }
 };
 
 /// Desired joint trajectory sample: x_d [rad], xdot_d [rad/s], xddot_d [rad/s^2].
@@ -25,6 +31,13 @@ struct ReferenceSample {
   JointVector position;
   JointVector velocity;
   JointVector acceleration;
+
+  /// Sizes every vector for n joints, zeroed; for set-up before the loop.
+  void set_zero(int n) {
+    position.setZero(n);
+    velocity.setZero(n);
+    acceleration.setZero(n);
+  }
 };
 
 }  // namespace qarm::controller

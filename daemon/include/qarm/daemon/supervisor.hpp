@@ -69,6 +69,7 @@ class Supervisor {
   controller::JointVector position_min_, position_max_, velocity_limit_, start_velocity_limit_;
   controller::JointVector torque_instantaneous_, torque_continuous_;
   controller::JointVector previous_position_, frozen_motion_, overload_s_;
+  bool first_reading_ = true;  ///< the first cycle may return the start-up frame itself
 };
 
 }  // namespace qarm::daemon

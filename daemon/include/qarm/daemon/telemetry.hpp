@@ -28,6 +28,8 @@ struct TelemetrySample {
 
   /// Sizes every vector for n joints, zeroed. Call before the loop; the loop only writes.
   void resize(int n);
+  /// Sizes for the spec's joints and fills dq_bound with their c2, which never changes.
+  void prepare(const controller::PerformanceSpec& performance);
 };
 
 /// Where and why a run stopped on a fault.
@@ -74,6 +76,12 @@ class RunStatistics {
   long samples_ = 0;
   long samples_after_tp_ = 0;
 };
+
+/// The instantaneous torque ratings [N m] of the robot's joints, for RunStatistics.
+std::vector<double> instantaneous_torque_limits(const controller::RobotModel& robot);
+
+/// Prints "FAULT at t = ..., joint ...: reason" or "no fault".
+void print_fault(std::FILE* out, const std::optional<FaultRecord>& fault);
 
 /// A fault as JSON: null, or time [s], joint (1-based, null when not joint-specific), reason.
 nlohmann::json fault_json(const std::optional<FaultRecord>& fault);
