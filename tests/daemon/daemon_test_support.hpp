@@ -45,6 +45,26 @@ inline std::vector<std::string> telemetry_rows(const config::DaemonConfig& c) {
   return rows;
 }
 
+/// Telemetry into the configured directory, logs discarded.
+inline daemon::DaemonOptions quiet_options(const config::DaemonConfig& c) {
+  daemon::DaemonOptions options;
+  options.telemetry_directory = c.telemetry.directory;
+  options.logger = quiet_logger();
+  return options;
+}
+
+/// A started daemon on the simulated plant and the virtual clock, for tests that act on it
+/// while it runs.
+struct RunningDaemon {
+  explicit RunningDaemon(const config::DaemonConfig& c)
+      : backend(c.run, clock), daemon(c, backend, clock, &backend, quiet_options(c)) {
+    daemon.start();
+  }
+  daemon::VirtualClock clock;
+  daemon::SimulatedBackend backend;
+  daemon::Daemon daemon;
+};
+
 /// Runs the daemon on the simulated plant; `wrap` may put a hardware in front of the plant
 /// (it gets the plant's backend and returns what the loop talks to).
 inline daemon::DaemonResult run_daemon(
@@ -52,10 +72,7 @@ inline daemon::DaemonResult run_daemon(
     const std::function<hal::JointHardware&(daemon::SimulatedBackend&)>& wrap = {}) {
   daemon::SimulatedBackend backend(c.run, clock);
   hal::JointHardware& hardware = wrap ? wrap(backend) : backend;
-  daemon::DaemonOptions options;
-  options.telemetry_directory = c.telemetry.directory;
-  options.logger = quiet_logger();
-  daemon::Daemon d(c, hardware, clock, &backend, options);
+  daemon::Daemon d(c, hardware, clock, &backend, quiet_options(c));
   d.start();
   return d.join();
 }

@@ -186,4 +186,50 @@ TEST(QarmdCli, ASecondSignalTakesTheTorqueOffAtOnce) {
   EXPECT_EQ(count_lines((out / "telemetry.csv").string()), s["cycles"].get<long>() + 1);
 }
 
+// A CPU that does not exist makes the pinning fail, whoever runs the test: the real-time
+// set-up is then incomplete, and the policy decides.
+std::string unpinnable(const std::string& policy) {
+  return replaced(replaced(shipped_config(), "cpu: 1 ", "cpu: 1023 "), "realtime: best_effort",
+                  "realtime: " + policy);
+}
+
+TEST(QarmdCli, RequiredRealtimeThatCannotBeHadRefusesToStart) {
+  const std::string config = qarm::test::write_file("qarmd.yaml", unpinnable("required"));
+  const auto out = qarm::test::scratch_directory() / "out";
+  const Outcome o = run(kQarmd + " --config " + config + " --duration 0.2 --telemetry " + out.string());
+  EXPECT_EQ(o.status, 4) << o.output;
+  EXPECT_NE(o.output.find("refusing to start"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("CPU 1023 does not exist"), std::string::npos) << o.output;
+  const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()));
+  EXPECT_EQ(s["cycles"], 0);
+  EXPECT_EQ(s["state"], "initialising");
+  EXPECT_EQ(count_lines((out / "telemetry.csv").string()), 1);  // the header: no torque, no cycle
+}
+
+TEST(QarmdCli, BestEffortRealtimeWarnsAndRuns) {
+  const std::string config = qarm::test::write_file("qarmd.yaml", unpinnable("best_effort"));
+  const auto out = qarm::test::scratch_directory() / "out";
+  const Outcome o = run(kQarmd + " --config " + config + " --duration 0.2 --telemetry " + out.string());
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("running best-effort"), std::string::npos) << o.output;
+  const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()));
+  EXPECT_FALSE(s["realtime"]["pinned"].get<bool>());
+  EXPECT_EQ(s["realtime"]["clock"], "real");
+  EXPECT_GT(s["cycles"].get<long>(), 0);
+}
+
+TEST(QarmdCli, OnATerminalShowsALiveStatusLine) {
+  const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
+  const auto out = qarm::test::scratch_directory() / "out";
+  // script(1) gives qarmd a pseudo-terminal for stdout.
+  const Outcome o = run("script -qec '" + kQarmd + " --config " + config + " --clock virtual --duration 3 --telemetry " +
+                        out.string() + "' /dev/null");
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("worst |e|/bound"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("wake p99"), std::string::npos) << o.output;
+  // Without a terminal there is none.
+  const Outcome piped = run(kQarmd + " --config " + config + " --clock virtual --duration 1 --telemetry " + out.string());
+  EXPECT_EQ(piped.output.find("worst |e|/bound"), std::string::npos) << piped.output;
+}
+
 }  // namespace

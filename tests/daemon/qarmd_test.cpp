@@ -247,13 +247,8 @@ TEST(Stop, DeceleratesAlongThePathHoldsThenTurnsTorqueOff) {
 
 TEST(Stop, ARequestMidRunStopsUnderControl) {
   config::DaemonConfig c = test::daemon_config(0.0, false);  // until stopped
-  VirtualClock clock;
-  SimulatedBackend backend(c.run, clock);
-  DaemonOptions options;
-  options.telemetry_directory = c.telemetry.directory;
-  options.logger = test::quiet_logger();
-  Daemon d(c, backend, clock, &backend, options);
-  d.start();
+  test::RunningDaemon running(c);
+  Daemon& d = running.daemon;
   while (d.state() != SupervisorState::Running) std::this_thread::yield();
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   d.request_stop();
@@ -271,13 +266,8 @@ TEST(Stop, ARequestMidRunStopsUnderControl) {
 TEST(Stop, TorqueOffRequestEndsAStopAtOnce) {
   config::DaemonConfig c = test::daemon_config(1.0, false);
   c.safety.stop.hold_s = 60.0;
-  VirtualClock clock;
-  SimulatedBackend backend(c.run, clock);
-  DaemonOptions options;
-  options.telemetry_directory = c.telemetry.directory;
-  options.logger = test::quiet_logger();
-  Daemon d(c, backend, clock, &backend, options);
-  d.start();
+  test::RunningDaemon running(c);
+  Daemon& d = running.daemon;
   while (d.state() != SupervisorState::Stopping && !d.finished()) std::this_thread::yield();
   d.request_torque_off();
   const DaemonResult r = d.join();
@@ -287,7 +277,7 @@ TEST(Stop, TorqueOffRequestEndsAStopAtOnce) {
   EXPECT_EQ(t[3]["from"], "stopping");
   EXPECT_EQ(t[3]["cause"], "torque_off_requested");
   EXPECT_LT(t[3]["time"].get<double>(), 61.0);
-  EXPECT_FALSE(backend.enabled());
+  EXPECT_FALSE(running.backend.enabled());
 }
 
 }  // namespace
