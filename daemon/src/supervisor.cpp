@@ -69,8 +69,9 @@ Verdict Supervisor::check_reading(double t_s, const controller::JointState& stat
     const double dq = state.velocity[i];
     const double step = std::abs(q - previous_position_[i]);
     // A reading that did not move while its own velocity says it should have: the sensor
-    // (or the link to it) has stopped updating.
-    frozen_motion_[i] = step == 0.0 && !first_reading_ ? frozen_motion_[i] + std::abs(dq) * period_s_ : 0.0;
+    // (or the link to it) has stopped updating. The velocity is integrated with its sign:
+    // a joint dithering inside one encoder count implies no net motion.
+    frozen_motion_[i] = step == 0.0 && !first_reading_ ? frozen_motion_[i] + dq * period_s_ : 0.0;
     if (!std::isfinite(q) || !std::isfinite(dq)) {
       verdict = Verdict::fail("non_finite_state", i, q, 0.0);
     } else if (step > safety_.encoder_jump_rad) {
@@ -79,8 +80,8 @@ Verdict Supervisor::check_reading(double t_s, const controller::JointState& stat
       verdict = Verdict::fail("position_limit", i, q, q < position_min_[i] ? position_min_[i] : position_max_[i]);
     } else if (!(std::abs(dq) < velocity_limit_[i])) {
       verdict = Verdict::fail("velocity_limit", i, dq, velocity_limit_[i]);
-    } else if (frozen_motion_[i] >= safety_.frozen_sensor_motion_rad) {
-      verdict = Verdict::fail("frozen_sensor", i, frozen_motion_[i], safety_.frozen_sensor_motion_rad);
+    } else if (std::abs(frozen_motion_[i]) >= safety_.frozen_sensor_motion_rad) {
+      verdict = Verdict::fail("frozen_sensor", i, std::abs(frozen_motion_[i]), safety_.frozen_sensor_motion_rad);
     } else if (safety_.envelope_fault && after_tp) {
       const double lambda = performance_.envelope(i, t_s);
       const double error = std::abs(reference.position[i] - q);

@@ -207,9 +207,16 @@ TEST(QarmdCli, RequiredRealtimeThatCannotBeHadRefusesToStart) {
 }
 
 TEST(QarmdCli, BestEffortRealtimeWarnsAndRuns) {
-  const std::string config = qarm::test::write_file("qarmd.yaml", unpinnable("best_effort"));
+  // A few cycles, tolerant of slow ones (a sanitizer build does not keep 500 Hz): this is
+  // about the policy, not the machine.
+  std::string text = replaced(unpinnable("best_effort"), "stop: {decelerate_s: 0.5, hold_s: 0.5}",
+                              "stop: {decelerate_s: 0, hold_s: 0}");
+  text = replaced(text, "overruns: {max_consecutive: 3, max_in_window: 10, window_cycles: 500}",
+                  "overruns: {max_consecutive: 100000, max_in_window: 1024, window_cycles: 1024}");
+  text = replaced(text, "encoder_jump_rad: 0.05", "encoder_jump_rad: 1.0");
+  const std::string config = qarm::test::write_file("qarmd.yaml", text);
   const auto out = qarm::test::scratch_directory() / "out";
-  const Outcome o = run(kQarmd + " --config " + config + " --duration 0.2 --telemetry " + out.string());
+  const Outcome o = run(kQarmd + " --config " + config + " --duration 0.02 --telemetry " + out.string());
   EXPECT_EQ(o.status, 0) << o.output;
   EXPECT_NE(o.output.find("running best-effort"), std::string::npos) << o.output;
   const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()));

@@ -41,6 +41,23 @@ TEST(Qarmd, SixtySecondsOfS1GiveTheSameSummaryAsQarmSim) {
   EXPECT_EQ(r.summary["state"], "ready");
 }
 
+// The supervisor's checks must not fault a run the law holds: the corners of the grid of
+// initial positions, through the transient and well past T_p.
+TEST(Qarmd, TheSupervisorLetsEveryGridCornerRun) {
+  for (const double q2 : {-0.5, 0.5}) {
+    for (const double q3 : {-0.5, 0.5}) {
+      SCOPED_TRACE(testing::Message() << "q2 = " << q2 << ", q3 = " << q3);
+      config::DaemonConfig c = test::daemon_config(20.0);
+      c.run.initial.position[1] = q2;
+      c.run.initial.position[2] = q3;
+      VirtualClock clock;
+      const DaemonResult r = test::run_daemon(c, clock);
+      EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
+      EXPECT_EQ(r.cycles, 10000);
+    }
+  }
+}
+
 struct FaultCase {
   const char* name;
   InjectedFault fault;

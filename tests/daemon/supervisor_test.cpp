@@ -85,6 +85,12 @@ TEST_F(SupervisorChecks, SeesAReadingThatStopsMovingWhileItsVelocitySaysItMoves)
   }
   EXPECT_EQ(v.reason, "frozen_sensor");
   EXPECT_EQ(cycles, 4);  // the first reading may repeat the start frame; then 3 x 1 mrad
+  // Dithering inside one count, with a velocity that changes sign, is not frozen.
+  ASSERT_TRUE(supervisor_.check_start(state_).ok);
+  for (int k = 0; k < 1000; ++k) {
+    state_.velocity[1] = k % 2 == 0 ? 0.5 : -0.5;
+    ASSERT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok) << k;
+  }
   // Standing still with zero velocity is not frozen.
   state_.velocity.setZero();
   EXPECT_TRUE(supervisor_.check_start(state_).ok);

@@ -71,10 +71,15 @@ class FaultInjectingHardware final : public hal::JointHardware {
 
   hal::HalStatus enable() noexcept override {
     ++enable_calls_;
+    enabled_ = true;
     return inner_.enable();
   }
-  hal::HalStatus disable() noexcept override { return inner_.disable(); }
-  [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
+  hal::HalStatus disable() noexcept override {
+    enabled_ = false;
+    return inner_.disable();
+  }
+  /// What the loop last commanded (kept here, so it can be asked after the run).
+  [[nodiscard]] bool enabled() const noexcept override { return enabled_; }
 
   /// The cycle of the last write with any non-zero torque (-1: none).
   [[nodiscard]] long last_nonzero_write_cycle() const noexcept { return last_nonzero_write_cycle_; }
@@ -91,6 +96,7 @@ class FaultInjectingHardware final : public hal::JointHardware {
   long reads_ = 0;
   long writes_ = 0;
   long enable_calls_ = 0;
+  bool enabled_ = false;
   long last_nonzero_write_cycle_ = -1;
   controller::JointState frozen_;
   controller::JointVector last_written_, weakened_;
