@@ -24,6 +24,9 @@ qarm_add_test_executable(controller_tests
           controller/sampled_law_options_test.cpp controller/baseline_controllers_test.cpp
           controller/velocity_estimator_test.cpp
   LIBS qarm::controller qarm::config)
+qarm_add_test_executable(hal_tests
+  SOURCES hal/qflex_protocol_test.cpp
+  LIBS qarm::hal)
 qarm_add_test_executable(sim_backend_tests
   SOURCES sim_backend/plant_test.cpp
   LIBS qarm::sim_backend qarm::config)
