@@ -1,4 +1,4 @@
-add_library(qarm_hal src/joint_hardware.cpp src/timed_hardware.cpp src/qflex_protocol.cpp)
+add_library(qarm_hal src/joint_hardware.cpp src/timed_hardware.cpp src/qflex_protocol.cpp src/usb_transport.cpp src/qflex_driver.cpp)
 add_library(qarm::hal ALIAS qarm_hal)
 target_include_directories(qarm_hal PUBLIC include PRIVATE src)
 target_link_libraries(qarm_hal PUBLIC qarm::controller)

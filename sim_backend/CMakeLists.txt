@@ -1,4 +1,4 @@
-add_library(qarm_sim_backend src/plant.cpp src/simulated_hardware.cpp)
+add_library(qarm_sim_backend src/plant.cpp src/simulated_hardware.cpp src/qflex_device_emulator.cpp)
 add_library(qarm::sim_backend ALIAS qarm_sim_backend)
 target_include_directories(qarm_sim_backend PUBLIC include PRIVATE src)
 target_link_libraries(qarm_sim_backend PUBLIC qarm::controller qarm::hal)

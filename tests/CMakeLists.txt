@@ -25,8 +25,8 @@ qarm_add_test_executable(controller_tests
           controller/velocity_estimator_test.cpp
   LIBS qarm::controller qarm::config)
 qarm_add_test_executable(hal_tests
-  SOURCES hal/qflex_protocol_test.cpp
-  LIBS qarm::hal)
+  SOURCES hal/qflex_protocol_test.cpp hal/qflex_driver_test.cpp
+  LIBS qarm::hal qarm::sim_backend qarm::config)
 qarm_add_test_executable(sim_backend_tests
   SOURCES sim_backend/plant_test.cpp
   LIBS qarm::sim_backend qarm::config)
