@@ -12,6 +12,8 @@
 #include "fault_injecting_hardware.hpp"
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/closed_loop_simulation.hpp"
+#include "qarm/hal/qflex_driver.hpp"
+#include "qarm/sim_backend/in_process_transport.hpp"
 
 namespace qarm::daemon {
 namespace {
@@ -295,6 +297,39 @@ TEST(Stop, TorqueOffRequestEndsAStopAtOnce) {
   EXPECT_EQ(t[3]["cause"], "torque_off_requested");
   EXPECT_LT(t[3]["time"].get<double>(), 61.0);
   EXPECT_FALSE(running.backend.enabled());
+}
+
+}  // namespace
+}  // namespace qarm::daemon
+
+namespace qarm::daemon {
+namespace {
+
+// The loop driving the USB driver, which talks the protocol to the device emulator.
+TEST(QarmdUsb, TenSecondsOfS2ThroughTheDriverAndTheDeviceEmulator) {
+  config::DaemonConfig c = test::daemon_config(10.0);
+  c.run.initial.position[1] = 0.1;  // S2
+  c.run.initial.position[2] = 0.1;
+  VirtualClock clock;
+  sim::SimulatedPlant plant(c.run.robot, c.run.plant, c.run.initial);
+  sim::QflexDeviceEmulator device(plant, c.run.robot);
+  sim::InProcessTransport transport(device, [&clock] { return clock.now_ns() / 1000; });
+  hal::QflexDriver driver(transport, c.run.robot);
+  driver.connect();
+  Daemon d(c, driver, clock, nullptr, test::quiet_options(c));
+  d.start();
+  const DaemonResult r = d.join();
+  EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_EQ(r.cycles, 5000);
+  for (const auto& j : r.summary["joints"]) {
+    EXPECT_EQ(j["envelope_violations_after_tp"], 0) << j.dump();
+    EXPECT_EQ(j["velocity_bound_violations"], 0) << j.dump();
+  }
+  EXPECT_EQ(driver.counters().frames, 5000 + 2);  // and the states read at connect and at start-up
+  EXPECT_EQ(driver.counters().timeouts, 0);
+  EXPECT_EQ(device.counters().watchdog_trips, 0);
+  EXPECT_FALSE(device.torque_enabled());  // off at the end
 }
 
 }  // namespace
