@@ -14,7 +14,7 @@ packages=(
   cmake g++ ninja-build pkg-config
   libeigen3-dev liborocos-kdl-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libfmt-dev libusb-1.0-0-dev libsystemd-dev libboost-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev umockdev libumockdev-dev
   python3 python3-matplotlib python3-numpy
 )
 
