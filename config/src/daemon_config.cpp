@@ -84,13 +84,26 @@ DaemonConfig load_daemon_config(const std::string& path) {
   s.velocity_estimator = read_velocity_estimator(top, s.control_period_s);
 
   MapReader backend = top.map("backend");
-  backend.choice("kind", {"simulated"});
-  c.backend = Backend::Simulated;
-  MapReader simulated = backend.map("simulated");
-  read_plant(simulated, s.robot, s.plant);
-  s.plant.nominal_model = s.controller_model;
-  read_initial_state(simulated, s, s.initial);
-  simulated.finish();
+  c.backend = backend.choice("kind", {"simulated", "usb"}) == "usb" ? Backend::Usb : Backend::Simulated;
+  if (c.backend == Backend::Simulated) {
+    if (backend.has("usb")) backend.fail("usb", "applies only to kind: usb");
+    MapReader simulated = backend.map("simulated");
+    read_plant(simulated, s.robot, s.plant);
+    s.plant.nominal_model = s.controller_model;
+    read_initial_state(simulated, s, s.initial);
+    simulated.finish();
+  } else {
+    if (backend.has("simulated")) backend.fail("simulated", "applies only to kind: simulated");
+    MapReader usb = backend.map_or_empty("usb");
+    c.usb.vendor_id = static_cast<int>(usb.integer_or("vendor_id", 0x1209, in_range(0, 0xFFFF)));
+    c.usb.product_id = static_cast<int>(usb.integer_or("product_id", 0x0001, in_range(0, 0xFFFF)));
+    c.usb.serial = usb.text_or("serial", "");
+    c.usb.transfer_timeout_ms = static_cast<int>(usb.integer_or("transfer_timeout_ms", 1, in_range(1, 1000)));
+    c.usb.handshake_timeout_ms = static_cast<int>(usb.integer_or("handshake_timeout_ms", 100, in_range(1, 10000)));
+    usb.finish();
+    // The arm's state comes from the device; the loop reads it before any torque.
+    s.initial.set_zero(n);
+  }
   backend.finish();
 
   read_telemetry(top, c.telemetry);

@@ -11,6 +11,24 @@ namespace {
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 std::string absolute(const std::string& path) { return std::filesystem::absolute(path).lexically_normal().string(); }
 
+nlohmann::json backend_json(const config::DaemonConfig& c) {
+  if (c.backend == config::Backend::Usb) {
+    return {{"kind", "usb"},
+            {"usb", {{"vendor_id", c.usb.vendor_id}, {"product_id", c.usb.product_id}, {"serial", c.usb.serial},
+                     {"transfer_timeout_ms", c.usb.transfer_timeout_ms},
+                     {"handshake_timeout_ms", c.usb.handshake_timeout_ms}}}};
+  }
+  const auto& plant = c.run.plant;
+  return {{"kind", "simulated"},
+          {"plant", {{"substeps", plant.substeps}, {"seed", plant.seed},
+                     {"model_error", {{"delta_M", plant.delta_mass}, {"delta_C", plant.delta_coriolis},
+                                      {"delta_G", plant.delta_gravity}}},
+                     {"friction", plant.friction}, {"torque_saturation", plant.torque_saturation},
+                     {"encoder_quantisation", plant.encoder_quantisation},
+                     {"rotor_inertia", plant.true_model.include_rotor_inertia},
+                     {"payload_kg", plant.true_model.payload_kg}}}};
+}
+
 nlohmann::json joints_json(const config::DaemonConfig& c, const Supervisor& supervisor) {
   nlohmann::json list = nlohmann::json::array();
   const auto& s = c.run;
@@ -32,7 +50,8 @@ nlohmann::json joints_json(const config::DaemonConfig& c, const Supervisor& supe
         {"trajectory", {{"type", controller::to_string(traj.kind)}, {"amplitude_rad", traj.amplitude_rad},
                         {"period_s", traj.period_s}, {"phase_rad", traj.phase_rad},
                         {"offset_rad", traj.offset_rad}, {"slope_rad_s", traj.slope_rad_s}}},
-        {"initial_q_rad", s.initial.position[i]},
+        {"initial_q_rad", c.backend == config::Backend::Simulated ? nlohmann::json(s.initial.position[i])
+                                                                  : nlohmann::json()},
     };
     if (s.controller.law == "adaptive_ppc") {
       const auto& g = s.controller.ppc.gains[k];
@@ -58,7 +77,6 @@ nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
     law["anti_windup"] = controller::to_string(p.anti_windup);
     law["clip_at_torque_limits"] = p.clip_at_torque_limits;
   }
-  const auto& plant = s.plant;
   return {
       {"config", absolute(c.source_file)},
       {"robot", {{"name", s.robot.name}, {"file", absolute(s.robot.source_file)}}},
@@ -66,14 +84,7 @@ nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
       {"controller_model", {{"rotor_inertia", s.controller_model.include_rotor_inertia},
                             {"payload_kg", s.controller_model.payload_kg}}},
       {"velocity_estimator", controller::to_string(s.velocity_estimator.kind)},
-      {"backend", {{"kind", "simulated"},
-                   {"plant", {{"substeps", plant.substeps}, {"seed", plant.seed},
-                              {"model_error", {{"delta_M", plant.delta_mass}, {"delta_C", plant.delta_coriolis},
-                                               {"delta_G", plant.delta_gravity}}},
-                              {"friction", plant.friction}, {"torque_saturation", plant.torque_saturation},
-                              {"encoder_quantisation", plant.encoder_quantisation},
-                              {"rotor_inertia", plant.true_model.include_rotor_inertia},
-                              {"payload_kg", plant.true_model.payload_kg}}}}},
+      {"backend", backend_json(c)},
       {"loop", {{"rate_hz", c.loop.rate_hz}, {"period_ns", c.loop.period_ns()},
                 {"clock", c.loop.clock == config::ClockKind::Real ? "real" : "virtual"},
                 {"duration_s", c.loop.duration_s}, {"priority", c.loop.priority}, {"cpu", c.loop.cpu},

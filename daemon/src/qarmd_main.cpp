@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <ctime>
 #include <iostream>
+#include <memory>
 #include <stdexcept>
 
 #include "qarm/config/config_error.hpp"
@@ -19,6 +20,8 @@
 #include "qarm/daemon/daemon.hpp"
 #include "qarm/daemon/logging.hpp"
 #include "qarm/daemon/simulated_backend.hpp"
+#include "qarm/hal/libusb_transport.hpp"
+#include "qarm/hal/qflex_driver.hpp"
 
 namespace {
 
@@ -128,16 +131,45 @@ int main(int argc, char** argv) {
                          : static_cast<LoopClock&>(virtual_clock);
   DaemonResult result;
   try {
-    SimulatedBackend backend(config.run, clock);
+    std::unique_ptr<SimulatedBackend> simulated;
+    std::unique_ptr<qarm::hal::LibusbTransport> usb;
+    std::unique_ptr<qarm::hal::QflexDriver> driver;
+    qarm::hal::JointHardware* hardware = nullptr;
+    GroundTruth* truth = nullptr;
+    if (config.backend == qarm::config::Backend::Simulated) {
+      simulated = std::make_unique<SimulatedBackend>(config.run, clock);
+      hardware = simulated.get();
+      truth = simulated.get();
+    } else {
+      qarm::hal::UsbDeviceSelector selector;
+      selector.vendor_id = static_cast<std::uint16_t>(config.usb.vendor_id);
+      selector.product_id = static_cast<std::uint16_t>(config.usb.product_id);
+      selector.serial = config.usb.serial;
+      qarm::hal::QflexDriverOptions driver_options;
+      driver_options.transfer_timeout_ms = config.usb.transfer_timeout_ms;
+      driver_options.handshake_timeout_ms = config.usb.handshake_timeout_ms;
+      driver_options.expected_serial = config.usb.serial;
+      usb = std::make_unique<qarm::hal::LibusbTransport>(selector);
+      driver = std::make_unique<qarm::hal::QflexDriver>(*usb, config.run.robot, driver_options);
+      try {
+        driver->connect();
+      } catch (const std::runtime_error& e) {
+        logger->error("USB device {:04x}:{:04x}: {}{}", config.usb.vendor_id, config.usb.product_id, e.what(),
+                      usb->last_error().empty() ? "" : " (" + usb->last_error() + ")");
+        spdlog::shutdown();
+        return kExitHardwareUnavailable;
+      }
+      hardware = driver.get();
+    }
     DaemonOptions options;
     options.telemetry_directory = config.telemetry.directory;
     options.live_status = !journal && isatty(STDOUT_FILENO) == 1;
     options.logger = logger;
-    logger->info("{}: {} on the simulated plant at {:.0f} Hz, {}", config_path, config.run.controller.law,
-                 config.loop.rate_hz,
+    logger->info("{}: {} on the {} at {:.0f} Hz, {}", config_path, config.run.controller.law,
+                 simulated ? "simulated plant" : "USB device", config.loop.rate_hz,
                  config.loop.duration_s > 0 ? fmt::format("for {:.3f} s", config.loop.duration_s)
                                             : std::string("until stopped"));
-    Daemon daemon(config, backend, clock, &backend, options);
+    Daemon daemon(config, *hardware, clock, truth, options);
     daemon.start();
     wait_for_end(daemon, signals, *logger);
     result = daemon.join();

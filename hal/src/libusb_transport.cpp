@@ -2,6 +2,7 @@
 
 #include <libusb.h>
 
+#include <cstdio>
 #include <stdexcept>
 
 namespace qarm::hal {
@@ -45,8 +46,9 @@ bool LibusbTransport::open() {
     last_error_ = std::string("listing USB devices failed: ") + libusb_error_name(static_cast<int>(count));
     return false;
   }
-  last_error_ = "no USB device " + std::to_string(selector_.vendor_id) + ":" + std::to_string(selector_.product_id) +
-                (selector_.serial.empty() ? "" : " with serial " + selector_.serial);
+  char id[16];
+  std::snprintf(id, sizeof(id), "%04x:%04x", selector_.vendor_id, selector_.product_id);
+  last_error_ = std::string("no USB device ") + id + (selector_.serial.empty() ? "" : " with serial " + selector_.serial);
   for (ssize_t i = 0; i < count && handle_ == nullptr; ++i) {
     libusb_device_descriptor d{};
     if (libusb_get_device_descriptor(list[i], &d) != LIBUSB_SUCCESS) continue;

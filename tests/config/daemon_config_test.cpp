@@ -102,7 +102,7 @@ TEST(DaemonConfig, RejectsLoopValuesOutOfRange) {
 TEST(DaemonConfig, RejectsUnknownChoices) {
   expect_daemon_error("clock: real ", "clock: wall ", "loop.clock", "must be one of");
   expect_daemon_error("realtime: best_effort", "realtime: maybe", "loop.realtime", "must be one of");
-  expect_daemon_error("kind: simulated", "kind: usb", "backend.kind", "must be one of");
+  expect_daemon_error("kind: simulated", "kind: serial", "backend.kind", "must be one of");
 }
 
 TEST(DaemonConfig, RejectsAnOverrunWindowSmallerThanItsCount) {
@@ -134,6 +134,38 @@ TEST(DaemonConfig, RejectsUnknownKeysAndMissingSections) {
   // Reported at the top-level map, which starts at its first key.
   expect_config_error([&] { (void)load_daemon_config(path); },
                       {path, "telemetry", "is required", line_of(no_telemetry, "name: qarmd_sim")});
+}
+
+std::string usb_text(const std::string& usb_section) {
+  const std::string text = shipped_daemon_text();
+  const std::size_t from = unique_position(text, "backend:");
+  const std::size_t to = unique_position(text, "loop:");
+  return text.substr(0, from) + "backend:\n  kind: usb\n" + usb_section + "\n" + text.substr(to);
+}
+
+TEST(DaemonConfig, ReadsTheUsbBackend) {
+  const config::DaemonConfig c = load_daemon_config(write_file(
+      "qarmd.yaml", usb_text("  usb: {vendor_id: 0x1209, product_id: 0x0002, serial: QARM-7, transfer_timeout_ms: 2}")));
+  EXPECT_EQ(c.backend, config::Backend::Usb);
+  EXPECT_EQ(c.usb.vendor_id, 0x1209);
+  EXPECT_EQ(c.usb.product_id, 2);
+  EXPECT_EQ(c.usb.serial, "QARM-7");
+  EXPECT_EQ(c.usb.transfer_timeout_ms, 2);
+  EXPECT_EQ(c.usb.handshake_timeout_ms, 100);
+  const config::DaemonConfig d = load_daemon_config(write_file("defaults.yaml", usb_text("")));
+  EXPECT_EQ(d.usb.vendor_id, 0x1209);
+  EXPECT_EQ(d.usb.product_id, 0x0001);
+}
+
+TEST(DaemonConfig, RejectsUsbValuesOutOfRangeAndSectionsOfTheOtherBackend) {
+  std::string text = usb_text("  usb: {vendor_id: 70000}");
+  std::string path = write_file("qarmd.yaml", text);
+  expect_config_error([&] { (void)load_daemon_config(path); },
+                      {path, "backend.usb.vendor_id", "must be an integer in [0, 65535]", line_of(text, "usb: {")});
+  text = usb_text("  simulated: {initial_state: {q_rad: [0, 0, 0, 0]}}");
+  path = write_file("qarmd.yaml", text);
+  expect_config_error([&] { (void)load_daemon_config(path); },
+                      {path, "backend.simulated", "applies only to kind: simulated", line_of(text, "simulated: {")});
 }
 
 TEST(DaemonConfig, ChecksTheFilesItNames) {

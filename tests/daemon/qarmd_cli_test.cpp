@@ -225,6 +225,19 @@ TEST(QarmdCli, BestEffortRealtimeWarnsAndRuns) {
   EXPECT_GT(s["cycles"].get<long>(), 0);
 }
 
+TEST(QarmdCli, AMissingUsbDeviceExitsFiveWithTheReason) {
+  std::string text = shipped_config();
+  const auto from = text.find("backend:");
+  const auto to = text.find("loop:");
+  text = text.substr(0, from) + "backend:\n  kind: usb\n  usb: {vendor_id: 0x1209, product_id: 0x00fe}\n\n" +
+         text.substr(to);
+  const std::string config = qarm::test::write_file("qarmd.yaml", text);
+  const auto out = qarm::test::scratch_directory() / "out";
+  const Outcome o = run(kQarmd + " --config " + config + " --duration 1 --telemetry " + out.string());
+  EXPECT_EQ(o.status, 5) << o.output;
+  EXPECT_NE(o.output.find("no USB device 1209:00fe"), std::string::npos) << o.output;
+}
+
 TEST(QarmdCli, OnATerminalShowsALiveStatusLine) {
   const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
   const auto out = qarm::test::scratch_directory() / "out";

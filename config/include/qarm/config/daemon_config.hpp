@@ -9,7 +9,7 @@
 
 namespace qarm::config {
 
-enum class Backend : std::uint8_t { Simulated };
+enum class Backend : std::uint8_t { Simulated, Usb };
 enum class ClockKind : std::uint8_t { Real, Virtual };
 /// What happens when SCHED_FIFO, mlockall or the CPU affinity cannot be had.
 enum class RealtimePolicy : std::uint8_t { Required, BestEffort };
@@ -59,12 +59,22 @@ struct SafetyConfig {
   StopConfig stop;
 };
 
+/// The QFLEX-2-style USB device (docs/usb_protocol.md).
+struct UsbBackendConfig {
+  int vendor_id = 0x1209;   ///< pid.codes test VID
+  int product_id = 0x0001;  ///< pid.codes test PID
+  std::string serial;       ///< empty: the first matching device
+  int transfer_timeout_ms = 1;
+  int handshake_timeout_ms = 100;
+};
+
 struct DaemonConfig {
   std::string source_file;
   Backend backend = Backend::Simulated;
   /// Robot, gains, trajectory, estimator, and for the simulated backend its plant and initial
   /// state; duration_s and control_period_s follow `loop`.
   Scenario run;
+  UsbBackendConfig usb;  ///< backend: usb only
   LoopConfig loop;
   TelemetryConfig telemetry;
   SafetyConfig safety;

@@ -28,6 +28,7 @@ enum ExitCode : int {
   kExitConfigError = 2,     ///< a configuration file broke a rule
   kExitOutputError = 3,     ///< telemetry or summary could not be written
   kExitRealtimeRefused = 4, ///< real-time set-up failed and loop.realtime is required
+  kExitHardwareUnavailable = 5,  ///< the USB device is missing or failed the handshake
 };
 
 struct DaemonOptions {
