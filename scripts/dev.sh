@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up a Debian 12 machine for qarmd, build it (Release), and run one of its jobs.
 #   scripts/dev.sh run    build, then run qarmd for 10 s in real time on the simulated plant
-#   scripts/dev.sh test   build, then run the whole test suite through ctest
+#   scripts/dev.sh test   build, then run the whole test suite through ctest and a 30 s fuzz run
 #   scripts/dev.sh build  build only
 # Installs missing Debian packages first (needs root, or sudo).
 set -euo pipefail
@@ -15,6 +15,7 @@ packages=(
   libeigen3-dev liborocos-kdl-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libfmt-dev libusb-1.0-0-dev libsystemd-dev libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev umockdev libumockdev-dev
+  clang libclang-rt-14-dev
   python3 python3-matplotlib python3-numpy
 )
 
@@ -47,6 +48,7 @@ case "${1:-run}" in
     install_missing_packages
     build
     ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
+    "$root/scripts/fuzz.sh" 30   # the USB frame decoder under libFuzzer, a short run
     ;;
   build)
     install_missing_packages
