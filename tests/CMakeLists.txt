@@ -64,12 +64,13 @@ qarm_set_warnings(qarm-benchmarks)
 # under umockdev-wrapper, which preloads umockdev into the test process.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
-find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)
+find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)  # called by run_under_umockdev.sh
 add_executable(usb_umockdev_tests hal/usb_umockdev_test.cpp)
 target_include_directories(usb_umockdev_tests PRIVATE daemon)
 target_link_libraries(usb_umockdev_tests PRIVATE qarm::daemon qarm_test_support PkgConfig::UMOCKDEV
                       GTest::gtest GTest::gtest_main)
 qarm_set_warnings(usb_umockdev_tests)
-set_target_properties(usb_umockdev_tests PROPERTIES CROSSCOMPILING_EMULATOR ${UMOCKDEV_WRAPPER})
+set_target_properties(usb_umockdev_tests PROPERTIES CROSSCOMPILING_EMULATOR
+                      ${CMAKE_CURRENT_SOURCE_DIR}/hal/run_under_umockdev.sh)
 gtest_discover_tests(usb_umockdev_tests DISCOVERY_MODE PRE_TEST
                      PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
