@@ -105,6 +105,10 @@ DaemonConfig load_daemon_config(const std::string& path) {
     s.initial.set_zero(n);
   }
   backend.finish();
+  if (c.backend == Backend::Usb && c.loop.clock == ClockKind::Virtual) {
+    // A real arm on a time base that jumps: the trajectory and the law's period would be wrong.
+    top.fail("loop", "clock: virtual is for the simulated backend only; a USB device needs clock: real");
+  }
 
   read_telemetry(top, c.telemetry);
   s.telemetry_decimation = c.telemetry.decimation;

@@ -155,7 +155,10 @@ ControlLoop::CycleEnd ControlLoop::cycle(long index, std::int64_t deadline_ns, s
   if (status != hal::HalStatus::Ok) {
     channel_.push(LoopEvent{LoopEvent::Kind::HalError, index, t, state(), state(),
                             hal_fault_reason(status), -1, 0.0, 0.0});
-    if (++consecutive_hal_errors_ >= config_.safety.hal_error_cycles) {
+    // Device fault bits and a gone device are never tolerated; timeouts and bad frames are,
+    // up to hal_error_cycles in a row.
+    const bool fatal = status == hal::HalStatus::DeviceFault || status == hal::HalStatus::Disconnected;
+    if (fatal || ++consecutive_hal_errors_ >= config_.safety.hal_error_cycles) {
       enter_fault(index, t, Verdict::fail(hal_fault_reason(status), -1,
                                           static_cast<double>(consecutive_hal_errors_),
                                           static_cast<double>(config_.safety.hal_error_cycles)));
@@ -176,6 +179,12 @@ ControlLoop::CycleEnd ControlLoop::cycle(long index, std::int64_t deadline_ns, s
   Verdict verdict = supervisor_.check_reading(t, state_, reference_);
   if (verdict.ok) {
     estimator_.update(state_);
+    // An estimated velocity (no velocity channel) is held to the hard limit too.
+    if (config_.run.velocity_estimator.kind != controller::VelocityEstimatorKind::Channel) {
+      verdict = supervisor_.check_velocity(state_);
+    }
+  }
+  if (verdict.ok) {
     record_.sample.dhat = controller_->lumped_uncertainty_estimate();  // the d_hat this torque uses
     const controller::StepResult result = controller_->step(t, state_, reference_, torque_);
     if (!result.is_ok()) {
@@ -234,7 +243,8 @@ bool ControlLoop::account_overrun(long index, double t_s, std::int64_t deadline_
     timing_.overrun_cycles[static_cast<std::size_t>(timing_.overruns)] = index;
   }
   ++timing_.overruns;
-  ++consecutive_overruns_;
+  // A stall of several periods counts as that many overruns in a row: it must not pass for one.
+  consecutive_overruns_ += static_cast<int>(std::min<std::int64_t>((end_ns - deadline_ns) / period_ns_, 1'000'000));
   timing_.max_consecutive_overruns = std::max(timing_.max_consecutive_overruns, consecutive_overruns_);
   const double late_s = static_cast<double>(end_ns - deadline_ns) * 1e-9;
   channel_.push(LoopEvent{LoopEvent::Kind::Overrun, index, t_s, state(), state(), "overrun", -1,
@@ -261,17 +271,27 @@ bool ControlLoop::account_overrun(long index, double t_s, std::int64_t deadline_
   return true;
 }
 
-void ControlLoop::torque_off(long index, double t_s, SupervisorState to, std::string_view cause) noexcept {
+bool ControlLoop::remove_torque() noexcept {
   torque_.setZero();
-  hardware_.write(zero_torque_);
-  hardware_.disable();
+  const hal::HalStatus written = hardware_.write(zero_torque_);
+  const hal::HalStatus disabled = hardware_.disable();
+  return written == hal::HalStatus::Ok || disabled == hal::HalStatus::Ok;
+}
+
+void ControlLoop::torque_off(long index, double t_s, SupervisorState to, std::string_view cause) noexcept {
+  if (!remove_torque()) {
+    // The device did not take the torque-off command: that is a fault, not a clean stop.
+    enter_fault(index, t_s, Verdict::fail("torque_off_unconfirmed", -1, 0.0, 0.0));
+    return;
+  }
   transition(index, t_s, to, cause);
 }
 
 void ControlLoop::enter_fault(long index, double t_s, const Verdict& verdict) noexcept {
-  torque_.setZero();
-  hardware_.write(zero_torque_);
-  hardware_.disable();
+  if (!remove_torque()) {
+    channel_.push(LoopEvent{LoopEvent::Kind::HalError, index, t_s, state(), state(), "torque_off_unconfirmed", -1,
+                            0.0, 0.0});
+  }
   if (!fault_) fault_ = FaultRecord{t_s, verdict.joint, verdict.reason};
   transition(index, t_s, SupervisorState::Fault, verdict.reason, verdict.joint, verdict.value, verdict.limit);
 }

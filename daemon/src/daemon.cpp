@@ -121,8 +121,10 @@ DaemonResult Daemon::join() {
   out << result.summary.dump(2) << "\n";
   out.close();
   if (!writer_.error().empty() || !out) {
-    result.exit_code = kExitOutputError;
-    result.error = !writer_.error().empty() ? writer_.error() : "cannot write " + path.string();
+    // A latched fault or a refused start stays the exit status; the output error is added.
+    if (result.exit_code == kExitOk) result.exit_code = kExitOutputError;
+    const std::string output_error = !writer_.error().empty() ? writer_.error() : "cannot write " + path.string();
+    result.error = result.error.empty() ? output_error : result.error + "; " + output_error;
   }
   return result;
 }

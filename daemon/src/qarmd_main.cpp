@@ -58,6 +58,8 @@ sigset_t stop_signals() {
   sigemptyset(&set);
   sigaddset(&set, SIGINT);
   sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);   // a closed terminal or session: stop under control too
+  sigaddset(&set, SIGQUIT);
   return set;
 }
 
@@ -113,6 +115,10 @@ int main(int argc, char** argv) {
     config.loop.clock = clock_name == "virtual" ? qarm::config::ClockKind::Virtual : qarm::config::ClockKind::Real;
   }
   if (!telemetry_dir.empty()) config.telemetry.directory = telemetry_dir;
+  if (config.backend == qarm::config::Backend::Usb && config.loop.clock == qarm::config::ClockKind::Virtual) {
+    std::fprintf(stderr, "qarmd: --clock virtual is for the simulated backend only; a USB device needs real time\n");
+    return kExitConfigError;
+  }
   if (check_only) {
     std::cout << resolved_config_json(config).dump(2) << "\n";
     std::fprintf(stderr, "qarmd: %s and every file it names are valid\n", config_path.c_str());
@@ -121,6 +127,7 @@ int main(int argc, char** argv) {
 
   const sigset_t signals = stop_signals();
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // before any thread, the logger's included
+  std::signal(SIGPIPE, SIG_IGN);                  // a closed pipe is a write error, not an exit
   const bool journal = journal_requested();
   auto logger = make_logger(journal);
 

@@ -93,6 +93,15 @@ Verdict Supervisor::check_reading(double t_s, const controller::JointState& stat
   return verdict;
 }
 
+Verdict Supervisor::check_velocity(const controller::JointState& state) const noexcept {
+  for (int i = 0; i < n_; ++i) {
+    if (!(std::abs(state.velocity[i]) < velocity_limit_[i])) {
+      return Verdict::fail("velocity_limit", i, state.velocity[i], velocity_limit_[i]);
+    }
+  }
+  return Verdict::pass();
+}
+
 Verdict Supervisor::check_command(controller::JointVector& torque) noexcept {
   for (int i = 0; i < n_; ++i) {
     if (!std::isfinite(torque[i])) return Verdict::fail("non_finite_command", i, torque[i], 0.0);

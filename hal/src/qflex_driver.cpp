@@ -170,7 +170,14 @@ HalStatus QflexDriver::enable() noexcept {
 
 HalStatus QflexDriver::disable() noexcept {
   enabled_ = false;
-  return send_command(q::Mode::Disabled, 0, nullptr);
+  const HalStatus first = send_command(q::Mode::Disabled, 0, nullptr);
+  if (first == HalStatus::Ok || first == HalStatus::Disconnected) return first;
+  // Torque off matters more than the cycle's timing: one more try, with the longer timeout.
+  const int cycle_timeout = options_.transfer_timeout_ms;
+  options_.transfer_timeout_ms = options_.handshake_timeout_ms;
+  const HalStatus second = send_command(q::Mode::Disabled, 0, nullptr);
+  options_.transfer_timeout_ms = cycle_timeout;
+  return second;
 }
 
 }  // namespace qarm::hal

@@ -174,7 +174,7 @@ hal::TransferStatus QflexDeviceEmulator::host_receives(std::span<std::uint8_t> b
   received = std::min(last_frame_size_, buffer.size());
   std::copy_n(last_frame_.begin(), received, buffer.begin());
   ++counters_.states_sent;
-  if (corrupt_ > 0 && received > q::kHeaderSize) {
+  if (corrupt_ > 0 && received > q::kHeaderSize + 12) {
     --corrupt_;
     buffer[q::kHeaderSize + 12] ^= 0x01;  // joint 0's encoder counts
   }

@@ -157,6 +157,14 @@ TEST(DaemonConfig, ReadsTheUsbBackend) {
   EXPECT_EQ(d.usb.product_id, 0x0001);
 }
 
+TEST(DaemonConfig, RefusesTheVirtualClockForARealDevice) {
+  const std::string text = replaced(usb_text(""), "clock: real ", "clock: virtual ");
+  const std::string path = write_file("qarmd.yaml", text);
+  expect_config_error([&] { (void)load_daemon_config(path); },
+                      {path, "loop", "clock: virtual is for the simulated backend only",
+                       line_of(text, "rate_hz: 500")});  // the map, at its first key
+}
+
 TEST(DaemonConfig, RejectsUsbValuesOutOfRangeAndSectionsOfTheOtherBackend) {
   std::string text = usb_text("  usb: {vendor_id: 70000}");
   std::string path = write_file("qarmd.yaml", text);

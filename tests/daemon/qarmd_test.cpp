@@ -118,6 +118,17 @@ INSTANTIATE_TEST_SUITE_P(
         FaultCase{"ReadTimeout", InjectedFault::ReadTimeout, 1000, -1, 0.0, "hal_timeout", 0}),
     [](const ::testing::TestParamInfo<FaultCase>& param) { return std::string(param.param.name); });
 
+TEST(Qarmd, NeverToleratesADeviceFault) {
+  config::DaemonConfig c = test::daemon_config(20.0);
+  c.safety.hal_error_cycles = 3;  // for timeouts and bad frames, not for a device fault
+  VirtualClock clock;
+  test::InjectedRun run = test::run_with_fault(c, clock, InjectedFault::DeviceFault, 1000, -1, 0.0);
+  ASSERT_TRUE(run.result.fault);
+  EXPECT_EQ(run.result.fault->reason, "hal_device_fault");
+  EXPECT_NEAR(run.result.fault->t_s, 1000 * c.run.control_period_s, 1e-9);
+  EXPECT_FALSE(run.hardware->enabled());
+}
+
 TEST(Qarmd, ToleratesFailedReadsUpToTheConfiguredCountThenFaults) {
   config::DaemonConfig c = test::daemon_config(20.0);
   c.safety.hal_error_cycles = 3;
@@ -205,6 +216,15 @@ TEST(Overruns, ConsecutiveOverrunsStopTheArm) {
   EXPECT_EQ(r.summary["overruns"]["count"], 3);
   EXPECT_EQ(r.summary["overruns"]["max_consecutive"], 3);
   EXPECT_EQ(r.state, SupervisorState::Fault);
+}
+
+TEST(Overruns, OneLongStallCountsAsTheOverrunsItSpans) {
+  const config::DaemonConfig c = test::daemon_config(5.0);  // max_consecutive: 3
+  LateClock clock({1000}, 20'000'000);                       // 20 ms: ten periods
+  const DaemonResult r = test::run_daemon(c, clock);
+  ASSERT_TRUE(r.fault);
+  EXPECT_EQ(r.fault->reason, "overrun_consecutive");
+  EXPECT_EQ(r.summary["overruns"]["count"], 1);
 }
 
 TEST(Overruns, TooManyWithinTheWindowStopTheArm) {

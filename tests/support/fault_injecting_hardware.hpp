@@ -17,6 +17,7 @@ enum class InjectedFault {
   VelocityOffset,  ///< the joint's velocity reads `size` off from then on
   WeakActuator,    ///< the joint's actuator gives only `size` times the torque written
   ReadTimeout,     ///< every read times out
+  DeviceFault,     ///< every read reports a device fault (e-stop, watchdog, a joint's status)
 };
 
 class FaultInjectingHardware final : public hal::JointHardware {
@@ -49,6 +50,8 @@ class FaultInjectingHardware final : public hal::JointHardware {
         break;
       case InjectedFault::ReadTimeout:
         return hal::HalStatus::Timeout;
+      case InjectedFault::DeviceFault:
+        return hal::HalStatus::DeviceFault;
       case InjectedFault::WeakActuator:
       case InjectedFault::None:
         break;

@@ -87,6 +87,8 @@ class ControlLoop {
   bool handle_requests(long index, double t_s) noexcept;
   void stopping_reference(double t_s) noexcept;
   void begin_stop(long index, double t_s, std::string_view cause) noexcept;
+  /// Zero torque written and the hardware disabled; false if neither call reached it.
+  bool remove_torque() noexcept;
   void torque_off(long index, double t_s, SupervisorState to, std::string_view cause) noexcept;
   void enter_fault(long index, double t_s, const Verdict& verdict) noexcept;
   void transition(long index, double t_s, SupervisorState to, std::string_view cause,

@@ -55,6 +55,9 @@ class Supervisor {
   Verdict check_reading(double t_s, const controller::JointState& state,
                         const controller::ReferenceSample& reference) noexcept;
 
+  /// Velocities [rad/s] below the hard limit (for an estimated velocity); real-time safe.
+  Verdict check_velocity(const controller::JointState& state) const noexcept;
+
   /// The law's torque [N m]: finite, then clamped to the instantaneous ratings, and not above
   /// the continuous rating for longer than the overload allowance. Real-time safe.
   Verdict check_command(controller::JointVector& torque) noexcept;
