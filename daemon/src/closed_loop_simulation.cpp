@@ -50,18 +50,10 @@ bool ClosedLoopSimulation::step() noexcept {
     hardware_.write(torque_);
   }
 
-  sample_.t_s = t;
-  sample_.xd = reference_.position;
-  sample_.q = state_.position;
-  sample_.e = reference_.position - state_.position;
-  sample_.dq = state_.velocity;
+  sample_.record(t, reference_, state_, torque_, scenario_.controller.ppc.performance);
   sample_.has_true_state = true;
   sample_.q_true = plant_.true_state().position;
   sample_.dq_true = plant_.true_state().velocity;
-  sample_.tau = torque_;
-  for (int i = 0; i < static_cast<int>(sample_.bound.size()); ++i) {
-    sample_.bound[i] = scenario_.controller.ppc.performance.error_bound(i, t);
-  }
   if (!plant_.lumped_uncertainty(hardware_.held_torque(), sample_.d)) sample_.d.setConstant(0.0);
   statistics_.add(sample_);
   ++cycle_;

@@ -206,15 +206,7 @@ ControlLoop::CycleEnd ControlLoop::cycle(long index, std::int64_t deadline_ns, s
 void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latency_ns,
                                 std::int64_t work_ns, std::int64_t io_ns, bool final) noexcept {
   TelemetrySample& s = record_.sample;
-  s.t_s = t_s;
-  s.xd = reference_.position;
-  s.q = state_.position;
-  s.e = reference_.position - state_.position;
-  s.dq = state_.velocity;
-  s.tau = torque_;
-  for (int i = 0; i < static_cast<int>(s.bound.size()); ++i) {
-    s.bound[i] = config_.run.controller.ppc.performance.error_bound(i, t_s);
-  }
+  s.record(t_s, reference_, state_, torque_, config_.run.controller.ppc.performance);
   if (truth_ != nullptr) {
     truth_->fill(s);
   } else {

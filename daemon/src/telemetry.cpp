@@ -21,6 +21,18 @@ void TelemetrySample::prepare(const controller::PerformanceSpec& performance) {
   }
 }
 
+void TelemetrySample::record(double t, const controller::ReferenceSample& reference,
+                             const controller::JointState& state, const controller::JointVector& torque,
+                             const controller::PerformanceSpec& performance) noexcept {
+  t_s = t;
+  xd = reference.position;
+  q = state.position;
+  e = reference.position - state.position;
+  dq = state.velocity;
+  tau = torque;
+  for (int i = 0; i < static_cast<int>(bound.size()); ++i) bound[i] = performance.error_bound(i, t);
+}
+
 std::vector<double> instantaneous_torque_limits(const controller::RobotModel& robot) {
   std::vector<double> out;
   for (const auto& l : robot.limits) out.push_back(l.torque_instantaneous_nm);

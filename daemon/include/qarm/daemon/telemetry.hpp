@@ -30,6 +30,10 @@ struct TelemetrySample {
   void resize(int n);
   /// Sizes for the spec's joints and fills dq_bound with their c2, which never changes.
   void prepare(const controller::PerformanceSpec& performance);
+  /// One period's measured columns at t [s]: reference, reading, error, envelope bound and
+  /// torque (not d_hat, d or the true state). Real-time safe.
+  void record(double t, const controller::ReferenceSample& reference, const controller::JointState& state,
+              const controller::JointVector& torque, const controller::PerformanceSpec& performance) noexcept;
 };
 
 /// Where and why a run stopped on a fault.
