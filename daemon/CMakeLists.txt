@@ -8,7 +8,7 @@ add_library(qarm_daemon
   src/telemetry.cpp src/closed_loop_simulation.cpp src/sweep.cpp
   src/loop_clock.cpp src/latency_histogram.cpp src/supervisor.cpp src/simulated_backend.cpp
   src/telemetry_channel.cpp src/control_loop.cpp src/telemetry_writer.cpp src/realtime.cpp
-  src/logging.cpp src/daemon.cpp src/config_report.cpp)
+  src/logging.cpp src/daemon.cpp src/config_report.cpp src/service_notifier.cpp)
 add_library(qarm::daemon ALIAS qarm_daemon)
 target_include_directories(qarm_daemon PUBLIC include PRIVATE src)
 target_link_libraries(qarm_daemon

@@ -215,6 +215,7 @@ void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latenc
   }
   statistics_.add(s);
   ++cycles_run_;
+  progress_.store(cycles_run_, std::memory_order_relaxed);
   record_.cycle = index;
   record_.state = state();
   record_.wake_latency_ns = wake_latency_ns;

@@ -19,6 +19,7 @@
 #include "qarm/daemon/config_report.hpp"
 #include "qarm/daemon/daemon.hpp"
 #include "qarm/daemon/logging.hpp"
+#include "qarm/daemon/service_notifier.hpp"
 #include "qarm/daemon/simulated_backend.hpp"
 #include "qarm/hal/libusb_transport.hpp"
 #include "qarm/hal/qflex_driver.hpp"
@@ -63,16 +64,25 @@ sigset_t stop_signals() {
   return set;
 }
 
-void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log) {
+void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log, ServiceNotifier& notifier) {
   int received = 0;
-  const timespec poll{0, 50'000'000};
+  bool ready = false;
+  const timespec poll{0, 20'000'000};
   while (!daemon.finished()) {
+    // Ready for systemd once the loop runs: the real-time set-up, the hardware and the first
+    // reading have all been checked by then.
+    if (!ready && daemon.state() == SupervisorState::Running) {
+      notifier.ready("running");
+      ready = true;
+    }
+    if (ready) notifier.tick(daemon.loop().progress(), monotonic_now_ns());
     siginfo_t info{};
     const int sig = sigtimedwait(&signals, &info, &poll);
     if (sig <= 0) continue;
     ++received;
     if (received == 1) {
       log.info("{}: controlled stop (a second signal takes the torque off at once)", strsignal(sig));
+      notifier.stopping();
       daemon.request_stop();
     } else {
       log.warn("{} again: torque off now", strsignal(sig));
@@ -178,7 +188,8 @@ int main(int argc, char** argv) {
                                             : std::string("until stopped"));
     Daemon daemon(config, *hardware, clock, truth, options);
     daemon.start();
-    wait_for_end(daemon, signals, *logger);
+    ServiceNotifier notifier;
+    wait_for_end(daemon, signals, *logger, notifier);
     result = daemon.join();
     logger->flush();
     spdlog::shutdown();

@@ -56,6 +56,17 @@ TEST(DaemonConfig, LoadsTheShippedConfiguration) {
   EXPECT_EQ(c.run.controller.law, "adaptive_ppc");
 }
 
+TEST(DaemonConfig, LoadsTheRobotPcConfiguration) {
+  const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd_hw.yaml"));
+  EXPECT_EQ(c.backend, config::Backend::Usb);
+  EXPECT_EQ(c.loop.realtime, config::RealtimePolicy::Required);
+  EXPECT_EQ(c.loop.clock, config::ClockKind::Real);
+  EXPECT_EQ(c.usb.vendor_id, 0x1209);
+  EXPECT_TRUE(c.run.controller_model.include_rotor_inertia);
+  EXPECT_DOUBLE_EQ(c.run.controller.ppc.performance.joints[1].velocity_bound_rad_s, 1.0);
+  EXPECT_EQ(c.safety.hal_error_cycles, 3);
+}
+
 TEST(DaemonConfig, DescribesTheSameRunAsTheScenarioItMirrors) {
   const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd.yaml"));
   const config::Scenario s = config::load_scenario(source_path("config/scenarios/qarm_sim_500hz.yaml"));

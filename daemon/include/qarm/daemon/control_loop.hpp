@@ -64,6 +64,8 @@ class ControlLoop {
   void request_torque_off() noexcept { torque_off_requested_.store(true, std::memory_order_release); }
   /// From any thread: whether run() has returned.
   [[nodiscard]] bool finished() const noexcept { return finished_.load(std::memory_order_acquire); }
+  /// From any thread: cycles run so far (the watchdog's measure of progress).
+  [[nodiscard]] long progress() const noexcept { return progress_.load(std::memory_order_relaxed); }
   /// From any thread: the state, updated every transition.
   [[nodiscard]] SupervisorState state() const noexcept { return supervisor_state_.load(std::memory_order_acquire); }
 
@@ -133,6 +135,7 @@ class ControlLoop {
   std::atomic<bool> stop_requested_{false};
   std::atomic<bool> torque_off_requested_{false};
   std::atomic<bool> finished_{false};
+  std::atomic<long> progress_{0};
 };
 
 }  // namespace qarm::daemon

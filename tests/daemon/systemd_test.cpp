@@ -1,0 +1,165 @@
+// The systemd side: the unit passes systemd-analyze, its exposure stays low, the sysusers and
+// tmpfiles snippets apply to a scratch root, and qarmd speaks the notify protocol (READY=1
+// after start-up, WATCHDOG=1 only while the loop progresses, STOPPING=1 on SIGTERM).
+
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "cli_support.hpp"
+#include "qarm/daemon/service_notifier.hpp"
+#include "test_paths.hpp"
+
+extern char** environ;
+
+namespace {
+
+using qarm::test::Outcome;
+using qarm::test::read_whole_file;
+using qarm::test::replace_first;
+using qarm::test::run_command;
+
+const std::string kQarmd = qarm::test::binary_path("daemon/qarmd");
+
+// The shipped unit with ExecStart pointing at the build (verify checks the binary exists).
+std::string unit_for_build() {
+  std::string unit = read_whole_file(qarm::test::source_path("systemd/qarmd.service"));
+  return replace_first(unit, "ExecStart=/usr/bin/qarmd", "ExecStart=" + kQarmd);
+}
+
+TEST(SystemdUnit, PassesSystemdAnalyzeVerify) {
+  const std::string unit = qarm::test::write_file("qarmd.service", unit_for_build());
+  const Outcome o = run_command("systemd-analyze verify " + unit);
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_EQ(o.output, "") << o.output;
+}
+
+TEST(SystemdUnit, KeepsItsExposureScoreLow) {
+  const std::string unit = qarm::test::write_file("qarmd.service", unit_for_build());
+  const Outcome o = run_command("systemd-analyze security --offline=yes " + unit);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(o.output, m, std::regex(R"(Overall exposure level for qarmd\.service: ([0-9.]+))")))
+      << o.output;
+  EXPECT_LE(std::stod(m[1].str()), 1.5) << o.output;  // 1.1 when written (README)
+}
+
+TEST(SystemdUnit, DeclaresWhatTheDaemonNeeds) {
+  const std::string unit = read_whole_file(qarm::test::source_path("systemd/qarmd.service"));
+  for (const char* line : {"Type=notify", "WatchdogSec=", "Restart=on-failure", "LimitRTPRIO=", "LimitMEMLOCK=infinity",
+                           "CPUAffinity=", "User=qarm", "Group=qarm", "StateDirectory=qarmd", "LogsDirectory=qarmd",
+                           "NoNewPrivileges=yes", "ProtectSystem=strict", "ProtectHome=yes", "PrivateTmp=yes",
+                           "RestrictAddressFamilies=AF_UNIX", "CapabilityBoundingSet=", "DeviceAllow=char-usb_device rw"}) {
+    EXPECT_NE(unit.find(line), std::string::npos) << line;
+  }
+}
+
+TEST(SystemdFiles, SysusersAndTmpfilesApplyToAScratchRoot) {
+  const auto root = qarm::test::scratch_directory() / "root";
+  std::filesystem::create_directories(root / "etc");
+  Outcome o = run_command("systemd-sysusers --root=" + root.string() + " " +
+                          qarm::test::source_path("systemd/qarmd.sysusers"));
+  ASSERT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(read_whole_file((root / "etc/passwd").string()).find("qarm:x:"), std::string::npos);
+  EXPECT_NE(read_whole_file((root / "etc/group").string()).find("qarm:x:"), std::string::npos);
+  o = run_command("systemd-tmpfiles --root=" + root.string() + " --create " +
+                  qarm::test::source_path("systemd/qarmd.tmpfiles"));
+  ASSERT_EQ(o.status, 0) << o.output;
+  EXPECT_TRUE(std::filesystem::is_directory(root / "etc/qarmd"));
+  const std::string rule = read_whole_file(qarm::test::source_path("systemd/70-qarm.rules"));
+  EXPECT_NE(rule.find(R"(ATTR{idVendor}=="1209", ATTR{idProduct}=="0001")"), std::string::npos);
+  EXPECT_NE(rule.find(R"(GROUP="qarm")"), std::string::npos);
+}
+
+TEST(ServiceNotifier, PingsTheWatchdogOnlyWhileTheLoopProgresses) {
+  std::vector<std::string> sent;
+  qarm::daemon::ServiceNotifier n([&](std::string_view m) { sent.emplace_back(m); }, 100'000);  // 100 ms
+  n.tick(10, 0);
+  EXPECT_EQ(n.pings(), 1);
+  n.tick(20, 10'000'000);  // too soon: half the interval has not passed
+  EXPECT_EQ(n.pings(), 1);
+  n.tick(20, 60'000'000);
+  EXPECT_EQ(n.pings(), 2);
+  for (std::int64_t t = 120'000'000; t < 1'000'000'000; t += 20'000'000) n.tick(20, t);  // stuck
+  EXPECT_EQ(n.pings(), 2);
+  n.tick(21, 1'000'000'000);
+  EXPECT_EQ(n.pings(), 3);
+  n.ready("running");
+  n.stopping();
+  ASSERT_EQ(sent.size(), 5u);
+  EXPECT_EQ(sent[0], "WATCHDOG=1");
+  EXPECT_EQ(sent[3], "READY=1\nSTATUS=running");
+  EXPECT_EQ(sent[4], "STOPPING=1");
+  qarm::daemon::ServiceNotifier off([&](std::string_view m) { sent.emplace_back(m); }, 0);
+  off.tick(1, 0);
+  EXPECT_EQ(off.pings(), 0);
+}
+
+// Plays systemd: a datagram socket as NOTIFY_SOCKET, WATCHDOG_USEC in the environment.
+TEST(SystemdNotify, QarmdSaysReadyFeedsTheWatchdogAndSaysStopping) {
+  const std::string path = (qarm::test::scratch_directory() / "notify.sock").string();
+  const int sock = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(sock, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strncpy(addr.sun_path, path.c_str(), sizeof(addr.sun_path) - 1);
+  ASSERT_EQ(bind(sock, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0) << std::strerror(errno);
+  timeval timeout{0, 200'000};
+  setsockopt(sock, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof(timeout));
+
+  std::vector<std::string> env_storage = {"NOTIFY_SOCKET=" + path, "WATCHDOG_USEC=100000"};
+  for (char** e = environ; *e != nullptr; ++e) {
+    if (std::strncmp(*e, "NOTIFY_SOCKET=", 14) != 0 && std::strncmp(*e, "WATCHDOG_", 9) != 0) env_storage.emplace_back(*e);
+  }
+  std::vector<char*> envp;
+  for (auto& e : env_storage) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  const std::string config = (qarm::test::scratch_directory() / "out").string();
+  std::vector<std::string> args = {kQarmd, "--config", qarm::test::source_path("config/qarmd.yaml"), "--clock", "virtual",
+                                   "--duration", "0", "--telemetry", config};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = -1;
+  ASSERT_EQ(posix_spawn(&pid, kQarmd.c_str(), &actions, nullptr, argv.data(), envp.data()), 0);
+  posix_spawn_file_actions_destroy(&actions);
+
+  std::vector<std::string> messages;
+  const auto receive_until = [&](const std::string& wanted, int max_messages) {
+    for (int i = 0; i < max_messages; ++i) {
+      char buffer[512];
+      const ssize_t n = recv(sock, buffer, sizeof(buffer), 0);
+      if (n <= 0) continue;  // timeout: try again
+      messages.emplace_back(buffer, static_cast<std::size_t>(n));
+      if (messages.back().find(wanted) != std::string::npos) return true;
+    }
+    return false;
+  };
+  EXPECT_TRUE(receive_until("READY=1", 100));
+  int watchdog = 0;
+  for (int i = 0; i < 5; ++i) watchdog += receive_until("WATCHDOG=1", 20) ? 1 : 0;
+  EXPECT_EQ(watchdog, 5);
+  kill(pid, SIGTERM);
+  EXPECT_TRUE(receive_until("STOPPING=1", 100));
+  int raw = 0;
+  waitpid(pid, &raw, 0);
+  EXPECT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0);
+  close(sock);
+  EXPECT_EQ(messages.front().rfind("READY=1", 0), 0u) << "nothing before READY=1";
+}
+
+}  // namespace
