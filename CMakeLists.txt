@@ -46,3 +46,38 @@ endif()
 if(QARM_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# Installation: binaries, the robot-PC configuration as /etc/qarmd (conffiles in the .deb),
+# the systemd unit, the udev rule, sysusers and tmpfiles snippets, the docs.
+include(GNUInstallDirs)
+install(TARGETS qarmd qarm-sim qarm-sweep qarm-model RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES config/qarmd_hw.yaml DESTINATION /etc/qarmd RENAME qarmd.yaml)
+install(DIRECTORY config/robots config/gains DESTINATION /etc/qarmd)
+install(FILES systemd/qarmd.service DESTINATION lib/systemd/system)
+install(FILES systemd/70-qarm.rules DESTINATION lib/udev/rules.d)
+install(FILES systemd/qarmd.sysusers DESTINATION lib/sysusers.d RENAME qarmd.conf)
+install(FILES systemd/qarmd.tmpfiles DESTINATION lib/tmpfiles.d RENAME qarmd.conf)
+install(FILES README.md docs/daemon.md docs/configuration.md docs/usb_protocol.md docs/control.md
+        DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# cpack -G DEB: the robot-PC package. Everything under /etc is a conffile, so a local edit of
+# the configuration survives an upgrade.
+file(GLOB_RECURSE QARM_ETC_FILES RELATIVE ${PROJECT_SOURCE_DIR}/config
+     ${PROJECT_SOURCE_DIR}/config/robots/*.yaml ${PROJECT_SOURCE_DIR}/config/gains/*.yaml)
+set(QARM_CONFFILES "/etc/qarmd/qarmd.yaml\n")
+foreach(f IN LISTS QARM_ETC_FILES)
+  string(APPEND QARM_CONFFILES "/etc/qarmd/${f}\n")
+endforeach()
+file(WRITE ${PROJECT_BINARY_DIR}/debian/conffiles "${QARM_CONFFILES}")
+configure_file(cmake/debian-postinst.in ${PROJECT_BINARY_DIR}/debian/postinst @ONLY
+               FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME qarmd)
+set(CPACK_PACKAGE_CONTACT "qarmd maintainers <qarmd@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Real-time adaptive prescribed performance control daemon for the Quanser QArm")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${PROJECT_BINARY_DIR}/debian/conffiles ${PROJECT_BINARY_DIR}/debian/postinst)
+include(CPack)

@@ -15,7 +15,7 @@ packages=(
   libeigen3-dev liborocos-kdl-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libfmt-dev libusb-1.0-0-dev libsystemd-dev libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev umockdev libumockdev-dev
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev systemd dpkg-dev
   python3 python3-matplotlib python3-numpy
 )
 
