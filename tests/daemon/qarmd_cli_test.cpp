@@ -18,8 +18,6 @@
 #include "cli_support.hpp"
 #include "test_paths.hpp"
 
-extern char** environ;
-
 namespace {
 
 const std::string kQarmd = qarm::test::binary_path("daemon/qarmd");
@@ -50,19 +48,7 @@ long count_lines(const std::string& path) {
 
 // Starts qarmd with `args`, its output going to `log`.
 pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
-  std::vector<char*> argv;
-  std::vector<std::string> storage = {kQarmd};
-  storage.insert(storage.end(), args.begin(), args.end());
-  for (auto& a : storage) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  pid_t pid = -1;
-  posix_spawn(&pid, kQarmd.c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  return pid;
+  return qarm::test::spawn_process(kQarmd, args, log);
 }
 
 // Waits until `path` has at least `lines` lines; false if `pid` exits first or a minute passed.

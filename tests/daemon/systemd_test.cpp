@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <regex>
 #include <string>
@@ -20,8 +21,6 @@
 #include "cli_support.hpp"
 #include "qarm/daemon/service_notifier.hpp"
 #include "test_paths.hpp"
-
-extern char** environ;
 
 namespace {
 
@@ -117,26 +116,13 @@ TEST(SystemdNotify, QarmdSaysReadyFeedsTheWatchdogAndSaysStopping) {
   timeval timeout{0, 200'000};
   setsockopt(sock, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof(timeout));
 
-  std::vector<std::string> env_storage = {"NOTIFY_SOCKET=" + path, "WATCHDOG_USEC=100000"};
-  for (char** e = environ; *e != nullptr; ++e) {
-    if (std::strncmp(*e, "NOTIFY_SOCKET=", 14) != 0 && std::strncmp(*e, "WATCHDOG_", 9) != 0) env_storage.emplace_back(*e);
-  }
-  std::vector<char*> envp;
-  for (auto& e : env_storage) envp.push_back(e.data());
-  envp.push_back(nullptr);
-  const std::string config = (qarm::test::scratch_directory() / "out").string();
-  std::vector<std::string> args = {kQarmd, "--config", qarm::test::source_path("config/qarmd.yaml"), "--clock", "virtual",
-                                   "--duration", "0", "--telemetry", config};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
-  pid_t pid = -1;
-  ASSERT_EQ(posix_spawn(&pid, kQarmd.c_str(), &actions, nullptr, argv.data(), envp.data()), 0);
-  posix_spawn_file_actions_destroy(&actions);
+  const std::string out = (qarm::test::scratch_directory() / "out").string();
+  unsetenv("WATCHDOG_PID");  // an inherited one would name another process and turn the watchdog off
+  const pid_t pid = qarm::test::spawn_process(
+      kQarmd, {"--config", qarm::test::source_path("config/qarmd.yaml"), "--clock", "virtual", "--duration", "0",
+               "--telemetry", out},
+      (qarm::test::scratch_directory() / "log.txt").string(), {"NOTIFY_SOCKET=" + path, "WATCHDOG_USEC=100000"});
+  ASSERT_GT(pid, 0);
 
   std::vector<std::string> messages;
   const auto receive_until = [&](const std::string& wanted, int max_messages) {

@@ -1,6 +1,8 @@
 #pragma once
 // Running the command-line tools as a user does, for the CLI tests.
 
+#include <fcntl.h>
+#include <spawn.h>
 #include <sys/wait.h>
 
 #include <array>
@@ -9,6 +11,9 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
+extern "C" char** environ;
 
 namespace qarm::test {
 
@@ -42,6 +47,35 @@ inline std::string replace_first(std::string text, const std::string& from, cons
   const auto at = text.find(from);
   if (at == std::string::npos) throw std::runtime_error("'" + from + "' is not in the text");
   return text.replace(at, from.size(), to);
+}
+
+/// Starts `program` with `args` (argv[0] is added), stdout and stderr to `log`, the test's
+/// environment with `extra_env` ("NAME=value") in front of it. Returns the pid, -1 on failure.
+inline pid_t spawn_process(const std::string& program, const std::vector<std::string>& args, const std::string& log,
+                           const std::vector<std::string>& extra_env = {}) {
+  std::vector<std::string> arg_storage = {program};
+  arg_storage.insert(arg_storage.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : arg_storage) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::vector<std::string> env_storage = extra_env;
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string entry(*e);
+    bool overridden = false;
+    for (const auto& x : extra_env) overridden = overridden || entry.rfind(x.substr(0, x.find('=') + 1), 0) == 0;
+    if (!overridden) env_storage.push_back(entry);
+  }
+  std::vector<char*> envp;
+  for (auto& e : env_storage) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), envp.data()) != 0) pid = -1;
+  posix_spawn_file_actions_destroy(&actions);
+  return pid;
 }
 
 }  // namespace qarm::test
