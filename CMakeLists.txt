@@ -50,9 +50,9 @@ endif()
 # Installation: binaries, the robot-PC configuration as /etc/qarmd (conffiles in the .deb),
 # the systemd unit, the udev rule, sysusers and tmpfiles snippets, the docs.
 include(GNUInstallDirs)
-install(TARGETS qarmd qarm-sim qarm-sweep qarm-model RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS qarmd qarmctl qarm-sim qarm-sweep qarm-model RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES config/qarmd_hw.yaml DESTINATION /etc/qarmd RENAME qarmd.yaml)
-install(DIRECTORY config/robots config/gains DESTINATION /etc/qarmd)
+install(DIRECTORY config/robots config/gains config/trajectories DESTINATION /etc/qarmd)
 install(FILES systemd/qarmd.service DESTINATION lib/systemd/system)
 install(FILES systemd/70-qarm.rules DESTINATION lib/udev/rules.d)
 install(FILES systemd/qarmd.sysusers DESTINATION lib/sysusers.d RENAME qarmd.conf)

@@ -26,6 +26,7 @@ backend:
       q_rad: [0.0, 0.3, 0.3, 0.0]
 
 loop:
+  mode: run                # run: start at launch, exit when the run ends; service: wait for qarmctl start
   rate_hz: 500
   clock: real              # real: 500 Hz wall time; virtual: as fast as it computes
   duration_s: 0            # 0: until SIGTERM / SIGINT (Ctrl-C)
@@ -47,3 +48,10 @@ safety:
   frozen_sensor_motion_rad: 0.003 # about 2 counts implied by the velocity with no count change
   hal_error_cycles: 1
   stop: {decelerate_s: 0.5, hold_s: 0.5}
+
+commands:                         # qarmctl and hot reload (docs/commands.md)
+  socket: out/qarmd/qarmd.sock    # relative to the working directory; absent: no socket
+  # group: qarm                   # absent: qarmd's own group may connect (and root, and qarmd's user)
+  reload_blend_s: 0.1             # a reload moves the torque from the old law's to the new one's over this
+  client_idle_timeout_s: 5
+  max_clients: 8

@@ -20,9 +20,10 @@ backend:
   usb: {vendor_id: 0x1209, product_id: 0x0001, transfer_timeout_ms: 1}   # serial: pick one board
 
 loop:
+  mode: service            # torque off at boot; runs start with qarmctl start
   rate_hz: 500
   clock: real
-  duration_s: 0            # until the service is stopped
+  duration_s: 0            # each run lasts until qarmctl stop (or the service is stopped)
   priority: 80
   cpu: 1
   realtime: required
@@ -41,3 +42,10 @@ safety:
   frozen_sensor_motion_rad: 0.003
   hal_error_cycles: 3      # a CRC storm or timeouts: three failed reads in a row
   stop: {decelerate_s: 0.5, hold_s: 1.0}
+
+commands:
+  socket: /run/qarmd/qarmd.sock   # RuntimeDirectory=qarmd
+  group: qarm                     # root and group qarm may use qarmctl
+  reload_blend_s: 0.1
+  client_idle_timeout_s: 5
+  max_clients: 8

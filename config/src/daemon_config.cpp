@@ -1,6 +1,7 @@
 #include "qarm/config/daemon_config.hpp"
 
 #include <cmath>
+#include <sys/un.h>
 
 #include "qarm/config/robot_loader.hpp"
 #include "scenario_sections.hpp"
@@ -11,6 +12,7 @@ namespace {
 
 void read_loop(MapReader& top, LoopConfig& loop) {
   MapReader l = top.map_or_empty("loop");
+  loop.mode = l.choice("mode", {"run", "service"}, "run") == "service" ? DaemonMode::Service : DaemonMode::Run;
   loop.rate_hz = l.number_or("rate_hz", 500.0, in_range(10.0, 10000.0));
   loop.clock = l.choice("clock", {"real", "virtual"}, "real") == "virtual" ? ClockKind::Virtual
                                                                            : ClockKind::Real;
@@ -59,7 +61,71 @@ void read_safety(MapReader& top, SafetyConfig& s) {
   m.finish();
 }
 
+void read_commands(MapReader& top, CommandConfig& c) {
+  MapReader m = top.map_or_empty("commands");
+  c.socket_path = m.text_or("socket", "");
+  if (c.socket_path.size() >= sizeof(sockaddr_un::sun_path)) {
+    m.fail("socket", "must be shorter than " + std::to_string(sizeof(sockaddr_un::sun_path)) +
+                         " bytes (a Unix socket address)");
+  }
+  c.socket_group = m.text_or("group", "");
+  c.reload_blend_s = m.number_or("reload_blend_s", 0.1, in_range(0.0, 10.0));
+  c.client_idle_timeout_s = m.number_or("client_idle_timeout_s", 5.0, in_range(0.01, 3600.0));
+  c.max_clients = static_cast<int>(m.integer_or("max_clients", 8, in_range(1, 256)));
+  m.finish();
+}
+
+/// The first key of the performance section in which `b` differs from `a` (and the 1-based
+/// joint, 0 when not per joint); empty when they are the same.
+std::string performance_difference(const controller::PerformanceSpec& a, const controller::PerformanceSpec& b,
+                                   std::size_t& joint) {
+  joint = 0;
+  if (a.preset_time_s != b.preset_time_s) return "preset_time_s";
+  for (std::size_t i = 0; i < a.joints.size(); ++i) {
+    const auto& x = a.joints[i];
+    const auto& y = b.joints[i];
+    joint = i + 1;
+    if (x.envelope.lambda0 != y.envelope.lambda0) return "lambda0_rad";
+    if (x.envelope.lambda_inf != y.envelope.lambda_inf) return "lambda_inf_rad";
+    if (x.envelope.gamma != y.envelope.gamma) return "gamma_per_s";
+    if (x.h_u != y.h_u) return "h_u";
+    if (x.velocity_bound_rad_s != y.velocity_bound_rad_s) return "velocity_bound_rad_s";
+  }
+  joint = 0;
+  return {};
+}
+
 }  // namespace
+
+std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count) {
+  MapReader top(load_yaml_file(path), path, "");
+  top.text_or("name", "");
+  auto trajectory = read_trajectory(top, joint_count);
+  top.finish();
+  return trajectory;
+}
+
+ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string& path) {
+  ControllerConfig next = load_gains(path, config.run.robot.joint_count());
+  attach_robot_data(next, config.run.robot);
+  next.ppc.control_period_s = config.run.control_period_s;
+  const YAML::Node root = load_yaml_file(path);
+  if (next.law != config.run.controller.law) {
+    fail_at(path, root["controller"], "controller",
+            "must stay " + config.run.controller.law + " in a reload (a different law needs a restart)",
+            next.law);
+  }
+  std::size_t joint = 0;
+  const std::string key = performance_difference(config.run.controller.ppc.performance, next.ppc.performance, joint);
+  if (!key.empty()) {
+    const YAML::Node node = root["performance"][key];
+    fail_at(path, node, "performance." + key,
+            "must equal the running value in a reload" + (joint > 0 ? " (joint " + std::to_string(joint) + " differs)" : std::string()) +
+                ": the envelope and velocity bounds hold for a whole run; change them with a restart",
+            describe_value(node));
+  }
+  return next;
+}
 
 std::int64_t LoopConfig::period_ns() const { return std::llround(1e9 / rate_hz); }
 
@@ -113,6 +179,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
   read_telemetry(top, c.telemetry);
   s.telemetry_decimation = c.telemetry.decimation;
   read_safety(top, c.safety);
+  read_commands(top, c.commands);
   top.finish();
   return c;
 }

@@ -82,6 +82,16 @@ void AdaptivePpcController::reset(const JointState& /*initial*/) noexcept {
   first_step_ = true;
 }
 
+void AdaptivePpcController::continue_from(const JointController& previous) noexcept {
+  const auto* other = dynamic_cast<const AdaptivePpcController*>(&previous);
+  if (other == nullptr || other->n_ != n_) return;
+  d_hat_ = other->d_hat_;
+  previous_torque_ = other->previous_torque_;
+  previous_alpha1_ = other->previous_alpha1_;
+  filtered_alphadot_ = other->filtered_alphadot_;
+  first_step_ = other->first_step_;
+}
+
 // (10)-(20) for joint i: fills its diagnostics, and the two parts of alphadot_1 that do not
 // depend on the method: the part without xdot_2 and the slope d alpha_1 / d x_2.
 StepResult AdaptivePpcController::transform_joint(int i, double t_s, const JointState& state,

@@ -9,11 +9,6 @@
 namespace qarm::daemon {
 namespace {
 
-std::string csv_path(const DaemonOptions& options) {
-  std::filesystem::create_directories(options.telemetry_directory);
-  return (std::filesystem::path(options.telemetry_directory) / "telemetry.csv").string();
-}
-
 std::string join_lines(const std::vector<std::string>& lines) {
   std::string out;
   for (const auto& l : lines) out += (out.empty() ? "" : "; ") + l;
@@ -36,10 +31,13 @@ Daemon::Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware,
       clock_(clock),
       options_(std::move(options)),
       channel_(config.telemetry.queue_capacity, config.run.robot.joint_count()),
-      writer_(channel_, csv_path(options_), options_.logger, options_.live_status),
-      loop_(config, hardware, clock, channel_, truth) {}
+      writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service,
+              options_.logger, options_.live_status),
+      loop_(config, hardware, clock, channel_, truth, &commands_),
+      server_(config, loop_, commands_, channel_, hardware, options_.logger) {}
 
 Daemon::~Daemon() {
+  server_.stop();
   if (loop_thread_.joinable()) {
     loop_.request_torque_off();
     loop_thread_.join();
@@ -74,6 +72,7 @@ void Daemon::start() {
   });
   set_up_done.wait();
   log_realtime_report();
+  if (!refused_) server_.start();
 }
 
 void Daemon::log_realtime_report() const {
@@ -100,6 +99,8 @@ void Daemon::log_realtime_report() const {
 
 DaemonResult Daemon::join() {
   if (loop_thread_.joinable()) loop_thread_.join();
+  server_.stop();
+  commands_.discard_pending();
   if (writer_thread_.joinable()) writer_thread_.join();
   const double wall = static_cast<double>(monotonic_now_ns() - start_ns_) * 1e-9;
 
@@ -114,7 +115,8 @@ DaemonResult Daemon::join() {
     result.exit_code = kExitRealtimeRefused;
     result.error = "real-time set-up refused: " + join_lines(realtime_.problems);
   } else {
-    result.exit_code = result.fault ? kExitFault : kExitOk;
+    // A fault cleared with qarmctl clear-fault (loop.mode service) is history, not the outcome.
+    result.exit_code = loop_.state() == SupervisorState::Fault ? kExitFault : kExitOk;
   }
   const auto path = std::filesystem::path(options_.telemetry_directory) / "summary.json";
   std::ofstream out(path);

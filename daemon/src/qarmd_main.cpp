@@ -1,7 +1,7 @@
 // qarmd: the QArm's real-time control daemon. Loads config/qarmd.yaml and the files it names,
 // runs the adaptive PPC law at a fixed rate against the configured hardware, and writes
-// telemetry.csv and summary.json. SIGTERM/SIGINT stop it under control; a second one takes
-// the torque off at once.
+// telemetry and summary.json. SIGTERM/SIGINT stop it under control; a second one takes the
+// torque off at once. SIGHUP reloads the gain file. qarmctl talks to it over its socket.
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -59,7 +59,7 @@ sigset_t stop_signals() {
   sigemptyset(&set);
   sigaddset(&set, SIGINT);
   sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGHUP);   // a closed terminal or session: stop under control too
+  sigaddset(&set, SIGHUP);   // reload the gain file
   sigaddset(&set, SIGQUIT);
   return set;
 }
@@ -69,16 +69,21 @@ void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log, 
   bool ready = false;
   const timespec poll{0, 20'000'000};
   while (!daemon.finished()) {
-    // Ready for systemd once the loop runs: the real-time set-up, the hardware and the first
-    // reading have all been checked by then.
-    if (!ready && daemon.state() == SupervisorState::Running) {
-      notifier.ready("running");
+    // Ready for systemd once the loop cycles: the real-time set-up, the hardware and the
+    // first reading have all been checked by then (running, or in service mode ready).
+    if (!ready && daemon.loop().progress() > 0) {
+      notifier.ready(std::string(to_string(daemon.state())));
       ready = true;
     }
     if (ready) notifier.tick(daemon.loop().progress(), monotonic_now_ns());
     siginfo_t info{};
     const int sig = sigtimedwait(&signals, &info, &poll);
     if (sig <= 0) continue;
+    if (sig == SIGHUP) {
+      log.info("SIGHUP: reloading the gain file");
+      daemon.request_reload();
+      continue;
+    }
     ++received;
     if (received == 1) {
       log.info("{}: controlled stop (a second signal takes the torque off at once)", strsignal(sig));
@@ -98,13 +103,18 @@ int main(int argc, char** argv) {
   std::string config_path = "config/qarmd.yaml";
   std::optional<double> duration;
   std::string clock_name;
+  std::string mode_name;
   std::string telemetry_dir;
+  std::optional<std::string> socket_path;
   bool check_only = false;
   app.add_option("--config", config_path, "Daemon configuration file")->capture_default_str();
   app.add_option("--duration", duration, "Run for S seconds, then stop (0: until SIGTERM/SIGINT)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--clock", clock_name, "real (wall time, 500 Hz) or virtual (as fast as it computes)")
       ->check(CLI::IsMember({"real", "virtual"}));
+  app.add_option("--mode", mode_name, "run (start at launch, end with the run) or service (wait for qarmctl)")
+      ->check(CLI::IsMember({"run", "service"}));
+  app.add_option("--socket", socket_path, "The command socket (an empty string: none)");
   app.add_option("--telemetry", telemetry_dir, "Directory for telemetry.csv and summary.json");
   app.add_flag("--check-config", check_only, "Validate every file, print the resolved configuration, exit");
   app.set_version_flag("--version", std::string("qarmd ") + QARM_VERSION);
@@ -125,6 +135,10 @@ int main(int argc, char** argv) {
     config.loop.clock = clock_name == "virtual" ? qarm::config::ClockKind::Virtual : qarm::config::ClockKind::Real;
   }
   if (!telemetry_dir.empty()) config.telemetry.directory = telemetry_dir;
+  if (!mode_name.empty()) {
+    config.loop.mode = mode_name == "service" ? qarm::config::DaemonMode::Service : qarm::config::DaemonMode::Run;
+  }
+  if (socket_path) config.commands.socket_path = *socket_path;
   if (config.backend == qarm::config::Backend::Usb && config.loop.clock == qarm::config::ClockKind::Virtual) {
     std::fprintf(stderr, "qarmd: --clock virtual is for the simulated backend only; a USB device needs real time\n");
     return kExitConfigError;
@@ -194,6 +208,11 @@ int main(int argc, char** argv) {
     logger->flush();
     spdlog::shutdown();
     print_report(config, daemon, result);
+  } catch (const CommandSocketError& e) {
+    logger->error("{}", e.what());
+    spdlog::shutdown();
+    std::fprintf(stderr, "qarmd: %s\n", e.what());
+    return kExitConfigError;
   } catch (const std::invalid_argument& e) {
     // The files were valid one by one, but the dynamics or the law refused what they make.
     logger->error("{}", e.what());

@@ -19,7 +19,12 @@ hal::HalStatus SimulatedBackend::read(controller::JointState& state) noexcept {
   }
   const std::int64_t due = (now - origin_ns_) / period_ns_;
   while (periods_ < due && !integration_failed_) {
-    integration_failed_ = !hardware_.advance(period_s_);
+    // With the torque off the simulated arm rests where it is (SimulatedPlant::rest).
+    if (hardware_.enabled()) {
+      integration_failed_ = !hardware_.advance(period_s_);
+    } else {
+      plant_.rest(period_s_);
+    }
     ++periods_;
   }
   // A plant that could not be integrated is a device that stopped answering sensibly.

@@ -11,6 +11,7 @@ std::string_view to_string(SupervisorState state) noexcept {
     case SupervisorState::Ready: return "ready";
     case SupervisorState::Running: return "running";
     case SupervisorState::Stopping: return "stopping";
+    case SupervisorState::Holding: return "holding";
     case SupervisorState::Fault: return "fault";
   }
   return "unknown";

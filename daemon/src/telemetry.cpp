@@ -1,5 +1,6 @@
 #include "qarm/daemon/telemetry.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -92,6 +93,20 @@ void RunStatistics::add(const TelemetrySample& s) noexcept {
     uncertainty_error_sum_[i] += std::abs(s.d[j] - s.dhat[j]);
     squared_error_sum_[i] += s.e[j] * s.e[j];
   }
+}
+
+void RunStatistics::reset() noexcept {
+  for (JointStatistics& j : joints_) {
+    const double velocity_bound = j.velocity_bound;
+    const double torque_limit = j.torque_limit;
+    j = JointStatistics{};
+    j.velocity_bound = velocity_bound;
+    j.torque_limit = torque_limit;
+  }
+  std::fill(uncertainty_error_sum_.begin(), uncertainty_error_sum_.end(), 0.0);
+  std::fill(squared_error_sum_.begin(), squared_error_sum_.end(), 0.0);
+  samples_ = 0;
+  samples_after_tp_ = 0;
 }
 
 std::vector<JointStatistics> RunStatistics::joints() const {

@@ -2,7 +2,12 @@
 
 #include <spdlog/spdlog.h>
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
+#include <filesystem>
 #include <cmath>
 #include <cstdio>
 #include <thread>
@@ -16,13 +21,40 @@ constexpr std::int64_t kStatusPeriodNs = 250'000'000;
 
 }  // namespace
 
-TelemetryWriter::TelemetryWriter(TelemetryChannel& channel, const std::string& csv_path,
+std::string telemetry_file_name(long run, bool file_per_run) {
+  return file_per_run ? fmt::format("telemetry-{:04d}.csv", run) : std::string("telemetry.csv");
+}
+
+TelemetryWriter::TelemetryWriter(TelemetryChannel& channel, std::string directory, bool file_per_run,
                                  std::shared_ptr<spdlog::logger> logger, bool live_status)
     : channel_(channel),
-      csv_(csv_path, channel.joint_count()),
+      directory_(std::move(directory)),
+      file_per_run_(file_per_run),
       logger_(std::move(logger)),
       live_status_(live_status) {
   record_.sample.resize(channel.joint_count());
+  std::filesystem::create_directories(directory_);
+  if (!file_per_run_) {
+    csv_ = std::make_unique<CsvTelemetryWriter>(
+        (std::filesystem::path(directory_) / telemetry_file_name(1, false)).string(), channel.joint_count());
+  } else if (::access(directory_.c_str(), W_OK) != 0) {
+    throw std::runtime_error("cannot write telemetry into " + directory_ + ": " + std::strerror(errno));
+  }
+}
+
+bool TelemetryWriter::open_run_file(long run) noexcept {
+  try {
+    if (csv_) csv_->close();
+    csv_.reset();
+    file_run_ = run;
+    const auto path = std::filesystem::path(directory_) / telemetry_file_name(run, true);
+    csv_ = std::make_unique<CsvTelemetryWriter>(path.string(), channel_.joint_count());
+    logger_->info("run {}: telemetry in {}", run, path.string());
+    return true;
+  } catch (const std::exception& e) {
+    if (error_.empty()) error_ = e.what();
+    return false;
+  }
 }
 
 TelemetryWriter::~TelemetryWriter() = default;
@@ -38,7 +70,7 @@ void TelemetryWriter::run() noexcept {
   }
   if (live_status_) show_status(true);
   try {
-    csv_.close();
+    if (csv_) csv_->close();
   } catch (const std::exception& e) {
     error_ = e.what();
   }
@@ -53,7 +85,9 @@ bool TelemetryWriter::drain() noexcept {
   }
   for (int i = 0; i < 256 && channel_.pop(record_); ++i) {
     any = true;
-    csv_.write(record_.sample);
+    if (file_per_run_ && record_.run != file_run_) open_run_file(record_.run);
+    if (!csv_) continue;  // the run's file could not be opened: error() says why
+    csv_->write(record_.sample);
     ++written_;
     wake_latency_.add(record_.wake_latency_ns);
     for (Eigen::Index j = 0; j < record_.sample.e.size(); ++j) {

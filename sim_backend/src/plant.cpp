@@ -98,6 +98,11 @@ double SimulatedPlant::gaussian() noexcept {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
 }
 
+void SimulatedPlant::rest(double period_s) noexcept {
+  state_.velocity.setZero();
+  time_s_ += period_s;
+}
+
 void SimulatedPlant::measure(JointState& measured) noexcept {
   measured.position.resize(n_);
   measured.velocity.resize(n_);

@@ -65,7 +65,12 @@ void QflexDeviceEmulator::advance_to(std::int64_t now_us) noexcept {
   }
   while (now_us_ < now_us) {
     const std::int64_t step = std::min<std::int64_t>(2000, now_us - now_us_);
-    plant_.advance(applied_, static_cast<double>(step) * 1e-6);
+    // With the torque off the simulated arm rests where it is (SimulatedPlant::rest).
+    if (torque_enabled_) {
+      plant_.advance(applied_, static_cast<double>(step) * 1e-6);
+    } else {
+      plant_.rest(static_cast<double>(step) * 1e-6);
+    }
     now_us_ += step;
     if (torque_enabled_ && now_us_ - last_command_us_ > std::int64_t{options_.watchdog_ms} * 1000) {
       watchdog_tripped_ = true;

@@ -13,6 +13,10 @@ enum class Backend : std::uint8_t { Simulated, Usb };
 enum class ClockKind : std::uint8_t { Real, Virtual };
 /// What happens when SCHED_FIFO, mlockall or the CPU affinity cannot be had.
 enum class RealtimePolicy : std::uint8_t { Required, BestEffort };
+/// run: the trajectory starts at launch and the process ends with the run. service: qarmd
+/// starts with the torque off and waits for commands; runs, stops and faults come and go
+/// until SIGTERM/SIGINT.
+enum class DaemonMode : std::uint8_t { Run, Service };
 
 /// The graded overrun policy: either count reached is a safe stop (torque off).
 struct OverrunPolicy {
@@ -22,6 +26,7 @@ struct OverrunPolicy {
 };
 
 struct LoopConfig {
+  DaemonMode mode = DaemonMode::Run;
   double rate_hz = 500.0;
   ClockKind clock = ClockKind::Real;
   double duration_s = 0.0;  ///< 0: run until SIGTERM/SIGINT
@@ -59,6 +64,15 @@ struct SafetyConfig {
   StopConfig stop;
 };
 
+/// The command socket (qarmctl) and hot reload.
+struct CommandConfig {
+  std::string socket_path;     ///< empty: no socket (SIGHUP still reloads)
+  std::string socket_group;    ///< the socket's group, whose members may connect; empty: qarmd's own
+  double reload_blend_s = 0.1; ///< the torque moves from the old law's to the new one's over this
+  double client_idle_timeout_s = 5.0;  ///< a client silent this long inside a request is closed
+  int max_clients = 8;
+};
+
 /// The QFLEX-2-style USB device (docs/usb_protocol.md).
 struct UsbBackendConfig {
   int vendor_id = 0x1209;   ///< pid.codes test VID
@@ -78,9 +92,19 @@ struct DaemonConfig {
   LoopConfig loop;
   TelemetryConfig telemetry;
   SafetyConfig safety;
+  CommandConfig commands;
 };
 
 /// Loads config/qarmd.yaml and every file it names (paths relative to it); throws ConfigError.
 DaemonConfig load_daemon_config(const std::string& path);
+
+/// A trajectory file for `qarmctl start FILE`: `trajectory:`, one entry per joint of the
+/// robot, as in qarmd.yaml; throws ConfigError.
+std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count);
+
+/// A gain file for a hot reload of the running `config`: valid on its own, the same law, and
+/// the same performance section (the envelope and velocity bounds hold for a whole run);
+/// given the robot's torque limits and friction and the loop's period. Throws ConfigError.
+ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string& path);
 
 }  // namespace qarm::config

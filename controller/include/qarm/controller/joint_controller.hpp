@@ -53,6 +53,16 @@ class JointController {
   virtual StepResult step(double t_s, const JointState& state, const ReferenceSample& reference,
                           JointVector& torque) noexcept = 0;
 
+  /// Takes over what the law it replaces at a hot reload has built up and the next step needs
+  /// from the last one (the adaptive estimate d_hat, the previous torque and virtual control),
+  /// so the swap continues the run rather than restarting it. Laws without internal state
+  /// have nothing to take. Real-time safe.
+  virtual void continue_from(const JointController& previous) noexcept { (void)previous; }
+
+  /// The torque that was actually written after the last step, when it is not the law's own
+  /// (while a reload blends two laws). Real-time safe.
+  virtual void torque_applied(const JointVector& torque) noexcept { (void)torque; }
+
   /// Estimate of the lumped uncertainty d_hat [rad/s^2]; zero for laws without one.
   [[nodiscard]] virtual const JointVector& lumped_uncertainty_estimate() const noexcept = 0;
 };

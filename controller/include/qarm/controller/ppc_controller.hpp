@@ -110,6 +110,11 @@ class AdaptivePpcController final : public JointController {
   void reset(const JointState& initial) noexcept override;
   StepResult step(double t_s, const JointState& state, const ReferenceSample& reference,
                   JointVector& torque) noexcept override;
+  /// From another adaptive PPC law of the same size: d_hat, the previous torque and alpha_1
+  /// and the alphadot filter; from any other law, nothing.
+  void continue_from(const JointController& previous) noexcept override;
+  /// The next alphadot_1 prediction uses `torque` as tau[k-1].
+  void torque_applied(const JointVector& torque) noexcept override { previous_torque_ = torque; }
   [[nodiscard]] const JointVector& lumped_uncertainty_estimate() const noexcept override {
     return d_hat_;
   }

@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "qarm/config/daemon_config.hpp"
+#include "qarm/daemon/command_channel.hpp"
+#include "qarm/daemon/command_server.hpp"
 #include "qarm/daemon/control_loop.hpp"
 #include "qarm/daemon/realtime.hpp"
 #include "qarm/daemon/telemetry_writer.hpp"
@@ -60,9 +62,13 @@ class Daemon {
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;
 
-  /// Real-time set-up and both threads. Returns when the loop has started (or was refused).
+  /// Real-time set-up, the loop, telemetry and command threads (the command socket when
+  /// configured). Returns when the loop has started (or was refused). Throws
+  /// std::runtime_error when the command socket cannot be set up.
   void start();
   void request_stop() noexcept { loop_.request_stop(); }
+  /// Reload the configured gain file (SIGHUP), validated on the command thread.
+  void request_reload() noexcept { server_.request_reload(); }
   void request_torque_off() noexcept { loop_.request_torque_off(); }
   [[nodiscard]] bool finished() const noexcept { return refused_ || loop_.finished(); }
   [[nodiscard]] SupervisorState state() const noexcept { return loop_.state(); }
@@ -70,6 +76,8 @@ class Daemon {
   DaemonResult join();
 
   [[nodiscard]] const ControlLoop& loop() const noexcept { return loop_; }
+  /// Counters of the command socket; after join().
+  [[nodiscard]] CommandServerCounters command_counters() const { return server_.counters(); }
   [[nodiscard]] const RealtimeReport& realtime() const noexcept { return realtime_; }
 
  private:
@@ -81,7 +89,9 @@ class Daemon {
   DaemonOptions options_;
   TelemetryChannel channel_;
   TelemetryWriter writer_;
+  CommandChannel commands_;
   ControlLoop loop_;
+  CommandServer server_;
   RealtimeReport realtime_;
   bool refused_ = false;
   std::thread loop_thread_;

@@ -30,7 +30,8 @@ class SimulatedBackend final : public hal::JointHardware, public GroundTruth {
   SimulatedBackend(const config::Scenario& run, LoopClock& clock);
 
   [[nodiscard]] int joint_count() const noexcept override { return hardware_.joint_count(); }
-  /// The first read fixes the plant's time origin; later reads integrate up to now. Real-time safe.
+  /// The first read fixes the plant's time origin; later reads integrate up to now (while
+  /// the torque is off the arm rests, see SimulatedPlant::rest). Real-time safe.
   hal::HalStatus read(controller::JointState& state) noexcept override;
   hal::HalStatus write(const controller::JointVector& torque) noexcept override;
   hal::HalStatus enable() noexcept override { return hardware_.enable(); }

@@ -19,6 +19,7 @@ enum class SupervisorState : std::uint8_t {
   Ready,         ///< state read and checked, torque off
   Running,       ///< the law drives the arm
   Stopping,      ///< the reference slows to rest along its path and is held, the law still on
+  Holding,       ///< the reference slowed to rest along its path and held until told otherwise
   Fault,         ///< latched, torque off
 };
 

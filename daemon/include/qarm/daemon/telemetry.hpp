@@ -69,6 +69,8 @@ class RunStatistics {
 
   /// Adds one sample; real-time safe.
   void add(const TelemetrySample& sample) noexcept;
+  /// Forgets every sample, for a new run; real-time safe.
+  void reset() noexcept;
   [[nodiscard]] long samples() const noexcept { return samples_; }
   /// Per-joint figures so far (means and RMS divided out).
   [[nodiscard]] std::vector<JointStatistics> joints() const;

@@ -16,6 +16,7 @@ namespace qarm::daemon {
 /// One cycle's sample with its timing.
 struct TelemetryRecord {
   long cycle = 0;
+  long run = 1;  ///< which run since qarmd started (loop.mode service writes one file per run)
   SupervisorState state = SupervisorState::Initialising;
   std::int64_t wake_latency_ns = 0;
   std::int64_t compute_ns = 0;

@@ -15,10 +15,15 @@ class logger;
 
 namespace qarm::daemon {
 
+/// The file a run's samples go to: telemetry.csv, or telemetry-0001.csv ... one per run.
+std::string telemetry_file_name(long run, bool file_per_run);
+
 class TelemetryWriter {
  public:
-  /// Opens `csv_path` (throws std::runtime_error naming it on failure).
-  TelemetryWriter(TelemetryChannel& channel, const std::string& csv_path,
+  /// Writes `directory`/telemetry.csv, opened here; or with `file_per_run` (loop.mode
+  /// service) `directory`/telemetry-0001.csv, -0002 ... for each run, opened as the run's
+  /// first sample arrives. Throws std::runtime_error naming what cannot be written.
+  TelemetryWriter(TelemetryChannel& channel, std::string directory, bool file_per_run,
                   std::shared_ptr<spdlog::logger> logger, bool live_status);
   ~TelemetryWriter();
   TelemetryWriter(const TelemetryWriter&) = delete;
@@ -29,16 +34,22 @@ class TelemetryWriter {
   void run() noexcept;
 
   [[nodiscard]] long samples_written() const noexcept { return written_; }
+
   /// Empty, or why the file is incomplete.
   [[nodiscard]] const std::string& error() const noexcept { return error_; }
 
  private:
   bool drain() noexcept;
+  bool open_run_file(long run) noexcept;
   void log_event(const LoopEvent& event) noexcept;
   void show_status(bool final) noexcept;
 
   TelemetryChannel& channel_;
-  CsvTelemetryWriter csv_;
+  std::string directory_;
+  bool file_per_run_;
+  std::unique_ptr<CsvTelemetryWriter> csv_;
+  long file_run_ = 0;
+
   std::shared_ptr<spdlog::logger> logger_;
   bool live_status_;
   TelemetryRecord record_;

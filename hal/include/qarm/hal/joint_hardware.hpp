@@ -3,6 +3,7 @@
 // the USB driver and test doubles are implementations; the loop calls them through here.
 
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include "qarm/controller/types.hpp"
@@ -38,6 +39,10 @@ class JointHardware {
   /// Removes torque at once; real-time safe.
   virtual HalStatus disable() noexcept = 0;
   [[nodiscard]] virtual bool enabled() const noexcept = 0;
+  /// Re-establishes the device after a fault, torque off (the USB driver shakes hands again);
+  /// empty on success, else why it failed. Not real-time safe: called from another thread
+  /// while the loop leaves the hardware alone (qarmctl clear-fault).
+  virtual std::string recover() { return {}; }
 };
 
 }  // namespace qarm::hal

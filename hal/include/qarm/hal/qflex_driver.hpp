@@ -59,6 +59,8 @@ class QflexDriver final : public JointHardware {
   /// Sends a torque-off command at once; real-time safe.
   HalStatus disable() noexcept override;
   [[nodiscard]] bool enabled() const noexcept override { return enabled_; }
+  /// reconnect(): a new handshake, which also clears the device's latches.
+  std::string recover() override { return reconnect() ? std::string() : last_error_; }
 
   [[nodiscard]] bool connected() const noexcept { return connected_; }
   [[nodiscard]] const qflex::HelloReply& device() const noexcept { return device_; }

@@ -51,6 +51,11 @@ class SimulatedPlant {
   /// safe. Returns false if the dynamics could not be evaluated (state left unchanged).
   bool advance(const JointVector& torque, double period_s) noexcept;
 
+  /// `period_s` with the arm at rest where it is (velocity zero): the simulation's model of
+  /// an arm whose torque is off, as if resting on a support. The QArm has no brakes; a real
+  /// arm settles under gravity instead. Real-time safe.
+  void rest(double period_s) noexcept;
+
   /// What the sensors report: quantised, noisy encoder angle [rad] and velocity [rad/s];
   /// real-time safe.
   void measure(JointState& measured) noexcept;

@@ -1,0 +1,43 @@
+#pragma once
+// The command socket's requests: one JSON object per line (docs/commands.md). Parsing is a
+// pure function of the line, so it is fuzzed on its own.
+
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+namespace qarm::daemon {
+
+/// Longest request line accepted, newline included [bytes].
+inline constexpr std::size_t kMaxRequestBytes = 4096;
+/// The tail rate's range [Hz]: at most one line per LoopStatus the loop publishes.
+inline constexpr double kMinTailRateHz = 0.1;
+inline constexpr double kMaxTailRateHz = 50.0;
+
+struct Request {
+  enum class Kind { Status, Start, Stop, Hold, ClearFault, Reload, Stats, Tail };
+  Kind kind = Kind::Status;
+  nlohmann::json id;  ///< echoed in the reply when given
+  std::string path;   ///< start: trajectory file; reload: gain file; empty: the configured one
+  double rate_hz = 10.0;  ///< tail
+};
+
+std::string_view to_string(Request::Kind kind) noexcept;
+
+struct ParsedRequest {
+  bool ok = false;
+  Request request;
+  std::string error;  ///< why not, when !ok
+};
+
+/// One request line (without its newline). Never throws.
+ParsedRequest parse_request(std::string_view line);
+
+/// {"ok": false, "error": message} (with the id when known), as one line with its newline.
+std::string error_line(std::string_view message, const nlohmann::json& id = nullptr);
+/// `body` with "ok": true (and the id) added, as one line with its newline.
+std::string reply_line(nlohmann::json body, const nlohmann::json& id = nullptr);
+
+}  // namespace qarm::daemon
