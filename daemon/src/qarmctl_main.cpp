@@ -244,8 +244,14 @@ int main(int argc, char** argv) {
 
   try {
     Connection connection(socket_path, timeout_s);
-    connection.send_line(request.dump() + "\n");
+    std::string send_error;
+    try {
+      connection.send_line(request.dump() + "\n");
+    } catch (const std::runtime_error& e) {
+      send_error = e.what();  // a refusal may wait to be read, the connection closed behind it
+    }
     const std::optional<std::string> line = connection.read_line();
+    if (!line && !send_error.empty()) throw std::runtime_error(send_error);
     if (!line) {
       std::fprintf(stderr, "qarmctl: qarmd closed the connection without an answer\n");
       return kExitNoDaemon;

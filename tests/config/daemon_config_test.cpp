@@ -173,7 +173,7 @@ TEST(DaemonConfig, RefusesTheVirtualClockForARealDevice) {
   const std::string path = write_file("qarmd.yaml", text);
   expect_config_error([&] { (void)load_daemon_config(path); },
                       {path, "loop", "clock: virtual is for the simulated backend only",
-                       line_of(text, "rate_hz: 500")});  // the map, at its first key
+                       line_of(text, "mode: run")});  // the map, at its first key
 }
 
 TEST(DaemonConfig, RejectsUsbValuesOutOfRangeAndSectionsOfTheOtherBackend) {

@@ -19,14 +19,16 @@
 
 namespace qarm::test {
 
-/// config/qarmd.yaml on the virtual clock for `duration_s`, writing to the scratch directory;
-/// with `immediate_stop` the run ends at its duration with the torque off at once.
+/// config/qarmd.yaml on the virtual clock for `duration_s`, writing to the scratch directory,
+/// without a command socket; with `immediate_stop` the run ends at its duration with the
+/// torque off at once.
 inline config::DaemonConfig daemon_config(double duration_s, bool immediate_stop = true) {
   config::DaemonConfig c = config::load_daemon_config(source_path("config/qarmd.yaml"));
   c.loop.clock = config::ClockKind::Virtual;
   c.loop.duration_s = duration_s;
   c.run.duration_s = duration_s;
   c.telemetry.directory = (scratch_directory() / "telemetry").string();
+  c.commands.socket_path.clear();  // tests that talk to qarmd give it a socket of their own
   if (immediate_stop) c.safety.stop = {0.0, 0.0};
   return c;
 }

@@ -30,9 +30,11 @@ std::string replaced(const std::string& text, const std::string& from, const std
   return qarm::test::replace_first(text, from, to);
 }
 
-// config/qarmd.yaml with its files made absolute, so it can live in the scratch directory.
+// config/qarmd.yaml with its files made absolute, so it can live in the scratch directory,
+// and its command socket there too.
 std::string shipped_config() {
   std::string text = read(qarm::test::source_path("config/qarmd.yaml"));
+  text = replaced(text, "socket: out/qarmd/qarmd.sock", "socket: " + (qarm::test::scratch_directory() / "qarmd.sock").string());
   text = replaced(text, "robot: robots/qarm.yaml", "robot: " + qarm::test::source_path("config/robots/qarm.yaml"));
   return replaced(text, "gains: gains/qarm_sim_500hz.yaml",
                   "gains: " + qarm::test::source_path("config/gains/qarm_sim_500hz.yaml"));

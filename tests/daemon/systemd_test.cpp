@@ -120,7 +120,7 @@ TEST(SystemdNotify, QarmdSaysReadyFeedsTheWatchdogAndSaysStopping) {
   unsetenv("WATCHDOG_PID");  // an inherited one would name another process and turn the watchdog off
   const pid_t pid = qarm::test::spawn_process(
       kQarmd, {"--config", qarm::test::source_path("config/qarmd.yaml"), "--clock", "virtual", "--duration", "0",
-               "--telemetry", out},
+               "--telemetry", out, "--socket", (qarm::test::scratch_directory() / "qarmd.sock").string()},
       (qarm::test::scratch_directory() / "log.txt").string(), {"NOTIFY_SOCKET=" + path, "WATCHDOG_USEC=100000"});
   ASSERT_GT(pid, 0);
 

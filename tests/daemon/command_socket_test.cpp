@@ -1,0 +1,562 @@
+// The command socket against an in-process qarmd in loop.mode service on the simulated plant
+// and the virtual clock: start, hold, resume, stop, clear-fault, reload, status, stats, tail,
+// and clients that are malformed, oversized, slow, gone or not allowed.
+
+#include <gtest/gtest.h>
+#include <grp.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "cli_support.hpp"
+#include "command_client.hpp"
+#include "daemon_test_support.hpp"
+#include "test_paths.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+using nlohmann::json;
+
+config::DaemonConfig service_config() {
+  config::DaemonConfig c = test::daemon_config(0.0, false);
+  c.loop.mode = config::DaemonMode::Service;
+  c.safety.stop = {0.2, 0.1};
+  c.commands.socket_path = (test::scratch_directory() / "qarmd.sock").string();
+  c.commands.client_idle_timeout_s = 0.3;
+  return c;
+}
+
+/// The plant, with reads that fail on demand and a recovery that counts its calls.
+class SwitchableHardware final : public hal::JointHardware {
+ public:
+  explicit SwitchableHardware(hal::JointHardware& inner) : inner_(inner) {}
+  [[nodiscard]] int joint_count() const noexcept override { return inner_.joint_count(); }
+  hal::HalStatus read(controller::JointState& state) noexcept override {
+    const hal::HalStatus s = inner_.read(state);
+    return failing.load() ? hal::HalStatus::DeviceFault : s;
+  }
+  hal::HalStatus write(const controller::JointVector& torque) noexcept override { return inner_.write(torque); }
+  hal::HalStatus enable() noexcept override { return inner_.enable(); }
+  hal::HalStatus disable() noexcept override { return inner_.disable(); }
+  [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
+  std::string recover() override {
+    ++recoveries;
+    return {};
+  }
+  std::atomic<bool> failing{false};
+  std::atomic<int> recoveries{0};
+
+ private:
+  hal::JointHardware& inner_;
+};
+
+/// qarmd in-process, started; a controlled stop and join at the end.
+struct Service {
+  explicit Service(config::DaemonConfig c)
+      : config(std::move(c)),
+        backend(config.run, clock),
+        hardware(backend),
+        daemon(config, hardware, clock, &backend, test::quiet_options(config)) {
+    daemon.start();
+  }
+  ~Service() {
+    if (!joined) finish();
+  }
+  DaemonResult finish() {
+    daemon.request_stop();
+    joined = true;
+    return daemon.join();
+  }
+  json ask(const json& body) const { return test::request(config.commands.socket_path, body); }
+  json status(const std::function<bool(const json&)>& done) const {
+    return test::wait_for_status(config.commands.socket_path, done);
+  }
+
+  config::DaemonConfig config;
+  VirtualClock clock;
+  SimulatedBackend backend;
+  SwitchableHardware hardware;
+  Daemon daemon;
+  bool joined = false;
+};
+
+std::string state_of(const json& status) { return status.value("state", std::string()); }
+
+std::vector<std::vector<double>> csv_rows(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::vector<double>> rows;
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::stringstream cells(line);
+    std::string cell;
+    while (std::getline(cells, cell, ',')) row.push_back(std::stod(cell));
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+/// Column of joint j (0-based) for one of xd, q, e, bound, dq, dq_bound, tau, dhat, d (0..8).
+std::size_t column(int joint, int field) { return 1 + static_cast<std::size_t>(joint) * 9 + static_cast<std::size_t>(field); }
+constexpr int kTau = 6;
+constexpr int kDhat = 7;
+
+TEST(CommandProtocol, ParsesEveryCommandAndItsArgument) {
+  struct Case {
+    const char* line;
+    Request::Kind kind;
+    const char* path;
+    double rate;
+  };
+  for (const Case& c : {Case{R"({"cmd":"status"})", Request::Kind::Status, "", 10.0},
+                        Case{R"({"cmd":"start","trajectory":"/t.yaml"})", Request::Kind::Start, "/t.yaml", 10.0},
+                        Case{R"({"cmd":"start"})", Request::Kind::Start, "", 10.0},
+                        Case{R"({"cmd":"stop"})", Request::Kind::Stop, "", 10.0},
+                        Case{R"({"cmd":"hold","id":3})", Request::Kind::Hold, "", 10.0},
+                        Case{R"({"cmd":"clear-fault"})", Request::Kind::ClearFault, "", 10.0},
+                        Case{R"({"cmd":"reload","gains":"g.yaml"})", Request::Kind::Reload, "g.yaml", 10.0},
+                        Case{R"({"cmd":"stats"})", Request::Kind::Stats, "", 10.0},
+                        Case{R"({"cmd":"tail","rate_hz":25})", Request::Kind::Tail, "", 25.0}}) {
+    const ParsedRequest p = parse_request(c.line);
+    ASSERT_TRUE(p.ok) << c.line << ": " << p.error;
+    EXPECT_EQ(p.request.kind, c.kind) << c.line;
+    EXPECT_EQ(p.request.path, c.path) << c.line;
+    EXPECT_DOUBLE_EQ(p.request.rate_hz, c.rate) << c.line;
+  }
+  EXPECT_EQ(parse_request(R"({"cmd":"hold","id":3})").request.id, 3);
+}
+
+TEST(CommandProtocol, RefusesWhatIsNotARequest) {
+  for (const char* line : {"", "{", "null", "[]", "\"status\"", R"({"cmd":1})", R"({"cmd":"status","id":[1]})",
+                           R"({"cmd":"start","trajectory":""})", R"({"cmd":"start","trajectory":3})",
+                           R"({"cmd":"tail","rate_hz":"fast"})", R"({"cmd":"tail","rate_hz":0})",
+                           R"({"cmd":"tail","rate_hz":1e400})", R"({"cmd":"reload","trajectory":"x"})",
+                           R"({"cmd":"status","extra":1})", "{\"cmd\":\"st" "\xff" "atus\"}"}) {
+    const ParsedRequest p = parse_request(line);
+    EXPECT_FALSE(p.ok) << line;
+    EXPECT_FALSE(p.error.empty()) << line;
+  }
+  EXPECT_FALSE(parse_request(std::string(5000, ' ')).ok);
+  const std::string reply = error_line("bad \xff byte", "x");
+  EXPECT_TRUE(json::parse(reply, nullptr, false).is_object()) << "invalid UTF-8 in an error is replaced, not thrown";
+}
+
+TEST(CommandSocket, AServiceStartsReadyWithTheTorqueOff) {
+  Service s(service_config());
+  const json status = s.status([](const json& st) { return st.value("cycle", 0L) > 100; });
+  EXPECT_EQ(state_of(status), "ready");
+  EXPECT_EQ(status["mode"], "service");
+  EXPECT_EQ(status["runs"], 0);
+  EXPECT_TRUE(status["fault"].is_null());
+  EXPECT_FALSE(s.backend.enabled());
+  struct stat st {};
+  ASSERT_EQ(::stat(s.config.commands.socket_path.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISSOCK(st.st_mode));
+  EXPECT_EQ(st.st_mode & 0777, 0660u);
+  EXPECT_EQ(st.st_gid, ::getegid());
+  const DaemonResult r = s.finish();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_FALSE(std::filesystem::exists(s.config.commands.socket_path)) << "the socket is removed at exit";
+}
+
+TEST(CommandSocket, StartHoldResumeStopAndStartAgain) {
+  Service s(service_config());
+  s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
+  const json started = s.ask({{"cmd", "start"}});
+  ASSERT_TRUE(started.value("ok", false)) << started.dump();
+  EXPECT_EQ(started["result"], "started");
+  EXPECT_NE(started["telemetry"].get<std::string>().find("telemetry-0001.csv"), std::string::npos);
+  json st = s.status([](const json& x) { return state_of(x) == "running" && x.value("t", 0.0) > 1.0; });
+  ASSERT_EQ(state_of(st), "running");
+  EXPECT_TRUE(s.backend.enabled());
+
+  const json held = s.ask({{"cmd", "hold"}});
+  ASSERT_TRUE(held.value("ok", false)) << held.dump();
+  const double hold_t = held["t"].get<double>();
+  // Past the deceleration, the reference's own time stands still while the run's goes on.
+  const json a = s.status([&](const json& x) { return x.value("t", 0.0) > hold_t + 0.3; });
+  const json b = s.status([&](const json& x) { return x.value("t", 0.0) > a.value("t", 0.0) + 0.2; });
+  EXPECT_EQ(state_of(b), "holding");
+  EXPECT_DOUBLE_EQ(a["reference_time"].get<double>(), b["reference_time"].get<double>());
+  EXPECT_NEAR(b["reference_time"].get<double>(), hold_t + 0.5 * s.config.safety.stop.decelerate_s, 1e-6);
+  for (const json& j : b["joints"]) EXPECT_LT(std::abs(j["e"].get<double>()), j["bound"].get<double>());
+  EXPECT_TRUE(s.backend.enabled()) << "holding keeps the torque on";
+
+  const json resumed = s.ask({{"cmd", "start"}});
+  ASSERT_TRUE(resumed.value("ok", false)) << resumed.dump();
+  EXPECT_EQ(resumed["result"], "resumed");
+  st = s.status([&](const json& x) { return x["reference_time"].get<double>() > b["reference_time"].get<double>() + 0.5; });
+  EXPECT_EQ(state_of(st), "running");
+
+  const json stopped = s.ask({{"cmd", "stop"}});
+  ASSERT_TRUE(stopped.value("ok", false)) << stopped.dump();
+  st = s.status([](const json& x) { return state_of(x) == "ready"; });
+  EXPECT_EQ(state_of(st), "ready");
+  EXPECT_FALSE(s.backend.enabled());
+
+  const json again = s.ask({{"cmd", "start"}, {"trajectory", test::source_path("config/trajectories/home.yaml")}});
+  ASSERT_TRUE(again.value("ok", false)) << again.dump();
+  EXPECT_NE(again["telemetry"].get<std::string>().find("telemetry-0002.csv"), std::string::npos);
+  st = s.status([](const json& x) { return state_of(x) == "running" && x.value("t", 0.0) > 0.5; });
+  EXPECT_EQ(st["runs"], 2);
+  EXPECT_EQ(st["trajectory"], test::source_path("config/trajectories/home.yaml"));
+  for (const json& j : st["joints"]) EXPECT_DOUBLE_EQ(j["q_ref"].get<double>(), 0.0);
+
+  const DaemonResult r = s.finish();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_EQ(r.state, SupervisorState::Ready);
+  const auto dir = std::filesystem::path(s.config.telemetry.directory);
+  const auto first = csv_rows((dir / "telemetry-0001.csv").string());
+  const auto second = csv_rows((dir / "telemetry-0002.csv").string());
+  ASSERT_GT(first.size(), 1000u);
+  ASSERT_GT(second.size(), 250u);
+  // Each run's file starts at its own t = 0 and has every cycle up to the torque going off.
+  EXPECT_DOUBLE_EQ(first.front()[0], 0.0);
+  EXPECT_DOUBLE_EQ(second.front()[0], 0.0);
+  for (std::size_t i = 1; i < first.size(); ++i) ASSERT_NEAR(first[i][0] - first[i - 1][0], 0.002, 1e-9) << i;
+  EXPECT_TRUE(std::filesystem::exists(dir / "summary.json"));
+}
+
+TEST(CommandSocket, StartIsRefusedWithTheReason) {
+  Service s(service_config());
+  s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
+  const std::string far = test::write_file("far.yaml", R"(trajectory:
+  - {type: constant, value_rad: 0.0}
+  - {type: constant, value_rad: 1.4}
+  - {type: constant, value_rad: 0.3}
+  - {type: constant, value_rad: 0.0}
+)");
+  json r = s.ask({{"cmd", "start"}, {"trajectory", far}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_NE(r["error"].get<std::string>().find("joint 2: the initial error"), std::string::npos) << r.dump();
+  const std::string short_file = test::write_file("short.yaml", "trajectory:\n  - {type: constant, value_rad: 0.0}\n");
+  r = s.ask({{"cmd", "start"}, {"trajectory", short_file}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_NE(r["error"].get<std::string>().find(short_file + ":2:"), std::string::npos) << r.dump();
+  EXPECT_NE(r["error"].get<std::string>().find("trajectory"), std::string::npos) << r.dump();
+  r = s.ask({{"cmd", "start"}, {"trajectory", "/nonexistent/trajectory.yaml"}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_EQ(state_of(s.status([](const json&) { return true; })), "ready");
+
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  r = s.ask({{"cmd", "start"}});
+  EXPECT_NE(r["error"].get<std::string>().find("a run is under way"), std::string::npos) << r.dump();
+  ASSERT_TRUE(s.ask({{"cmd", "hold"}}).value("ok", false));
+  r = s.ask({{"cmd", "start"}, {"trajectory", test::source_path("config/trajectories/home.yaml")}});
+  EXPECT_NE(r["error"].get<std::string>().find("holding"), std::string::npos) << r.dump();
+}
+
+TEST(CommandSocket, AnInvalidReloadKeepsTheRunningGains) {
+  Service s(service_config());
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  const std::string shipped = test::read_whole_file(test::source_path("config/gains/qarm_sim_500hz.yaml"));
+
+  const std::string envelope = test::write_file("envelope.yaml", test::replace_first(shipped, "h_u: 5.0", "h_u: 4.0"));
+  json r = s.ask({{"cmd", "reload"}, {"gains", envelope}});
+  EXPECT_FALSE(r.value("ok", true));
+  const std::string text = r.value("error", std::string());
+  EXPECT_NE(text.find("reload rejected, the running gains stay"), std::string::npos) << text;
+  EXPECT_NE(text.find(envelope + ":"), std::string::npos) << text;
+  EXPECT_NE(text.find("performance.h_u"), std::string::npos) << text;
+
+  r = s.ask({{"cmd", "reload"}, {"gains", test::source_path("config/gains/baseline_pd_gravity.yaml")}});
+  EXPECT_NE(r.value("error", std::string()).find("'controller': must stay adaptive_ppc"), std::string::npos) << r.dump();
+
+  const std::string broken = test::write_file("broken.yaml", test::replace_first(shipped, "K2: [1, 150, 150, 1]", "K2: [1, -150, 150, 1]"));
+  r = s.ask({{"cmd", "reload"}, {"gains", broken}});
+  EXPECT_NE(r.value("error", std::string()).find("adaptive_ppc.K2"), std::string::npos) << r.dump();
+
+  const std::string syntax = test::write_file("syntax.yaml", shipped + "\n  bad: [1, 2\n");
+  r = s.ask({{"cmd", "reload"}, {"gains", syntax}});
+  EXPECT_FALSE(r.value("ok", true)) << r.dump();
+
+  const json st = s.status([](const json& x) { return x.value("t", 0.0) > 0.5; });
+  EXPECT_EQ(state_of(st), "running");
+  EXPECT_EQ(st["reloads"], 0);
+  EXPECT_EQ(st["gains"], s.config.run.controller.source_file);
+}
+
+struct ReloadRun {
+  json ack;
+  std::vector<std::vector<double>> rows;
+};
+
+ReloadRun reload_mid_run(double blend_s) {
+  config::DaemonConfig c = service_config();
+  c.commands.reload_blend_s = blend_s;
+  Service s(c);
+  EXPECT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  s.status([](const json& x) { return x.value("t", 0.0) > 3.0; });
+  const std::string shipped = test::read_whole_file(test::source_path("config/gains/qarm_sim_500hz.yaml"));
+  std::string stiffer = test::replace_first(shipped, "K1: [1, 11, 10, 1]", "K1: [1, 30, 30, 1]");
+  stiffer = test::replace_first(stiffer, "K2: [1, 150, 150, 1]", "K2: [1, 300, 300, 1]");
+  // Without friction compensation the law's torque loses the Coulomb term at once.
+  stiffer = test::replace_first(stiffer, "friction_compensation: true", "friction_compensation: false");
+  ReloadRun run;
+  run.ack = s.ask({{"cmd", "reload"}, {"gains", test::write_file("stiffer.yaml", stiffer)}});
+  const double at = run.ack.value("t", 0.0);
+  s.status([&](const json& x) { return x.value("t", 0.0) > at + 0.5; });
+  EXPECT_EQ(s.ask({{"cmd", "status"}})["status"]["reloads"], 1);
+  s.finish();
+  run.rows = csv_rows((std::filesystem::path(c.telemetry.directory) / "telemetry-0001.csv").string());
+  return run;
+}
+
+/// The largest torque step of joint j over rows [from, to).
+double largest_step(const std::vector<std::vector<double>>& rows, std::size_t from, std::size_t to, int j, int field) {
+  double out = 0.0;
+  for (std::size_t i = std::max<std::size_t>(from, 1); i < to; ++i) {
+    out = std::max(out, std::abs(rows[i][column(j, field)] - rows[i - 1][column(j, field)]));
+  }
+  return out;
+}
+
+TEST(CommandSocket, AValidReloadBlendsInWithoutATorqueJump) {
+  const ReloadRun blended = reload_mid_run(0.1);
+  ASSERT_TRUE(blended.ack.value("ok", false)) << blended.ack.dump();
+  EXPECT_EQ(blended.ack["result"], "blending");
+  const auto swap = static_cast<std::size_t>(std::lround(blended.ack["t"].get<double>() / 0.002));
+  ASSERT_GT(blended.rows.size(), swap + 200);
+  ASSERT_NEAR(blended.rows[swap][0], blended.ack["t"].get<double>(), 1e-9);
+  const ReloadRun abrupt = reload_mid_run(0.0);
+  ASSERT_TRUE(abrupt.ack.value("ok", false)) << abrupt.ack.dump();
+  EXPECT_EQ(abrupt.ack["result"], "swapped") << "a 0 s blend swaps at once";
+  const auto abrupt_swap = static_cast<std::size_t>(std::lround(abrupt.ack["t"].get<double>() / 0.002));
+  ASSERT_GT(abrupt.rows.size(), abrupt_swap + 200);
+
+  bool abrupt_jumped = false;
+  for (int j = 1; j <= 2; ++j) {
+    // The law's own steps over the half second before the reload set the scale.
+    const double usual = largest_step(blended.rows, swap - 250, swap, j, kTau);
+    const double at_swap = largest_step(blended.rows, swap, swap + 1, j, kTau);
+    const double blending = largest_step(blended.rows, swap, swap + 50, j, kTau);
+    const double after = largest_step(blended.rows, swap + 50, swap + 300, j, kTau);
+    EXPECT_LE(at_swap, 1.5 * usual) << "joint " << j + 1 << ": the torque jumped at the swap";
+    // The blend never steps harder than one of the two laws does on its own.
+    EXPECT_LE(blending, 1.5 * std::max(usual, after)) << "joint " << j + 1 << ": the blend stepped";
+    // d_hat carries over: it neither resets nor jumps.
+    const double dhat_usual = largest_step(blended.rows, swap - 250, swap, j, kDhat);
+    EXPECT_LE(largest_step(blended.rows, swap, swap + 1, j, kDhat), 2.0 * dhat_usual + 1e-6) << "joint " << j + 1;
+    EXPECT_GT(std::abs(blended.rows[swap][column(j, kDhat)]), 0.1) << "joint " << j + 1 << ": d_hat was reset";
+
+    const double abrupt_usual = largest_step(abrupt.rows, abrupt_swap - 250, abrupt_swap, j, kTau);
+    if (largest_step(abrupt.rows, abrupt_swap, abrupt_swap + 1, j, kTau) > 1.5 * abrupt_usual) abrupt_jumped = true;
+  }
+  EXPECT_TRUE(abrupt_jumped) << "without the blend these gains change the torque at once: the check must see it";
+}
+
+TEST(CommandSocket, ClearFaultRecoversTheHardwareAndWaitsForAStart) {
+  Service s(service_config());
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  s.status([](const json& x) { return x.value("t", 0.0) > 0.5; });
+  s.hardware.failing = true;
+  json st = s.status([](const json& x) { return state_of(x) == "fault"; });
+  ASSERT_EQ(state_of(st), "fault");
+  EXPECT_EQ(st["fault"]["reason"], "hal_device_fault");
+  EXPECT_TRUE(st["fault"]["latched"].get<bool>());
+  EXPECT_FALSE(s.backend.enabled());
+
+  json r = s.ask({{"cmd", "start"}});
+  EXPECT_NE(r.value("error", std::string()).find("a fault is latched"), std::string::npos) << r.dump();
+  r = s.ask({{"cmd", "clear-fault"}});
+  EXPECT_FALSE(r.value("ok", true)) << "the device still reports its fault";
+  EXPECT_NE(r.value("error", std::string()).find("device_fault"), std::string::npos) << r.dump();
+  EXPECT_EQ(s.hardware.recoveries.load(), 1);
+  EXPECT_EQ(state_of(s.status([](const json&) { return true; })), "fault");
+
+  s.hardware.failing = false;
+  r = s.ask({{"cmd", "clear-fault"}});
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  EXPECT_EQ(s.hardware.recoveries.load(), 2);
+  st = s.status([](const json& x) { return state_of(x) == "ready"; });
+  EXPECT_EQ(state_of(st), "ready");
+  EXPECT_FALSE(st["fault"]["latched"].get<bool>());
+  EXPECT_EQ(st["faults_cleared"], 1);
+  EXPECT_FALSE(s.backend.enabled()) << "clearing a fault does not turn the torque on";
+  r = s.ask({{"cmd", "clear-fault"}});
+  EXPECT_NE(r.value("error", std::string()).find("no fault is latched"), std::string::npos) << r.dump();
+
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  st = s.status([](const json& x) { return state_of(x) == "running" && x.value("t", 0.0) > 0.3; });
+  EXPECT_EQ(st["runs"], 2);
+  EXPECT_EQ(s.finish().exit_code, kExitOk) << "a cleared fault is not the outcome";
+}
+
+TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
+  Service s(service_config());
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  const json before = s.status([](const json& x) { return x.value("t", 0.0) > 0.2; });
+  const std::string path = s.config.commands.socket_path;
+  {
+    test::RawClient c(path);
+    ASSERT_TRUE(c.send_raw("not json\n"));
+    EXPECT_NE(c.read_line().value_or("").find("not JSON"), std::string::npos);
+    ASSERT_TRUE(c.send_raw("{\"cmd\": \"fly\", \"id\": 7}\n"));
+    const json unknown = json::parse(c.read_line().value_or("{}"));
+    EXPECT_NE(unknown["error"].get<std::string>().find("unknown command 'fly'"), std::string::npos);
+    EXPECT_EQ(unknown["id"], 7);
+    ASSERT_TRUE(c.send_raw("[1, 2]\n{\"cmd\": \"stop\", \"now\": true}\n"));
+    EXPECT_NE(c.read_line().value_or("").find("must be a JSON object"), std::string::npos);
+    EXPECT_NE(c.read_line().value_or("").find("takes no arguments"), std::string::npos);
+    const json fine = c.request({{"cmd", "status"}, {"id", "a"}});
+    EXPECT_TRUE(fine.value("ok", false)) << "a malformed line does not end the connection";
+    EXPECT_EQ(fine["id"], "a");
+  }
+  {
+    test::RawClient c(path);
+    ASSERT_TRUE(c.send_raw(std::string(5000, 'a')));
+    EXPECT_NE(c.read_line().value_or("").find("longer than 4096 bytes"), std::string::npos);
+    EXPECT_TRUE(c.peer_closed());
+  }
+  {
+    test::RawClient c(path);
+    ASSERT_TRUE(c.send_raw("{\"cmd\":"));
+    EXPECT_NE(c.read_line().value_or("").find("incomplete request"), std::string::npos);
+    EXPECT_TRUE(c.peer_closed());
+  }
+  {
+    test::RawClient c(path);
+    EXPECT_NE(c.read_line().value_or("").find("no request"), std::string::npos);
+    EXPECT_TRUE(c.peer_closed());
+  }
+  for (int k = 0; k < 20; ++k) {
+    // Gone at once: with a tail asked for, a status unread, or a half-sent request.
+    test::RawClient c(path);
+    c.send_raw(k % 3 == 0 ? "{\"cmd\":\"tail\",\"rate_hz\":50}\n" : k % 3 == 1 ? "{\"cmd\":\"status\"}\n" : "{\"cmd\":\"st");
+  }
+  const json after = s.status([&](const json& x) { return x.value("t", 0.0) > before.value("t", 0.0) + 0.5; });
+  EXPECT_EQ(state_of(after), "running");
+  EXPECT_TRUE(after["fault"].is_null());
+  const json stats = s.ask({{"cmd", "stats"}});
+  ASSERT_TRUE(stats.value("ok", false));
+  EXPECT_GE(stats["stats"]["clients"]["malformed"], 4);
+  EXPECT_EQ(stats["stats"]["clients"]["oversized"], 1);
+  EXPECT_GE(stats["stats"]["clients"]["timed_out"], 2);
+  const DaemonResult r = s.finish();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_FALSE(r.fault);
+}
+
+TEST(CommandSocket, TooManyClientsAreTurnedAway) {
+  config::DaemonConfig c = service_config();
+  c.commands.max_clients = 2;
+  c.commands.client_idle_timeout_s = 30.0;
+  Service s(c);
+  test::RawClient a(c.commands.socket_path), b(c.commands.socket_path);
+  ASSERT_TRUE(a.request({{"cmd", "status"}}).value("ok", false));
+  ASSERT_TRUE(b.request({{"cmd", "status"}}).value("ok", false));
+  test::RawClient third(c.commands.socket_path);
+  EXPECT_NE(third.read_line().value_or("").find("too many clients"), std::string::npos);
+  a.close();
+  const json later = test::wait_for_status(c.commands.socket_path, [](const json&) { return true; });
+  EXPECT_FALSE(later.is_null()) << "a slot frees when a client leaves";
+}
+
+TEST(CommandSocket, TailStreamsTheLoopsStatus) {
+  Service s(service_config());
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  test::RawClient c(s.config.commands.socket_path);
+  const json first = c.request({{"cmd", "tail"}, {"rate_hz", 50}});
+  ASSERT_TRUE(first.value("ok", false)) << first.dump();
+  long last_cycle = -1;
+  for (int k = 0; k < 10; ++k) {
+    const json line = json::parse(c.read_line().value_or("{}"));
+    ASSERT_EQ(line["e"].size(), 4u);
+    ASSERT_EQ(line["bound"].size(), 4u);
+    EXPECT_GT(line["cycle"].get<long>(), last_cycle);
+    last_cycle = line["cycle"].get<long>();
+  }
+  test::RawClient bad(s.config.commands.socket_path);
+  EXPECT_NE(bad.request({{"cmd", "tail"}, {"rate_hz", 500}}).value("error", std::string()).find("between 0.1 and 50"),
+            std::string::npos);
+}
+
+TEST(CommandSocket, OnlyRootAndTheGroupGetIn) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to connect as other users";
+  group* nogroup = ::getgrnam("nogroup");
+  if (nogroup == nullptr) GTEST_SKIP() << "no group 'nogroup' here";
+  const gid_t allowed = nogroup->gr_gid;
+  config::DaemonConfig c = service_config();
+  c.commands.socket_group = "nogroup";
+  std::filesystem::permissions(test::scratch_directory(), std::filesystem::perms(0755));
+  Service s(c);
+  struct stat st {};
+  ASSERT_EQ(::stat(c.commands.socket_path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_gid, allowed);
+  // Let the file system pass everyone, so the refusal seen is qarmd's own SO_PEERCRED check.
+  ::chmod(c.commands.socket_path.c_str(), 0666);
+  const auto as_user = [&](gid_t gid, std::vector<gid_t> supplementary) {
+    int pipe_fds[2];
+    EXPECT_EQ(::pipe(pipe_fds), 0);
+    const pid_t child = ::fork();
+    if (child == 0) {
+      ::close(pipe_fds[0]);
+      if (::setgroups(supplementary.size(), supplementary.data()) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0) _exit(2);
+      test::RawClient client(c.commands.socket_path);
+      const std::string reply = client.request({{"cmd", "status"}}).dump();
+      [[maybe_unused]] const auto n = ::write(pipe_fds[1], reply.data(), reply.size());
+      _exit(0);
+    }
+    ::close(pipe_fds[1]);
+    std::string reply;
+    char chunk[4096];
+    for (ssize_t n; (n = ::read(pipe_fds[0], chunk, sizeof chunk)) > 0;) reply.append(chunk, static_cast<std::size_t>(n));
+    ::close(pipe_fds[0]);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+    return reply;
+  };
+  const std::string outsider = as_user(1, {});
+  EXPECT_NE(outsider.find("permission denied: uid 65534"), std::string::npos) << outsider;
+  EXPECT_NE(outsider.find("nogroup"), std::string::npos) << outsider;
+  EXPECT_NE(as_user(allowed, {}).find("\"ok\":true"), std::string::npos) << "the socket's group, as primary group";
+  EXPECT_NE(as_user(1, {allowed}).find("\"ok\":true"), std::string::npos) << "the socket's group, as a supplementary one";
+  EXPECT_TRUE(s.ask({{"cmd", "status"}}).value("ok", false)) << "root";
+  const DaemonResult r = s.finish();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_EQ(s.daemon.command_counters().refused, 1);
+}
+
+TEST(CommandSocket, ASecondQarmdOnTheSameSocketIsRefused) {
+  Service first(service_config());
+  config::DaemonConfig c = service_config();
+  VirtualClock clock;
+  SimulatedBackend backend(c.run, clock);
+  Daemon second(c, backend, clock, &backend, test::quiet_options(c));
+  try {
+    second.start();
+    ADD_FAILURE() << "a second qarmd started on a live socket";
+  } catch (const CommandSocketError& e) {
+    EXPECT_NE(std::string(e.what()).find("another qarmd listens on"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(first.ask({{"cmd", "status"}}).value("ok", false)) << "the first one is undisturbed";
+}
+
+TEST(CommandSocket, AStaleSocketFileIsReplaced) {
+  config::DaemonConfig c = service_config();
+  {
+    Service s(c);
+  }
+  // A socket file nobody listens on, as a killed qarmd leaves it.
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  std::strncpy(address.sun_path, c.commands.socket_path.c_str(), sizeof address.sun_path - 1);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address), 0);
+  ::close(fd);
+  Service s(c);
+  EXPECT_TRUE(s.ask({{"cmd", "status"}}).value("ok", false));
+}
+
+}  // namespace
+}  // namespace qarm::daemon
