@@ -154,7 +154,12 @@ void CommandServer::start() {
     if (::bind(listen_fd_, sa, sizeof address) != 0) {
       throw CommandSocketError("commands.socket: cannot bind " + socket_path_ + ": " + errno_text());
     }
-    if (::chmod(socket_path_.c_str(), 0660) != 0 || ::chown(socket_path_.c_str(), static_cast<uid_t>(-1), allowed_gid_) != 0) {
+    // chown only when the group differs from qarmd's own: under systemd (Group=qarm) it does
+    // not, and the unit's system call filter leaves chown out.
+    struct stat made {};
+    const bool chown_needed = ::stat(socket_path_.c_str(), &made) != 0 || made.st_gid != allowed_gid_;
+    if (::chmod(socket_path_.c_str(), 0660) != 0 ||
+        (chown_needed && ::chown(socket_path_.c_str(), static_cast<uid_t>(-1), allowed_gid_) != 0)) {
       const std::string why = errno_text();
       ::unlink(socket_path_.c_str());
       throw CommandSocketError("commands.socket: cannot give " + socket_path_ + " mode 0660 and its group: " + why);

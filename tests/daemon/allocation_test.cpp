@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "allocation_counter.hpp"
+#include "command_client.hpp"
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/closed_loop_simulation.hpp"
@@ -208,6 +209,82 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStopping) {
   config::DaemonConfig c = test::daemon_config(2.0, false);  // stops from 2 s to 3 s
   VirtualClock clock;
   EXPECT_EQ(loop_thread_allocations(c, clock, 900, 1400), 0);
+}
+
+// Counts the loop thread's allocations from its `first` read until the test says stop.
+class CountUntilToldHardware final : public hal::JointHardware {
+ public:
+  CountUntilToldHardware(hal::JointHardware& inner, long first) : inner_(inner), first_(first) {}
+  [[nodiscard]] int joint_count() const noexcept override { return inner_.joint_count(); }
+  hal::HalStatus read(controller::JointState& state) noexcept override {
+    if (reads_ == first_) {
+      test::start_counting_allocations_on_this_thread();
+      counting.store(true);
+    }
+    if (counting.load() && stop.load()) {
+      counted.store(test::stop_counting_allocations_on_this_thread());
+      counting.store(false);
+    }
+    ++reads_;
+    return inner_.read(state);
+  }
+  hal::HalStatus write(const controller::JointVector& torque) noexcept override { return inner_.write(torque); }
+  hal::HalStatus enable() noexcept override { return inner_.enable(); }
+  hal::HalStatus disable() noexcept override { return inner_.disable(); }
+  [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
+  std::atomic<bool> counting{false}, stop{false};
+  std::atomic<long> counted{-1};
+
+ private:
+  hal::JointHardware& inner_;
+  long first_;
+  long reads_ = 0;
+};
+
+TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
+  using nlohmann::json;
+  config::DaemonConfig c = test::daemon_config(0.0, false);
+  c.loop.mode = config::DaemonMode::Service;
+  c.safety.stop = {0.2, 0.1};
+  c.commands.socket_path = (test::scratch_directory() / "qarmd.sock").string();
+  VirtualClock clock;
+  SimulatedBackend backend(c.run, clock);
+  CountUntilToldHardware hardware(backend, 20);
+  Daemon daemon(c, hardware, clock, &backend, test::quiet_options(c));
+  daemon.start();
+  const std::string& socket = c.commands.socket_path;
+  const auto state_is = [](const char* s) { return [s](const json& x) { return x.value("state", std::string()) == s; }; };
+  const auto ok = [&](const json& request) {
+    const json reply = test::request(socket, request);
+    EXPECT_TRUE(reply.value("ok", false)) << request.dump() << " -> " << reply.dump();
+    return reply;
+  };
+  test::wait_for_status(socket, [](const json& x) { return x.value("cycle", 0L) > 30; });
+  ASSERT_TRUE(hardware.counting.load());
+  // Every command the loop takes, each with its cycles after: start, hold, resume, a reload
+  // and its blend, stop, a start with a new trajectory, and the stop at the end.
+  ok({{"cmd", "start"}});
+  test::wait_for_status(socket, [](const json& x) { return x.value("t", 0.0) > 0.5; });
+  ok({{"cmd", "hold"}});
+  test::wait_for_status(socket, state_is("holding"));
+  ok({{"cmd", "start"}});
+  const json reloaded = ok({{"cmd", "reload"}, {"gains", test::source_path("config/gains/qarm_sim_500hz.yaml")}});
+  const double at = reloaded.value("t", 0.0);
+  test::wait_for_status(socket, [&](const json& x) { return x.value("t", 0.0) > at + 0.3 && !x.value("blending", true); });
+  ok({{"cmd", "stop"}});
+  test::wait_for_status(socket, state_is("ready"));
+  ok({{"cmd", "start"}, {"trajectory", test::source_path("config/trajectories/home.yaml")}});
+  test::wait_for_status(socket, [](const json& x) { return x.value("runs", 0) == 2 && x.value("t", 0.0) > 0.3; });
+  ok({{"cmd", "stop"}});
+  test::wait_for_status(socket, state_is("ready"));
+  hardware.stop.store(true);
+  while (hardware.counted.load() < 0) std::this_thread::yield();
+  daemon.request_stop();
+  const DaemonResult r = daemon.join();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_EQ(daemon.loop().reloads(), 1);
+  EXPECT_EQ(daemon.loop().runs(), 2);
+  EXPECT_EQ(hardware.counted.load(), 0);
 }
 
 }  // namespace

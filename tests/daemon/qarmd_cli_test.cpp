@@ -6,9 +6,11 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -238,6 +240,91 @@ TEST(QarmdCli, OnATerminalShowsALiveStatusLine) {
   // Without a terminal there is none.
   const Outcome piped = run(kQarmd + " --config " + config + " --clock virtual --duration 1 --telemetry " + out.string());
   EXPECT_EQ(piped.output.find("worst |e|/bound"), std::string::npos) << piped.output;
+}
+
+}  // namespace
+
+namespace {
+
+const std::string kQarmctl = qarm::test::binary_path("daemon/qarmctl");
+
+// Waits until `log` contains `text`; false if `pid` exits first or 30 s passed.
+bool wait_for_log(pid_t pid, const std::string& log, const std::string& text) {
+  for (int i = 0; i < 3000; ++i) {
+    if (read(log).find(text) != std::string::npos) return true;
+    if (waitpid(pid, nullptr, WNOHANG) == pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+Outcome qarmctl(const std::string& socket, const std::string& args) {
+  return run(kQarmctl + " --socket " + socket + " " + args);
+}
+
+TEST(QarmctlCli, DrivesAServiceAndSighupReloadsOnlyAValidFile) {
+  const std::string gains = qarm::test::write_file(
+      "gains.yaml", read(qarm::test::source_path("config/gains/qarm_sim_500hz.yaml")));
+  const std::string config = qarm::test::write_file(
+      "qarmd.yaml", replaced(shipped_config(), "gains: " + qarm::test::source_path("config/gains/qarm_sim_500hz.yaml"),
+                             "gains: " + gains));
+  const auto out = qarm::test::scratch_directory() / "out";
+  const std::string socket = (qarm::test::scratch_directory() / "qarmd.sock").string();
+  const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
+  const pid_t pid = spawn({"--config", config, "--clock", "virtual", "--mode", "service", "--telemetry", out.string()}, log);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_for_log(pid, log, "commands on " + socket)) << read(log);
+
+  Outcome o = qarmctl(socket, "status");
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("qarmd: ready, run 0"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("fault: none"), std::string::npos) << o.output;
+  o = qarmctl(socket, "start");
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("started at cycle"), std::string::npos) << o.output;
+  o = qarmctl(socket, "--json status");
+  EXPECT_EQ(o.status, 0) << o.output;
+  const nlohmann::json status = nlohmann::json::parse(o.output);
+  EXPECT_EQ(status["status"]["state"], "running");
+  EXPECT_EQ(status["status"]["joints"].size(), 4u);
+  o = qarmctl(socket, "tail --rate 50 --count 3");
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_EQ(std::count(o.output.begin(), o.output.end(), '\n'), 3) << o.output;
+  o = qarmctl(socket, "stats");
+  EXPECT_NE(o.output.find("telemetry:"), std::string::npos) << o.output;
+
+  // A broken gain file: SIGHUP is refused with the whole error, the run goes on.
+  const std::string good = read(gains);
+  std::ofstream(gains) << replaced(good, "Bd: 2.0", "Bd: 0.5");
+  kill(pid, SIGHUP);
+  ASSERT_TRUE(wait_for_log(pid, log, "reload rejected, the running gains stay")) << read(log);
+  EXPECT_NE(read(log).find(gains + ":"), std::string::npos);
+  EXPECT_NE(read(log).find("adaptive_ppc.Bd"), std::string::npos) << read(log);
+  EXPECT_NE(qarmctl(socket, "status").output.find("running"), std::string::npos);
+  std::ofstream(gains) << good;
+  kill(pid, SIGHUP);
+  ASSERT_TRUE(wait_for_log(pid, log, "reload: " + gains + " in use from cycle")) << read(log);
+  o = qarmctl(socket, "--json status");
+  EXPECT_EQ(nlohmann::json::parse(o.output)["status"]["reloads"], 1) << o.output;
+
+  o = qarmctl(socket, "reload " + qarm::test::source_path("config/gains/paper_sim.yaml"));
+  EXPECT_EQ(o.status, 1) << "refused by qarmd";
+  EXPECT_NE(o.output.find("reload rejected"), std::string::npos) << o.output;
+  o = qarmctl(socket, "clear-fault");
+  EXPECT_EQ(o.status, 1);
+  EXPECT_NE(o.output.find("no fault is latched"), std::string::npos) << o.output;
+  o = qarmctl(socket, "stop");
+  EXPECT_EQ(o.status, 0) << o.output;
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid), 0) << read(log);
+  EXPECT_TRUE(std::filesystem::exists(out / "telemetry-0001.csv"));
+}
+
+TEST(QarmctlCli, SaysWhenThereIsNoQarmd) {
+  const Outcome o = qarmctl((qarm::test::scratch_directory() / "none.sock").string(), "status");
+  EXPECT_EQ(o.status, 3);
+  EXPECT_NE(o.output.find("is qarmd running?"), std::string::npos) << o.output;
+  EXPECT_NE(run(kQarmctl + " fly").status, 0);
 }
 
 }  // namespace

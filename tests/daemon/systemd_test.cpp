@@ -56,7 +56,8 @@ TEST(SystemdUnit, KeepsItsExposureScoreLow) {
 TEST(SystemdUnit, DeclaresWhatTheDaemonNeeds) {
   const std::string unit = read_whole_file(qarm::test::source_path("systemd/qarmd.service"));
   for (const char* line : {"Type=notify", "WatchdogSec=", "Restart=on-failure", "LimitRTPRIO=", "LimitMEMLOCK=infinity",
-                           "CPUAffinity=", "User=qarm", "Group=qarm", "StateDirectory=qarmd", "LogsDirectory=qarmd",
+                           "CPUAffinity=", "User=qarm", "Group=qarm", "StateDirectory=qarmd", "LogsDirectory=qarmd", "RuntimeDirectory=qarmd",
+                           "ExecReload=/bin/kill -HUP $MAINPID",
                            "NoNewPrivileges=yes", "ProtectSystem=strict", "ProtectHome=yes", "PrivateTmp=yes",
                            "RestrictAddressFamilies=AF_UNIX", "CapabilityBoundingSet=", "DeviceAllow=char-usb_device rw"}) {
     EXPECT_NE(unit.find(line), std::string::npos) << line;
