@@ -85,7 +85,8 @@ nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
                             {"payload_kg", s.controller_model.payload_kg}}},
       {"velocity_estimator", controller::to_string(s.velocity_estimator.kind)},
       {"backend", backend_json(c)},
-      {"loop", {{"rate_hz", c.loop.rate_hz}, {"period_ns", c.loop.period_ns()},
+      {"loop", {{"mode", c.loop.mode == config::DaemonMode::Service ? "service" : "run"},
+                {"rate_hz", c.loop.rate_hz}, {"period_ns", c.loop.period_ns()},
                 {"clock", c.loop.clock == config::ClockKind::Real ? "real" : "virtual"},
                 {"duration_s", c.loop.duration_s}, {"priority", c.loop.priority}, {"cpu", c.loop.cpu},
                 {"realtime", c.loop.realtime == config::RealtimePolicy::Required ? "required" : "best_effort"},
@@ -102,6 +103,11 @@ nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
                   {"frozen_sensor_motion_rad", c.safety.frozen_sensor_motion_rad},
                   {"hal_error_cycles", c.safety.hal_error_cycles},
                   {"stop", {{"decelerate_s", c.safety.stop.decelerate_s}, {"hold_s", c.safety.stop.hold_s}}}}},
+      {"commands", {{"socket", c.commands.socket_path.empty() ? nlohmann::json() : nlohmann::json(absolute(c.commands.socket_path))},
+                    {"group", c.commands.socket_group.empty() ? nlohmann::json() : nlohmann::json(c.commands.socket_group)},
+                    {"reload_blend_s", c.commands.reload_blend_s},
+                    {"client_idle_timeout_s", c.commands.client_idle_timeout_s},
+                    {"max_clients", c.commands.max_clients}}},
       {"joints", joints_json(c, supervisor)},
   };
 }

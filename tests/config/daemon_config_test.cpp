@@ -194,3 +194,84 @@ TEST(DaemonConfig, ChecksTheFilesItNames) {
 
 }  // namespace
 }  // namespace qarm::test
+
+namespace qarm::test {
+namespace {
+
+TEST(DaemonConfig, ReadsTheModeAndTheCommandSection) {
+  const config::DaemonConfig shipped = load_daemon_config(source_path("config/qarmd.yaml"));
+  EXPECT_EQ(shipped.loop.mode, config::DaemonMode::Run);
+  EXPECT_EQ(shipped.commands.socket_path, "out/qarmd/qarmd.sock");
+  EXPECT_EQ(shipped.commands.socket_group, "");
+  EXPECT_DOUBLE_EQ(shipped.commands.reload_blend_s, 0.1);
+  EXPECT_DOUBLE_EQ(shipped.commands.client_idle_timeout_s, 5.0);
+  EXPECT_EQ(shipped.commands.max_clients, 8);
+  const config::DaemonConfig hw = load_daemon_config(source_path("config/qarmd_hw.yaml"));
+  EXPECT_EQ(hw.loop.mode, config::DaemonMode::Service);
+  EXPECT_EQ(hw.commands.socket_path, "/run/qarmd/qarmd.sock");
+  EXPECT_EQ(hw.commands.socket_group, "qarm");
+  // Without a commands section: no socket, the defaults.
+  const std::string text = shipped_daemon_text();
+  const config::DaemonConfig none =
+      load_daemon_config(write_file("qarmd.yaml", text.substr(0, text.find("commands:"))));
+  EXPECT_TRUE(none.commands.socket_path.empty());
+  EXPECT_DOUBLE_EQ(none.commands.reload_blend_s, 0.1);
+}
+
+TEST(DaemonConfig, RefusesBadCommandValues) {
+  expect_daemon_error("mode: run ", "mode: daemon ", "loop.mode", "one of");
+  expect_daemon_error("socket: out/qarmd/qarmd.sock", "socket: out/" + std::string(120, 's') + ".sock",
+                      "commands.socket", "shorter than 108 bytes");
+  expect_daemon_error("reload_blend_s: 0.1 ", "reload_blend_s: -1 ", "commands.reload_blend_s", "[0, 10]");
+  expect_daemon_error("max_clients: 8", "max_clients: 0", "commands.max_clients", "[1, 256]");
+  expect_daemon_error("client_idle_timeout_s: 5", "client_idle_timeout_s: 0", "commands.client_idle_timeout_s",
+                      "[0.01, 3600]");
+  const std::string text = replaced(shipped_daemon_text(), "max_clients: 8", "max_clients: 8\n  sockets: 2");
+  const std::string path = write_file("qarmd.yaml", text);
+  expect_config_error([&] { (void)load_daemon_config(path); },
+                      {path, "commands.sockets", "is not a known key here", line_of(text, "sockets: 2")});
+}
+
+TEST(DaemonConfig, LoadsATrajectoryFileAndRefusesABadOne) {
+  const auto home = config::load_trajectory_file(source_path("config/trajectories/home.yaml"), 4);
+  ASSERT_EQ(home.size(), 4u);
+  for (const auto& j : home) EXPECT_DOUBLE_EQ(j.offset_rad, 0.0);
+  for (const char* shipped : {"paper_sim.yaml", "shoulder_wave.yaml"}) {
+    EXPECT_EQ(config::load_trajectory_file(source_path(std::string("config/trajectories/") + shipped), 4).size(), 4u);
+  }
+  const std::string three = "trajectory:\n  - {type: constant, value_rad: 0.0}\n  - {type: constant, value_rad: 0.0}\n"
+                            "  - {type: constant, value_rad: 0.0}\n";
+  const std::string path = write_file("three.yaml", three);
+  expect_config_error([&] { (void)config::load_trajectory_file(path, 4); }, {path, "trajectory", "4", 2});
+  const std::string typo = write_file("typo.yaml", "name: x\ntrajectroy: []\n");
+  expect_config_error([&] { (void)config::load_trajectory_file(typo, 4); }, {typo, "trajectory", "a misspelling", 2});
+}
+
+TEST(DaemonConfig, AReloadKeepsTheLawAndThePerformance) {
+  const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd.yaml"));
+  const std::string shipped = read_text(source_path("config/gains/qarm_sim_500hz.yaml"));
+  const config::ControllerConfig same = config::load_reload_gains(c, source_path("config/gains/qarm_sim_500hz.yaml"));
+  EXPECT_EQ(same.law, "adaptive_ppc");
+  EXPECT_DOUBLE_EQ(same.ppc.control_period_s, 0.002);
+  EXPECT_EQ(same.ppc.torque_limits_nm.size(), 4u) << "the robot's data is attached";
+  const std::string stiffer = write_file("stiffer.yaml", replaced(shipped, "K2: [1, 150, 150, 1]", "K2: [1, 200, 200, 1]"));
+  EXPECT_DOUBLE_EQ(config::load_reload_gains(c, stiffer).ppc.gains[1].k2, 200.0);
+
+  const std::string text = replaced(shipped, "lambda_inf_rad: 0.005", "lambda_inf_rad: 0.01");
+  const std::string envelope = write_file("envelope.yaml", text);
+  expect_config_error([&] { (void)config::load_reload_gains(c, envelope); },
+                      {envelope, "performance.lambda_inf_rad", "must equal the running value in a reload (joint 1 differs)",
+                       line_of(text, "lambda_inf_rad: 0.01")});
+  const std::string bounds = replaced(shipped, "velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]",
+                                      "velocity_bound_rad_s: [.inf, 2.5, 2.0, .inf]");
+  const std::string bounds_path = write_file("bounds.yaml", bounds);
+  expect_config_error([&] { (void)config::load_reload_gains(c, bounds_path); },
+                      {bounds_path, "performance.velocity_bound_rad_s", "(joint 3 differs)",
+                       line_of(bounds, "velocity_bound_rad_s:")});
+  const std::string law = source_path("config/gains/baseline_pd_gravity.yaml");
+  expect_config_error([&] { (void)config::load_reload_gains(c, law); },
+                      {law, "controller", "must stay adaptive_ppc in a reload", line_of(read_text(law), "controller:")});
+}
+
+}  // namespace
+}  // namespace qarm::test

@@ -15,8 +15,9 @@ using qarm::test::Outcome;
 using qarm::test::run_command;
 
 const char* kLayout[] = {
-    "usr/bin/qarmd", "usr/bin/qarm-sim", "usr/bin/qarm-sweep", "usr/bin/qarm-model",
+    "usr/bin/qarmd", "usr/bin/qarmctl", "usr/bin/qarm-sim", "usr/bin/qarm-sweep", "usr/bin/qarm-model",
     "etc/qarmd/qarmd.yaml", "etc/qarmd/robots/qarm.yaml", "etc/qarmd/gains/qarm_hw.yaml",
+    "etc/qarmd/trajectories/home.yaml", "usr/share/doc/qarmd/commands.md",
     "usr/lib/systemd/system/qarmd.service", "usr/lib/udev/rules.d/70-qarm.rules",
     "usr/lib/sysusers.d/qarmd.conf", "usr/lib/tmpfiles.d/qarmd.conf", "usr/share/doc/qarmd/daemon.md",
 };
