@@ -308,7 +308,8 @@ ControlLoop::CycleEnd ControlLoop::idle_cycle(long index, double t_s) noexcept {
     hardware_.write(zero_torque_);
   }
   if (have_command_) handle_command(index, t_s);
-  publish_status(index, t_s);
+  // A start in this cycle moved the run's origin to the next one.
+  publish_status(index, std::max(0.0, static_cast<double>(index - run_origin_) * period_s_));
   return CycleEnd::Continue;
 }
 

@@ -137,6 +137,12 @@ nlohmann::json Daemon::summary(double wall_seconds) const {
                                     channel_.pushed(), static_cast<double>(cycles) * config_.run.control_period_s,
                                     wall_seconds);
   out["state"] = to_string(loop_.state());
+  // In loop.mode service a fault can be cleared: `fault` is then the latest one, no longer latched.
+  out["fault_latched"] = loop_.state() == SupervisorState::Fault;
+  out["mode"] = config_.loop.mode == config::DaemonMode::Service ? "service" : "run";
+  out["runs"] = loop_.runs();
+  out["faults_cleared"] = loop_.faults_cleared();
+  out["reloads"] = loop_.reloads();
   const LoopTiming& t = loop_.timing();
   out["timing_us"] = {{"wake_latency", histogram_json(t.wake_latency)},
                       {"compute", histogram_json(t.compute)},

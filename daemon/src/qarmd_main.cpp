@@ -50,7 +50,12 @@ void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon
   print_histogram_row("HAL I/O", t.hal_io);
   std::printf("overruns: %ld (missed periods %ld, longest run %d)\n", t.overruns, t.missed_periods,
               t.max_consecutive_overruns);
+  if (r.fault && r.state != SupervisorState::Fault) std::printf("(cleared) ");
   qarm::daemon::print_fault(stdout, r.fault);
+  if (loop.runs() > 1 || loop.reloads() > 0) {
+    std::printf("runs: %ld, reloads: %ld, faults cleared: %ld (the figures above are the last run's)\n", loop.runs(),
+                loop.reloads(), loop.faults_cleared());
+  }
 }
 
 // Signals are taken synchronously on the main thread: every other thread has them blocked.
