@@ -2,6 +2,8 @@
 # Set up a Debian 12 machine for qarmd, build it (Release), and run one of its jobs.
 #   scripts/dev.sh run    build, then run qarmd for 10 s in real time on the simulated plant
 #   scripts/dev.sh test   build, then run the whole test suite through ctest and a 30 s fuzz run
+#   scripts/dev.sh sanitize  the whole suite again under ASan + UBSan, then the threaded
+#                         tests under ThreadSanitizer (build/asan, build/tsan; CI runs it)
 #   scripts/dev.sh build  build only
 # Installs missing Debian packages first (needs root, or sudo).
 set -euo pipefail
@@ -50,12 +52,27 @@ case "${1:-run}" in
     ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
     "$root/scripts/fuzz.sh" 30   # the USB frame decoder under libFuzzer, a short run
     ;;
+  sanitize)
+    install_missing_packages
+    # AddressSanitizer + UndefinedBehaviorSanitizer: every suite (the allocation counter is not
+    # built, the sanitizers replace malloc themselves); optimised, so the grid tests finish.
+    cmake -S "$root" -B "$root/build/asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DQARM_SANITIZE=address
+    cmake --build "$root/build/asan"
+    ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+      ctest --test-dir "$root/build/asan" --output-on-failure -j "$(nproc)"
+    # ThreadSanitizer: the suites whose tests run threads (the loop, telemetry writer, command
+    # thread and their queues, signals, qarmctl, USB through umockdev's handler thread).
+    cmake -S "$root" -B "$root/build/tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DQARM_SANITIZE=thread
+    cmake --build "$root/build/tsan"
+    TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+      ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" -L "qarmd_tests|usb_umockdev_tests"
+    ;;
   build)
     install_missing_packages
     build
     ;;
   *)
-    echo "usage: $0 [run|test|build]" >&2
+    echo "usage: $0 [run|test|sanitize|build]" >&2
     exit 2
     ;;
 esac

@@ -8,7 +8,7 @@ function(qarm_add_test_executable name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} qarm_test_support GTest::gtest GTest::gtest_main)
   qarm_set_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
-                       PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+                       PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}" LABELS ${name})
 endfunction()
 
 add_library(qarm_test_support STATIC support/test_paths.cpp)
@@ -74,4 +74,4 @@ qarm_set_warnings(usb_umockdev_tests)
 set_target_properties(usb_umockdev_tests PROPERTIES CROSSCOMPILING_EMULATOR
                       ${CMAKE_CURRENT_SOURCE_DIR}/hal/run_under_umockdev.sh)
 gtest_discover_tests(usb_umockdev_tests DISCOVERY_MODE PRE_TEST
-                     PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+                     PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}" LABELS usb_umockdev_tests)

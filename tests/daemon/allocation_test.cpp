@@ -132,15 +132,22 @@ TEST(Allocation, FaultPathDoesNotAllocate) {
 namespace qarm::daemon {
 namespace {
 
-// Passes the plant through and counts the loop thread's allocations between two reads.
+// Passes the plant through and counts the loop thread's allocations from its `first` read to
+// its `last` (or, with last < 0, until the test sets `stop`).
 class CountingHardware final : public hal::JointHardware {
  public:
-  CountingHardware(hal::JointHardware& inner, long first_read, long last_read)
+  CountingHardware(hal::JointHardware& inner, long first_read, long last_read = -1)
       : inner_(inner), first_(first_read), last_(last_read) {}
   [[nodiscard]] int joint_count() const noexcept override { return inner_.joint_count(); }
   hal::HalStatus read(controller::JointState& state) noexcept override {
-    if (reads_ == first_) test::start_counting_allocations_on_this_thread();
-    if (reads_ == last_) counted_ = test::stop_counting_allocations_on_this_thread();
+    if (reads_ == first_) {
+      test::start_counting_allocations_on_this_thread();
+      counting.store(true);
+    }
+    if (counting.load() && (reads_ == last_ || (last_ < 0 && stop.load()))) {
+      counted.store(test::stop_counting_allocations_on_this_thread());
+      counting.store(false);
+    }
     ++reads_;
     return inner_.read(state);
   }
@@ -148,14 +155,14 @@ class CountingHardware final : public hal::JointHardware {
   hal::HalStatus enable() noexcept override { return inner_.enable(); }
   hal::HalStatus disable() noexcept override { return inner_.disable(); }
   [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
-  [[nodiscard]] long counted() const noexcept { return counted_; }
   [[nodiscard]] long reads() const noexcept { return reads_; }
+  std::atomic<bool> counting{false}, stop{false};
+  std::atomic<long> counted{-1};
 
  private:
   hal::JointHardware& inner_;
   long first_, last_;
   long reads_ = 0;
-  long counted_ = -1;
 };
 
 long loop_thread_allocations(config::DaemonConfig c, LoopClock& clock, long first, long last) {
@@ -166,7 +173,7 @@ long loop_thread_allocations(config::DaemonConfig c, LoopClock& clock, long firs
   });
   EXPECT_FALSE(r.fault);
   EXPECT_GT(counter->reads(), last) << "the run ended before the counted cycles did";
-  return counter->counted();
+  return counter->counted.load();
 }
 
 TEST(Allocation, PerThreadCounterSeesOnlyItsOwnThread) {
@@ -211,36 +218,6 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStopping) {
   EXPECT_EQ(loop_thread_allocations(c, clock, 900, 1400), 0);
 }
 
-// Counts the loop thread's allocations from its `first` read until the test says stop.
-class CountUntilToldHardware final : public hal::JointHardware {
- public:
-  CountUntilToldHardware(hal::JointHardware& inner, long first) : inner_(inner), first_(first) {}
-  [[nodiscard]] int joint_count() const noexcept override { return inner_.joint_count(); }
-  hal::HalStatus read(controller::JointState& state) noexcept override {
-    if (reads_ == first_) {
-      test::start_counting_allocations_on_this_thread();
-      counting.store(true);
-    }
-    if (counting.load() && stop.load()) {
-      counted.store(test::stop_counting_allocations_on_this_thread());
-      counting.store(false);
-    }
-    ++reads_;
-    return inner_.read(state);
-  }
-  hal::HalStatus write(const controller::JointVector& torque) noexcept override { return inner_.write(torque); }
-  hal::HalStatus enable() noexcept override { return inner_.enable(); }
-  hal::HalStatus disable() noexcept override { return inner_.disable(); }
-  [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
-  std::atomic<bool> counting{false}, stop{false};
-  std::atomic<long> counted{-1};
-
- private:
-  hal::JointHardware& inner_;
-  long first_;
-  long reads_ = 0;
-};
-
 TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   using nlohmann::json;
   config::DaemonConfig c = test::daemon_config(0.0, false);
@@ -249,7 +226,7 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   c.commands.socket_path = (test::scratch_directory() / "qarmd.sock").string();
   VirtualClock clock;
   SimulatedBackend backend(c.run, clock);
-  CountUntilToldHardware hardware(backend, 20);
+  CountingHardware hardware(backend, 20);
   Daemon daemon(c, hardware, clock, &backend, test::quiet_options(c));
   daemon.start();
   const std::string& socket = c.commands.socket_path;
