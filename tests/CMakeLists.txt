@@ -42,7 +42,7 @@ qarm_add_test_executable(daemon_tests
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
 qarm_add_test_executable(qarmd_tests
   SOURCES daemon/qarmd_test.cpp daemon/qarmd_cli_test.cpp daemon/supervisor_test.cpp daemon/systemd_test.cpp
-          daemon/install_test.cpp daemon/command_socket_test.cpp
+          daemon/install_test.cpp daemon/command_socket_test.cpp daemon/fault_matrix_test.cpp
           daemon/latency_histogram_test.cpp
   LIBS qarm::daemon)
 add_dependencies(qarmd_tests qarmd qarmctl)

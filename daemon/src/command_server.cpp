@@ -51,7 +51,7 @@ nlohmann::json joints_array(const LoopStatus::Joints& values, int n) {
 /// What a refusal from the loop means, for a person.
 std::string explain(const CommandAck& ack, const std::string& detail) {
   const std::string joint = ack.joint >= 0 ? "joint " + std::to_string(ack.joint + 1) : std::string("the arm");
-  const std::string r(ack.reason);
+  std::string r(ack.reason);
   if (r == "start_outside_envelope") {
     return fmt::format("{}: the initial error {:.4g} rad is not inside the envelope's start h_u lambda0 = {:.4g} rad; "
                        "bring the arm nearer the trajectory's start or choose another trajectory",
@@ -211,11 +211,15 @@ void CommandServer::run() noexcept {
       logger_->error("command thread: {}", e.what());
     }
   }
-  // Answer what still waits, so no client hangs on a qarmd that is going away.
-  if (in_flight_) reply_to_job(*in_flight_, error_line("qarmd is shutting down", in_flight_->request.id));
-  for (const auto& job : jobs_) reply_to_job(*job, error_line("qarmd is shutting down", job->request.id));
-  for (auto& c : clients_) flush(*c);
-  drain_loop();
+  try {
+    // Answer what still waits, so no client hangs on a qarmd that is going away.
+    if (in_flight_) reply_to_job(*in_flight_, error_line("qarmd is shutting down", in_flight_->request.id));
+    for (const auto& job : jobs_) reply_to_job(*job, error_line("qarmd is shutting down", job->request.id));
+    for (auto& c : clients_) flush(*c);
+    drain_loop();
+  } catch (const std::exception& e) {
+    logger_->error("command thread, shutting down: {}", e.what());
+  }
 }
 
 void CommandServer::serve_once(int timeout_ms) {

@@ -7,6 +7,7 @@
 
 #include <fstream>
 #include <functional>
+#include <set>
 #include <memory>
 #include <string>
 #include <vector>
@@ -54,6 +55,21 @@ inline daemon::DaemonOptions quiet_options(const config::DaemonConfig& c) {
   options.logger = quiet_logger();
   return options;
 }
+
+/// Wakes late by `late_ns` on the listed cycles (counted as sleeps: one a cycle run).
+class LateClock final : public daemon::VirtualClock {
+ public:
+  LateClock(std::set<long> late_cycles, std::int64_t late_ns) : late_(std::move(late_cycles)), late_ns_(late_ns) {}
+  void sleep_until(std::int64_t deadline_ns) noexcept override {
+    VirtualClock::sleep_until(deadline_ns);
+    if (late_.count(sleeps_++) > 0) advance(late_ns_);
+  }
+
+ private:
+  std::set<long> late_;
+  std::int64_t late_ns_;
+  long sleeps_ = 0;
+};
 
 /// A started daemon on the simulated plant and the virtual clock, for tests that act on it
 /// while it runs.

@@ -177,20 +177,7 @@ INSTANTIATE_TEST_SUITE_P(
                       StartUpCase{"MovingTooFast", InjectedFault::VelocityOffset, 3.0, "start_velocity"}),
     [](const ::testing::TestParamInfo<StartUpCase>& param) { return std::string(param.param.name); });
 
-// Wakes late by `late_ns` on the listed cycles (counted as sleeps: one a cycle run).
-class LateClock final : public VirtualClock {
- public:
-  LateClock(std::set<long> late_cycles, std::int64_t late_ns) : late_(std::move(late_cycles)), late_ns_(late_ns) {}
-  void sleep_until(std::int64_t deadline_ns) noexcept override {
-    VirtualClock::sleep_until(deadline_ns);
-    if (late_.count(sleeps_++) > 0) advance(late_ns_);
-  }
-
- private:
-  std::set<long> late_;
-  std::int64_t late_ns_;
-  long sleeps_ = 0;
-};
+using test::LateClock;
 
 TEST(Overruns, AnIsolatedOverrunIsCountedAndTheRunGoesOn) {
   const config::DaemonConfig c = test::daemon_config(5.0);

@@ -43,6 +43,10 @@ class QflexDeviceEmulator {
   /// the latest STATE. Integrates the plant up to `now_us` first.
   hal::TransferStatus host_receives(std::span<std::uint8_t> buffer, std::size_t& received, std::int64_t now_us) noexcept;
 
+  /// The device's own time passing to `now_us` without the host (unplugged, or silent): the
+  /// plant moves on and the watchdog runs.
+  void tick(std::int64_t now_us) noexcept { advance_to(now_us); }
+
   // Inputs and injectable faults.
   void set_estop(bool pressed) noexcept { estop_ = pressed; }
   void set_connected(bool connected) noexcept;
