@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Set up a Debian 12 machine for qarmd, build it (Release), and run one of its jobs.
 #   scripts/dev.sh run    build, then run qarmd for 10 s in real time on the simulated plant
-#   scripts/dev.sh test   build, then run the whole test suite through ctest and a 30 s fuzz run
+#   scripts/dev.sh test   build, then run the whole test suite through ctest and a 20 s run of each fuzzer
 #   scripts/dev.sh sanitize  the whole suite again under ASan + UBSan, then the threaded
 #                         tests under ThreadSanitizer (build/asan, build/tsan; CI runs it)
+#   scripts/dev.sh lint   every C++ file against .clang-format (fails on any difference)
 #   scripts/dev.sh build  build only
 # Installs missing Debian packages first (needs root, or sudo).
 set -euo pipefail
@@ -17,7 +18,7 @@ packages=(
   libeigen3-dev liborocos-kdl-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libfmt-dev libusb-1.0-0-dev libsystemd-dev libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev umockdev libumockdev-dev
-  clang libclang-rt-14-dev systemd dpkg-dev
+  clang libclang-rt-14-dev clang-format systemd dpkg-dev
   python3 python3-matplotlib python3-numpy
 )
 
@@ -50,7 +51,12 @@ case "${1:-run}" in
     install_missing_packages
     build
     ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
-    "$root/scripts/fuzz.sh" 30   # the USB frame decoder under libFuzzer, a short run
+    "$root/scripts/fuzz.sh" 20   # each libFuzzer target (frame decoder, command parser, YAML loaders), a short run
+    ;;
+  lint)
+    install_missing_packages
+    git -C "$root" ls-files '*.cpp' '*.hpp' | (cd "$root" && xargs clang-format --style=file --dry-run --Werror)
+    echo "clang-format: every C++ file is formatted"
     ;;
   sanitize)
     install_missing_packages
@@ -65,14 +71,15 @@ case "${1:-run}" in
     cmake -S "$root" -B "$root/build/tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DQARM_SANITIZE=thread
     cmake --build "$root/build/tsan"
     TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
-      ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" -L "qarmd_tests|usb_umockdev_tests"
+      ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" -L "qarmd_tests|usb_umockdev_tests" \
+        -E "Install|Package"
     ;;
   build)
     install_missing_packages
     build
     ;;
   *)
-    echo "usage: $0 [run|test|sanitize|build]" >&2
+    echo "usage: $0 [run|test|lint|sanitize|build]" >&2
     exit 2
     ;;
 esac

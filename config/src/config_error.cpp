@@ -5,8 +5,8 @@
 namespace qarm::config {
 namespace {
 
-std::string format(const std::string& file, int line, int column, const std::string& key,
-                   const std::string& rule, const std::string& value) {
+std::string format(const std::string& file, int line, int column, const std::string& key, const std::string& rule,
+                   const std::string& value) {
   std::string message;
   message.append(file);
   if (line > 0) {
@@ -21,8 +21,7 @@ std::string format(const std::string& file, int line, int column, const std::str
 
 }  // namespace
 
-ConfigError::ConfigError(std::string file, int line, int column, std::string key,
-                         std::string rule, std::string value)
+ConfigError::ConfigError(std::string file, int line, int column, std::string key, std::string rule, std::string value)
     : std::runtime_error(format(file, line, column, key, rule, value)),
       file_(std::move(file)),
       line_(line),

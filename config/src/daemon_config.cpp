@@ -1,7 +1,7 @@
 #include "qarm/config/daemon_config.hpp"
 
-#include <cmath>
 #include <sys/un.h>
+#include <cmath>
 
 #include "qarm/config/robot_loader.hpp"
 #include "scenario_sections.hpp"
@@ -14,8 +14,7 @@ void read_loop(MapReader& top, LoopConfig& loop) {
   MapReader l = top.map_or_empty("loop");
   loop.mode = l.choice("mode", {"run", "service"}, "run") == "service" ? DaemonMode::Service : DaemonMode::Run;
   loop.rate_hz = l.number_or("rate_hz", 500.0, in_range(10.0, 10000.0));
-  loop.clock = l.choice("clock", {"real", "virtual"}, "real") == "virtual" ? ClockKind::Virtual
-                                                                           : ClockKind::Real;
+  loop.clock = l.choice("clock", {"real", "virtual"}, "real") == "virtual" ? ClockKind::Virtual : ClockKind::Real;
   loop.duration_s = l.number_or("duration_s", 0.0, non_negative());
   loop.priority = static_cast<int>(l.integer_or("priority", 80, in_range(1, 99)));
   loop.cpu = static_cast<int>(l.integer_or("cpu", -1, in_range(-1, 1023)));
@@ -65,8 +64,8 @@ void read_commands(MapReader& top, CommandConfig& c) {
   MapReader m = top.map_or_empty("commands");
   c.socket_path = m.text_or("socket", "");
   if (c.socket_path.size() >= sizeof(sockaddr_un::sun_path)) {
-    m.fail("socket", "must be shorter than " + std::to_string(sizeof(sockaddr_un::sun_path)) +
-                         " bytes (a Unix socket address)");
+    m.fail("socket",
+           "must be shorter than " + std::to_string(sizeof(sockaddr_un::sun_path)) + " bytes (a Unix socket address)");
   }
   c.socket_group = m.text_or("group", "");
   c.reload_blend_s = m.number_or("reload_blend_s", 0.1, in_range(0.0, 10.0));
@@ -112,15 +111,15 @@ ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string
   const YAML::Node root = load_yaml_file(path);
   if (next.law != config.run.controller.law) {
     fail_at(path, root["controller"], "controller",
-            "must stay " + config.run.controller.law + " in a reload (a different law needs a restart)",
-            next.law);
+            "must stay " + config.run.controller.law + " in a reload (a different law needs a restart)", next.law);
   }
   std::size_t joint = 0;
   const std::string key = performance_difference(config.run.controller.ppc.performance, next.ppc.performance, joint);
   if (!key.empty()) {
     const YAML::Node node = root["performance"][key];
     fail_at(path, node, "performance." + key,
-            "must equal the running value in a reload" + (joint > 0 ? " (joint " + std::to_string(joint) + " differs)" : std::string()) +
+            "must equal the running value in a reload" +
+                (joint > 0 ? " (joint " + std::to_string(joint) + " differs)" : std::string()) +
                 ": the envelope and velocity bounds hold for a whole run; change them with a restart",
             describe_value(node));
   }

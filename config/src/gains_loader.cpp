@@ -16,9 +16,8 @@ controller::PerformanceSpec read_performance(MapReader& top, std::size_t n) {
   const auto c2 = perf.numbers("velocity_bound_rad_s", n, positive_or_infinity(), true);
   for (std::size_t i = 0; i < n; ++i) {
     if (lambda0[i] < lambda_inf[i]) {
-      perf.fail("lambda0_rad", "lambda0 must be >= lambda_inf for every joint (3); joint " +
-                                   std::to_string(i + 1) + " has " + std::to_string(lambda0[i]) +
-                                   " < " + std::to_string(lambda_inf[i]));
+      perf.fail("lambda0_rad", "lambda0 must be >= lambda_inf for every joint (3); joint " + std::to_string(i + 1) +
+                                   " has " + std::to_string(lambda0[i]) + " < " + std::to_string(lambda_inf[i]));
     }
     spec.joints.push_back({{lambda0[i], lambda_inf[i], gamma[i]}, h_u[i], c2[i]});
   }
@@ -36,32 +35,27 @@ void read_adaptive_ppc(MapReader& law, std::size_t n, ControllerConfig& config) 
   const auto h2 = law.numbers("h2", n, at_least(1.0), true);
   for (std::size_t i = 0; i < n; ++i) config.ppc.gains.push_back({k1[i], k2[i], kd[i], bd[i], h2[i]});
 
-  const std::string alphadot =
-      law.choice("alphadot", {"consistent_prediction", "model_prediction", "backward_difference"},
-                 "consistent_prediction");
+  const std::string alphadot = law.choice(
+      "alphadot", {"consistent_prediction", "model_prediction", "backward_difference"}, "consistent_prediction");
   config.ppc.alphadot = alphadot == "backward_difference" ? controller::AlphaDotMethod::BackwardDifference
                         : alphadot == "model_prediction"  ? controller::AlphaDotMethod::ModelPrediction
                                                           : controller::AlphaDotMethod::ConsistentPrediction;
-  config.ppc.alphadot_filter_time_constant_s =
-      law.number_or("alphadot_filter_time_constant_s", 0.0, non_negative());
+  config.ppc.alphadot_filter_time_constant_s = law.number_or("alphadot_filter_time_constant_s", 0.0, non_negative());
   if (config.ppc.alphadot_filter_time_constant_s > 0.0 &&
       config.ppc.alphadot != controller::AlphaDotMethod::BackwardDifference) {
     law.fail("alphadot_filter_time_constant_s", "applies only to alphadot: backward_difference");
   }
-  const std::string adaptive = law.choice(
-      "adaptive_discretisation", {"exponential", "implicit_euler", "explicit_euler"}, "exponential");
+  const std::string adaptive =
+      law.choice("adaptive_discretisation", {"exponential", "implicit_euler", "explicit_euler"}, "exponential");
   config.ppc.adaptive = adaptive == "explicit_euler"   ? controller::AdaptiveDiscretisation::ExplicitEuler
                         : adaptive == "implicit_euler" ? controller::AdaptiveDiscretisation::ImplicitEuler
                                                        : controller::AdaptiveDiscretisation::Exponential;
   const std::string step = law.choice("velocity_step", {"tangent", "secant"}, "tangent");
-  config.ppc.velocity_step =
-      step == "secant" ? controller::VelocityStep::Secant : controller::VelocityStep::Tangent;
+  config.ppc.velocity_step = step == "secant" ? controller::VelocityStep::Secant : controller::VelocityStep::Tangent;
   config.ppc.clip_at_torque_limits = law.boolean_or("clip_at_torque_limits", false);
-  const std::string windup =
-      law.choice("anti_windup", {"none", "conditional_integration"}, "none");
-  config.ppc.anti_windup = windup == "conditional_integration"
-                               ? controller::AntiWindup::ConditionalIntegration
-                               : controller::AntiWindup::None;
+  const std::string windup = law.choice("anti_windup", {"none", "conditional_integration"}, "none");
+  config.ppc.anti_windup = windup == "conditional_integration" ? controller::AntiWindup::ConditionalIntegration
+                                                               : controller::AntiWindup::None;
   if (config.ppc.anti_windup != controller::AntiWindup::None && !config.ppc.clip_at_torque_limits) {
     law.fail("anti_windup", "needs clip_at_torque_limits: true (the law only knows of clipping it does itself)");
   }
@@ -69,13 +63,11 @@ void read_adaptive_ppc(MapReader& law, std::size_t n, ControllerConfig& config) 
   fraction.extra = "must be a fraction of c2 in [0, 1) (0 = no cap, the paper's law)";
   config.ppc.velocity_demand_limit = law.number_or("velocity_demand_limit", 0.0, fraction);
   config.ppc.friction_compensation = law.boolean_or("friction_compensation", false);
-  config.ppc.friction_smoothing_velocity_rad_s =
-      law.number_or("friction_smoothing_velocity_rad_s", 0.01, positive());
+  config.ppc.friction_smoothing_velocity_rad_s = law.number_or("friction_smoothing_velocity_rad_s", 0.01, positive());
   Rule threshold{0.0, false, 1.0, false, false, {}};
   config.ppc.barrier_threshold = law.number_or("barrier_threshold", 1e-6, threshold);
   law.finish();
 }
-
 
 void read_pd_gravity(MapReader& law, std::size_t n, ControllerConfig& config) {
   config.pd_gravity.kp = law.numbers("Kp", n, positive(), true);
@@ -98,9 +90,8 @@ void read_classic_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
   g.rho2_decay_per_s = law.numbers("rho2_decay_per_s", n, positive(), true);
   for (std::size_t i = 0; i < n; ++i) {
     if (g.rho2_0_rad_s[i] < g.rho2_inf_rad_s[i]) {
-      law.fail("rho2_0_rad_s", "must be >= rho2_inf_rad_s for every joint; joint " + std::to_string(i + 1) +
-                                   " has " + std::to_string(g.rho2_0_rad_s[i]) + " < " +
-                                   std::to_string(g.rho2_inf_rad_s[i]));
+      law.fail("rho2_0_rad_s", "must be >= rho2_inf_rad_s for every joint; joint " + std::to_string(i + 1) + " has " +
+                                   std::to_string(g.rho2_0_rad_s[i]) + " < " + std::to_string(g.rho2_inf_rad_s[i]));
     }
   }
   g.gravity_compensation = law.boolean_or("gravity_compensation", true);
@@ -140,8 +131,7 @@ std::unique_ptr<controller::JointController> make_controller(const ControllerCon
     return std::make_unique<controller::ComputedTorqueController>(config.computed_torque, nominal);
   }
   if (config.law == "classic_ppc") {
-    return std::make_unique<controller::ClassicPpcController>(config.classic_ppc,
-                                                              config.ppc.performance, nominal);
+    return std::make_unique<controller::ClassicPpcController>(config.classic_ppc, config.ppc.performance, nominal);
   }
   return std::make_unique<controller::AdaptivePpcController>(config.ppc, nominal);
 }

@@ -22,8 +22,9 @@ controller::LinkModel read_link(MapReader& joint) {
   const auto& I = link.inertia_diag_kg_m2;
   // A rigid body's principal moments obey the triangle inequality.
   if (I[0] + I[1] < I[2] || I[1] + I[2] < I[0] || I[0] + I[2] < I[1]) {
-    body.fail("inertia_kg_m2", "must satisfy the triangle inequality Ixx + Iyy >= Izz (and "
-                               "cyclic) of a physical rigid body");
+    body.fail("inertia_kg_m2",
+              "must satisfy the triangle inequality Ixx + Iyy >= Izz (and "
+              "cyclic) of a physical rigid body");
   }
   body.finish();
   return link;
@@ -69,10 +70,8 @@ controller::RobotModel load_robot_model(const std::string& path) {
     MapReader actuator = joint.map("actuator");
     controller::JointActuator a;
     a.torque_per_current_nm_per_a = actuator.number("torque_per_current_nm_per_a", positive());
-    a.reflected_rotor_inertia_kg_m2 =
-        actuator.number_or("reflected_rotor_inertia_kg_m2", 0.0, non_negative());
-    a.encoder_counts_per_rev =
-        static_cast<int>(actuator.integer("encoder_counts_per_rev", in_range(2, 1 << 30)));
+    a.reflected_rotor_inertia_kg_m2 = actuator.number_or("reflected_rotor_inertia_kg_m2", 0.0, non_negative());
+    a.encoder_counts_per_rev = static_cast<int>(actuator.integer("encoder_counts_per_rev", in_range(2, 1 << 30)));
     actuator.finish();
     model.actuators.push_back(a);
     joint.finish();

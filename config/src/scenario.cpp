@@ -33,13 +33,12 @@ void read_plant(MapReader& top, const controller::RobotModel& robot, sim::PlantO
   plant.delta_gravity = error.number_or("delta_G", 0.0, delta);
   error.finish();
   plant.friction = p.boolean_or("friction", false);
-  plant.coulomb_smoothing_velocity_rad_s =
-      p.number_or("coulomb_smoothing_velocity_rad_s", 0.01, positive());
+  plant.coulomb_smoothing_velocity_rad_s = p.number_or("coulomb_smoothing_velocity_rad_s", 0.01, positive());
   plant.true_model.include_rotor_inertia = p.boolean_or("rotor_inertia", false);
   plant.true_model.payload_kg = p.number_or("payload_kg", 0.0, non_negative());
   if (plant.true_model.payload_kg > robot.payload_max_kg) {
-    p.fail("payload_kg", "must not exceed the robot's payload_max_kg of " +
-                             std::to_string(robot.payload_max_kg) + " (" + robot.source_file + ")");
+    p.fail("payload_kg", "must not exceed the robot's payload_max_kg of " + std::to_string(robot.payload_max_kg) +
+                             " (" + robot.source_file + ")");
   }
   plant.torque_saturation = p.boolean_or("torque_saturation", false);
   plant.encoder_quantisation = p.boolean_or("encoder_quantisation", false);
@@ -59,14 +58,13 @@ void read_initial_state(MapReader& top, const Scenario& s, controller::JointStat
     const auto& lim = s.robot.limits[i];
     if (q[i] < lim.position_min_rad || q[i] > lim.position_max_rad) {
       init.fail("q_rad", "joint " + std::to_string(i + 1) + " must start inside its position limits [" +
-                             std::to_string(lim.position_min_rad) + ", " +
-                             std::to_string(lim.position_max_rad) + "] rad");
+                             std::to_string(lim.position_min_rad) + ", " + std::to_string(lim.position_max_rad) +
+                             "] rad");
     }
     const double c2 = s.controller.ppc.performance.joints[i].velocity_bound_rad_s;
     if (std::abs(dq[i]) >= c2) {
-      init.fail("dq_rad_s", "joint " + std::to_string(i + 1) +
-                                " must start below its velocity bound c2 = " + std::to_string(c2) +
-                                " rad/s (Theorem 1 needs |x2(0)| < c2)");
+      init.fail("dq_rad_s", "joint " + std::to_string(i + 1) + " must start below its velocity bound c2 = " +
+                                std::to_string(c2) + " rad/s (Theorem 1 needs |x2(0)| < c2)");
     }
     initial.position[static_cast<Eigen::Index>(i)] = q[i];
     initial.velocity[static_cast<Eigen::Index>(i)] = dq[i];
@@ -100,8 +98,8 @@ controller::JointTrajectory read_joint_trajectory(MapReader& j) {
 
 std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joint_count) {
   std::vector<controller::JointTrajectory> out;
-  for (MapReader& j : top.map_sequence("trajectory", static_cast<std::size_t>(joint_count),
-                                       static_cast<std::size_t>(joint_count))) {
+  for (MapReader& j :
+       top.map_sequence("trajectory", static_cast<std::size_t>(joint_count), static_cast<std::size_t>(joint_count))) {
     out.push_back(read_joint_trajectory(j));
   }
   return out;
@@ -109,8 +107,7 @@ std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joi
 
 controller::VelocityEstimatorOptions read_velocity_estimator(MapReader& top, double control_period_s) {
   MapReader estimator = top.map_or_empty("velocity_estimator");
-  const std::string kind =
-      estimator.choice("kind", {"channel", "difference", "tracking_observer"}, "channel");
+  const std::string kind = estimator.choice("kind", {"channel", "difference", "tracking_observer"}, "channel");
   controller::VelocityEstimatorOptions ve;
   ve.kind = kind == "difference"          ? controller::VelocityEstimatorKind::Difference
             : kind == "tracking_observer" ? controller::VelocityEstimatorKind::TrackingObserver

@@ -37,8 +37,8 @@ std::string Rule::describe(bool integer) const {
   std::string kind = integer ? "an integer" : (allow_infinity ? "a number" : "a finite number");
   std::string text = "must be " + kind;
   if (min && max) {
-    text += std::string(" in ") + (min_inclusive ? "[" : "(") + format_number(*min) + ", " +
-            format_number(*max) + (max_inclusive ? "]" : ")");
+    text += std::string(" in ") + (min_inclusive ? "[" : "(") + format_number(*min) + ", " + format_number(*max) +
+            (max_inclusive ? "]" : ")");
   } else if (min) {
     text += std::string(min_inclusive ? " >= " : " > ") + format_number(*min);
   } else if (max) {
@@ -60,8 +60,7 @@ YAML::Node load_yaml_file(const std::string& path) {
   if (std::filesystem::is_directory(path)) throw ConfigError(path, 0, 0, "", "is a directory, not a file", "");
   std::ifstream in(path);
   if (!in) {
-    throw ConfigError(path, 0, 0, "", std::filesystem::exists(path) ? "cannot be read"
-                                                                    : "file does not exist", "");
+    throw ConfigError(path, 0, 0, "", std::filesystem::exists(path) ? "cannot be read" : "file does not exist", "");
   }
   try {
     YAML::Node root = YAML::Load(in);
@@ -79,8 +78,8 @@ std::string describe_value(const YAML::Node& node) {
   return "a map";
 }
 
-void fail_at(const std::string& file, const YAML::Node& node, const std::string& key,
-             const std::string& rule, const std::string& value) {
+void fail_at(const std::string& file, const YAML::Node& node, const std::string& key, const std::string& rule,
+             const std::string& value) {
   const YAML::Mark mark = node.IsDefined() ? node.Mark() : YAML::Mark::null_mark();
   const bool known = mark.line >= 0 && !mark.is_null();
   throw ConfigError(file, known ? mark.line + 1 : 0, known ? mark.column + 1 : 0, key, rule, value);
@@ -89,8 +88,7 @@ void fail_at(const std::string& file, const YAML::Node& node, const std::string&
 MapReader::MapReader(YAML::Node node, std::string file, std::string path)
     : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {
   if (!node_.IsMap()) {
-    fail_at(file_, node_, path_.empty() ? "(top level)" : path_, "must be a map of keys",
-            describe_value(node_));
+    fail_at(file_, node_, path_.empty() ? "(top level)" : path_, "must be a map of keys", describe_value(node_));
   }
 }
 
@@ -145,7 +143,8 @@ YAML::Node MapReader::required(std::string_view key) {
     const std::string& present = entry.first.Scalar();
     // Short keys (K1, Kd, Bd) are too alike to guess between.
     if (key.size() >= 5 && !read_.contains(present) && edit_distance(present, key) <= 2) {
-      fail_at(file_, entry.first, key_path(key), "is required; '" + present + "' is not a known key here, a misspelling?", "");
+      fail_at(file_, entry.first, key_path(key),
+              "is required; '" + present + "' is not a known key here, a misspelling?", "");
     }
   }
   fail_at(file_, node_, key_path(key), "is required", "");
@@ -154,12 +153,10 @@ YAML::Node MapReader::required(std::string_view key) {
 void MapReader::fail(std::string_view key, const std::string& rule) const {
   const YAML::Node& lookup = node_;
   const YAML::Node n = lookup[std::string(key)];
-  fail_at(file_, n.IsDefined() ? n : node_, key_path(key), rule,
-          n.IsDefined() ? describe_value(n) : "");
+  fail_at(file_, n.IsDefined() ? n : node_, key_path(key), rule, n.IsDefined() ? describe_value(n) : "");
 }
 
-double MapReader::scalar_number(const YAML::Node& n, const std::string& key,
-                                const Rule& rule) const {
+double MapReader::scalar_number(const YAML::Node& n, const std::string& key, const Rule& rule) const {
   double v = std::numeric_limits<double>::quiet_NaN();
   if (!n.IsScalar()) fail_at(file_, n, key, rule.describe(), describe_value(n));
   try {
@@ -239,8 +236,7 @@ std::string MapReader::choice(std::string_view key, std::initializer_list<std::s
   fail_at(file_, n, key_path(key), rule, describe_value(n));
 }
 
-std::vector<double> MapReader::numbers(std::string_view key, std::size_t count, const Rule& rule,
-                                       bool broadcast) {
+std::vector<double> MapReader::numbers(std::string_view key, std::size_t count, const Rule& rule, bool broadcast) {
   const YAML::Node n = required(key);
   const std::string name = key_path(key);
   if (broadcast && n.IsScalar()) return std::vector<double>(count, scalar_number(n, name, rule));
@@ -258,8 +254,7 @@ std::vector<double> MapReader::numbers(std::string_view key, std::size_t count, 
   return out;
 }
 
-std::vector<double> MapReader::numbers_or_zero(std::string_view key, std::size_t count,
-                                               const Rule& rule) {
+std::vector<double> MapReader::numbers_or_zero(std::string_view key, std::size_t count, const Rule& rule) {
   if (has(key)) return numbers(key, count, rule);
   read_.emplace(key);
   return std::vector<double>(count, 0.0);
@@ -275,23 +270,19 @@ std::array<double, 3> MapReader::vector3(std::string_view key, const Rule& rule)
           scalar_number(n[2], name + "[2]", rule)};
 }
 
-MapReader MapReader::map(std::string_view key) {
-  return MapReader(required(key), file_, key_path(key));
-}
+MapReader MapReader::map(std::string_view key) { return MapReader(required(key), file_, key_path(key)); }
 
 MapReader MapReader::map_or_empty(std::string_view key) {
   const YAML::Node n = optional(key);
   return MapReader(n.IsDefined() ? n : YAML::Node(YAML::NodeType::Map), file_, key_path(key));
 }
 
-std::vector<MapReader> MapReader::map_sequence(std::string_view key, std::size_t min_count,
-                                               std::size_t max_count) {
+std::vector<MapReader> MapReader::map_sequence(std::string_view key, std::size_t min_count, std::size_t max_count) {
   const YAML::Node n = required(key);
   const std::string name = key_path(key);
   if (!n.IsSequence() || n.size() < min_count || n.size() > max_count) {
     fail_at(file_, n, name,
-            "must be a list of " + std::to_string(min_count) + " to " + std::to_string(max_count) +
-                " entries",
+            "must be a list of " + std::to_string(min_count) + " to " + std::to_string(max_count) + " entries",
             describe_value(n));
   }
   std::vector<MapReader> out;
@@ -305,8 +296,8 @@ void MapReader::finish() const {
   std::set<std::string, std::less<>> seen;
   for (const auto& entry : node_) {
     if (entry.first.IsSequence() || entry.first.IsMap()) {  // as<std::string> would throw
-      fail_at(file_, entry.first, path_.empty() ? "(top level)" : path_,
-              "has a key that is not plain text", describe_value(entry.first));
+      fail_at(file_, entry.first, path_.empty() ? "(top level)" : path_, "has a key that is not plain text",
+              describe_value(entry.first));
     }
     const std::string key = entry.first.as<std::string>();
     if (!seen.insert(key).second) {
@@ -315,8 +306,7 @@ void MapReader::finish() const {
     if (!read_.contains(key)) {
       std::string known;
       for (const auto& k : read_) known += (known.empty() ? "" : ", ") + k;
-      fail_at(file_, entry.first, key_path(key), "is not a known key here (known: " + known + ")",
-              "");
+      fail_at(file_, entry.first, key_path(key), "is not a known key here (known: " + known + ")", "");
     }
   }
 }

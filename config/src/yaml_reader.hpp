@@ -62,8 +62,7 @@ class MapReader {
                      std::string_view fallback = {});
   /// Exactly `count` numbers, each checked; a single scalar is repeated for every entry when
   /// `broadcast` is set (per-joint values that are all the same).
-  std::vector<double> numbers(std::string_view key, std::size_t count, const Rule& rule,
-                              bool broadcast = false);
+  std::vector<double> numbers(std::string_view key, std::size_t count, const Rule& rule, bool broadcast = false);
   /// As numbers(), but an absent key reads as all zeros.
   std::vector<double> numbers_or_zero(std::string_view key, std::size_t count, const Rule& rule);
   std::array<double, 3> vector3(std::string_view key, const Rule& rule);
@@ -71,8 +70,7 @@ class MapReader {
   /// A map that may be absent: absent reads as an empty map.
   MapReader map_or_empty(std::string_view key);
   /// The entries of a required sequence, each as a map.
-  std::vector<MapReader> map_sequence(std::string_view key, std::size_t min_count,
-                                      std::size_t max_count);
+  std::vector<MapReader> map_sequence(std::string_view key, std::size_t min_count, std::size_t max_count);
 
   [[nodiscard]] bool has(std::string_view key) const;
   /// Fails at `key` (or at this map when absent) with `rule`; for checks across keys.

@@ -7,8 +7,8 @@ namespace qarm::controller {
 namespace {
 
 bool inputs_finite(const JointState& s, const ReferenceSample& r) noexcept {
-  return s.position.allFinite() && s.velocity.allFinite() && r.position.allFinite() &&
-         r.velocity.allFinite() && r.acceleration.allFinite();
+  return s.position.allFinite() && s.velocity.allFinite() && r.position.allFinite() && r.velocity.allFinite() &&
+         r.acceleration.allFinite();
 }
 
 StepResult finish(JointVector& torque) noexcept {
@@ -28,8 +28,8 @@ PdGravityController::PdGravityController(PdGravityGains gains, RigidBodyDynamics
   gravity_.setZero(nominal.joint_count());
 }
 
-StepResult PdGravityController::step(double /*t_s*/, const JointState& state,
-                                     const ReferenceSample& reference, JointVector& torque) noexcept {
+StepResult PdGravityController::step(double /*t_s*/, const JointState& state, const ReferenceSample& reference,
+                                     JointVector& torque) noexcept {
   const int n = nominal_.joint_count();
   torque.setZero(n);
   if (!inputs_finite(state, reference)) return StepResult::fault(FaultReason::NonFiniteState);
@@ -49,8 +49,8 @@ ComputedTorqueController::ComputedTorqueController(ComputedTorqueGains gains, Ri
   mass_.setZero(n, n);
 }
 
-StepResult ComputedTorqueController::step(double /*t_s*/, const JointState& state,
-                                          const ReferenceSample& reference, JointVector& torque) noexcept {
+StepResult ComputedTorqueController::step(double /*t_s*/, const JointState& state, const ReferenceSample& reference,
+                                          JointVector& torque) noexcept {
   const int n = nominal_.joint_count();
   torque.setZero(n);
   if (!inputs_finite(state, reference)) return StepResult::fault(FaultReason::NonFiniteState);
@@ -61,8 +61,7 @@ StepResult ComputedTorqueController::step(double /*t_s*/, const JointState& stat
   }
   for (int i = 0; i < n; ++i) {
     const auto k = static_cast<std::size_t>(i);
-    acceleration_[i] = reference.acceleration[i] +
-                       gains_.kv[k] * (reference.velocity[i] - state.velocity[i]) +
+    acceleration_[i] = reference.acceleration[i] + gains_.kv[k] * (reference.velocity[i] - state.velocity[i]) +
                        gains_.kp[k] * (reference.position[i] - state.position[i]);
   }
   torque.noalias() = mass_ * acceleration_;
@@ -77,8 +76,8 @@ ClassicPpcController::ClassicPpcController(ClassicPpcGains gains, PerformanceSpe
   gravity_.setZero(nominal.joint_count());
 }
 
-StepResult ClassicPpcController::step(double t_s, const JointState& state,
-                                      const ReferenceSample& reference, JointVector& torque) noexcept {
+StepResult ClassicPpcController::step(double t_s, const JointState& state, const ReferenceSample& reference,
+                                      JointVector& torque) noexcept {
   const int n = nominal_.joint_count();
   torque.setZero(n);
   if (!inputs_finite(state, reference)) return StepResult::fault(FaultReason::NonFiniteState);
@@ -93,8 +92,9 @@ StepResult ClassicPpcController::step(double t_s, const JointState& state,
       return StepResult::fault(FaultReason::PositionBarrier, i);
     }
     const double alpha = -gains_.k1[k] * error_transformation(xi1);  // desired velocity
-    const double rho2 = (gains_.rho2_0_rad_s[k] - gains_.rho2_inf_rad_s[k]) *
-                            std::exp(-gains_.rho2_decay_per_s[k] * t_s) + gains_.rho2_inf_rad_s[k];
+    const double rho2 =
+        (gains_.rho2_0_rad_s[k] - gains_.rho2_inf_rad_s[k]) * std::exp(-gains_.rho2_decay_per_s[k] * t_s) +
+        gains_.rho2_inf_rad_s[k];
     const double xi2 = (state.velocity[i] - alpha) / rho2;
     if (!(std::abs(xi2) < 1.0)) {
       torque.setZero(n);

@@ -24,17 +24,15 @@ KDL::Chain build_chain(const RobotModel& model, const DynamicsOptions& options) 
     // The joint rotates about z_{i-1}; KDL adds the joint inertia to M's diagonal, which is
     // exactly where a geared motor's reflected rotor inertia belongs.
     const KDL::Joint joint(KDL::Joint::RotZ, 1.0, 0.0, rotor);
-    const KDL::Frame tip = KDL::Frame::DH(link.dh_a_m, link.dh_alpha_rad, link.dh_d_m,
-                                          link.theta_offset_rad);
+    const KDL::Frame tip = KDL::Frame::DH(link.dh_a_m, link.dh_alpha_rad, link.dh_d_m, link.theta_offset_rad);
     // KDL expresses a segment's inertia in its tip frame, which is the DH frame i the
     // published centres of mass and inertias are given in.
-    KDL::RigidBodyInertia inertia(
-        link.mass_kg, KDL::Vector(link.com_m[0], link.com_m[1], link.com_m[2]),
-        KDL::RotationalInertia(link.inertia_diag_kg_m2[0], link.inertia_diag_kg_m2[1],
-                               link.inertia_diag_kg_m2[2], 0.0, 0.0, 0.0));
+    KDL::RigidBodyInertia inertia(link.mass_kg, KDL::Vector(link.com_m[0], link.com_m[1], link.com_m[2]),
+                                  KDL::RotationalInertia(link.inertia_diag_kg_m2[0], link.inertia_diag_kg_m2[1],
+                                                         link.inertia_diag_kg_m2[2], 0.0, 0.0, 0.0));
     if (i + 1 == n && options.payload_kg > 0.0) {
-      inertia = inertia + KDL::RigidBodyInertia(options.payload_kg, KDL::Vector::Zero(),
-                                                KDL::RotationalInertia::Zero());
+      inertia =
+          inertia + KDL::RigidBodyInertia(options.payload_kg, KDL::Vector::Zero(), KDL::RotationalInertia::Zero());
     }
     chain.addSegment(KDL::Segment("link" + std::to_string(i + 1), joint, tip, inertia));
   }
@@ -99,8 +97,7 @@ bool RigidBodyDynamics::mass_matrix(const JointVector& q, JointMatrix& mass) noe
   return true;
 }
 
-bool RigidBodyDynamics::coriolis_torques(const JointVector& q, const JointVector& dq,
-                                         JointVector& coriolis) noexcept {
+bool RigidBodyDynamics::coriolis_torques(const JointVector& q, const JointVector& dq, JointVector& coriolis) noexcept {
   impl_->load(q, impl_->q);
   impl_->load(dq, impl_->dq);
   if (impl_->dyn_param.JntToCoriolis(impl_->q, impl_->dq, impl_->torques) != 0) return false;
@@ -115,8 +112,7 @@ bool RigidBodyDynamics::gravity_torques(const JointVector& q, JointVector& gravi
   return true;
 }
 
-bool RigidBodyDynamics::end_effector_position(const JointVector& q,
-                                              Eigen::Vector3d& position) noexcept {
+bool RigidBodyDynamics::end_effector_position(const JointVector& q, Eigen::Vector3d& position) noexcept {
   impl_->load(q, impl_->q);
   if (impl_->fk.JntToCart(impl_->q, impl_->frame) < 0) return false;
   position = {impl_->frame.p.x(), impl_->frame.p.y(), impl_->frame.p.z()};

@@ -17,8 +17,7 @@ TimeSample time_adjustment(double t_s, double preset_time_s) noexcept {
   const double c = std::cos(w * t_s);
   const double s = std::sin(w * t_s);
   // mu = 0.25 (1 + c)^2, mu' = -0.5 w s (1 + c), mu'' = -0.5 w^2 (c (1 + c) - s^2)
-  return {0.25 * (1.0 + c) * (1.0 + c), -0.5 * w * s * (1.0 + c),
-          -0.5 * w * w * (c * (1.0 + c) - s * s)};
+  return {0.25 * (1.0 + c) * (1.0 + c), -0.5 * w * s * (1.0 + c), -0.5 * w * w * (c * (1.0 + c) - s * s)};
 }
 
 TimeSample position_shape_parameter(double h_u, double t_s, double preset_time_s) noexcept {

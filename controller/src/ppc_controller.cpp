@@ -43,8 +43,7 @@ std::string_view to_string(AntiWindup method) noexcept {
 
 double PerformanceSpec::error_bound(int joint, double t_s) const noexcept {
   const JointPerformance& p = joints[static_cast<std::size_t>(joint)];
-  return position_shape_parameter(p.h_u, t_s, preset_time_s).value *
-         performance_envelope(p.envelope, t_s).value;
+  return position_shape_parameter(p.h_u, t_s, preset_time_s).value * performance_envelope(p.envelope, t_s).value;
 }
 
 double PerformanceSpec::envelope(int joint, double t_s) const noexcept {
@@ -58,18 +57,16 @@ AdaptivePpcController::AdaptivePpcController(PpcParameters parameters, RigidBody
       mass_factor_(n_),
       clip_factor_(n_),
       diagnostics_(static_cast<std::size_t>(n_)) {
-  for (JointVector* v : {&d_hat_, &previous_torque_, &previous_alpha1_, &filtered_alphadot_,
-                         &alphadot_without_acceleration_, &alpha1_velocity_slope_, &command_,
-                         &coriolis_, &gravity_, &bias_, &acceleration_}) {
+  for (JointVector* v :
+       {&d_hat_, &previous_torque_, &previous_alpha1_, &filtered_alphadot_, &alphadot_without_acceleration_,
+        &alpha1_velocity_slope_, &command_, &coriolis_, &gravity_, &bias_, &acceleration_}) {
     v->setZero(n_);
   }
   mass_.setZero(n_, n_);
-  if (parameters_.clip_at_torque_limits &&
-      parameters_.torque_limits_nm.size() != static_cast<std::size_t>(n_)) {
+  if (parameters_.clip_at_torque_limits && parameters_.torque_limits_nm.size() != static_cast<std::size_t>(n_)) {
     throw std::invalid_argument("clipping at torque limits needs one limit per joint");
   }
-  if (parameters_.friction_compensation &&
-      parameters_.friction.size() != static_cast<std::size_t>(n_)) {
+  if (parameters_.friction_compensation && parameters_.friction.size() != static_cast<std::size_t>(n_)) {
     throw std::invalid_argument("friction compensation needs one friction model per joint");
   }
 }
@@ -99,20 +96,19 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
   const auto idx = static_cast<std::size_t>(i);
   const JointPerformance& perf = parameters_.performance.joints[idx];
   const PpcJointGains& gains = parameters_.gains[idx];
-  const TimeSample lambda = performance_envelope(perf.envelope, t_s);             // (3)
-  const TimeSample h1 = position_shape_parameter(perf.h_u, t_s,                   // (12)
+  const TimeSample lambda = performance_envelope(perf.envelope, t_s);  // (3)
+  const TimeSample h1 = position_shape_parameter(perf.h_u, t_s,        // (12)
                                                  parameters_.performance.preset_time_s);
   const double e = reference.position[i] - state.position[i];
   const double x2 = state.velocity[i];
 
   // Every argument of alpha_1 carries its time derivative, except x_2, whose derivative is
   // what the alphadot method decides; seeding it with 0 gives the rest of alphadot_1.
-  const PositionTerms<Dual> p = position_terms<Dual>(
-      Dual(e, reference.velocity[i] - x2), Dual(h1.value, h1.first), Dual(h1.first, h1.second),
-      Dual(lambda.value, lambda.first), Dual(lambda.first, lambda.second),
-      Dual(reference.velocity[i], reference.acceleration[i]));
-  const VelocityTerms<Dual> v = velocity_terms<Dual>(Dual(x2, 0.0), gains.h2,
-                                                     perf.velocity_bound_rad_s);
+  const PositionTerms<Dual> p =
+      position_terms<Dual>(Dual(e, reference.velocity[i] - x2), Dual(h1.value, h1.first), Dual(h1.first, h1.second),
+                           Dual(lambda.value, lambda.first), Dual(lambda.first, lambda.second),
+                           Dual(reference.velocity[i], reference.acceleration[i]));
+  const VelocityTerms<Dual> v = velocity_terms<Dual>(Dual(x2, 0.0), gains.h2, perf.velocity_bound_rad_s);
 
   PpcJointDiagnostics& d = diagnostics_[idx];
   d.error = e;
@@ -124,10 +120,9 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
 
   Dual alpha1 = virtual_control(p, v, gains.k1);  // (20)
   // d alpha_1 / d x_2: alpha_1 depends on x_2 only through g_2 in (Omega_1 G_2)^-1.
-  const VelocityTerms<Dual> dv = velocity_terms<Dual>(Dual(x2, 1.0), gains.h2,
-                                                      perf.velocity_bound_rad_s);
-  const PositionTerms<Dual> frozen{Dual(p.g1.value), Dual(p.gp1.value), Dual(p.psi1.value),
-                                   Dual(p.omega1.value), Dual(p.beta1.value)};
+  const VelocityTerms<Dual> dv = velocity_terms<Dual>(Dual(x2, 1.0), gains.h2, perf.velocity_bound_rad_s);
+  const PositionTerms<Dual> frozen{Dual(p.g1.value), Dual(p.gp1.value), Dual(p.psi1.value), Dual(p.omega1.value),
+                                   Dual(p.beta1.value)};
   double alpha1_slope = virtual_control(frozen, dv, gains.k1).derivative;
 
   d.velocity_demand_limited = cap_velocity_demand(i, alpha1.value);
@@ -140,7 +135,7 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
   d.beta1 = p.beta1.value;
   d.beta2 = v.beta2.value;
   d.psi2 = v.psi2.value;
-  d.z1 = p.psi1.value;                 // (18) z_1 = psi_1
+  d.z1 = p.psi1.value;  // (18) z_1 = psi_1
   d.alpha1 = alpha1.value;
   d.z2 = v.psi2.value - alpha1.value;  // (18) z_2 = psi_2 - alpha_1
   alphadot_without_acceleration_[i] = alpha1.derivative;
@@ -286,15 +281,13 @@ void AdaptivePpcController::clip_torque(JointVector& torque) noexcept {
   }
 }
 
-StepResult AdaptivePpcController::step(double t_s, const JointState& state,
-                                       const ReferenceSample& reference,
+StepResult AdaptivePpcController::step(double t_s, const JointState& state, const ReferenceSample& reference,
                                        JointVector& torque) noexcept {
   torque.setZero(n_);
   if (!all_finite(state.position) || !all_finite(state.velocity)) {
     return StepResult::fault(FaultReason::NonFiniteState);
   }
-  if (!all_finite(reference.position) || !all_finite(reference.velocity) ||
-      !all_finite(reference.acceleration)) {
+  if (!all_finite(reference.position) || !all_finite(reference.velocity) || !all_finite(reference.acceleration)) {
     return StepResult::fault(FaultReason::NonFiniteReference);
   }
   for (int i = 0; i < n_; ++i) {
@@ -311,8 +304,8 @@ StepResult AdaptivePpcController::step(double t_s, const JointState& state,
     for (int i = 0; i < n_; ++i) {
       const JointFriction& f = parameters_.friction[static_cast<std::size_t>(i)];
       const double v = reference.velocity[i];
-      bias_[i] += f.viscous_nm_s_per_rad * v +
-                  f.coulomb_nm * std::tanh(v / parameters_.friction_smoothing_velocity_rad_s);
+      bias_[i] +=
+          f.viscous_nm_s_per_rad * v + f.coulomb_nm * std::tanh(v / parameters_.friction_smoothing_velocity_rad_s);
     }
   }
   if (const StepResult r = predict_alphadot(); !r.is_ok()) return r;
@@ -322,14 +315,12 @@ StepResult AdaptivePpcController::step(double t_s, const JointState& state,
     const auto idx = static_cast<std::size_t>(i);
     const PpcJointDiagnostics& d = diagnostics_[idx];
     const double k2 = parameters_.gains[idx].k2;
-    double acceleration = commanded_acceleration(d.alphadot1, d.beta2, k2, d.z2, d.g2, d.omega1,
-                                                 d.z1, d.omega2);
+    double acceleration = commanded_acceleration(d.alphadot1, d.beta2, k2, d.z2, d.g2, d.omega1, d.z1, d.omega2);
     if (parameters_.velocity_step == VelocityStep::Secant) {
       // omega_2 * acceleration is the rate r of psi_2 that (25) asks for; aim one period ahead.
       const double psi2_next = d.psi2 + period * d.omega2 * acceleration;
-      const double x2_next = inverse_velocity_transform(
-          psi2_next, parameters_.gains[idx].h2,
-          parameters_.performance.joints[idx].velocity_bound_rad_s);
+      const double x2_next = inverse_velocity_transform(psi2_next, parameters_.gains[idx].h2,
+                                                        parameters_.performance.joints[idx].velocity_bound_rad_s);
       acceleration = (x2_next - state.velocity[i]) / period;
     }
     command_[i] = acceleration - d_hat_[i];

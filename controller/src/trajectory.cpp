@@ -24,8 +24,7 @@ std::string_view to_string(TrajectoryKind kind) noexcept {
   return "unknown";
 }
 
-void evaluate_trajectory(const std::vector<JointTrajectory>& joints, double t_s,
-                         ReferenceSample& out) noexcept {
+void evaluate_trajectory(const std::vector<JointTrajectory>& joints, double t_s, ReferenceSample& out) noexcept {
   const auto n = static_cast<Eigen::Index>(joints.size());
   out.position.resize(n);
   out.velocity.resize(n);

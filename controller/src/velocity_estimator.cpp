@@ -14,8 +14,7 @@ std::string_view to_string(VelocityEstimatorKind kind) noexcept {
   return "unknown";
 }
 
-VelocityEstimator::VelocityEstimator(const VelocityEstimatorOptions& options, int joint_count)
-    : options_(options) {
+VelocityEstimator::VelocityEstimator(const VelocityEstimatorOptions& options, int joint_count) : options_(options) {
   previous_position_.setZero(joint_count);
   position_estimate_.setZero(joint_count);
   velocity_estimate_.setZero(joint_count);

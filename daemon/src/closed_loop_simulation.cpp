@@ -84,8 +84,7 @@ SimulationResult run_simulation(const config::Scenario& scenario, CsvTelemetryWr
   result.cycles = sim.cycle();
   result.samples = samples;
   result.sim_seconds = static_cast<double>(result.cycles) * scenario.control_period_s;
-  result.wall_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
 

@@ -53,16 +53,20 @@ std::string explain(const CommandAck& ack, const std::string& detail) {
   const std::string joint = ack.joint >= 0 ? "joint " + std::to_string(ack.joint + 1) : std::string("the arm");
   std::string r(ack.reason);
   if (r == "start_outside_envelope") {
-    return fmt::format("{}: the initial error {:.4g} rad is not inside the envelope's start h_u lambda0 = {:.4g} rad; "
-                       "bring the arm nearer the trajectory's start or choose another trajectory",
-                       joint, ack.value, ack.limit);
+    return fmt::format(
+        "{}: the initial error {:.4g} rad is not inside the envelope's start h_u lambda0 = {:.4g} rad; "
+        "bring the arm nearer the trajectory's start or choose another trajectory",
+        joint, ack.value, ack.limit);
   }
-  if (r == "position_limit") return fmt::format("{} is at {:.4g} rad, outside its limit {:.4g} rad", joint, ack.value, ack.limit);
-  if (r == "start_velocity") return fmt::format("{} moves at {:.4g} rad/s, not below {:.4g} rad/s", joint, ack.value, ack.limit);
+  if (r == "position_limit")
+    return fmt::format("{} is at {:.4g} rad, outside its limit {:.4g} rad", joint, ack.value, ack.limit);
+  if (r == "start_velocity")
+    return fmt::format("{} moves at {:.4g} rad/s, not below {:.4g} rad/s", joint, ack.value, ack.limit);
   if (r == "non_finite_state") return joint + " reads a non-finite state";
   if (r == "fault_latched") return "a fault is latched: qarmctl clear-fault first";
   if (r == "already_running") return "a run is under way: qarmctl stop first";
-  if (r == "holding_stop_first") return "holding: qarmctl start without a trajectory resumes; a new trajectory needs qarmctl stop first";
+  if (r == "holding_stop_first")
+    return "holding: qarmctl start without a trajectory resumes; a new trajectory needs qarmctl stop first";
   if (r == "not_running") return "nothing is running to hold";
   if (r == "no_fault") return "no fault is latched";
   if (r == "recovery_failed") return "the hardware could not be recovered: " + detail;
@@ -91,9 +95,9 @@ struct CommandServer::Job {
   std::uint64_t client = 0;  ///< 0: SIGHUP
   Request request;
   LoopCommand command;
-  bool parked = false;       ///< clear-fault: the hardware is parked, the recovery done
-  std::string detail;        ///< clear-fault: why the recovery failed
-  std::string path;          ///< the file a start or reload loaded
+  bool parked = false;  ///< clear-fault: the hardware is parked, the recovery done
+  std::string detail;   ///< clear-fault: why the recovery failed
+  std::string path;     ///< the file a start or reload loaded
   std::int64_t deadline_ns = 0;
 };
 
@@ -196,7 +200,8 @@ void CommandServer::stop() {
 void CommandServer::request_reload() noexcept {
   reload_requested_.store(true, std::memory_order_release);
   const std::uint64_t one = 1;
-  if (wake_fd_ >= 0) [[maybe_unused]] const auto n = ::write(wake_fd_, &one, sizeof one);
+  if (wake_fd_ >= 0) [[maybe_unused]]
+    const auto n = ::write(wake_fd_, &one, sizeof one);
 }
 
 CommandServerCounters CommandServer::counters() const { return counters_; }
@@ -253,8 +258,9 @@ void CommandServer::serve_once(int timeout_ms) {
   const std::int64_t now = monotonic_now_ns();
   if (in_flight_ && (now > in_flight_->deadline_ns || loop_.finished())) {
     const bool ended = loop_.finished();
-    reply_to_job(*in_flight_, error_line(ended ? "the control loop has ended" : "the control loop did not answer within 2 s",
-                                         in_flight_->request.id));
+    reply_to_job(*in_flight_,
+                 error_line(ended ? "the control loop has ended" : "the control loop did not answer within 2 s",
+                            in_flight_->request.id));
     in_flight_.reset();
   }
   if (!in_flight_) start_next_job();
@@ -366,12 +372,8 @@ void CommandServer::handle_lines(Client& c) {
 void CommandServer::handle_request(Client& c, const Request& request) {
   ++counters_.requests;
   switch (request.kind) {
-    case Request::Kind::Status:
-      send(c, reply_line({{"status", status_json()}}, request.id));
-      return;
-    case Request::Kind::Stats:
-      send(c, reply_line({{"stats", stats_json()}}, request.id));
-      return;
+    case Request::Kind::Status: send(c, reply_line({{"status", status_json()}}, request.id)); return;
+    case Request::Kind::Stats: send(c, reply_line({{"stats", stats_json()}}, request.id)); return;
     case Request::Kind::Tail:
       c.tail = true;
       c.tail_rate_hz = request.rate_hz;
@@ -482,7 +484,8 @@ void CommandServer::start_next_job() {
           command.kind = LoopCommand::Kind::Start;
           if (!job->request.path.empty()) {
             job->path = resolve_path(job->request.path);
-            command.trajectory = new Trajectory(config::load_trajectory_file(job->path, config_.run.robot.joint_count()));
+            command.trajectory =
+                new Trajectory(config::load_trajectory_file(job->path, config_.run.robot.joint_count()));
           }
           break;
         case Request::Kind::Stop: command.kind = LoopCommand::Kind::Stop; break;
@@ -509,8 +512,9 @@ void CommandServer::start_next_job() {
     if (loop_.finished() || !channel_.push(command)) {
       delete command.law;
       delete command.trajectory;
-      reply_to_job(*job, error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
-                                    job->request.id));
+      reply_to_job(*job,
+                   error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
+                              job->request.id));
       continue;
     }
     job->deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
@@ -624,53 +628,72 @@ nlohmann::json CommandServer::status_json() const {
              {"time", s.fault_t_s},
              {"latched", s.state == SupervisorState::Fault}};
   }
-  return {{"state", std::string(to_string(have_status_ ? s.state : loop_.state()))},
-          {"mode", config_.loop.mode == config::DaemonMode::Service ? "service" : "run"},
-          {"cycle", s.cycle},
-          {"uptime", s.uptime_s},
-          {"t", s.t_s},
-          {"reference_time", s.reference_s},
-          {"runs", s.runs},
-          {"joints", joints},
-          {"fault", fault},
-          {"faults", s.faults},
-          {"faults_cleared", s.faults_cleared},
-          {"latency_us", {{"wake", timing_json(s.wake_latency)}, {"compute", timing_json(s.compute)}, {"hal_io", timing_json(s.hal_io)}}},
-          {"overruns", s.overruns},
-          {"gains", gains_file_},
-          {"trajectory", trajectory_file_},
-          {"reloads", s.reloads},
-          {"blending", s.blending}};
+  return {
+      {"state", std::string(to_string(have_status_ ? s.state : loop_.state()))},
+      {"mode", config_.loop.mode == config::DaemonMode::Service ? "service" : "run"},
+      {"cycle", s.cycle},
+      {"uptime", s.uptime_s},
+      {"t", s.t_s},
+      {"reference_time", s.reference_s},
+      {"runs", s.runs},
+      {"joints", joints},
+      {"fault", fault},
+      {"faults", s.faults},
+      {"faults_cleared", s.faults_cleared},
+      {"latency_us",
+       {{"wake", timing_json(s.wake_latency)}, {"compute", timing_json(s.compute)}, {"hal_io", timing_json(s.hal_io)}}},
+      {"overruns", s.overruns},
+      {"gains", gains_file_},
+      {"trajectory", trajectory_file_},
+      {"reloads", s.reloads},
+      {"blending", s.blending}};
 }
 
 nlohmann::json CommandServer::stats_json() const {
   const LoopStatus& s = status_;
   const CommandServerCounters& k = counters_;
-  return {{"cycles", s.cycle + (have_status_ ? 1 : 0)},
-          {"uptime", s.uptime_s},
-          {"runs", s.runs},
-          {"overruns", s.overruns},
-          {"missed_periods", s.missed_periods},
-          {"hal_errors", s.hal_errors},
-          {"faults", s.faults},
-          {"faults_cleared", s.faults_cleared},
-          {"reloads", s.reloads},
-          {"latency_us", {{"wake", timing_json(s.wake_latency)}, {"compute", timing_json(s.compute)}, {"hal_io", timing_json(s.hal_io)}}},
-          {"telemetry", {{"samples_pushed", telemetry_.pushed()}, {"samples_dropped", telemetry_.dropped()},
-                         {"events_dropped", telemetry_.events_dropped()}, {"directory", config_.telemetry.directory}}},
-          {"status_dropped", channel_.dropped()},
-          {"clients", {{"connected", clients_.size()}, {"accepted", k.accepted}, {"refused", k.refused},
-                       {"requests", k.requests}, {"malformed", k.malformed}, {"oversized", k.oversized},
-                       {"timed_out", k.timed_out}, {"slow_readers", k.slow_readers},
-                       {"tail_lines_dropped", k.tail_lines_dropped}}}};
+  return {
+      {"cycles", s.cycle + (have_status_ ? 1 : 0)},
+      {"uptime", s.uptime_s},
+      {"runs", s.runs},
+      {"overruns", s.overruns},
+      {"missed_periods", s.missed_periods},
+      {"hal_errors", s.hal_errors},
+      {"faults", s.faults},
+      {"faults_cleared", s.faults_cleared},
+      {"reloads", s.reloads},
+      {"latency_us",
+       {{"wake", timing_json(s.wake_latency)}, {"compute", timing_json(s.compute)}, {"hal_io", timing_json(s.hal_io)}}},
+      {"telemetry",
+       {{"samples_pushed", telemetry_.pushed()},
+        {"samples_dropped", telemetry_.dropped()},
+        {"events_dropped", telemetry_.events_dropped()},
+        {"directory", config_.telemetry.directory}}},
+      {"status_dropped", channel_.dropped()},
+      {"clients",
+       {{"connected", clients_.size()},
+        {"accepted", k.accepted},
+        {"refused", k.refused},
+        {"requests", k.requests},
+        {"malformed", k.malformed},
+        {"oversized", k.oversized},
+        {"timed_out", k.timed_out},
+        {"slow_readers", k.slow_readers},
+        {"tail_lines_dropped", k.tail_lines_dropped}}}};
 }
 
 nlohmann::json CommandServer::tail_json() const {
   const LoopStatus& s = status_;
   const int n = s.joint_count;
-  return {{"cycle", s.cycle}, {"t", s.t_s},           {"state", std::string(to_string(s.state))},
-          {"q", joints_array(s.q, n)},   {"q_ref", joints_array(s.q_ref, n)}, {"e", joints_array(s.e, n)},
-          {"bound", joints_array(s.bound, n)}, {"dq", joints_array(s.dq, n)}, {"tau", joints_array(s.tau, n)},
+  return {{"cycle", s.cycle},
+          {"t", s.t_s},
+          {"state", std::string(to_string(s.state))},
+          {"q", joints_array(s.q, n)},
+          {"q_ref", joints_array(s.q_ref, n)},
+          {"e", joints_array(s.e, n)},
+          {"bound", joints_array(s.bound, n)},
+          {"dq", joints_array(s.dq, n)},
+          {"tau", joints_array(s.tau, n)},
           {"d_hat", joints_array(s.dhat, n)}};
 }
 

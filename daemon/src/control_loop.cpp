@@ -22,9 +22,8 @@ std::string_view hal_fault_reason(hal::HalStatus status) noexcept {
 
 }  // namespace
 
-ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware& hardware,
-                         LoopClock& clock, TelemetryChannel& channel, GroundTruth* truth,
-                         CommandChannel* commands)
+ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock,
+                         TelemetryChannel& channel, GroundTruth* truth, CommandChannel* commands)
     : config_(config),
       hardware_(hardware),
       clock_(clock),
@@ -35,14 +34,12 @@ ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware&
       nominal_(config.run.robot, config.run.controller_model),
       trajectory_(&config.run.trajectory),
       estimator_(config.run.velocity_estimator, config.run.robot.joint_count()),
-      supervisor_(config.safety, config.run.robot, config.run.controller.ppc.performance,
-                  config.run.control_period_s),
+      supervisor_(config.safety, config.run.robot, config.run.controller.ppc.performance, config.run.control_period_s),
       statistics_(config.run.controller.ppc.performance, instantaneous_torque_limits(config.run.robot)),
       period_ns_(config.loop.period_ns()),
       period_s_(config.run.control_period_s),
-      duration_cycles_(config.loop.duration_s > 0.0
-                           ? std::lround(config.loop.duration_s / config.run.control_period_s)
-                           : 0) {
+      duration_cycles_(config.loop.duration_s > 0.0 ? std::lround(config.loop.duration_s / config.run.control_period_s)
+                                                    : 0) {
   controller_ = config::make_controller(config.run.controller, nominal_).release();
   const int n = config.run.robot.joint_count();
   state_.set_zero(n);
@@ -104,7 +101,8 @@ bool ControlLoop::torque_on() const noexcept {
 bool ControlLoop::ends_in(SupervisorState to) const noexcept {
   if (!service_) return true;
   // A service ends only when asked to, once its torque is off.
-  return stop_requested_.load(std::memory_order_acquire) && (to == SupervisorState::Ready || to == SupervisorState::Fault);
+  return stop_requested_.load(std::memory_order_acquire) &&
+         (to == SupervisorState::Ready || to == SupervisorState::Fault);
 }
 
 bool ControlLoop::start_up() noexcept {
@@ -220,15 +218,15 @@ ControlLoop::CycleEnd ControlLoop::cycle(long index, std::int64_t deadline_ns, s
   std::int64_t io_ns = hardware_.last_read_ns();
   if (status != hal::HalStatus::Ok) {
     ++hal_errors_;
-    channel_.push(LoopEvent{LoopEvent::Kind::HalError, index, t, state(), state(),
-                            hal_fault_reason(status), -1, 0.0, 0.0});
+    channel_.push(
+        LoopEvent{LoopEvent::Kind::HalError, index, t, state(), state(), hal_fault_reason(status), -1, 0.0, 0.0});
     // Device fault bits and a gone device are never tolerated; timeouts and bad frames are,
     // up to hal_error_cycles in a row.
     const bool fatal = status == hal::HalStatus::DeviceFault || status == hal::HalStatus::Disconnected;
     if (fatal || ++consecutive_hal_errors_ >= config_.safety.hal_error_cycles) {
-      enter_fault(index, t, Verdict::fail(hal_fault_reason(status), -1,
-                                          static_cast<double>(consecutive_hal_errors_),
-                                          static_cast<double>(config_.safety.hal_error_cycles)));
+      enter_fault(index, t,
+                  Verdict::fail(hal_fault_reason(status), -1, static_cast<double>(consecutive_hal_errors_),
+                                static_cast<double>(config_.safety.hal_error_cycles)));
       record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, true);
       publish_status(index, t);
       return ends_in(SupervisorState::Fault) ? CycleEnd::Finished : CycleEnd::Continue;
@@ -333,7 +331,7 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
         start_run(c, index, t_s);
         return;
       } else {
-        const std::string_view why = s == SupervisorState::Fault ? "fault_latched"
+        const std::string_view why = s == SupervisorState::Fault     ? "fault_latched"
                                      : s == SupervisorState::Holding ? "holding_stop_first"
                                                                      : "already_running";
         retire(nullptr, c.trajectory);
@@ -356,19 +354,16 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
         transition(index, t_s, SupervisorState::Holding, "hold_command");
         acknowledge(c, index, t_s, true, "holding");
       } else {
-        acknowledge(c, index, t_s, s == SupervisorState::Holding, s == SupervisorState::Holding ? "holding" : "not_running");
+        acknowledge(c, index, t_s, s == SupervisorState::Holding,
+                    s == SupervisorState::Holding ? "holding" : "not_running");
       }
       break;
     case LoopCommand::Kind::ParkHardware:
       if (s == SupervisorState::Fault) hardware_parked_ = true;
       acknowledge(c, index, t_s, s == SupervisorState::Fault, s == SupervisorState::Fault ? "parked" : "no_fault");
       break;
-    case LoopCommand::Kind::ClearFault:
-      clear_fault(c, index, t_s);
-      break;
-    case LoopCommand::Kind::Reload:
-      reload(c, index, t_s);
-      break;
+    case LoopCommand::Kind::ClearFault: clear_fault(c, index, t_s); break;
+    case LoopCommand::Kind::Reload: reload(c, index, t_s); break;
   }
 }
 
@@ -514,8 +509,8 @@ void ControlLoop::publish_status(long index, double t_s) noexcept {
   commands_->push(st);
 }
 
-void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latency_ns,
-                                std::int64_t work_ns, std::int64_t io_ns, bool final) noexcept {
+void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns,
+                                std::int64_t io_ns, bool final) noexcept {
   TelemetrySample& s = record_.sample;
   s.record(t_s, reference_, state_, torque_, config_.run.controller.ppc.performance);
   if (truth_ != nullptr) {
@@ -550,8 +545,7 @@ bool ControlLoop::account_overrun(long index, double t_s, std::int64_t deadline_
   consecutive_overruns_ += static_cast<int>(std::min<std::int64_t>((end_ns - deadline_ns) / period_ns_, 1'000'000));
   timing_.max_consecutive_overruns = std::max(timing_.max_consecutive_overruns, consecutive_overruns_);
   const double late_s = static_cast<double>(end_ns - deadline_ns) * 1e-9;
-  channel_.push(LoopEvent{LoopEvent::Kind::Overrun, index, t_s, state(), state(), "overrun", -1,
-                          late_s, period_s_});
+  channel_.push(LoopEvent{LoopEvent::Kind::Overrun, index, t_s, state(), state(), "overrun", -1, late_s, period_s_});
 
   // With the torque off a late cycle endangers nothing: it is counted, not acted on.
   if (!torque_on()) return true;
@@ -560,16 +554,14 @@ bool ControlLoop::account_overrun(long index, double t_s, std::int64_t deadline_
   overrun_window_head_ = (overrun_window_head_ + 1) % policy.max_in_window;
   overrun_window_size_ = std::min(overrun_window_size_ + 1, policy.max_in_window);
   if (consecutive_overruns_ >= policy.max_consecutive) {
-    enter_fault(index, t_s, Verdict::fail("overrun_consecutive", -1, consecutive_overruns_,
-                                          policy.max_consecutive));
+    enter_fault(index, t_s, Verdict::fail("overrun_consecutive", -1, consecutive_overruns_, policy.max_consecutive));
     return !ends_in(SupervisorState::Fault);
   }
   if (overrun_window_size_ == policy.max_in_window) {
     // After the write above, the oldest of the last max_in_window overruns sits at head.
     const long oldest = overrun_window_[static_cast<std::size_t>(overrun_window_head_ % policy.max_in_window)];
     if (index - oldest < policy.window_cycles) {
-      enter_fault(index, t_s, Verdict::fail("overrun_window", -1, policy.max_in_window,
-                                            policy.window_cycles));
+      enter_fault(index, t_s, Verdict::fail("overrun_window", -1, policy.max_in_window, policy.window_cycles));
       return !ends_in(SupervisorState::Fault);
     }
   }
@@ -594,8 +586,8 @@ void ControlLoop::torque_off(long index, double t_s, SupervisorState to, std::st
 
 void ControlLoop::enter_fault(long index, double t_s, const Verdict& verdict) noexcept {
   if (!remove_torque()) {
-    channel_.push(LoopEvent{LoopEvent::Kind::HalError, index, t_s, state(), state(), "torque_off_unconfirmed", -1,
-                            0.0, 0.0});
+    channel_.push(
+        LoopEvent{LoopEvent::Kind::HalError, index, t_s, state(), state(), "torque_off_unconfirmed", -1, 0.0, 0.0});
   }
   if (state() != SupervisorState::Fault) {
     // The latest fault is the one latched; a second verdict in the same cycle adds nothing.
@@ -609,8 +601,8 @@ void ControlLoop::enter_fault(long index, double t_s, const Verdict& verdict) no
   transition(index, t_s, SupervisorState::Fault, verdict.reason, verdict.joint, verdict.value, verdict.limit);
 }
 
-void ControlLoop::transition(long index, double t_s, SupervisorState to, std::string_view cause,
-                             int joint, double value, double limit) noexcept {
+void ControlLoop::transition(long index, double t_s, SupervisorState to, std::string_view cause, int joint,
+                             double value, double limit) noexcept {
   const SupervisorState from = state();
   if (transition_count_ < kRecordedTransitions) {
     transitions_[static_cast<std::size_t>(transition_count_)] = Transition{index, t_s, from, to, cause};

@@ -19,20 +19,20 @@ std::string join_lines(const std::vector<std::string>& lines) {
 
 nlohmann::json histogram_json(const LatencyHistogram& h) {
   const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
-  return {{"p50", us(h.quantile(0.50))},     {"p90", us(h.quantile(0.90))},
-          {"p99", us(h.quantile(0.99))},     {"p99_9", us(h.quantile(0.999))},
+  return {{"p50", us(h.quantile(0.50))},      {"p90", us(h.quantile(0.90))},
+          {"p99", us(h.quantile(0.99))},      {"p99_9", us(h.quantile(0.999))},
           {"p99_99", us(h.quantile(0.9999))}, {"max", us(h.max())},
           {"mean", h.mean() * 1e-3},          {"count", h.count()}};
 }
 
-Daemon::Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock,
-               GroundTruth* truth, DaemonOptions options)
+Daemon::Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
+               DaemonOptions options)
     : config_(config),
       clock_(clock),
       options_(std::move(options)),
       channel_(config.telemetry.queue_capacity, config.run.robot.joint_count()),
-      writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service,
-              options_.logger, options_.live_status),
+      writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service, options_.logger,
+              options_.live_status),
       loop_(config, hardware, clock, channel_, truth, &commands_),
       server_(config, loop_, commands_, channel_, hardware, options_.logger) {}
 
@@ -58,10 +58,9 @@ void Daemon::start() {
   std::future<void> set_up_done = set_up.get_future();
   loop_thread_ = std::thread([this, real, &set_up] {
     if (real) {
-      make_this_thread_realtime(config_.loop.priority, config_.loop.cpu, options_.prefault_stack_bytes,
-                                realtime_);
-      refused_ = !realtime_.complete(config_.loop.cpu >= 0) &&
-                 config_.loop.realtime == config::RealtimePolicy::Required;
+      make_this_thread_realtime(config_.loop.priority, config_.loop.cpu, options_.prefault_stack_bytes, realtime_);
+      refused_ =
+          !realtime_.complete(config_.loop.cpu >= 0) && config_.loop.realtime == config::RealtimePolicy::Required;
     }
     set_up.set_value();
     if (refused_) {
@@ -81,19 +80,20 @@ void Daemon::log_realtime_report() const {
     log.info("virtual clock: no real-time set-up; the run takes as long as it computes");
     return;
   }
-  const std::string got = fmt::format(
-      "SCHED_FIFO {}, priority {}, CPU {}, memory {}", realtime_.sched_fifo ? "on" : "off",
-      config_.loop.priority, config_.loop.cpu >= 0 ? std::to_string(config_.loop.cpu) : "any",
-      realtime_.memory_locked ? "locked" : "not locked");
+  const std::string got =
+      fmt::format("SCHED_FIFO {}, priority {}, CPU {}, memory {}", realtime_.sched_fifo ? "on" : "off",
+                  config_.loop.priority, config_.loop.cpu >= 0 ? std::to_string(config_.loop.cpu) : "any",
+                  realtime_.memory_locked ? "locked" : "not locked");
   if (realtime_.complete(config_.loop.cpu >= 0)) {
     log.info("real-time: {}", got);
   } else if (refused_) {
     log.error("real-time set-up failed and loop.realtime is required: refusing to start ({}): {}", got,
               join_lines(realtime_.problems));
   } else {
-    log.warn("real-time set-up incomplete, running best-effort as loop.realtime: best_effort allows "
-             "({}): {}",
-             got, join_lines(realtime_.problems));
+    log.warn(
+        "real-time set-up incomplete, running best-effort as loop.realtime: best_effort allows "
+        "({}): {}",
+        got, join_lines(realtime_.problems));
   }
 }
 
@@ -133,9 +133,8 @@ DaemonResult Daemon::join() {
 
 nlohmann::json Daemon::summary(double wall_seconds) const {
   const long cycles = loop_.cycles();
-  nlohmann::json out = summary_json(loop_.statistics().joints(), loop_.fault(), cycles,
-                                    channel_.pushed(), static_cast<double>(cycles) * config_.run.control_period_s,
-                                    wall_seconds);
+  nlohmann::json out = summary_json(loop_.statistics().joints(), loop_.fault(), cycles, channel_.pushed(),
+                                    static_cast<double>(cycles) * config_.run.control_period_s, wall_seconds);
   out["state"] = to_string(loop_.state());
   // In loop.mode service a fault can be cleared: `fault` is then the latest one, no longer latched.
   out["fault_latched"] = loop_.state() == SupervisorState::Fault;
@@ -162,8 +161,11 @@ nlohmann::json Daemon::summary(double wall_seconds) const {
   nlohmann::json transitions = nlohmann::json::array();
   for (int i = 0; i < std::min(loop_.transition_count(), ControlLoop::kRecordedTransitions); ++i) {
     const Transition& tr = loop_.transitions()[static_cast<std::size_t>(i)];
-    transitions.push_back({{"cycle", tr.cycle}, {"time", tr.t_s}, {"from", to_string(tr.from)},
-                           {"to", to_string(tr.to)}, {"cause", tr.cause}});
+    transitions.push_back({{"cycle", tr.cycle},
+                           {"time", tr.t_s},
+                           {"from", to_string(tr.from)},
+                           {"to", to_string(tr.to)},
+                           {"cause", tr.cause}});
   }
   out["transitions"] = transitions;
   out["realtime"] = {{"clock", clock_.is_real() ? "real" : "virtual"},
@@ -173,8 +175,7 @@ nlohmann::json Daemon::summary(double wall_seconds) const {
                      {"cpu", config_.loop.cpu},
                      {"pinned", realtime_.pinned},
                      {"memory_locked", realtime_.memory_locked},
-                     {"policy", config_.loop.realtime == config::RealtimePolicy::Required ? "required"
-                                                                                           : "best_effort"},
+                     {"policy", config_.loop.realtime == config::RealtimePolicy::Required ? "required" : "best_effort"},
                      {"problems", realtime_.problems}};
   return out;
 }

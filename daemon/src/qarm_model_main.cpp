@@ -9,7 +9,6 @@
 #include "qarm/config/robot_loader.hpp"
 #include "qarm/controller/dynamics.hpp"
 
-
 int main(int argc, char** argv) {
   CLI::App app{"Print the QArm's dynamics terms at a joint state (encoder coordinates)."};
   std::string robot_path;
@@ -36,8 +35,7 @@ int main(int argc, char** argv) {
   const int n = model.joint_count();
   if (dq.empty()) dq.assign(static_cast<std::size_t>(n), 0.0);
   if (static_cast<int>(q.size()) != n || static_cast<int>(dq.size()) != n) {
-    std::fprintf(stderr, "qarm-model: --q and --dq need %d values each (got %zu and %zu)\n", n,
-                 q.size(), dq.size());
+    std::fprintf(stderr, "qarm-model: --q and --dq need %d values each (got %zu and %zu)\n", n, q.size(), dq.size());
     return 2;
   }
 

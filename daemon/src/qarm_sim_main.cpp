@@ -17,11 +17,11 @@
 namespace {
 
 void print_summary(const qarm::config::Scenario& s, const qarm::daemon::SimulationResult& r) {
-  std::printf("%s: %.3f s simulated in %.3f s wall (%.1fx real time), %ld cycles of %.4g s, "
-              "%ld samples\n",
-              s.name.c_str(), r.sim_seconds, r.wall_seconds,
-              r.wall_seconds > 0 ? r.sim_seconds / r.wall_seconds : 0.0, r.cycles,
-              s.control_period_s, r.samples);
+  std::printf(
+      "%s: %.3f s simulated in %.3f s wall (%.1fx real time), %ld cycles of %.4g s, "
+      "%ld samples\n",
+      s.name.c_str(), r.sim_seconds, r.wall_seconds, r.wall_seconds > 0 ? r.sim_seconds / r.wall_seconds : 0.0,
+      r.cycles, s.control_period_s, r.samples);
   qarm::daemon::print_joint_table(stdout, r.joints);
   qarm::daemon::print_fault(stdout, r.fault);
 }
@@ -37,8 +37,7 @@ int main(int argc, char** argv) {
   std::vector<double> initial_q;
   app.add_option("scenario", scenario_path, "Scenario file (config/scenarios/*.yaml)")->required();
   app.add_option("--gains", gains_path, "Gain file to use instead of the scenario's");
-  app.add_option("--initial-q", initial_q, "Initial joint angles [rad] instead of the scenario's")
-      ->delimiter(',');
+  app.add_option("--initial-q", initial_q, "Initial joint angles [rad] instead of the scenario's")->delimiter(',');
   app.add_option("--out", out_dir, "Directory for telemetry.csv and summary.json")->required();
   app.add_flag("--quiet", quiet, "Do not print the summary table");
   CLI11_PARSE(app, argc, argv);
@@ -71,8 +70,8 @@ int main(int argc, char** argv) {
                                          scenario.robot.joint_count());
     const qarm::daemon::SimulationResult result = qarm::daemon::run_simulation(scenario, &csv);
     csv.close();
-    const nlohmann::json summary = qarm::daemon::summary_json(
-        result.joints, result.fault, result.cycles, result.samples, result.sim_seconds, result.wall_seconds);
+    const nlohmann::json summary = qarm::daemon::summary_json(result.joints, result.fault, result.cycles,
+                                                              result.samples, result.sim_seconds, result.wall_seconds);
     const auto summary_path = std::filesystem::path(out_dir) / "summary.json";
     std::ofstream(summary_path) << summary.dump(2) << "\n";
     if (!quiet) print_summary(scenario, result);

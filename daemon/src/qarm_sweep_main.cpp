@@ -86,8 +86,8 @@ int main(int argc, char** argv) {
     const double eta = done > 0 ? elapsed / static_cast<double>(done) * static_cast<double>(total - done) : 0.0;
     constexpr int width = 30;
     const int filled = static_cast<int>(width * done / std::max(1L, total));
-    std::fprintf(stderr, "\r[%.*s%*s] %ld/%ld runs, %ld failed, %.0f s left ", filled,
-                 "##############################", width - filled, "", done, total, failed, eta);
+    std::fprintf(stderr, "\r[%.*s%*s] %ld/%ld runs, %ld failed, %.0f s left ", filled, "##############################",
+                 width - filled, "", done, total, failed, eta);
     if (done == total) std::fputc('\n', stderr);
   };
 
@@ -101,11 +101,12 @@ int main(int argc, char** argv) {
     const nlohmann::json summary = qarm::daemon::sweep_summary(runs, wall);
     std::ofstream(std::filesystem::path(out_dir) / "summary.json") << summary.dump(2) << "\n";
     if (!csv) throw std::runtime_error("could not write " + out_dir + "/runs.csv");
-    std::printf("%ld runs: %ld passed, %ld faulted, %ld with envelope violations after Tp, %ld with "
-                "velocity-bound violations (%.1f s wall, %d workers)\n",
-                summary["runs"].get<long>(), summary["passed"].get<long>(), summary["faulted"].get<long>(),
-                summary["with_envelope_violations"].get<long>(),
-                summary["with_velocity_bound_violations"].get<long>(), wall, jobs);
+    std::printf(
+        "%ld runs: %ld passed, %ld faulted, %ld with envelope violations after Tp, %ld with "
+        "velocity-bound violations (%.1f s wall, %d workers)\n",
+        summary["runs"].get<long>(), summary["passed"].get<long>(), summary["faulted"].get<long>(),
+        summary["with_envelope_violations"].get<long>(), summary["with_velocity_bound_violations"].get<long>(), wall,
+        jobs);
     return summary["passed"].get<long>() == summary["runs"].get<long>() ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qarm-sweep: %s\n", e.what());

@@ -1,11 +1,11 @@
 // qarmctl: talks to a running qarmd over its command socket (docs/commands.md). Human output
 // by default, one JSON object per line with --json.
 
-#include <CLI/CLI.hpp>
 #include <sys/socket.h>
 #include <sys/time.h>
 #include <sys/un.h>
 #include <unistd.h>
+#include <CLI/CLI.hpp>
 
 #include <cerrno>
 #include <cmath>
@@ -23,8 +23,8 @@ namespace {
 
 using nlohmann::json;
 
-constexpr int kExitRefused = 1;     // qarmd answered with an error
-constexpr int kExitNoDaemon = 3;    // no socket, no answer
+constexpr int kExitRefused = 1;   // qarmd answered with an error
+constexpr int kExitNoDaemon = 3;  // no socket, no answer
 
 volatile std::sig_atomic_t interrupted = 0;
 
@@ -125,7 +125,8 @@ void print_status(const json& s) {
   std::printf("qarmd: %s, run %ld at t = %.3f s (%s mode, up %.1f s, cycle %ld)\n", s.value("state", "?").c_str(),
               s.value("runs", 0L), s.value("t", 0.0), s.value("mode", "?").c_str(), s.value("uptime", 0.0),
               s.value("cycle", 0L));
-  std::printf("joint    q [rad]  ref [rad]    e [rad]  bound [rad]  |e|/bound  dq [rad/s]  c2 [rad/s]  tau [N m]    d_hat\n");
+  std::printf(
+      "joint    q [rad]  ref [rad]    e [rad]  bound [rad]  |e|/bound  dq [rad/s]  c2 [rad/s]  tau [N m]    d_hat\n");
   for (const json& j : s["joints"]) {
     const double bound = j.value("bound", 0.0);
     const std::string ratio = bound > 0.0 ? number(std::abs(j.value("e", 0.0)) / bound, 3) : "-";
@@ -147,9 +148,9 @@ void print_status(const json& s) {
 }
 
 void print_stats(const json& s) {
-  std::printf("cycles %ld (up %.1f s), runs %ld, overruns %ld (missed periods %ld), HAL errors %ld\n", s.value("cycles", 0L),
-              s.value("uptime", 0.0), s.value("runs", 0L), s.value("overruns", 0L), s.value("missed_periods", 0L),
-              s.value("hal_errors", 0L));
+  std::printf("cycles %ld (up %.1f s), runs %ld, overruns %ld (missed periods %ld), HAL errors %ld\n",
+              s.value("cycles", 0L), s.value("uptime", 0.0), s.value("runs", 0L), s.value("overruns", 0L),
+              s.value("missed_periods", 0L), s.value("hal_errors", 0L));
   std::printf("faults %ld (cleared %ld), reloads %ld\n", s.value("faults", 0L), s.value("faults_cleared", 0L),
               s.value("reloads", 0L));
   std::printf("timing [us]:\n");
@@ -160,11 +161,12 @@ void print_stats(const json& s) {
   std::printf("telemetry: %ld samples pushed, %ld dropped, %ld events dropped, in %s\n", t.value("samples_pushed", 0L),
               t.value("samples_dropped", 0L), t.value("events_dropped", 0L), t.value("directory", "").c_str());
   const json& c = s["clients"];
-  std::printf("clients: %ld connected, %ld accepted, %ld refused; requests %ld, malformed %ld, oversized %ld, "
-              "timed out %ld, slow readers %ld, tail lines dropped %ld\n",
-              c.value("connected", 0L), c.value("accepted", 0L), c.value("refused", 0L), c.value("requests", 0L),
-              c.value("malformed", 0L), c.value("oversized", 0L), c.value("timed_out", 0L), c.value("slow_readers", 0L),
-              c.value("tail_lines_dropped", 0L));
+  std::printf(
+      "clients: %ld connected, %ld accepted, %ld refused; requests %ld, malformed %ld, oversized %ld, "
+      "timed out %ld, slow readers %ld, tail lines dropped %ld\n",
+      c.value("connected", 0L), c.value("accepted", 0L), c.value("refused", 0L), c.value("requests", 0L),
+      c.value("malformed", 0L), c.value("oversized", 0L), c.value("timed_out", 0L), c.value("slow_readers", 0L),
+      c.value("tail_lines_dropped", 0L));
 }
 
 void print_tail(const json& t) {
@@ -210,7 +212,9 @@ int main(int argc, char** argv) {
   double timeout_s = 5.0;
   app.add_option("--socket", socket_path, "qarmd's command socket (or QARMD_SOCKET)")->capture_default_str();
   app.add_flag("--json", as_json, "Print qarmd's answers as JSON lines");
-  app.add_option("--timeout", timeout_s, "Seconds to wait for an answer")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--timeout", timeout_s, "Seconds to wait for an answer")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.set_version_flag("--version", std::string("qarmctl ") + QARM_VERSION);
   app.require_subcommand(1);
 
@@ -227,7 +231,9 @@ int main(int argc, char** argv) {
   reload->add_option("gains", gains, "A gain file; default: the one in use");
   app.add_subcommand("stats", "Counters: cycles, overruns, latency, telemetry, clients");
   auto* tail = app.add_subcommand("tail", "Live telemetry at a decimated rate, until Ctrl-C");
-  tail->add_option("--rate", rate_hz, "Lines per second (0.1 to 50)")->check(CLI::Range(0.1, 50.0))->capture_default_str();
+  tail->add_option("--rate", rate_hz, "Lines per second (0.1 to 50)")
+      ->check(CLI::Range(0.1, 50.0))
+      ->capture_default_str();
   tail->add_option("--count", count, "Stop after this many lines (0: until Ctrl-C)")->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
 
@@ -237,7 +243,7 @@ int main(int argc, char** argv) {
   if (command == "reload" && !gains.empty()) request["gains"] = absolute(gains);
   if (command == "tail") request["rate_hz"] = rate_hz;
 
-  struct sigaction action{};
+  struct sigaction action {};
   action.sa_handler = [](int) { interrupted = 1; };
   sigaction(SIGINT, &action, nullptr);  // no SA_RESTART: a blocked read returns
   sigaction(SIGTERM, &action, nullptr);

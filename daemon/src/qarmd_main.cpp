@@ -3,9 +3,9 @@
 // telemetry and summary.json. SIGTERM/SIGINT stop it under control; a second one takes the
 // torque off at once. SIGHUP reloads the gain file. qarmctl talks to it over its socket.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
+#include <CLI/CLI.hpp>
 
 #include <csignal>
 #include <cstdio>
@@ -30,8 +30,8 @@ using namespace qarm::daemon;
 
 void print_histogram_row(const char* name, const LatencyHistogram& h) {
   const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
-  std::printf("%-13s %9.1f %9.1f %9.1f %9.1f\n", name, us(h.quantile(0.5)), us(h.quantile(0.99)),
-              us(h.quantile(0.999)), us(h.max()));
+  std::printf("%-13s %9.1f %9.1f %9.1f %9.1f\n", name, us(h.quantile(0.5)), us(h.quantile(0.99)), us(h.quantile(0.999)),
+              us(h.max()));
 }
 
 void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon, const DaemonResult& r) {
@@ -64,7 +64,7 @@ sigset_t stop_signals() {
   sigemptyset(&set);
   sigaddset(&set, SIGINT);
   sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGHUP);   // reload the gain file
+  sigaddset(&set, SIGHUP);  // reload the gain file
   sigaddset(&set, SIGQUIT);
   return set;
 }
@@ -162,9 +162,8 @@ int main(int argc, char** argv) {
 
   MonotonicClock real_clock;
   VirtualClock virtual_clock;
-  LoopClock& clock = config.loop.clock == qarm::config::ClockKind::Real
-                         ? static_cast<LoopClock&>(real_clock)
-                         : static_cast<LoopClock&>(virtual_clock);
+  LoopClock& clock = config.loop.clock == qarm::config::ClockKind::Real ? static_cast<LoopClock&>(real_clock)
+                                                                        : static_cast<LoopClock&>(virtual_clock);
   DaemonResult result;
   try {
     std::unique_ptr<SimulatedBackend> simulated;

@@ -55,8 +55,8 @@ void make_this_thread_realtime(int priority, int cpu, std::size_t stack_bytes, R
   if (rc == 0) {
     report.sched_fifo = true;
   } else {
-    report.problems.push_back("SCHED_FIFO at priority " + std::to_string(priority) + " refused (" +
-                              errno_text(rc) + "): grant LimitRTPRIO / CAP_SYS_NICE");
+    report.problems.push_back("SCHED_FIFO at priority " + std::to_string(priority) + " refused (" + errno_text(rc) +
+                              "): grant LimitRTPRIO / CAP_SYS_NICE");
   }
   if (cpu >= 0) {
     const long cpus = sysconf(_SC_NPROCESSORS_ONLN);

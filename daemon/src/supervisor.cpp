@@ -20,10 +20,9 @@ std::string_view to_string(SupervisorState state) noexcept {
 Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::RobotModel& robot,
                        const controller::PerformanceSpec& performance, double period_s)
     : safety_(safety), performance_(performance), period_s_(period_s), n_(robot.joint_count()) {
-  for (controller::JointVector* v : {&position_min_, &position_max_, &velocity_limit_,
-                                     &start_velocity_limit_, &torque_instantaneous_,
-                                     &torque_continuous_, &previous_position_, &frozen_motion_,
-                                     &overload_s_}) {
+  for (controller::JointVector* v :
+       {&position_min_, &position_max_, &velocity_limit_, &start_velocity_limit_, &torque_instantaneous_,
+        &torque_continuous_, &previous_position_, &frozen_motion_, &overload_s_}) {
     v->setZero(n_);
   }
   for (int i = 0; i < n_; ++i) {

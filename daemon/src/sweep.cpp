@@ -74,7 +74,8 @@ std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Sc
     by_gains.push_back(std::move(s));
     gain_names.push_back(file);
   }
-  const std::vector<std::uint64_t> seeds = spec.seeds.empty() ? std::vector<std::uint64_t>{spec.base.plant.seed} : spec.seeds;
+  const std::vector<std::uint64_t> seeds =
+      spec.seeds.empty() ? std::vector<std::uint64_t>{spec.base.plant.seed} : spec.seeds;
 
   // Odometer over the axes.
   std::vector<std::vector<double>> points{{}};
@@ -178,9 +179,8 @@ std::string sweep_csv_row(const SweepRun& run) {
     out << ",,";
   }
   for (const JointStatistics& j : run.result.joints) {
-    out << ',' << j.envelope_violations_after_tp << ',' << j.max_error_ratio_after_tp << ','
-        << j.rms_error_after_tp << ',' << j.peak_abs_velocity << ',' << j.velocity_bound_violations
-        << ',' << j.peak_abs_torque;
+    out << ',' << j.envelope_violations_after_tp << ',' << j.max_error_ratio_after_tp << ',' << j.rms_error_after_tp
+        << ',' << j.peak_abs_velocity << ',' << j.velocity_bound_violations << ',' << j.peak_abs_torque;
   }
   return out.str() + "\n";
 }

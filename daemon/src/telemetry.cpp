@@ -50,8 +50,7 @@ void print_fault(std::FILE* out, const std::optional<FaultRecord>& fault) {
                static_cast<int>(fault->reason.size()), fault->reason.data());
 }
 
-RunStatistics::RunStatistics(const controller::PerformanceSpec& performance,
-                             std::vector<double> torque_limits)
+RunStatistics::RunStatistics(const controller::PerformanceSpec& performance, std::vector<double> torque_limits)
     : performance_(performance),
       joints_(performance.joints.size()),
       uncertainty_error_sum_(performance.joints.size(), 0.0),
@@ -135,9 +134,8 @@ nlohmann::json fault_json(const std::optional<FaultRecord>& fault) {
           {"reason", fault->reason}};
 }
 
-nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
-                            const std::optional<FaultRecord>& fault, long cycles,
-                            long samples, double sim_seconds, double wall_seconds) {
+nlohmann::json summary_json(const std::vector<JointStatistics>& joints, const std::optional<FaultRecord>& fault,
+                            long cycles, long samples, double sim_seconds, double wall_seconds) {
   nlohmann::json out;
   nlohmann::json list = nlohmann::json::array();
   for (std::size_t i = 0; i < joints.size(); ++i) {
@@ -156,11 +154,10 @@ nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
                     {"torque_limit", j.torque_limit},
                     {"mean_abs_uncertainty_error", void_if_none(j.mean_abs_uncertainty_error)}});
     if (j.has_true_state) {
-      list.back()["true_state"] = {
-          {"envelope_violations_after_tp", j.true_envelope_violations_after_tp},
-          {"max_error_ratio_after_tp", void_if_none(j.true_max_error_ratio_after_tp)},
-          {"peak_abs_velocity", j.true_peak_abs_velocity},
-          {"velocity_bound_violations", j.true_velocity_bound_violations}};
+      list.back()["true_state"] = {{"envelope_violations_after_tp", j.true_envelope_violations_after_tp},
+                                   {"max_error_ratio_after_tp", void_if_none(j.true_max_error_ratio_after_tp)},
+                                   {"peak_abs_velocity", j.true_peak_abs_velocity},
+                                   {"velocity_bound_violations", j.true_velocity_bound_violations}};
     }
   }
   out["joints"] = list;
@@ -177,9 +174,8 @@ void print_joint_table(std::FILE* out, const std::vector<JointStatistics>& joint
   for (std::size_t i = 0; i < joints.size(); ++i) {
     const auto& j = joints[i];
     std::fprintf(out, "Q%-4zu  %13.3f  %8ld  %8.3f  %5.2f  %8ld  %9.2f  %5.1f  %12.4f\n", i + 1,
-                 j.max_error_ratio_after_tp, j.envelope_violations_after_tp, j.peak_abs_velocity,
-                 j.velocity_bound, j.velocity_bound_violations, j.peak_abs_torque, j.torque_limit,
-                 j.mean_abs_uncertainty_error);
+                 j.max_error_ratio_after_tp, j.envelope_violations_after_tp, j.peak_abs_velocity, j.velocity_bound,
+                 j.velocity_bound_violations, j.peak_abs_torque, j.torque_limit, j.mean_abs_uncertainty_error);
   }
 }
 

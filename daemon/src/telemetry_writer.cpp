@@ -6,10 +6,10 @@
 
 #include <cerrno>
 #include <chrono>
-#include <cstring>
-#include <filesystem>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <thread>
 
 #include "qarm/daemon/loop_clock.hpp"
@@ -107,18 +107,18 @@ void TelemetryWriter::log_event(const LoopEvent& e) noexcept {
       const auto level = e.to == SupervisorState::Fault ? spdlog::level::err : spdlog::level::info;
       if (e.joint >= 0) {
         logger_->log(level, "state {} -> {} at t = {:.3f} s (cycle {}): {}, joint {}: {:.6g} against {:.6g}",
-                     to_string(e.from), to_string(e.to), e.t_s, e.cycle, e.cause, e.joint + 1,
-                     e.value, e.limit);
+                     to_string(e.from), to_string(e.to), e.t_s, e.cycle, e.cause, e.joint + 1, e.value, e.limit);
       } else {
-        logger_->log(level, "state {} -> {} at t = {:.3f} s (cycle {}): {}", to_string(e.from),
-                     to_string(e.to), e.t_s, e.cycle, e.cause);
+        logger_->log(level, "state {} -> {} at t = {:.3f} s (cycle {}): {}", to_string(e.from), to_string(e.to), e.t_s,
+                     e.cycle, e.cause);
       }
       break;
     }
     case LoopEvent::Kind::Overrun:
-      logger_->warn("overrun at t = {:.3f} s (cycle {}): the cycle ended {:.3f} ms after its deadline "
-                    "(period {:.3f} ms)",
-                    e.t_s, e.cycle, e.value * 1e3, e.limit * 1e3);
+      logger_->warn(
+          "overrun at t = {:.3f} s (cycle {}): the cycle ended {:.3f} ms after its deadline "
+          "(period {:.3f} ms)",
+          e.t_s, e.cycle, e.value * 1e3, e.limit * 1e3);
       break;
     case LoopEvent::Kind::HalError:
       logger_->warn("hardware read failed at t = {:.3f} s (cycle {}): {}", e.t_s, e.cycle, e.cause);

@@ -48,7 +48,8 @@ bool LibusbTransport::open() {
   }
   char id[16];
   std::snprintf(id, sizeof(id), "%04x:%04x", selector_.vendor_id, selector_.product_id);
-  last_error_ = std::string("no USB device ") + id + (selector_.serial.empty() ? "" : " with serial " + selector_.serial);
+  last_error_ =
+      std::string("no USB device ") + id + (selector_.serial.empty() ? "" : " with serial " + selector_.serial);
   for (ssize_t i = 0; i < count && handle_ == nullptr; ++i) {
     libusb_device_descriptor d{};
     if (libusb_get_device_descriptor(list[i], &d) != LIBUSB_SUCCESS) continue;
@@ -92,7 +93,8 @@ TransferStatus LibusbTransport::send(std::span<const std::uint8_t> frame, int ti
   return map(rc);
 }
 
-TransferStatus LibusbTransport::receive(std::span<std::uint8_t> buffer, std::size_t& received, int timeout_ms) noexcept {
+TransferStatus LibusbTransport::receive(std::span<std::uint8_t> buffer, std::size_t& received,
+                                        int timeout_ms) noexcept {
   received = 0;
   if (handle_ == nullptr) return TransferStatus::Disconnected;
   int transferred = 0;

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <stdexcept>
-#include <cstring>
 
 namespace qarm::hal {
 
@@ -29,11 +29,13 @@ void QflexDriver::connect() {
   have_state_ = false;
   if (!transport_.open()) throw std::runtime_error("USB device not found (or it cannot be opened and claimed)");
   const std::size_t n = q::encode(sequence_++, q::Hello{}, buffer_);
-  if (const TransferStatus s = transport_.send({buffer_.data(), n}, options_.handshake_timeout_ms); s != TransferStatus::Ok) {
+  if (const TransferStatus s = transport_.send({buffer_.data(), n}, options_.handshake_timeout_ms);
+      s != TransferStatus::Ok) {
     throw std::runtime_error(std::string("USB handshake: sending HELLO failed: ") + std::string(to_string(s)));
   }
   std::size_t received = 0;
-  if (const TransferStatus s = transport_.receive(buffer_, received, options_.handshake_timeout_ms); s != TransferStatus::Ok) {
+  if (const TransferStatus s = transport_.receive(buffer_, received, options_.handshake_timeout_ms);
+      s != TransferStatus::Ok) {
     throw std::runtime_error(std::string("USB handshake: no HELLO_REPLY: ") + std::string(to_string(s)));
   }
   q::Header header;

@@ -19,12 +19,12 @@ SimulatedPlant::SimulatedPlant(const controller::RobotModel& model, const PlantO
       rng_(options.seed) {
   if (options.substeps < 1) throw std::invalid_argument("plant substeps must be >= 1");
   if (initial.position.size() != n_ || initial.velocity.size() != n_) {
-    throw std::invalid_argument("initial state has " + std::to_string(initial.position.size()) +
-                                " joints, the robot " + std::to_string(n_));
+    throw std::invalid_argument("initial state has " + std::to_string(initial.position.size()) + " joints, the robot " +
+                                std::to_string(n_));
   }
   state_ = initial;
-  for (JointVector* v : {&applied_, &coriolis_, &gravity_, &rhs_, &k1q_, &k1v_, &k2q_, &k2v_,
-                         &k3q_, &k3v_, &k4q_, &k4v_, &q_tmp_, &dq_tmp_, &qdd_}) {
+  for (JointVector* v : {&applied_, &coriolis_, &gravity_, &rhs_, &k1q_, &k1v_, &k2q_, &k2v_, &k3q_, &k3v_, &k4q_,
+                         &k4v_, &q_tmp_, &dq_tmp_, &qdd_}) {
     v->setZero(n_);
   }
   mass_.setZero(n_, n_);
@@ -39,8 +39,8 @@ void SimulatedPlant::saturate(const JointVector& torque, JointVector& applied) c
   }
 }
 
-bool SimulatedPlant::acceleration(const JointVector& q, const JointVector& dq,
-                                  const JointVector& torque, JointVector& qdd) noexcept {
+bool SimulatedPlant::acceleration(const JointVector& q, const JointVector& dq, const JointVector& torque,
+                                  JointVector& qdd) noexcept {
   if (!true_dynamics_.mass_matrix(q, mass_) || !true_dynamics_.coriolis_torques(q, dq, coriolis_) ||
       !true_dynamics_.gravity_torques(q, gravity_)) {
     return false;
@@ -49,8 +49,8 @@ bool SimulatedPlant::acceleration(const JointVector& q, const JointVector& dq,
   if (options_.friction) {
     for (int i = 0; i < n_; ++i) {
       const controller::JointFriction& f = model_.friction[static_cast<std::size_t>(i)];
-      rhs_[i] -= f.viscous_nm_s_per_rad * dq[i] +
-                 f.coulomb_nm * std::tanh(dq[i] / options_.coulomb_smoothing_velocity_rad_s);
+      rhs_[i] -=
+          f.viscous_nm_s_per_rad * dq[i] + f.coulomb_nm * std::tanh(dq[i] / options_.coulomb_smoothing_velocity_rad_s);
     }
   }
   mass_ *= 1.0 + options_.delta_mass;
@@ -140,8 +140,7 @@ bool SimulatedPlant::mechanical_energy(double& energy) noexcept {
       !true_dynamics_.potential_energy(state_.position, potential)) {
     return false;
   }
-  const double kinetic =
-      0.5 * (1.0 + options_.delta_mass) * state_.velocity.dot(mass_ * state_.velocity);
+  const double kinetic = 0.5 * (1.0 + options_.delta_mass) * state_.velocity.dot(mass_ * state_.velocity);
   energy = kinetic + (1.0 + options_.delta_gravity) * potential;
   return true;
 }

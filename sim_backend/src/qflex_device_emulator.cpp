@@ -139,8 +139,8 @@ void QflexDeviceEmulator::build_state(std::int64_t now_us) noexcept {
     q::JointReading& j = state_.joints[k];
     j.encoder_counts = static_cast<std::int32_t>(std::lround(s.position[i] * counts_per_rad));
     j.velocity_mrad_s = static_cast<std::int32_t>(std::lround(s.velocity[i] * 1000.0));
-    j.current_ma = static_cast<std::int16_t>(
-        std::lround(applied_[i] / robot_.actuators[k].torque_per_current_nm_per_a * 1000.0));
+    j.current_ma =
+        static_cast<std::int16_t>(std::lround(applied_[i] / robot_.actuators[k].torque_per_current_nm_per_a * 1000.0));
     j.temperature_dc = 300;
     j.status = joint_status_[k];
   }

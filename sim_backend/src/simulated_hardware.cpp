@@ -28,8 +28,6 @@ hal::HalStatus SimulatedJointHardware::disable() noexcept {
   return hal::HalStatus::Ok;
 }
 
-bool SimulatedJointHardware::advance(double period_s) noexcept {
-  return plant_.advance(held_, period_s);
-}
+bool SimulatedJointHardware::advance(double period_s) noexcept { return plant_.advance(held_, period_s); }
 
 }  // namespace qarm::sim

@@ -84,8 +84,7 @@ struct ExpectedError {
 inline std::optional<config::ConfigError> expect_config_error(
     const std::function<void()>& load, const ExpectedError& expected,
     std::source_location where = std::source_location::current()) {
-  const ::testing::ScopedTrace trace(where.file_name(), static_cast<int>(where.line()),
-                                     "expect_config_error");
+  const ::testing::ScopedTrace trace(where.file_name(), static_cast<int>(where.line()), "expect_config_error");
   try {
     load();
   } catch (const config::ConfigError& e) {
@@ -104,8 +103,7 @@ inline std::optional<config::ConfigError> expect_config_error(
     prefix.append(": ");
     if (!e.key().empty()) prefix.append("key '").append(e.key()).append("': ");
     EXPECT_EQ(std::string(e.what()).rfind(prefix + e.rule(), 0), 0U)
-        << "what() is '" << e.what() << "', expected it to start with '" << prefix << e.rule()
-        << "'";
+        << "what() is '" << e.what() << "', expected it to start with '" << prefix << e.rule() << "'";
     return e;
   } catch (const std::exception& e) {
     ADD_FAILURE() << "threw something other than ConfigError: " << e.what();
@@ -119,36 +117,31 @@ inline std::optional<config::ConfigError> expect_config_error(
 
 inline std::string shipped_robot_path() { return source_path("config/robots/qarm.yaml"); }
 inline std::string shipped_robot_text() { return read_text(shipped_robot_path()); }
-inline std::string shipped_gains_path(const std::string& name) {
-  return source_path("config/gains/" + name + ".yaml");
-}
-inline std::string shipped_gains_text(const std::string& name) {
-  return read_text(shipped_gains_path(name));
-}
+inline std::string shipped_gains_path(const std::string& name) { return source_path("config/gains/" + name + ".yaml"); }
+inline std::string shipped_gains_text(const std::string& name) { return read_text(shipped_gains_path(name)); }
 
 inline std::optional<config::ConfigError> expect_robot_error(
-    const std::string& text, const std::string& key, const std::string& rule,
-    const std::string& marker, std::source_location where = std::source_location::current()) {
+    const std::string& text, const std::string& key, const std::string& rule, const std::string& marker,
+    std::source_location where = std::source_location::current()) {
   const std::string path = write_file("robot.yaml", text);
-  return expect_config_error([&] { (void)config::load_robot_model(path); },
-                             {path, key, rule, line_of(text, marker)}, where);
+  return expect_config_error([&] { (void)config::load_robot_model(path); }, {path, key, rule, line_of(text, marker)},
+                             where);
 }
 
 inline std::optional<config::ConfigError> expect_gains_error(
-    const std::string& text, const std::string& key, const std::string& rule,
-    const std::string& marker, int joint_count = 4,
-    std::source_location where = std::source_location::current()) {
+    const std::string& text, const std::string& key, const std::string& rule, const std::string& marker,
+    int joint_count = 4, std::source_location where = std::source_location::current()) {
   const std::string path = write_file("gains.yaml", text);
   return expect_config_error([&] { (void)config::load_gains(path, joint_count); },
                              {path, key, rule, line_of(text, marker)}, where);
 }
 
 inline std::optional<config::ConfigError> expect_scenario_error(
-    const std::string& text, const std::string& key, const std::string& rule,
-    const std::string& marker, std::source_location where = std::source_location::current()) {
+    const std::string& text, const std::string& key, const std::string& rule, const std::string& marker,
+    std::source_location where = std::source_location::current()) {
   const std::string path = write_file("scenario.yaml", text);
-  return expect_config_error([&] { (void)config::load_scenario(path); },
-                             {path, key, rule, line_of(text, marker)}, where);
+  return expect_config_error([&] { (void)config::load_scenario(path); }, {path, key, rule, line_of(text, marker)},
+                             where);
 }
 
 }  // namespace qarm::test

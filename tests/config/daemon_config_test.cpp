@@ -22,8 +22,7 @@ std::string shipped_daemon_text() {
 }
 
 void expect_daemon_error(const std::string& from, const std::string& to, const std::string& key,
-                         const std::string& rule,
-                         std::source_location where = std::source_location::current()) {
+                         const std::string& rule, std::source_location where = std::source_location::current()) {
   const std::string text = replaced(shipped_daemon_text(), from, to);
   const std::string path = write_file("qarmd.yaml", text);
   expect_config_error([&] { (void)load_daemon_config(path); }, {path, key, rule, line_of(text, to)}, where);
@@ -83,13 +82,12 @@ TEST(DaemonConfig, DescribesTheSameRunAsTheScenarioItMirrors) {
 }
 
 TEST(DaemonConfig, AppliesDefaultsToOptionalSections) {
-  const std::string text =
-      "robot: " + source_path("config/robots/qarm.yaml") + "\n" +
-      "gains: " + source_path("config/gains/qarm_sim_500hz.yaml") + "\n" +
-      "trajectory: [{type: constant, value_rad: 0}, {type: constant, value_rad: 0},\n"
-      "             {type: constant, value_rad: 0}, {type: constant, value_rad: 0}]\n"
-      "backend: {kind: simulated, simulated: {initial_state: {q_rad: [0, 0, 0, 0]}}}\n"
-      "telemetry: {directory: out}\n";
+  const std::string text = "robot: " + source_path("config/robots/qarm.yaml") + "\n" +
+                           "gains: " + source_path("config/gains/qarm_sim_500hz.yaml") + "\n" +
+                           "trajectory: [{type: constant, value_rad: 0}, {type: constant, value_rad: 0},\n"
+                           "             {type: constant, value_rad: 0}, {type: constant, value_rad: 0}]\n"
+                           "backend: {kind: simulated, simulated: {initial_state: {q_rad: [0, 0, 0, 0]}}}\n"
+                           "telemetry: {directory: out}\n";
   const config::DaemonConfig c = load_daemon_config(write_file("qarmd.yaml", text));
   EXPECT_DOUBLE_EQ(c.loop.rate_hz, 500.0);
   EXPECT_EQ(c.loop.clock, config::ClockKind::Real);
@@ -122,8 +120,8 @@ TEST(DaemonConfig, RejectsAnOverrunWindowSmallerThanItsCount) {
 }
 
 TEST(DaemonConfig, RejectsSafetyValuesThatWouldWeakenTheLimits) {
-  expect_daemon_error("velocity_limit_factor: 1.2", "velocity_limit_factor: 1.0",
-                      "safety.velocity_limit_factor", "hard limit sits above c2");
+  expect_daemon_error("velocity_limit_factor: 1.2", "velocity_limit_factor: 1.0", "safety.velocity_limit_factor",
+                      "hard limit sits above c2");
   expect_daemon_error("torque_overload_s: 0.1", "torque_overload_s: 0.5", "safety.torque_overload_s",
                       "must be a finite number in [0, 0.1]");
   expect_daemon_error("hal_error_cycles: 1", "hal_error_cycles: 0", "safety.hal_error_cycles",
@@ -139,8 +137,8 @@ TEST(DaemonConfig, RejectsUnknownKeysAndMissingSections) {
   const std::string extra_path = write_file("extra.yaml", extra);
   expect_config_error([&] { (void)load_daemon_config(extra_path); },
                       {extra_path, "telemetry.format", "is not a known key here", line_of(extra, "format: csv")});
-  const std::string no_telemetry = text.substr(0, unique_position(text, "telemetry:")) +
-                                   text.substr(unique_position(text, "safety:"));
+  const std::string no_telemetry =
+      text.substr(0, unique_position(text, "telemetry:")) + text.substr(unique_position(text, "safety:"));
   const std::string path = write_file("qarmd.yaml", no_telemetry);
   // Reported at the top-level map, which starts at its first key.
   expect_config_error([&] { (void)load_daemon_config(path); },
@@ -155,8 +153,9 @@ std::string usb_text(const std::string& usb_section) {
 }
 
 TEST(DaemonConfig, ReadsTheUsbBackend) {
-  const config::DaemonConfig c = load_daemon_config(write_file(
-      "qarmd.yaml", usb_text("  usb: {vendor_id: 0x1209, product_id: 0x0002, serial: QARM-7, transfer_timeout_ms: 2}")));
+  const config::DaemonConfig c = load_daemon_config(
+      write_file("qarmd.yaml",
+                 usb_text("  usb: {vendor_id: 0x1209, product_id: 0x0002, serial: QARM-7, transfer_timeout_ms: 2}")));
   EXPECT_EQ(c.backend, config::Backend::Usb);
   EXPECT_EQ(c.usb.vendor_id, 0x1209);
   EXPECT_EQ(c.usb.product_id, 2);
@@ -188,8 +187,8 @@ TEST(DaemonConfig, RejectsUsbValuesOutOfRangeAndSectionsOfTheOtherBackend) {
 }
 
 TEST(DaemonConfig, ChecksTheFilesItNames) {
-  expect_daemon_error("robot: " + source_path("config/robots/qarm.yaml"), "robot: /nonexistent/robot.yaml",
-                      "robot", "names a file that does not exist");
+  expect_daemon_error("robot: " + source_path("config/robots/qarm.yaml"), "robot: /nonexistent/robot.yaml", "robot",
+                      "names a file that does not exist");
 }
 
 }  // namespace
@@ -239,8 +238,9 @@ TEST(DaemonConfig, LoadsATrajectoryFileAndRefusesABadOne) {
   for (const char* shipped : {"paper_sim.yaml", "shoulder_wave.yaml"}) {
     EXPECT_EQ(config::load_trajectory_file(source_path(std::string("config/trajectories/") + shipped), 4).size(), 4u);
   }
-  const std::string three = "trajectory:\n  - {type: constant, value_rad: 0.0}\n  - {type: constant, value_rad: 0.0}\n"
-                            "  - {type: constant, value_rad: 0.0}\n";
+  const std::string three =
+      "trajectory:\n  - {type: constant, value_rad: 0.0}\n  - {type: constant, value_rad: 0.0}\n"
+      "  - {type: constant, value_rad: 0.0}\n";
   const std::string path = write_file("three.yaml", three);
   expect_config_error([&] { (void)config::load_trajectory_file(path, 4); }, {path, "trajectory", "4", 2});
   const std::string typo = write_file("typo.yaml", "name: x\ntrajectroy: []\n");
@@ -254,23 +254,26 @@ TEST(DaemonConfig, AReloadKeepsTheLawAndThePerformance) {
   EXPECT_EQ(same.law, "adaptive_ppc");
   EXPECT_DOUBLE_EQ(same.ppc.control_period_s, 0.002);
   EXPECT_EQ(same.ppc.torque_limits_nm.size(), 4u) << "the robot's data is attached";
-  const std::string stiffer = write_file("stiffer.yaml", replaced(shipped, "K2: [1, 150, 150, 1]", "K2: [1, 200, 200, 1]"));
+  const std::string stiffer =
+      write_file("stiffer.yaml", replaced(shipped, "K2: [1, 150, 150, 1]", "K2: [1, 200, 200, 1]"));
   EXPECT_DOUBLE_EQ(config::load_reload_gains(c, stiffer).ppc.gains[1].k2, 200.0);
 
   const std::string text = replaced(shipped, "lambda_inf_rad: 0.005", "lambda_inf_rad: 0.01");
   const std::string envelope = write_file("envelope.yaml", text);
-  expect_config_error([&] { (void)config::load_reload_gains(c, envelope); },
-                      {envelope, "performance.lambda_inf_rad", "must equal the running value in a reload (joint 1 differs)",
-                       line_of(text, "lambda_inf_rad: 0.01")});
-  const std::string bounds = replaced(shipped, "velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]",
-                                      "velocity_bound_rad_s: [.inf, 2.5, 2.0, .inf]");
+  expect_config_error(
+      [&] { (void)config::load_reload_gains(c, envelope); },
+      {envelope, "performance.lambda_inf_rad", "must equal the running value in a reload (joint 1 differs)",
+       line_of(text, "lambda_inf_rad: 0.01")});
+  const std::string bounds =
+      replaced(shipped, "velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]", "velocity_bound_rad_s: [.inf, 2.5, 2.0, .inf]");
   const std::string bounds_path = write_file("bounds.yaml", bounds);
-  expect_config_error([&] { (void)config::load_reload_gains(c, bounds_path); },
-                      {bounds_path, "performance.velocity_bound_rad_s", "(joint 3 differs)",
-                       line_of(bounds, "velocity_bound_rad_s:")});
+  expect_config_error(
+      [&] { (void)config::load_reload_gains(c, bounds_path); },
+      {bounds_path, "performance.velocity_bound_rad_s", "(joint 3 differs)", line_of(bounds, "velocity_bound_rad_s:")});
   const std::string law = source_path("config/gains/baseline_pd_gravity.yaml");
-  expect_config_error([&] { (void)config::load_reload_gains(c, law); },
-                      {law, "controller", "must stay adaptive_ppc in a reload", line_of(read_text(law), "controller:")});
+  expect_config_error(
+      [&] { (void)config::load_reload_gains(c, law); },
+      {law, "controller", "must stay adaptive_ppc in a reload", line_of(read_text(law), "controller:")});
 }
 
 }  // namespace

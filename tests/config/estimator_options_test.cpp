@@ -46,8 +46,8 @@ Scenario load_with_estimator(const std::string& body) {
 
 /// Expects the full scenario with a velocity_estimator section of `body` to fail at `key`
 /// with `rule` on the line holding `marker`.
-void expect_estimator_rejected(const std::string& body, const std::string& key,
-                               const std::string& rule, const std::string& marker,
+void expect_estimator_rejected(const std::string& body, const std::string& key, const std::string& rule,
+                               const std::string& marker,
                                std::source_location where = std::source_location::current()) {
   expect_scenario_error(with_estimator(body), key, rule, marker, where);
 }
@@ -64,8 +64,7 @@ TEST(ScenarioLoader, DefaultsVelocityEstimatorToTheVelocityChannel) {
 }
 
 TEST(ScenarioLoader, LoadsEncoderVelocityScenarioWithATrackingObserver) {
-  const Scenario s =
-      load_scenario(source_path("config/scenarios/qarm_sim_500hz_encoder_velocity.yaml"));
+  const Scenario s = load_scenario(source_path("config/scenarios/qarm_sim_500hz_encoder_velocity.yaml"));
   EXPECT_EQ(s.name, "qarm_sim_500hz_encoder_velocity");
   EXPECT_EQ(s.velocity_estimator.kind, VelocityEstimatorKind::TrackingObserver);
   EXPECT_DOUBLE_EQ(s.velocity_estimator.bandwidth_rad_s, 200.0);
@@ -78,8 +77,7 @@ TEST(ScenarioLoader, LoadsEncoderVelocityScenarioWithATrackingObserver) {
 TEST(ScenarioLoader, LeavesShippedScenariosWithoutEstimatorOnTheVelocityChannel) {
   for (const char* name : {"paper_sim_s1", "qarm_sim_500hz", "qarm_hw"}) {
     SCOPED_TRACE(name);
-    const Scenario s =
-        load_scenario(source_path(std::string("config/scenarios/") + name + ".yaml"));
+    const Scenario s = load_scenario(source_path(std::string("config/scenarios/") + name + ".yaml"));
     EXPECT_EQ(s.velocity_estimator.kind, VelocityEstimatorKind::Channel);
   }
 }
@@ -87,10 +85,8 @@ TEST(ScenarioLoader, LeavesShippedScenariosWithoutEstimatorOnTheVelocityChannel)
 // ---- Keys and their rules.
 
 TEST(ScenarioLoader, ReadsEveryVelocityEstimatorKind) {
-  EXPECT_EQ(load_with_estimator("  kind: channel\n").velocity_estimator.kind,
-            VelocityEstimatorKind::Channel);
-  EXPECT_EQ(load_with_estimator("  kind: difference\n").velocity_estimator.kind,
-            VelocityEstimatorKind::Difference);
+  EXPECT_EQ(load_with_estimator("  kind: channel\n").velocity_estimator.kind, VelocityEstimatorKind::Channel);
+  EXPECT_EQ(load_with_estimator("  kind: difference\n").velocity_estimator.kind, VelocityEstimatorKind::Difference);
   EXPECT_EQ(load_with_estimator("  kind: tracking_observer\n").velocity_estimator.kind,
             VelocityEstimatorKind::TrackingObserver);
   EXPECT_EQ(load_with_estimator("  filter_cutoff_hz: 0\n  kind: difference\n").velocity_estimator.kind,
@@ -111,11 +107,10 @@ TEST(ScenarioLoader, RejectsOptionsOfAnotherEstimatorKind) {
   expect_estimator_rejected("  kind: tracking_observer\n  filter_cutoff_hz: 50\n",
                             "velocity_estimator.filter_cutoff_hz", "applies only to kind: difference",
                             "filter_cutoff_hz:");
-  expect_estimator_rejected("  kind: difference\n  bandwidth_rad_s: 200\n",
-                            "velocity_estimator.bandwidth_rad_s",
+  expect_estimator_rejected("  kind: difference\n  bandwidth_rad_s: 200\n", "velocity_estimator.bandwidth_rad_s",
                             "applies only to kind: tracking_observer", "bandwidth_rad_s:");
-  expect_estimator_rejected("  damping: 0.7\n", "velocity_estimator.damping",
-                            "applies only to kind: tracking_observer", "damping:");
+  expect_estimator_rejected("  damping: 0.7\n", "velocity_estimator.damping", "applies only to kind: tracking_observer",
+                            "damping:");
 }
 
 TEST(ScenarioLoader, RejectsUnknownVelocityEstimatorKind) {
@@ -133,36 +128,33 @@ TEST(ScenarioLoader, RejectsNegativeFilterCutoff) {
 }
 
 TEST(ScenarioLoader, AcceptsZeroFilterCutoff) {
-  EXPECT_DOUBLE_EQ(load_with_estimator("  kind: difference\n  filter_cutoff_hz: 0\n")
-                       .velocity_estimator.filter_cutoff_hz,
-                   0.0);
+  EXPECT_DOUBLE_EQ(
+      load_with_estimator("  kind: difference\n  filter_cutoff_hz: 0\n").velocity_estimator.filter_cutoff_hz, 0.0);
 }
 
 TEST(ScenarioLoader, RejectsObserverBandwidthOutOfRange) {
   // control.period_s 0.001: the bound is 0.5 / 0.001 = 500 rad/s.
   for (const char* bad : {"0", "-200", "500.5", "1000", ".inf"}) {
     SCOPED_TRACE(bad);
-    expect_estimator_rejected(
-        "  kind: tracking_observer\n  bandwidth_rad_s: " + std::string(bad) + "\n",
-        "velocity_estimator.bandwidth_rad_s", "must be > 0 and <= 0.5 / control.period_s",
-        "bandwidth_rad_s:");
+    expect_estimator_rejected("  kind: tracking_observer\n  bandwidth_rad_s: " + std::string(bad) + "\n",
+                              "velocity_estimator.bandwidth_rad_s", "must be > 0 and <= 0.5 / control.period_s",
+                              "bandwidth_rad_s:");
   }
 }
 
 TEST(ScenarioLoader, AcceptsObserverBandwidthAtItsBound) {
-  EXPECT_DOUBLE_EQ(load_with_estimator("  kind: tracking_observer\n  bandwidth_rad_s: 500\n")
-                       .velocity_estimator.bandwidth_rad_s,
-                   500.0);
+  EXPECT_DOUBLE_EQ(
+      load_with_estimator("  kind: tracking_observer\n  bandwidth_rad_s: 500\n").velocity_estimator.bandwidth_rad_s,
+      500.0);
 }
 
 TEST(ScenarioLoader, ChecksObserverBandwidthAgainstTheControlPeriod) {
   // 300 rad/s is inside 0.5 / 0.001 but outside 0.5 / 0.002 = 250.
   const std::string body = "  kind: tracking_observer\n  bandwidth_rad_s: 300\n";
   EXPECT_DOUBLE_EQ(load_with_estimator(body).velocity_estimator.bandwidth_rad_s, 300.0);
-  const auto e =
-      expect_scenario_error(replaced(with_estimator(body), "period_s: 0.001", "period_s: 0.002"),
-                            "velocity_estimator.bandwidth_rad_s",
-                            "must be > 0 and <= 0.5 / control.period_s", "bandwidth_rad_s:");
+  const auto e = expect_scenario_error(replaced(with_estimator(body), "period_s: 0.001", "period_s: 0.002"),
+                                       "velocity_estimator.bandwidth_rad_s",
+                                       "must be > 0 and <= 0.5 / control.period_s", "bandwidth_rad_s:");
   ASSERT_TRUE(e.has_value());
   EXPECT_EQ(e->value(), "'300'");
 }
@@ -171,8 +163,7 @@ TEST(ScenarioLoader, RejectsObserverDampingOutsideItsRange) {
   for (const char* bad : {"0", "0.09", "2.01", "-1", ".nan"}) {
     SCOPED_TRACE(bad);
     expect_estimator_rejected("  kind: tracking_observer\n  damping: " + std::string(bad) + "\n",
-                              "velocity_estimator.damping", "must be a finite number in [0.1, 2]",
-                              "damping:");
+                              "velocity_estimator.damping", "must be a finite number in [0.1, 2]", "damping:");
   }
 }
 
@@ -185,14 +176,13 @@ TEST(ScenarioLoader, RejectsUnknownKeyInVelocityEstimator) {
   expect_estimator_rejected("  kind: tracking_observer\n  gain: 3\n", "velocity_estimator.gain",
                             "is not a known key here", "gain:");
   // A misspelt optional key is unknown, not silently ignored.
-  expect_estimator_rejected("  kind: tracking_observer\n  bandwith_rad_s: 200\n",
-                            "velocity_estimator.bandwith_rad_s", "is not a known key here",
-                            "bandwith_rad_s:");
+  expect_estimator_rejected("  kind: tracking_observer\n  bandwith_rad_s: 200\n", "velocity_estimator.bandwith_rad_s",
+                            "is not a known key here", "bandwith_rad_s:");
 }
 
 TEST(ScenarioLoader, RejectsVelocityEstimatorThatIsNotAMap) {
-  const std::string text = replaced(full_scenario(), "telemetry:\n",
-                                    "velocity_estimator: tracking_observer\ntelemetry:\n");
+  const std::string text =
+      replaced(full_scenario(), "telemetry:\n", "velocity_estimator: tracking_observer\ntelemetry:\n");
   expect_scenario_error(text, "velocity_estimator", "must be a map of keys", "tracking_observer");
 }
 
@@ -212,8 +202,7 @@ TEST(ScenarioLoader, GivesTheLawTheRobotsInstantaneousTorqueLimits) {
 TEST(ScenarioLoader, LoadsScenarioNamingABaselineLaw) {
   for (const char* law : {"pd_gravity", "computed_torque", "classic_ppc"}) {
     SCOPED_TRACE(law);
-    const Scenario s =
-        load_scenario(write_file("scenario.yaml", full_scenario(std::string("baseline_") + law)));
+    const Scenario s = load_scenario(write_file("scenario.yaml", full_scenario(std::string("baseline_") + law)));
     EXPECT_EQ(s.controller.law, law);
     EXPECT_DOUBLE_EQ(s.controller.ppc.control_period_s, 0.001);
     EXPECT_DOUBLE_EQ(s.controller.ppc.performance.joints[1].velocity_bound_rad_s, 2.5);

@@ -25,12 +25,10 @@ std::string paper_sim() { return shipped_gains_text("paper_sim"); }
 
 /// Replaces `from` by `to` in paper_sim.yaml and expects `key` to fail with `rule` on the line
 /// holding `marker` (by default `to` itself).
-void expect_replacement_rejected(const std::string& from, const std::string& to,
-                                 const std::string& key, const std::string& rule,
-                                 const std::string& marker = "",
+void expect_replacement_rejected(const std::string& from, const std::string& to, const std::string& key,
+                                 const std::string& rule, const std::string& marker = "",
                                  std::source_location where = std::source_location::current()) {
-  expect_gains_error(replaced(paper_sim(), from, to), key, rule, marker.empty() ? to : marker, 4,
-                     where);
+  expect_gains_error(replaced(paper_sim(), from, to), key, rule, marker.empty() ? to : marker, 4, where);
 }
 
 ControllerConfig load_with(const std::string& from, const std::string& to) {
@@ -123,16 +121,15 @@ TEST(GainsLoader, BroadcastsScalarToEveryJoint) {
 }
 
 TEST(GainsLoader, AcceptsInfiniteVelocityBound) {
-  const auto c =
-      load_with("velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]", "velocity_bound_rad_s: .inf");
+  const auto c = load_with("velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]", "velocity_bound_rad_s: .inf");
   EXPECT_EQ(c2_of(c), (std::vector<double>(4, kInf)));
 }
 
 // ---- Lists and their length.
 
 TEST(GainsLoader, RejectsListOfWrongLength) {
-  const auto e = expect_gains_error(replaced(paper_sim(), "K1: [1, 11, 10, 1]", "K1: [1, 11, 10]"),
-                                    "adaptive_ppc.K1", "must be a list of 4 numbers", "K1:");
+  const auto e = expect_gains_error(replaced(paper_sim(), "K1: [1, 11, 10, 1]", "K1: [1, 11, 10]"), "adaptive_ppc.K1",
+                                    "must be a list of 4 numbers", "K1:");
   ASSERT_TRUE(e.has_value());
   EXPECT_EQ(e->value(), "a list of 3");
 }
@@ -143,15 +140,14 @@ TEST(GainsLoader, RejectsShippedGainsForAnotherJointCount) {
 }
 
 TEST(GainsLoader, RejectsMapWhereListExpected) {
-  expect_replacement_rejected("K2: [1, 19, 21, 1]", "K2: {q1: 1}", "adaptive_ppc.K2",
-                              "must be a list of 4 numbers");
+  expect_replacement_rejected("K2: [1, 19, 21, 1]", "K2: {q1: 1}", "adaptive_ppc.K2", "must be a list of 4 numbers");
 }
 
 // ---- Gains.
 
 TEST(GainsLoader, RejectsBdNotAboveOne) {
-  const auto e = expect_gains_error(replaced(paper_sim(), "Bd: 2.0", "Bd: [2.0, 2.0, 1.0, 2.0]"),
-                                    "adaptive_ppc.Bd[2]", "B_d - I positive definite", "Bd:");
+  const auto e = expect_gains_error(replaced(paper_sim(), "Bd: 2.0", "Bd: [2.0, 2.0, 1.0, 2.0]"), "adaptive_ppc.Bd[2]",
+                                    "B_d - I positive definite", "Bd:");
   ASSERT_TRUE(e.has_value());
   EXPECT_NE(e->rule().find("> 1"), std::string::npos);
   expect_replacement_rejected("Bd: 2.0", "Bd: 0.5", "adaptive_ppc.Bd", "B_d - I");
@@ -163,33 +159,29 @@ TEST(GainsLoader, RejectsNonPositiveK1) {
 }
 
 TEST(GainsLoader, RejectsNonPositiveK2) {
-  expect_replacement_rejected("K2: [1, 19, 21, 1]", "K2: -1", "adaptive_ppc.K2",
-                              "must be a finite number > 0");
+  expect_replacement_rejected("K2: [1, 19, 21, 1]", "K2: -1", "adaptive_ppc.K2", "must be a finite number > 0");
 }
 
 TEST(GainsLoader, RejectsNonPositiveKd) {
-  expect_replacement_rejected("Kd: [1, 2000, 5000, 1]", "Kd: [1, 2000, 5000, 0]",
-                              "adaptive_ppc.Kd[3]", "must be a finite number > 0");
-  expect_replacement_rejected("Kd: [1, 2000, 5000, 1]", "Kd: [1, 2000, .inf, 1]",
-                              "adaptive_ppc.Kd[2]", "must be a finite number > 0");
+  expect_replacement_rejected("Kd: [1, 2000, 5000, 1]", "Kd: [1, 2000, 5000, 0]", "adaptive_ppc.Kd[3]",
+                              "must be a finite number > 0");
+  expect_replacement_rejected("Kd: [1, 2000, 5000, 1]", "Kd: [1, 2000, .inf, 1]", "adaptive_ppc.Kd[2]",
+                              "must be a finite number > 0");
 }
 
 TEST(GainsLoader, RejectsH2BelowOne) {
-  expect_replacement_rejected("h2: 1.5", "h2: 0.99", "adaptive_ppc.h2",
-                              "must be a finite number >= 1");
+  expect_replacement_rejected("h2: 1.5", "h2: 0.99", "adaptive_ppc.h2", "must be a finite number >= 1");
 }
 
 // ---- Performance specification.
 
 TEST(GainsLoader, RejectsHuBelowOne) {
-  expect_replacement_rejected("h_u: 3.0", "h_u: 0.5", "performance.h_u",
-                              "must be a finite number >= 1");
+  expect_replacement_rejected("h_u: 3.0", "h_u: 0.5", "performance.h_u", "must be a finite number >= 1");
 }
 
 TEST(GainsLoader, RejectsLambda0BelowLambdaInf) {
-  const auto e = expect_gains_error(
-      replaced(paper_sim(), "lambda0_rad: 0.2", "lambda0_rad: [0.2, 0.2, 0.001, 0.2]"),
-      "performance.lambda0_rad", "lambda0 must be >= lambda_inf", "lambda0_rad:");
+  const auto e = expect_gains_error(replaced(paper_sim(), "lambda0_rad: 0.2", "lambda0_rad: [0.2, 0.2, 0.001, 0.2]"),
+                                    "performance.lambda0_rad", "lambda0 must be >= lambda_inf", "lambda0_rad:");
   ASSERT_TRUE(e.has_value());
   EXPECT_NE(e->rule().find("joint 3"), std::string::npos) << e->rule();
 }
@@ -200,8 +192,8 @@ TEST(GainsLoader, AcceptsLambda0EqualToLambdaInf) {
 }
 
 TEST(GainsLoader, RejectsNonPositiveLambdaInf) {
-  expect_replacement_rejected("lambda_inf_rad: 0.005", "lambda_inf_rad: 0",
-                              "performance.lambda_inf_rad", "must be a finite number > 0");
+  expect_replacement_rejected("lambda_inf_rad: 0.005", "lambda_inf_rad: 0", "performance.lambda_inf_rad",
+                              "must be a finite number > 0");
 }
 
 TEST(GainsLoader, RejectsNonPositiveLambda0) {
@@ -212,28 +204,25 @@ TEST(GainsLoader, RejectsNonPositiveLambda0) {
 TEST(GainsLoader, RejectsNonPositiveGamma) {
   expect_replacement_rejected("gamma_per_s: 2.0", "gamma_per_s: 0", "performance.gamma_per_s",
                               "must be a finite number > 0");
-  expect_replacement_rejected("gamma_per_s: 2.0", "gamma_per_s: [2, 2, -2, 2]",
-                              "performance.gamma_per_s[2]", "must be a finite number > 0");
+  expect_replacement_rejected("gamma_per_s: 2.0", "gamma_per_s: [2, 2, -2, 2]", "performance.gamma_per_s[2]",
+                              "must be a finite number > 0");
 }
 
 TEST(GainsLoader, RejectsNonPositivePresetTime) {
   expect_replacement_rejected("preset_time_s: 1.0", "preset_time_s: 0", "performance.preset_time_s",
                               "must be a finite number > 0");
-  expect_replacement_rejected("preset_time_s: 1.0", "preset_time_s: .inf",
-                              "performance.preset_time_s", "must be a finite number > 0");
+  expect_replacement_rejected("preset_time_s: 1.0", "preset_time_s: .inf", "performance.preset_time_s",
+                              "must be a finite number > 0");
 }
 
 TEST(GainsLoader, RejectsNonPositiveVelocityBound) {
   const std::string from = "velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]";
-  expect_replacement_rejected(from, "velocity_bound_rad_s: [.inf, 0, 2.5, .inf]",
-                              "performance.velocity_bound_rad_s[1]",
+  expect_replacement_rejected(from, "velocity_bound_rad_s: [.inf, 0, 2.5, .inf]", "performance.velocity_bound_rad_s[1]",
                               "must be a number > 0 or .inf");
   expect_replacement_rejected(from, "velocity_bound_rad_s: [.inf, 2.5, -2.5, .inf]",
-                              "performance.velocity_bound_rad_s[2]",
-                              "must be a number > 0 or .inf");
+                              "performance.velocity_bound_rad_s[2]", "must be a number > 0 or .inf");
   expect_replacement_rejected(from, "velocity_bound_rad_s: [-.inf, 2.5, 2.5, .inf]",
-                              "performance.velocity_bound_rad_s[0]",
-                              "must be a number > 0 or .inf");
+                              "performance.velocity_bound_rad_s[0]", "must be a number > 0 or .inf");
 }
 
 // ---- Choices and options.
@@ -244,23 +233,20 @@ TEST(GainsLoader, RejectsUnknownController) {
 }
 
 TEST(GainsLoader, RejectsMissingController) {
-  expect_gains_error(replaced(paper_sim(), "controller: adaptive_ppc\n", ""), "controller",
-                     "is required", "performance:");
+  expect_gains_error(replaced(paper_sim(), "controller: adaptive_ppc\n", ""), "controller", "is required",
+                     "performance:");
 }
 
 TEST(GainsLoader, ReadsEveryAlphadotMethod) {
   const std::string from = "alphadot: consistent_prediction";
-  EXPECT_EQ(load_with(from, "alphadot: model_prediction").ppc.alphadot,
-            AlphaDotMethod::ModelPrediction);
-  EXPECT_EQ(load_with(from, "alphadot: backward_difference").ppc.alphadot,
-            AlphaDotMethod::BackwardDifference);
+  EXPECT_EQ(load_with(from, "alphadot: model_prediction").ppc.alphadot, AlphaDotMethod::ModelPrediction);
+  EXPECT_EQ(load_with(from, "alphadot: backward_difference").ppc.alphadot, AlphaDotMethod::BackwardDifference);
   EXPECT_EQ(load_with(from, "").ppc.alphadot, AlphaDotMethod::ConsistentPrediction);
 }
 
 TEST(GainsLoader, RejectsUnknownAlphadotMethod) {
-  expect_replacement_rejected(
-      "alphadot: consistent_prediction", "alphadot: exact", "adaptive_ppc.alphadot",
-      "must be one of: consistent_prediction, model_prediction, backward_difference");
+  expect_replacement_rejected("alphadot: consistent_prediction", "alphadot: exact", "adaptive_ppc.alphadot",
+                              "must be one of: consistent_prediction, model_prediction, backward_difference");
 }
 
 TEST(GainsLoader, ReadsEveryAdaptiveDiscretisation) {
@@ -273,8 +259,7 @@ TEST(GainsLoader, ReadsEveryAdaptiveDiscretisation) {
 }
 
 TEST(GainsLoader, RejectsUnknownAdaptiveDiscretisation) {
-  expect_replacement_rejected("adaptive_discretisation: exponential",
-                              "adaptive_discretisation: rk4",
+  expect_replacement_rejected("adaptive_discretisation: exponential", "adaptive_discretisation: rk4",
                               "adaptive_ppc.adaptive_discretisation",
                               "must be one of: exponential, implicit_euler, explicit_euler");
 }
@@ -290,11 +275,10 @@ TEST(GainsLoader, AcceptsAlphadotFilterWithBackwardDifference) {
 TEST(GainsLoader, RejectsAlphadotFilterWithOtherMethods) {
   for (const char* method : {"consistent_prediction", "model_prediction"}) {
     SCOPED_TRACE(method);
-    expect_replacement_rejected(
-        "alphadot: consistent_prediction",
-        std::string("alphadot: ") + method + "\n  alphadot_filter_time_constant_s: 0.01",
-        "adaptive_ppc.alphadot_filter_time_constant_s",
-        "applies only to alphadot: backward_difference", "alphadot_filter_time_constant_s:");
+    expect_replacement_rejected("alphadot: consistent_prediction",
+                                std::string("alphadot: ") + method + "\n  alphadot_filter_time_constant_s: 0.01",
+                                "adaptive_ppc.alphadot_filter_time_constant_s",
+                                "applies only to alphadot: backward_difference", "alphadot_filter_time_constant_s:");
   }
 }
 
@@ -302,8 +286,8 @@ TEST(GainsLoader, RejectsNegativeAlphadotFilterTimeConstant) {
   expect_replacement_rejected("alphadot: consistent_prediction",
                               "alphadot: backward_difference\n"
                               "  alphadot_filter_time_constant_s: -0.01",
-                              "adaptive_ppc.alphadot_filter_time_constant_s",
-                              "must be a finite number >= 0", "alphadot_filter_time_constant_s:");
+                              "adaptive_ppc.alphadot_filter_time_constant_s", "must be a finite number >= 0",
+                              "alphadot_filter_time_constant_s:");
 }
 
 TEST(GainsLoader, ReadsBarrierThresholdInsideOpenUnitInterval) {
@@ -315,26 +299,23 @@ TEST(GainsLoader, RejectsBarrierThresholdOutsideOpenUnitInterval) {
   for (const char* bad : {"0", "1", "-0.1", "1.5", ".inf"}) {
     SCOPED_TRACE(bad);
     expect_replacement_rejected("h2: 1.5", std::string("h2: 1.5\n  barrier_threshold: ") + bad,
-                                "adaptive_ppc.barrier_threshold",
-                                "must be a finite number in (0, 1)", "barrier_threshold:");
+                                "adaptive_ppc.barrier_threshold", "must be a finite number in (0, 1)",
+                                "barrier_threshold:");
   }
 }
 
 // ---- Unknown keys and missing sections.
 
 TEST(GainsLoader, RejectsUnknownKeys) {
-  expect_replacement_rejected("h2: 1.5", "h2: 1.5\n  K3: 1", "adaptive_ppc.K3",
-                              "is not a known key here", "K3:");
-  expect_replacement_rejected("h_u: 3.0", "h_u: 3.0\n  h_l: 1.0", "performance.h_l",
-                              "is not a known key here", "h_l:");
-  expect_replacement_rejected("controller: adaptive_ppc",
-                              "controller: adaptive_ppc\ncontrol_period_s: 0.002",
+  expect_replacement_rejected("h2: 1.5", "h2: 1.5\n  K3: 1", "adaptive_ppc.K3", "is not a known key here", "K3:");
+  expect_replacement_rejected("h_u: 3.0", "h_u: 3.0\n  h_l: 1.0", "performance.h_l", "is not a known key here", "h_l:");
+  expect_replacement_rejected("controller: adaptive_ppc", "controller: adaptive_ppc\ncontrol_period_s: 0.002",
                               "control_period_s", "is not a known key here", "control_period_s:");
 }
 
 TEST(GainsLoader, RejectsDuplicatedKey) {
-  expect_replacement_rejected("Bd: 2.0", "Bd: 2.0\n  Bd: 3.0", "adaptive_ppc.Bd",
-                              "appears twice in the same map", "Bd: 3.0");
+  expect_replacement_rejected("Bd: 2.0", "Bd: 2.0\n  Bd: 3.0", "adaptive_ppc.Bd", "appears twice in the same map",
+                              "Bd: 3.0");
 }
 
 TEST(GainsLoader, RejectsMissingPerformanceSection) {
@@ -352,8 +333,7 @@ TEST(GainsLoader, RejectsMissingAdaptivePpcSection) {
 }
 
 TEST(GainsLoader, RejectsMissingPerJointGain) {
-  expect_gains_error(replaced(paper_sim(), "  Kd: [1, 2000, 5000, 1]", ""), "adaptive_ppc.Kd",
-                     "is required", "K1:");
+  expect_gains_error(replaced(paper_sim(), "  Kd: [1, 2000, 5000, 1]", ""), "adaptive_ppc.Kd", "is required", "K1:");
 }
 
 TEST(GainsLoader, ReportsMissingFile) {

@@ -26,16 +26,13 @@ const std::string kPaperLastKey = "adaptive_discretisation: exponential";
 
 /// Replaces `from` by `to` in the shipped gain file `gains` and expects `key` to fail with
 /// `rule` on the line holding `marker` (by default `to` itself).
-void expect_replacement_rejected(const std::string& gains, const std::string& from,
-                                 const std::string& to, const std::string& key,
-                                 const std::string& rule, const std::string& marker = "",
+void expect_replacement_rejected(const std::string& gains, const std::string& from, const std::string& to,
+                                 const std::string& key, const std::string& rule, const std::string& marker = "",
                                  std::source_location where = std::source_location::current()) {
-  expect_gains_error(replaced(shipped_gains_text(gains), from, to), key, rule,
-                     marker.empty() ? to : marker, 4, where);
+  expect_gains_error(replaced(shipped_gains_text(gains), from, to), key, rule, marker.empty() ? to : marker, 4, where);
 }
 
-ControllerConfig load_with(const std::string& gains, const std::string& from,
-                           const std::string& to) {
+ControllerConfig load_with(const std::string& gains, const std::string& from, const std::string& to) {
   return load_gains(write_file("gains.yaml", replaced(shipped_gains_text(gains), from, to)), 4);
 }
 
@@ -109,33 +106,26 @@ TEST(GainsLoader, RejectsUnknownVelocityStep) {
 
 TEST(GainsLoader, ReadsVelocityDemandLimitInsideItsRange) {
   const std::string from = "velocity_demand_limit: 0.6";
-  EXPECT_DOUBLE_EQ(
-      load_with("qarm_sim_500hz", from, "velocity_demand_limit: 0").ppc.velocity_demand_limit, 0.0);
-  EXPECT_DOUBLE_EQ(
-      load_with("qarm_sim_500hz", from, "velocity_demand_limit: 0.999").ppc.velocity_demand_limit,
-      0.999);
+  EXPECT_DOUBLE_EQ(load_with("qarm_sim_500hz", from, "velocity_demand_limit: 0").ppc.velocity_demand_limit, 0.0);
+  EXPECT_DOUBLE_EQ(load_with("qarm_sim_500hz", from, "velocity_demand_limit: 0.999").ppc.velocity_demand_limit, 0.999);
 }
 
 TEST(GainsLoader, RejectsVelocityDemandLimitOutsideHalfOpenUnitInterval) {
   for (const char* bad : {"1", "1.5", "-0.1", ".inf", "[0.6, 0.6, 0.6, 0.6]"}) {
     SCOPED_TRACE(bad);
     expect_replacement_rejected("qarm_sim_500hz", "velocity_demand_limit: 0.6",
-                                std::string("velocity_demand_limit: ") + bad,
-                                "adaptive_ppc.velocity_demand_limit",
+                                std::string("velocity_demand_limit: ") + bad, "adaptive_ppc.velocity_demand_limit",
                                 "must be a fraction of c2 in [0, 1)");
   }
 }
 
 TEST(GainsLoader, RejectsLawFlagThatIsNotABoolean) {
-  expect_replacement_rejected("qarm_sim_500hz", "clip_at_torque_limits: true",
-                              "clip_at_torque_limits: maybe", "adaptive_ppc.clip_at_torque_limits",
-                              "must be true or false");
-  expect_replacement_rejected("qarm_sim_500hz", "friction_compensation: true",
-                              "friction_compensation: 1", "adaptive_ppc.friction_compensation",
-                              "must be true or false");
-  expect_replacement_rejected("qarm_sim_500hz", "friction_compensation: true",
-                              "friction_compensation: [true]", "adaptive_ppc.friction_compensation",
-                              "must be true or false");
+  expect_replacement_rejected("qarm_sim_500hz", "clip_at_torque_limits: true", "clip_at_torque_limits: maybe",
+                              "adaptive_ppc.clip_at_torque_limits", "must be true or false");
+  expect_replacement_rejected("qarm_sim_500hz", "friction_compensation: true", "friction_compensation: 1",
+                              "adaptive_ppc.friction_compensation", "must be true or false");
+  expect_replacement_rejected("qarm_sim_500hz", "friction_compensation: true", "friction_compensation: [true]",
+                              "adaptive_ppc.friction_compensation", "must be true or false");
 }
 
 TEST(GainsLoader, ReadsEveryAntiWindupWithClipping) {
@@ -150,31 +140,27 @@ TEST(GainsLoader, ReadsEveryAntiWindupWithClipping) {
 }
 
 TEST(GainsLoader, RejectsUnknownAntiWindup) {
-  expect_replacement_rejected("qarm_sim_500hz", "anti_windup: conditional_integration",
-                              "anti_windup: back_calculation", "adaptive_ppc.anti_windup",
-                              "must be one of: none, conditional_integration");
+  expect_replacement_rejected("qarm_sim_500hz", "anti_windup: conditional_integration", "anti_windup: back_calculation",
+                              "adaptive_ppc.anti_windup", "must be one of: none, conditional_integration");
 }
 
 TEST(GainsLoader, RejectsAntiWindupWithoutClipping) {
   const std::string rule = "needs clip_at_torque_limits: true";
   // Clipping switched off, or left at its default, under conditional integration.
-  const auto e =
-      expect_gains_error(replaced(shipped_gains_text("qarm_sim_500hz"),
-                                  "clip_at_torque_limits: true", "clip_at_torque_limits: false"),
-                         "adaptive_ppc.anti_windup", rule, "anti_windup:");
+  const auto e = expect_gains_error(
+      replaced(shipped_gains_text("qarm_sim_500hz"), "clip_at_torque_limits: true", "clip_at_torque_limits: false"),
+      "adaptive_ppc.anti_windup", rule, "anti_windup:");
   ASSERT_TRUE(e.has_value());
   EXPECT_EQ(e->value(), "'conditional_integration'");
-  expect_gains_error(
-      replaced(shipped_gains_text("qarm_sim_500hz"), "clip_at_torque_limits: true", ""),
-      "adaptive_ppc.anti_windup", rule, "anti_windup:");
-  expect_gains_error(paper_sim_with("anti_windup: conditional_integration"),
+  expect_gains_error(replaced(shipped_gains_text("qarm_sim_500hz"), "clip_at_torque_limits: true", ""),
                      "adaptive_ppc.anti_windup", rule, "anti_windup:");
+  expect_gains_error(paper_sim_with("anti_windup: conditional_integration"), "adaptive_ppc.anti_windup", rule,
+                     "anti_windup:");
 }
 
 TEST(GainsLoader, ReadsFrictionCompensationAndItsSmoothingVelocity) {
-  const auto c =
-      load_with("qarm_sim_500hz", "friction_compensation: true",
-                "friction_compensation: false\n  friction_smoothing_velocity_rad_s: 0.05");
+  const auto c = load_with("qarm_sim_500hz", "friction_compensation: true",
+                           "friction_compensation: false\n  friction_smoothing_velocity_rad_s: 0.05");
   EXPECT_FALSE(c.ppc.friction_compensation);
   EXPECT_DOUBLE_EQ(c.ppc.friction_smoothing_velocity_rad_s, 0.05);
   EXPECT_TRUE(load_paper_sim_with("friction_compensation: true").ppc.friction_compensation);
@@ -184,8 +170,8 @@ TEST(GainsLoader, RejectsNonPositiveFrictionSmoothingVelocity) {
   for (const char* bad : {"0", "-0.01", ".inf", "slow"}) {
     SCOPED_TRACE(bad);
     expect_gains_error(paper_sim_with(std::string("friction_smoothing_velocity_rad_s: ") + bad),
-                       "adaptive_ppc.friction_smoothing_velocity_rad_s",
-                       "must be a finite number > 0", "friction_smoothing_velocity_rad_s:");
+                       "adaptive_ppc.friction_smoothing_velocity_rad_s", "must be a finite number > 0",
+                       "friction_smoothing_velocity_rad_s:");
   }
 }
 
@@ -196,9 +182,8 @@ TEST(GainsLoader, RejectsBaselineGainInAdaptivePpcSection) {
 // ---- The law the file names, and its section.
 
 TEST(GainsLoader, ListsEveryLawWhenControllerIsUnknown) {
-  expect_replacement_rejected(
-      "paper_sim", "controller: adaptive_ppc", "controller: pid", "controller",
-      "must be one of: adaptive_ppc, pd_gravity, computed_torque, classic_ppc");
+  expect_replacement_rejected("paper_sim", "controller: adaptive_ppc", "controller: pid", "controller",
+                              "must be one of: adaptive_ppc, pd_gravity, computed_torque, classic_ppc");
 }
 
 TEST(GainsLoader, LoadsPdGravityBaseline) {
@@ -237,10 +222,10 @@ TEST(GainsLoader, LoadsClassicPpcBaseline) {
 }
 
 TEST(GainsLoader, RejectsNonPositivePdGravityKp) {
-  expect_replacement_rejected("baseline_pd_gravity", "Kp: [20, 100, 30, 5]", "Kp: [20, 0, 30, 5]",
-                              "pd_gravity.Kp[1]", "must be a finite number > 0");
-  expect_replacement_rejected("baseline_pd_gravity", "Kp: [20, 100, 30, 5]", "Kp: -20",
-                              "pd_gravity.Kp", "must be a finite number > 0");
+  expect_replacement_rejected("baseline_pd_gravity", "Kp: [20, 100, 30, 5]", "Kp: [20, 0, 30, 5]", "pd_gravity.Kp[1]",
+                              "must be a finite number > 0");
+  expect_replacement_rejected("baseline_pd_gravity", "Kp: [20, 100, 30, 5]", "Kp: -20", "pd_gravity.Kp",
+                              "must be a finite number > 0");
 }
 
 TEST(GainsLoader, AcceptsZeroPdGravityKd) {
@@ -249,38 +234,36 @@ TEST(GainsLoader, AcceptsZeroPdGravityKd) {
 }
 
 TEST(GainsLoader, RejectsNegativePdGravityKd) {
-  expect_replacement_rejected("baseline_pd_gravity", "Kd: [1.0, 6.0, 1.5, 0.1]",
-                              "Kd: [1.0, 6.0, -1.5, 0.1]", "pd_gravity.Kd[2]",
-                              "must be a finite number >= 0");
+  expect_replacement_rejected("baseline_pd_gravity", "Kd: [1.0, 6.0, 1.5, 0.1]", "Kd: [1.0, 6.0, -1.5, 0.1]",
+                              "pd_gravity.Kd[2]", "must be a finite number >= 0");
 }
 
 TEST(GainsLoader, RejectsNonPositiveComputedTorqueGains) {
   expect_replacement_rejected("baseline_computed_torque", "Kp: 900", "Kp: 0", "computed_torque.Kp",
                               "must be a finite number > 0");
-  expect_replacement_rejected("baseline_computed_torque", "Kv: 60", "Kv: [60, 60, 0, 60]",
-                              "computed_torque.Kv[2]", "must be a finite number > 0");
+  expect_replacement_rejected("baseline_computed_torque", "Kv: 60", "Kv: [60, 60, 0, 60]", "computed_torque.Kv[2]",
+                              "must be a finite number > 0");
   expect_replacement_rejected("baseline_computed_torque", "Kv: 60", "Kv: -60", "computed_torque.Kv",
                               "must be a finite number > 0");
 }
 
 TEST(GainsLoader, RejectsNonPositiveClassicPpcGains) {
   const std::string file = "baseline_classic_ppc";
-  expect_replacement_rejected(file, "k1: 5", "k1: 0", "classic_ppc.k1",
+  expect_replacement_rejected(file, "k1: 5", "k1: 0", "classic_ppc.k1", "must be a finite number > 0");
+  expect_replacement_rejected(file, "k2: [1, 10, 4, 0.05]", "k2: [1, 10, 4, -0.05]", "classic_ppc.k2[3]",
                               "must be a finite number > 0");
-  expect_replacement_rejected(file, "k2: [1, 10, 4, 0.05]", "k2: [1, 10, 4, -0.05]",
-                              "classic_ppc.k2[3]", "must be a finite number > 0");
-  expect_replacement_rejected(file, "rho2_inf_rad_s: 20", "rho2_inf_rad_s: 0",
-                              "classic_ppc.rho2_inf_rad_s", "must be a finite number > 0");
-  expect_replacement_rejected(file, "rho2_decay_per_s: 2", "rho2_decay_per_s: 0",
-                              "classic_ppc.rho2_decay_per_s", "must be a finite number > 0");
+  expect_replacement_rejected(file, "rho2_inf_rad_s: 20", "rho2_inf_rad_s: 0", "classic_ppc.rho2_inf_rad_s",
+                              "must be a finite number > 0");
+  expect_replacement_rejected(file, "rho2_decay_per_s: 2", "rho2_decay_per_s: 0", "classic_ppc.rho2_decay_per_s",
+                              "must be a finite number > 0");
 }
 
 TEST(GainsLoader, RejectsClassicRho2StartBelowItsFinalValue) {
   const std::string rule = "must be >= rho2_inf_rad_s for every joint";
   expect_replacement_rejected("baseline_classic_ppc", "rho2_0_rad_s: 40", "rho2_0_rad_s: 10",
                               "classic_ppc.rho2_0_rad_s", rule);
-  expect_replacement_rejected("baseline_classic_ppc", "rho2_0_rad_s: 40",
-                              "rho2_0_rad_s: [40, 40, 19.5, 40]", "classic_ppc.rho2_0_rad_s", rule);
+  expect_replacement_rejected("baseline_classic_ppc", "rho2_0_rad_s: 40", "rho2_0_rad_s: [40, 40, 19.5, 40]",
+                              "classic_ppc.rho2_0_rad_s", rule);
 }
 
 TEST(GainsLoader, AcceptsClassicRho2StartEqualToItsFinalValue) {
@@ -290,24 +273,22 @@ TEST(GainsLoader, AcceptsClassicRho2StartEqualToItsFinalValue) {
 
 TEST(GainsLoader, ReadsClassicGravityCompensationDefaultingToOn) {
   const std::string from = "gravity_compensation: true";
-  EXPECT_FALSE(load_with("baseline_classic_ppc", from, "gravity_compensation: false")
-                   .classic_ppc.gravity_compensation);
+  EXPECT_FALSE(load_with("baseline_classic_ppc", from, "gravity_compensation: false").classic_ppc.gravity_compensation);
   EXPECT_TRUE(load_with("baseline_classic_ppc", from, "").classic_ppc.gravity_compensation);
   expect_replacement_rejected("baseline_classic_ppc", from, "gravity_compensation: maybe",
                               "classic_ppc.gravity_compensation", "must be true or false");
 }
 
 TEST(GainsLoader, RejectsBaselineListOfWrongLength) {
-  const auto e = expect_gains_error(replaced(shipped_gains_text("baseline_pd_gravity"),
-                                             "Kp: [20, 100, 30, 5]", "Kp: [20, 100, 30]"),
-                                    "pd_gravity.Kp", "must be a list of 4 numbers", "Kp:");
+  const auto e = expect_gains_error(
+      replaced(shipped_gains_text("baseline_pd_gravity"), "Kp: [20, 100, 30, 5]", "Kp: [20, 100, 30]"), "pd_gravity.Kp",
+      "must be a list of 4 numbers", "Kp:");
   ASSERT_TRUE(e.has_value());
   EXPECT_EQ(e->value(), "a list of 3");
-  expect_replacement_rejected("baseline_computed_torque", "Kv: 60", "Kv: [60, 60]",
-                              "computed_torque.Kv", "must be a list of 4 numbers");
-  expect_replacement_rejected("baseline_classic_ppc", "k2: [1, 10, 4, 0.05]",
-                              "k2: [1, 10, 4, 0.05, 1]", "classic_ppc.k2",
+  expect_replacement_rejected("baseline_computed_torque", "Kv: 60", "Kv: [60, 60]", "computed_torque.Kv",
                               "must be a list of 4 numbers");
+  expect_replacement_rejected("baseline_classic_ppc", "k2: [1, 10, 4, 0.05]", "k2: [1, 10, 4, 0.05, 1]",
+                              "classic_ppc.k2", "must be a list of 4 numbers");
 }
 
 TEST(GainsLoader, RejectsMissingSectionOfTheNamedLaw) {
@@ -318,34 +299,31 @@ TEST(GainsLoader, RejectsMissingSectionOfTheNamedLaw) {
     expect_gains_error(text, law, "is required", "controller:");
   }
   // The file names pd_gravity but still holds only the adaptive PPC's section.
-  expect_replacement_rejected("paper_sim", "controller: adaptive_ppc", "controller: pd_gravity",
-                              "pd_gravity", "is required", "controller:");
+  expect_replacement_rejected("paper_sim", "controller: adaptive_ppc", "controller: pd_gravity", "pd_gravity",
+                              "is required", "controller:");
 }
 
 TEST(GainsLoader, RejectsAdaptivePpcSectionLeftInPdGravityFile) {
-  const std::string text = replaced(shipped_gains_text("paper_sim"), "controller: adaptive_ppc",
-                                    "controller: pd_gravity") +
-                           "pd_gravity: {Kp: 10, Kd: 1}\n";
-  const auto e =
-      expect_gains_error(text, "adaptive_ppc", "is not a known key here", "adaptive_ppc:");
+  const std::string text =
+      replaced(shipped_gains_text("paper_sim"), "controller: adaptive_ppc", "controller: pd_gravity") +
+      "pd_gravity: {Kp: 10, Kd: 1}\n";
+  const auto e = expect_gains_error(text, "adaptive_ppc", "is not a known key here", "adaptive_ppc:");
   ASSERT_TRUE(e.has_value());
   EXPECT_NE(e->rule().find("pd_gravity"), std::string::npos) << e->rule();
 }
 
 TEST(GainsLoader, RejectsSectionOfAnotherLaw) {
-  expect_gains_error(shipped_gains_text("paper_sim") + "pd_gravity: {Kp: 10, Kd: 1}\n",
-                     "pd_gravity", "is not a known key here", "pd_gravity:");
-  expect_gains_error(
-      shipped_gains_text("baseline_pd_gravity") + "computed_torque: {Kp: 900, Kv: 60}\n",
-      "computed_torque", "is not a known key here", "computed_torque:");
+  expect_gains_error(shipped_gains_text("paper_sim") + "pd_gravity: {Kp: 10, Kd: 1}\n", "pd_gravity",
+                     "is not a known key here", "pd_gravity:");
+  expect_gains_error(shipped_gains_text("baseline_pd_gravity") + "computed_torque: {Kp: 900, Kv: 60}\n",
+                     "computed_torque", "is not a known key here", "computed_torque:");
 }
 
 TEST(GainsLoader, RejectsKeyOfAnotherLawInABaselineSection) {
-  expect_replacement_rejected("baseline_pd_gravity", "Kd: [1.0, 6.0, 1.5, 0.1]",
-                              "Kd: [1.0, 6.0, 1.5, 0.1]\n  Kv: 60", "pd_gravity.Kv",
-                              "is not a known key here", "Kv:");
-  expect_replacement_rejected("baseline_computed_torque", "Kv: 60", "Kv: 60\n  Kd: 60",
-                              "computed_torque.Kd", "is not a known key here", "Kd:");
+  expect_replacement_rejected("baseline_pd_gravity", "Kd: [1.0, 6.0, 1.5, 0.1]", "Kd: [1.0, 6.0, 1.5, 0.1]\n  Kv: 60",
+                              "pd_gravity.Kv", "is not a known key here", "Kv:");
+  expect_replacement_rejected("baseline_computed_torque", "Kv: 60", "Kv: 60\n  Kd: 60", "computed_torque.Kd",
+                              "is not a known key here", "Kd:");
   expect_replacement_rejected("baseline_classic_ppc", "k1: 5", "k1: 5\n  Bd: 2.0", "classic_ppc.Bd",
                               "is not a known key here", "Bd:");
 }

@@ -103,15 +103,13 @@ TEST(RobotLoader, OptionalKeysDefaultToZero) {
 
 TEST(RobotLoader, ErrorMessageNamesFileLineColumnKeyRuleAndValue) {
   const std::string text = replaced(shipped_robot_text(), "mass_kg: 0.4591", "mass_kg: 0");
-  const auto e = expect_robot_error(text, "joints[1].link.mass_kg", "must be a finite number > 0",
-                                    "mass_kg: 0,");
+  const auto e = expect_robot_error(text, "joints[1].link.mass_kg", "must be a finite number > 0", "mass_kg: 0,");
   ASSERT_TRUE(e.has_value());
   EXPECT_EQ(e->value(), "'0'");
   EXPECT_EQ(e->column(), column_of(text, "0, com_m: [-0.1071"));
-  EXPECT_EQ(std::string(e->what()),
-            e->file() + ":" + std::to_string(line_of(text, "mass_kg: 0,")) + ":" +
-                std::to_string(e->column()) +
-                ": key 'joints[1].link.mass_kg': must be a finite number > 0 (got '0')");
+  EXPECT_EQ(std::string(e->what()), e->file() + ":" + std::to_string(line_of(text, "mass_kg: 0,")) + ":" +
+                                        std::to_string(e->column()) +
+                                        ": key 'joints[1].link.mass_kg': must be a finite number > 0 (got '0')");
 }
 
 // ---- Required keys: reported at the map that lacks them.
@@ -138,17 +136,15 @@ TEST(RobotLoader, RejectsMissingJoints) {
 }
 
 TEST(RobotLoader, RejectsMissingDh) {
-  const std::string text =
-      replaced(shipped_robot_text(),
-               "    dh: {a_m: 0.35355339059327373, alpha_rad: 0.0, d_m: 0.0, theta_offset_rad: "
-               "-1.4288992721907325}",
-               "");
+  const std::string text = replaced(shipped_robot_text(),
+                                    "    dh: {a_m: 0.35355339059327373, alpha_rad: 0.0, d_m: 0.0, theta_offset_rad: "
+                                    "-1.4288992721907325}",
+                                    "");
   expect_robot_error(text, "joints[1].dh", "is required", "name: Q2 shoulder");
 }
 
 TEST(RobotLoader, RejectsMissingDhParameter) {
-  const std::string text =
-      replaced(shipped_robot_text(), ", theta_offset_rad: -0.14189705460416394", "");
+  const std::string text = replaced(shipped_robot_text(), ", theta_offset_rad: -0.14189705460416394", "");
   expect_robot_error(text, "joints[2].dh.theta_offset_rad", "is required",
                      "{a_m: 0.0, alpha_rad: -1.5707963267948966, d_m: 0.0}");
 }
@@ -171,20 +167,19 @@ TEST(RobotLoader, RejectsMissingLimits) {
 }
 
 TEST(RobotLoader, RejectsMissingActuator) {
-  const std::string text = replaced(
-      shipped_robot_text(),
-      "    actuator:\n"
-      "      torque_per_current_nm_per_a: 2.409       # 10.6 N m / 4.4 A, one XM540-W270-R\n"
-      "      reflected_rotor_inertia_kg_m2: 0.14\n"
-      "      encoder_counts_per_rev: 4096\n",
-      "");
+  const std::string text =
+      replaced(shipped_robot_text(),
+               "    actuator:\n"
+               "      torque_per_current_nm_per_a: 2.409       # 10.6 N m / 4.4 A, one XM540-W270-R\n"
+               "      reflected_rotor_inertia_kg_m2: 0.14\n"
+               "      encoder_counts_per_rev: 4096\n",
+               "");
   expect_robot_error(text, "joints[2].actuator", "is required", "name: Q3 elbow");
 }
 
 TEST(RobotLoader, RejectsMissingEncoderCounts) {
   const std::string text =
-      replaced(shipped_robot_text(),
-               "# not published for the wrist\n      encoder_counts_per_rev: 4096\n", "\n");
+      replaced(shipped_robot_text(), "# not published for the wrist\n      encoder_counts_per_rev: 4096\n", "\n");
   expect_robot_error(text, "joints[3].actuator.encoder_counts_per_rev", "is required",
                      "torque_per_current_nm_per_a: 1.783");
 }
@@ -193,14 +188,12 @@ TEST(RobotLoader, ReportsTypoInRequiredKeyAsTheMissingKeyNamingTheMisspelling) {
   const std::string text = replaced(shipped_robot_text(), "mass_kg: 0.4591", "mas_kg: 0.4591");
   const auto e = expect_robot_error(text, "joints[1].link.mass_kg", "is required", "mas_kg: 0.4591");
   ASSERT_TRUE(e.has_value());
-  EXPECT_NE(e->rule().find("'mas_kg' is not a known key here, a misspelling?"), std::string::npos)
-      << e->rule();
+  EXPECT_NE(e->rule().find("'mas_kg' is not a known key here, a misspelling?"), std::string::npos) << e->rule();
 }
 
 TEST(RobotLoader, ReportsAnEmptyValueAtItsKey) {
   const std::string text = replaced(shipped_robot_text(), "torque_continuous_nm: 5.3", "torque_continuous_nm:");
-  expect_robot_error(text, "joints[1].limits.torque_continuous_nm", "has no value",
-                     "torque_continuous_nm:\n");
+  expect_robot_error(text, "joints[1].limits.torque_continuous_nm", "has no value", "torque_continuous_nm:\n");
 }
 
 TEST(RobotLoader, ReportsADirectoryGivenAsTheFile) {
@@ -211,30 +204,25 @@ TEST(RobotLoader, ReportsADirectoryGivenAsTheFile) {
 // ---- Unknown and duplicated keys: reported at the key itself.
 
 TEST(RobotLoader, RejectsUnknownKeyNextToTheKnownOnes) {
-  const std::string text =
-      replaced(shipped_robot_text(), "mass_kg: 0.4591,", "mass_kg: 0.4591, mas_kg: 0.46,");
-  const auto e =
-      expect_robot_error(text, "joints[1].link.mas_kg", "is not a known key here", "mas_kg: 0.46");
+  const std::string text = replaced(shipped_robot_text(), "mass_kg: 0.4591,", "mass_kg: 0.4591, mas_kg: 0.46,");
+  const auto e = expect_robot_error(text, "joints[1].link.mas_kg", "is not a known key here", "mas_kg: 0.46");
   ASSERT_TRUE(e.has_value());
   EXPECT_NE(e->rule().find("mass_kg"), std::string::npos) << "lists the known keys";
 }
 
 TEST(RobotLoader, RejectsTypoInOptionalKey) {
-  const std::string text =
-      replaced(shipped_robot_text(), "coulomb_nm: 0.6701", "coulomb_mn: 0.6701");
-  expect_robot_error(text, "joints[1].friction.coulomb_mn", "is not a known key here",
-                     "coulomb_mn");
+  const std::string text = replaced(shipped_robot_text(), "coulomb_nm: 0.6701", "coulomb_mn: 0.6701");
+  expect_robot_error(text, "joints[1].friction.coulomb_mn", "is not a known key here", "coulomb_mn");
 }
 
 TEST(RobotLoader, RejectsUnknownTopLevelKey) {
-  const std::string text =
-      replaced(shipped_robot_text(), "payload_max_kg: 0.35", "payload_max_kgs: 0.35");
+  const std::string text = replaced(shipped_robot_text(), "payload_max_kg: 0.35", "payload_max_kgs: 0.35");
   expect_robot_error(text, "payload_max_kgs", "is not a known key here", "payload_max_kgs");
 }
 
 TEST(RobotLoader, RejectsUnknownJointKey) {
-  const std::string text = replaced(shipped_robot_text(), "  - name: Q4 wrist\n",
-                                    "  - name: Q4 wrist\n    gear_ratio: 270\n");
+  const std::string text =
+      replaced(shipped_robot_text(), "  - name: Q4 wrist\n", "  - name: Q4 wrist\n    gear_ratio: 270\n");
   expect_robot_error(text, "joints[3].gear_ratio", "is not a known key here", "gear_ratio");
 }
 
@@ -242,38 +230,33 @@ TEST(RobotLoader, RejectsDuplicatedKeyInBlockMap) {
   const std::string text = replaced(shipped_robot_text(), "      torque_instantaneous_nm: 21.2\n",
                                     "      torque_instantaneous_nm: 21.2\n"
                                     "      torque_instantaneous_nm: 30.0\n");
-  expect_robot_error(text, "joints[1].limits.torque_instantaneous_nm",
-                     "appears twice in the same map", "torque_instantaneous_nm: 30.0");
+  expect_robot_error(text, "joints[1].limits.torque_instantaneous_nm", "appears twice in the same map",
+                     "torque_instantaneous_nm: 30.0");
 }
 
 TEST(RobotLoader, RejectsDuplicatedKeyInFlowMap) {
-  const std::string text =
-      replaced(shipped_robot_text(), "coulomb_nm: 0.0275}", "coulomb_nm: 0.0275, coulomb_nm: 1}");
-  expect_robot_error(text, "joints[3].friction.coulomb_nm", "appears twice in the same map",
-                     "coulomb_nm: 1}");
+  const std::string text = replaced(shipped_robot_text(), "coulomb_nm: 0.0275}", "coulomb_nm: 0.0275, coulomb_nm: 1}");
+  expect_robot_error(text, "joints[3].friction.coulomb_nm", "appears twice in the same map", "coulomb_nm: 1}");
 }
 
 TEST(RobotLoader, RejectsDuplicatedTopLevelKey) {
-  const std::string text =
-      replaced(shipped_robot_text(), "payload_max_kg: 0.35", "payload_max_kg: 0.35\nname: other");
+  const std::string text = replaced(shipped_robot_text(), "payload_max_kg: 0.35", "payload_max_kg: 0.35\nname: other");
   expect_robot_error(text, "name", "appears twice in the same map", "name: other");
 }
 
 TEST(RobotLoader, RejectsKeyThatIsNotPlainText) {
   const std::string text = shipped_robot_text() + "? [a, b]\n: 1\n";
   expect_robot_error(text, "(top level)", "has a key that is not plain text", "? [a, b]");
-  const std::string nested = replaced(shipped_robot_text(), "{viscous_nm_s_per_rad: 0.008,",
-                                      "{[0.008]: 1, viscous_nm_s_per_rad: 0.008,");
-  expect_robot_error(nested, "joints[3].friction", "has a key that is not plain text",
-                     "[0.008]: 1");
+  const std::string nested =
+      replaced(shipped_robot_text(), "{viscous_nm_s_per_rad: 0.008,", "{[0.008]: 1, viscous_nm_s_per_rad: 0.008,");
+  expect_robot_error(nested, "joints[3].friction", "has a key that is not plain text", "[0.008]: 1");
 }
 
 // ---- Shape of the file.
 
 TEST(RobotLoader, RejectsSectionThatIsNotAMap) {
   const std::string text =
-      replaced(shipped_robot_text(),
-               "dh: {a_m: 0.0, alpha_rad: 0.0, d_m: 0.40, theta_offset_rad: 0.0}", "dh: 0.40");
+      replaced(shipped_robot_text(), "dh: {a_m: 0.0, alpha_rad: 0.0, d_m: 0.40, theta_offset_rad: 0.0}", "dh: 0.40");
   expect_robot_error(text, "joints[3].dh", "must be a map of keys", "dh: 0.40");
 }
 
@@ -292,8 +275,7 @@ TEST(RobotLoader, RejectsZeroJoints) {
 }
 
 TEST(RobotLoader, AcceptsEightJoints) {
-  EXPECT_EQ(load_robot_model(write_file("robot.yaml", robot_with_joints(controller::kMaxJoints)))
-                .joint_count(),
+  EXPECT_EQ(load_robot_model(write_file("robot.yaml", robot_with_joints(controller::kMaxJoints))).joint_count(),
             controller::kMaxJoints);
 }
 
@@ -304,8 +286,7 @@ TEST(RobotLoader, RejectsMoreThanEightJoints) {
 }
 
 TEST(RobotLoader, ReportsYamlSyntaxErrorAtItsLine) {
-  const std::string text =
-      replaced(shipped_robot_text(), "torque_continuous_nm: 5.3", "torque_continuous_nm: 5.3: 2");
+  const std::string text = replaced(shipped_robot_text(), "torque_continuous_nm: 5.3", "torque_continuous_nm: 5.3: 2");
   const auto e = expect_robot_error(text, "", "YAML syntax", "5.3: 2");
   ASSERT_TRUE(e.has_value());
   EXPECT_EQ(e->column(), column_of(text, "5.3: 2") + 3);  // at the second colon

@@ -139,8 +139,8 @@ TEST(ScenarioLoader, ReadsEveryKeyOfAFullScenario) {
 }
 
 TEST(ScenarioLoader, AppliesDefaultsToOptionalKeys) {
-  const std::string text = "robot: \"" + shipped_robot_path() + "\"\n" + "gains: \"" +
-                           shipped_gains_path("paper_sim") + "\"\n" +
+  const std::string text = "robot: \"" + shipped_robot_path() + "\"\n" + "gains: \"" + shipped_gains_path("paper_sim") +
+                           "\"\n" +
                            "duration_s: 1\n"
                            "initial_state: {q_rad: [0, 0, 0, 0]}\n"
                            "trajectory: [{type: constant, value_rad: 0}, {type: constant, "
@@ -182,8 +182,7 @@ TEST(ScenarioLoader, RejectsRobotNamingMissingFile) {
   expect_full_scenario_rejected(shipped_robot_path(), "../robots/no_such_robot.yaml", "robot",
                                 "names a file that does not exist");
   const std::string missing = (scratch_directory() / "no_such_robot.yaml").string();
-  expect_full_scenario_rejected(shipped_robot_path(), missing, "robot",
-                                "names a file that does not exist: " + missing);
+  expect_full_scenario_rejected(shipped_robot_path(), missing, "robot", "names a file that does not exist: " + missing);
 }
 
 TEST(ScenarioLoader, RejectsRobotNamingADirectory) {
@@ -192,8 +191,8 @@ TEST(ScenarioLoader, RejectsRobotNamingADirectory) {
 }
 
 TEST(ScenarioLoader, RejectsGainsNamingMissingFile) {
-  expect_full_scenario_rejected(shipped_gains_path("paper_sim"), "../gains/no_such_gains.yaml",
-                                "gains", "names a file that does not exist");
+  expect_full_scenario_rejected(shipped_gains_path("paper_sim"), "../gains/no_such_gains.yaml", "gains",
+                                "names a file that does not exist");
 }
 
 TEST(ScenarioLoader, ReportsErrorInTheNamedRobotFileAtThatFile) {
@@ -201,23 +200,21 @@ TEST(ScenarioLoader, ReportsErrorInTheNamedRobotFileAtThatFile) {
   const std::string robot = write_file("bad_robot.yaml", robot_text);
   const std::string text = replaced(full_scenario(), shipped_robot_path(), robot);
   const std::string path = write_file("scenario.yaml", text);
-  expect_config_error([&] { (void)load_scenario(path); },
-                      {robot, "joints[1].link.mass_kg", "must be a finite number > 0",
-                       line_of(robot_text, "mass_kg: -1")});
+  expect_config_error(
+      [&] { (void)load_scenario(path); },
+      {robot, "joints[1].link.mass_kg", "must be a finite number > 0", line_of(robot_text, "mass_kg: -1")});
 }
 
 TEST(ScenarioLoader, ChecksGainsAgainstTheRobotsJointCount) {
   // A three-joint robot (Q4 removed) with the four-joint paper gains.
   const std::string shipped = shipped_robot_text();
-  const std::string robot = write_file(
-      "three_joints.yaml", shipped.substr(0, unique_position(shipped, "\n  - name: Q4 wrist")));
+  const std::string robot =
+      write_file("three_joints.yaml", shipped.substr(0, unique_position(shipped, "\n  - name: Q4 wrist")));
   const std::string gains_text = shipped_gains_text("paper_sim");
-  const std::string path =
-      write_file("scenario.yaml", replaced(full_scenario(), shipped_robot_path(), robot));
-  expect_config_error(
-      [&] { (void)load_scenario(path); },
-      {shipped_gains_path("paper_sim"), "performance.velocity_bound_rad_s",
-       "must be a list of 3 numbers", line_of(gains_text, "velocity_bound_rad_s:")});
+  const std::string path = write_file("scenario.yaml", replaced(full_scenario(), shipped_robot_path(), robot));
+  expect_config_error([&] { (void)load_scenario(path); },
+                      {shipped_gains_path("paper_sim"), "performance.velocity_bound_rad_s",
+                       "must be a list of 3 numbers", line_of(gains_text, "velocity_bound_rad_s:")});
 }
 
 // ---- Required keys, reported at the map that lacks them.
@@ -228,31 +225,26 @@ TEST(ScenarioLoader, RejectsMissingRequiredKeys) {
   const std::string gains_line = "gains: \"" + shipped_gains_path("paper_sim") + "\"\n";
   expect_scenario_error(replaced(full, robot_line, ""), "robot", "is required", "name: full");
   expect_scenario_error(replaced(full, gains_line, ""), "gains", "is required", "name: full");
-  expect_scenario_error(replaced(full, "duration_s: 2.0\n", ""), "duration_s", "is required",
-                        "name: full");
-  const std::string no_initial = replaced(
-      full, "initial_state:\n  q_rad: [0.1, 0.3, -0.3, 0.2]\n  dq_rad_s: [0.5, 1.0, -1.0, 0.0]\n",
-      "");
+  expect_scenario_error(replaced(full, "duration_s: 2.0\n", ""), "duration_s", "is required", "name: full");
+  const std::string no_initial =
+      replaced(full, "initial_state:\n  q_rad: [0.1, 0.3, -0.3, 0.2]\n  dq_rad_s: [0.5, 1.0, -1.0, 0.0]\n", "");
   expect_scenario_error(no_initial, "initial_state", "is required", "name: full");
   const std::string trajectory = full.substr(unique_position(full, "trajectory:\n"));
-  const std::string no_trajectory =
-      replaced(full, trajectory.substr(0, trajectory.find("telemetry:")), "");
+  const std::string no_trajectory = replaced(full, trajectory.substr(0, trajectory.find("telemetry:")), "");
   expect_scenario_error(no_trajectory, "trajectory", "is required", "name: full");
-  expect_scenario_error(replaced(full, "  q_rad: [0.1, 0.3, -0.3, 0.2]\n", ""),
-                        "initial_state.q_rad", "is required", "dq_rad_s:");
+  expect_scenario_error(replaced(full, "  q_rad: [0.1, 0.3, -0.3, 0.2]\n", ""), "initial_state.q_rad", "is required",
+                        "dq_rad_s:");
 }
 
 TEST(ScenarioLoader, RejectsTrajectoryEntryWithoutItsValues) {
   expect_full_scenario_rejected("{type: sinusoid, amplitude_rad: 0.4, period_s: 15.0}",
-                                "{type: sinusoid, period_s: 15.0}", "trajectory[2].amplitude_rad",
-                                "is required");
+                                "{type: sinusoid, period_s: 15.0}", "trajectory[2].amplitude_rad", "is required");
   expect_full_scenario_rejected("{type: sinusoid, amplitude_rad: 0.4, period_s: 15.0}",
-                                "{type: sinusoid, amplitude_rad: 0.4}", "trajectory[2].period_s",
+                                "{type: sinusoid, amplitude_rad: 0.4}", "trajectory[2].period_s", "is required");
+  expect_full_scenario_rejected("{type: constant, value_rad: 0.1}", "{type: constant}", "trajectory[0].value_rad",
                                 "is required");
-  expect_full_scenario_rejected("{type: constant, value_rad: 0.1}", "{type: constant}",
-                                "trajectory[0].value_rad", "is required");
-  expect_full_scenario_rejected("{type: constant, value_rad: 0.1}", "{value_rad: 0.1}",
-                                "trajectory[0].type", "is required");
+  expect_full_scenario_rejected("{type: constant, value_rad: 0.1}", "{value_rad: 0.1}", "trajectory[0].type",
+                                "is required");
 }
 
 // ---- Unknown and duplicated keys, at every level.
@@ -267,8 +259,8 @@ TEST(ScenarioLoader, RejectsUnknownKeysAtEveryLevel) {
   const Case cases[] = {
       {"duration_s: 2.0", "duration_s: 2.0\nrepeat: 3", "repeat", "repeat:"},
       {"period_s: 0.001", "period_s: 0.001\n  jitter_s: 0", "control.jitter_s", "jitter_s:"},
-      {"  rotor_inertia: true", "  rotor_inertia: true\n  friction: true",
-       "controller_model.friction", "friction: true\n  payload_kg: 0.1"},
+      {"  rotor_inertia: true", "  rotor_inertia: true\n  friction: true", "controller_model.friction",
+       "friction: true\n  payload_kg: 0.1"},
       {"substeps: 5", "substep: 5", "plant.substep", "substep:"},
       {"delta_G: 0.3", "delta_g: 0.3", "plant.model_error.delta_g", "delta_g:"},
       {"dq_rad_s:", "dq:", "initial_state.dq", "dq:"},
@@ -282,26 +274,23 @@ TEST(ScenarioLoader, RejectsUnknownKeysAtEveryLevel) {
 }
 
 TEST(ScenarioLoader, RejectsKeyOfAnotherTrajectoryType) {
-  expect_full_scenario_rejected("{type: constant, value_rad: 0.1}",
-                                "{type: constant, value_rad: 0.1, period_s: 2.0}",
+  expect_full_scenario_rejected("{type: constant, value_rad: 0.1}", "{type: constant, value_rad: 0.1, period_s: 2.0}",
                                 "trajectory[0].period_s", "is not a known key here");
-  expect_full_scenario_rejected("{type: paper_experiment}",
-                                "{type: paper_experiment, amplitude_rad: 0.5}",
+  expect_full_scenario_rejected("{type: paper_experiment}", "{type: paper_experiment, amplitude_rad: 0.5}",
                                 "trajectory[3].amplitude_rad", "is not a known key here");
 }
 
 TEST(ScenarioLoader, RejectsDuplicatedKey) {
   expect_full_scenario_rejected("duration_s: 2.0", "duration_s: 2.0\nduration_s: 3.0", "duration_s",
                                 "appears twice in the same map", "duration_s: 3.0");
-  expect_full_scenario_rejected("  seed: 42", "  seed: 42\n  seed: 43", "plant.seed",
-                                "appears twice in the same map", "seed: 43");
+  expect_full_scenario_rejected("  seed: 42", "  seed: 42\n  seed: 43", "plant.seed", "appears twice in the same map",
+                                "seed: 43");
 }
 
 TEST(ScenarioLoader, RejectsSectionThatIsNotAMap) {
-  expect_full_scenario_rejected("control:\n  period_s: 0.001", "control: 0.001", "control",
-                                "must be a map of keys");
-  expect_full_scenario_rejected("  - {type: paper_experiment}", "  - paper_experiment",
-                                "trajectory[3]", "must be a map of keys", "- paper_experiment");
+  expect_full_scenario_rejected("control:\n  period_s: 0.001", "control: 0.001", "control", "must be a map of keys");
+  expect_full_scenario_rejected("  - {type: paper_experiment}", "  - paper_experiment", "trajectory[3]",
+                                "must be a map of keys", "- paper_experiment");
 }
 
 // ---- The file itself.

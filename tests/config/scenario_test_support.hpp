@@ -52,11 +52,10 @@ inline std::string full_scenario(const std::string& gains = "paper_sim") {
 
 /// The full scenario with `from` replaced by `to`, expected to fail at `key` with `rule` on
 /// the line holding `marker` (by default `to` itself).
-inline void expect_full_scenario_rejected(
-    const std::string& from, const std::string& to, const std::string& key, const std::string& rule,
-    const std::string& marker = "", std::source_location where = std::source_location::current()) {
-  expect_scenario_error(replaced(full_scenario(), from, to), key, rule,
-                        marker.empty() ? to : marker, where);
+inline void expect_full_scenario_rejected(const std::string& from, const std::string& to, const std::string& key,
+                                          const std::string& rule, const std::string& marker = "",
+                                          std::source_location where = std::source_location::current()) {
+  expect_scenario_error(replaced(full_scenario(), from, to), key, rule, marker.empty() ? to : marker, where);
 }
 
 inline config::Scenario load_full_scenario_with(const std::string& from, const std::string& to) {

@@ -16,27 +16,22 @@ namespace {
 // ---- Run length and control period.
 
 TEST(ScenarioLoader, RejectsNonPositiveDuration) {
-  expect_full_scenario_rejected("duration_s: 2.0", "duration_s: 0", "duration_s",
-                                "must be a finite number > 0");
-  expect_full_scenario_rejected("duration_s: 2.0", "duration_s: -2", "duration_s",
-                                "must be a finite number > 0");
-  expect_full_scenario_rejected("duration_s: 2.0", "duration_s: .inf", "duration_s",
-                                "must be a finite number > 0");
+  expect_full_scenario_rejected("duration_s: 2.0", "duration_s: 0", "duration_s", "must be a finite number > 0");
+  expect_full_scenario_rejected("duration_s: 2.0", "duration_s: -2", "duration_s", "must be a finite number > 0");
+  expect_full_scenario_rejected("duration_s: 2.0", "duration_s: .inf", "duration_s", "must be a finite number > 0");
 }
 
 TEST(ScenarioLoader, RejectsControlPeriodOutOfRange) {
   for (const char* bad : {"0", "0.000001", "0.2", "-0.001"}) {
     SCOPED_TRACE(bad);
-    expect_full_scenario_rejected("period_s: 0.001", std::string("period_s: ") + bad,
-                                  "control.period_s", "must be a finite number in [1e-05, 0.1]");
+    expect_full_scenario_rejected("period_s: 0.001", std::string("period_s: ") + bad, "control.period_s",
+                                  "must be a finite number in [1e-05, 0.1]");
   }
 }
 
 TEST(ScenarioLoader, AcceptsControlPeriodAtTheEndsOfItsRange) {
-  EXPECT_DOUBLE_EQ(load_full_scenario_with("period_s: 0.001", "period_s: 0.00001").control_period_s,
-                   1e-5);
-  EXPECT_DOUBLE_EQ(load_full_scenario_with("period_s: 0.001", "period_s: 0.1").control_period_s,
-                   0.1);
+  EXPECT_DOUBLE_EQ(load_full_scenario_with("period_s: 0.001", "period_s: 0.00001").control_period_s, 1e-5);
+  EXPECT_DOUBLE_EQ(load_full_scenario_with("period_s: 0.001", "period_s: 0.1").control_period_s, 0.1);
 }
 
 TEST(ScenarioLoader, RejectsControlPeriodLongerThanDuration) {
@@ -78,24 +73,22 @@ TEST(ScenarioLoader, AcceptsModelErrorJustAboveMinusOne) {
 
 TEST(ScenarioLoader, RejectsPayloadAboveTheRobotsRating) {
   // config/robots/qarm.yaml: payload_max_kg 0.35.
-  const auto e = expect_scenario_error(
-      replaced(full_scenario(), "payload_kg: 0.25", "payload_kg: 0.36"), "plant.payload_kg",
-      "must not exceed the robot's payload_max_kg", "payload_kg: 0.36");
+  const auto e =
+      expect_scenario_error(replaced(full_scenario(), "payload_kg: 0.25", "payload_kg: 0.36"), "plant.payload_kg",
+                            "must not exceed the robot's payload_max_kg", "payload_kg: 0.36");
   ASSERT_TRUE(e.has_value());
   EXPECT_NE(e->rule().find("0.35"), std::string::npos) << e->rule();
 }
 
 TEST(ScenarioLoader, AcceptsPayloadAtTheRobotsRating) {
-  EXPECT_DOUBLE_EQ(
-      load_full_scenario_with("payload_kg: 0.25", "payload_kg: 0.35").plant.true_model.payload_kg,
-      0.35);
+  EXPECT_DOUBLE_EQ(load_full_scenario_with("payload_kg: 0.25", "payload_kg: 0.35").plant.true_model.payload_kg, 0.35);
 }
 
 TEST(ScenarioLoader, RejectsNegativePayload) {
   expect_full_scenario_rejected("payload_kg: 0.25", "payload_kg: -0.25", "plant.payload_kg",
                                 "must be a finite number >= 0");
-  expect_full_scenario_rejected("payload_kg: 0.1", "payload_kg: -0.1",
-                                "controller_model.payload_kg", "must be a finite number >= 0");
+  expect_full_scenario_rejected("payload_kg: 0.1", "payload_kg: -0.1", "controller_model.payload_kg",
+                                "must be a finite number >= 0");
 }
 
 TEST(ScenarioLoader, RejectsNegativeNoise) {
@@ -106,28 +99,25 @@ TEST(ScenarioLoader, RejectsNegativeNoise) {
 }
 
 TEST(ScenarioLoader, RejectsNonPositiveCoulombSmoothingVelocity) {
-  expect_full_scenario_rejected(
-      "coulomb_smoothing_velocity_rad_s: 0.02", "coulomb_smoothing_velocity_rad_s: 0",
-      "plant.coulomb_smoothing_velocity_rad_s", "must be a finite number > 0");
+  expect_full_scenario_rejected("coulomb_smoothing_velocity_rad_s: 0.02", "coulomb_smoothing_velocity_rad_s: 0",
+                                "plant.coulomb_smoothing_velocity_rad_s", "must be a finite number > 0");
 }
 
 TEST(ScenarioLoader, RejectsFlagThatIsNotABoolean) {
-  expect_full_scenario_rejected("  friction: true", "  friction: maybe", "plant.friction",
+  expect_full_scenario_rejected("  friction: true", "  friction: maybe", "plant.friction", "must be true or false");
+  expect_full_scenario_rejected("torque_saturation: true", "torque_saturation: 1", "plant.torque_saturation",
                                 "must be true or false");
-  expect_full_scenario_rejected("torque_saturation: true", "torque_saturation: 1",
-                                "plant.torque_saturation", "must be true or false");
   expect_full_scenario_rejected("encoder_quantisation: true", "encoder_quantisation: [true]",
                                 "plant.encoder_quantisation", "must be true or false");
-  expect_full_scenario_rejected("  rotor_inertia: true", "  rotor_inertia: 2",
-                                "controller_model.rotor_inertia", "must be true or false");
+  expect_full_scenario_rejected("  rotor_inertia: true", "  rotor_inertia: 2", "controller_model.rotor_inertia",
+                                "must be true or false");
 }
 
 // ---- Initial state, checked against the robot's limits and the gains' velocity bounds.
 
 TEST(ScenarioLoader, RejectsInitialPositionOutsideJointLimits) {
   const std::string from = "q_rad: [0.1, 0.3, -0.3, 0.2]";
-  auto e = expect_scenario_error(replaced(full_scenario(), from, "q_rad: [0.1, 1.5, -0.3, 0.2]"),
-                                 "initial_state.q_rad",
+  auto e = expect_scenario_error(replaced(full_scenario(), from, "q_rad: [0.1, 1.5, -0.3, 0.2]"), "initial_state.q_rad",
                                  "joint 2 must start inside its position limits", "q_rad:");
   ASSERT_TRUE(e.has_value());
   EXPECT_NE(e->rule().find("1.483530"), std::string::npos) << e->rule();
@@ -136,17 +126,16 @@ TEST(ScenarioLoader, RejectsInitialPositionOutsideJointLimits) {
 }
 
 TEST(ScenarioLoader, AcceptsInitialPositionOnTheJointLimit) {
-  const auto s = load_full_scenario_with("q_rad: [0.1, 0.3, -0.3, 0.2]",
-                                         "q_rad: [0.1, 0.3, 1.3089969389957472, 0.2]");
+  const auto s = load_full_scenario_with("q_rad: [0.1, 0.3, -0.3, 0.2]", "q_rad: [0.1, 0.3, 1.3089969389957472, 0.2]");
   EXPECT_DOUBLE_EQ(s.initial.position[2], 1.3089969389957472);
 }
 
 TEST(ScenarioLoader, RejectsInitialVelocityAtOrAboveTheVelocityBound) {
   // paper_sim.yaml: c2 = 2.5 rad/s on Q2 and Q3; |x2(0)| < c2 is strict.
   const std::string from = "dq_rad_s: [0.5, 1.0, -1.0, 0.0]";
-  const auto e = expect_scenario_error(
-      replaced(full_scenario(), from, "dq_rad_s: [0.5, 1.0, -2.5, 0.0]"), "initial_state.dq_rad_s",
-      "joint 3 must start below its velocity bound c2", "dq_rad_s:");
+  const auto e =
+      expect_scenario_error(replaced(full_scenario(), from, "dq_rad_s: [0.5, 1.0, -2.5, 0.0]"),
+                            "initial_state.dq_rad_s", "joint 3 must start below its velocity bound c2", "dq_rad_s:");
   ASSERT_TRUE(e.has_value());
   EXPECT_NE(e->rule().find("Theorem 1"), std::string::npos) << e->rule();
   expect_full_scenario_rejected(from, "dq_rad_s: [0.5, 3.0, -1.0, 0.0]", "initial_state.dq_rad_s",
@@ -155,8 +144,7 @@ TEST(ScenarioLoader, RejectsInitialVelocityAtOrAboveTheVelocityBound) {
 
 TEST(ScenarioLoader, AcceptsAnyInitialVelocityOnAnUnboundedJoint) {
   // c2 = .inf on Q1 and Q4.
-  const auto s = load_full_scenario_with("dq_rad_s: [0.5, 1.0, -1.0, 0.0]",
-                                         "dq_rad_s: [100.0, 1.0, -1.0, -100.0]");
+  const auto s = load_full_scenario_with("dq_rad_s: [0.5, 1.0, -1.0, 0.0]", "dq_rad_s: [100.0, 1.0, -1.0, -100.0]");
   EXPECT_DOUBLE_EQ(s.initial.velocity[0], 100.0);
 }
 
@@ -167,12 +155,10 @@ TEST(ScenarioLoader, ChecksInitialVelocityAgainstTheNamedGains) {
 }
 
 TEST(ScenarioLoader, RejectsInitialStateOfWrongLength) {
-  expect_full_scenario_rejected("q_rad: [0.1, 0.3, -0.3, 0.2]", "q_rad: [0.1, 0.3, -0.3]",
-                                "initial_state.q_rad",
+  expect_full_scenario_rejected("q_rad: [0.1, 0.3, -0.3, 0.2]", "q_rad: [0.1, 0.3, -0.3]", "initial_state.q_rad",
                                 "must be a list of 4 numbers (one per joint)");
-  expect_full_scenario_rejected("dq_rad_s: [0.5, 1.0, -1.0, 0.0]",
-                                "dq_rad_s: [0.5, 1.0, -1.0, 0.0, 0.0]", "initial_state.dq_rad_s",
-                                "must be a list of 4 numbers (one per joint)");
+  expect_full_scenario_rejected("dq_rad_s: [0.5, 1.0, -1.0, 0.0]", "dq_rad_s: [0.5, 1.0, -1.0, 0.0, 0.0]",
+                                "initial_state.dq_rad_s", "must be a list of 4 numbers (one per joint)");
   // No broadcast for an initial state.
   expect_full_scenario_rejected("q_rad: [0.1, 0.3, -0.3, 0.2]", "q_rad: 0.1", "initial_state.q_rad",
                                 "must be a list of 4 numbers (one per joint)");
@@ -187,13 +173,11 @@ TEST(ScenarioLoader, RejectsNonFiniteInitialState) {
 
 TEST(ScenarioLoader, RejectsTrajectoryWithWrongNumberOfEntries) {
   // A block sequence is reported at its first entry.
-  expect_full_scenario_rejected("  - {type: paper_experiment}\n", "", "trajectory",
-                                "must be a list of 4 to 4 entries",
+  expect_full_scenario_rejected("  - {type: paper_experiment}\n", "", "trajectory", "must be a list of 4 to 4 entries",
                                 "- {type: constant, value_rad: 0.1}");
   expect_full_scenario_rejected("  - {type: paper_experiment}\n",
-                                "  - {type: paper_experiment}\n  - {type: paper_experiment}\n",
-                                "trajectory", "must be a list of 4 to 4 entries",
-                                "- {type: constant, value_rad: 0.1}");
+                                "  - {type: paper_experiment}\n  - {type: paper_experiment}\n", "trajectory",
+                                "must be a list of 4 to 4 entries", "- {type: constant, value_rad: 0.1}");
 }
 
 TEST(ScenarioLoader, RejectsUnknownTrajectoryType) {
@@ -211,8 +195,8 @@ TEST(ScenarioLoader, RejectsNonPositiveSinusoidPeriod) {
 TEST(ScenarioLoader, RejectsNonFiniteTrajectoryValues) {
   expect_full_scenario_rejected("value_rad: 0.1", "value_rad: .inf", "trajectory[0].value_rad",
                                 "must be a finite number");
-  expect_full_scenario_rejected("slope_rad_s: 0.01", "slope_rad_s: fast",
-                                "trajectory[1].slope_rad_s", "must be a finite number");
+  expect_full_scenario_rejected("slope_rad_s: 0.01", "slope_rad_s: fast", "trajectory[1].slope_rad_s",
+                                "must be a finite number");
 }
 
 // ---- Telemetry.
@@ -220,8 +204,8 @@ TEST(ScenarioLoader, RejectsNonFiniteTrajectoryValues) {
 TEST(ScenarioLoader, RejectsTelemetryDecimationOutOfRange) {
   for (const char* bad : {"0", "-1", "1000001", "1.5"}) {
     SCOPED_TRACE(bad);
-    expect_full_scenario_rejected("decimation: 4", std::string("decimation: ") + bad,
-                                  "telemetry.decimation", "must be an integer in [1, 1000000]");
+    expect_full_scenario_rejected("decimation: 4", std::string("decimation: ") + bad, "telemetry.decimation",
+                                  "must be an integer in [1, 1000000]");
   }
 }
 

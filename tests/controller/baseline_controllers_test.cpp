@@ -33,8 +33,10 @@ TEST_F(BaselineTest, PdWithGravityCompensation) {
   ASSERT_TRUE(law.step(0.0, state_, reference_, torque_).is_ok());
   const double kp[] = {20, 100, 30, 5}, kd[] = {1, 6, 1.5, 0.1};
   for (int i = 0; i < 4; ++i) {
-    EXPECT_NEAR(torque_[i], kp[i] * (reference_.position[i] - state_.position[i]) +
-                                kd[i] * (reference_.velocity[i] - state_.velocity[i]) + gravity_[i], 1e-12);
+    EXPECT_NEAR(torque_[i],
+                kp[i] * (reference_.position[i] - state_.position[i]) +
+                    kd[i] * (reference_.velocity[i] - state_.velocity[i]) + gravity_[i],
+                1e-12);
   }
   EXPECT_TRUE(law.lumped_uncertainty_estimate().isZero());
 }

@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/LU>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <random>
 
 #include "qarm/config/robot_loader.hpp"
@@ -33,8 +33,7 @@ double hand_potential_energy(const RobotModel& model, const JointVector& q) {
   for (int i = 0; i < model.joint_count(); ++i) {
     const LinkModel& l = model.links[static_cast<std::size_t>(i)];
     T = T * Eigen::AngleAxisd(q[i] + l.theta_offset_rad, Eigen::Vector3d::UnitZ()) *
-        Eigen::Translation3d(l.dh_a_m, 0, l.dh_d_m) *
-        Eigen::AngleAxisd(l.dh_alpha_rad, Eigen::Vector3d::UnitX());
+        Eigen::Translation3d(l.dh_a_m, 0, l.dh_d_m) * Eigen::AngleAxisd(l.dh_alpha_rad, Eigen::Vector3d::UnitX());
     const Eigen::Vector3d com = T * Eigen::Vector3d(l.com_m[0], l.com_m[1], l.com_m[2]);
     energy -= l.mass_kg * g.dot(com);
   }
@@ -69,8 +68,7 @@ TEST(RigidBodyDynamics, GravityEqualsTheGradientOfAHandComputedPotential) {
   const RobotModel model = qarm_model();
   RigidBodyDynamics dyn(model, {});
   const double h = 1e-6;
-  for (const JointVector& q : {JointVector(JointVector::Zero(4)),
-                               JointVector(Eigen::Vector4d(0.3, 0.5, -0.4, 1.0)),
+  for (const JointVector& q : {JointVector(JointVector::Zero(4)), JointVector(Eigen::Vector4d(0.3, 0.5, -0.4, 1.0)),
                                JointVector(Eigen::Vector4d(-1.2, -0.8, 0.9, -2.0))}) {
     JointVector g;
     ASSERT_TRUE(dyn.gravity_torques(q, g));
@@ -78,8 +76,7 @@ TEST(RigidBodyDynamics, GravityEqualsTheGradientOfAHandComputedPotential) {
       JointVector plus = q, minus = q;
       plus[j] += h;
       minus[j] -= h;
-      const double expected =
-          (hand_potential_energy(model, plus) - hand_potential_energy(model, minus)) / (2 * h);
+      const double expected = (hand_potential_energy(model, plus) - hand_potential_energy(model, minus)) / (2 * h);
       EXPECT_NEAR(g[j], expected, 1e-6) << "joint " << j + 1 << " at " << q.transpose();
     }
     double v = 0.0;

@@ -30,10 +30,8 @@ TEST(TimeAdjustment, IsZeroAfterThePresetTime) {
 TEST(TimeAdjustment, DerivativesMatchCentralDifferences) {
   const double h = 1e-6;
   for (double t = 0.01; t < kTp - 0.01; t += 0.0497) {
-    const double numeric_first =
-        (time_adjustment(t + h, kTp).value - time_adjustment(t - h, kTp).value) / (2 * h);
-    const double numeric_second =
-        (time_adjustment(t + h, kTp).first - time_adjustment(t - h, kTp).first) / (2 * h);
+    const double numeric_first = (time_adjustment(t + h, kTp).value - time_adjustment(t - h, kTp).value) / (2 * h);
+    const double numeric_second = (time_adjustment(t + h, kTp).first - time_adjustment(t - h, kTp).first) / (2 * h);
     EXPECT_NEAR(time_adjustment(t, kTp).first, numeric_first, 1e-7) << t;
     EXPECT_NEAR(time_adjustment(t, kTp).second, numeric_second, 1e-6) << t;
   }
@@ -43,8 +41,7 @@ TEST(PositionShapeParameter, StartsAtHuAndEndsAtOne) {
   EXPECT_DOUBLE_EQ(position_shape_parameter(3.0, 0.0, kTp).value, 3.0);
   EXPECT_NEAR(position_shape_parameter(3.0, kTp, kTp).value, 1.0, 1e-15);
   EXPECT_DOUBLE_EQ(position_shape_parameter(3.0, 5.0, kTp).value, 1.0);
-  EXPECT_DOUBLE_EQ(position_shape_parameter(3.0, 0.5, kTp).first,
-                   2.0 * time_adjustment(0.5, kTp).first);
+  EXPECT_DOUBLE_EQ(position_shape_parameter(3.0, 0.5, kTp).first, 2.0 * time_adjustment(0.5, kTp).first);
 }
 
 TEST(PerformanceEnvelope, StartsAtLambdaZeroAndDecaysToLambdaInfinity) {
@@ -54,8 +51,7 @@ TEST(PerformanceEnvelope, StartsAtLambdaZeroAndDecaysToLambdaInfinity) {
   EXPECT_DOUBLE_EQ(performance_envelope(p, 0.0).first, -2.0 * 0.195);
   const double h = 1e-6;
   for (double t : {0.0, 0.3, 1.0, 4.0}) {
-    const double numeric =
-        (performance_envelope(p, t + h).first - performance_envelope(p, t - h).first) / (2 * h);
+    const double numeric = (performance_envelope(p, t + h).first - performance_envelope(p, t - h).first) / (2 * h);
     EXPECT_NEAR(performance_envelope(p, t).second, numeric, 1e-6) << t;
   }
 }

@@ -18,8 +18,7 @@ namespace {
 class PpcControllerTest : public ::testing::Test {
  protected:
   PpcControllerTest()
-      : model_(config::load_robot_model(test::source_path("config/robots/qarm.yaml"))),
-        dynamics_(model_, {}) {
+      : model_(config::load_robot_model(test::source_path("config/robots/qarm.yaml"))), dynamics_(model_, {}) {
     params_ = config::load_gains(test::source_path("config/gains/paper_sim.yaml"), 4).ppc;
     params_.control_period_s = 0.002;
     state_.position = Eigen::Vector4d(0.0, 0.3, 0.3, 0.0);
@@ -113,8 +112,7 @@ TEST_F(PpcControllerTest, TorqueIsEquationTwentyFive) {
     omega2_inv_k2z2[i] = params_.gains[static_cast<std::size_t>(i)].k2 * d.z2 / d.omega2;
     omega2_inv_coupling[i] = d.g2 * d.omega1 * d.z1 / d.omega2;
   }
-  const JointVector expected =
-      -m * (f + d_hat) + m * omega2_inv_alpha - m * omega2_inv_k2z2 + m * omega2_inv_coupling;
+  const JointVector expected = -m * (f + d_hat) + m * omega2_inv_alpha - m * omega2_inv_k2z2 + m * omega2_inv_coupling;
   EXPECT_LT((torque_ - expected).cwiseAbs().maxCoeff(), 1e-9 * (1 + expected.cwiseAbs().maxCoeff()));
 }
 
@@ -138,12 +136,10 @@ TEST_F(PpcControllerTest, AdaptiveLawDiscretisationsFollowTheirFormulas) {
     const auto& d = law.diagnostics(2);
     const double kd = 5000.0, bd = 2.0, T = 0.002;
     const double drive = kd * d.omega2 * d.z2;
-    const double expected = method == AdaptiveDiscretisation::ExplicitEuler ? T * drive
-                            : method == AdaptiveDiscretisation::ImplicitEuler
-                                ? T * drive / (1 + T * bd)
-                                : (1 - std::exp(-bd * T)) / bd * drive;
-    EXPECT_NEAR(law.lumped_uncertainty_estimate()[2], expected, 1e-12 * std::abs(expected))
-        << to_string(method);
+    const double expected = method == AdaptiveDiscretisation::ExplicitEuler   ? T * drive
+                            : method == AdaptiveDiscretisation::ImplicitEuler ? T * drive / (1 + T * bd)
+                                                                              : (1 - std::exp(-bd * T)) / bd * drive;
+    EXPECT_NEAR(law.lumped_uncertainty_estimate()[2], expected, 1e-12 * std::abs(expected)) << to_string(method);
     EXPECT_NE(expected, 0.0);
   }
 }

@@ -23,8 +23,8 @@ constexpr double kTp = 1.0;
 PositionTerms<double> position_at(double t) {
   const TimeSample lambda = performance_envelope(kEnvelope, t);
   const TimeSample h1 = position_shape_parameter(kHu, t, kTp);
-  return position_terms<double>(Motion::xd(t) - Motion::x1(t), h1.value, h1.first, lambda.value,
-                                lambda.first, Motion::xd_dot(t));
+  return position_terms<double>(Motion::xd(t) - Motion::x1(t), h1.value, h1.first, lambda.value, lambda.first,
+                                Motion::xd_dot(t));
 }
 
 TEST(PpcTerms, PsiOneEvolvesAsEquationSeventeen) {
@@ -42,8 +42,8 @@ TEST(PpcTerms, OmegaTwoIsTheSlopeOfPsiTwo) {
   const double h = 1e-7;
   for (double x2 = -2.3; x2 < 2.3; x2 += 0.37) {
     const auto v = velocity_terms<double>(x2, 1.5, 2.5);
-    const double numeric = (velocity_terms<double>(x2 + h, 1.5, 2.5).psi2 -
-                            velocity_terms<double>(x2 - h, 1.5, 2.5).psi2) / (2 * h);
+    const double numeric =
+        (velocity_terms<double>(x2 + h, 1.5, 2.5).psi2 - velocity_terms<double>(x2 - h, 1.5, 2.5).psi2) / (2 * h);
     EXPECT_NEAR(v.omega2, numeric, 1e-6) << x2;
     EXPECT_EQ(v.beta2, 0.0);
   }

@@ -74,7 +74,8 @@ TEST_F(SampledLawTest, SecantStepAimsPsiTwoOnePeriodAhead) {
     const auto& d = law.diagnostics(i);
     // The tangent law's psi_2 rate r = omega_2 * (its acceleration); the secant's next x_2 has
     // psi_2 = psi_2 + T r.
-    const double r = d.alphadot1 - d.beta2 - params_.gains[static_cast<std::size_t>(i)].k2 * d.z2 + d.g2 * d.omega1 * d.z1;
+    const double r =
+        d.alphadot1 - d.beta2 - params_.gains[static_cast<std::size_t>(i)].k2 * d.z2 + d.g2 * d.omega1 * d.z1;
     const double x2_next = state_.velocity[i] + 0.002 * a[i];
     EXPECT_NEAR(velocity_terms<double>(x2_next, 1.5, 2.5).psi2, d.psi2 + 0.002 * r, 1e-6) << i;
   }

@@ -12,9 +12,7 @@ TEST(Trajectory, PaperExperimentSignalMatchesItsFormula) {
   ReferenceSample r;
   for (double t : {0.0, 1.3, 7.5, 29.9, 59.0}) {
     evaluate_trajectory(joints, t, r);
-    EXPECT_NEAR(r.position[0], 0.5 * std::sin(2 * std::numbers::pi * t / 15) - 0.25 * (1 - t / 30),
-                1e-13)
-        << t;
+    EXPECT_NEAR(r.position[0], 0.5 * std::sin(2 * std::numbers::pi * t / 15) - 0.25 * (1 - t / 30), 1e-13) << t;
   }
 }
 

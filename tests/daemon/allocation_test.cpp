@@ -8,10 +8,10 @@
 
 #include "allocation_counter.hpp"
 #include "command_client.hpp"
+#include "daemon_test_support.hpp"
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/closed_loop_simulation.hpp"
-#include "daemon_test_support.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {
@@ -52,15 +52,14 @@ TEST(Allocation, ClosedLoopCyclesDoNotAllocate) {
 TEST(Allocation, EveryAlphaDotMethodAndAdaptiveDiscretisationIsAllocationFree) {
   using controller::AdaptiveDiscretisation;
   using controller::AlphaDotMethod;
-  for (const auto method : {AlphaDotMethod::BackwardDifference, AlphaDotMethod::ModelPrediction,
-                            AlphaDotMethod::ConsistentPrediction}) {
-    for (const auto adaptive : {AdaptiveDiscretisation::ExplicitEuler,
-                                AdaptiveDiscretisation::ImplicitEuler, AdaptiveDiscretisation::Exponential}) {
+  for (const auto method :
+       {AlphaDotMethod::BackwardDifference, AlphaDotMethod::ModelPrediction, AlphaDotMethod::ConsistentPrediction}) {
+    for (const auto adaptive : {AdaptiveDiscretisation::ExplicitEuler, AdaptiveDiscretisation::ImplicitEuler,
+                                AdaptiveDiscretisation::Exponential}) {
       config::Scenario s = s2_at_500hz();
       s.controller.ppc.alphadot = method;
       s.controller.ppc.adaptive = adaptive;
-      s.controller.ppc.alphadot_filter_time_constant_s =
-          method == AlphaDotMethod::BackwardDifference ? 0.004 : 0.0;
+      s.controller.ppc.alphadot_filter_time_constant_s = method == AlphaDotMethod::BackwardDifference ? 0.004 : 0.0;
       ClosedLoopSimulation sim(s);
       EXPECT_EQ(allocations_over_cycles(sim, 1000), 0)
           << controller::to_string(method) << " / " << controller::to_string(adaptive);
@@ -230,7 +229,9 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   Daemon daemon(c, hardware, clock, &backend, test::quiet_options(c));
   daemon.start();
   const std::string& socket = c.commands.socket_path;
-  const auto state_is = [](const char* s) { return [s](const json& x) { return x.value("state", std::string()) == s; }; };
+  const auto state_is = [](const char* s) {
+    return [s](const json& x) { return x.value("state", std::string()) == s; };
+  };
   const auto ok = [&](const json& request) {
     const json reply = test::request(socket, request);
     EXPECT_TRUE(reply.value("ok", false)) << request.dump() << " -> " << reply.dump();
@@ -247,7 +248,8 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   ok({{"cmd", "start"}});
   const json reloaded = ok({{"cmd", "reload"}, {"gains", test::source_path("config/gains/qarm_sim_500hz.yaml")}});
   const double at = reloaded.value("t", 0.0);
-  test::wait_for_status(socket, [&](const json& x) { return x.value("t", 0.0) > at + 0.3 && !x.value("blending", true); });
+  test::wait_for_status(socket,
+                        [&](const json& x) { return x.value("t", 0.0) > at + 0.3 && !x.value("blending", true); });
   ok({{"cmd", "stop"}});
   test::wait_for_status(socket, state_is("ready"));
   ok({{"cmd", "start"}, {"trajectory", test::source_path("config/trajectories/home.yaml")}});

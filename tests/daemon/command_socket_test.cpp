@@ -2,8 +2,8 @@
 // and the virtual clock: start, hold, resume, stop, clear-fault, reload, status, stats, tail,
 // and clients that are malformed, oversized, slow, gone or not allowed.
 
-#include <gtest/gtest.h>
 #include <grp.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -106,7 +106,9 @@ std::vector<std::vector<double>> csv_rows(const std::string& path) {
 }
 
 /// Column of joint j (0-based) for one of xd, q, e, bound, dq, dq_bound, tau, dhat, d (0..8).
-std::size_t column(int joint, int field) { return 1 + static_cast<std::size_t>(joint) * 9 + static_cast<std::size_t>(field); }
+std::size_t column(int joint, int field) {
+  return 1 + static_cast<std::size_t>(joint) * 9 + static_cast<std::size_t>(field);
+}
 constexpr int kTau = 6;
 constexpr int kDhat = 7;
 
@@ -136,11 +138,14 @@ TEST(CommandProtocol, ParsesEveryCommandAndItsArgument) {
 }
 
 TEST(CommandProtocol, RefusesWhatIsNotARequest) {
-  for (const char* line : {"", "{", "null", "[]", "\"status\"", R"({"cmd":1})", R"({"cmd":"status","id":[1]})",
-                           R"({"cmd":"start","trajectory":""})", R"({"cmd":"start","trajectory":3})",
-                           R"({"cmd":"tail","rate_hz":"fast"})", R"({"cmd":"tail","rate_hz":0})",
-                           R"({"cmd":"tail","rate_hz":1e400})", R"({"cmd":"reload","trajectory":"x"})",
-                           R"({"cmd":"status","extra":1})", "{\"cmd\":\"st" "\xff" "atus\"}"}) {
+  for (const char* line :
+       {"", "{", "null", "[]", "\"status\"", R"({"cmd":1})", R"({"cmd":"status","id":[1]})",
+        R"({"cmd":"start","trajectory":""})", R"({"cmd":"start","trajectory":3})", R"({"cmd":"tail","rate_hz":"fast"})",
+        R"({"cmd":"tail","rate_hz":0})", R"({"cmd":"tail","rate_hz":1e400})", R"({"cmd":"reload","trajectory":"x"})",
+        R"({"cmd":"status","extra":1})",
+        "{\"cmd\":\"st"
+        "\xff"
+        "atus\"}"}) {
     const ParsedRequest p = parse_request(line);
     EXPECT_FALSE(p.ok) << line;
     EXPECT_FALSE(p.error.empty()) << line;
@@ -194,7 +199,8 @@ TEST(CommandSocket, StartHoldResumeStopAndStartAgain) {
   const json resumed = s.ask({{"cmd", "start"}});
   ASSERT_TRUE(resumed.value("ok", false)) << resumed.dump();
   EXPECT_EQ(resumed["result"], "resumed");
-  st = s.status([&](const json& x) { return x["reference_time"].get<double>() > b["reference_time"].get<double>() + 0.5; });
+  st = s.status(
+      [&](const json& x) { return x["reference_time"].get<double>() > b["reference_time"].get<double>() + 0.5; });
   EXPECT_EQ(state_of(st), "running");
 
   const json stopped = s.ask({{"cmd", "stop"}});
@@ -269,9 +275,11 @@ TEST(CommandSocket, AnInvalidReloadKeepsTheRunningGains) {
   EXPECT_NE(text.find("performance.h_u"), std::string::npos) << text;
 
   r = s.ask({{"cmd", "reload"}, {"gains", test::source_path("config/gains/baseline_pd_gravity.yaml")}});
-  EXPECT_NE(r.value("error", std::string()).find("'controller': must stay adaptive_ppc"), std::string::npos) << r.dump();
+  EXPECT_NE(r.value("error", std::string()).find("'controller': must stay adaptive_ppc"), std::string::npos)
+      << r.dump();
 
-  const std::string broken = test::write_file("broken.yaml", test::replace_first(shipped, "K2: [1, 150, 150, 1]", "K2: [1, -150, 150, 1]"));
+  const std::string broken =
+      test::write_file("broken.yaml", test::replace_first(shipped, "K2: [1, 150, 150, 1]", "K2: [1, -150, 150, 1]"));
   r = s.ask({{"cmd", "reload"}, {"gains", broken}});
   EXPECT_NE(r.value("error", std::string()).find("adaptive_ppc.K2"), std::string::npos) << r.dump();
 
@@ -431,7 +439,9 @@ TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
   for (int k = 0; k < 20; ++k) {
     // Gone at once: with a tail asked for, a status unread, or a half-sent request.
     test::RawClient c(path);
-    c.send_raw(k % 3 == 0 ? "{\"cmd\":\"tail\",\"rate_hz\":50}\n" : k % 3 == 1 ? "{\"cmd\":\"status\"}\n" : "{\"cmd\":\"st");
+    c.send_raw(k % 3 == 0   ? "{\"cmd\":\"tail\",\"rate_hz\":50}\n"
+               : k % 3 == 1 ? "{\"cmd\":\"status\"}\n"
+                            : "{\"cmd\":\"st");
   }
   const json after = s.status([&](const json& x) { return x.value("t", 0.0) > before.value("t", 0.0) + 0.5; });
   EXPECT_EQ(state_of(after), "running");
@@ -500,7 +510,8 @@ TEST(CommandSocket, OnlyRootAndTheGroupGetIn) {
     const pid_t child = ::fork();
     if (child == 0) {
       ::close(pipe_fds[0]);
-      if (::setgroups(supplementary.size(), supplementary.data()) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0) _exit(2);
+      if (::setgroups(supplementary.size(), supplementary.data()) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0)
+        _exit(2);
       test::RawClient client(c.commands.socket_path);
       const std::string reply = client.request({{"cmd", "status"}}).dump();
       [[maybe_unused]] const auto n = ::write(pipe_fds[1], reply.data(), reply.size());
@@ -509,7 +520,8 @@ TEST(CommandSocket, OnlyRootAndTheGroupGetIn) {
     ::close(pipe_fds[1]);
     std::string reply;
     char chunk[4096];
-    for (ssize_t n; (n = ::read(pipe_fds[0], chunk, sizeof chunk)) > 0;) reply.append(chunk, static_cast<std::size_t>(n));
+    for (ssize_t n; (n = ::read(pipe_fds[0], chunk, sizeof chunk)) > 0;)
+      reply.append(chunk, static_cast<std::size_t>(n));
     ::close(pipe_fds[0]);
     int status = 0;
     ::waitpid(child, &status, 0);
@@ -520,7 +532,8 @@ TEST(CommandSocket, OnlyRootAndTheGroupGetIn) {
   EXPECT_NE(outsider.find("permission denied: uid 65534"), std::string::npos) << outsider;
   EXPECT_NE(outsider.find("nogroup"), std::string::npos) << outsider;
   EXPECT_NE(as_user(allowed, {}).find("\"ok\":true"), std::string::npos) << "the socket's group, as primary group";
-  EXPECT_NE(as_user(1, {allowed}).find("\"ok\":true"), std::string::npos) << "the socket's group, as a supplementary one";
+  EXPECT_NE(as_user(1, {allowed}).find("\"ok\":true"), std::string::npos)
+      << "the socket's group, as a supplementary one";
   EXPECT_TRUE(s.ask({{"cmd", "status"}}).value("ok", false)) << "root";
   const DaemonResult r = s.finish();
   EXPECT_EQ(r.exit_code, kExitOk);
@@ -544,9 +557,7 @@ TEST(CommandSocket, ASecondQarmdOnTheSameSocketIsRefused) {
 
 TEST(CommandSocket, AStaleSocketFileIsReplaced) {
   config::DaemonConfig c = service_config();
-  {
-    Service s(c);
-  }
+  { Service s(c); }
   // A socket file nobody listens on, as a killed qarmd leaves it.
   const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
   sockaddr_un address{};

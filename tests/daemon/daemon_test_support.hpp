@@ -7,15 +7,15 @@
 
 #include <fstream>
 #include <functional>
-#include <set>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
+#include "fault_injecting_hardware.hpp"
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/daemon.hpp"
 #include "qarm/daemon/simulated_backend.hpp"
-#include "fault_injecting_hardware.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::test {
@@ -85,9 +85,8 @@ struct RunningDaemon {
 
 /// Runs the daemon on the simulated plant; `wrap` may put a hardware in front of the plant
 /// (it gets the plant's backend and returns what the loop talks to).
-inline daemon::DaemonResult run_daemon(
-    const config::DaemonConfig& c, daemon::LoopClock& clock,
-    const std::function<hal::JointHardware&(daemon::SimulatedBackend&)>& wrap = {}) {
+inline daemon::DaemonResult run_daemon(const config::DaemonConfig& c, daemon::LoopClock& clock,
+                                       const std::function<hal::JointHardware&(daemon::SimulatedBackend&)>& wrap = {}) {
   daemon::SimulatedBackend backend(c.run, clock);
   hal::JointHardware& hardware = wrap ? wrap(backend) : backend;
   daemon::Daemon d(c, hardware, clock, &backend, quiet_options(c));

@@ -65,7 +65,8 @@ class Recorder final : public hal::JointHardware {
   /// The largest |tau| written at cycle `from` or later.
   [[nodiscard]] double peak_from(long from) const {
     double out = 0.0;
-    for (std::size_t i = static_cast<std::size_t>(std::max(from, 0L)); i < peak_.size(); ++i) out = std::max(out, peak_[i]);
+    for (std::size_t i = static_cast<std::size_t>(std::max(from, 0L)); i < peak_.size(); ++i)
+      out = std::max(out, peak_[i]);
     return out;
   }
 
@@ -163,7 +164,8 @@ Row usb_row(const char* name, const std::function<void(sim::QflexDeviceEmulator&
   sim::InProcessTransport transport(device, [&clock] { return clock.now_ns() / 1000; });
   hal::QflexDriver driver(transport, c.run.robot);
   driver.connect();
-  Recorder recorder(driver, kInjectAt, [&] { inject(device); }, swallow_writes);
+  Recorder recorder(
+      driver, kInjectAt, [&] { inject(device); }, swallow_writes);
   Daemon d(c, recorder, clock, nullptr, test::quiet_options(c));
   d.start();
   const DaemonResult r = d.join();
@@ -187,7 +189,9 @@ Row overrun_row() {
   measure(r, c, *recorder, kInjectAt, row);
   // The late cycles skip periods; the rows are those of the cycles run.
   row.continuous = row.complete;
-  row.note = "detected on the third late cycle; cycle numbers count the periods skipped, the file has a row for each cycle run";
+  row.note =
+      "detected on the third late cycle; cycle numbers count the periods skipped, the file has a row for each cycle "
+      "run";
   return row;
 }
 
@@ -200,9 +204,10 @@ Row bad_reload_row() {
   Recorder recorder(backend, kInjectAt, nullptr);
   Daemon d(c, recorder, clock, &backend, test::quiet_options(c));
   d.start();
-  const std::string bad = test::write_file(
-      "bad_gains.yaml",
-      test::replace_first(test::read_whole_file(test::source_path("config/gains/qarm_sim_500hz.yaml")), "Bd: 2.0", "Bd: 0.5"));
+  const std::string bad =
+      test::write_file("bad_gains.yaml",
+                       test::replace_first(test::read_whole_file(test::source_path("config/gains/qarm_sim_500hz.yaml")),
+                                           "Bd: 2.0", "Bd: 0.5"));
   test::wait_for_status(c.commands.socket_path, [](const json& s) { return s.value("t", 0.0) > 2.0; });
   const json reply = test::request(c.commands.socket_path, {{"cmd", "reload"}, {"gains", bad}});
   const json status = test::request(c.commands.socket_path, {{"cmd", "status"}});
@@ -243,8 +248,9 @@ Row sigkill_row() {
   Row row{"SIGKILL, then restart", "ready", "", 0};
   const auto out = test::scratch_directory() / "sigkill";
   const std::string socket = (test::scratch_directory() / "k.sock").string();
-  const std::vector<std::string> args = {"--config", test::source_path("config/qarmd.yaml"), "--mode", "service",
-                                         "--telemetry", out.string(), "--socket", socket};
+  const std::vector<std::string> args = {
+      "--config", test::source_path("config/qarmd.yaml"), "--mode", "service", "--telemetry", out.string(), "--socket",
+      socket};
   const std::string qarmd = test::binary_path("daemon/qarmd");
   pid_t pid = test::spawn_process(qarmd, args, (test::scratch_directory() / "kill1.log").string());
   test::wait_for_status(socket, [](const json& s) { return s.value("cycle", 0L) > 10; });
@@ -283,20 +289,26 @@ std::string cell(long v) { return v < 0 ? "-" : std::to_string(v); }
 
 TEST(FaultMatrix, EveryFaultEndsSafeWithCompleteTelemetry) {
   std::vector<Row> rows;
-  rows.push_back(usb_row("USB unplug mid-run", [](sim::QflexDeviceEmulator& d) { d.set_connected(false); },
-                         "hal_disconnected", 0));
-  rows.push_back(usb_row("transfer timeouts (every IN lost)", [](sim::QflexDeviceEmulator& d) { d.drop_next(1 << 30); },
-                         "hal_timeout", 2));
-  rows.push_back(usb_row("CRC storm (every STATE corrupt)", [](sim::QflexDeviceEmulator& d) { d.corrupt_next(1 << 30); },
-                         "hal_bad_frame", 2));
-  rows.push_back(usb_row("repeated sequence (every STATE)", [](sim::QflexDeviceEmulator& d) { d.repeat_next(1 << 30); },
-                         "hal_bad_frame", 2));
-  rows.push_back(usb_row("device watchdog trip (commands lost)", [](sim::QflexDeviceEmulator&) {}, "hal_device_fault", 30,
-                         true));
-  rows.push_back(usb_row("e-stop pressed", [](sim::QflexDeviceEmulator& d) { d.set_estop(true); }, "hal_device_fault", 0));
-  rows.push_back(plant_row("encoder jump (0.2 rad, Q3)", InjectedFault::EncoderJump, kInjectAt, 2, 0.2, "encoder_jump", 0));
+  rows.push_back(usb_row(
+      "USB unplug mid-run", [](sim::QflexDeviceEmulator& d) { d.set_connected(false); }, "hal_disconnected", 0));
+  rows.push_back(usb_row(
+      "transfer timeouts (every IN lost)", [](sim::QflexDeviceEmulator& d) { d.drop_next(1 << 30); }, "hal_timeout",
+      2));
+  rows.push_back(usb_row(
+      "CRC storm (every STATE corrupt)", [](sim::QflexDeviceEmulator& d) { d.corrupt_next(1 << 30); }, "hal_bad_frame",
+      2));
+  rows.push_back(usb_row(
+      "repeated sequence (every STATE)", [](sim::QflexDeviceEmulator& d) { d.repeat_next(1 << 30); }, "hal_bad_frame",
+      2));
+  rows.push_back(usb_row(
+      "device watchdog trip (commands lost)", [](sim::QflexDeviceEmulator&) {}, "hal_device_fault", 30, true));
+  rows.push_back(usb_row(
+      "e-stop pressed", [](sim::QflexDeviceEmulator& d) { d.set_estop(true); }, "hal_device_fault", 0));
+  rows.push_back(
+      plant_row("encoder jump (0.2 rad, Q3)", InjectedFault::EncoderJump, kInjectAt, 2, 0.2, "encoder_jump", 0));
   rows.push_back(plant_row("NaN reading (Q2)", InjectedFault::NanReading, kInjectAt, 1, 0.0, "non_finite_state", 0));
-  rows.push_back(plant_row("frozen sensor (Q2 at 0.42 rad/s)", InjectedFault::FrozenSensor, 3750, 1, 0.0, "frozen_sensor", 6));
+  rows.push_back(
+      plant_row("frozen sensor (Q2 at 0.42 rad/s)", InjectedFault::FrozenSensor, 3750, 1, 0.0, "frozen_sensor", 6));
   rows.push_back(overrun_row());
   rows.push_back(plant_row("envelope exit (Q3 reads 0.02 rad off)", InjectedFault::PositionOffset, 2500, 2, 0.02,
                            "envelope_exit", 0));
@@ -329,9 +341,10 @@ TEST(FaultMatrix, EveryFaultEndsSafeWithCompleteTelemetry) {
     }
     char torque[32];
     std::snprintf(torque, sizeof torque, "%g", r.torque_after);
-    table += "| " + r.fault + " | " + cell(r.injected) + " | " + cell(r.detected) + " | " + cell(delay) + " | " + r.state +
-             " | " + (r.reason.empty() ? "-" : "`" + r.reason + "`") + " | " + (r.reason.empty() ? "-" : torque) + " | " +
-             (r.continuous ? "yes" : "NO") + " | " + (r.complete ? "yes" : "NO") + " | " + r.note + " |\n";
+    table += "| " + r.fault + " | " + cell(r.injected) + " | " + cell(r.detected) + " | " + cell(delay) + " | " +
+             r.state + " | " + (r.reason.empty() ? "-" : "`" + r.reason + "`") + " | " +
+             (r.reason.empty() ? "-" : torque) + " | " + (r.continuous ? "yes" : "NO") + " | " +
+             (r.complete ? "yes" : "NO") + " | " + r.note + " |\n";
   }
   std::printf("%s", table.c_str());
   std::ofstream(test::scratch_directory() / "fault_matrix.md") << table;

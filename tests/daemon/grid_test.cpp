@@ -63,7 +63,8 @@ TEST(Grid500Hz, CornersOfTheGridHold) {
 class FineReproduction : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(FineReproduction, PaperScenarioStaysInsideTheEnvelopeAfterTp) {
-  const config::Scenario s = config::load_scenario(test::source_path(std::string("config/scenarios/") + GetParam() + ".yaml"));
+  const config::Scenario s =
+      config::load_scenario(test::source_path(std::string("config/scenarios/") + GetParam() + ".yaml"));
   ASSERT_DOUBLE_EQ(s.control_period_s, 0.0002);
   const SimulationResult r = run_simulation(s, nullptr);
   ASSERT_FALSE(r.fault.has_value()) << r.fault->reason;

@@ -15,17 +15,27 @@ using qarm::test::Outcome;
 using qarm::test::run_command;
 
 const char* kLayout[] = {
-    "usr/bin/qarmd", "usr/bin/qarmctl", "usr/bin/qarm-sim", "usr/bin/qarm-sweep", "usr/bin/qarm-model",
-    "etc/qarmd/qarmd.yaml", "etc/qarmd/robots/qarm.yaml", "etc/qarmd/gains/qarm_hw.yaml",
-    "etc/qarmd/trajectories/home.yaml", "usr/share/doc/qarmd/commands.md",
-    "usr/lib/systemd/system/qarmd.service", "usr/lib/udev/rules.d/70-qarm.rules",
-    "usr/lib/sysusers.d/qarmd.conf", "usr/lib/tmpfiles.d/qarmd.conf", "usr/share/doc/qarmd/daemon.md",
+    "usr/bin/qarmd",
+    "usr/bin/qarmctl",
+    "usr/bin/qarm-sim",
+    "usr/bin/qarm-sweep",
+    "usr/bin/qarm-model",
+    "etc/qarmd/qarmd.yaml",
+    "etc/qarmd/robots/qarm.yaml",
+    "etc/qarmd/gains/qarm_hw.yaml",
+    "etc/qarmd/trajectories/home.yaml",
+    "usr/share/doc/qarmd/commands.md",
+    "usr/lib/systemd/system/qarmd.service",
+    "usr/lib/udev/rules.d/70-qarm.rules",
+    "usr/lib/sysusers.d/qarmd.conf",
+    "usr/lib/tmpfiles.d/qarmd.conf",
+    "usr/share/doc/qarmd/daemon.md",
 };
 
 TEST(Install, LaysOutTheRobotPcFilesInAStagingRoot) {
   const auto stage = qarm::test::scratch_directory() / "stage";
-  const Outcome o = run_command("DESTDIR=" + stage.string() + " cmake --install " + qarm::test::binary_path("") +
-                                " --prefix /usr");
+  const Outcome o =
+      run_command("DESTDIR=" + stage.string() + " cmake --install " + qarm::test::binary_path("") + " --prefix /usr");
   ASSERT_EQ(o.status, 0) << o.output;
   for (const char* f : kLayout) EXPECT_TRUE(std::filesystem::is_regular_file(stage / f)) << f;
   // The installed configuration is valid where it lies, with the files it names beside it.

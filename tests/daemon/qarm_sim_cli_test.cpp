@@ -122,8 +122,8 @@ TEST(QarmSweepCli, RunsTheGridAndWritesARowPerRun) {
 
 TEST(QarmSweepCli, AFailedRunMakesTheExitStatusOne) {
   const auto out = qarm::test::scratch_directory() / "grid";
-  const Outcome o = run(kSweep + " " + qarm::test::source_path("config/scenarios/qarm_sim_500hz.yaml") +
-                        " --gains " + qarm::test::source_path("config/gains/baseline_classic_ppc.yaml") +
+  const Outcome o = run(kSweep + " " + qarm::test::source_path("config/scenarios/qarm_sim_500hz.yaml") + " --gains " +
+                        qarm::test::source_path("config/gains/baseline_classic_ppc.yaml") +
                         " --grid q3=0.5 --duration 0.2 --out " + out.string());
   EXPECT_EQ(o.status, 1) << o.output;
   EXPECT_NE(o.output.find("1 faulted"), std::string::npos) << o.output;

@@ -1,7 +1,7 @@
 // qarmd as a user runs it: its options, its exit status on a bad file, and signals.
 
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -36,7 +36,8 @@ std::string replaced(const std::string& text, const std::string& from, const std
 // and its command socket there too.
 std::string shipped_config() {
   std::string text = read(qarm::test::source_path("config/qarmd.yaml"));
-  text = replaced(text, "socket: out/qarmd/qarmd.sock", "socket: " + (qarm::test::scratch_directory() / "qarmd.sock").string());
+  text = replaced(text, "socket: out/qarmd/qarmd.sock",
+                  "socket: " + (qarm::test::scratch_directory() / "qarmd.sock").string());
   text = replaced(text, "robot: robots/qarm.yaml", "robot: " + qarm::test::source_path("config/robots/qarm.yaml"));
   return replaced(text, "gains: gains/qarm_sim_500hz.yaml",
                   "gains: " + qarm::test::source_path("config/gains/qarm_sim_500hz.yaml"));
@@ -134,7 +135,8 @@ TEST(QarmdCli, SigtermMidRunStopsUnderControlWithCompleteTelemetry) {
   const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
   const auto out = qarm::test::scratch_directory() / "out";
   const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
-  const pid_t pid = spawn({"--config", config, "--clock", "virtual", "--duration", "0", "--telemetry", out.string()}, log);
+  const pid_t pid =
+      spawn({"--config", config, "--clock", "virtual", "--duration", "0", "--telemetry", out.string()}, log);
   ASSERT_GT(pid, 0);
   ASSERT_TRUE(wait_for_lines(pid, (out / "telemetry.csv").string(), 2000)) << read(log);
   kill(pid, SIGTERM);
@@ -161,7 +163,8 @@ TEST(QarmdCli, ASecondSignalTakesTheTorqueOffAtOnce) {
       qarm::test::write_file("qarmd.yaml", replaced(shipped_config(), "hold_s: 0.5", "hold_s: 60"));
   const auto out = qarm::test::scratch_directory() / "out";
   const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
-  const pid_t pid = spawn({"--config", config, "--clock", "virtual", "--duration", "0", "--telemetry", out.string()}, log);
+  const pid_t pid =
+      spawn({"--config", config, "--clock", "virtual", "--duration", "0", "--telemetry", out.string()}, log);
   ASSERT_GT(pid, 0);
   ASSERT_TRUE(wait_for_lines(pid, (out / "telemetry.csv").string(), 1000)) << read(log);
   kill(pid, SIGINT);
@@ -179,8 +182,7 @@ TEST(QarmdCli, ASecondSignalTakesTheTorqueOffAtOnce) {
 // A CPU that does not exist makes the pinning fail, whoever runs the test: the real-time
 // set-up is then incomplete, and the policy decides.
 std::string unpinnable(const std::string& policy) {
-  return replaced(replaced(shipped_config(), "cpu: 1 ", "cpu: 1023 "), "realtime: best_effort",
-                  "realtime: " + policy);
+  return replaced(replaced(shipped_config(), "cpu: 1 ", "cpu: 1023 "), "realtime: best_effort", "realtime: " + policy);
 }
 
 TEST(QarmdCli, RequiredRealtimeThatCannotBeHadRefusesToStart) {
@@ -232,13 +234,14 @@ TEST(QarmdCli, OnATerminalShowsALiveStatusLine) {
   const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
   const auto out = qarm::test::scratch_directory() / "out";
   // script(1) gives qarmd a pseudo-terminal for stdout.
-  const Outcome o = run("script -qec '" + kQarmd + " --config " + config + " --clock virtual --duration 3 --telemetry " +
-                        out.string() + "' /dev/null");
+  const Outcome o = run("script -qec '" + kQarmd + " --config " + config +
+                        " --clock virtual --duration 3 --telemetry " + out.string() + "' /dev/null");
   EXPECT_EQ(o.status, 0) << o.output;
   EXPECT_NE(o.output.find("worst |e|/bound"), std::string::npos) << o.output;
   EXPECT_NE(o.output.find("wake p99"), std::string::npos) << o.output;
   // Without a terminal there is none.
-  const Outcome piped = run(kQarmd + " --config " + config + " --clock virtual --duration 1 --telemetry " + out.string());
+  const Outcome piped =
+      run(kQarmd + " --config " + config + " --clock virtual --duration 1 --telemetry " + out.string());
   EXPECT_EQ(piped.output.find("worst |e|/bound"), std::string::npos) << piped.output;
 }
 
@@ -263,15 +266,16 @@ Outcome qarmctl(const std::string& socket, const std::string& args) {
 }
 
 TEST(QarmctlCli, DrivesAServiceAndSighupReloadsOnlyAValidFile) {
-  const std::string gains = qarm::test::write_file(
-      "gains.yaml", read(qarm::test::source_path("config/gains/qarm_sim_500hz.yaml")));
+  const std::string gains =
+      qarm::test::write_file("gains.yaml", read(qarm::test::source_path("config/gains/qarm_sim_500hz.yaml")));
   const std::string config = qarm::test::write_file(
       "qarmd.yaml", replaced(shipped_config(), "gains: " + qarm::test::source_path("config/gains/qarm_sim_500hz.yaml"),
                              "gains: " + gains));
   const auto out = qarm::test::scratch_directory() / "out";
   const std::string socket = (qarm::test::scratch_directory() / "qarmd.sock").string();
   const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
-  const pid_t pid = spawn({"--config", config, "--clock", "virtual", "--mode", "service", "--telemetry", out.string()}, log);
+  const pid_t pid =
+      spawn({"--config", config, "--clock", "virtual", "--mode", "service", "--telemetry", out.string()}, log);
   ASSERT_GT(pid, 0);
   ASSERT_TRUE(wait_for_log(pid, log, "commands on " + socket)) << read(log);
 

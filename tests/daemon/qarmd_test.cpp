@@ -108,14 +108,14 @@ TEST_P(InjectedFaults, EndLatchedWithTorqueOffAndCompleteTelemetry) {
 // Q2 moves fastest (0.42 rad/s) around t = 7.5 s, where a frozen reading shows soonest.
 INSTANTIATE_TEST_SUITE_P(
     Supervisor, InjectedFaults,
-    ::testing::Values(
-        FaultCase{"NanReading", InjectedFault::NanReading, 1000, 1, 0.0, "non_finite_state", 0},
-        FaultCase{"EncoderJump", InjectedFault::EncoderJump, 1000, 2, 0.2, "encoder_jump", 0},
-        FaultCase{"FrozenSensor", InjectedFault::FrozenSensor, 3750, 1, 0.0, "frozen_sensor", 6},
-        FaultCase{"EnvelopeExit", InjectedFault::PositionOffset, 2500, 2, 0.02, "envelope_exit", 0},
-        FaultCase{"TorqueSaturationHeld", InjectedFault::WeakActuator, 100, 1, 0.2, "torque_overload", 80},
-        FaultCase{"VelocityLimit", InjectedFault::VelocityOffset, 1000, 1, 5.0, "velocity_limit", 0},
-        FaultCase{"ReadTimeout", InjectedFault::ReadTimeout, 1000, -1, 0.0, "hal_timeout", 0}),
+    ::testing::Values(FaultCase{"NanReading", InjectedFault::NanReading, 1000, 1, 0.0, "non_finite_state", 0},
+                      FaultCase{"EncoderJump", InjectedFault::EncoderJump, 1000, 2, 0.2, "encoder_jump", 0},
+                      FaultCase{"FrozenSensor", InjectedFault::FrozenSensor, 3750, 1, 0.0, "frozen_sensor", 6},
+                      FaultCase{"EnvelopeExit", InjectedFault::PositionOffset, 2500, 2, 0.02, "envelope_exit", 0},
+                      FaultCase{"TorqueSaturationHeld", InjectedFault::WeakActuator, 100, 1, 0.2, "torque_overload",
+                                80},
+                      FaultCase{"VelocityLimit", InjectedFault::VelocityOffset, 1000, 1, 5.0, "velocity_limit", 0},
+                      FaultCase{"ReadTimeout", InjectedFault::ReadTimeout, 1000, -1, 0.0, "hal_timeout", 0}),
     [](const ::testing::TestParamInfo<FaultCase>& param) { return std::string(param.param.name); });
 
 TEST(Qarmd, NeverToleratesADeviceFault) {
@@ -207,7 +207,7 @@ TEST(Overruns, ConsecutiveOverrunsStopTheArm) {
 
 TEST(Overruns, OneLongStallCountsAsTheOverrunsItSpans) {
   const config::DaemonConfig c = test::daemon_config(5.0);  // max_consecutive: 3
-  LateClock clock({1000}, 20'000'000);                       // 20 ms: ten periods
+  LateClock clock({1000}, 20'000'000);                      // 20 ms: ten periods
   const DaemonResult r = test::run_daemon(c, clock);
   ASSERT_TRUE(r.fault);
   EXPECT_EQ(r.fault->reason, "overrun_consecutive");

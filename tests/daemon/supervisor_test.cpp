@@ -56,7 +56,7 @@ TEST_F(SupervisorChecks, RefusesPositionsPastTheLimits) {
 }
 
 TEST_F(SupervisorChecks, RefusesVelocitiesAtTheHardLimit) {
-  EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(1), 3.0);              // 1.2 c2
+  EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(1), 3.0);             // 1.2 c2
   EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(0), 1.2 * M_PI / 2);  // c2 = inf: the rated speed
   state_.velocity[1] = 2.99;
   state_.position[1] = 0.006;

@@ -59,10 +59,13 @@ TEST(Sweep, WritesARowPerRunAndCountsFailures) {
   SweepSpec spec;
   spec.base = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
   spec.base.duration_s = 0.5;
-  spec.axes = {{1, {0.0}}, {2, {0.0, 0.7}}};  // e(0) = 0, and -0.7 rad on Q3
+  spec.axes = {{1, {0.0}}, {2, {0.0, 0.7}}};                                        // e(0) = 0, and -0.7 rad on Q3
   spec.gain_files = {test::source_path("config/gains/baseline_classic_ppc.yaml")};  // needs |e(0)| < 0.2
   long reported = 0;
-  const auto runs = run_sweep(spec, 2, [&](long done, long total, long) { reported = std::max(reported, done); EXPECT_EQ(total, 2); });
+  const auto runs = run_sweep(spec, 2, [&](long done, long total, long) {
+    reported = std::max(reported, done);
+    EXPECT_EQ(total, 2);
+  });
   EXPECT_EQ(reported, 2);
   ASSERT_EQ(runs.size(), 2u);
   EXPECT_TRUE(runs[0].passed());

@@ -2,8 +2,8 @@
 // tmpfiles snippets apply to a scratch root, and qarmd speaks the notify protocol (READY=1
 // after start-up, WATCHDOG=1 only while the loop progresses, STOPPING=1 on SIGTERM).
 
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/socket.h>
@@ -55,11 +55,12 @@ TEST(SystemdUnit, KeepsItsExposureScoreLow) {
 
 TEST(SystemdUnit, DeclaresWhatTheDaemonNeeds) {
   const std::string unit = read_whole_file(qarm::test::source_path("systemd/qarmd.service"));
-  for (const char* line : {"Type=notify", "WatchdogSec=", "Restart=on-failure", "LimitRTPRIO=", "LimitMEMLOCK=infinity",
-                           "CPUAffinity=", "User=qarm", "Group=qarm", "StateDirectory=qarmd", "LogsDirectory=qarmd", "RuntimeDirectory=qarmd",
-                           "ExecReload=/bin/kill -HUP $MAINPID",
-                           "NoNewPrivileges=yes", "ProtectSystem=strict", "ProtectHome=yes", "PrivateTmp=yes",
-                           "RestrictAddressFamilies=AF_UNIX", "CapabilityBoundingSet=", "DeviceAllow=char-usb_device rw"}) {
+  for (const char* line :
+       {"Type=notify", "WatchdogSec=", "Restart=on-failure", "LimitRTPRIO=", "LimitMEMLOCK=infinity",
+        "CPUAffinity=", "User=qarm", "Group=qarm", "StateDirectory=qarmd", "LogsDirectory=qarmd",
+        "RuntimeDirectory=qarmd", "ExecReload=/bin/kill -HUP $MAINPID", "NoNewPrivileges=yes", "ProtectSystem=strict",
+        "ProtectHome=yes", "PrivateTmp=yes", "RestrictAddressFamilies=AF_UNIX",
+        "CapabilityBoundingSet=", "DeviceAllow=char-usb_device rw"}) {
     EXPECT_NE(unit.find(line), std::string::npos) << line;
   }
 }
@@ -67,8 +68,8 @@ TEST(SystemdUnit, DeclaresWhatTheDaemonNeeds) {
 TEST(SystemdFiles, SysusersAndTmpfilesApplyToAScratchRoot) {
   const auto root = qarm::test::scratch_directory() / "root";
   std::filesystem::create_directories(root / "etc");
-  Outcome o = run_command("systemd-sysusers --root=" + root.string() + " " +
-                          qarm::test::source_path("systemd/qarmd.sysusers"));
+  Outcome o =
+      run_command("systemd-sysusers --root=" + root.string() + " " + qarm::test::source_path("systemd/qarmd.sysusers"));
   ASSERT_EQ(o.status, 0) << o.output;
   EXPECT_NE(read_whole_file((root / "etc/passwd").string()).find("qarm:x:"), std::string::npos);
   EXPECT_NE(read_whole_file((root / "etc/group").string()).find("qarm:x:"), std::string::npos);
@@ -120,8 +121,9 @@ TEST(SystemdNotify, QarmdSaysReadyFeedsTheWatchdogAndSaysStopping) {
   const std::string out = (qarm::test::scratch_directory() / "out").string();
   unsetenv("WATCHDOG_PID");  // an inherited one would name another process and turn the watchdog off
   const pid_t pid = qarm::test::spawn_process(
-      kQarmd, {"--config", qarm::test::source_path("config/qarmd.yaml"), "--clock", "virtual", "--duration", "0",
-               "--telemetry", out, "--socket", (qarm::test::scratch_directory() / "qarmd.sock").string()},
+      kQarmd,
+      {"--config", qarm::test::source_path("config/qarmd.yaml"), "--clock", "virtual", "--duration", "0", "--telemetry",
+       out, "--socket", (qarm::test::scratch_directory() / "qarmd.sock").string()},
       (qarm::test::scratch_directory() / "log.txt").string(), {"NOTIFY_SOCKET=" + path, "WATCHDOG_USEC=100000"});
   ASSERT_GT(pid, 0);
 

@@ -15,8 +15,7 @@ namespace {
 controller::PerformanceSpec two_joint_spec() {
   controller::PerformanceSpec spec;
   spec.preset_time_s = 1.0;
-  spec.joints = {{{0.2, 0.005, 2.0}, 3.0, 2.5},
-                 {{0.2, 0.005, 2.0}, 3.0, std::numeric_limits<double>::infinity()}};
+  spec.joints = {{{0.2, 0.005, 2.0}, 3.0, 2.5}, {{0.2, 0.005, 2.0}, 3.0, std::numeric_limits<double>::infinity()}};
   return spec;
 }
 
@@ -86,7 +85,7 @@ TEST(RunStatistics, TracksPeaksBoundsAndUncertaintyError) {
   for (int k = 0; k < 4; ++k) {
     s.t_s = 1.0 + k;
     s.dq[0] = k == 2 ? -2.6 : 1.0;  // one sample beyond c_2 = 2.5
-    s.dq[1] = 100.0;                 // no bound on joint 2
+    s.dq[1] = 100.0;                // no bound on joint 2
     s.tau[1] = k == 3 ? -30.0 : 1.0;
     s.d[0] = 1.0;
     s.dhat[0] = k % 2 == 0 ? 0.5 : 1.5;
@@ -108,9 +107,9 @@ TEST(Summary, HasEveryFieldAndNullForNoFault) {
   EXPECT_EQ(ok["samples"], 10);
   EXPECT_EQ(ok["cycles"], 10);
   ASSERT_EQ(ok["joints"].size(), 2u);
-  for (const char* key : {"envelope_violations_after_tp", "max_error_ratio_after_tp",
-                          "peak_abs_velocity", "velocity_bound", "velocity_bound_violations",
-                          "peak_abs_torque", "torque_limit", "mean_abs_uncertainty_error"}) {
+  for (const char* key :
+       {"envelope_violations_after_tp", "max_error_ratio_after_tp", "peak_abs_velocity", "velocity_bound",
+        "velocity_bound_violations", "peak_abs_torque", "torque_limit", "mean_abs_uncertainty_error"}) {
     EXPECT_TRUE(ok["joints"][0].contains(key)) << key;
   }
   EXPECT_EQ(ok["joints"][0]["velocity_bound"], 2.5);

@@ -112,7 +112,8 @@ TEST(QflexProtocol, SeededRandomCommandsAndStatesRoundTrip) {
     EXPECT_EQ(h.sequence, seq);
     EXPECT_EQ(c2.mode, c.mode);
     EXPECT_EQ(c2.flags, c.flags);
-    for (int i = 0; i < n; ++i) ASSERT_EQ(c2.current_ma[static_cast<std::size_t>(i)], c.current_ma[static_cast<std::size_t>(i)]);
+    for (int i = 0; i < n; ++i)
+      ASSERT_EQ(c2.current_ma[static_cast<std::size_t>(i)], c.current_ma[static_cast<std::size_t>(i)]);
 
     State s;
     s.command_sequence = static_cast<std::uint16_t>(u32(rng));
@@ -122,7 +123,8 @@ TEST(QflexProtocol, SeededRandomCommandsAndStatesRoundTrip) {
     s.joint_count = n;
     for (int i = 0; i < n; ++i) {
       s.joints[static_cast<std::size_t>(i)] = {i32(rng), i32(rng), static_cast<std::int16_t>(i16(rng)),
-                                               static_cast<std::int16_t>(i16(rng)), static_cast<std::uint16_t>(u32(rng))};
+                                               static_cast<std::int16_t>(i16(rng)),
+                                               static_cast<std::uint16_t>(u32(rng))};
     }
     len = encode(seq, s, b);
     State s2;

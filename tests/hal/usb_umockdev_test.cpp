@@ -83,7 +83,7 @@ class UsbfsPlayer {
         return true;
       }
       case USBDEVFS_GETDRIVER:
-      case USBDEVFS_IOCTL:  // the disconnect libusb tries before claiming
+      case USBDEVFS_IOCTL:                                    // the disconnect libusb tries before claiming
         umockdev_ioctl_client_complete(client, -1, ENODATA);  // no kernel driver to detach
         return true;
       case USBDEVFS_CLAIMINTERFACE:
@@ -91,9 +91,7 @@ class UsbfsPlayer {
       case USBDEVFS_CLEAR_HALT:
       case USBDEVFS_RESET:
       case USBDEVFS_RESETEP:
-      case USBDEVFS_SETINTERFACE:
-        umockdev_ioctl_client_complete(client, 0, 0);
-        return true;
+      case USBDEVFS_SETINTERFACE: umockdev_ioctl_client_complete(client, 0, 0); return true;
       case USBDEVFS_SUBMITURB: return submit(client, arg);
       case USBDEVFS_REAPURB:
       case USBDEVFS_REAPURBNDELAY: return reap(client, arg);
@@ -197,10 +195,12 @@ class UsbThroughUmockdev : public ::testing::Test {
         testbed_(umockdev_testbed_new()) {
     umockdev_testbed_attach_ioctl(testbed_, "/dev/bus/usb/001/002", player_.handler(), nullptr);
     const std::string device =
-        std::string("P: /devices/usb1/1-1\nN: bus/usb/001/002\nE: SUBSYSTEM=usb\nE: DRIVER=usb\n"
-                    "E: BUSNUM=001\nE: DEVNUM=002\nE: DEVNAME=/dev/bus/usb/001/002\nE: DEVTYPE=usb_device\n"
-                    "A: bConfigurationValue=1\\n\nA: busnum=1\\n\nA: devnum=2\\n\nA: speed=480\\n\n"
-                    "H: descriptors=") + kDescriptors + "\n";
+        std::string(
+            "P: /devices/usb1/1-1\nN: bus/usb/001/002\nE: SUBSYSTEM=usb\nE: DRIVER=usb\n"
+            "E: BUSNUM=001\nE: DEVNUM=002\nE: DEVNAME=/dev/bus/usb/001/002\nE: DEVTYPE=usb_device\n"
+            "A: bConfigurationValue=1\\n\nA: busnum=1\\n\nA: devnum=2\\n\nA: speed=480\\n\n"
+            "H: descriptors=") +
+        kDescriptors + "\n";
     umockdev_testbed_add_from_string(testbed_, device.c_str(), nullptr);
   }
   ~UsbThroughUmockdev() override { g_object_unref(testbed_); }

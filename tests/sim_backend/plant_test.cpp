@@ -12,13 +12,9 @@
 namespace qarm::sim {
 namespace {
 
-controller::RobotModel qarm_model() {
-  return config::load_robot_model(test::source_path("config/robots/qarm.yaml"));
-}
+controller::RobotModel qarm_model() { return config::load_robot_model(test::source_path("config/robots/qarm.yaml")); }
 
-JointState moving_start() {
-  return {Eigen::Vector4d(0.1, 0.4, -0.3, 0.2), Eigen::Vector4d(0.5, -0.8, 1.0, 2.0)};
-}
+JointState moving_start() { return {Eigen::Vector4d(0.1, 0.4, -0.3, 0.2), Eigen::Vector4d(0.5, -0.8, 1.0, 2.0)}; }
 
 TEST(SimulatedPlant, FrictionlessUnforcedPlantConservesEnergy) {
   PlantOptions options;

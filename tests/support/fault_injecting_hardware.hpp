@@ -23,8 +23,7 @@ enum class InjectedFault {
 class FaultInjectingHardware final : public hal::JointHardware {
  public:
   /// `from_cycle`: the first control cycle (0-based, the start-up read excluded) affected.
-  FaultInjectingHardware(hal::JointHardware& inner, InjectedFault fault, long from_cycle, int joint,
-                         double size)
+  FaultInjectingHardware(hal::JointHardware& inner, InjectedFault fault, long from_cycle, int joint, double size)
       : inner_(inner), fault_(fault), from_cycle_(from_cycle), joint_(joint), size_(size) {}
 
   [[nodiscard]] int joint_count() const noexcept override { return inner_.joint_count(); }
@@ -34,27 +33,18 @@ class FaultInjectingHardware final : public hal::JointHardware {
     const hal::HalStatus status = inner_.read(state);
     if (cycle < from_cycle_ || fault_ == InjectedFault::None) return status;
     switch (fault_) {
-      case InjectedFault::NanReading:
-        state.position[joint_] = std::numeric_limits<double>::quiet_NaN();
-        break;
+      case InjectedFault::NanReading: state.position[joint_] = std::numeric_limits<double>::quiet_NaN(); break;
       case InjectedFault::EncoderJump:
-      case InjectedFault::PositionOffset:
-        state.position[joint_] += size_;
-        break;
-      case InjectedFault::VelocityOffset:
-        state.velocity[joint_] += size_;
-        break;
+      case InjectedFault::PositionOffset: state.position[joint_] += size_; break;
+      case InjectedFault::VelocityOffset: state.velocity[joint_] += size_; break;
       case InjectedFault::FrozenSensor:
         if (cycle == from_cycle_) frozen_ = state;
         state = frozen_;
         break;
-      case InjectedFault::ReadTimeout:
-        return hal::HalStatus::Timeout;
-      case InjectedFault::DeviceFault:
-        return hal::HalStatus::DeviceFault;
+      case InjectedFault::ReadTimeout: return hal::HalStatus::Timeout;
+      case InjectedFault::DeviceFault: return hal::HalStatus::DeviceFault;
       case InjectedFault::WeakActuator:
-      case InjectedFault::None:
-        break;
+      case InjectedFault::None: break;
     }
     return status;
   }

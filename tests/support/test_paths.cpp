@@ -16,9 +16,8 @@ std::string binary_path(const std::string& relative) {
 
 std::filesystem::path scratch_directory() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const std::string name = info != nullptr
-                               ? std::string(info->test_suite_name()) + "." + info->name()
-                               : std::string("no_test");
+  const std::string name =
+      info != nullptr ? std::string(info->test_suite_name()) + "." + info->name() : std::string("no_test");
   const auto dir = std::filesystem::temp_directory_path() / "qarm-tests" / name;
   // Emptied on the test's first call, so nothing a previous run left behind is read back.
   static std::string emptied_for;

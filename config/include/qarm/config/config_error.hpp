@@ -8,8 +8,7 @@ namespace qarm::config {
 
 class ConfigError : public std::runtime_error {
  public:
-  ConfigError(std::string file, int line, int column, std::string key, std::string rule,
-              std::string value);
+  ConfigError(std::string file, int line, int column, std::string key, std::string rule, std::string value);
 
   [[nodiscard]] const std::string& file() const noexcept { return file_; }
   [[nodiscard]] int line() const noexcept { return line_; }      ///< 1-based, 0 if unknown

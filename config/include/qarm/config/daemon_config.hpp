@@ -39,9 +39,9 @@ struct LoopConfig {
 };
 
 struct TelemetryConfig {
-  std::string directory;     ///< telemetry.csv and summary.json go here
-  int decimation = 1;        ///< every k-th cycle is written
-  int queue_capacity = 8192; ///< samples the loop may be ahead of the writer
+  std::string directory;      ///< telemetry.csv and summary.json go here
+  int decimation = 1;         ///< every k-th cycle is written
+  int queue_capacity = 8192;  ///< samples the loop may be ahead of the writer
 };
 
 /// How the run ends on a stop request or at the end of its duration: the reference is slowed
@@ -54,21 +54,21 @@ struct StopConfig {
 
 /// What the supervisor checks every cycle.
 struct SafetyConfig {
-  double velocity_limit_factor = 1.2;  ///< hard limit = factor * c2 (factor * the robot's speed where c2 = inf)
-  double position_margin_rad = 0.0;    ///< the position limits, shrunk by this
-  double torque_overload_s = 0.1;      ///< |tau| above the continuous rating longer than this: fault
-  bool envelope_fault = true;          ///< |e| >= lambda after T_p: fault
-  double encoder_jump_rad = 0.05;      ///< a position step larger than this in one cycle: fault
+  double velocity_limit_factor = 1.2;       ///< hard limit = factor * c2 (factor * the robot's speed where c2 = inf)
+  double position_margin_rad = 0.0;         ///< the position limits, shrunk by this
+  double torque_overload_s = 0.1;           ///< |tau| above the continuous rating longer than this: fault
+  bool envelope_fault = true;               ///< |e| >= lambda after T_p: fault
+  double encoder_jump_rad = 0.05;           ///< a position step larger than this in one cycle: fault
   double frozen_sensor_motion_rad = 0.003;  ///< motion the reported velocity implies while the position stays put
-  int hal_error_cycles = 1;            ///< this many failed reads in a row: fault
+  int hal_error_cycles = 1;                 ///< this many failed reads in a row: fault
   StopConfig stop;
 };
 
 /// The command socket (qarmctl) and hot reload.
 struct CommandConfig {
-  std::string socket_path;     ///< empty: no socket (SIGHUP still reloads)
-  std::string socket_group;    ///< the socket's group, whose members may connect; empty: qarmd's own
-  double reload_blend_s = 0.1; ///< the torque moves from the old law's to the new one's over this
+  std::string socket_path;             ///< empty: no socket (SIGHUP still reloads)
+  std::string socket_group;            ///< the socket's group, whose members may connect; empty: qarmd's own
+  double reload_blend_s = 0.1;         ///< the torque moves from the old law's to the new one's over this
   double client_idle_timeout_s = 5.0;  ///< a client silent this long inside a request is closed
   int max_clients = 8;
 };

@@ -26,7 +26,7 @@ struct Scenario {
   controller::JointState initial;
   std::vector<controller::JointTrajectory> trajectory;
   controller::VelocityEstimatorOptions velocity_estimator;  ///< where the law's velocity comes from
-  int telemetry_decimation = 1;  ///< write every k-th control period
+  int telemetry_decimation = 1;                             ///< write every k-th control period
 
   /// Number of control periods the run lasts.
   [[nodiscard]] long cycles() const;

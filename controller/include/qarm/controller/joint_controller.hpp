@@ -12,13 +12,13 @@ enum class StepCode : std::uint8_t { Ok, Fault, Stop };
 
 enum class FaultReason : std::uint8_t {
   None,
-  NonFiniteState,        ///< a measured position or velocity is NaN or infinite
-  NonFiniteReference,    ///< the trajectory produced NaN or infinity
-  PositionBarrier,       ///< g_1 reached 0: the error reached h_1 lambda
-  VelocityBarrier,       ///< g_2 reached 0: the velocity reached h_2 c_2
-  SingularPrediction,    ///< the acceleration prediction for alphadot_1 became singular
-  DynamicsFailure,       ///< the rigid-body solver refused the state
-  NonFiniteCommand,      ///< the computed torque is NaN or infinite
+  NonFiniteState,      ///< a measured position or velocity is NaN or infinite
+  NonFiniteReference,  ///< the trajectory produced NaN or infinity
+  PositionBarrier,     ///< g_1 reached 0: the error reached h_1 lambda
+  VelocityBarrier,     ///< g_2 reached 0: the velocity reached h_2 c_2
+  SingularPrediction,  ///< the acceleration prediction for alphadot_1 became singular
+  DynamicsFailure,     ///< the rigid-body solver refused the state
+  NonFiniteCommand,    ///< the computed torque is NaN or infinite
 };
 
 std::string_view to_string(FaultReason reason) noexcept;

@@ -82,7 +82,7 @@ struct PpcParameters {
   double barrier_threshold = 1e-6;  ///< g_1 or g_2 at or below this is a barrier fault
   // Beyond the paper; the defaults are the paper's law. docs/control.md says why each exists.
   VelocityStep velocity_step = VelocityStep::Tangent;
-  bool clip_at_torque_limits = false;  ///< clip tau at +-torque_limits_nm inside the law
+  bool clip_at_torque_limits = false;    ///< clip tau at +-torque_limits_nm inside the law
   std::vector<double> torque_limits_nm;  ///< per joint; set from the robot model by the loader
   AntiWindup anti_windup = AntiWindup::None;
   /// > 0: the velocity alpha_1 asks for is capped at this fraction of c_2; 0 = the paper.
@@ -115,17 +115,14 @@ class AdaptivePpcController final : public JointController {
   void continue_from(const JointController& previous) noexcept override;
   /// The next alphadot_1 prediction uses `torque` as tau[k-1].
   void torque_applied(const JointVector& torque) noexcept override { previous_torque_ = torque; }
-  [[nodiscard]] const JointVector& lumped_uncertainty_estimate() const noexcept override {
-    return d_hat_;
-  }
+  [[nodiscard]] const JointVector& lumped_uncertainty_estimate() const noexcept override { return d_hat_; }
   [[nodiscard]] const PpcJointDiagnostics& diagnostics(int joint) const noexcept {
     return diagnostics_[static_cast<std::size_t>(joint)];
   }
   [[nodiscard]] const PpcParameters& parameters() const noexcept { return parameters_; }
 
  private:
-  StepResult transform_joint(int i, double t_s, const JointState& state,
-                             const ReferenceSample& reference) noexcept;
+  StepResult transform_joint(int i, double t_s, const JointState& state, const ReferenceSample& reference) noexcept;
   StepResult predict_alphadot() noexcept;
   bool cap_velocity_demand(int i, double& alpha1) const noexcept;
   void update_adaptive_law() noexcept;

@@ -25,14 +25,13 @@ struct VelocityTerms {
 /// Position terms from the error e = x_d - x_1 [rad], h_1 and its rate, lambda [rad] and its
 /// rate, and xdot_d [rad/s]. Callers check g1 > 0 before using psi1, omega1, beta1.
 template <typename Scalar>
-PositionTerms<Scalar> position_terms(const Scalar& e, const Scalar& h1, const Scalar& h1_dot,
-                                     const Scalar& lambda, const Scalar& lambda_dot,
-                                     const Scalar& xd_dot) {
+PositionTerms<Scalar> position_terms(const Scalar& e, const Scalar& h1, const Scalar& h1_dot, const Scalar& lambda,
+                                     const Scalar& lambda_dot, const Scalar& xd_dot) {
   PositionTerms<Scalar> t;
   const Scalar s = e / (h1 * lambda);
-  t.g1 = constraining_function(s);    // (11) g_1 = g(e, h_1, lambda)
+  t.g1 = constraining_function(s);         // (11) g_1 = g(e, h_1, lambda)
   t.gp1 = constraining_function_slope(s);  // (16)
-  t.psi1 = e / t.g1;                  // (10)
+  t.psi1 = e / t.g1;                       // (10)
   const Scalar g1_sq = t.g1 * t.g1;
   // (15) omega_1 = 1/g_1 - g_p1 e / (h_1 lambda g_1^2)
   t.omega1 = 1.0 / t.g1 - t.gp1 * e / (h1 * lambda * g1_sq);
@@ -57,9 +56,9 @@ VelocityTerms<Scalar> velocity_terms(const Scalar& x2, double h2, double c2) {
     return t;
   }
   const Scalar s = x2 / (h2 * c2);
-  t.g2 = constraining_function(s);    // (11) g_2 = g(x_2, h_2, c_2)
+  t.g2 = constraining_function(s);         // (11) g_2 = g(x_2, h_2, c_2)
   t.gp2 = constraining_function_slope(s);  // (16)
-  t.psi2 = x2 / t.g2;                 // (10)
+  t.psi2 = x2 / t.g2;                      // (10)
   const Scalar g2_sq = t.g2 * t.g2;
   // (15) omega_2 = 1/g_2 - g_p2 x_2 / (h_2 c_2 g_2^2)
   t.omega2 = 1.0 / t.g2 - t.gp2 * x2 / (h2 * c2 * g2_sq);
@@ -67,8 +66,7 @@ VelocityTerms<Scalar> velocity_terms(const Scalar& x2, double h2, double c2) {
   // zero for the constant h_2 and c_2 this implementation takes from the gain file.
   constexpr double h2_dot = 0.0;
   constexpr double c2_dot = 0.0;
-  t.beta2 = t.gp2 * h2_dot * x2 * x2 / (c2 * h2 * h2 * g2_sq) +
-            t.gp2 * c2_dot * x2 * x2 / (h2 * c2 * c2 * g2_sq);
+  t.beta2 = t.gp2 * h2_dot * x2 * x2 / (c2 * h2 * h2 * g2_sq) + t.gp2 * c2_dot * x2 * x2 / (h2 * c2 * c2 * g2_sq);
   return t;
 }
 
@@ -85,7 +83,10 @@ inline double inverse_velocity_transform(double psi2, double h2, double c2) noex
   for (int k = 0; k < 60; ++k) {
     const double g = constraining_function(u);
     const double residual = u / g - target;
-    if (residual > 0.0) hi = u; else lo = u;
+    if (residual > 0.0)
+      hi = u;
+    else
+      lo = u;
     // d(u/g)/du = (g - u g') / g^2
     const double slope = (g - u * constraining_function_slope(u)) / (g * g);
     double next = u - residual / slope;
@@ -98,23 +99,20 @@ inline double inverse_velocity_transform(double psi2, double h2, double c2) noex
 
 /// (20) alpha_1 = (Omega_1 G_2)^-1 (K_1 z_1 + beta_1), one joint, with z_1 = psi_1 (18).
 template <typename Scalar>
-Scalar virtual_control(const PositionTerms<Scalar>& p, const VelocityTerms<Scalar>& v,
-                       double k1) {
+Scalar virtual_control(const PositionTerms<Scalar>& p, const VelocityTerms<Scalar>& v, double k1) {
   return (k1 * p.psi1 + p.beta1) / (p.omega1 * v.g2);
 }
 
 /// (24) d_hat' = K_d Omega_2 z_2 - B_d d_hat, one joint [rad/s^3].
-inline double adaptive_law_rate(double kd, double bd, double omega2, double z2,
-                                double d_hat) noexcept {
+inline double adaptive_law_rate(double kd, double bd, double omega2, double z2, double d_hat) noexcept {
   return kd * omega2 * z2 - bd * d_hat;
 }
 
 /// The bracket of (25) divided by Omega_2, one joint:
 /// Omega_2^-1 (alphadot_1 - beta_2 - K_2 z_2 + G_2 Omega_1 z_1) [rad/s^2]. The torque is then
 /// tau = -M (f + d_hat) + M (this) = C dq + G + M (this - d_hat).
-inline double commanded_acceleration(double alphadot1, double beta2, double k2, double z2,
-                                     double g2, double omega1, double z1,
-                                     double omega2) noexcept {
+inline double commanded_acceleration(double alphadot1, double beta2, double k2, double z2, double g2, double omega1,
+                                     double z1, double omega2) noexcept {
   return (alphadot1 - beta2 - k2 * z2 + g2 * omega1 * z1) / omega2;
 }
 

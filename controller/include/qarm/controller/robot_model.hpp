@@ -9,13 +9,13 @@ namespace qarm::controller {
 
 /// One standard-DH row and the rigid body of the link it ends in (frame i = the link's tip).
 struct LinkModel {
-  double dh_a_m = 0.0;          ///< a_i [m]
-  double dh_alpha_rad = 0.0;    ///< alpha_i [rad]
-  double dh_d_m = 0.0;          ///< d_i [m]
+  double dh_a_m = 0.0;            ///< a_i [m]
+  double dh_alpha_rad = 0.0;      ///< alpha_i [rad]
+  double dh_d_m = 0.0;            ///< d_i [m]
   double theta_offset_rad = 0.0;  ///< theta_i = phi_i + theta_offset_i, phi the encoder angle [rad]
   double mass_kg = 0.0;
-  std::array<double, 3> com_m{};                ///< centre of mass in the DH tip frame [m]
-  std::array<double, 3> inertia_diag_kg_m2{};   ///< Ixx, Iyy, Izz about the centre of mass [kg m^2]
+  std::array<double, 3> com_m{};               ///< centre of mass in the DH tip frame [m]
+  std::array<double, 3> inertia_diag_kg_m2{};  ///< Ixx, Iyy, Izz about the centre of mass [kg m^2]
 };
 
 /// Per-joint limits and actuator data, encoder coordinates.
@@ -34,7 +34,7 @@ struct JointFriction {
 };
 
 struct JointActuator {
-  double torque_per_current_nm_per_a = 0.0;  ///< through the gear, all motors of the joint
+  double torque_per_current_nm_per_a = 0.0;    ///< through the gear, all motors of the joint
   double reflected_rotor_inertia_kg_m2 = 0.0;  ///< J * GR^2, added to M's diagonal when enabled
   int encoder_counts_per_rev = 4096;           ///< output-side encoder resolution
 };
@@ -47,7 +47,7 @@ struct RobotModel {
   std::vector<JointFriction> friction;
   std::vector<JointActuator> actuators;
   std::array<double, 3> gravity_m_s2{0.0, 0.0, -9.80665};  ///< in the base frame
-  double payload_max_kg = 0.0;  ///< largest payload the arm is rated for
+  double payload_max_kg = 0.0;                             ///< largest payload the arm is rated for
 
   [[nodiscard]] int joint_count() const { return static_cast<int>(links.size()); }
 };

@@ -31,7 +31,6 @@ std::string_view to_string(TrajectoryKind kind) noexcept;
 
 /// Evaluates every joint's reference at t [s] into `out` (sized by the caller's joint count);
 /// real-time safe.
-void evaluate_trajectory(const std::vector<JointTrajectory>& joints, double t_s,
-                         ReferenceSample& out) noexcept;
+void evaluate_trajectory(const std::vector<JointTrajectory>& joints, double t_s, ReferenceSample& out) noexcept;
 
 }  // namespace qarm::controller

@@ -11,8 +11,7 @@ inline constexpr int kMaxJoints = 8;
 /// A joint-space vector of n <= kMaxJoints entries; storage is inline, so resizing never allocates.
 using JointVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxJoints, 1>;
 /// An n x n joint-space matrix with inline storage.
-using JointMatrix =
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxJoints, kMaxJoints>;
+using JointMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxJoints, kMaxJoints>;
 
 /// Measured joint state in encoder coordinates: position [rad], velocity [rad/s].
 struct JointState {

@@ -20,9 +20,9 @@ std::string_view to_string(VelocityEstimatorKind kind) noexcept;
 struct VelocityEstimatorOptions {
   VelocityEstimatorKind kind = VelocityEstimatorKind::Channel;
   double period_s = 0.002;
-  double filter_cutoff_hz = 0.0;    ///< Difference: first-order low-pass; 0 = none
-  double bandwidth_rad_s = 100.0;   ///< TrackingObserver: l2 = w^2, l1 = 2 zeta w
-  double damping = 1.0;             ///< TrackingObserver: zeta
+  double filter_cutoff_hz = 0.0;   ///< Difference: first-order low-pass; 0 = none
+  double bandwidth_rad_s = 100.0;  ///< TrackingObserver: l2 = w^2, l1 = 2 zeta w
+  double damping = 1.0;            ///< TrackingObserver: zeta
 };
 
 class VelocityEstimator {

@@ -32,10 +32,10 @@ struct LoopCommand {
   };
   Kind kind = Kind::Start;
   std::uint64_t id = 0;
-  Trajectory* trajectory = nullptr;              ///< Start; the loop owns it once accepted
-  controller::JointController* law = nullptr;    ///< Reload; the loop owns it once accepted
-  double blend_s = 0.0;                          ///< Reload
-  bool recovered = true;                         ///< ClearFault: false when recovery failed
+  Trajectory* trajectory = nullptr;            ///< Start; the loop owns it once accepted
+  controller::JointController* law = nullptr;  ///< Reload; the loop owns it once accepted
+  double blend_s = 0.0;                        ///< Reload
+  bool recovered = true;                       ///< ClearFault: false when recovery failed
 };
 
 std::string_view to_string(LoopCommand::Kind kind) noexcept;
@@ -70,10 +70,10 @@ struct LoopStatus {
   double t_s = 0.0;          ///< run time: the envelope's clock, 0 at each start
   double reference_s = 0.0;  ///< the trajectory's own time (it stops while holding)
   SupervisorState state = SupervisorState::Initialising;
-  long runs = 0;             ///< runs started
+  long runs = 0;  ///< runs started
   int joint_count = 0;
   Joints q{}, dq{}, q_ref{}, e{}, bound{}, envelope{}, tau{}, dhat{}, dq_bound{};
-  bool has_fault = false;    ///< a fault was latched at some point (the latest is below)
+  bool has_fault = false;  ///< a fault was latched at some point (the latest is below)
   double fault_t_s = 0.0;
   int fault_joint = -1;
   std::string_view fault_reason;
@@ -83,7 +83,7 @@ struct LoopStatus {
   long missed_periods = 0;
   long hal_errors = 0;
   long reloads = 0;
-  bool blending = false;     ///< a reload's blend is under way
+  bool blending = false;  ///< a reload's blend is under way
   bool hardware_parked = false;
   TimingSummary wake_latency, compute, hal_io;
 };

@@ -19,8 +19,8 @@ inline constexpr double kMaxTailRateHz = 50.0;
 struct Request {
   enum class Kind { Status, Start, Stop, Hold, ClearFault, Reload, Stats, Tail };
   Kind kind = Kind::Status;
-  nlohmann::json id;  ///< echoed in the reply when given
-  std::string path;   ///< start: trajectory file; reload: gain file; empty: the configured one
+  nlohmann::json id;      ///< echoed in the reply when given
+  std::string path;       ///< start: trajectory file; reload: gain file; empty: the configured one
   double rate_hz = 10.0;  ///< tail
 };
 

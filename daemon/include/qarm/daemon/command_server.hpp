@@ -43,13 +43,13 @@ class CommandSocketError : public std::runtime_error {
 };
 
 struct CommandServerCounters {
-  long accepted = 0;        ///< connections let in
-  long refused = 0;         ///< connections refused: credentials, or too many clients
+  long accepted = 0;  ///< connections let in
+  long refused = 0;   ///< connections refused: credentials, or too many clients
   long requests = 0;
-  long malformed = 0;       ///< requests that did not parse
-  long oversized = 0;       ///< lines longer than kMaxRequestBytes
-  long timed_out = 0;       ///< clients closed for silence inside or before a request
-  long slow_readers = 0;    ///< clients closed because they did not read their replies
+  long malformed = 0;           ///< requests that did not parse
+  long oversized = 0;           ///< lines longer than kMaxRequestBytes
+  long timed_out = 0;           ///< clients closed for silence inside or before a request
+  long slow_readers = 0;        ///< clients closed because they did not read their replies
   long tail_lines_dropped = 0;  ///< tail lines a slow tail reader missed
 };
 

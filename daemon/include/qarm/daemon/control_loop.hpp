@@ -51,7 +51,7 @@ class ControlLoop {
  public:
   static constexpr int kRecordedTransitions = 16;
 
-  static constexpr int kStatusDecimation = 10;    ///< a LoopStatus every this many cycles
+  static constexpr int kStatusDecimation = 10;      ///< a LoopStatus every this many cycles
   static constexpr int kTimingRefreshCycles = 250;  ///< percentiles in LoopStatus refreshed this often
 
   /// Builds the law, estimator and supervisor for `config`; throws on a bad model. `hardware`,
@@ -132,10 +132,10 @@ class ControlLoop {
   bool remove_torque() noexcept;
   void torque_off(long index, double t_s, SupervisorState to, std::string_view cause) noexcept;
   void enter_fault(long index, double t_s, const Verdict& verdict) noexcept;
-  void transition(long index, double t_s, SupervisorState to, std::string_view cause,
-                  int joint = -1, double value = 0.0, double limit = 0.0) noexcept;
-  void record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns,
-                     std::int64_t io_ns, bool final) noexcept;
+  void transition(long index, double t_s, SupervisorState to, std::string_view cause, int joint = -1,
+                  double value = 0.0, double limit = 0.0) noexcept;
+  void record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns, std::int64_t io_ns,
+                     bool final) noexcept;
   bool account_overrun(long index, double t_s, std::int64_t deadline_ns, std::int64_t end_ns) noexcept;
 
   const config::DaemonConfig& config_;

@@ -25,11 +25,11 @@ namespace qarm::daemon {
 
 /// qarmd's exit status.
 enum ExitCode : int {
-  kExitOk = 0,              ///< the run ended as asked: duration reached or stopped by signal
-  kExitFault = 1,           ///< the supervisor latched a fault
-  kExitConfigError = 2,     ///< a configuration file broke a rule
-  kExitOutputError = 3,     ///< telemetry or summary could not be written
-  kExitRealtimeRefused = 4, ///< real-time set-up failed and loop.realtime is required
+  kExitOk = 0,                   ///< the run ended as asked: duration reached or stopped by signal
+  kExitFault = 1,                ///< the supervisor latched a fault
+  kExitConfigError = 2,          ///< a configuration file broke a rule
+  kExitOutputError = 3,          ///< telemetry or summary could not be written
+  kExitRealtimeRefused = 4,      ///< real-time set-up failed and loop.realtime is required
   kExitHardwareUnavailable = 5,  ///< the USB device is missing or failed the handshake
 };
 
@@ -48,7 +48,7 @@ struct DaemonResult {
   long cycles = 0;
   long samples_written = 0;
   long samples_dropped = 0;
-  std::string error;     ///< why exit_code is kExitOutputError or kExitRealtimeRefused
+  std::string error;  ///< why exit_code is kExitOutputError or kExitRealtimeRefused
   nlohmann::json summary;
 };
 
@@ -56,8 +56,8 @@ class Daemon {
  public:
   /// Opens the telemetry file and builds the loop; throws std::runtime_error (unwritable
   /// telemetry) or std::invalid_argument (a model the dynamics refuse).
-  Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock,
-         GroundTruth* truth, DaemonOptions options);
+  Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
+         DaemonOptions options);
   ~Daemon();
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;

@@ -2,6 +2,7 @@
 // The loop's time source. The real clock sleeps on CLOCK_MONOTONIC to absolute deadlines; the
 // virtual clock jumps to each deadline at once, so a run takes as long as its computation.
 
+#include <atomic>
 #include <cstdint>
 
 namespace qarm::daemon {
@@ -29,19 +30,20 @@ class MonotonicClock final : public LoopClock {
   [[nodiscard]] bool is_real() const noexcept override { return true; }
 };
 
-/// Time that moves only when slept on: sleep_until(d) sets now to d (never backwards).
+/// Time that moves only when slept on: sleep_until(d) sets now to d (never backwards). The loop
+/// thread moves it; any thread may read it (a device emulator serving USB from its own thread).
 class VirtualClock : public LoopClock {
  public:
-  [[nodiscard]] std::int64_t now_ns() noexcept override { return now_; }
+  [[nodiscard]] std::int64_t now_ns() noexcept override { return now_.load(std::memory_order_acquire); }
   void sleep_until(std::int64_t deadline_ns) noexcept override {
-    if (deadline_ns > now_) now_ = deadline_ns;
+    if (deadline_ns > now_.load(std::memory_order_relaxed)) now_.store(deadline_ns, std::memory_order_release);
   }
   [[nodiscard]] bool is_real() const noexcept override { return false; }
   /// Moves time on by `ns` (a test's late wake-up or a slow transfer).
-  void advance(std::int64_t ns) noexcept { now_ += ns; }
+  void advance(std::int64_t ns) noexcept { now_.fetch_add(ns, std::memory_order_acq_rel); }
 
  private:
-  std::int64_t now_ = 0;
+  std::atomic<std::int64_t> now_{0};
 };
 
 /// CLOCK_MONOTONIC [ns], for measuring how long work takes whatever the loop clock; real-time safe.

@@ -48,8 +48,7 @@ std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Sc
 
 /// Expands and runs every scenario with `jobs` worker threads; `progress(done, total, failed)`
 /// is called from the workers after each run (serialise inside it if it prints).
-std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs,
-                                const std::function<void(long, long, long)>& progress);
+std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs, const std::function<void(long, long, long)>& progress);
 
 /// Runs an expanded grid, filling each run's result.
 void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, int jobs,

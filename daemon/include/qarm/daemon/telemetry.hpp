@@ -39,7 +39,7 @@ struct TelemetrySample {
 /// Where and why a run stopped on a fault.
 struct FaultRecord {
   double t_s = 0.0;
-  int joint = -1;  ///< 0-based; -1 when not joint-specific
+  int joint = -1;           ///< 0-based; -1 when not joint-specific
   std::string_view reason;  ///< a static name, so recording a fault never allocates
 };
 
@@ -94,9 +94,8 @@ nlohmann::json fault_json(const std::optional<FaultRecord>& fault);
 
 /// The run summary as JSON: per-joint statistics, fault (or null), control cycles, telemetry
 /// samples, simulated and wall seconds.
-nlohmann::json summary_json(const std::vector<JointStatistics>& joints,
-                            const std::optional<FaultRecord>& fault, long cycles,
-                            long samples, double sim_seconds, double wall_seconds);
+nlohmann::json summary_json(const std::vector<JointStatistics>& joints, const std::optional<FaultRecord>& fault,
+                            long cycles, long samples, double sim_seconds, double wall_seconds);
 
 /// The per-joint figures as a table, one row a joint, for a terminal.
 void print_joint_table(std::FILE* out, const std::vector<JointStatistics>& joints);

@@ -23,7 +23,7 @@ struct QflexDriverOptions {
 
 struct QflexDriverCounters {
   std::array<long, qflex::kDecodeErrorCount> decode_errors{};  ///< by DecodeError
-  long frames = 0;        ///< valid STATE frames
+  long frames = 0;                                             ///< valid STATE frames
   long timeouts = 0;
   long disconnects = 0;
   long stalls = 0;

@@ -87,18 +87,18 @@ struct State {
 /// Every way a received frame can be refused; each is counted separately by the driver.
 enum class DecodeError : std::uint8_t {
   None,
-  Short,               ///< fewer bytes than the header, CRC and stated payload need
-  Long,                ///< more bytes than the stated payload
+  Short,  ///< fewer bytes than the header, CRC and stated payload need
+  Long,   ///< more bytes than the stated payload
   BadMagic,
   BadVersion,
   UnknownType,
-  WrongType,           ///< a valid frame, but not the type expected here
-  BadLength,           ///< the stated payload length does not fit the type and joint count
+  WrongType,  ///< a valid frame, but not the type expected here
+  BadLength,  ///< the stated payload length does not fit the type and joint count
   BadCrc,
   UnknownMode,
-  BadJointCount,       ///< a HELLO_REPLY with 0 or more than kMaxJoints joints
-  RepeatedSequence,    ///< the same sequence number as the frame before
-  StaleSequence,       ///< a sequence number behind the frame before
+  BadJointCount,     ///< a HELLO_REPLY with 0 or more than kMaxJoints joints
+  RepeatedSequence,  ///< the same sequence number as the frame before
+  StaleSequence,     ///< a sequence number behind the frame before
 };
 inline constexpr int kDecodeErrorCount = 13;
 

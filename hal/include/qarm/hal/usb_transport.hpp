@@ -33,8 +33,7 @@ class UsbTransport {
   /// One frame out, within `timeout_ms`; real-time safe (beyond the transfer itself).
   virtual TransferStatus send(std::span<const std::uint8_t> frame, int timeout_ms) noexcept = 0;
   /// One frame in, up to buffer.size() bytes; `received` is its length. Real-time safe.
-  virtual TransferStatus receive(std::span<std::uint8_t> buffer, std::size_t& received,
-                                 int timeout_ms) noexcept = 0;
+  virtual TransferStatus receive(std::span<std::uint8_t> buffer, std::size_t& received, int timeout_ms) noexcept = 0;
 };
 
 }  // namespace qarm::hal

@@ -24,12 +24,12 @@ using controller::JointVector;
 struct PlantOptions {
   controller::DynamicsOptions true_model;     ///< what the plant has (rotor inertia, payload)
   controller::DynamicsOptions nominal_model;  ///< what the controller believes, for d
-  double delta_mass = 0.0;       ///< Delta M = delta_mass * M
-  double delta_coriolis = 0.0;   ///< Delta C = delta_coriolis * C
-  double delta_gravity = 0.0;    ///< Delta G = delta_gravity * G
+  double delta_mass = 0.0;                    ///< Delta M = delta_mass * M
+  double delta_coriolis = 0.0;                ///< Delta C = delta_coriolis * C
+  double delta_gravity = 0.0;                 ///< Delta G = delta_gravity * G
   bool friction = false;
   double coulomb_smoothing_velocity_rad_s = 0.01;  ///< v_s of tanh(dq / v_s)
-  bool torque_saturation = false;  ///< clamp at the instantaneous torque limit
+  bool torque_saturation = false;                  ///< clamp at the instantaneous torque limit
   bool encoder_quantisation = false;
   double position_noise_counts = 0.0;  ///< std. dev. of encoder noise, before quantisation
   double velocity_noise_rad_s = 0.0;   ///< std. dev. of velocity-channel noise
@@ -40,8 +40,7 @@ struct PlantOptions {
 class SimulatedPlant {
  public:
   /// Builds both dynamics models; throws std::invalid_argument on a bad model or options.
-  SimulatedPlant(const controller::RobotModel& model, const PlantOptions& options,
-                 const JointState& initial);
+  SimulatedPlant(const controller::RobotModel& model, const PlantOptions& options, const JointState& initial);
   SimulatedPlant(const SimulatedPlant&) = delete;
   SimulatedPlant& operator=(const SimulatedPlant&) = delete;
 
@@ -77,8 +76,7 @@ class SimulatedPlant {
   [[nodiscard]] const PlantOptions& options() const noexcept { return options_; }
 
  private:
-  bool acceleration(const JointVector& q, const JointVector& dq, const JointVector& torque,
-                    JointVector& qdd) noexcept;
+  bool acceleration(const JointVector& q, const JointVector& dq, const JointVector& torque, JointVector& qdd) noexcept;
   double gaussian() noexcept;
 
   controller::RobotModel model_;

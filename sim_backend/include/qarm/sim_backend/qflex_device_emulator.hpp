@@ -41,7 +41,8 @@ class QflexDeviceEmulator {
   hal::TransferStatus host_sends(std::span<const std::uint8_t> frame, std::int64_t now_us) noexcept;
   /// The device's answer to a bulk IN at `now_us`: a HELLO_REPLY if a HELLO is pending, else
   /// the latest STATE. Integrates the plant up to `now_us` first.
-  hal::TransferStatus host_receives(std::span<std::uint8_t> buffer, std::size_t& received, std::int64_t now_us) noexcept;
+  hal::TransferStatus host_receives(std::span<std::uint8_t> buffer, std::size_t& received,
+                                    std::int64_t now_us) noexcept;
 
   /// The device's own time passing to `now_us` without the host (unplugged, or silent): the
   /// plant moves on and the watchdog runs.
