@@ -61,15 +61,16 @@ case "${1:-run}" in
   sanitize)
     install_missing_packages
     # AddressSanitizer + UndefinedBehaviorSanitizer: every suite (the allocation counter is not
-    # built, the sanitizers replace malloc themselves); optimised, so the grid tests finish.
-    cmake -S "$root" -B "$root/build/asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DQARM_SANITIZE=address
+    # built, the sanitizers replace malloc themselves); optimised, so the grid tests finish, and
+    # without debug information, which doubles the build on two cores.
+    cmake -S "$root" -B "$root/build/asan" -G Ninja -DCMAKE_BUILD_TYPE=Release -DQARM_SANITIZE=address
     cmake --build "$root/build/asan"
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
       ctest --test-dir "$root/build/asan" --output-on-failure -j "$(nproc)"
     # ThreadSanitizer: the suites whose tests run threads (the loop, telemetry writer, command
     # thread and their queues, signals, qarmctl, USB through umockdev's handler thread).
-    cmake -S "$root" -B "$root/build/tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DQARM_SANITIZE=thread
-    cmake --build "$root/build/tsan"
+    cmake -S "$root" -B "$root/build/tsan" -G Ninja -DCMAKE_BUILD_TYPE=Release -DQARM_SANITIZE=thread
+    cmake --build "$root/build/tsan" --target qarmd_tests usb_umockdev_tests qarmd qarmctl
     TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
       ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" -L "qarmd_tests|usb_umockdev_tests" \
         -E "Install|Package"

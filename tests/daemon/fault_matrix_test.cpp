@@ -248,9 +248,12 @@ Row sigkill_row() {
   Row row{"SIGKILL, then restart", "ready", "", 0};
   const auto out = test::scratch_directory() / "sigkill";
   const std::string socket = (test::scratch_directory() / "k.sock").string();
-  const std::vector<std::string> args = {
-      "--config", test::source_path("config/qarmd.yaml"), "--mode", "service", "--telemetry", out.string(), "--socket",
-      socket};
+  // On the virtual clock, so the run's rows are one period apart however slow the build is.
+  const std::vector<std::string> args = {"--config",    test::source_path("config/qarmd.yaml"),
+                                         "--mode",      "service",
+                                         "--clock",     "virtual",
+                                         "--telemetry", out.string(),
+                                         "--socket",    socket};
   const std::string qarmd = test::binary_path("daemon/qarmd");
   pid_t pid = test::spawn_process(qarmd, args, (test::scratch_directory() / "kill1.log").string());
   test::wait_for_status(socket, [](const json& s) { return s.value("cycle", 0L) > 10; });
