@@ -207,6 +207,9 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileRunning) {
 TEST(Allocation, TheLoopThreadDoesNotAllocateOnTheRealClockEither) {
   config::DaemonConfig c = test::daemon_config(1.5);
   c.loop.clock = config::ClockKind::Real;
+  // What is counted is allocations, not timing: on a loaded machine late cycles must not end
+  // the run before the counted ones.
+  c.loop.overruns = {100000, 1024, 1024};
   MonotonicClock clock;
   EXPECT_EQ(loop_thread_allocations(c, clock, 50, 650), 0);
 }
