@@ -42,6 +42,12 @@ nlohmann::json timing_json(const TimingSummary& t) {
   return {{"p50", us(t.p50)}, {"p99", us(t.p99)}, {"p99_9", us(t.p99_9)}, {"max", us(t.max)}, {"count", t.count}};
 }
 
+/// The loop's three timing summaries, for status and stats alike.
+nlohmann::json latency_json(const LoopStatus& s) {
+  return {
+      {"wake", timing_json(s.wake_latency)}, {"compute", timing_json(s.compute)}, {"hal_io", timing_json(s.hal_io)}};
+}
+
 nlohmann::json joints_array(const LoopStatus::Joints& values, int n) {
   nlohmann::json out = nlohmann::json::array();
   for (int i = 0; i < n; ++i) out.push_back(finite_or_null(values[static_cast<std::size_t>(i)]));
@@ -628,58 +634,54 @@ nlohmann::json CommandServer::status_json() const {
              {"time", s.fault_t_s},
              {"latched", s.state == SupervisorState::Fault}};
   }
-  return {
-      {"state", std::string(to_string(have_status_ ? s.state : loop_.state()))},
-      {"mode", config_.loop.mode == config::DaemonMode::Service ? "service" : "run"},
-      {"cycle", s.cycle},
-      {"uptime", s.uptime_s},
-      {"t", s.t_s},
-      {"reference_time", s.reference_s},
-      {"runs", s.runs},
-      {"joints", joints},
-      {"fault", fault},
-      {"faults", s.faults},
-      {"faults_cleared", s.faults_cleared},
-      {"latency_us",
-       {{"wake", timing_json(s.wake_latency)}, {"compute", timing_json(s.compute)}, {"hal_io", timing_json(s.hal_io)}}},
-      {"overruns", s.overruns},
-      {"gains", gains_file_},
-      {"trajectory", trajectory_file_},
-      {"reloads", s.reloads},
-      {"blending", s.blending}};
+  return {{"state", std::string(to_string(have_status_ ? s.state : loop_.state()))},
+          {"mode", config_.loop.mode == config::DaemonMode::Service ? "service" : "run"},
+          {"cycle", s.cycle},
+          {"uptime", s.uptime_s},
+          {"t", s.t_s},
+          {"reference_time", s.reference_s},
+          {"runs", s.runs},
+          {"joints", joints},
+          {"fault", fault},
+          {"faults", s.faults},
+          {"faults_cleared", s.faults_cleared},
+          {"latency_us", latency_json(s)},
+          {"overruns", s.overruns},
+          {"gains", gains_file_},
+          {"trajectory", trajectory_file_},
+          {"reloads", s.reloads},
+          {"blending", s.blending}};
 }
 
 nlohmann::json CommandServer::stats_json() const {
   const LoopStatus& s = status_;
   const CommandServerCounters& k = counters_;
-  return {
-      {"cycles", s.cycle + (have_status_ ? 1 : 0)},
-      {"uptime", s.uptime_s},
-      {"runs", s.runs},
-      {"overruns", s.overruns},
-      {"missed_periods", s.missed_periods},
-      {"hal_errors", s.hal_errors},
-      {"faults", s.faults},
-      {"faults_cleared", s.faults_cleared},
-      {"reloads", s.reloads},
-      {"latency_us",
-       {{"wake", timing_json(s.wake_latency)}, {"compute", timing_json(s.compute)}, {"hal_io", timing_json(s.hal_io)}}},
-      {"telemetry",
-       {{"samples_pushed", telemetry_.pushed()},
-        {"samples_dropped", telemetry_.dropped()},
-        {"events_dropped", telemetry_.events_dropped()},
-        {"directory", config_.telemetry.directory}}},
-      {"status_dropped", channel_.dropped()},
-      {"clients",
-       {{"connected", clients_.size()},
-        {"accepted", k.accepted},
-        {"refused", k.refused},
-        {"requests", k.requests},
-        {"malformed", k.malformed},
-        {"oversized", k.oversized},
-        {"timed_out", k.timed_out},
-        {"slow_readers", k.slow_readers},
-        {"tail_lines_dropped", k.tail_lines_dropped}}}};
+  return {{"cycles", s.cycle + (have_status_ ? 1 : 0)},
+          {"uptime", s.uptime_s},
+          {"runs", s.runs},
+          {"overruns", s.overruns},
+          {"missed_periods", s.missed_periods},
+          {"hal_errors", s.hal_errors},
+          {"faults", s.faults},
+          {"faults_cleared", s.faults_cleared},
+          {"reloads", s.reloads},
+          {"latency_us", latency_json(s)},
+          {"telemetry",
+           {{"samples_pushed", telemetry_.pushed()},
+            {"samples_dropped", telemetry_.dropped()},
+            {"events_dropped", telemetry_.events_dropped()},
+            {"directory", config_.telemetry.directory}}},
+          {"status_dropped", channel_.dropped()},
+          {"clients",
+           {{"connected", clients_.size()},
+            {"accepted", k.accepted},
+            {"refused", k.refused},
+            {"requests", k.requests},
+            {"malformed", k.malformed},
+            {"oversized", k.oversized},
+            {"timed_out", k.timed_out},
+            {"slow_readers", k.slow_readers},
+            {"tail_lines_dropped", k.tail_lines_dropped}}}};
 }
 
 nlohmann::json CommandServer::tail_json() const {

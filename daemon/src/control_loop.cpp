@@ -20,6 +20,12 @@ std::string_view hal_fault_reason(hal::HalStatus status) noexcept {
   return "hal_unknown";
 }
 
+/// Device fault bits and a gone device are never tolerated; timeouts and bad frames are, up to
+/// safety.hal_error_cycles reads in a row.
+bool never_tolerated(hal::HalStatus status) noexcept {
+  return status == hal::HalStatus::DeviceFault || status == hal::HalStatus::Disconnected;
+}
+
 }  // namespace
 
 ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock,
@@ -220,9 +226,7 @@ ControlLoop::CycleEnd ControlLoop::cycle(long index, std::int64_t deadline_ns, s
     ++hal_errors_;
     channel_.push(
         LoopEvent{LoopEvent::Kind::HalError, index, t, state(), state(), hal_fault_reason(status), -1, 0.0, 0.0});
-    // Device fault bits and a gone device are never tolerated; timeouts and bad frames are,
-    // up to hal_error_cycles in a row.
-    const bool fatal = status == hal::HalStatus::DeviceFault || status == hal::HalStatus::Disconnected;
+    const bool fatal = never_tolerated(status);
     if (fatal || ++consecutive_hal_errors_ >= config_.safety.hal_error_cycles) {
       enter_fault(index, t,
                   Verdict::fail(hal_fault_reason(status), -1, static_cast<double>(consecutive_hal_errors_),
@@ -295,7 +299,7 @@ ControlLoop::CycleEnd ControlLoop::idle_cycle(long index, double t_s) noexcept {
     const hal::HalStatus status = hardware_.read(state_);
     if (status != hal::HalStatus::Ok) {
       ++hal_errors_;
-      const bool fatal = status == hal::HalStatus::DeviceFault || status == hal::HalStatus::Disconnected;
+      const bool fatal = never_tolerated(status);
       if (state() == SupervisorState::Ready &&
           (fatal || ++consecutive_hal_errors_ >= config_.safety.hal_error_cycles)) {
         enter_fault(index, t_s, Verdict::fail(hal_fault_reason(status), -1, 0.0, 0.0));

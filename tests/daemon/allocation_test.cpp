@@ -222,10 +222,7 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStopping) {
 
 TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   using nlohmann::json;
-  config::DaemonConfig c = test::daemon_config(0.0, false);
-  c.loop.mode = config::DaemonMode::Service;
-  c.safety.stop = {0.2, 0.1};
-  c.commands.socket_path = (test::scratch_directory() / "qarmd.sock").string();
+  const config::DaemonConfig c = test::service_config();
   VirtualClock clock;
   SimulatedBackend backend(c.run, clock);
   CountingHardware hardware(backend, 20);

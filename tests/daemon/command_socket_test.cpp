@@ -26,10 +26,7 @@ namespace {
 using nlohmann::json;
 
 config::DaemonConfig service_config() {
-  config::DaemonConfig c = test::daemon_config(0.0, false);
-  c.loop.mode = config::DaemonMode::Service;
-  c.safety.stop = {0.2, 0.1};
-  c.commands.socket_path = (test::scratch_directory() / "qarmd.sock").string();
+  config::DaemonConfig c = test::service_config();
   c.commands.client_idle_timeout_s = 0.3;
   return c;
 }

@@ -34,6 +34,16 @@ inline config::DaemonConfig daemon_config(double duration_s, bool immediate_stop
   return c;
 }
 
+/// daemon_config() in loop.mode service: no duration, a short controlled stop, a command socket
+/// in the scratch directory.
+inline config::DaemonConfig service_config() {
+  config::DaemonConfig c = daemon_config(0.0, false);
+  c.loop.mode = config::DaemonMode::Service;
+  c.safety.stop = {0.2, 0.1};
+  c.commands.socket_path = (scratch_directory() / "qarmd.sock").string();
+  return c;
+}
+
 inline std::shared_ptr<spdlog::logger> quiet_logger() {
   return std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
 }
