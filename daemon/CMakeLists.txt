@@ -34,6 +34,7 @@ qarm_set_warnings(qarm-sim)
 
 add_executable(qarm-model src/qarm_model_main.cpp)
 target_link_libraries(qarm-model PRIVATE qarm::config qarm::controller CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_include_directories(qarm-model PRIVATE include)  # guarded_main.hpp only; it needs none of the daemon library
 qarm_set_warnings(qarm-model)
 
 add_executable(qarm-sweep src/qarm_sweep_main.cpp)

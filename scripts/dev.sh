@@ -4,7 +4,8 @@
 #   scripts/dev.sh test   build, then run the whole test suite through ctest and a 20 s run of each fuzzer
 #   scripts/dev.sh sanitize  the whole suite again under ASan + UBSan, then the threaded
 #                         tests under ThreadSanitizer (build/asan, build/tsan; CI runs it)
-#   scripts/dev.sh lint   every C++ file against .clang-format (fails on any difference)
+#   scripts/dev.sh lint   every C++ file against .clang-format, then clang-tidy (.clang-tidy) over
+#                         every product source file; fails on any difference or finding (CI runs it)
 #   scripts/dev.sh build  build only
 # Installs missing Debian packages first (needs root, or sudo).
 set -euo pipefail
@@ -18,7 +19,7 @@ packages=(
   libeigen3-dev liborocos-kdl-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libfmt-dev libusb-1.0-0-dev libsystemd-dev libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev umockdev libumockdev-dev
-  clang libclang-rt-14-dev clang-format systemd dpkg-dev
+  clang libclang-rt-14-dev clang-format clang-tidy systemd dpkg-dev
   python3 python3-matplotlib python3-numpy
 )
 
@@ -57,6 +58,16 @@ case "${1:-run}" in
     install_missing_packages
     git -C "$root" ls-files '*.cpp' '*.hpp' | (cd "$root" && xargs clang-format --style=file --dry-run --Werror)
     echo "clang-format: every C++ file is formatted"
+    # clang-tidy reads a compile database made for clang (build/lint; nothing is built).
+    cmake -S "$root" -B "$root/build/lint" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release \
+      -DQARM_BUILD_TESTS=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON >/dev/null
+    run-clang-tidy -p "$root/build/lint" -j "$(nproc)" -quiet "^$root/(controller|hal|sim_backend|config|daemon)/src/" \
+      2>&1 | sed 's/\x1b\[[0-9;]*m//g' >"$root/build/lint/clang-tidy.log" || {
+      grep -E -A3 "(warning|error):" "$root/build/lint/clang-tidy.log" || tail -n 40 "$root/build/lint/clang-tidy.log"
+      echo "clang-tidy: findings above (the whole log: build/lint/clang-tidy.log)"
+      exit 1
+    }
+    echo "clang-tidy: no finding in $(grep -c '"file"' "$root/build/lint/compile_commands.json") product source files"
     ;;
   sanitize)
     install_missing_packages

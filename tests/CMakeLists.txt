@@ -37,7 +37,7 @@ qarm_add_test_executable(config_tests
   LIBS qarm::config)
 qarm_add_test_executable(daemon_tests
   SOURCES daemon/closed_loop_test.cpp daemon/telemetry_test.cpp daemon/qarm_sim_cli_test.cpp
-          daemon/sweep_test.cpp daemon/grid_test.cpp
+          daemon/sweep_test.cpp daemon/grid_test.cpp daemon/guarded_main_test.cpp
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
 qarm_add_test_executable(qarmd_tests

@@ -16,7 +16,7 @@ std::string resolve(const std::string& scenario_path, const std::string& relativ
 }
 
 std::string referenced_file(MapReader& top, std::string_view key) {
-  const std::string path = resolve(top.file(), top.text(key));
+  std::string path = resolve(top.file(), top.text(key));
   if (!std::filesystem::is_regular_file(path)) top.fail(key, "names a file that does not exist: " + path);
   return path;
 }

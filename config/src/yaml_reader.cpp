@@ -85,8 +85,8 @@ void fail_at(const std::string& file, const YAML::Node& node, const std::string&
   throw ConfigError(file, known ? mark.line + 1 : 0, known ? mark.column + 1 : 0, key, rule, value);
 }
 
-MapReader::MapReader(YAML::Node node, std::string file, std::string path)
-    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {
+MapReader::MapReader(const YAML::Node& node, std::string file, std::string path)
+    : node_(node), file_(std::move(file)), path_(std::move(path)) {
   if (!node_.IsMap()) {
     fail_at(file_, node_, path_.empty() ? "(top level)" : path_, "must be a map of keys", describe_value(node_));
   }
@@ -214,7 +214,7 @@ std::string MapReader::text(std::string_view key) {
   return n.Scalar();
 }
 
-std::string MapReader::text_or(std::string_view key, std::string fallback) {
+std::string MapReader::text_or(std::string_view key, const std::string& fallback) {
   return has(key) ? text(key) : (read_.emplace(key), fallback);
 }
 

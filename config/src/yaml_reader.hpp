@@ -48,7 +48,7 @@ std::string describe_value(const YAML::Node& node);
 class MapReader {
  public:
   /// `path` is the dotted key of this map inside the file ("" for the top level).
-  MapReader(YAML::Node node, std::string file, std::string path);
+  MapReader(const YAML::Node& node, std::string file, std::string path);
 
   double number(std::string_view key, const Rule& rule);
   double number_or(std::string_view key, double fallback, const Rule& rule);
@@ -56,7 +56,7 @@ class MapReader {
   std::int64_t integer_or(std::string_view key, std::int64_t fallback, const Rule& rule);
   bool boolean_or(std::string_view key, bool fallback);
   std::string text(std::string_view key);
-  std::string text_or(std::string_view key, std::string fallback);
+  std::string text_or(std::string_view key, const std::string& fallback);
   /// One of `allowed`; `fallback` empty means the key is required.
   std::string choice(std::string_view key, std::initializer_list<std::string_view> allowed,
                      std::string_view fallback = {});

@@ -73,11 +73,18 @@ ParsedRequest parse_request(std::string_view line) {
   for (const auto& [key, value] : j.items()) {
     if (key == "cmd" || key == "id") continue;
     if (command->argument.empty() || key != command->argument) {
-      return refuse("'" + name + "' takes " +
-                        (command->argument.empty() ? std::string("no arguments")
-                                                   : "only \"" + std::string(command->argument) + "\"") +
-                        ", not \"" + key + "\"",
-                    id);
+      std::string why = "'" + name + "' takes ";
+      if (command->argument.empty()) {
+        why += "no arguments";
+      } else {
+        why += "only \"";
+        why += command->argument;
+        why += '"';
+      }
+      why += ", not \"";
+      why += key;
+      why += '"';
+      return refuse(std::move(why), id);
     }
     if (command->kind == Request::Kind::Tail) {
       if (!value.is_number()) return refuse("\"rate_hz\" must be a number", id);

@@ -97,6 +97,7 @@ struct CommandServer::Client {
   std::int64_t last_activity_ns = 0;
 };
 
+// NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
 struct CommandServer::Job {
   std::uint64_t client = 0;  ///< 0: SIGHUP
   Request request;

@@ -8,8 +8,11 @@
 #include "qarm/config/config_error.hpp"
 #include "qarm/config/robot_loader.hpp"
 #include "qarm/controller/dynamics.hpp"
+#include "qarm/daemon/guarded_main.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+int run(int argc, char** argv) {
   CLI::App app{"Print the QArm's dynamics terms at a joint state (encoder coordinates)."};
   std::string robot_path;
   std::vector<double> q;
@@ -60,6 +63,7 @@ int main(int argc, char** argv) {
     nlohmann::json m = nlohmann::json::array();
     for (int r = 0; r < n; ++r) {
       std::vector<double> row;
+      row.reserve(static_cast<std::size_t>(n));
       for (int c = 0; c < n; ++c) row.push_back(mass(r, c));
       m.push_back(row);
     }
@@ -76,4 +80,10 @@ int main(int argc, char** argv) {
   std::cout << "G(q) [N m]:\n" << gravity.transpose().format(fmt) << "\n";
   std::cout << "end effector [m]:\n" << tip.transpose().format(fmt) << "\n";
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return qarm::daemon::guarded_main("qarm-model", 1, [&] { return run(argc, argv); });
 }

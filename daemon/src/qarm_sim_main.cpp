@@ -13,6 +13,7 @@
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/closed_loop_simulation.hpp"
+#include "qarm/daemon/guarded_main.hpp"
 
 namespace {
 
@@ -26,9 +27,7 @@ void print_summary(const qarm::config::Scenario& s, const qarm::daemon::Simulati
   qarm::daemon::print_fault(stdout, r.fault);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"Run a scenario closed loop on the simulated QArm, faster than real time."};
   std::string scenario_path;
   std::string out_dir;
@@ -80,4 +79,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "qarm-sim: %s\n", e.what());
     return 3;
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return qarm::daemon::guarded_main("qarm-sim", 3, [&] { return run(argc, argv); });
 }

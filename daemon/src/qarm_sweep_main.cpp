@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "qarm/config/config_error.hpp"
+#include "qarm/daemon/guarded_main.hpp"
 #include "qarm/daemon/sweep.hpp"
 
 namespace {
@@ -33,9 +34,7 @@ qarm::daemon::SweepAxis parse_axis(const std::string& text) {
   return axis;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"Run a grid of closed-loop scenarios (initial positions, gain files, seeds) on all cores."};
   std::string scenario_path;
   std::string out_dir;
@@ -112,4 +111,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "qarm-sweep: %s\n", e.what());
     return 3;
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return qarm::daemon::guarded_main("qarm-sweep", 3, [&] { return run(argc, argv); });
 }

@@ -19,6 +19,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "qarm/daemon/guarded_main.hpp"
+
 namespace {
 
 using nlohmann::json;
@@ -202,9 +204,7 @@ std::string absolute(const std::string& path) {
   return std::filesystem::absolute(path).lexically_normal().string();
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"qarmctl: command a running qarmd over its socket."};
   const char* env_socket = std::getenv("QARMD_SOCKET");
   std::string socket_path = env_socket != nullptr && *env_socket != '\0' ? env_socket : "/run/qarmd/qarmd.sock";
@@ -301,4 +301,10 @@ int main(int argc, char** argv) {
     return kExitNoDaemon;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return qarm::daemon::guarded_main("qarmctl", kExitNoDaemon, [&] { return run(argc, argv); });
 }

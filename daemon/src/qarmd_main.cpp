@@ -18,6 +18,7 @@
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/config_report.hpp"
 #include "qarm/daemon/daemon.hpp"
+#include "qarm/daemon/guarded_main.hpp"
 #include "qarm/daemon/logging.hpp"
 #include "qarm/daemon/service_notifier.hpp"
 #include "qarm/daemon/simulated_backend.hpp"
@@ -101,9 +102,7 @@ void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log, 
   }
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"qarmd: real-time adaptive prescribed performance control of the Quanser QArm."};
   std::string config_path = "config/qarmd.yaml";
   std::optional<double> duration;
@@ -231,4 +230,10 @@ int main(int argc, char** argv) {
   }
   if (!result.error.empty()) std::fprintf(stderr, "qarmd: %s\n", result.error.c_str());
   return result.exit_code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return qarm::daemon::guarded_main("qarmd", kExitOutputError, [&] { return run(argc, argv); });
 }

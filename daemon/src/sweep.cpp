@@ -145,8 +145,9 @@ void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenari
       if (progress) progress(finished, total, failed.load());
     }
   };
-  std::vector<std::thread> threads;
   const int count = std::max(1, std::min<int>(jobs, static_cast<int>(total)));
+  std::vector<std::thread> threads;
+  threads.reserve(static_cast<std::size_t>(count));
   for (int t = 0; t < count; ++t) threads.emplace_back(worker);
   for (auto& t : threads) t.join();
 }

@@ -16,6 +16,7 @@ inline constexpr std::size_t kMaxRequestBytes = 4096;
 inline constexpr double kMinTailRateHz = 0.1;
 inline constexpr double kMaxTailRateHz = 50.0;
 
+// NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
 struct Request {
   enum class Kind { Status, Start, Stop, Hold, ClearFault, Reload, Stats, Tail };
   Kind kind = Kind::Status;
@@ -26,6 +27,7 @@ struct Request {
 
 std::string_view to_string(Request::Kind kind) noexcept;
 
+// NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
 struct ParsedRequest {
   bool ok = false;
   Request request;

@@ -41,6 +41,7 @@ struct DaemonOptions {
   std::size_t prefault_stack_bytes = 512u << 10;
 };
 
+// NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
 struct DaemonResult {
   int exit_code = kExitOk;
   SupervisorState state = SupervisorState::Initialising;
