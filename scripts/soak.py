@@ -12,6 +12,13 @@ faulted, dropped telemetry, or grew its RSS by more than --rss-growth-kib after 
 
     scripts/soak.py                   # 10 min each, idle and stress-ng
     scripts/soak.py --minutes 2 --loads none
+    scripts/soak.py --overruns count  # the whole run on a machine that misses deadlines
+
+--overruns policy (the default) keeps config/qarmd.yaml's overrun policy, so a machine that
+cannot hold the 2 ms period ends the run with the overrun fault, as on the robot. --overruns
+count raises loop.overruns to the loosest values the configuration allows (100000 in a row,
+1024 in a window of 1024), so the run goes its whole length and the missed deadlines are
+counted instead; a fault of any other kind still fails the soak.
 
 Not part of the default test run. Needs root (or LimitRTPRIO) for SCHED_FIFO; installs
 stress-ng if missing.
@@ -70,15 +77,34 @@ def ask(path, request):
         return None
 
 
-def soak(load, seconds, out_dir):
+SHIPPED_OVERRUNS = "overruns: {max_consecutive: 3, max_in_window: 10, window_cycles: 500}"
+COUNTING_OVERRUNS = "overruns: {max_consecutive: 100000, max_in_window: 1024, window_cycles: 1024}"
+
+
+def counting_config(out):
+    """config/qarmd.yaml with the loosest overrun policy, in `out` (its files named absolutely)."""
+    text = (ROOT / "config/qarmd.yaml").read_text()
+    for old, new in ((SHIPPED_OVERRUNS, COUNTING_OVERRUNS),
+                     ("\nrobot: robots/", f"\nrobot: {ROOT}/config/robots/"),
+                     ("\ngains: gains/", f"\ngains: {ROOT}/config/gains/")):
+        if old not in text:
+            sys.exit(f"config/qarmd.yaml no longer has '{old.strip()}': update scripts/soak.py")
+        text = text.replace(old, new)
+    path = out / "qarmd-soak.yaml"
+    path.write_text(text)
+    return path
+
+
+def soak(load, seconds, out_dir, overruns):
     out = out_dir / load
     out.mkdir(parents=True, exist_ok=True)
+    config = ROOT / "config/qarmd.yaml" if overruns == "policy" else counting_config(out)
     sock = out / "qarmd.sock"
     stress = subprocess.Popen(STRESS + ["--timeout", str(int(seconds) + 30)]) if load == "stress" else None
     if stress:
         time.sleep(2)
     log = open(out / "qarmd.log", "w")
-    proc = subprocess.Popen([str(QARMD), "--config", str(ROOT / "config/qarmd.yaml"), "--duration", str(seconds),
+    proc = subprocess.Popen([str(QARMD), "--config", str(config), "--duration", str(seconds),
                              "--telemetry", str(out), "--socket", str(sock)], stdout=log, stderr=subprocess.STDOUT)
     start = time.monotonic()
     rss, latency, answered, asked = [], [], 0, 0
@@ -109,6 +135,7 @@ def soak(load, seconds, out_dir):
     wake = summary["timing_us"]["wake_latency"]
     return {
         "load": load,
+        "overruns_mode": overruns,
         "seconds": seconds,
         "wall_seconds": round(wall, 1),
         "exit_status": proc.returncode,
@@ -160,19 +187,21 @@ def main():
     parser.add_argument("--out", type=Path, default=ROOT / "out/soak")
     parser.add_argument("--figure", type=Path, default=ROOT / "docs/figures/soak.png")
     parser.add_argument("--rss-growth-kib", type=int, default=1024)
+    parser.add_argument("--overruns", choices=("policy", "count"), default="policy",
+                        help="policy: the shipped overrun policy ends a late run; count: run it whole, count the misses")
     args = parser.parse_args()
     loads = [x.strip() for x in args.loads.split(",") if x.strip()]
     if "stress" in loads:
         ensure_stress_ng()
     if not QARMD.exists():
         sys.exit(f"{QARMD} is missing: ./scripts/dev.sh build first")
-    results = [soak(load, args.minutes * 60.0, args.out) for load in loads]
+    results = [soak(load, args.minutes * 60.0, args.out, args.overruns) for load in loads]
     args.out.mkdir(parents=True, exist_ok=True)
     machine = {"node": platform.node(), "kernel": platform.release(), "cpus": os.cpu_count()}
     (args.out / "results.json").write_text(json.dumps({"machine": machine, "runs": results}, indent=2) + "\n")
     plot(results, args.figure)
 
-    print(f"machine: {machine['node']}, Linux {machine['kernel']}, {machine['cpus']} CPUs")
+    print(f"machine: {machine['node']}, Linux {machine['kernel']}, {machine['cpus']} CPUs; overruns: {args.overruns}")
     print("| load | run | cycles | overruns (missed periods) | wake p50 / p99 / p99.9 / max [us] | "
           "samples written / dropped | RSS after warm-up, start -> end [KiB] | status answered | fault |")
     print("|---|---|---|---|---|---|---|---|---|")

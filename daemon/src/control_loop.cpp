@@ -78,10 +78,20 @@ void ControlLoop::run() noexcept {
     for (;;) {
       clock_.sleep_until(deadline);
       const std::int64_t wake = clock_.now_ns();
+      const std::int64_t slept_for = deadline;
+      // Woken a whole period or more late (a stall): the periods missed are skipped before the
+      // cycle, which then runs at the last deadline passed, so its reading, taken now, is judged
+      // against the reference of its own time and not one from before the stall.
+      if (wake - deadline >= period_ns_) {
+        const std::int64_t skipped = (wake - deadline) / period_ns_;
+        deadline += skipped * period_ns_;
+        timing_.missed_periods += static_cast<long>(skipped);
+      }
       const long index = static_cast<long>((deadline - origin) / period_ns_);
-      if (cycle(index, deadline, wake) == CycleEnd::Finished) break;
+      if (cycle(index, slept_for, wake) == CycleEnd::Finished) break;
       const std::int64_t end = clock_.now_ns();
-      if (!account_overrun(index, static_cast<double>(index - run_origin_) * period_s_, deadline, end)) break;
+      // Lateness counts from the deadline slept for: a stall of k periods is k overruns in a row.
+      if (!account_overrun(index, static_cast<double>(index - run_origin_) * period_s_, slept_for, end)) break;
       deadline += period_ns_;
       if (end > deadline) {
         // Late past the next deadline: resume on the grid at the first deadline still ahead.

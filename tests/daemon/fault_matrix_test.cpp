@@ -178,7 +178,7 @@ Row usb_row(const char* name, const std::function<void(sim::QflexDeviceEmulator&
 }
 
 Row overrun_row() {
-  Row row{"overrun burst (3 cycles 3 ms late)", "fault", "overrun_consecutive", 4};
+  Row row{"overrun burst (3 cycles 3 ms late)", "fault", "overrun_consecutive", 5};
   const config::DaemonConfig c = matrix_config(20.0);
   test::LateClock clock({kInjectAt, kInjectAt + 1, kInjectAt + 2}, 3'000'000);
   std::unique_ptr<Recorder> recorder;

@@ -187,7 +187,8 @@ TEST(Overruns, AnIsolatedOverrunIsCountedAndTheRunGoesOn) {
   EXPECT_EQ(r.exit_code, kExitOk);
   EXPECT_EQ(r.summary["overruns"]["count"], 1);
   EXPECT_EQ(r.summary["overruns"]["missed_periods"], 1);
-  EXPECT_EQ(r.summary["overruns"]["first_cycles"], nlohmann::json::array({1000}));
+  // The wake-up due at cycle 1000 came 3 ms late: that period is skipped and the cycle run is 1001.
+  EXPECT_EQ(r.summary["overruns"]["first_cycles"], nlohmann::json::array({1001}));
   EXPECT_GE(r.summary["timing_us"]["wake_latency"]["max"].get<double>(), 3000.0);
   // The skipped period has no sample: every cycle run has one.
   EXPECT_EQ(r.cycles, 2499);
@@ -212,6 +213,34 @@ TEST(Overruns, OneLongStallCountsAsTheOverrunsItSpans) {
   ASSERT_TRUE(r.fault);
   EXPECT_EQ(r.fault->reason, "overrun_consecutive");
   EXPECT_EQ(r.summary["overruns"]["count"], 1);
+}
+
+// A stall is judged at the time it ends. The loop wakes 17 ms late while Q2 passes zero at
+// 0.42 rad/s (t = 15 s), and the plant has moved on by eight periods: the cycle must take the
+// deadline just passed, not the one it slept for, or the reading is judged against a reference
+// 16 ms old (0.007 rad against lambda_inf = 0.005). With the loosest overrun policy the run goes
+// on; with the shipped one it ends on the overruns, not on a false envelope exit.
+TEST(Overruns, ALongStallIsJudgedAtTheTimeItEnds) {
+  config::DaemonConfig c = test::daemon_config(17.0);
+  c.loop.overruns = {100000, 1024, 1024};
+  LateClock loose_clock({7500}, 17'000'000);
+  const DaemonResult loose = test::run_daemon(c, loose_clock);
+  EXPECT_FALSE(loose.fault) << loose.fault->reason << " at t = " << loose.fault->t_s;
+  EXPECT_EQ(loose.summary["overruns"]["count"], 1);
+  EXPECT_EQ(loose.summary["overruns"]["missed_periods"], 8);
+  EXPECT_EQ(loose.cycles, 8500 - 8);
+  EXPECT_EQ(loose.samples_written, loose.cycles);
+  // The row after the stall is the cycle whose deadline the wake-up had just passed.
+  const auto rows = test::telemetry_rows(c);
+  ASSERT_GT(rows.size(), 7501u);
+  EXPECT_NEAR(std::stod(rows[7499]), 14.998, 1e-9);
+  EXPECT_NEAR(std::stod(rows[7500]), 15.016, 1e-9);
+
+  config::DaemonConfig shipped = test::daemon_config(17.0);
+  LateClock clock({7500}, 17'000'000);
+  const DaemonResult r = test::run_daemon(shipped, clock);
+  ASSERT_TRUE(r.fault);
+  EXPECT_EQ(r.fault->reason, "overrun_consecutive");
 }
 
 TEST(Overruns, TooManyWithinTheWindowStopTheArm) {
