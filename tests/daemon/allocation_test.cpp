@@ -209,7 +209,7 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateOnTheRealClockEither) {
   c.loop.clock = config::ClockKind::Real;
   // What is counted is allocations, not timing: on a loaded machine late cycles must not end
   // the run before the counted ones.
-  c.loop.overruns = {100000, 1024, 1024};
+  c.loop.overruns = test::kCountOverrunsOnly;
   MonotonicClock clock;
   EXPECT_EQ(loop_thread_allocations(c, clock, 50, 650), 0);
 }

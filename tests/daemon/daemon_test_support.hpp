@@ -34,6 +34,10 @@ inline config::DaemonConfig daemon_config(double duration_s, bool immediate_stop
   return c;
 }
 
+/// The widest overrun policy the configuration allows (as `scripts/soak.py --overruns count`
+/// sets it): late cycles are counted, and only a stall of 100000 periods would be a fault.
+inline constexpr config::OverrunPolicy kCountOverrunsOnly{100000, 1024, 1024};
+
 /// daemon_config() in loop.mode service: no duration, a short controlled stop, a command socket
 /// in the scratch directory.
 inline config::DaemonConfig service_config() {

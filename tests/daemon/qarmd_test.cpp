@@ -222,7 +222,7 @@ TEST(Overruns, OneLongStallCountsAsTheOverrunsItSpans) {
 // on; with the shipped one it ends on the overruns, not on a false envelope exit.
 TEST(Overruns, ALongStallIsJudgedAtTheTimeItEnds) {
   config::DaemonConfig c = test::daemon_config(17.0);
-  c.loop.overruns = {100000, 1024, 1024};
+  c.loop.overruns = test::kCountOverrunsOnly;
   LateClock loose_clock({7500}, 17'000'000);
   const DaemonResult loose = test::run_daemon(c, loose_clock);
   EXPECT_FALSE(loose.fault) << loose.fault->reason << " at t = " << loose.fault->t_s;
