@@ -36,9 +36,17 @@ install_missing_packages() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y --no-install-recommends "${missing[@]}"
 }
 
+# Runs a command and says how long it took: CI's log shows where its time goes.
+timed() {
+  local label=$1 start=$SECONDS
+  shift
+  "$@"
+  echo "== $label: $((SECONDS - start)) s"
+}
+
 build() {
   cmake -S "$root" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release
-  cmake --build "$build_dir"
+  timed "build (Release)" cmake --build "$build_dir"
 }
 
 case "${1:-run}" in
@@ -51,13 +59,15 @@ case "${1:-run}" in
   test)
     install_missing_packages
     build
-    ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
-    "$root/scripts/fuzz.sh" 20   # each libFuzzer target (frame decoder, command parser, YAML loaders), a short run
+    timed "test suite" ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
+    # each libFuzzer target (frame decoder, command parser, YAML loaders), a short run
+    timed "fuzzers (build and 20 s each)" "$root/scripts/fuzz.sh" 20
     ;;
   lint)
     install_missing_packages
     git -C "$root" ls-files '*.cpp' '*.hpp' | (cd "$root" && xargs clang-format --style=file --dry-run --Werror)
     echo "clang-format: every C++ file is formatted"
+    tidy_start=$SECONDS
     # clang-tidy reads a compile database made for clang (build/lint; nothing is built).
     cmake -S "$root" -B "$root/build/lint" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release \
       -DQARM_BUILD_TESTS=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON >/dev/null
@@ -68,6 +78,7 @@ case "${1:-run}" in
       exit 1
     }
     echo "clang-tidy: no finding in $(grep -c '"file"' "$root/build/lint/compile_commands.json") product source files"
+    echo "== clang-tidy: $((SECONDS - tidy_start)) s"
     ;;
   sanitize)
     install_missing_packages
@@ -75,16 +86,16 @@ case "${1:-run}" in
     # built, the sanitizers replace malloc themselves); optimised, so the grid tests finish, and
     # without debug information, which doubles the build on two cores.
     cmake -S "$root" -B "$root/build/asan" -G Ninja -DCMAKE_BUILD_TYPE=Release -DQARM_SANITIZE=address
-    cmake --build "$root/build/asan"
+    timed "build (ASan + UBSan)" cmake --build "$root/build/asan"
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-      ctest --test-dir "$root/build/asan" --output-on-failure -j "$(nproc)"
+      timed "test suite (ASan + UBSan)" ctest --test-dir "$root/build/asan" --output-on-failure -j "$(nproc)"
     # ThreadSanitizer: the suites whose tests run threads (the loop, telemetry writer, command
     # thread and their queues, signals, qarmctl, USB through umockdev's handler thread).
     cmake -S "$root" -B "$root/build/tsan" -G Ninja -DCMAKE_BUILD_TYPE=Release -DQARM_SANITIZE=thread
-    cmake --build "$root/build/tsan" --target qarmd_tests usb_umockdev_tests qarmd qarmctl
+    timed "build (TSan)" cmake --build "$root/build/tsan" --target qarmd_tests usb_umockdev_tests qarmd qarmctl
     TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
-      ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" -L "qarmd_tests|usb_umockdev_tests" \
-        -E "Install|Package"
+      timed "threaded suites (TSan)" ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" \
+        -L "qarmd_tests|usb_umockdev_tests" -E "Install|Package"
     ;;
   build)
     install_missing_packages

@@ -152,7 +152,7 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
   if (torque_off_requested_.load(std::memory_order_acquire)) {
     if (torque_on()) {
       torque_off(index, t_s, SupervisorState::Ready, "torque_off_requested");
-    } else {
+    } else if (!hardware_parked_) {  // parked: off already, and the command thread is recovering it
       remove_torque();
     }
     return false;

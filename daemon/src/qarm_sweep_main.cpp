@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -76,11 +75,9 @@ int run(int argc, char** argv) {
   }
 
   const bool terminal = isatty(STDERR_FILENO) != 0;
-  std::mutex print;
   const auto start = std::chrono::steady_clock::now();
   const auto progress = [&](long done, long total, long failed) {
     if (!terminal) return;
-    const std::lock_guard lock(print);
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const double eta = done > 0 ? elapsed / static_cast<double>(done) * static_cast<double>(total - done) : 0.0;
     constexpr int width = 30;

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -133,16 +134,18 @@ std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs,
 void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, int jobs,
                   const std::function<void(long, long, long)>& progress) {
   std::atomic<long> next{0};
-  std::atomic<long> done{0};
-  std::atomic<long> failed{0};
+  std::mutex reporting;  // one progress call at a time, in the order of the counts it reports
+  long done = 0;
+  long failed = 0;
   const auto total = static_cast<long>(runs.size());
   const auto worker = [&] {
     for (long i = next.fetch_add(1); i < total; i = next.fetch_add(1)) {
       const auto k = static_cast<std::size_t>(i);
       runs[k].result = run_simulation(scenarios[k], nullptr);
-      if (!runs[k].passed()) failed.fetch_add(1);
-      const long finished = done.fetch_add(1) + 1;
-      if (progress) progress(finished, total, failed.load());
+      const std::lock_guard lock(reporting);
+      ++done;
+      if (!runs[k].passed()) ++failed;
+      if (progress) progress(done, total, failed);
     }
   };
   const int count = std::max(1, std::min<int>(jobs, static_cast<int>(total)));

@@ -205,13 +205,24 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileRunning) {
 }
 
 TEST(Allocation, TheLoopThreadDoesNotAllocateOnTheRealClockEither) {
-  config::DaemonConfig c = test::daemon_config(1.5);
+  // What is counted is allocations, not timing: the run has no duration (periods a loaded
+  // machine skips would shorten it) and ends when the counted reads are done; late cycles are
+  // counted, not faults; the loop thread is not pinned to a CPU other tests may be busy on.
+  config::DaemonConfig c = test::daemon_config(0.0);
   c.loop.clock = config::ClockKind::Real;
-  // What is counted is allocations, not timing: on a loaded machine late cycles must not end
-  // the run before the counted ones.
   c.loop.overruns = test::kCountOverrunsOnly;
+  c.loop.cpu = -1;
   MonotonicClock clock;
-  EXPECT_EQ(loop_thread_allocations(c, clock, 50, 650), 0);
+  SimulatedBackend backend(c.run, clock);
+  CountingHardware counter(backend, 50, 650);
+  Daemon d(c, counter, clock, &backend, test::quiet_options(c));
+  d.start();
+  const bool counted = test::wait_until([&] { return counter.counted.load() >= 0 || d.finished(); });
+  d.request_stop();
+  const DaemonResult r = d.join();
+  ASSERT_TRUE(counted) << "the loop never ran the 600 counted cycles";
+  EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
+  EXPECT_EQ(counter.counted.load(), 0);
 }
 
 TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStopping) {

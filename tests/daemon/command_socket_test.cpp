@@ -9,10 +9,12 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 #include "cli_support.hpp"
@@ -25,33 +27,58 @@ namespace {
 
 using nlohmann::json;
 
+/// A client idle this long is closed: long enough that a test's own connection is never closed
+/// under it while the machine is busy; the test of silent clients sets a short one.
 config::DaemonConfig service_config() {
   config::DaemonConfig c = test::service_config();
-  c.commands.client_idle_timeout_s = 0.3;
+  c.commands.client_idle_timeout_s = 30.0;
   return c;
 }
 
-/// The plant, with reads that fail on demand and a recovery that counts its calls.
+/// The plant, with reads that fail on demand and a recovery that counts its calls. A recovery
+/// can be held open (`hold_recovery`) to see whether the loop keeps off the hardware meanwhile.
 class SwitchableHardware final : public hal::JointHardware {
  public:
   explicit SwitchableHardware(hal::JointHardware& inner) : inner_(inner) {}
   [[nodiscard]] int joint_count() const noexcept override { return inner_.joint_count(); }
   hal::HalStatus read(controller::JointState& state) noexcept override {
+    note_call();
     const hal::HalStatus s = inner_.read(state);
     return failing.load() ? hal::HalStatus::DeviceFault : s;
   }
-  hal::HalStatus write(const controller::JointVector& torque) noexcept override { return inner_.write(torque); }
-  hal::HalStatus enable() noexcept override { return inner_.enable(); }
-  hal::HalStatus disable() noexcept override { return inner_.disable(); }
+  hal::HalStatus write(const controller::JointVector& torque) noexcept override {
+    note_call();
+    return inner_.write(torque);
+  }
+  hal::HalStatus enable() noexcept override {
+    note_call();
+    return inner_.enable();
+  }
+  hal::HalStatus disable() noexcept override {
+    note_call();
+    return inner_.disable();
+  }
   [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
   std::string recover() override {
     ++recoveries;
+    recovering = true;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (hold_recovery.load() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    recovering = false;
     return {};
   }
   std::atomic<bool> failing{false};
   std::atomic<int> recoveries{0};
+  std::atomic<bool> hold_recovery{false};
+  std::atomic<bool> recovering{false};
+  std::atomic<int> calls_while_recovering{0};
 
  private:
+  void note_call() noexcept {
+    if (recovering.load()) ++calls_while_recovering;
+  }
   hal::JointHardware& inner_;
 };
 
@@ -396,8 +423,31 @@ TEST(CommandSocket, ClearFaultRecoversTheHardwareAndWaitsForAStart) {
   EXPECT_EQ(s.finish().exit_code, kExitOk) << "a cleared fault is not the outcome";
 }
 
-TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
+// While the command thread recovers the hardware (a USB reconnect), the loop must not touch it,
+// not even to take the torque off on a second signal: the torque is off already in a fault.
+TEST(CommandSocket, TorqueOffDuringARecoveryLeavesTheHardwareToIt) {
   Service s(service_config());
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  s.status([](const json& x) { return x.value("t", 0.0) > 0.2; });
+  s.hardware.failing = true;
+  ASSERT_EQ(state_of(s.status([](const json& x) { return state_of(x) == "fault"; })), "fault");
+  s.hardware.hold_recovery = true;
+  std::thread client([&] { s.ask({{"cmd", "clear-fault"}}); });
+  ASSERT_TRUE(test::wait_until([&] { return s.hardware.recovering.load(); })) << "clear-fault never recovered";
+  s.daemon.request_torque_off();
+  const bool finished = test::wait_until([&] { return s.daemon.finished(); });
+  const int touched = s.hardware.calls_while_recovering.load();
+  s.hardware.hold_recovery = false;
+  client.join();
+  EXPECT_TRUE(finished) << "the torque-off request ends the loop";
+  EXPECT_EQ(touched, 0) << "the loop called the hardware while the command thread recovered it";
+  EXPECT_EQ(s.finish().state, SupervisorState::Fault);
+}
+
+TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
+  config::DaemonConfig config = service_config();
+  config.commands.client_idle_timeout_s = 1.0;  // the silent and half-sent clients below are timed out
+  Service s(config);
   ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
   const json before = s.status([](const json& x) { return x.value("t", 0.0) > 0.2; });
   const std::string path = s.config.commands.socket_path;
@@ -456,7 +506,6 @@ TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
 TEST(CommandSocket, TooManyClientsAreTurnedAway) {
   config::DaemonConfig c = service_config();
   c.commands.max_clients = 2;
-  c.commands.client_idle_timeout_s = 30.0;
   Service s(c);
   test::RawClient a(c.commands.socket_path), b(c.commands.socket_path);
   ASSERT_TRUE(a.request({{"cmd", "status"}}).value("ok", false));

@@ -17,6 +17,7 @@
 #include "qarm/daemon/daemon.hpp"
 #include "qarm/daemon/simulated_backend.hpp"
 #include "test_paths.hpp"
+#include "wait_until.hpp"
 
 namespace qarm::test {
 

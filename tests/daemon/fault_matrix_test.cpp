@@ -227,15 +227,24 @@ Row sigterm_row() {
                                          "--duration", "0", "--telemetry", out.string(), "--socket", ""},
                                         log);
   const std::string csv = (out / "telemetry.csv").string();
-  for (int i = 0; i < 3000; ++i) {  // until 2000 rows are written (4 s of the run), or 30 s
-    const std::string text = std::filesystem::exists(csv) ? test::read_whole_file(csv) : std::string();
-    if (std::count(text.begin(), text.end(), '\n') > 2000) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
+  const bool running = test::wait_until(
+      [&] {  // until 2000 rows are written (4 s of the run)
+        const std::string text = std::filesystem::exists(csv) ? test::read_whole_file(csv) : std::string();
+        return std::count(text.begin(), text.end(), '\n') > 2000;
+      },
+      test::kEventTimeoutS, std::chrono::milliseconds(10));
   kill(pid, SIGTERM);
   int status = 0;
   waitpid(pid, &status, 0);
-  const json summary = json::parse(test::read_whole_file((out / "summary.json").string()));
+  if (!running) {
+    row.note = "UNEXPECTED: qarmd never wrote 2000 rows: " + test::read_whole_file(log);
+    return row;
+  }
+  const json summary = json::parse(test::read_whole_file((out / "summary.json").string()), nullptr, false);
+  if (!summary.is_object()) {
+    row.note = "UNEXPECTED: no summary.json after SIGTERM; exit " + std::to_string(status);
+    return row;
+  }
   row.state = summary["state"];
   row.reason = summary["fault"].is_null() ? "" : summary["fault"]["reason"].get<std::string>();
   check_telemetry(csv, summary["cycles"].get<long>(), row);
@@ -257,21 +266,21 @@ Row sigkill_row() {
   const std::string qarmd = test::binary_path("daemon/qarmd");
   pid_t pid = test::spawn_process(qarmd, args, (test::scratch_directory() / "kill1.log").string());
   test::wait_for_status(socket, [](const json& s) { return s.value("cycle", 0L) > 10; });
-  test::request(socket, {{"cmd", "start"}});
+  if (!test::request(socket, {{"cmd", "start"}}).value("ok", false)) row.note = "UNEXPECTED: the start was refused; ";
   test::wait_for_status(socket, [](const json& s) { return s.value("t", 0.0) > 1.0; });
   kill(pid, SIGKILL);
   waitpid(pid, nullptr, 0);
   // A new qarmd over the dead one's socket file and telemetry directory.
   pid = test::spawn_process(qarmd, args, (test::scratch_directory() / "kill2.log").string());
   const json after = test::wait_for_status(socket, [](const json& s) { return s.value("cycle", 0L) > 10; });
-  row.state = after.value("state", std::string("none"));
+  row.state = after.is_object() ? after.value("state", std::string("none")) : "none";
   kill(pid, SIGTERM);
   waitpid(pid, nullptr, 0);
   const std::string csv = (out / "telemetry-0001.csv").string();
   check_telemetry(csv, -1, row);
-  row.note = std::string("the new qarmd took over the socket and came up ready, torque off; the killed run's file ") +
-             (row.complete ? "ends on a whole line" : "loses its unflushed end (every whole row before it is there)") +
-             "; a real device's watchdog takes the torque off 50 ms after the last command";
+  row.note += std::string("the new qarmd took over the socket and came up ready, torque off; the killed run's file ") +
+              (row.complete ? "ends on a whole line" : "loses its unflushed end (every whole row before it is there)") +
+              "; a real device's watchdog takes the torque off 50 ms after the last command";
   row.complete = true;  // what a kill can take is the buffered end of the file, nothing before it
   return row;
 }

@@ -19,6 +19,7 @@
 
 #include "cli_support.hpp"
 #include "test_paths.hpp"
+#include "wait_until.hpp"
 
 namespace {
 
@@ -58,12 +59,26 @@ pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
 
 // Waits until `path` has at least `lines` lines; false if `pid` exits first or a minute passed.
 bool wait_for_lines(pid_t pid, const std::string& path, long lines) {
-  for (int i = 0; i < 6000; ++i) {
-    if (count_lines(path) >= lines) return true;
-    if (waitpid(pid, nullptr, WNOHANG) == pid) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return false;
+  bool exited = false;
+  const bool seen = qarm::test::wait_until(
+      [&] {
+        exited = waitpid(pid, nullptr, WNOHANG) == pid;
+        return exited || count_lines(path) >= lines;
+      },
+      qarm::test::kEventTimeoutS, std::chrono::milliseconds(10));
+  return seen && !exited;
+}
+
+// Waits until `log` contains `text`; false if `pid` exits first or a minute passed.
+bool wait_for_log(pid_t pid, const std::string& log, const std::string& text) {
+  bool exited = false;
+  const bool seen = qarm::test::wait_until(
+      [&] {
+        exited = waitpid(pid, nullptr, WNOHANG) == pid;
+        return exited || read(log).find(text) != std::string::npos;
+      },
+      qarm::test::kEventTimeoutS, std::chrono::milliseconds(10));
+  return seen && !exited;
 }
 
 int wait_exit(pid_t pid) {
@@ -168,7 +183,9 @@ TEST(QarmdCli, ASecondSignalTakesTheTorqueOffAtOnce) {
   ASSERT_GT(pid, 0);
   ASSERT_TRUE(wait_for_lines(pid, (out / "telemetry.csv").string(), 1000)) << read(log);
   kill(pid, SIGINT);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // The second signal waits for the loop to have begun the controlled stop (its 60 s hold
+  // leaves time): sent earlier, it could merge with the first, or overtake its stop request.
+  ASSERT_TRUE(wait_for_log(pid, log, "state running -> stopping")) << read(log);
   kill(pid, SIGINT);
   EXPECT_EQ(wait_exit(pid), 0) << read(log);
   const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()));
@@ -250,16 +267,6 @@ TEST(QarmdCli, OnATerminalShowsALiveStatusLine) {
 namespace {
 
 const std::string kQarmctl = qarm::test::binary_path("daemon/qarmctl");
-
-// Waits until `log` contains `text`; false if `pid` exits first or 30 s passed.
-bool wait_for_log(pid_t pid, const std::string& log, const std::string& text) {
-  for (int i = 0; i < 3000; ++i) {
-    if (read(log).find(text) != std::string::npos) return true;
-    if (waitpid(pid, nullptr, WNOHANG) == pid) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return false;
-}
 
 Outcome qarmctl(const std::string& socket, const std::string& args) {
   return run(kQarmctl + " --socket " + socket + " " + args);

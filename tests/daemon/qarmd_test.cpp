@@ -304,8 +304,7 @@ TEST(Stop, ARequestMidRunStopsUnderControl) {
   config::DaemonConfig c = test::daemon_config(0.0, false);  // until stopped
   test::RunningDaemon running(c);
   Daemon& d = running.daemon;
-  while (d.state() != SupervisorState::Running) std::this_thread::yield();
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(test::wait_until([&] { return d.loop().progress() > 500; })) << "the loop never ran 1 s";
   d.request_stop();
   const DaemonResult r = d.join();
   EXPECT_EQ(r.exit_code, kExitOk);
@@ -323,7 +322,7 @@ TEST(Stop, TorqueOffRequestEndsAStopAtOnce) {
   c.safety.stop.hold_s = 60.0;
   test::RunningDaemon running(c);
   Daemon& d = running.daemon;
-  while (d.state() != SupervisorState::Stopping && !d.finished()) std::this_thread::yield();
+  ASSERT_TRUE(test::wait_until([&] { return d.state() == SupervisorState::Stopping || d.finished(); }));
   d.request_torque_off();
   const DaemonResult r = d.join();
   EXPECT_EQ(r.exit_code, kExitOk);

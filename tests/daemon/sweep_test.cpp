@@ -61,12 +61,12 @@ TEST(Sweep, WritesARowPerRunAndCountsFailures) {
   spec.base.duration_s = 0.5;
   spec.axes = {{1, {0.0}}, {2, {0.0, 0.7}}};                                        // e(0) = 0, and -0.7 rad on Q3
   spec.gain_files = {test::source_path("config/gains/baseline_classic_ppc.yaml")};  // needs |e(0)| < 0.2
-  long reported = 0;
+  std::vector<long> reported;  // the workers' calls, one at a time, counting up
   const auto runs = run_sweep(spec, 2, [&](long done, long total, long) {
-    reported = std::max(reported, done);
+    reported.push_back(done);
     EXPECT_EQ(total, 2);
   });
-  EXPECT_EQ(reported, 2);
+  EXPECT_EQ(reported, (std::vector<long>{1, 2}));
   ASSERT_EQ(runs.size(), 2u);
   EXPECT_TRUE(runs[0].passed());
   EXPECT_FALSE(runs[1].passed());

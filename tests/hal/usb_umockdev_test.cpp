@@ -33,10 +33,12 @@ constexpr const char* kDescriptors =
     "07058102000200";                       // endpoint 0x81: bulk IN, 512 bytes
 
 // Plays the usbfs node: URBs to and from the emulator, with the device's time from `now_us`.
+// umockdev calls the handler on a thread of its own, so the emulator lives inside the player
+// and every access to it, the handler's and the test's, holds the player's lock.
 class UsbfsPlayer {
  public:
-  UsbfsPlayer(sim::QflexDeviceEmulator& device, std::function<std::int64_t()> now_us)
-      : device_(device), now_us_(std::move(now_us)), handler_(umockdev_ioctl_base_new()) {
+  UsbfsPlayer(sim::SimulatedPlant& plant, const controller::RobotModel& robot, std::function<std::int64_t()> now_us)
+      : device_(plant, robot), now_us_(std::move(now_us)), handler_(umockdev_ioctl_base_new()) {
     g_signal_connect(handler_, "handle-ioctl", G_CALLBACK(&UsbfsPlayer::on_ioctl), this);
   }
   ~UsbfsPlayer() {
@@ -48,8 +50,23 @@ class UsbfsPlayer {
   UsbfsPlayer(const UsbfsPlayer&) = delete;
   UsbfsPlayer& operator=(const UsbfsPlayer&) = delete;
 
+  /// The emulator, locked against the handler thread for as long as the returned object lives.
+  class LockedDevice {
+   public:
+    LockedDevice(sim::QflexDeviceEmulator& device, std::mutex& mutex) : lock_(mutex), device_(device) {}
+    sim::QflexDeviceEmulator* operator->() const { return &device_; }
+
+   private:
+    std::unique_lock<std::mutex> lock_;
+    sim::QflexDeviceEmulator& device_;
+  };
+  [[nodiscard]] LockedDevice device() { return {device_, mutex_}; }
+
   [[nodiscard]] UMockdevIoctlBase* handler() const { return handler_; }
-  [[nodiscard]] long transfers() const { return transfers_; }
+  [[nodiscard]] long transfers() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return transfers_;
+  }
 
  private:
   struct Urb {
@@ -177,12 +194,12 @@ class UsbfsPlayer {
     return true;
   }
 
-  sim::QflexDeviceEmulator& device_;
+  sim::QflexDeviceEmulator device_;  // guarded by mutex_
   std::function<std::int64_t()> now_us_;
   UMockdevIoctlBase* handler_;
   std::mutex mutex_;
-  std::deque<Urb> ready_, flying_, discarded_;
-  long transfers_ = 0;
+  std::deque<Urb> ready_, flying_, discarded_;  // guarded by mutex_
+  long transfers_ = 0;                          // guarded by mutex_
 };
 
 class UsbThroughUmockdev : public ::testing::Test {
@@ -190,8 +207,7 @@ class UsbThroughUmockdev : public ::testing::Test {
   UsbThroughUmockdev()
       : config_(daemon_config(10.0)),
         plant_(config_.run.robot, config_.run.plant, s2(config_)),
-        device_(plant_, config_.run.robot),
-        player_(device_, [this] { return clock_.now_ns() / 1000; }),
+        player_(plant_, config_.run.robot, [this] { return clock_.now_ns() / 1000; }),
         testbed_(umockdev_testbed_new()) {
     umockdev_testbed_attach_ioctl(testbed_, "/dev/bus/usb/001/002", player_.handler(), nullptr);
     const std::string device =
@@ -205,11 +221,14 @@ class UsbThroughUmockdev : public ::testing::Test {
   }
   ~UsbThroughUmockdev() override { g_object_unref(testbed_); }
 
-  // umockdev carries each URB over a socket to the handler thread: not real time, so the
-  // transfers get more than the 1 ms the arm's configuration allows.
+  // umockdev carries each URB over a socket to the handler thread: not real time, and slower
+  // still under a sanitizer on a busy machine, so the transfers get a second, not the 1 ms the
+  // arm's configuration allows. A timeout here is a URB the device never completes, whatever
+  // the limit.
   static hal::QflexDriverOptions options() {
     hal::QflexDriverOptions o;
-    o.transfer_timeout_ms = 50;
+    o.transfer_timeout_ms = 1000;
+    o.handshake_timeout_ms = 1000;
     return o;
   }
 
@@ -222,7 +241,6 @@ class UsbThroughUmockdev : public ::testing::Test {
   config::DaemonConfig config_;
   daemon::VirtualClock clock_;
   sim::SimulatedPlant plant_;
-  sim::QflexDeviceEmulator device_;
   UsbfsPlayer player_;
   UMockdevTestbed* testbed_;
 };
@@ -248,19 +266,19 @@ TEST_F(UsbThroughUmockdev, TimeoutStallAndUnplugMapToDriverFaults) {
   driver.connect();
   controller::JointState s;
   s.set_zero(4);
-  device_.set_delay_us(10'000);
+  player_.device()->set_delay_us(10'000);
   EXPECT_EQ(driver.read(s), hal::HalStatus::Timeout);
-  device_.set_delay_us(0);
+  player_.device()->set_delay_us(0);
   EXPECT_EQ(driver.read(s), hal::HalStatus::Ok);
-  device_.set_stalled(true);
+  player_.device()->set_stalled(true);
   EXPECT_EQ(driver.read(s), hal::HalStatus::DeviceFault);
   EXPECT_EQ(driver.counters().stalls, 1);
-  device_.set_stalled(false);
+  player_.device()->set_stalled(false);
   EXPECT_EQ(driver.read(s), hal::HalStatus::Ok);
-  device_.set_connected(false);
+  player_.device()->set_connected(false);
   EXPECT_EQ(driver.read(s), hal::HalStatus::Disconnected);
   EXPECT_FALSE(driver.reconnect());
-  device_.set_connected(true);
+  player_.device()->set_connected(true);
   EXPECT_TRUE(driver.reconnect()) << driver.last_error();
   EXPECT_FALSE(driver.enabled());
   EXPECT_EQ(driver.read(s), hal::HalStatus::Ok);
@@ -278,7 +296,7 @@ TEST_F(UsbThroughUmockdev, QarmdRunsTenSecondsOfS2ThroughLibusb) {
   EXPECT_EQ(r.cycles, 5000);
   for (const auto& j : r.summary["joints"]) EXPECT_EQ(j["envelope_violations_after_tp"], 0) << j.dump();
   EXPECT_EQ(driver.counters().timeouts, 0);
-  EXPECT_EQ(device_.counters().watchdog_trips, 0);
+  EXPECT_EQ(player_.device()->counters().watchdog_trips, 0);
 }
 
 }  // namespace

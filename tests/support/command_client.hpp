@@ -13,7 +13,10 @@
 #include <string>
 #include <thread>
 
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+
+#include "wait_until.hpp"
 
 namespace qarm::test {
 
@@ -89,19 +92,20 @@ inline nlohmann::json request(const std::string& socket, const nlohmann::json& b
   return client.request(body);
 }
 
-/// Polls `status` until `done` accepts it or `timeout_s` passes; the last status seen.
+/// Polls `status` until `done` accepts it; the status accepted. A status never accepted within
+/// `timeout_s` fails the test, with the last status seen (which is returned).
 inline nlohmann::json wait_for_status(const std::string& socket, const std::function<bool(const nlohmann::json&)>& done,
-                                      double timeout_s = 20.0) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+                                      double timeout_s = kEventTimeoutS) {
   nlohmann::json last;
-  while (std::chrono::steady_clock::now() < until) {
-    const nlohmann::json reply = request(socket, {{"cmd", "status"}});
-    if (reply.is_object() && reply.value("ok", false)) {
-      last = reply["status"];
-      if (done(last)) return last;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  const bool accepted = wait_until(
+      [&] {
+        const nlohmann::json reply = request(socket, {{"cmd", "status"}});
+        if (!reply.is_object() || !reply.value("ok", false)) return false;
+        last = reply["status"];
+        return done(last);
+      },
+      timeout_s, std::chrono::milliseconds(5));
+  if (!accepted) ADD_FAILURE() << "no status on " << socket << " met the wait's condition; the last: " << last.dump();
   return last;
 }
 

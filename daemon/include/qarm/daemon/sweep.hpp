@@ -47,7 +47,7 @@ std::vector<double> parse_values(const std::string& text);
 std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Scenario>& scenarios);
 
 /// Expands and runs every scenario with `jobs` worker threads; `progress(done, total, failed)`
-/// is called from the workers after each run (serialise inside it if it prints).
+/// is called from the workers after each run, one call at a time, with `done` counting up.
 std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs, const std::function<void(long, long, long)>& progress);
 
 /// Runs an expanded grid, filling each run's result.
