@@ -71,7 +71,7 @@ case "${1:-run}" in
     # clang-tidy reads a compile database made for clang (build/lint; nothing is built).
     cmake -S "$root" -B "$root/build/lint" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release \
       -DQARM_BUILD_TESTS=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON >/dev/null
-    run-clang-tidy -p "$root/build/lint" -j "$(nproc)" -quiet "^$root/(controller|hal|sim_backend|config|daemon)/src/" \
+    run-clang-tidy -p "$root/build/lint" -j "$(nproc)" -quiet "^$root/(controller|hal|sim_backend|config)/src/|^$root/daemon/[a-z]+/(src/|[a-z_]+_main.cpp)" \
       2>&1 | sed 's/\x1b\[[0-9;]*m//g' >"$root/build/lint/clang-tidy.log" || {
       grep -E -A3 "(warning|error):" "$root/build/lint/clang-tidy.log" || tail -n 40 "$root/build/lint/clang-tidy.log"
       echo "clang-tidy: findings above (the whole log: build/lint/clang-tidy.log)"

@@ -11,8 +11,8 @@
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/trajectory.hpp"
-#include "qarm/daemon/supervisor.hpp"
-#include "qarm/daemon/telemetry_channel.hpp"
+#include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/daemon/loop/telemetry_channel.hpp"
 #include "qarm/sim_backend/plant.hpp"
 #include "test_paths.hpp"
 

@@ -11,7 +11,7 @@
 #include "daemon_test_support.hpp"
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
-#include "qarm/daemon/closed_loop_simulation.hpp"
+#include "qarm/daemon/offline/simulation.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {

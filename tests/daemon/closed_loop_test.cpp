@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "qarm/config/scenario.hpp"
-#include "qarm/daemon/closed_loop_simulation.hpp"
+#include "qarm/daemon/offline/simulation.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {

@@ -20,6 +20,7 @@
 #include "cli_support.hpp"
 #include "command_client.hpp"
 #include "daemon_test_support.hpp"
+#include "qarm/daemon/protocol/command_protocol.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {

@@ -14,8 +14,8 @@
 
 #include "fault_injecting_hardware.hpp"
 #include "qarm/config/daemon_config.hpp"
-#include "qarm/daemon/daemon.hpp"
-#include "qarm/daemon/simulated_backend.hpp"
+#include "qarm/daemon/backends/simulated_backend.hpp"
+#include "qarm/daemon/service/daemon.hpp"
 #include "test_paths.hpp"
 #include "wait_until.hpp"
 

@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "qarm/config/scenario.hpp"
-#include "qarm/daemon/sweep.hpp"
+#include "qarm/daemon/offline/sweep.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {

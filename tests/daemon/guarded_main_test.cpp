@@ -1,4 +1,4 @@
-#include "qarm/daemon/guarded_main.hpp"
+#include "qarm/daemon/apps/guarded_main.hpp"
 
 #include <gtest/gtest.h>
 

@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "qarm/daemon/latency_histogram.hpp"
+#include "qarm/daemon/loop/latency_histogram.hpp"
 
 namespace qarm::daemon {
 namespace {

@@ -11,7 +11,8 @@
 #include "daemon_test_support.hpp"
 #include "fault_injecting_hardware.hpp"
 #include "qarm/config/scenario.hpp"
-#include "qarm/daemon/closed_loop_simulation.hpp"
+#include "qarm/daemon/offline/simulation.hpp"
+#include "qarm/daemon/telemetry/run_summary.hpp"
 #include "qarm/hal/qflex_driver.hpp"
 #include "qarm/sim_backend/in_process_transport.hpp"
 

@@ -6,7 +6,7 @@
 #include <limits>
 
 #include "qarm/config/daemon_config.hpp"
-#include "qarm/daemon/supervisor.hpp"
+#include "qarm/daemon/loop/supervisor.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {

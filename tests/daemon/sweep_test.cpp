@@ -1,4 +1,4 @@
-#include "qarm/daemon/sweep.hpp"
+#include "qarm/daemon/offline/sweep.hpp"
 
 #include <gtest/gtest.h>
 

@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "cli_support.hpp"
-#include "qarm/daemon/service_notifier.hpp"
+#include "qarm/daemon/service/service_notifier.hpp"
 #include "test_paths.hpp"
 
 namespace {

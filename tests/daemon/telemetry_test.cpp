@@ -1,4 +1,6 @@
-#include "qarm/daemon/telemetry.hpp"
+#include "qarm/daemon/telemetry/csv_writer.hpp"
+#include "qarm/daemon/telemetry/run_statistics.hpp"
+#include "qarm/daemon/telemetry/run_summary.hpp"
 
 #include <gtest/gtest.h>
 

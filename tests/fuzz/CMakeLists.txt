@@ -7,10 +7,10 @@ target_include_directories(qarm_frame_decoder_fuzz PRIVATE ${PROJECT_SOURCE_DIR}
 target_compile_options(qarm_frame_decoder_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
 target_link_options(qarm_frame_decoder_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
 
-# The command socket's request parser (daemon/src/command_protocol.cpp, nlohmann-json only).
+# The command socket's request parser (daemon/protocol/src/command_protocol.cpp, nlohmann-json only).
 find_package(nlohmann_json REQUIRED)
-add_executable(qarm_command_request_fuzz command_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/daemon/src/command_protocol.cpp)
-target_include_directories(qarm_command_request_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/daemon/include)
+add_executable(qarm_command_request_fuzz command_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/daemon/protocol/src/command_protocol.cpp)
+target_include_directories(qarm_command_request_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/daemon/protocol/include)
 target_link_libraries(qarm_command_request_fuzz PRIVATE nlohmann_json::nlohmann_json)
 target_compile_options(qarm_command_request_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
 target_link_options(qarm_command_request_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "qarm/daemon/command_protocol.hpp"
+#include "qarm/daemon/protocol/command_protocol.hpp"
 
 namespace d = qarm::daemon;
 

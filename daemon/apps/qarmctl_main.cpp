@@ -1,0 +1,310 @@
+// qarmctl: talks to a running qarmd over its command socket (docs/commands.md). Human output
+// by default, one JSON object per line with --json.
+
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <sys/un.h>
+#include <unistd.h>
+#include <CLI/CLI.hpp>
+
+#include <cerrno>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "qarm/daemon/apps/guarded_main.hpp"
+
+namespace {
+
+using nlohmann::json;
+
+constexpr int kExitRefused = 1;   // qarmd answered with an error
+constexpr int kExitNoDaemon = 3;  // no socket, no answer
+
+volatile std::sig_atomic_t interrupted = 0;
+
+class Connection {
+ public:
+  Connection(const std::string& path, double timeout_s) {
+    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (fd_ < 0) throw std::runtime_error(std::string("socket: ") + std::strerror(errno));
+    sockaddr_un address{};
+    address.sun_family = AF_UNIX;
+    if (path.size() >= sizeof address.sun_path) throw std::runtime_error("socket path too long: " + path);
+    std::memcpy(address.sun_path, path.c_str(), path.size() + 1);
+    if (::connect(fd_, reinterpret_cast<const sockaddr*>(&address), sizeof address) != 0) {
+      const int e = errno;
+      throw std::runtime_error("cannot connect to " + path + ": " + std::strerror(e) +
+                               (e == ENOENT || e == ECONNREFUSED ? " (is qarmd running? --socket names another socket)"
+                                : e == EACCES                    ? " (root or group qarm only)"
+                                                                 : ""));
+    }
+    set_timeout(timeout_s);
+  }
+  ~Connection() { ::close(fd_); }
+  Connection(const Connection&) = delete;
+  Connection& operator=(const Connection&) = delete;
+
+  void set_timeout(double timeout_s) {
+    timeval tv{};
+    tv.tv_sec = static_cast<time_t>(timeout_s);
+    tv.tv_usec = static_cast<suseconds_t>((timeout_s - std::floor(timeout_s)) * 1e6);
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    ::setsockopt(fd_, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+  }
+
+  void send_line(const std::string& line) {
+    std::size_t sent = 0;
+    while (sent < line.size()) {
+      const ssize_t n = ::send(fd_, line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) throw std::runtime_error(std::string("sending to qarmd: ") + std::strerror(errno));
+      sent += static_cast<std::size_t>(n);
+    }
+  }
+
+  /// The next line, or nothing when qarmd closed the connection or the read was interrupted.
+  std::optional<std::string> read_line() {
+    for (;;) {
+      const std::size_t newline = buffer_.find('\n');
+      if (newline != std::string::npos) {
+        std::string line = buffer_.substr(0, newline);
+        buffer_.erase(0, newline + 1);
+        return line;
+      }
+      char chunk[4096];
+      const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
+      if (n > 0) {
+        buffer_.append(chunk, static_cast<std::size_t>(n));
+        continue;
+      }
+      if (n == 0) return std::nullopt;
+      if (errno == EINTR) {
+        if (interrupted != 0) return std::nullopt;
+        continue;
+      }
+      if (errno == EAGAIN || errno == EWOULDBLOCK) throw std::runtime_error("qarmd did not answer in time");
+      throw std::runtime_error(std::string("reading from qarmd: ") + std::strerror(errno));
+    }
+  }
+
+ private:
+  int fd_ = -1;
+  std::string buffer_;
+};
+
+std::string number(const json& v, int precision = 4) {
+  if (!v.is_number()) return "-";
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", precision, v.get<double>());
+  return text;
+}
+
+void print_timing(const char* name, const json& t) {
+  std::printf("  %-12s p50 %8.1f  p99 %8.1f  p99.9 %8.1f  max %8.1f\n", name, t.value("p50", 0.0), t.value("p99", 0.0),
+              t.value("p99_9", 0.0), t.value("max", 0.0));
+}
+
+void print_fault(const json& fault) {
+  if (fault.is_null()) {
+    std::printf("fault: none\n");
+    return;
+  }
+  const std::string joint = fault["joint"].is_null() ? "" : ", joint " + std::to_string(fault["joint"].get<int>());
+  std::printf("fault: %s %s%s at t = %.3f s%s\n", fault.value("latched", false) ? "LATCHED" : "last (cleared)",
+              fault.value("reason", std::string()).c_str(), joint.c_str(), fault.value("time", 0.0),
+              fault.value("latched", false) ? "  (qarmctl clear-fault)" : "");
+}
+
+void print_status(const json& s) {
+  std::printf("qarmd: %s, run %ld at t = %.3f s (%s mode, up %.1f s, cycle %ld)\n", s.value("state", "?").c_str(),
+              s.value("runs", 0L), s.value("t", 0.0), s.value("mode", "?").c_str(), s.value("uptime", 0.0),
+              s.value("cycle", 0L));
+  std::printf(
+      "joint    q [rad]  ref [rad]    e [rad]  bound [rad]  |e|/bound  dq [rad/s]  c2 [rad/s]  tau [N m]    d_hat\n");
+  for (const json& j : s["joints"]) {
+    const double bound = j.value("bound", 0.0);
+    const std::string ratio = bound > 0.0 ? number(std::abs(j.value("e", 0.0)) / bound, 3) : "-";
+    std::printf("%5d %10s %10s %10s %12s %10s %11s %11s %10s %8s\n", j.value("joint", 0), number(j["q"]).c_str(),
+                number(j["q_ref"]).c_str(), number(j["e"]).c_str(), number(j["bound"]).c_str(), ratio.c_str(),
+                number(j["dq"], 3).c_str(), number(j["dq_bound"], 2).c_str(), number(j["tau"], 3).c_str(),
+                number(j["d_hat"], 2).c_str());
+  }
+  std::printf("timing [us]:\n");
+  print_timing("wake latency", s["latency_us"]["wake"]);
+  print_timing("compute", s["latency_us"]["compute"]);
+  print_timing("HAL I/O", s["latency_us"]["hal_io"]);
+  std::printf("overruns: %ld   faults: %ld (cleared %ld)\n", s.value("overruns", 0L), s.value("faults", 0L),
+              s.value("faults_cleared", 0L));
+  print_fault(s["fault"]);
+  std::printf("gains: %s (reloads %ld%s)\n", s.value("gains", "").c_str(), s.value("reloads", 0L),
+              s.value("blending", false) ? ", blending" : "");
+  std::printf("trajectory: %s\n", s.value("trajectory", "").c_str());
+}
+
+void print_stats(const json& s) {
+  std::printf("cycles %ld (up %.1f s), runs %ld, overruns %ld (missed periods %ld), HAL errors %ld\n",
+              s.value("cycles", 0L), s.value("uptime", 0.0), s.value("runs", 0L), s.value("overruns", 0L),
+              s.value("missed_periods", 0L), s.value("hal_errors", 0L));
+  std::printf("faults %ld (cleared %ld), reloads %ld\n", s.value("faults", 0L), s.value("faults_cleared", 0L),
+              s.value("reloads", 0L));
+  std::printf("timing [us]:\n");
+  print_timing("wake latency", s["latency_us"]["wake"]);
+  print_timing("compute", s["latency_us"]["compute"]);
+  print_timing("HAL I/O", s["latency_us"]["hal_io"]);
+  const json& t = s["telemetry"];
+  std::printf("telemetry: %ld samples pushed, %ld dropped, %ld events dropped, in %s\n", t.value("samples_pushed", 0L),
+              t.value("samples_dropped", 0L), t.value("events_dropped", 0L), t.value("directory", "").c_str());
+  const json& c = s["clients"];
+  std::printf(
+      "clients: %ld connected, %ld accepted, %ld refused; requests %ld, malformed %ld, oversized %ld, "
+      "timed out %ld, slow readers %ld, tail lines dropped %ld\n",
+      c.value("connected", 0L), c.value("accepted", 0L), c.value("refused", 0L), c.value("requests", 0L),
+      c.value("malformed", 0L), c.value("oversized", 0L), c.value("timed_out", 0L), c.value("slow_readers", 0L),
+      c.value("tail_lines_dropped", 0L));
+}
+
+void print_tail(const json& t) {
+  std::printf("t %9.3f  %-8s  |e|/bound", t.value("t", 0.0), t.value("state", "?").c_str());
+  for (std::size_t i = 0; i < t["e"].size(); ++i) {
+    const double bound = t["bound"][i].is_number() ? t["bound"][i].get<double>() : 0.0;
+    const double e = t["e"][i].is_number() ? t["e"][i].get<double>() : 0.0;
+    std::printf(" %6s", bound > 0.0 ? number(std::abs(e) / bound, 3).c_str() : "-");
+  }
+  std::printf("  tau [N m]");
+  for (const json& v : t["tau"]) std::printf(" %7s", number(v, 3).c_str());
+  std::printf("\n");
+  std::fflush(stdout);
+}
+
+void print_result(const std::string& command, const json& r) {
+  const std::string result = r.value("result", "");
+  if (command == "start") {
+    std::printf("%s at cycle %ld%s%s\n", result == "resumed" ? "resumed" : "started", r.value("cycle", 0L),
+                r.contains("trajectory") ? ("; trajectory " + r["trajectory"].get<std::string>()).c_str() : "",
+                r.contains("telemetry") ? ("; telemetry in " + r["telemetry"].get<std::string>()).c_str() : "");
+  } else if (command == "reload") {
+    const double blend = r.value("blend_s", 0.0);
+    std::printf("gains %s in use from cycle %ld%s\n", r.value("gains", "").c_str(), r.value("cycle", 0L),
+                blend > 0.0 ? (", torque blended over " + number(r["blend_s"], 3) + " s").c_str() : "");
+  } else {
+    std::printf("%s: %s at cycle %ld\n", command.c_str(), result.c_str(), r.value("cycle", 0L));
+  }
+}
+
+std::string absolute(const std::string& path) {
+  if (path.empty()) return path;
+  return std::filesystem::absolute(path).lexically_normal().string();
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"qarmctl: command a running qarmd over its socket."};
+  const char* env_socket = std::getenv("QARMD_SOCKET");
+  std::string socket_path = env_socket != nullptr && *env_socket != '\0' ? env_socket : "/run/qarmd/qarmd.sock";
+  bool as_json = false;
+  double timeout_s = 5.0;
+  app.add_option("--socket", socket_path, "qarmd's command socket (or QARMD_SOCKET)")->capture_default_str();
+  app.add_flag("--json", as_json, "Print qarmd's answers as JSON lines");
+  app.add_option("--timeout", timeout_s, "Seconds to wait for an answer")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.set_version_flag("--version", std::string("qarmctl ") + QARM_VERSION);
+  app.require_subcommand(1);
+
+  std::string trajectory, gains;
+  double rate_hz = 10.0;
+  long count = 0;
+  app.add_subcommand("status", "State, run time, per-joint error against the envelope, latency, faults");
+  auto* start = app.add_subcommand("start", "Start a run (ready), or resume one (holding)");
+  start->add_option("trajectory", trajectory, "A trajectory file (config/trajectories/); default: the current one");
+  app.add_subcommand("stop", "Slow to rest along the path, hold, then torque off");
+  app.add_subcommand("hold", "Slow to rest along the path and hold there, torque on, until start or stop");
+  app.add_subcommand("clear-fault", "Recover the hardware and clear a latched fault (torque stays off)");
+  auto* reload = app.add_subcommand("reload", "Load a gain file (validated first) and blend it in");
+  reload->add_option("gains", gains, "A gain file; default: the one in use");
+  app.add_subcommand("stats", "Counters: cycles, overruns, latency, telemetry, clients");
+  auto* tail = app.add_subcommand("tail", "Live telemetry at a decimated rate, until Ctrl-C");
+  tail->add_option("--rate", rate_hz, "Lines per second (0.1 to 50)")
+      ->check(CLI::Range(0.1, 50.0))
+      ->capture_default_str();
+  tail->add_option("--count", count, "Stop after this many lines (0: until Ctrl-C)")->check(CLI::NonNegativeNumber);
+  CLI11_PARSE(app, argc, argv);
+
+  const std::string command = app.get_subcommands().front()->get_name();
+  json request{{"cmd", command}};
+  if (command == "start" && !trajectory.empty()) request["trajectory"] = absolute(trajectory);
+  if (command == "reload" && !gains.empty()) request["gains"] = absolute(gains);
+  if (command == "tail") request["rate_hz"] = rate_hz;
+
+  struct sigaction action {};
+  action.sa_handler = [](int) { interrupted = 1; };
+  sigaction(SIGINT, &action, nullptr);  // no SA_RESTART: a blocked read returns
+  sigaction(SIGTERM, &action, nullptr);
+
+  try {
+    Connection connection(socket_path, timeout_s);
+    std::string send_error;
+    try {
+      connection.send_line(request.dump() + "\n");
+    } catch (const std::runtime_error& e) {
+      send_error = e.what();  // a refusal may wait to be read, the connection closed behind it
+    }
+    const std::optional<std::string> line = connection.read_line();
+    if (!line && !send_error.empty()) throw std::runtime_error(send_error);
+    if (!line) {
+      std::fprintf(stderr, "qarmctl: qarmd closed the connection without an answer\n");
+      return kExitNoDaemon;
+    }
+    const json reply = json::parse(*line, nullptr, false);
+    if (reply.is_discarded() || !reply.is_object()) {
+      std::fprintf(stderr, "qarmctl: qarmd sent something that is not JSON: %s\n", line->c_str());
+      return kExitNoDaemon;
+    }
+    if (as_json) std::printf("%s\n", line->c_str());
+    if (!reply.value("ok", false)) {
+      if (!as_json) std::fprintf(stderr, "qarmctl: %s\n", reply.value("error", std::string("refused")).c_str());
+      return kExitRefused;
+    }
+    if (command == "tail") {
+      connection.set_timeout(std::max(timeout_s, 2.0 / rate_hz));
+      for (long n = 0; (count == 0 || n < count) && interrupted == 0;) {
+        const std::optional<std::string> next = connection.read_line();
+        if (!next) break;
+        ++n;
+        if (as_json) {
+          std::printf("%s\n", next->c_str());
+          std::fflush(stdout);
+          continue;
+        }
+        const json sample = json::parse(*next, nullptr, false);
+        if (!sample.is_discarded()) print_tail(sample);
+      }
+      return 0;
+    }
+    if (as_json) return 0;
+    if (command == "status") {
+      print_status(reply["status"]);
+    } else if (command == "stats") {
+      print_stats(reply["stats"]);
+    } else {
+      print_result(command, reply);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "qarmctl: %s\n", e.what());
+    return kExitNoDaemon;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return qarm::daemon::guarded_main("qarmctl", kExitNoDaemon, [&] { return run(argc, argv); });
+}

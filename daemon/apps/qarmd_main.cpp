@@ -1,0 +1,240 @@
+// qarmd: the QArm's real-time control daemon. Loads config/qarmd.yaml and the files it names,
+// runs the adaptive PPC law at a fixed rate against the configured hardware, and writes
+// telemetry and summary.json. SIGTERM/SIGINT stop it under control; a second one takes the
+// torque off at once. SIGHUP reloads the gain file. qarmctl talks to it over its socket.
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+#include <CLI/CLI.hpp>
+
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+
+#include "qarm/config/config_error.hpp"
+#include "qarm/config/daemon_config.hpp"
+#include "qarm/daemon/apps/guarded_main.hpp"
+#include "qarm/daemon/backends/simulated_backend.hpp"
+#include "qarm/daemon/service/config_report.hpp"
+#include "qarm/daemon/service/daemon.hpp"
+#include "qarm/daemon/service/logging.hpp"
+#include "qarm/daemon/service/service_notifier.hpp"
+#include "qarm/daemon/telemetry/run_summary.hpp"
+#include "qarm/hal/libusb_transport.hpp"
+#include "qarm/hal/qflex_driver.hpp"
+
+namespace {
+
+using namespace qarm::daemon;
+
+void print_histogram_row(const char* name, const LatencyHistogram& h) {
+  const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
+  std::printf("%-13s %9.1f %9.1f %9.1f %9.1f\n", name, us(h.quantile(0.5)), us(h.quantile(0.99)), us(h.quantile(0.999)),
+              us(h.max()));
+}
+
+void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon, const DaemonResult& r) {
+  const auto& loop = daemon.loop();
+  const double sim_s = static_cast<double>(r.cycles) * config.run.control_period_s;
+  std::printf("qarmd: %ld cycles (%.3f s at %.0f Hz, %s clock), final state %.*s\n", r.cycles, sim_s,
+              config.loop.rate_hz, config.loop.clock == qarm::config::ClockKind::Real ? "real" : "virtual",
+              static_cast<int>(to_string(r.state).size()), to_string(r.state).data());
+  std::printf("telemetry: %ld samples written, %ld dropped, in %s\n", r.samples_written, r.samples_dropped,
+              config.telemetry.directory.c_str());
+  print_joint_table(stdout, loop.statistics().joints());
+  const LoopTiming& t = loop.timing();
+  std::printf("timing [us]        p50       p99     p99.9       max\n");
+  print_histogram_row("wake latency", t.wake_latency);
+  print_histogram_row("compute", t.compute);
+  print_histogram_row("HAL I/O", t.hal_io);
+  std::printf("overruns: %ld (missed periods %ld, longest run %d)\n", t.overruns, t.missed_periods,
+              t.max_consecutive_overruns);
+  if (r.fault && r.state != SupervisorState::Fault) std::printf("(cleared) ");
+  qarm::daemon::print_fault(stdout, r.fault);
+  if (loop.runs() > 1 || loop.reloads() > 0) {
+    std::printf("runs: %ld, reloads: %ld, faults cleared: %ld (the figures above are the last run's)\n", loop.runs(),
+                loop.reloads(), loop.faults_cleared());
+  }
+}
+
+// Signals are taken synchronously on the main thread: every other thread has them blocked.
+sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);  // reload the gain file
+  sigaddset(&set, SIGQUIT);
+  return set;
+}
+
+void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log, ServiceNotifier& notifier) {
+  int received = 0;
+  bool ready = false;
+  const timespec poll{0, 20'000'000};
+  while (!daemon.finished()) {
+    // Ready for systemd once the loop cycles: the real-time set-up, the hardware and the
+    // first reading have all been checked by then (running, or in service mode ready).
+    if (!ready && daemon.loop().progress() > 0) {
+      notifier.ready(std::string(to_string(daemon.state())));
+      ready = true;
+    }
+    if (ready) notifier.tick(daemon.loop().progress(), monotonic_now_ns());
+    siginfo_t info{};
+    const int sig = sigtimedwait(&signals, &info, &poll);
+    if (sig <= 0) continue;
+    if (sig == SIGHUP) {
+      log.info("SIGHUP: reloading the gain file");
+      daemon.request_reload();
+      continue;
+    }
+    ++received;
+    if (received == 1) {
+      log.info("{}: controlled stop (a second signal takes the torque off at once)", strsignal(sig));
+      notifier.stopping();
+      daemon.request_stop();
+    } else {
+      log.warn("{} again: torque off now", strsignal(sig));
+      daemon.request_torque_off();
+    }
+  }
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"qarmd: real-time adaptive prescribed performance control of the Quanser QArm."};
+  std::string config_path = "config/qarmd.yaml";
+  std::optional<double> duration;
+  std::string clock_name;
+  std::string mode_name;
+  std::string telemetry_dir;
+  std::optional<std::string> socket_path;
+  bool check_only = false;
+  app.add_option("--config", config_path, "Daemon configuration file")->capture_default_str();
+  app.add_option("--duration", duration, "Run for S seconds, then stop (0: until SIGTERM/SIGINT)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--clock", clock_name, "real (wall time, 500 Hz) or virtual (as fast as it computes)")
+      ->check(CLI::IsMember({"real", "virtual"}));
+  app.add_option("--mode", mode_name, "run (start at launch, end with the run) or service (wait for qarmctl)")
+      ->check(CLI::IsMember({"run", "service"}));
+  app.add_option("--socket", socket_path, "The command socket (an empty string: none)");
+  app.add_option("--telemetry", telemetry_dir, "Directory for telemetry.csv and summary.json");
+  app.add_flag("--check-config", check_only, "Validate every file, print the resolved configuration, exit");
+  app.set_version_flag("--version", std::string("qarmd ") + QARM_VERSION);
+  CLI11_PARSE(app, argc, argv);
+
+  qarm::config::DaemonConfig config;
+  try {
+    config = qarm::config::load_daemon_config(config_path);
+  } catch (const qarm::config::ConfigError& e) {
+    std::fprintf(stderr, "qarmd: configuration error: %s\n", e.what());
+    return kExitConfigError;
+  }
+  if (duration) {
+    config.loop.duration_s = *duration;
+    config.run.duration_s = *duration;
+  }
+  if (!clock_name.empty()) {
+    config.loop.clock = clock_name == "virtual" ? qarm::config::ClockKind::Virtual : qarm::config::ClockKind::Real;
+  }
+  if (!telemetry_dir.empty()) config.telemetry.directory = telemetry_dir;
+  if (!mode_name.empty()) {
+    config.loop.mode = mode_name == "service" ? qarm::config::DaemonMode::Service : qarm::config::DaemonMode::Run;
+  }
+  if (socket_path) config.commands.socket_path = *socket_path;
+  if (config.backend == qarm::config::Backend::Usb && config.loop.clock == qarm::config::ClockKind::Virtual) {
+    std::fprintf(stderr, "qarmd: --clock virtual is for the simulated backend only; a USB device needs real time\n");
+    return kExitConfigError;
+  }
+  if (check_only) {
+    std::cout << resolved_config_json(config).dump(2) << "\n";
+    std::fprintf(stderr, "qarmd: %s and every file it names are valid\n", config_path.c_str());
+    return kExitOk;
+  }
+
+  const sigset_t signals = stop_signals();
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // before any thread, the logger's included
+  std::signal(SIGPIPE, SIG_IGN);                  // a closed pipe is a write error, not an exit
+  const bool journal = journal_requested();
+  auto logger = make_logger(journal);
+
+  MonotonicClock real_clock;
+  VirtualClock virtual_clock;
+  LoopClock& clock = config.loop.clock == qarm::config::ClockKind::Real ? static_cast<LoopClock&>(real_clock)
+                                                                        : static_cast<LoopClock&>(virtual_clock);
+  DaemonResult result;
+  try {
+    std::unique_ptr<SimulatedBackend> simulated;
+    std::unique_ptr<qarm::hal::LibusbTransport> usb;
+    std::unique_ptr<qarm::hal::QflexDriver> driver;
+    qarm::hal::JointHardware* hardware = nullptr;
+    GroundTruth* truth = nullptr;
+    if (config.backend == qarm::config::Backend::Simulated) {
+      simulated = std::make_unique<SimulatedBackend>(config.run, clock);
+      hardware = simulated.get();
+      truth = simulated.get();
+    } else {
+      qarm::hal::UsbDeviceSelector selector;
+      selector.vendor_id = static_cast<std::uint16_t>(config.usb.vendor_id);
+      selector.product_id = static_cast<std::uint16_t>(config.usb.product_id);
+      selector.serial = config.usb.serial;
+      qarm::hal::QflexDriverOptions driver_options;
+      driver_options.transfer_timeout_ms = config.usb.transfer_timeout_ms;
+      driver_options.handshake_timeout_ms = config.usb.handshake_timeout_ms;
+      driver_options.expected_serial = config.usb.serial;
+      usb = std::make_unique<qarm::hal::LibusbTransport>(selector);
+      driver = std::make_unique<qarm::hal::QflexDriver>(*usb, config.run.robot, driver_options);
+      try {
+        driver->connect();
+      } catch (const std::runtime_error& e) {
+        logger->error("USB device {:04x}:{:04x}: {}{}", config.usb.vendor_id, config.usb.product_id, e.what(),
+                      usb->last_error().empty() ? "" : " (" + usb->last_error() + ")");
+        spdlog::shutdown();
+        return kExitHardwareUnavailable;
+      }
+      hardware = driver.get();
+    }
+    DaemonOptions options;
+    options.telemetry_directory = config.telemetry.directory;
+    options.live_status = !journal && isatty(STDOUT_FILENO) == 1;
+    options.logger = logger;
+    logger->info("{}: {} on the {} at {:.0f} Hz, {}", config_path, config.run.controller.law,
+                 simulated ? "simulated plant" : "USB device", config.loop.rate_hz,
+                 config.loop.duration_s > 0 ? fmt::format("for {:.3f} s", config.loop.duration_s)
+                                            : std::string("until stopped"));
+    Daemon daemon(config, *hardware, clock, truth, options);
+    daemon.start();
+    ServiceNotifier notifier;
+    wait_for_end(daemon, signals, *logger, notifier);
+    result = daemon.join();
+    logger->flush();
+    spdlog::shutdown();
+    print_report(config, daemon, result);
+  } catch (const CommandSocketError& e) {
+    logger->error("{}", e.what());
+    spdlog::shutdown();
+    std::fprintf(stderr, "qarmd: %s\n", e.what());
+    return kExitConfigError;
+  } catch (const std::invalid_argument& e) {
+    // The files were valid one by one, but the dynamics or the law refused what they make.
+    logger->error("{}", e.what());
+    spdlog::shutdown();
+    std::fprintf(stderr, "qarmd: configuration error: %s\n", e.what());
+    return kExitConfigError;
+  } catch (const std::exception& e) {
+    logger->error("{}", e.what());
+    spdlog::shutdown();
+    std::fprintf(stderr, "qarmd: %s\n", e.what());
+    return kExitOutputError;
+  }
+  if (!result.error.empty()) std::fprintf(stderr, "qarmd: %s\n", result.error.c_str());
+  return result.exit_code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return qarm::daemon::guarded_main("qarmd", kExitOutputError, [&] { return run(argc, argv); });
+}

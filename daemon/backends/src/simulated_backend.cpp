@@ -1,0 +1,46 @@
+#include "qarm/daemon/backends/simulated_backend.hpp"
+
+#include <cmath>
+
+namespace qarm::daemon {
+
+SimulatedBackend::SimulatedBackend(const config::Scenario& run, LoopClock& clock)
+    : plant_(run.robot, run.plant, run.initial),
+      hardware_(plant_),
+      clock_(clock),
+      period_s_(run.control_period_s),
+      period_ns_(std::llround(run.control_period_s * 1e9)) {}
+
+hal::HalStatus SimulatedBackend::read(controller::JointState& state) noexcept {
+  const std::int64_t now = clock_.now_ns();
+  if (!started_) {
+    started_ = true;
+    origin_ns_ = now;
+  }
+  const std::int64_t due = (now - origin_ns_) / period_ns_;
+  while (periods_ < due && !integration_failed_) {
+    // With the torque off the simulated arm rests where it is (SimulatedPlant::rest).
+    if (hardware_.enabled()) {
+      integration_failed_ = !hardware_.advance(period_s_);
+    } else {
+      plant_.rest(period_s_);
+    }
+    ++periods_;
+  }
+  // A plant that could not be integrated is a device that stopped answering sensibly.
+  if (integration_failed_) return hal::HalStatus::DeviceFault;
+  return hardware_.read(state);
+}
+
+hal::HalStatus SimulatedBackend::write(const controller::JointVector& torque) noexcept {
+  return hardware_.write(torque);
+}
+
+void SimulatedBackend::fill(TelemetrySample& sample) noexcept {
+  sample.has_true_state = true;
+  sample.q_true = plant_.true_state().position;
+  sample.dq_true = plant_.true_state().velocity;
+  if (!plant_.lumped_uncertainty(hardware_.held_torque(), sample.d)) sample.d.setConstant(0.0);
+}
+
+}  // namespace qarm::daemon

@@ -1,0 +1,120 @@
+#include "qarm/daemon/loop/supervisor.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace qarm::daemon {
+
+std::string_view to_string(SupervisorState state) noexcept {
+  switch (state) {
+    case SupervisorState::Initialising: return "initialising";
+    case SupervisorState::Ready: return "ready";
+    case SupervisorState::Running: return "running";
+    case SupervisorState::Stopping: return "stopping";
+    case SupervisorState::Holding: return "holding";
+    case SupervisorState::Fault: return "fault";
+  }
+  return "unknown";
+}
+
+Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::RobotModel& robot,
+                       const controller::PerformanceSpec& performance, double period_s)
+    : safety_(safety), performance_(performance), period_s_(period_s), n_(robot.joint_count()) {
+  for (controller::JointVector* v :
+       {&position_min_, &position_max_, &velocity_limit_, &start_velocity_limit_, &torque_instantaneous_,
+        &torque_continuous_, &previous_position_, &frozen_motion_, &overload_s_}) {
+    v->setZero(n_);
+  }
+  for (int i = 0; i < n_; ++i) {
+    const auto& lim = robot.limits[static_cast<std::size_t>(i)];
+    const double c2 = performance.joints[static_cast<std::size_t>(i)].velocity_bound_rad_s;
+    position_min_[i] = lim.position_min_rad + safety.position_margin_rad;
+    position_max_[i] = lim.position_max_rad - safety.position_margin_rad;
+    // Where the law bounds the velocity, the hard limit sits a margin above its bound; where
+    // it does not, a margin above the robot's rated speed.
+    const double base = std::isfinite(c2) ? c2 : lim.velocity_max_rad_s;
+    velocity_limit_[i] = safety.velocity_limit_factor * base;
+    start_velocity_limit_[i] = std::isfinite(c2) ? c2 : velocity_limit_[i];
+    torque_instantaneous_[i] = lim.torque_instantaneous_nm;
+    torque_continuous_[i] = lim.torque_continuous_nm;
+  }
+}
+
+double Supervisor::hard_velocity_limit(int joint) const noexcept { return velocity_limit_[joint]; }
+
+Verdict Supervisor::check_start(const controller::JointState& state) noexcept {
+  for (int i = 0; i < n_; ++i) {
+    const double q = state.position[i];
+    const double dq = state.velocity[i];
+    if (!std::isfinite(q) || !std::isfinite(dq)) return Verdict::fail("non_finite_state", i, q, 0.0);
+    if (q < position_min_[i]) return Verdict::fail("position_limit", i, q, position_min_[i]);
+    if (q > position_max_[i]) return Verdict::fail("position_limit", i, q, position_max_[i]);
+    if (!(std::abs(dq) < start_velocity_limit_[i])) {
+      return Verdict::fail("start_velocity", i, dq, start_velocity_limit_[i]);
+    }
+  }
+  previous_position_ = state.position;
+  frozen_motion_.setZero();
+  overload_s_.setZero();
+  first_reading_ = true;
+  return Verdict::pass();
+}
+
+Verdict Supervisor::check_reading(double t_s, const controller::JointState& state,
+                                  const controller::ReferenceSample& reference) noexcept {
+  const bool after_tp = t_s >= performance_.preset_time_s - 1e-9;
+  Verdict verdict = Verdict::pass();
+  for (int i = 0; i < n_ && verdict.ok; ++i) {
+    const double q = state.position[i];
+    const double dq = state.velocity[i];
+    const double step = std::abs(q - previous_position_[i]);
+    // A reading that did not move while its own velocity says it should have: the sensor
+    // (or the link to it) has stopped updating. The velocity is integrated with its sign:
+    // a joint dithering inside one encoder count implies no net motion.
+    frozen_motion_[i] = step == 0.0 && !first_reading_ ? frozen_motion_[i] + dq * period_s_ : 0.0;
+    if (!std::isfinite(q) || !std::isfinite(dq)) {
+      verdict = Verdict::fail("non_finite_state", i, q, 0.0);
+    } else if (step > safety_.encoder_jump_rad) {
+      verdict = Verdict::fail("encoder_jump", i, step, safety_.encoder_jump_rad);
+    } else if (q < position_min_[i] || q > position_max_[i]) {
+      verdict = Verdict::fail("position_limit", i, q, q < position_min_[i] ? position_min_[i] : position_max_[i]);
+    } else if (!(std::abs(dq) < velocity_limit_[i])) {
+      verdict = Verdict::fail("velocity_limit", i, dq, velocity_limit_[i]);
+    } else if (std::abs(frozen_motion_[i]) >= safety_.frozen_sensor_motion_rad) {
+      verdict = Verdict::fail("frozen_sensor", i, std::abs(frozen_motion_[i]), safety_.frozen_sensor_motion_rad);
+    } else if (safety_.envelope_fault && after_tp) {
+      const double lambda = performance_.envelope(i, t_s);
+      const double error = std::abs(reference.position[i] - q);
+      if (!(error < lambda)) verdict = Verdict::fail("envelope_exit", i, error, lambda);
+    }
+  }
+  previous_position_ = state.position;
+  first_reading_ = false;
+  return verdict;
+}
+
+Verdict Supervisor::check_velocity(const controller::JointState& state) const noexcept {
+  for (int i = 0; i < n_; ++i) {
+    if (!(std::abs(state.velocity[i]) < velocity_limit_[i])) {
+      return Verdict::fail("velocity_limit", i, state.velocity[i], velocity_limit_[i]);
+    }
+  }
+  return Verdict::pass();
+}
+
+Verdict Supervisor::check_command(controller::JointVector& torque) noexcept {
+  for (int i = 0; i < n_; ++i) {
+    if (!std::isfinite(torque[i])) return Verdict::fail("non_finite_command", i, torque[i], 0.0);
+  }
+  for (int i = 0; i < n_; ++i) {
+    torque[i] = std::clamp(torque[i], -torque_instantaneous_[i], torque_instantaneous_[i]);
+    // Above the continuous rating the actuator allows at most torque_overload_s at a time.
+    overload_s_[i] = std::abs(torque[i]) > torque_continuous_[i] ? overload_s_[i] + period_s_ : 0.0;
+    if (overload_s_[i] > safety_.torque_overload_s + 1e-9) {
+      return Verdict::fail("torque_overload", i, overload_s_[i], safety_.torque_overload_s);
+    }
+  }
+  return Verdict::pass();
+}
+
+}  // namespace qarm::daemon

@@ -1,0 +1,62 @@
+#pragma once
+// A grid of closed-loop runs (initial positions x gain files x seeds) over one base scenario,
+// run on all cores, one run per worker at a time.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "qarm/config/scenario.hpp"
+#include "qarm/daemon/offline/simulation.hpp"
+
+namespace qarm::daemon {
+
+/// Initial positions [rad] to try for one joint (0-based).
+struct SweepAxis {
+  int joint = 0;
+  std::vector<double> values;
+};
+
+struct SweepSpec {
+  config::Scenario base;
+  std::vector<SweepAxis> axes;          ///< cartesian product; joints not named keep the base
+  std::vector<std::string> gain_files;  ///< empty: the base scenario's gains
+  std::vector<std::uint64_t> seeds;     ///< empty: the base scenario's seed
+};
+
+struct SweepRun {
+  long index = 0;
+  std::string gains;
+  std::uint64_t seed = 0;
+  std::vector<double> initial_q;
+  SimulationResult result;
+
+  /// No fault, no envelope violation after T_p, no velocity-bound violation, judged on what
+  /// the sensors report and on the true state alike.
+  [[nodiscard]] bool passed() const;
+};
+
+/// "a:b:step" (inclusive of b) or "v1,v2,..." to values; throws std::invalid_argument.
+std::vector<double> parse_values(const std::string& text);
+
+/// Every scenario of the grid, validated (initial positions inside the joint limits);
+/// throws std::invalid_argument naming the first bad point.
+std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Scenario>& scenarios);
+
+/// Expands and runs every scenario with `jobs` worker threads; `progress(done, total, failed)`
+/// is called from the workers after each run, one call at a time, with `done` counting up.
+std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs, const std::function<void(long, long, long)>& progress);
+
+/// Runs an expanded grid, filling each run's result.
+void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, int jobs,
+                  const std::function<void(long, long, long)>& progress);
+
+/// The CSV header and one row per run, and the sweep summary.
+std::string sweep_csv_header(int joint_count);
+std::string sweep_csv_row(const SweepRun& run);
+nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seconds);
+
+}  // namespace qarm::daemon

@@ -1,0 +1,121 @@
+#include "qarm/daemon/protocol/command_protocol.hpp"
+
+#include <array>
+#include <cmath>
+#include <utility>
+
+namespace qarm::daemon {
+namespace {
+
+struct Command {
+  std::string_view name;
+  Request::Kind kind;
+  std::string_view argument;  ///< the one optional argument key, or empty
+};
+
+constexpr std::array<Command, 8> kCommands{{
+    {"status", Request::Kind::Status, ""},
+    {"start", Request::Kind::Start, "trajectory"},
+    {"stop", Request::Kind::Stop, ""},
+    {"hold", Request::Kind::Hold, ""},
+    {"clear-fault", Request::Kind::ClearFault, ""},
+    {"reload", Request::Kind::Reload, "gains"},
+    {"stats", Request::Kind::Stats, ""},
+    {"tail", Request::Kind::Tail, "rate_hz"},
+}};
+
+ParsedRequest refuse(std::string error, nlohmann::json id = nullptr) {
+  ParsedRequest out;
+  out.error = std::move(error);
+  out.request.id = std::move(id);
+  return out;
+}
+
+std::string names() {
+  std::string out;
+  for (const Command& c : kCommands) out += (out.empty() ? "" : ", ") + std::string(c.name);
+  return out;
+}
+
+}  // namespace
+
+std::string_view to_string(Request::Kind kind) noexcept {
+  for (const Command& c : kCommands) {
+    if (c.kind == kind) return c.name;
+  }
+  return "unknown";
+}
+
+ParsedRequest parse_request(std::string_view line) {
+  if (line.size() + 1 > kMaxRequestBytes) {
+    return refuse("request longer than " + std::to_string(kMaxRequestBytes) + " bytes");
+  }
+  const nlohmann::json j = nlohmann::json::parse(line.begin(), line.end(), nullptr, false);
+  if (j.is_discarded()) return refuse("not JSON: a request is one JSON object per line");
+  if (!j.is_object()) return refuse("a request must be a JSON object, e.g. {\"cmd\": \"status\"}");
+  nlohmann::json id;
+  if (const auto it = j.find("id"); it != j.end()) {
+    if (!it->is_primitive()) return refuse("\"id\" must be a string, number, boolean or null");
+    id = *it;
+  }
+  const auto cmd = j.find("cmd");
+  if (cmd == j.end() || !cmd->is_string()) return refuse("\"cmd\" must be a string: one of " + names(), id);
+  const auto& name = cmd->get_ref<const std::string&>();
+  const Command* command = nullptr;
+  for (const Command& c : kCommands) {
+    if (c.name == name) command = &c;
+  }
+  if (command == nullptr) return refuse("unknown command '" + name + "': one of " + names(), id);
+
+  ParsedRequest out;
+  out.request.kind = command->kind;
+  out.request.id = id;
+  for (const auto& [key, value] : j.items()) {
+    if (key == "cmd" || key == "id") continue;
+    if (command->argument.empty() || key != command->argument) {
+      std::string why = "'" + name + "' takes ";
+      if (command->argument.empty()) {
+        why += "no arguments";
+      } else {
+        why += "only \"";
+        why += command->argument;
+        why += '"';
+      }
+      why += ", not \"";
+      why += key;
+      why += '"';
+      return refuse(std::move(why), id);
+    }
+    if (command->kind == Request::Kind::Tail) {
+      if (!value.is_number()) return refuse("\"rate_hz\" must be a number", id);
+      const double rate = value.get<double>();
+      if (!(rate >= kMinTailRateHz && rate <= kMaxTailRateHz)) {
+        return refuse("\"rate_hz\" must be between 0.1 and 50 (the loop publishes its status at 50 Hz)", id);
+      }
+      out.request.rate_hz = rate;
+    } else {
+      if (!value.is_string() || value.get_ref<const std::string&>().empty()) {
+        return refuse("\"" + key + "\" must be a file name", id);
+      }
+      const auto& path = value.get_ref<const std::string&>();
+      if (path.find('\0') != std::string::npos) return refuse("\"" + key + "\" holds a NUL byte", id);
+      out.request.path = path;
+    }
+  }
+  out.ok = true;
+  return out;
+}
+
+std::string error_line(std::string_view message, const nlohmann::json& id) {
+  nlohmann::json body{{"ok", false}, {"error", message}};
+  if (!id.is_null()) body["id"] = id;
+  return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
+
+std::string reply_line(nlohmann::json body, const nlohmann::json& id) {
+  body["ok"] = true;
+  if (!id.is_null()) body["id"] = id;
+  return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
+
+}  // namespace qarm::daemon

@@ -1,0 +1,231 @@
+#include "qarm/daemon/service/daemon.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <thread>
+
+#include "command_server.hpp"
+#include "qarm/daemon/loop/command_channel.hpp"
+#include "qarm/daemon/loop/telemetry_channel.hpp"
+#include "qarm/daemon/telemetry/run_summary.hpp"
+#include "telemetry_writer.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+std::string join_lines(const std::vector<std::string>& lines) {
+  std::string out;
+  for (const auto& l : lines) out += (out.empty() ? "" : "; ") + l;
+  return out;
+}
+
+}  // namespace
+
+nlohmann::json histogram_json(const LatencyHistogram& h) {
+  const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
+  return {{"p50", us(h.quantile(0.50))},      {"p90", us(h.quantile(0.90))},
+          {"p99", us(h.quantile(0.99))},      {"p99_9", us(h.quantile(0.999))},
+          {"p99_99", us(h.quantile(0.9999))}, {"max", us(h.max())},
+          {"mean", h.mean() * 1e-3},          {"count", h.count()}};
+}
+
+struct Daemon::Impl {
+  Impl(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
+       DaemonOptions options)
+      : config_(config),
+        clock_(clock),
+        options_(std::move(options)),
+        channel_(config.telemetry.queue_capacity, config.run.robot.joint_count()),
+        writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service,
+                options_.logger, options_.live_status),
+        loop_(config, hardware, clock, channel_, truth, &commands_),
+        server_(config, loop_, commands_, channel_, hardware, options_.logger) {}
+  ~Impl();
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+
+  void start();
+  DaemonResult join();
+  void log_realtime_report() const;
+  nlohmann::json summary(double wall_seconds) const;
+
+  const config::DaemonConfig& config_;
+  LoopClock& clock_;
+  DaemonOptions options_;
+  TelemetryChannel channel_;
+  TelemetryWriter writer_;
+  CommandChannel commands_;
+  ControlLoop loop_;
+  CommandServer server_;
+  RealtimeReport realtime_;
+  bool refused_ = false;
+  std::thread loop_thread_;
+  std::thread writer_thread_;
+  std::int64_t start_ns_ = 0;
+};
+
+Daemon::Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
+               DaemonOptions options)
+    : impl_(std::make_unique<Impl>(config, hardware, clock, truth, std::move(options))) {}
+
+Daemon::~Daemon() = default;
+
+void Daemon::start() { impl_->start(); }
+void Daemon::request_stop() noexcept { impl_->loop_.request_stop(); }
+void Daemon::request_reload() noexcept { impl_->server_.request_reload(); }
+void Daemon::request_torque_off() noexcept { impl_->loop_.request_torque_off(); }
+bool Daemon::finished() const noexcept { return impl_->refused_ || impl_->loop_.finished(); }
+SupervisorState Daemon::state() const noexcept { return impl_->loop_.state(); }
+DaemonResult Daemon::join() { return impl_->join(); }
+const ControlLoop& Daemon::loop() const noexcept { return impl_->loop_; }
+CommandServerCounters Daemon::command_counters() const { return impl_->server_.counters(); }
+const RealtimeReport& Daemon::realtime() const noexcept { return impl_->realtime_; }
+
+Daemon::Impl::~Impl() {
+  server_.stop();
+  if (loop_thread_.joinable()) {
+    loop_.request_torque_off();
+    loop_thread_.join();
+  }
+  if (writer_thread_.joinable()) {
+    channel_.close();
+    writer_thread_.join();
+  }
+}
+
+void Daemon::Impl::start() {
+  start_ns_ = monotonic_now_ns();
+  const bool real = clock_.is_real();
+  if (real) lock_and_prefault_memory(options_.prefault_heap_bytes, realtime_);
+  writer_thread_ = std::thread([this] { writer_.run(); });
+
+  std::promise<void> set_up;
+  std::future<void> set_up_done = set_up.get_future();
+  loop_thread_ = std::thread([this, real, &set_up] {
+    if (real) {
+      make_this_thread_realtime(config_.loop.priority, config_.loop.cpu, options_.prefault_stack_bytes, realtime_);
+      refused_ =
+          !realtime_.complete(config_.loop.cpu >= 0) && config_.loop.realtime == config::RealtimePolicy::Required;
+    }
+    set_up.set_value();
+    if (refused_) {
+      channel_.close();
+      return;
+    }
+    loop_.run();
+  });
+  set_up_done.wait();
+  log_realtime_report();
+  if (!refused_) server_.start();
+}
+
+void Daemon::Impl::log_realtime_report() const {
+  auto& log = *options_.logger;
+  if (!clock_.is_real()) {
+    log.info("virtual clock: no real-time set-up; the run takes as long as it computes");
+    return;
+  }
+  const std::string got =
+      fmt::format("SCHED_FIFO {}, priority {}, CPU {}, memory {}", realtime_.sched_fifo ? "on" : "off",
+                  config_.loop.priority, config_.loop.cpu >= 0 ? std::to_string(config_.loop.cpu) : "any",
+                  realtime_.memory_locked ? "locked" : "not locked");
+  if (realtime_.complete(config_.loop.cpu >= 0)) {
+    log.info("real-time: {}", got);
+  } else if (refused_) {
+    log.error("real-time set-up failed and loop.realtime is required: refusing to start ({}): {}", got,
+              join_lines(realtime_.problems));
+  } else {
+    log.warn(
+        "real-time set-up incomplete, running best-effort as loop.realtime: best_effort allows "
+        "({}): {}",
+        got, join_lines(realtime_.problems));
+  }
+}
+
+DaemonResult Daemon::Impl::join() {
+  if (loop_thread_.joinable()) loop_thread_.join();
+  server_.stop();
+  commands_.discard_pending();
+  if (writer_thread_.joinable()) writer_thread_.join();
+  const double wall = static_cast<double>(monotonic_now_ns() - start_ns_) * 1e-9;
+
+  DaemonResult result;
+  result.state = loop_.state();
+  result.fault = loop_.fault();
+  result.cycles = loop_.cycles();
+  result.samples_written = writer_.samples_written();
+  result.samples_dropped = channel_.dropped();
+  result.summary = summary(wall);
+  if (refused_) {
+    result.exit_code = kExitRealtimeRefused;
+    result.error = "real-time set-up refused: " + join_lines(realtime_.problems);
+  } else {
+    // A fault cleared with qarmctl clear-fault (loop.mode service) is history, not the outcome.
+    result.exit_code = loop_.state() == SupervisorState::Fault ? kExitFault : kExitOk;
+  }
+  const auto path = std::filesystem::path(options_.telemetry_directory) / "summary.json";
+  std::ofstream out(path);
+  out << result.summary.dump(2) << "\n";
+  out.close();
+  if (!writer_.error().empty() || !out) {
+    // A latched fault or a refused start stays the exit status; the output error is added.
+    if (result.exit_code == kExitOk) result.exit_code = kExitOutputError;
+    const std::string output_error = !writer_.error().empty() ? writer_.error() : "cannot write " + path.string();
+    result.error = result.error.empty() ? output_error : result.error + "; " + output_error;
+  }
+  return result;
+}
+
+nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
+  const long cycles = loop_.cycles();
+  nlohmann::json out = summary_json(loop_.statistics().joints(), loop_.fault(), cycles, channel_.pushed(),
+                                    static_cast<double>(cycles) * config_.run.control_period_s, wall_seconds);
+  out["state"] = to_string(loop_.state());
+  // In loop.mode service a fault can be cleared: `fault` is then the latest one, no longer latched.
+  out["fault_latched"] = loop_.state() == SupervisorState::Fault;
+  out["mode"] = config_.loop.mode == config::DaemonMode::Service ? "service" : "run";
+  out["runs"] = loop_.runs();
+  out["faults_cleared"] = loop_.faults_cleared();
+  out["reloads"] = loop_.reloads();
+  const LoopTiming& t = loop_.timing();
+  out["timing_us"] = {{"wake_latency", histogram_json(t.wake_latency)},
+                      {"compute", histogram_json(t.compute)},
+                      {"hal_io", histogram_json(t.hal_io)}};
+  nlohmann::json overrun_cycles = nlohmann::json::array();
+  for (long i = 0; i < std::min<long>(t.overruns, LoopTiming::kRecordedOverruns); ++i) {
+    overrun_cycles.push_back(t.overrun_cycles[static_cast<std::size_t>(i)]);
+  }
+  out["overruns"] = {{"count", t.overruns},
+                     {"missed_periods", t.missed_periods},
+                     {"max_consecutive", t.max_consecutive_overruns},
+                     {"first_cycles", overrun_cycles}};
+  out["telemetry"] = {{"samples_pushed", channel_.pushed()},
+                      {"samples_written", writer_.samples_written()},
+                      {"samples_dropped", channel_.dropped()},
+                      {"events_dropped", channel_.events_dropped()}};
+  nlohmann::json transitions = nlohmann::json::array();
+  for (int i = 0; i < std::min(loop_.transition_count(), ControlLoop::kRecordedTransitions); ++i) {
+    const Transition& tr = loop_.transitions()[static_cast<std::size_t>(i)];
+    transitions.push_back({{"cycle", tr.cycle},
+                           {"time", tr.t_s},
+                           {"from", to_string(tr.from)},
+                           {"to", to_string(tr.to)},
+                           {"cause", tr.cause}});
+  }
+  out["transitions"] = transitions;
+  out["realtime"] = {{"clock", clock_.is_real() ? "real" : "virtual"},
+                     {"rate_hz", config_.loop.rate_hz},
+                     {"sched_fifo", realtime_.sched_fifo},
+                     {"priority", config_.loop.priority},
+                     {"cpu", config_.loop.cpu},
+                     {"pinned", realtime_.pinned},
+                     {"memory_locked", realtime_.memory_locked},
+                     {"policy", config_.loop.realtime == config::RealtimePolicy::Required ? "required" : "best_effort"},
+                     {"problems", realtime_.problems}};
+  return out;
+}
+
+}  // namespace qarm::daemon

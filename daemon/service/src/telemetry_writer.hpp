@@ -1,0 +1,66 @@
+#pragma once
+// The consumer side of the loop's queues, on a thread of its own: samples to telemetry.csv,
+// events to the log, and on a terminal a one-line live status. Not real-time.
+
+#include <memory>
+#include <string>
+
+#include "qarm/daemon/loop/latency_histogram.hpp"
+#include "qarm/daemon/loop/telemetry_channel.hpp"
+#include "qarm/daemon/telemetry/csv_writer.hpp"
+
+namespace spdlog {
+class logger;
+}
+
+namespace qarm::daemon {
+
+/// The file a run's samples go to: telemetry.csv, or telemetry-0001.csv ... one per run.
+std::string telemetry_file_name(long run, bool file_per_run);
+
+class TelemetryWriter {
+ public:
+  /// Writes `directory`/telemetry.csv, opened here; or with `file_per_run` (loop.mode
+  /// service) `directory`/telemetry-0001.csv, -0002 ... for each run, opened as the run's
+  /// first sample arrives. Throws std::runtime_error naming what cannot be written.
+  TelemetryWriter(TelemetryChannel& channel, std::string directory, bool file_per_run,
+                  std::shared_ptr<spdlog::logger> logger, bool live_status);
+  ~TelemetryWriter();
+  TelemetryWriter(const TelemetryWriter&) = delete;
+  TelemetryWriter& operator=(const TelemetryWriter&) = delete;
+
+  /// Drains both queues until the channel is closed and empty, then flushes and closes the
+  /// file. The thread body; never throws (a write failure is kept in error()).
+  void run() noexcept;
+
+  [[nodiscard]] long samples_written() const noexcept { return written_; }
+
+  /// Empty, or why the file is incomplete.
+  [[nodiscard]] const std::string& error() const noexcept { return error_; }
+
+ private:
+  bool drain() noexcept;
+  bool open_run_file(long run) noexcept;
+  void log_event(const LoopEvent& event) noexcept;
+  void show_status(bool final) noexcept;
+
+  TelemetryChannel& channel_;
+  std::string directory_;
+  bool file_per_run_;
+  std::unique_ptr<CsvTelemetryWriter> csv_;
+  long file_run_ = 0;
+
+  std::shared_ptr<spdlog::logger> logger_;
+  bool live_status_;
+  TelemetryRecord record_;
+  long written_ = 0;
+  std::string error_;
+  // For the live status line, over what arrived since it was last drawn.
+  LatencyHistogram wake_latency_;
+  double worst_error_ratio_ = 0.0;
+  double last_t_s_ = 0.0;
+  SupervisorState last_state_ = SupervisorState::Initialising;
+  std::int64_t next_status_ns_ = 0;
+};
+
+}  // namespace qarm::daemon

@@ -1,0 +1,60 @@
+#include "qarm/daemon/telemetry/csv_writer.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+namespace qarm::daemon {
+
+CsvTelemetryWriter::CsvTelemetryWriter(const std::string& path, int joint_count)
+    : path_(path), joint_count_(joint_count) {
+  file_ = std::fopen(path.c_str(), "w");
+  if (file_ == nullptr) {
+    throw std::runtime_error("cannot write telemetry to " + path + ": " + std::strerror(errno));
+  }
+  const std::string h = header(joint_count);
+  std::fputs(h.c_str(), file_);
+}
+
+CsvTelemetryWriter::~CsvTelemetryWriter() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+std::string CsvTelemetryWriter::header(int joint_count) {
+  std::string h = "t";
+  for (int i = 1; i <= joint_count; ++i) {
+    for (const char* c : {"xd", "q", "e", "bound", "dq", "dq_bound", "tau", "dhat", "d"}) {
+      h += ',';
+      h += c;
+      h += '_';
+      h += std::to_string(i);
+    }
+  }
+  return h + "\n";
+}
+
+void CsvTelemetryWriter::write(const TelemetrySample& s) {
+  std::fprintf(file_, "%.6f", s.t_s);
+  for (Eigen::Index i = 0; i < joint_count_; ++i) {
+    for (const JointVector* v : {&s.xd, &s.q, &s.e, &s.bound, &s.dq, &s.dq_bound, &s.tau, &s.dhat, &s.d}) {
+      const double x = (*v)[i];
+      if (std::isinf(x)) {
+        std::fputs(x > 0 ? ",inf" : ",-inf", file_);
+      } else {
+        std::fprintf(file_, ",%.9g", x);
+      }
+    }
+  }
+  std::fputc('\n', file_);
+}
+
+void CsvTelemetryWriter::close() {
+  if (file_ == nullptr) return;
+  const bool failed = std::ferror(file_) != 0;
+  const int rc = std::fclose(file_);
+  file_ = nullptr;
+  if (failed || rc != 0) throw std::runtime_error("writing telemetry to " + path_ + " failed");
+}
+
+}  // namespace qarm::daemon
