@@ -1,14 +1,15 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One executable per folder of tests; every test case is registered with ctest.
+# One executable per folder of tests; every test case is registered with ctest, and fails
+# rather than hangs past 10 minutes.
 function(qarm_add_test_executable name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} qarm_test_support GTest::gtest GTest::gtest_main)
   qarm_set_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
-                       PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}" LABELS ${name})
+                       PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}" LABELS ${name} TIMEOUT 600)
 endfunction()
 
 add_library(qarm_test_support STATIC support/test_paths.cpp)
@@ -74,4 +75,4 @@ qarm_set_warnings(usb_umockdev_tests)
 set_target_properties(usb_umockdev_tests PROPERTIES CROSSCOMPILING_EMULATOR
                       ${CMAKE_CURRENT_SOURCE_DIR}/hal/run_under_umockdev.sh)
 gtest_discover_tests(usb_umockdev_tests DISCOVERY_MODE PRE_TEST
-                     PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}" LABELS usb_umockdev_tests)
+                     PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}" LABELS usb_umockdev_tests TIMEOUT 600)

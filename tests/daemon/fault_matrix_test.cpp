@@ -234,8 +234,7 @@ Row sigterm_row() {
       },
       test::kEventTimeoutS, std::chrono::milliseconds(10));
   kill(pid, SIGTERM);
-  int status = 0;
-  waitpid(pid, &status, 0);
+  const int status = test::wait_exit(pid);
   if (!running) {
     row.note = "UNEXPECTED: qarmd never wrote 2000 rows: " + test::read_whole_file(log);
     return row;
@@ -248,8 +247,7 @@ Row sigterm_row() {
   row.state = summary["state"];
   row.reason = summary["fault"].is_null() ? "" : summary["fault"]["reason"].get<std::string>();
   check_telemetry(csv, summary["cycles"].get<long>(), row);
-  row.note = "exit " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) +
-             ", slowed to rest along the path, held, torque off";
+  row.note = "exit " + std::to_string(status) + ", slowed to rest along the path, held, torque off";
   return row;
 }
 
@@ -269,13 +267,13 @@ Row sigkill_row() {
   if (!test::request(socket, {{"cmd", "start"}}).value("ok", false)) row.note = "UNEXPECTED: the start was refused; ";
   test::wait_for_status(socket, [](const json& s) { return s.value("t", 0.0) > 1.0; });
   kill(pid, SIGKILL);
-  waitpid(pid, nullptr, 0);
+  test::wait_exit(pid);
   // A new qarmd over the dead one's socket file and telemetry directory.
   pid = test::spawn_process(qarmd, args, (test::scratch_directory() / "kill2.log").string());
   const json after = test::wait_for_status(socket, [](const json& s) { return s.value("cycle", 0L) > 10; });
   row.state = after.is_object() ? after.value("state", std::string("none")) : "none";
   kill(pid, SIGTERM);
-  waitpid(pid, nullptr, 0);
+  test::wait_exit(pid);
   const std::string csv = (out / "telemetry-0001.csv").string();
   check_telemetry(csv, -1, row);
   row.note += std::string("the new qarmd took over the socket and came up ready, torque off; the killed run's file ") +

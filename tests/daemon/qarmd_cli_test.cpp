@@ -81,11 +81,7 @@ bool wait_for_log(pid_t pid, const std::string& log, const std::string& text) {
   return seen && !exited;
 }
 
-int wait_exit(pid_t pid) {
-  int raw = 0;
-  waitpid(pid, &raw, 0);
-  return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-}
+int wait_exit(pid_t pid) { return qarm::test::wait_exit(pid); }
 
 TEST(QarmdCli, PrintsItsVersion) {
   const Outcome o = run(kQarmd + " --version");

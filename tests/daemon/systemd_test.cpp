@@ -11,11 +11,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <regex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cli_support.hpp"
@@ -128,25 +130,31 @@ TEST(SystemdNotify, QarmdSaysReadyFeedsTheWatchdogAndSaysStopping) {
   ASSERT_GT(pid, 0);
 
   std::vector<std::string> messages;
-  const auto receive_until = [&](const std::string& wanted, int max_messages) {
-    for (int i = 0; i < max_messages; ++i) {
+  // Reads messages until one holds `wanted`; false if none does within the event timeout.
+  const auto receive_until = [&](const std::string& wanted) {
+    return qarm::test::wait_until([&] {
       char buffer[512];
-      const ssize_t n = recv(sock, buffer, sizeof(buffer), 0);
-      if (n <= 0) continue;  // timeout: try again
+      const ssize_t n = recv(sock, buffer, sizeof(buffer), 0);  // 200 ms at most
+      if (n <= 0) return false;
       messages.emplace_back(buffer, static_cast<std::size_t>(n));
-      if (messages.back().find(wanted) != std::string::npos) return true;
-    }
-    return false;
+      return messages.back().find(wanted) != std::string::npos;
+    });
   };
-  EXPECT_TRUE(receive_until("READY=1", 100));
+  EXPECT_TRUE(receive_until("READY=1"));
   int watchdog = 0;
-  for (int i = 0; i < 5; ++i) watchdog += receive_until("WATCHDOG=1", 20) ? 1 : 0;
+  for (int i = 0; i < 5; ++i) watchdog += receive_until("WATCHDOG=1") ? 1 : 0;
   EXPECT_EQ(watchdog, 5);
   kill(pid, SIGTERM);
-  EXPECT_TRUE(receive_until("STOPPING=1", 100));
-  int raw = 0;
-  waitpid(pid, &raw, 0);
-  EXPECT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0);
+  EXPECT_TRUE(receive_until("STOPPING=1"));
+  // Keep reading while qarmd ends: a notify socket nobody reads would block its sd_notify.
+  std::atomic<bool> exited{false};
+  std::thread drain([&] {
+    char buffer[512];
+    while (!exited.load()) recv(sock, buffer, sizeof(buffer), 0);  // 200 ms at most each
+  });
+  EXPECT_EQ(qarm::test::wait_exit(pid), 0);
+  exited = true;
+  drain.join();
   close(sock);
   EXPECT_EQ(messages.front().rfind("READY=1", 0), 0u) << "nothing before READY=1";
 }

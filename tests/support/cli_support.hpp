@@ -2,6 +2,8 @@
 // Running the command-line tools as a user does, for the CLI tests.
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 
@@ -12,6 +14,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "wait_until.hpp"
 
 extern "C" char** environ;
 
@@ -76,6 +80,21 @@ inline pid_t spawn_process(const std::string& program, const std::vector<std::st
   if (posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), envp.data()) != 0) pid = -1;
   posix_spawn_file_actions_destroy(&actions);
   return pid;
+}
+
+/// Waits for `pid` to exit; its exit status, or -1 when a signal ended it. A process still
+/// there after `timeout_s` fails the test and is killed, so a test never hangs on a child.
+inline int wait_exit(pid_t pid, double timeout_s = kEventTimeoutS) {
+  int raw = 0;
+  const bool exited =
+      wait_until([&] { return waitpid(pid, &raw, WNOHANG) == pid; }, timeout_s, std::chrono::milliseconds(5));
+  if (!exited) {
+    ADD_FAILURE() << "process " << pid << " did not exit within " << timeout_s << " s; killed";
+    kill(pid, SIGKILL);
+    waitpid(pid, &raw, 0);
+    return -1;
+  }
+  return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
 }
 
 }  // namespace qarm::test

@@ -18,7 +18,10 @@ std::filesystem::path scratch_directory() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
   const std::string name =
       info != nullptr ? std::string(info->test_suite_name()) + "." + info->name() : std::string("no_test");
-  const auto dir = std::filesystem::temp_directory_path() / "qarm-tests" / name;
+  // One tree per build (release, asan, tsan), so suites of two builds run at once never share a
+  // scratch file or socket.
+  const auto dir =
+      std::filesystem::temp_directory_path() / "qarm-tests" / std::filesystem::path(QARM_BINARY_DIR).filename() / name;
   // Emptied on the test's first call, so nothing a previous run left behind is read back.
   static std::string emptied_for;
   if (emptied_for != name) {

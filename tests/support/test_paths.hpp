@@ -11,7 +11,7 @@ namespace qarm::test {
 std::string source_path(const std::string& relative);
 /// Absolute path of a file in the build tree, e.g. binary_path("daemon/qarm-sim").
 std::string binary_path(const std::string& relative);
-/// A fresh, empty directory for the running test case.
+/// A fresh, empty directory for the running test case, of this build tree alone.
 std::filesystem::path scratch_directory();
 /// Writes `text` to `name` inside the running test's scratch directory; returns its path.
 std::string write_file(const std::string& name, const std::string& text);
