@@ -26,6 +26,15 @@ void print_summary(const qarm::config::Scenario& s, const qarm::daemon::Simulati
       r.cycles, s.control_period_s, r.samples);
   qarm::daemon::print_joint_table(stdout, r.joints);
   qarm::daemon::print_fault(stdout, r.fault);
+  if (r.supervisor == qarm::daemon::SupervisorMode::Enforce) {
+    std::printf("supervisor: enforced, as in qarmd\n");
+  } else if (r.observed.count == 0) {
+    std::printf("supervisor: observed only; it found nothing\n");
+  } else {
+    const qarm::daemon::Finding& f = r.observed.first;
+    std::printf("supervisor: observed only; it would have stopped the run at t = %.3f s: %s (%ld cycles found)\n",
+                r.observed.first_t_s, qarm::daemon::describe(f).c_str(), r.observed.count);
+  }
 }
 
 int run(int argc, char** argv) {
@@ -40,6 +49,11 @@ int run(int argc, char** argv) {
   app.add_option("--initial-q", initial_q, "Initial joint angles [rad] instead of the scenario's")->delimiter(',');
   app.add_option("--out", out_dir, "Directory for telemetry.csv and summary.json")->required();
   app.add_flag("--quiet", quiet, "Do not print the summary table");
+  std::string supervisor = "enforce";
+  app.add_option("--supervisor", supervisor,
+                 "enforce: the supervisor stops the run as qarmd's would; observe: it only reports where it would have")
+      ->check(CLI::IsMember({"enforce", "observe"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   qarm::config::Scenario scenario;
@@ -68,10 +82,15 @@ int run(int argc, char** argv) {
     std::filesystem::create_directories(out_dir);
     qarm::daemon::CsvTelemetryWriter csv((std::filesystem::path(out_dir) / "telemetry.csv").string(),
                                          scenario.robot.joint_count());
-    const qarm::daemon::SimulationResult result = qarm::daemon::run_simulation(scenario, &csv);
+    qarm::daemon::SimulationOptions options;
+    options.supervisor =
+        supervisor == "observe" ? qarm::daemon::SupervisorMode::Observe : qarm::daemon::SupervisorMode::Enforce;
+    options.telemetry = &csv;
+    const qarm::daemon::SimulationResult result = qarm::daemon::run_simulation(scenario, options);
     csv.close();
-    const nlohmann::json summary = qarm::daemon::summary_json(result.joints, result.fault, result.cycles,
-                                                              result.samples, result.sim_seconds, result.wall_seconds);
+    nlohmann::json summary = qarm::daemon::summary_json(result.joints, result.fault, result.cycles, result.samples,
+                                                        result.sim_seconds, result.wall_seconds);
+    summary["supervisor"] = qarm::daemon::supervisor_json(result);
     const auto summary_path = std::filesystem::path(out_dir) / "summary.json";
     std::ofstream(summary_path) << summary.dump(2) << "\n";
     if (!quiet) print_summary(scenario, result);

@@ -49,6 +49,11 @@ int run(int argc, char** argv) {
   app.add_option("--seeds", seeds_text, "Plant seeds, from:to:step or v1,v2");
   app.add_option("--duration", duration, "Override the scenario's duration [s]")->check(CLI::PositiveNumber);
   app.add_option("--jobs", jobs, "Worker threads (default: all cores)")->check(CLI::PositiveNumber);
+  std::string supervisor = "enforce";
+  app.add_option("--supervisor", supervisor,
+                 "enforce: the supervisor stops a run as qarmd's would; observe: it only reports where it would have")
+      ->check(CLI::IsMember({"enforce", "observe"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   qarm::daemon::SweepSpec spec;
@@ -88,7 +93,9 @@ int run(int argc, char** argv) {
   };
 
   try {
-    qarm::daemon::run_expanded(runs, scenarios, jobs, progress);
+    const auto mode =
+        supervisor == "observe" ? qarm::daemon::SupervisorMode::Observe : qarm::daemon::SupervisorMode::Enforce;
+    qarm::daemon::run_expanded(runs, scenarios, mode, jobs, progress);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::filesystem::create_directories(out_dir);
     std::ofstream csv(std::filesystem::path(out_dir) / "runs.csv");

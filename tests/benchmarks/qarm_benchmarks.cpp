@@ -109,7 +109,7 @@ BENCHMARK(BM_PlantPeriod);
 // One sample into the SPSC queue; emptied, untimed, before it fills.
 void BM_TelemetryPush(benchmark::State& bench) {
   constexpr int kCapacity = 4096;
-  daemon::TelemetryChannel channel(kCapacity, 4);
+  daemon::TelemetryChannel channel(kCapacity, 4, false);
   daemon::TelemetryRecord record, out;
   record.sample.resize(4);
   out.sample.resize(4);

@@ -40,7 +40,7 @@ TEST_F(PpcControllerTest, FaultsOnNonFiniteStateWithZeroTorque) {
   AdaptivePpcController law(params_, dynamics_);
   state_.velocity[2] = std::numeric_limits<double>::quiet_NaN();
   const StepResult r = law.step(0.0, state_, reference_, torque_);
-  EXPECT_EQ(r.code, StepCode::Fault);
+  EXPECT_FALSE(r.is_ok());
   EXPECT_EQ(r.reason, FaultReason::NonFiniteState);
   ASSERT_EQ(torque_.size(), 4);
   EXPECT_TRUE(torque_.isZero());

@@ -11,6 +11,8 @@
 #include "daemon_test_support.hpp"
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
+#include "qarm/daemon/backends/simulated_backend.hpp"
+#include "qarm/daemon/loop/control_loop.hpp"
 #include "qarm/daemon/offline/simulation.hpp"
 #include "test_paths.hpp"
 
@@ -25,13 +27,31 @@ config::Scenario s2_at_500hz() {
   return s;
 }
 
-long allocations_over_cycles(ClosedLoopSimulation& sim, int cycles) {
-  for (int k = 0; k < 3; ++k) sim.step();  // lazily initialised library state, if any
-  test::start_counting_allocations();
-  bool running = true;
-  for (int k = 0; k < cycles && running; ++k) running = sim.step();
-  const long count = test::stop_counting_allocations();
-  EXPECT_TRUE(running) << "the run ended early: the cycles counted are not the ones asked for";
+// Drops what the loop records; the offline runs' telemetry is not what is counted here.
+class DiscardingSink final : public TelemetrySink {
+ public:
+  bool push(const TelemetryRecord& /*record*/) noexcept override { return true; }
+  bool push(const LoopEvent& /*event*/) noexcept override { return true; }
+  void close() noexcept override {}
+};
+
+/// `scenario` run for `cycles` periods through the loop qarm-sim runs (the loop and the
+/// simulated backend built first); the allocations of the whole run: start-up, every cycle,
+/// the end. `faults` says whether the run is to end on a fault.
+long allocations_during_run(config::Scenario scenario, long cycles, bool faults = false,
+                            SupervisorMode mode = SupervisorMode::Enforce) {
+  scenario.duration_s = static_cast<double>(cycles) * scenario.control_period_s;
+  const config::DaemonConfig c = offline_config(scenario);
+  VirtualClock clock;
+  SimulatedBackend backend(c.run, clock);
+  DiscardingSink sink;
+  ControlLoop loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{mode});
+  test::start_counting_allocations_on_this_thread();
+  loop.run();
+  const long count = test::stop_counting_allocations_on_this_thread();
+  EXPECT_EQ(loop.fault().has_value(), faults)
+      << (loop.fault() ? describe(loop.fault()->finding) + " at t = " + std::to_string(loop.fault()->t_s) : "");
+  if (!faults) EXPECT_EQ(loop.cycles(), cycles) << "the run ended early: the cycles counted are not the ones asked for";
   return count;
 }
 
@@ -43,11 +63,7 @@ TEST(Allocation, CounterSeesAnAllocation) {
   EXPECT_GE(count, 1);
 }
 
-TEST(Allocation, ClosedLoopCyclesDoNotAllocate) {
-  const config::Scenario s = s2_at_500hz();
-  ClosedLoopSimulation sim(s);
-  EXPECT_EQ(allocations_over_cycles(sim, 5000), 0);
-}
+TEST(Allocation, ClosedLoopCyclesDoNotAllocate) { EXPECT_EQ(allocations_during_run(s2_at_500hz(), 5000), 0); }
 
 TEST(Allocation, EveryAlphaDotMethodAndAdaptiveDiscretisationIsAllocationFree) {
   using controller::AdaptiveDiscretisation;
@@ -60,8 +76,7 @@ TEST(Allocation, EveryAlphaDotMethodAndAdaptiveDiscretisationIsAllocationFree) {
       s.controller.ppc.alphadot = method;
       s.controller.ppc.adaptive = adaptive;
       s.controller.ppc.alphadot_filter_time_constant_s = method == AlphaDotMethod::BackwardDifference ? 0.004 : 0.0;
-      ClosedLoopSimulation sim(s);
-      EXPECT_EQ(allocations_over_cycles(sim, 1000), 0)
+      EXPECT_EQ(allocations_during_run(s, 1000), 0)
           << controller::to_string(method) << " / " << controller::to_string(adaptive);
     }
   }
@@ -78,8 +93,9 @@ TEST(Allocation, PlantWithEveryEffectOnIsAllocationFree) {
   s.plant.true_model = {true, 0.2};
   s.controller_model = s.plant.true_model;
   s.plant.nominal_model = s.plant.true_model;
-  ClosedLoopSimulation sim(s);
-  EXPECT_EQ(allocations_over_cycles(sim, 2000), 0);
+  // The paper's gains hold Q3 above its continuous rating a little too long here for qarmd's
+  // supervisor (torque_overload at 3.97 s); observed only, the run goes on, and so does the count.
+  EXPECT_EQ(allocations_during_run(s, 2000, false, SupervisorMode::Observe), 0);
 }
 
 TEST(Allocation, ShippedSampledLawAndEstimatorAreAllocationFree) {
@@ -87,8 +103,7 @@ TEST(Allocation, ShippedSampledLawAndEstimatorAreAllocationFree) {
   // the velocity observer: every option beyond the paper, as shipped.
   for (const char* file : {"config/scenarios/qarm_sim_500hz.yaml", "config/scenarios/qarm_hw.yaml"}) {
     const config::Scenario s = config::load_scenario(test::source_path(file));
-    ClosedLoopSimulation sim(s);
-    EXPECT_EQ(allocations_over_cycles(sim, 2000), 0) << file;
+    EXPECT_EQ(allocations_during_run(s, 2000), 0) << file;
   }
   // The estimators, on a run that holds with them: the 500 Hz gains from S2's start with an
   // unquantised encoder.
@@ -98,8 +113,7 @@ TEST(Allocation, ShippedSampledLawAndEstimatorAreAllocationFree) {
     s.plant.encoder_quantisation = false;
     s.initial.position = Eigen::Vector4d(0.0, 0.1, 0.1, 0.0);
     s.velocity_estimator = {kind, 0.002, 100.0, 200.0, 1.0};
-    ClosedLoopSimulation sim(s);
-    EXPECT_EQ(allocations_over_cycles(sim, 2000), 0) << controller::to_string(kind);
+    EXPECT_EQ(allocations_during_run(s, 2000), 0) << controller::to_string(kind);
   }
 }
 
@@ -108,21 +122,14 @@ TEST(Allocation, BaselineControllersAreAllocationFree) {
                             "config/gains/baseline_classic_ppc.yaml"}) {
     config::Scenario s = s2_at_500hz();
     config::use_gains(s, test::source_path(gains));
-    ClosedLoopSimulation sim(s);
-    EXPECT_EQ(allocations_over_cycles(sim, 500), 0) << gains;
+    EXPECT_EQ(allocations_during_run(s, 500), 0) << gains;
   }
 }
 
 TEST(Allocation, FaultPathDoesNotAllocate) {
   config::Scenario s = s2_at_500hz();
   s.initial.position[2] = 0.7;  // |e| > h_u lambda0 = 0.6 rad: a barrier fault at once
-  ClosedLoopSimulation sim(s);
-  test::start_counting_allocations();
-  while (sim.step()) {
-  }
-  const long count = test::stop_counting_allocations();
-  ASSERT_TRUE(sim.fault().has_value());
-  EXPECT_EQ(count, 0);
+  EXPECT_EQ(allocations_during_run(s, 5000, true), 0);
 }
 
 }  // namespace

@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/offline/simulation.hpp"
 #include "test_paths.hpp"
+#include "torque_recorder.hpp"
 
 namespace qarm::daemon {
 namespace {
@@ -15,8 +18,8 @@ config::Scenario scenario(const std::string& name) {
 
 TEST(ClosedLoop, PaperScenarioS2StaysInsideTheEnvelopeAfterTpWithNoFault) {
   const config::Scenario s = scenario("paper_sim_s2");
-  const SimulationResult r = run_simulation(s, nullptr);
-  ASSERT_FALSE(r.fault.has_value()) << r.fault->reason << " at " << r.fault->t_s;
+  const SimulationResult r = run_simulation(s);
+  ASSERT_FALSE(r.fault.has_value()) << to_string(r.fault->finding.reason) << " at " << r.fault->t_s;
   EXPECT_EQ(r.cycles, s.cycles());
   EXPECT_EQ(r.samples, 30000);
   for (std::size_t i = 0; i < r.joints.size(); ++i) {
@@ -31,22 +34,28 @@ TEST(ClosedLoop, PaperScenarioS2StaysInsideTheEnvelopeAfterTpWithNoFault) {
 
 TEST(ClosedLoop, SampledAt500HzThePaperGainsHitTheVelocityBarrierInS1AndReportIt) {
   // CONTROL_NOTES: the paper's gains, sampled at 500 Hz, drive a velocity state onto its
-  // barrier in S1. The law must say so, with zero torque, never emit inf or NaN.
+  // barrier in S1. The law must say so, with zero torque, never emit inf or NaN. The
+  // supervisor only observes, so what ends the run is the law's own report.
   config::Scenario s = scenario("paper_sim_s1");
   s.control_period_s = 0.002;
   s.controller.ppc.control_period_s = 0.002;
   s.plant.substeps = 10;
   s.telemetry_decimation = 1;
-  ClosedLoopSimulation sim(s);
-  while (sim.step()) {
-    const TelemetrySample& x = sim.last_sample();
-    ASSERT_TRUE(x.tau.allFinite()) << x.t_s;
-  }
-  ASSERT_TRUE(sim.fault().has_value());
-  EXPECT_EQ(sim.fault()->reason, "velocity_barrier");
-  EXPECT_EQ(sim.fault()->joint, 2);
-  EXPECT_LT(sim.fault()->t_s, 0.5);
-  EXPECT_TRUE(sim.last_sample().tau.isZero());
+  std::unique_ptr<test::TorqueRecorder> written;
+  SimulationOptions options;
+  options.supervisor = SupervisorMode::Observe;
+  options.hardware = [&](hal::JointHardware& backend) -> hal::JointHardware& {
+    written = std::make_unique<test::TorqueRecorder>(backend);
+    return *written;
+  };
+  const SimulationResult r = run_simulation(s, options);
+  ASSERT_TRUE(r.fault.has_value());
+  EXPECT_EQ(r.fault->finding.reason, Reason::VelocityBarrier);
+  EXPECT_EQ(r.fault->finding.joint, 2);
+  EXPECT_LT(r.fault->t_s, 0.5);
+  EXPECT_EQ(written->non_finite, 0) << "every torque written was finite";
+  EXPECT_GT(written->writes, 10);
+  EXPECT_TRUE(written->last.isZero()) << "the fault's cycle writes zero";
 }
 
 TEST(ClosedLoop, RunsAreDeterministicForASeed) {
@@ -61,9 +70,9 @@ TEST(ClosedLoop, RunsAreDeterministicForASeed) {
   s.plant.encoder_quantisation = true;
   s.plant.position_noise_counts = 0.3;
   s.plant.velocity_noise_rad_s = 0.002;
-  const SimulationResult a = run_simulation(s, nullptr);
-  const SimulationResult b = run_simulation(s, nullptr);
-  ASSERT_FALSE(a.fault.has_value()) << a.fault->reason;
+  const SimulationResult a = run_simulation(s);
+  const SimulationResult b = run_simulation(s);
+  ASSERT_FALSE(a.fault.has_value()) << to_string(a.fault->finding.reason);
   EXPECT_EQ(a.cycles, 1000);
   ASSERT_EQ(a.joints.size(), b.joints.size());
   for (std::size_t i = 0; i < a.joints.size(); ++i) {

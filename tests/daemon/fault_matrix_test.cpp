@@ -125,7 +125,7 @@ void check_telemetry(const std::string& path, long cycles, Row& row) {
 void measure(const DaemonResult& r, const config::DaemonConfig& c, const Recorder& rec, long injected, Row& row) {
   row.injected = injected;
   row.state = std::string(to_string(r.state));
-  row.reason = r.fault ? std::string(r.fault->reason) : std::string();
+  row.reason = r.fault ? std::string(to_string(r.fault->finding.reason)) : std::string();
   row.detected = r.fault ? std::lround(r.fault->t_s / c.run.control_period_s) : -1;
   row.torque_after = r.fault ? rec.peak_from(row.detected) : 0.0;
   check_telemetry(c.telemetry.directory + "/telemetry.csv", r.cycles, row);

@@ -37,7 +37,9 @@ void expect_every_point_holds(const std::string& scenario_file, std::size_t coun
   }
   for (const SweepRun& r : all) {
     EXPECT_TRUE(r.passed()) << scenario_file << " from q2 = " << r.initial_q[1] << ", q3 = " << r.initial_q[2]
-                            << (r.result.fault ? std::string(": ") + std::string(r.result.fault->reason) : "");
+                            << (r.result.fault
+                                    ? std::string(": ") + std::string(to_string(r.result.fault->finding.reason))
+                                    : "");
     EXPECT_EQ(r.result.cycles, base.cycles());
   }
 }
@@ -66,8 +68,8 @@ TEST_P(FineReproduction, PaperScenarioStaysInsideTheEnvelopeAfterTp) {
   const config::Scenario s =
       config::load_scenario(test::source_path(std::string("config/scenarios/") + GetParam() + ".yaml"));
   ASSERT_DOUBLE_EQ(s.control_period_s, 0.0002);
-  const SimulationResult r = run_simulation(s, nullptr);
-  ASSERT_FALSE(r.fault.has_value()) << r.fault->reason;
+  const SimulationResult r = run_simulation(s);
+  ASSERT_FALSE(r.fault.has_value()) << to_string(r.fault->finding.reason);
   for (std::size_t i = 0; i < r.joints.size(); ++i) {
     EXPECT_EQ(r.joints[i].envelope_violations_after_tp, 0) << i + 1;
     EXPECT_EQ(r.joints[i].true_envelope_violations_after_tp, 0) << i + 1;

@@ -35,7 +35,7 @@ TEST(Qarmd, SixtySecondsOfS1GiveTheSameSummaryAsQarmSim) {
 
   // qarm-sim on the scenario file that describes the same run.
   const config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
-  const SimulationResult sim = run_simulation(s, nullptr);
+  const SimulationResult sim = run_simulation(s);
   const nlohmann::json expected = summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
   for (const char* key : {"joints", "fault", "cycles", "samples", "sim_seconds"}) {
     EXPECT_EQ(r.summary[key], expected[key]) << key;
@@ -83,12 +83,12 @@ TEST_P(InjectedFaults, EndLatchedWithTorqueOffAndCompleteTelemetry) {
   ASSERT_TRUE(r.fault) << f.name;
   EXPECT_EQ(r.exit_code, kExitFault);
   EXPECT_EQ(r.state, SupervisorState::Fault);
-  EXPECT_EQ(r.fault->reason, f.reason);
+  EXPECT_EQ(to_string(r.fault->finding.reason), f.reason);
   const long detected = std::lround(r.fault->t_s / c.run.control_period_s);
   EXPECT_GE(detected, f.from_cycle);
   EXPECT_LE(detected, f.from_cycle + f.max_detection_cycles);
   if (f.joint >= 0) {
-    EXPECT_EQ(r.fault->joint, f.joint);
+    EXPECT_EQ(r.fault->finding.joint, f.joint);
   }
 
   // Safe torque: nothing non-zero written from the detecting cycle on, the hardware disabled.
@@ -125,7 +125,7 @@ TEST(Qarmd, NeverToleratesADeviceFault) {
   VirtualClock clock;
   test::InjectedRun run = test::run_with_fault(c, clock, InjectedFault::DeviceFault, 1000, -1, 0.0);
   ASSERT_TRUE(run.result.fault);
-  EXPECT_EQ(run.result.fault->reason, "hal_device_fault");
+  EXPECT_EQ(run.result.fault->finding.reason, Reason::HalDeviceFault);
   EXPECT_NEAR(run.result.fault->t_s, 1000 * c.run.control_period_s, 1e-9);
   EXPECT_FALSE(run.hardware->enabled());
 }
@@ -138,7 +138,7 @@ TEST(Qarmd, ToleratesFailedReadsUpToTheConfiguredCountThenFaults) {
   const DaemonResult& r = run.result;
   FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->reason, "hal_timeout");
+  EXPECT_EQ(r.fault->finding.reason, Reason::HalTimeout);
   EXPECT_NEAR(r.fault->t_s, 1002 * c.run.control_period_s, 1e-9);
   EXPECT_LT(injector->last_nonzero_write_cycle(), 1000);  // a stale reading runs no law
   EXPECT_EQ(test::telemetry_rows(c).size(), 1003u);
@@ -161,7 +161,7 @@ TEST_P(StartUp, ABadFirstReadingNeverEnablesTorque) {
   const DaemonResult& r = run.result;
   FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->reason, f.reason);
+  EXPECT_EQ(to_string(r.fault->finding.reason), f.reason);
   EXPECT_EQ(r.state, SupervisorState::Fault);
   EXPECT_EQ(r.cycles, 0);
   EXPECT_EQ(injector->enable_calls(), 0);
@@ -201,7 +201,7 @@ TEST(Overruns, ConsecutiveOverrunsStopTheArm) {
   LateClock clock({1000, 1001, 1002}, 3'000'000);
   const DaemonResult r = test::run_daemon(c, clock);
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->reason, "overrun_consecutive");
+  EXPECT_EQ(r.fault->finding.reason, Reason::OverrunConsecutive);
   EXPECT_EQ(r.summary["overruns"]["count"], 3);
   EXPECT_EQ(r.summary["overruns"]["max_consecutive"], 3);
   EXPECT_EQ(r.state, SupervisorState::Fault);
@@ -212,7 +212,7 @@ TEST(Overruns, OneLongStallCountsAsTheOverrunsItSpans) {
   LateClock clock({1000}, 20'000'000);                      // 20 ms: ten periods
   const DaemonResult r = test::run_daemon(c, clock);
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->reason, "overrun_consecutive");
+  EXPECT_EQ(r.fault->finding.reason, Reason::OverrunConsecutive);
   EXPECT_EQ(r.summary["overruns"]["count"], 1);
 }
 
@@ -226,7 +226,7 @@ TEST(Overruns, ALongStallIsJudgedAtTheTimeItEnds) {
   c.loop.overruns = test::kCountOverrunsOnly;
   LateClock loose_clock({7500}, 17'000'000);
   const DaemonResult loose = test::run_daemon(c, loose_clock);
-  EXPECT_FALSE(loose.fault) << loose.fault->reason << " at t = " << loose.fault->t_s;
+  EXPECT_FALSE(loose.fault) << to_string(loose.fault->finding.reason) << " at t = " << loose.fault->t_s;
   EXPECT_EQ(loose.summary["overruns"]["count"], 1);
   EXPECT_EQ(loose.summary["overruns"]["missed_periods"], 8);
   EXPECT_EQ(loose.cycles, 8500 - 8);
@@ -241,7 +241,7 @@ TEST(Overruns, ALongStallIsJudgedAtTheTimeItEnds) {
   LateClock clock({7500}, 17'000'000);
   const DaemonResult r = test::run_daemon(shipped, clock);
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->reason, "overrun_consecutive");
+  EXPECT_EQ(r.fault->finding.reason, Reason::OverrunConsecutive);
 }
 
 TEST(Overruns, TooManyWithinTheWindowStopTheArm) {
@@ -251,7 +251,7 @@ TEST(Overruns, TooManyWithinTheWindowStopTheArm) {
   LateClock clock(late, 3'000'000);
   const DaemonResult r = test::run_daemon(c, clock);
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->reason, "overrun_window");
+  EXPECT_EQ(r.fault->finding.reason, Reason::OverrunWindow);
   EXPECT_EQ(r.summary["overruns"]["count"], 10);
   EXPECT_EQ(r.summary["overruns"]["max_consecutive"], 1);
 }

@@ -23,7 +23,7 @@ class SupervisorChecks : public ::testing::Test {
     reference_.velocity.setZero(4);
     reference_.acceleration.setZero(4);
     torque_.setZero(4);
-    EXPECT_TRUE(supervisor_.check_start(state_).ok);
+    EXPECT_TRUE(supervisor_.check_start(state_).ok());
   }
 
   config::DaemonConfig config_;
@@ -34,23 +34,23 @@ class SupervisorChecks : public ::testing::Test {
 };
 
 TEST_F(SupervisorChecks, PassesAQuietReading) {
-  EXPECT_TRUE(supervisor_.check_reading(2.0, state_, reference_).ok);
-  EXPECT_TRUE(supervisor_.check_command(torque_).ok);
+  EXPECT_TRUE(supervisor_.check_reading(2.0, state_, reference_).ok());
+  EXPECT_TRUE(supervisor_.check_command(torque_).ok());
 }
 
 TEST_F(SupervisorChecks, RefusesPositionsPastTheLimits) {
   state_.position[2] = 1.32;  // Q3 max is +75 deg = 1.309 rad
   reference_.position[2] = 1.32;
   // Move there in small steps, so the encoder-jump check does not fire first.
-  Verdict v;
+  Finding v;
   controller::JointState s = state_;
-  for (double q = 0.0; q <= 1.32 && v.ok; q += 0.01) {
+  for (double q = 0.0; q <= 1.32 && v.ok(); q += 0.01) {
     s.position[2] = q;
     reference_.position[2] = q;
     v = supervisor_.check_reading(0.5, s, reference_);
   }
-  EXPECT_FALSE(v.ok);
-  EXPECT_EQ(v.reason, "position_limit");
+  EXPECT_FALSE(v.ok());
+  EXPECT_EQ(v.reason, Reason::PositionLimit);
   EXPECT_EQ(v.joint, 2);
   EXPECT_NEAR(v.limit, 1.3089969389957472, 1e-12);
 }
@@ -60,48 +60,48 @@ TEST_F(SupervisorChecks, RefusesVelocitiesAtTheHardLimit) {
   EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(0), 1.2 * M_PI / 2);  // c2 = inf: the rated speed
   state_.velocity[1] = 2.99;
   state_.position[1] = 0.006;
-  EXPECT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok);
+  EXPECT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok());
   state_.velocity[1] = -3.0;
   state_.position[1] = 0.0;
-  const Verdict v = supervisor_.check_reading(0.5, state_, reference_);
-  EXPECT_EQ(v.reason, "velocity_limit");
+  const Finding v = supervisor_.check_reading(0.5, state_, reference_);
+  EXPECT_EQ(v.reason, Reason::VelocityLimit);
   EXPECT_EQ(v.joint, 1);
 }
 
 TEST_F(SupervisorChecks, SeesAnEncoderJump) {
   state_.position[3] = 0.06;
-  const Verdict v = supervisor_.check_reading(0.5, state_, reference_);
-  EXPECT_EQ(v.reason, "encoder_jump");
+  const Finding v = supervisor_.check_reading(0.5, state_, reference_);
+  EXPECT_EQ(v.reason, Reason::EncoderJump);
   EXPECT_EQ(v.joint, 3);
 }
 
 TEST_F(SupervisorChecks, SeesAReadingThatStopsMovingWhileItsVelocitySaysItMoves) {
   state_.velocity[1] = 0.5;  // 1 mrad a cycle, yet the position stays put
-  Verdict v;
+  Finding v;
   int cycles = 0;
-  while (v.ok && cycles < 100) {
+  while (v.ok() && cycles < 100) {
     v = supervisor_.check_reading(0.5, state_, reference_);
     ++cycles;
   }
-  EXPECT_EQ(v.reason, "frozen_sensor");
+  EXPECT_EQ(v.reason, Reason::FrozenSensor);
   EXPECT_EQ(cycles, 4);  // the first reading may repeat the start frame; then 3 x 1 mrad
   // Dithering inside one count, with a velocity that changes sign, is not frozen.
-  ASSERT_TRUE(supervisor_.check_start(state_).ok);
+  ASSERT_TRUE(supervisor_.check_start(state_).ok());
   for (int k = 0; k < 1000; ++k) {
     state_.velocity[1] = k % 2 == 0 ? 0.5 : -0.5;
-    ASSERT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok) << k;
+    ASSERT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok()) << k;
   }
   // Standing still with zero velocity is not frozen.
   state_.velocity.setZero();
-  EXPECT_TRUE(supervisor_.check_start(state_).ok);
-  for (int k = 0; k < 1000; ++k) ASSERT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok);
+  EXPECT_TRUE(supervisor_.check_start(state_).ok());
+  for (int k = 0; k < 1000; ++k) ASSERT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok());
 }
 
 TEST_F(SupervisorChecks, UsesTheEnvelopeAsAFaultDetectorOnlyAfterThePresetTime) {
   reference_.position[1] = 0.05;  // lambda(1 s) = 0.031 rad; before T_p the law's barrier governs
-  EXPECT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok);
-  const Verdict v = supervisor_.check_reading(1.0, state_, reference_);
-  EXPECT_EQ(v.reason, "envelope_exit");
+  EXPECT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok());
+  const Finding v = supervisor_.check_reading(1.0, state_, reference_);
+  EXPECT_EQ(v.reason, Reason::EnvelopeExit);
   EXPECT_EQ(v.joint, 1);
   EXPECT_NEAR(v.value, 0.05, 1e-12);
   EXPECT_NEAR(v.limit, 0.195 * std::exp(-2.0) + 0.005, 1e-12);
@@ -109,14 +109,14 @@ TEST_F(SupervisorChecks, UsesTheEnvelopeAsAFaultDetectorOnlyAfterThePresetTime) 
 
 TEST_F(SupervisorChecks, RefusesNonFiniteReadingsAndCommands) {
   state_.velocity[0] = std::numeric_limits<double>::infinity();
-  EXPECT_EQ(supervisor_.check_reading(0.5, state_, reference_).reason, "non_finite_state");
+  EXPECT_EQ(supervisor_.check_reading(0.5, state_, reference_).reason, Reason::NonFiniteState);
   torque_[2] = std::nan("");
-  EXPECT_EQ(supervisor_.check_command(torque_).reason, "non_finite_command");
+  EXPECT_EQ(supervisor_.check_command(torque_).reason, Reason::NonFiniteCommand);
 }
 
 TEST_F(SupervisorChecks, ClampsTorqueToTheInstantaneousRating) {
   torque_ << 50.0, -50.0, 1.0, 0.0;
-  EXPECT_TRUE(supervisor_.check_command(torque_).ok);
+  EXPECT_TRUE(supervisor_.check_command(torque_).ok());
   EXPECT_DOUBLE_EQ(torque_[0], 10.6);
   EXPECT_DOUBLE_EQ(torque_[1], -21.2);
   EXPECT_DOUBLE_EQ(torque_[2], 1.0);
@@ -124,32 +124,32 @@ TEST_F(SupervisorChecks, ClampsTorqueToTheInstantaneousRating) {
 
 TEST_F(SupervisorChecks, AllowsTheInstantaneousRatingForATenthOfASecondOnly) {
   int cycles = 0;
-  Verdict v;
-  while (v.ok && cycles < 1000) {
+  Finding v;
+  while (v.ok() && cycles < 1000) {
     torque_ << 0.0, 10.0, 0.0, 0.0;  // above Q2's continuous 5.3 N m
     v = supervisor_.check_command(torque_);
     ++cycles;
   }
-  EXPECT_EQ(v.reason, "torque_overload");
+  EXPECT_EQ(v.reason, Reason::TorqueOverload);
   EXPECT_EQ(v.joint, 1);
   EXPECT_EQ(cycles, 51);  // 50 cycles are 0.1 s: the 51st is beyond it
   // A cycle below the continuous rating resets the allowance.
   for (int k = 0; k < 500; ++k) {
     torque_ << 0.0, k % 40 == 0 ? 1.0 : 10.0, 0.0, 0.0;
-    ASSERT_TRUE(supervisor_.check_command(torque_).ok) << k;
+    ASSERT_TRUE(supervisor_.check_command(torque_).ok()) << k;
   }
 }
 
 TEST_F(SupervisorChecks, TheFirstReadingMayRepeatTheStartUpFrame) {
   state_.velocity[1] = 2.0;  // 4 mrad a cycle: two repeats would be frozen
-  ASSERT_TRUE(supervisor_.check_start(state_).ok);
-  EXPECT_TRUE(supervisor_.check_reading(0.0, state_, reference_).ok);
-  EXPECT_EQ(supervisor_.check_reading(0.002, state_, reference_).reason, "frozen_sensor");
+  ASSERT_TRUE(supervisor_.check_start(state_).ok());
+  EXPECT_TRUE(supervisor_.check_reading(0.0, state_, reference_).ok());
+  EXPECT_EQ(supervisor_.check_reading(0.002, state_, reference_).reason, Reason::FrozenSensor);
 }
 
 TEST_F(SupervisorChecks, AtStartRequiresVelocityBelowC2) {
   state_.velocity[2] = 2.5;
-  EXPECT_EQ(supervisor_.check_start(state_).reason, "start_velocity");
+  EXPECT_EQ(supervisor_.check_start(state_).reason, Reason::StartVelocity);
 }
 
 }  // namespace

@@ -117,7 +117,7 @@ TEST(Summary, HasEveryFieldAndNullForNoFault) {
   EXPECT_EQ(ok["joints"][0]["velocity_bound"], 2.5);
   EXPECT_TRUE(ok["joints"][1]["velocity_bound"].is_null());  // unconstrained
   const nlohmann::json bad =
-      summary_json(stats.joints(), FaultRecord{0.142, 2, "velocity_barrier"}, 71, 71, 0.142, 0.01);
+      summary_json(stats.joints(), FaultRecord{0.142, Finding::of(Reason::VelocityBarrier, 2)}, 71, 71, 0.142, 0.01);
   EXPECT_EQ(bad["fault"]["joint"], 3);  // 1-based in files
   EXPECT_EQ(bad["fault"]["reason"], "velocity_barrier");
   EXPECT_DOUBLE_EQ(bad["fault"]["time"].get<double>(), 0.142);

@@ -42,29 +42,29 @@ Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::Rob
 
 double Supervisor::hard_velocity_limit(int joint) const noexcept { return velocity_limit_[joint]; }
 
-Verdict Supervisor::check_start(const controller::JointState& state) noexcept {
+Finding Supervisor::check_start(const controller::JointState& state) noexcept {
   for (int i = 0; i < n_; ++i) {
     const double q = state.position[i];
     const double dq = state.velocity[i];
-    if (!std::isfinite(q) || !std::isfinite(dq)) return Verdict::fail("non_finite_state", i, q, 0.0);
-    if (q < position_min_[i]) return Verdict::fail("position_limit", i, q, position_min_[i]);
-    if (q > position_max_[i]) return Verdict::fail("position_limit", i, q, position_max_[i]);
+    if (!std::isfinite(q) || !std::isfinite(dq)) return Finding::of(Reason::NonFiniteState, i, q, 0.0);
+    if (q < position_min_[i]) return Finding::of(Reason::PositionLimit, i, q, position_min_[i]);
+    if (q > position_max_[i]) return Finding::of(Reason::PositionLimit, i, q, position_max_[i]);
     if (!(std::abs(dq) < start_velocity_limit_[i])) {
-      return Verdict::fail("start_velocity", i, dq, start_velocity_limit_[i]);
+      return Finding::of(Reason::StartVelocity, i, dq, start_velocity_limit_[i]);
     }
   }
   previous_position_ = state.position;
   frozen_motion_.setZero();
   overload_s_.setZero();
   first_reading_ = true;
-  return Verdict::pass();
+  return Finding::pass();
 }
 
-Verdict Supervisor::check_reading(double t_s, const controller::JointState& state,
+Finding Supervisor::check_reading(double t_s, const controller::JointState& state,
                                   const controller::ReferenceSample& reference) noexcept {
   const bool after_tp = t_s >= performance_.preset_time_s - 1e-9;
-  Verdict verdict = Verdict::pass();
-  for (int i = 0; i < n_ && verdict.ok; ++i) {
+  Finding verdict = Finding::pass();
+  for (int i = 0; i < n_ && verdict.ok(); ++i) {
     const double q = state.position[i];
     const double dq = state.velocity[i];
     const double step = std::abs(q - previous_position_[i]);
@@ -73,19 +73,19 @@ Verdict Supervisor::check_reading(double t_s, const controller::JointState& stat
     // a joint dithering inside one encoder count implies no net motion.
     frozen_motion_[i] = step == 0.0 && !first_reading_ ? frozen_motion_[i] + dq * period_s_ : 0.0;
     if (!std::isfinite(q) || !std::isfinite(dq)) {
-      verdict = Verdict::fail("non_finite_state", i, q, 0.0);
+      verdict = Finding::of(Reason::NonFiniteState, i, q, 0.0);
     } else if (step > safety_.encoder_jump_rad) {
-      verdict = Verdict::fail("encoder_jump", i, step, safety_.encoder_jump_rad);
+      verdict = Finding::of(Reason::EncoderJump, i, step, safety_.encoder_jump_rad);
     } else if (q < position_min_[i] || q > position_max_[i]) {
-      verdict = Verdict::fail("position_limit", i, q, q < position_min_[i] ? position_min_[i] : position_max_[i]);
+      verdict = Finding::of(Reason::PositionLimit, i, q, q < position_min_[i] ? position_min_[i] : position_max_[i]);
     } else if (!(std::abs(dq) < velocity_limit_[i])) {
-      verdict = Verdict::fail("velocity_limit", i, dq, velocity_limit_[i]);
+      verdict = Finding::of(Reason::VelocityLimit, i, dq, velocity_limit_[i]);
     } else if (std::abs(frozen_motion_[i]) >= safety_.frozen_sensor_motion_rad) {
-      verdict = Verdict::fail("frozen_sensor", i, std::abs(frozen_motion_[i]), safety_.frozen_sensor_motion_rad);
+      verdict = Finding::of(Reason::FrozenSensor, i, std::abs(frozen_motion_[i]), safety_.frozen_sensor_motion_rad);
     } else if (safety_.envelope_fault && after_tp) {
       const double lambda = performance_.envelope(i, t_s);
       const double error = std::abs(reference.position[i] - q);
-      if (!(error < lambda)) verdict = Verdict::fail("envelope_exit", i, error, lambda);
+      if (!(error < lambda)) verdict = Finding::of(Reason::EnvelopeExit, i, error, lambda);
     }
   }
   previous_position_ = state.position;
@@ -93,28 +93,28 @@ Verdict Supervisor::check_reading(double t_s, const controller::JointState& stat
   return verdict;
 }
 
-Verdict Supervisor::check_velocity(const controller::JointState& state) const noexcept {
+Finding Supervisor::check_velocity(const controller::JointState& state) const noexcept {
   for (int i = 0; i < n_; ++i) {
     if (!(std::abs(state.velocity[i]) < velocity_limit_[i])) {
-      return Verdict::fail("velocity_limit", i, state.velocity[i], velocity_limit_[i]);
+      return Finding::of(Reason::VelocityLimit, i, state.velocity[i], velocity_limit_[i]);
     }
   }
-  return Verdict::pass();
+  return Finding::pass();
 }
 
-Verdict Supervisor::check_command(controller::JointVector& torque) noexcept {
+Finding Supervisor::check_command(controller::JointVector& torque) noexcept {
   for (int i = 0; i < n_; ++i) {
-    if (!std::isfinite(torque[i])) return Verdict::fail("non_finite_command", i, torque[i], 0.0);
+    if (!std::isfinite(torque[i])) return Finding::of(Reason::NonFiniteCommand, i, torque[i], 0.0);
   }
   for (int i = 0; i < n_; ++i) {
     torque[i] = std::clamp(torque[i], -torque_instantaneous_[i], torque_instantaneous_[i]);
     // Above the continuous rating the actuator allows at most torque_overload_s at a time.
     overload_s_[i] = std::abs(torque[i]) > torque_continuous_[i] ? overload_s_[i] + period_s_ : 0.0;
     if (overload_s_[i] > safety_.torque_overload_s + 1e-9) {
-      return Verdict::fail("torque_overload", i, overload_s_[i], safety_.torque_overload_s);
+      return Finding::of(Reason::TorqueOverload, i, overload_s_[i], safety_.torque_overload_s);
     }
   }
-  return Verdict::pass();
+  return Finding::pass();
 }
 
 }  // namespace qarm::daemon

@@ -4,11 +4,14 @@
 
 namespace qarm::daemon {
 
-TelemetryChannel::TelemetryChannel(int sample_capacity, int joint_count)
-    : samples_(static_cast<std::size_t>(sample_capacity)), events_(1024), joint_count_(joint_count) {}
+TelemetryChannel::TelemetryChannel(int sample_capacity, int joint_count, bool wait_when_full)
+    : samples_(static_cast<std::size_t>(sample_capacity)),
+      events_(1024),
+      joint_count_(joint_count),
+      wait_when_full_(wait_when_full) {}
 
-bool TelemetryChannel::push(const TelemetryRecord& record, bool wait_when_full) noexcept {
-  if (wait_when_full) {
+bool TelemetryChannel::push(const TelemetryRecord& record) noexcept {
+  if (wait_when_full_) {
     while (!samples_.push(record)) std::this_thread::yield();
   } else if (!samples_.push(record)) {
     dropped_.fetch_add(1, std::memory_order_relaxed);

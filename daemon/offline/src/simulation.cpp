@@ -2,90 +2,82 @@
 
 #include <chrono>
 
-#include "qarm/controller/ppc_controller.hpp"
-#include "qarm/controller/trajectory.hpp"
+#include <nlohmann/json.hpp>
+
+#include "qarm/daemon/backends/simulated_backend.hpp"
+#include "qarm/daemon/loop/loop_clock.hpp"
 
 namespace qarm::daemon {
-ClosedLoopSimulation::ClosedLoopSimulation(const config::Scenario& scenario)
-    : scenario_(scenario),
-      plant_(scenario.robot, scenario.plant, scenario.initial),
-      hardware_(plant_),
-      nominal_(scenario.robot, scenario.controller_model),
-      estimator_(scenario.velocity_estimator, scenario.robot.joint_count()),
-      statistics_(scenario.controller.ppc.performance, instantaneous_torque_limits(scenario.robot)),
-      cycles_(scenario.cycles()) {
-  controller_ = config::make_controller(scenario.controller, nominal_);
-  const int n = scenario.robot.joint_count();
-  state_.set_zero(n);
-  reference_.set_zero(n);
-  torque_.setZero(n);
-  sample_.prepare(scenario.controller.ppc.performance);
-  // Start-up: read the state before any torque, then enable.
-  hardware_.read(state_);
-  estimator_.reset(state_.position);
-  estimator_.update(state_);
-  controller_->reset(state_);
-  hardware_.enable();
-}
+namespace {
 
-ClosedLoopSimulation::~ClosedLoopSimulation() = default;
-
-void ClosedLoopSimulation::record_fault(double t_s, int joint, std::string_view reason) noexcept {
-  hardware_.disable();
-  torque_.setZero();
-  fault_ = FaultRecord{t_s, joint, reason};
-}
-
-bool ClosedLoopSimulation::step() noexcept {
-  if (fault_ || cycle_ >= cycles_) return false;
-  const double t = static_cast<double>(cycle_) * scenario_.control_period_s;
-  hardware_.read(state_);
-  estimator_.update(state_);
-  controller::evaluate_trajectory(scenario_.trajectory, t, reference_);
-  sample_.dhat = controller_->lumped_uncertainty_estimate();  // the d_hat this torque uses
-  const controller::StepResult result = controller_->step(t, state_, reference_, torque_);
-  if (!result.is_ok()) {
-    record_fault(t, result.joint, controller::to_string(result.reason));
-  } else {
-    hardware_.write(torque_);
+// The loop's records on the loop's own thread: counted, and written to the CSV file if there
+// is one. Offline the clock is virtual, so nothing waits on a deadline.
+class RunRecorder final : public TelemetrySink {
+ public:
+  explicit RunRecorder(CsvTelemetryWriter* csv) : csv_(csv) {}
+  bool push(const TelemetryRecord& record) noexcept override {
+    ++samples_;
+    if (csv_ != nullptr) csv_->write(record.sample);
+    return true;
   }
+  bool push(const LoopEvent& /*event*/) noexcept override { return true; }
+  void close() noexcept override {}
+  [[nodiscard]] long samples() const noexcept { return samples_; }
 
-  sample_.record(t, reference_, state_, torque_, scenario_.controller.ppc.performance);
-  sample_.has_true_state = true;
-  sample_.q_true = plant_.true_state().position;
-  sample_.dq_true = plant_.true_state().velocity;
-  if (!plant_.lumped_uncertainty(hardware_.held_torque(), sample_.d)) sample_.d.setConstant(0.0);
-  statistics_.add(sample_);
-  ++cycle_;
-  if (fault_) return false;
-  if (!hardware_.advance(scenario_.control_period_s)) {
-    record_fault(t, -1, "plant_integration_failed");
-    return false;
-  }
-  return cycle_ < cycles_;
+ private:
+  CsvTelemetryWriter* csv_;
+  long samples_ = 0;
+};
+
+}  // namespace
+
+config::DaemonConfig offline_config(const config::Scenario& scenario) {
+  config::DaemonConfig c;
+  c.source_file = scenario.source_file;
+  c.backend = config::Backend::Simulated;
+  c.run = scenario;
+  c.loop.mode = config::DaemonMode::Run;
+  c.loop.clock = config::ClockKind::Virtual;
+  c.loop.rate_hz = 1.0 / scenario.control_period_s;
+  c.loop.duration_s = scenario.duration_s;
+  c.telemetry.decimation = scenario.telemetry_decimation;
+  c.safety.stop = {0.0, 0.0};
+  return c;
 }
 
-SimulationResult run_simulation(const config::Scenario& scenario, CsvTelemetryWriter* telemetry) {
+SimulationResult run_simulation(const config::Scenario& scenario, const SimulationOptions& options) {
   const auto start = std::chrono::steady_clock::now();
-  ClosedLoopSimulation sim(scenario);
-  const long decimation = scenario.telemetry_decimation;
-  bool running = true;
-  long samples = 0;
-  while (running) {
-    running = sim.step();
-    if ((sim.cycle() - 1) % decimation == 0 || sim.fault()) {
-      ++samples;
-      if (telemetry != nullptr) telemetry->write(sim.last_sample());
-    }
-  }
+  const config::DaemonConfig config = offline_config(scenario);
+  VirtualClock clock;
+  SimulatedBackend backend(config.run, clock);
+  hal::JointHardware& hardware = options.hardware ? options.hardware(backend) : backend;
+  RunRecorder recorder(options.telemetry);
+  ControlLoop loop(config, hardware, clock, recorder, &backend, nullptr, LoopOptions{options.supervisor});
+  loop.run();
+
   SimulationResult result;
-  result.joints = sim.statistics().joints();
-  result.fault = sim.fault();
-  result.cycles = sim.cycle();
-  result.samples = samples;
+  result.joints = loop.statistics().joints();
+  result.fault = loop.fault();
+  result.cycles = loop.cycles();
+  result.samples = recorder.samples();
   result.sim_seconds = static_cast<double>(result.cycles) * scenario.control_period_s;
   result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result.supervisor = options.supervisor;
+  result.observed = loop.observed();
   return result;
+}
+
+nlohmann::json supervisor_json(const SimulationResult& result) {
+  nlohmann::json observed = nullptr;
+  if (result.observed.count > 0) {
+    const Finding& f = result.observed.first;
+    observed = {{"cycles", result.observed.count},
+                {"first",
+                 {{"time", result.observed.first_t_s},
+                  {"joint", f.joint >= 0 ? nlohmann::json(f.joint + 1) : nlohmann::json()},
+                  {"reason", to_string(f.reason)}}}};
+  }
+  return {{"mode", to_string(result.supervisor)}, {"observed", observed}};
 }
 
 }  // namespace qarm::daemon

@@ -128,12 +128,14 @@ std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs,
                                 const std::function<void(long, long, long)>& progress) {
   std::vector<config::Scenario> scenarios;
   std::vector<SweepRun> runs = expand_sweep(spec, scenarios);
-  run_expanded(runs, scenarios, jobs, progress);
+  run_expanded(runs, scenarios, spec.supervisor, jobs, progress);
   return runs;
 }
 
-void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, int jobs,
-                  const std::function<void(long, long, long)>& progress) {
+void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, SupervisorMode mode,
+                  int jobs, const std::function<void(long, long, long)>& progress) {
+  SimulationOptions options;
+  options.supervisor = mode;
   std::atomic<long> next{0};
   std::mutex reporting;  // one progress call at a time, in the order of the counts it reports
   long done = 0;
@@ -142,7 +144,7 @@ void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenari
   const auto worker = [&] {
     for (long i = next.fetch_add(1); i < total; i = next.fetch_add(1)) {
       const auto k = static_cast<std::size_t>(i);
-      runs[k].result = run_simulation(scenarios[k], nullptr);
+      runs[k].result = run_simulation(scenarios[k], options);
       const std::lock_guard lock(reporting);
       ++done;
       if (!runs[k].passed()) ++failed;
@@ -179,7 +181,8 @@ std::string sweep_csv_row(const SweepRun& run) {
   for (double q : run.initial_q) out << ',' << q;
   out << ',' << (run.passed() ? 1 : 0) << ',';
   if (run.result.fault) {
-    out << run.result.fault->t_s << ',' << (run.result.fault->joint + 1) << ',' << run.result.fault->reason;
+    const FaultRecord& f = *run.result.fault;
+    out << f.t_s << ',' << (f.finding.joint + 1) << ',' << to_string(f.finding.reason);
   } else {
     out << ",,";
   }
@@ -192,7 +195,7 @@ std::string sweep_csv_row(const SweepRun& run) {
 
 nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seconds) {
   nlohmann::json out;
-  long faulted = 0, envelope = 0, velocity = 0, passed = 0;
+  long faulted = 0, envelope = 0, velocity = 0, passed = 0, observed = 0;
   std::size_t n = runs.empty() ? 0 : runs.front().result.joints.size();
   std::vector<double> worst_ratio(n, 0.0), worst_velocity(n, 0.0), worst_torque(n, 0.0);
   nlohmann::json failures = nlohmann::json::array();
@@ -207,6 +210,7 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
       worst_torque[i] = std::max(worst_torque[i], j.peak_abs_torque);
     }
     faulted += r.result.fault ? 1 : 0;
+    observed += r.result.observed.count > 0 ? 1 : 0;
     envelope += env ? 1 : 0;
     velocity += vel ? 1 : 0;
     if (r.passed()) {
@@ -226,6 +230,8 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
   out["worst_peak_abs_velocity"] = worst_velocity;
   out["worst_peak_abs_torque"] = worst_torque;
   out["failures"] = failures;
+  const SupervisorMode mode = runs.empty() ? SupervisorMode::Enforce : runs.front().result.supervisor;
+  out["supervisor"] = {{"mode", to_string(mode)}, {"runs_it_would_have_stopped", observed}};
   out["wall_seconds"] = wall_seconds;
   return out;
 }

@@ -54,33 +54,6 @@ nlohmann::json joints_array(const LoopStatus::Joints& values, int n) {
   return out;
 }
 
-/// What a refusal from the loop means, for a person.
-std::string explain(const CommandAck& ack, const std::string& detail) {
-  const std::string joint = ack.joint >= 0 ? "joint " + std::to_string(ack.joint + 1) : std::string("the arm");
-  std::string r(ack.reason);
-  if (r == "start_outside_envelope") {
-    return fmt::format(
-        "{}: the initial error {:.4g} rad is not inside the envelope's start h_u lambda0 = {:.4g} rad; "
-        "bring the arm nearer the trajectory's start or choose another trajectory",
-        joint, ack.value, ack.limit);
-  }
-  if (r == "position_limit")
-    return fmt::format("{} is at {:.4g} rad, outside its limit {:.4g} rad", joint, ack.value, ack.limit);
-  if (r == "start_velocity")
-    return fmt::format("{} moves at {:.4g} rad/s, not below {:.4g} rad/s", joint, ack.value, ack.limit);
-  if (r == "non_finite_state") return joint + " reads a non-finite state";
-  if (r == "fault_latched") return "a fault is latched: qarmctl clear-fault first";
-  if (r == "already_running") return "a run is under way: qarmctl stop first";
-  if (r == "holding_stop_first")
-    return "holding: qarmctl start without a trajectory resumes; a new trajectory needs qarmctl stop first";
-  if (r == "not_running") return "nothing is running to hold";
-  if (r == "no_fault") return "no fault is latched";
-  if (r == "recovery_failed") return "the hardware could not be recovered: " + detail;
-  if (r == "blend_in_progress") return "the previous reload is still blending in; try again";
-  if (r.rfind("hal_", 0) == 0) return "the hardware answered " + r.substr(4);
-  return r;
-}
-
 }  // namespace
 
 struct CommandServer::Client {
@@ -455,11 +428,7 @@ void CommandServer::drain_loop() {
     status_ = status;
     have_status_ = true;
   }
-  Retired retired;
-  while (channel_.pop(retired)) {
-    delete retired.law;
-    delete retired.trajectory;
-  }
+  channel_.free_retired();
   CommandAck ack;
   while (channel_.pop(ack)) finish_job(ack);
 }
@@ -492,7 +461,7 @@ void CommandServer::start_next_job() {
           if (!job->request.path.empty()) {
             job->path = resolve_path(job->request.path);
             command.trajectory =
-                new Trajectory(config::load_trajectory_file(job->path, config_.run.robot.joint_count()));
+                std::make_unique<Trajectory>(config::load_trajectory_file(job->path, config_.run.robot.joint_count()));
           }
           break;
         case Request::Kind::Stop: command.kind = LoopCommand::Kind::Stop; break;
@@ -502,7 +471,7 @@ void CommandServer::start_next_job() {
           job->path = job->request.path.empty() ? gains_file_ : resolve_path(job->request.path);
           const config::ControllerConfig gains = config::load_reload_gains(config_, job->path);
           command.kind = LoopCommand::Kind::Reload;
-          command.law = loop_.make_law(gains).release();
+          command.law = loop_.make_law(gains);
           command.blend_s = config_.commands.reload_blend_s;
           break;
         }
@@ -516,9 +485,8 @@ void CommandServer::start_next_job() {
       reply_to_job(*job, error_line(message, job->request.id));
       continue;
     }
+    // Refused, the command keeps its objects, and the job frees them.
     if (loop_.finished() || !channel_.push(command)) {
-      delete command.law;
-      delete command.trajectory;
       reply_to_job(*job,
                    error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
                               job->request.id));
@@ -553,16 +521,17 @@ void CommandServer::finish_job(const CommandAck& ack) {
   }
   const std::string name(to_string(job.request.kind));
   if (!ack.accepted) {
-    const std::string message = name + " refused: " + explain(ack, job.detail);
+    const std::string message = name + " refused: " + describe(ack.result, job.detail);
     logger_->warn("{}{}", message, job.client == 0 ? " (SIGHUP)" : "");
     reply_to_job(job, error_line(message, job.request.id));
     in_flight_.reset();
     return;
   }
-  nlohmann::json body{{"result", std::string(ack.reason)}, {"cycle", ack.cycle}, {"t", ack.t_s}};
+  const Reason result = ack.result.reason;
+  nlohmann::json body{{"result", std::string(to_string(result))}, {"cycle", ack.cycle}, {"t", ack.t_s}};
   if (ack.kind == LoopCommand::Kind::Reload) {
     gains_file_ = job.path;
-    const bool blended = ack.reason == "blending";
+    const bool blended = result == Reason::Blending;
     logger_->info("reload: {} in use from cycle {} (t = {:.3f} s){}; d_hat and the envelope's time carried over{}",
                   job.path, ack.cycle, ack.t_s,
                   blended ? fmt::format(", torque blended over {:.3f} s", config_.commands.reload_blend_s) : "",
@@ -572,15 +541,15 @@ void CommandServer::finish_job(const CommandAck& ack) {
   } else if (ack.kind == LoopCommand::Kind::Start && !job.path.empty()) {
     trajectory_file_ = job.path;
     body["trajectory"] = job.path;
-  } else if (ack.kind == LoopCommand::Kind::Start && ack.reason == "started") {
+  } else if (ack.kind == LoopCommand::Kind::Start && result == Reason::Started) {
     body["trajectory"] = trajectory_file_;
   }
-  if (ack.kind == LoopCommand::Kind::Start && ack.reason == "started") {
+  if (ack.kind == LoopCommand::Kind::Start && result == Reason::Started) {
     body["telemetry"] = (std::filesystem::path(config_.telemetry.directory) /
                          telemetry_file_name(ack.run, config_.loop.mode == config::DaemonMode::Service))
                             .string();
   }
-  if (ack.kind != LoopCommand::Kind::Reload) logger_->info("{}: {} at cycle {}", name, ack.reason, ack.cycle);
+  if (ack.kind != LoopCommand::Kind::Reload) logger_->info("{}: {} at cycle {}", name, to_string(result), ack.cycle);
   reply_to_job(job, reply_line(std::move(body), job.request.id));
   in_flight_.reset();
 }
@@ -630,7 +599,7 @@ nlohmann::json CommandServer::status_json() const {
   }
   nlohmann::json fault = nullptr;
   if (s.has_fault) {
-    fault = {{"reason", std::string(s.fault_reason)},
+    fault = {{"reason", std::string(to_string(s.fault_reason))},
              {"joint", s.fault_joint >= 0 ? nlohmann::json(s.fault_joint + 1) : nlohmann::json()},
              {"time", s.fault_t_s},
              {"latched", s.state == SupervisorState::Fault}};

@@ -38,7 +38,8 @@ struct Daemon::Impl {
       : config_(config),
         clock_(clock),
         options_(std::move(options)),
-        channel_(config.telemetry.queue_capacity, config.run.robot.joint_count()),
+        // The virtual clock has no deadline to miss: its telemetry waits for room, never drops.
+        channel_(config.telemetry.queue_capacity, config.run.robot.joint_count(), !clock.is_real()),
         writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service,
                 options_.logger, options_.live_status),
         loop_(config, hardware, clock, channel_, truth, &commands_),
@@ -213,7 +214,7 @@ nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
                            {"time", tr.t_s},
                            {"from", to_string(tr.from)},
                            {"to", to_string(tr.to)},
-                           {"cause", tr.cause}});
+                           {"cause", to_string(tr.cause)}});
   }
   out["transitions"] = transitions;
   out["realtime"] = {{"clock", clock_.is_real() ? "real" : "virtual"},

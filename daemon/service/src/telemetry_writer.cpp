@@ -104,13 +104,15 @@ void TelemetryWriter::log_event(const LoopEvent& e) noexcept {
   if (live_status_) std::fputs("\r\033[K", stdout);  // the log line replaces the status line
   switch (e.kind) {
     case LoopEvent::Kind::Transition: {
+      const Finding& f = e.finding;
       const auto level = e.to == SupervisorState::Fault ? spdlog::level::err : spdlog::level::info;
-      if (e.joint >= 0) {
+      if (f.joint >= 0) {
         logger_->log(level, "state {} -> {} at t = {:.3f} s (cycle {}): {}, joint {}: {:.6g} against {:.6g}",
-                     to_string(e.from), to_string(e.to), e.t_s, e.cycle, e.cause, e.joint + 1, e.value, e.limit);
+                     to_string(e.from), to_string(e.to), e.t_s, e.cycle, to_string(f.reason), f.joint + 1, f.value,
+                     f.limit);
       } else {
         logger_->log(level, "state {} -> {} at t = {:.3f} s (cycle {}): {}", to_string(e.from), to_string(e.to), e.t_s,
-                     e.cycle, e.cause);
+                     e.cycle, to_string(f.reason));
       }
       break;
     }
@@ -118,10 +120,14 @@ void TelemetryWriter::log_event(const LoopEvent& e) noexcept {
       logger_->warn(
           "overrun at t = {:.3f} s (cycle {}): the cycle ended {:.3f} ms after its deadline "
           "(period {:.3f} ms)",
-          e.t_s, e.cycle, e.value * 1e3, e.limit * 1e3);
+          e.t_s, e.cycle, e.finding.value * 1e3, e.finding.limit * 1e3);
       break;
     case LoopEvent::Kind::HalError:
-      logger_->warn("hardware read failed at t = {:.3f} s (cycle {}): {}", e.t_s, e.cycle, e.cause);
+      logger_->warn("hardware read failed at t = {:.3f} s (cycle {}): {}", e.t_s, e.cycle, to_string(e.finding.reason));
+      break;
+    case LoopEvent::Kind::Observed:
+      logger_->warn("supervisor, observing only, let pass at t = {:.3f} s (cycle {}): {}", e.t_s, e.cycle,
+                    describe(e.finding));
       break;
   }
   // Give the asynchronous logger time to print before the status line is drawn again.

@@ -12,9 +12,11 @@ void print_fault(std::FILE* out, const std::optional<FaultRecord>& fault) {
     std::fprintf(out, "no fault\n");
     return;
   }
+  const Finding& f = fault->finding;
+  const std::string_view reason = to_string(f.reason);
   std::fprintf(out, "FAULT at t = %.3f s, joint %s: %.*s\n", fault->t_s,
-               fault->joint >= 0 ? std::to_string(fault->joint + 1).c_str() : "-",
-               static_cast<int>(fault->reason.size()), fault->reason.data());
+               f.joint >= 0 ? std::to_string(f.joint + 1).c_str() : "-", static_cast<int>(reason.size()),
+               reason.data());
 }
 
 namespace {
@@ -26,9 +28,10 @@ nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::js
 
 nlohmann::json fault_json(const std::optional<FaultRecord>& fault) {
   if (!fault) return nullptr;
+  const Finding& f = fault->finding;
   return {{"time", fault->t_s},
-          {"joint", fault->joint >= 0 ? nlohmann::json(fault->joint + 1) : nlohmann::json()},
-          {"reason", fault->reason}};
+          {"joint", f.joint >= 0 ? nlohmann::json(f.joint + 1) : nlohmann::json()},
+          {"reason", to_string(f.reason)}};
 }
 
 nlohmann::json summary_json(const std::vector<JointStatistics>& joints, const std::optional<FaultRecord>& fault,

@@ -8,8 +8,6 @@
 
 namespace qarm::controller {
 
-enum class StepCode : std::uint8_t { Ok, Fault, Stop };
-
 enum class FaultReason : std::uint8_t {
   None,
   NonFiniteState,      ///< a measured position or velocity is NaN or infinite
@@ -23,17 +21,15 @@ enum class FaultReason : std::uint8_t {
 
 std::string_view to_string(FaultReason reason) noexcept;
 
-/// What one step reports to the supervisor; `joint` is 0-based, -1 when not joint-specific.
+/// What one step reports to the loop: no fault, or the fault and its joint (0-based, -1 when
+/// not joint-specific).
 struct StepResult {
-  StepCode code = StepCode::Ok;
   FaultReason reason = FaultReason::None;
   int joint = -1;
 
   static constexpr StepResult ok() noexcept { return {}; }
-  static constexpr StepResult fault(FaultReason why, int joint_index = -1) noexcept {
-    return {StepCode::Fault, why, joint_index};
-  }
-  [[nodiscard]] constexpr bool is_ok() const noexcept { return code == StepCode::Ok; }
+  static constexpr StepResult fault(FaultReason why, int joint_index = -1) noexcept { return {why, joint_index}; }
+  [[nodiscard]] constexpr bool is_ok() const noexcept { return reason == FaultReason::None; }
 };
 
 class JointController {

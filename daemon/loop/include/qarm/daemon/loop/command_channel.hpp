@@ -2,12 +2,15 @@
 // What the command thread and the loop say to each other, through lock-free single-producer/
 // single-consumer queues: commands one way; their answers, the loop's status and the objects
 // it no longer uses the other. New laws and trajectories are built and validated off the
-// loop; the loop only swaps pointers, at a cycle boundary, and hands the old ones back to be
-// freed where freeing is allowed.
+// loop and owned by a std::unique_ptr on either side; only the queues hold them as pointers.
+// The loop swaps them in at a cycle boundary and hands the old ones back to be freed on the
+// command thread, never on its own.
 
 #include <array>
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string_view>
 #include <vector>
 
@@ -16,6 +19,7 @@
 #include "qarm/controller/joint_controller.hpp"
 #include "qarm/controller/trajectory.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/daemon/telemetry/reason.hpp"
 
 namespace qarm::daemon {
 
@@ -23,7 +27,7 @@ using Trajectory = std::vector<controller::JointTrajectory>;
 
 struct LoopCommand {
   enum class Kind : std::uint8_t {
-    Start,         ///< ready: a new run (trajectory, or the current one if null); holding: resume
+    Start,         ///< ready: a new run (trajectory, or the current one if none); holding: resume
     Stop,          ///< running or holding: the controlled stop, then torque off
     Hold,          ///< running: slow to rest along the path and hold, torque on
     ParkHardware,  ///< fault: leave the hardware alone while the command thread recovers it
@@ -32,23 +36,20 @@ struct LoopCommand {
   };
   Kind kind = Kind::Start;
   std::uint64_t id = 0;
-  Trajectory* trajectory = nullptr;            ///< Start; the loop owns it once accepted
-  controller::JointController* law = nullptr;  ///< Reload; the loop owns it once accepted
-  double blend_s = 0.0;                        ///< Reload
-  bool recovered = true;                       ///< ClearFault: false when recovery failed
+  std::unique_ptr<Trajectory> trajectory;            ///< Start: the new run's; none: the current one
+  std::unique_ptr<controller::JointController> law;  ///< Reload
+  double blend_s = 0.0;                              ///< Reload
+  bool recovered = true;                             ///< ClearFault: false when recovery failed
 };
 
 std::string_view to_string(LoopCommand::Kind kind) noexcept;
 
-/// The loop's answer to one command.
+/// The loop's answer to one command: accepted or not, and why (the result's reason).
 struct CommandAck {
   std::uint64_t id = 0;
   LoopCommand::Kind kind = LoopCommand::Kind::Start;
   bool accepted = false;
-  std::string_view reason;  ///< a static name: why not, or what happened
-  int joint = -1;           ///< 0-based, -1 when not joint-specific
-  double value = 0.0;
-  double limit = 0.0;
+  Finding result;  ///< what happened, or why not, with the joint, value and limit of a refusal
   long cycle = 0;
   double t_s = 0.0;  ///< run time of the cycle that handled it
   long run = 0;      ///< runs started so far (a start's own number when it is accepted)
@@ -76,7 +77,7 @@ struct LoopStatus {
   bool has_fault = false;  ///< a fault was latched at some point (the latest is below)
   double fault_t_s = 0.0;
   int fault_joint = -1;
-  std::string_view fault_reason;
+  Reason fault_reason = Reason::None;
   long faults = 0;
   long faults_cleared = 0;
   long overruns = 0;
@@ -88,41 +89,69 @@ struct LoopStatus {
   TimingSummary wake_latency, compute, hal_io;
 };
 
-/// An object the loop has let go of: the command thread frees it.
-struct Retired {
-  controller::JointController* law = nullptr;
-  Trajectory* trajectory = nullptr;
-};
-
 class CommandChannel {
  public:
+  static constexpr std::size_t kCommandCapacity = 16;
+  /// Objects the loop may hold at once (its first law included): what it holds, what waits for
+  /// it and what it has handed back together never exceed this, so handing back never fails.
+  static constexpr std::size_t kObjectCapacity = 64;
+
   CommandChannel();
   ~CommandChannel();
   CommandChannel(const CommandChannel&) = delete;
   CommandChannel& operator=(const CommandChannel&) = delete;
 
   // Command thread -> loop.
-  bool push(const LoopCommand& command) noexcept { return commands_.push(command); }
-  bool pop(LoopCommand& command) noexcept { return commands_.pop(command); }
+  /// Hands `command` and the objects it carries to the loop. False when the queue is full, or
+  /// when the loop would hold more objects than kObjectCapacity: `command` then keeps them.
+  /// Command thread only.
+  bool push(LoopCommand& command) noexcept;
+  /// The next command, its objects now the caller's. Loop only; real-time safe.
+  bool pop(LoopCommand& command) noexcept;
 
   // Loop -> command thread; the loop never waits, a full queue drops and counts.
   bool push(const CommandAck& ack) noexcept;
   bool pop(CommandAck& ack) noexcept { return acks_.pop(ack); }
   bool push(const LoopStatus& status) noexcept;
   bool pop(LoopStatus& status) noexcept { return status_.pop(status); }
-  bool push(const Retired& retired) noexcept;
-  bool pop(Retired& retired) noexcept { return retired_.pop(retired); }
+
+  /// Hands back an object the loop no longer uses, to be freed on the command thread. Never
+  /// drops one: the queue holds kObjectCapacity, which push() keeps the loop's objects within.
+  /// Loop only; real-time safe.
+  void retire(std::unique_ptr<controller::JointController> law) noexcept;
+  void retire(std::unique_ptr<Trajectory> trajectory) noexcept;
+  /// Frees what the loop handed back; how many objects. Command thread only.
+  int free_retired() noexcept;
 
   /// Frees what is left in the queues: call once neither side runs any more.
   void discard_pending() noexcept;
 
+  /// Answers and statuses the loop could not push (full queues).
   [[nodiscard]] long dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }
+  /// Objects with the loop or in the queues, its first law included. Command thread only.
+  [[nodiscard]] long objects_out() const noexcept { return objects_out_; }
 
  private:
-  boost::lockfree::spsc_queue<LoopCommand, boost::lockfree::capacity<16>> commands_;
+  // A command as it crosses the queue: the only place its objects are plain pointers.
+  struct Queued {
+    LoopCommand::Kind kind = LoopCommand::Kind::Start;
+    std::uint64_t id = 0;
+    Trajectory* trajectory = nullptr;
+    controller::JointController* law = nullptr;
+    double blend_s = 0.0;
+    bool recovered = true;
+  };
+  struct Retired {
+    controller::JointController* law = nullptr;
+    Trajectory* trajectory = nullptr;
+  };
+  void hand_back(const Retired& retired) noexcept;
+
+  boost::lockfree::spsc_queue<Queued, boost::lockfree::capacity<kCommandCapacity>> commands_;
   boost::lockfree::spsc_queue<CommandAck, boost::lockfree::capacity<16>> acks_;
   boost::lockfree::spsc_queue<LoopStatus, boost::lockfree::capacity<64>> status_;
-  boost::lockfree::spsc_queue<Retired, boost::lockfree::capacity<16>> retired_;
+  boost::lockfree::spsc_queue<Retired, boost::lockfree::capacity<kObjectCapacity>> retired_;
+  long objects_out_ = 1;  ///< the loop's first law; then every object pushed, less those freed
   std::atomic<long> dropped_{0};
 };
 

@@ -1,16 +1,16 @@
 #pragma once
 // The safety supervisor's checks: the first reading before any torque, every reading before
-// the law runs, and every command before it is written. Each check is a pure verdict; the
-// loop acts on it within the same cycle.
+// the law runs, and every command before it is written. Each check returns a Finding (None:
+// passed); the loop acts on it within the same cycle.
 
 #include <cstdint>
 #include <string_view>
-#include <vector>
 
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/controller/ppc_controller.hpp"
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/controller/types.hpp"
+#include "qarm/daemon/telemetry/reason.hpp"
 
 namespace qarm::daemon {
 
@@ -25,20 +25,6 @@ enum class SupervisorState : std::uint8_t {
 
 std::string_view to_string(SupervisorState state) noexcept;
 
-/// One check's outcome. `reason` is a static name; `joint` 0-based, -1 when not joint-specific.
-struct Verdict {
-  bool ok = true;
-  std::string_view reason;
-  int joint = -1;
-  double value = 0.0;  ///< what was measured (units of the check)
-  double limit = 0.0;  ///< what it was held against
-
-  static constexpr Verdict pass() noexcept { return {}; }
-  static constexpr Verdict fail(std::string_view why, int j, double v, double lim) noexcept {
-    return {false, why, j, v, lim};
-  }
-};
-
 class Supervisor {
  public:
   /// Limits from the robot file, the law's performance specification and the daemon's
@@ -48,20 +34,20 @@ class Supervisor {
 
   /// The first reading, before any torque: finite, inside the position limits, below c2
   /// (Theorem 1 needs |x2(0)| < c2). Remembers it for the per-cycle checks. Real-time safe.
-  Verdict check_start(const controller::JointState& state) noexcept;
+  Finding check_start(const controller::JointState& state) noexcept;
 
   /// A reading as the hardware gave it, against the reference at t [s]: finite, no encoder
   /// jump, inside the position limits, below the hard velocity limit, not frozen, inside the
   /// envelope after T_p. Real-time safe.
-  Verdict check_reading(double t_s, const controller::JointState& state,
+  Finding check_reading(double t_s, const controller::JointState& state,
                         const controller::ReferenceSample& reference) noexcept;
 
   /// Velocities [rad/s] below the hard limit (for an estimated velocity); real-time safe.
-  Verdict check_velocity(const controller::JointState& state) const noexcept;
+  Finding check_velocity(const controller::JointState& state) const noexcept;
 
   /// The law's torque [N m]: finite, then clamped to the instantaneous ratings, and not above
   /// the continuous rating for longer than the overload allowance. Real-time safe.
-  Verdict check_command(controller::JointVector& torque) noexcept;
+  Finding check_command(controller::JointVector& torque) noexcept;
 
   [[nodiscard]] double hard_velocity_limit(int joint) const noexcept;
 

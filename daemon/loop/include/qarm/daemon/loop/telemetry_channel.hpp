@@ -1,14 +1,14 @@
 #pragma once
-// What the loop hands to the other threads, and the lock-free single-producer/single-consumer
-// queues it goes through. The loop pushes and never waits: a full queue drops and counts.
+// What the loop records for the other threads, where it goes (a TelemetrySink), and the
+// lock-free single-producer/single-consumer queues that carry it to qarmd's writer thread.
 
 #include <atomic>
 #include <cstdint>
-#include <string_view>
 
 #include <boost/lockfree/spsc_queue.hpp>
 
 #include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/daemon/telemetry/reason.hpp"
 #include "qarm/daemon/telemetry/sample.hpp"
 
 namespace qarm::daemon {
@@ -24,32 +24,45 @@ struct TelemetryRecord {
   TelemetrySample sample;
 };
 
-/// Something the log should say: a state transition, an overrun, a failed read.
+/// Something the log should say: a state transition and its cause, an overrun, a failed read,
+/// a supervisor finding the loop only observed.
 struct LoopEvent {
-  enum class Kind : std::uint8_t { Transition, Overrun, HalError };
+  enum class Kind : std::uint8_t { Transition, Overrun, HalError, Observed };
   Kind kind = Kind::Transition;
   long cycle = 0;
   double t_s = 0.0;
   SupervisorState from = SupervisorState::Initialising;
   SupervisorState to = SupervisorState::Initialising;
-  std::string_view cause;  ///< a static name
-  int joint = -1;          ///< 0-based, -1 when not joint-specific
-  double value = 0.0;
-  double limit = 0.0;
+  Finding finding;  ///< the cause, with its joint, value and limit
 };
 
-class TelemetryChannel {
+/// Where the loop's records and events go. An implementation the real clock's loop uses must
+/// never block and never allocate; qarmd's is the TelemetryChannel.
+class TelemetrySink {
  public:
-  /// Allocates both queues; `joint_count` sizes every record.
-  TelemetryChannel(int sample_capacity, int joint_count);
+  TelemetrySink() = default;
+  virtual ~TelemetrySink() = default;
+  TelemetrySink(const TelemetrySink&) = delete;
+  TelemetrySink& operator=(const TelemetrySink&) = delete;
 
-  /// Loop side; returns false (and counts a drop) when the queue is full. Real-time safe.
-  /// With `wait_when_full` it yields until there is room instead: for the virtual clock,
-  /// which has no deadline to miss, so its telemetry is lossless.
-  bool push(const TelemetryRecord& record, bool wait_when_full = false) noexcept;
-  bool push(const LoopEvent& event) noexcept;
-  /// Loop side: nothing more will be pushed.
-  void close() noexcept { closed_.store(true, std::memory_order_release); }
+  /// One record; false when it was dropped (and counted). Real-time safe.
+  virtual bool push(const TelemetryRecord& record) noexcept = 0;
+  /// One event; false when it was dropped (and counted). Real-time safe.
+  virtual bool push(const LoopEvent& event) noexcept = 0;
+  /// Nothing more will be pushed; real-time safe.
+  virtual void close() noexcept = 0;
+};
+
+class TelemetryChannel final : public TelemetrySink {
+ public:
+  /// Allocates both queues; `joint_count` sizes every record. With `wait_when_full` a full
+  /// sample queue makes the loop yield until there is room: for the virtual clock, which has
+  /// no deadline to miss, so its telemetry is lossless. Otherwise a full queue drops and counts.
+  TelemetryChannel(int sample_capacity, int joint_count, bool wait_when_full);
+
+  bool push(const TelemetryRecord& record) noexcept override;
+  bool push(const LoopEvent& event) noexcept override;
+  void close() noexcept override { closed_.store(true, std::memory_order_release); }
 
   /// Writer side.
   bool pop(TelemetryRecord& record) noexcept { return samples_.pop(record); }
@@ -69,6 +82,7 @@ class TelemetryChannel {
   std::atomic<long> events_dropped_{0};
   std::atomic<bool> closed_{false};
   int joint_count_;
+  bool wait_when_full_;
 };
 
 }  // namespace qarm::daemon

@@ -1,57 +1,30 @@
 #pragma once
-// A scenario run closed loop on a virtual clock: plant behind the hardware seam, the law,
-// the reference, one sample a period. Everything is built in the constructor; step() is the
-// cycle and never allocates.
+// A scenario run as qarmd would run it: the same loop and cycle (ControlLoop), on the virtual
+// clock and the simulated backend, in loop.mode run, as fast as the CPU allows. qarm-sim and
+// qarm-sweep are this; the supervisor is on unless the run asks only to observe it.
 
-#include <memory>
+#include <functional>
 #include <optional>
+#include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
+#include "qarm/config/daemon_config.hpp"
 #include "qarm/config/scenario.hpp"
-#include "qarm/controller/dynamics.hpp"
-#include "qarm/controller/joint_controller.hpp"
-#include "qarm/controller/velocity_estimator.hpp"
+#include "qarm/daemon/loop/control_loop.hpp"
 #include "qarm/daemon/telemetry/csv_writer.hpp"
 #include "qarm/daemon/telemetry/run_statistics.hpp"
-#include "qarm/sim_backend/simulated_hardware.hpp"
+#include "qarm/hal/joint_hardware.hpp"
 
 namespace qarm::daemon {
 
-class ClosedLoopSimulation {
- public:
-  /// Builds plant, models and controller from a validated scenario; throws on a bad model.
-  explicit ClosedLoopSimulation(const config::Scenario& scenario);
-  ~ClosedLoopSimulation();
-  ClosedLoopSimulation(const ClosedLoopSimulation&) = delete;
-  ClosedLoopSimulation& operator=(const ClosedLoopSimulation&) = delete;
-
-  /// Runs one control period and fills last_sample(); returns false when the run has ended
-  /// (duration reached, or a fault, after which the torque is off). Real-time safe.
-  bool step() noexcept;
-
-  [[nodiscard]] const TelemetrySample& last_sample() const noexcept { return sample_; }
-  [[nodiscard]] const std::optional<FaultRecord>& fault() const noexcept { return fault_; }
-  [[nodiscard]] long cycle() const noexcept { return cycle_; }
-  [[nodiscard]] const RunStatistics& statistics() const noexcept { return statistics_; }
-  [[nodiscard]] controller::JointController& law() noexcept { return *controller_; }
-  [[nodiscard]] sim::SimulatedPlant& plant() noexcept { return plant_; }
-
- private:
-  void record_fault(double t_s, int joint, std::string_view reason) noexcept;
-
-  const config::Scenario& scenario_;
-  sim::SimulatedPlant plant_;
-  sim::SimulatedJointHardware hardware_;
-  controller::RigidBodyDynamics nominal_;
-  std::unique_ptr<controller::JointController> controller_;
-  controller::VelocityEstimator estimator_;
-  controller::JointState state_;
-  controller::ReferenceSample reference_;
-  controller::JointVector torque_;
-  TelemetrySample sample_;
-  RunStatistics statistics_;
-  std::optional<FaultRecord> fault_;
-  long cycle_ = 0;
-  long cycles_;
+struct SimulationOptions {
+  SupervisorMode supervisor = SupervisorMode::Enforce;
+  /// Every scenario.telemetry_decimation-th sample goes here (and a fault's), if given.
+  CsvTelemetryWriter* telemetry = nullptr;
+  /// Puts a hardware in front of the simulated backend (it gets the backend and returns what
+  /// the loop talks to): for tests that count, inject or record.
+  std::function<hal::JointHardware&(hal::JointHardware&)> hardware;
 };
 
 /// What a finished run reports.
@@ -62,10 +35,20 @@ struct SimulationResult {
   long samples = 0;  ///< telemetry rows (every decimation-th cycle, and the fault cycle)
   double sim_seconds = 0.0;
   double wall_seconds = 0.0;
+  SupervisorMode supervisor = SupervisorMode::Enforce;
+  ObservedFindings observed;  ///< what the supervisor found and, observing only, let pass
 };
 
-/// Runs a scenario to its end as fast as the CPU allows; if `telemetry` is given, every
-/// scenario.telemetry_decimation-th sample is written to it (and the fault sample always).
-SimulationResult run_simulation(const config::Scenario& scenario, CsvTelemetryWriter* telemetry);
+/// The configuration qarmd would run `scenario` with: loop.mode run on the virtual clock at the
+/// scenario's period for its duration, no command socket, the default safety settings, and no
+/// controlled stop (the run ends with its last period, as the scenario says).
+config::DaemonConfig offline_config(const config::Scenario& scenario);
+
+/// Runs `scenario` to its end through the loop; throws on a model the dynamics refuse.
+SimulationResult run_simulation(const config::Scenario& scenario, const SimulationOptions& options = {});
+
+/// The summary's "supervisor": its mode, and what it found and let pass when only observing
+/// (null when nothing): how many cycles, and the first with its time, joint and reason.
+nlohmann::json supervisor_json(const SimulationResult& result);
 
 }  // namespace qarm::daemon

@@ -25,6 +25,7 @@ struct SweepSpec {
   std::vector<SweepAxis> axes;          ///< cartesian product; joints not named keep the base
   std::vector<std::string> gain_files;  ///< empty: the base scenario's gains
   std::vector<std::uint64_t> seeds;     ///< empty: the base scenario's seed
+  SupervisorMode supervisor = SupervisorMode::Enforce;
 };
 
 struct SweepRun {
@@ -50,11 +51,12 @@ std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Sc
 /// is called from the workers after each run, one call at a time, with `done` counting up.
 std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs, const std::function<void(long, long, long)>& progress);
 
-/// Runs an expanded grid, filling each run's result.
-void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, int jobs,
-                  const std::function<void(long, long, long)>& progress);
+/// Runs an expanded grid with the supervisor in `mode`, filling each run's result.
+void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, SupervisorMode mode,
+                  int jobs, const std::function<void(long, long, long)>& progress);
 
-/// The CSV header and one row per run, and the sweep summary.
+/// The CSV header and one row per run, and the sweep summary (which says the supervisor's mode
+/// and, observing only, how many runs it would have stopped).
 std::string sweep_csv_header(int joint_count);
 std::string sweep_csv_row(const SweepRun& run);
 nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seconds);

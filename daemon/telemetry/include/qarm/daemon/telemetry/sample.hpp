@@ -2,10 +2,9 @@
 // One control period's record: what telemetry.csv holds for it, and where a run stopped on a
 // fault. Sized before the loop; the loop only writes.
 
-#include <string_view>
-
 #include "qarm/controller/ppc_controller.hpp"
 #include "qarm/controller/types.hpp"
+#include "qarm/daemon/telemetry/reason.hpp"
 
 namespace qarm::daemon {
 
@@ -30,11 +29,10 @@ struct TelemetrySample {
               const controller::JointVector& torque, const controller::PerformanceSpec& performance) noexcept;
 };
 
-/// Where and why a run stopped on a fault.
+/// When a run stopped on a fault, and the finding that stopped it.
 struct FaultRecord {
   double t_s = 0.0;
-  int joint = -1;           ///< 0-based; -1 when not joint-specific
-  std::string_view reason;  ///< a static name, so recording a fault never allocates
+  Finding finding;
 };
 
 }  // namespace qarm::daemon

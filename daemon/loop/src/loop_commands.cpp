@@ -1,0 +1,148 @@
+// The commands the loop takes at a cycle boundary: start, stop, hold, park and clear-fault,
+// reload. Each is answered once; every object a command carried is either put to use or
+// handed back to be freed off the loop.
+
+#include <cmath>
+
+#include "findings.hpp"
+#include "qarm/daemon/loop/control_loop.hpp"
+
+namespace qarm::daemon {
+
+void ControlLoop::handle_command(long index, double t_s) noexcept {
+  const SupervisorState s = state();
+  switch (command_.kind) {
+    case LoopCommand::Kind::Start:
+      if (s == SupervisorState::Holding && !command_.trajectory) {
+        reference_timing_.change_rate(t_s, 1.0, config_.safety.stop.decelerate_s);
+        transition(index, t_s, SupervisorState::Running, Finding::of(Reason::Resume));
+        acknowledge(index, t_s, true, Finding::of(Reason::Resumed));
+      } else if (s == SupervisorState::Ready) {
+        start_run(index, t_s);
+      } else {
+        const Reason why = s == SupervisorState::Fault     ? Reason::FaultLatched
+                           : s == SupervisorState::Holding ? Reason::HoldingStopFirst
+                                                           : Reason::AlreadyRunning;
+        acknowledge(index, t_s, false, Finding::of(why));
+      }
+      break;
+    case LoopCommand::Kind::Stop:
+      if (s == SupervisorState::Running || s == SupervisorState::Holding) {
+        begin_stop(index, t_s, Reason::StopCommand);
+        acknowledge(index, t_s, true, Finding::of(Reason::Stopping));
+      } else if (s == SupervisorState::Fault) {
+        acknowledge(index, t_s, false, Finding::of(Reason::FaultLatched));
+      } else {
+        const Reason result = s == SupervisorState::Stopping ? Reason::Stopping : Reason::TorqueAlreadyOff;
+        acknowledge(index, t_s, true, Finding::of(result));
+      }
+      break;
+    case LoopCommand::Kind::Hold:
+      if (s == SupervisorState::Running) {
+        reference_timing_.change_rate(t_s, 0.0, config_.safety.stop.decelerate_s);
+        transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::HoldCommand));
+        acknowledge(index, t_s, true, Finding::of(Reason::Holding));
+      } else {
+        const bool holding = s == SupervisorState::Holding;
+        acknowledge(index, t_s, holding, Finding::of(holding ? Reason::Holding : Reason::NotRunning));
+      }
+      break;
+    case LoopCommand::Kind::ParkHardware: {
+      const bool fault = s == SupervisorState::Fault;
+      if (fault) hardware_parked_ = true;
+      acknowledge(index, t_s, fault, Finding::of(fault ? Reason::Parked : Reason::NoFault));
+      break;
+    }
+    case LoopCommand::Kind::ClearFault: clear_fault(index, t_s); break;
+    case LoopCommand::Kind::Reload: reload(index, t_s); break;
+  }
+}
+
+void ControlLoop::acknowledge(long index, double t_s, bool accepted, const Finding& result) noexcept {
+  // Whatever the command carried and was not put to use goes back to be freed.
+  retire(std::move(command_.trajectory));
+  retire(std::move(command_.law));
+  commands_->push(CommandAck{command_.id, command_.kind, accepted, result, index, t_s, runs_});
+  have_command_ = false;
+  published_state_ = SupervisorState::Initialising;  // publish a status this cycle
+}
+
+void ControlLoop::start_run(long index, double t_s) noexcept {
+  const Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
+  if (!checked.ok()) return acknowledge(index, t_s, false, checked);
+  // The initial error must lie inside the envelope's start, h_u lambda0 (Theorem 1).
+  const Trajectory& next = command_.trajectory ? *command_.trajectory : *trajectory_;
+  controller::evaluate_trajectory(next, 0.0, reference_);
+  const auto& performance = config_.run.controller.ppc.performance;
+  for (int i = 0; i < static_cast<int>(state_.position.size()); ++i) {
+    const double e = std::abs(reference_.position[i] - state_.position[i]);
+    const double bound = performance.error_bound(i, 0.0);
+    if (!(e < bound)) return acknowledge(index, t_s, false, Finding::of(Reason::StartOutsideEnvelope, i, e, bound));
+  }
+  const hal::HalStatus enabled = hardware_.enable();
+  if (enabled != hal::HalStatus::Ok) {
+    acknowledge(index, t_s, false, finding_of(enabled));
+    enter_fault(index, t_s, finding_of(enabled));
+    return;
+  }
+  if (command_.trajectory) {
+    retire(std::move(started_trajectory_));
+    started_trajectory_ = std::move(command_.trajectory);
+    trajectory_ = started_trajectory_.get();
+  }
+  estimator_.reset(state_.position);
+  estimator_.update(state_);
+  law_->reset(state_);
+  statistics_.reset();
+  reference_timing_.reset();
+  run_origin_ = index + 1;  // the next cycle is the run's t = 0
+  ++runs_;
+  transition(index, 0.0, SupervisorState::Running, Finding::of(Reason::StartCommand));
+  acknowledge(index, 0.0, true, Finding::of(Reason::Started));
+}
+
+void ControlLoop::clear_fault(long index, double t_s) noexcept {
+  const bool fault = state() == SupervisorState::Fault;
+  hardware_parked_ = false;  // the command thread is done with it, whatever the outcome
+  if (!fault) return acknowledge(index, t_s, false, Finding::of(Reason::NoFault));
+  if (!command_.recovered) return acknowledge(index, t_s, false, Finding::of(Reason::RecoveryFailed));
+  const hal::HalStatus status = hardware_.read(state_);
+  if (status != hal::HalStatus::Ok) return acknowledge(index, t_s, false, finding_of(status));
+  const Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
+  if (!checked.ok()) return acknowledge(index, t_s, false, checked);
+  consecutive_hal_errors_ = 0;
+  ++faults_cleared_;
+  transition(index, t_s, SupervisorState::Ready, Finding::of(Reason::FaultCleared));
+  acknowledge(index, t_s, true, Finding::of(Reason::Cleared));
+}
+
+void ControlLoop::reload(long index, double t_s) noexcept {
+  if (!command_.law || blend_from_) {
+    return acknowledge(index, t_s, false, Finding::of(command_.law ? Reason::BlendInProgress : Reason::NoLaw));
+  }
+  // d_hat and the law's memory of the last step carry over; the envelope's time runs on.
+  command_.law->continue_from(*law_);
+  const bool blend = torque_on() && command_.blend_s > 0.0;
+  if (blend) {
+    blend_from_ = std::move(law_);
+    blend_start_s_ = t_s;
+    blend_duration_s_ = command_.blend_s;
+  } else {
+    retire(std::move(law_));
+  }
+  law_ = std::move(command_.law);
+  ++reloads_;
+  acknowledge(index, t_s, true, Finding::of(blend ? Reason::Blending : Reason::Swapped));
+}
+
+// Objects reach the loop only through the command channel, so there is always one to hand
+// them back through.
+void ControlLoop::retire(std::unique_ptr<controller::JointController> law) noexcept {
+  if (law && commands_ != nullptr) commands_->retire(std::move(law));
+}
+
+void ControlLoop::retire(std::unique_ptr<Trajectory> trajectory) noexcept {
+  if (trajectory && commands_ != nullptr) commands_->retire(std::move(trajectory));
+}
+
+}  // namespace qarm::daemon
