@@ -2,7 +2,8 @@
 """What each change of config/gains/qarm_sim_500hz.yaml buys: the shipped gains, then each
 change taken back one at a time, on the 5 x 5 grid q2, q3 in {-0.5, -0.25, 0, 0.25, 0.5} rad of
 config/scenarios/qarm_sim_500hz.yaml for 16 s (one period of Q3's reference and two of Q2's).
-Prints a markdown table.
+Prints a markdown table. The laws as they are: qarmd's supervisor only observes
+(--supervisor observe).
 
 Usage: scripts/ablation.py [--build build/release] [--duration 16]
 """
@@ -49,7 +50,8 @@ def main():
             out = pathlib.Path(tmp) / "out"
             subprocess.run([str(args.build / "daemon/qarm-sweep"), str(ROOT / "config/scenarios/qarm_sim_500hz.yaml"),
                             "--gains", str(gains), "--grid", "q2=-0.5:0.5:0.25", "--grid", "q3=-0.5:0.5:0.25",
-                            "--duration", args.duration, "--out", str(out)], check=False, stdout=subprocess.DEVNULL)
+                            "--duration", args.duration, "--out", str(out), "--supervisor", "observe"],
+                           check=False, stdout=subprocess.DEVNULL)
             s = json.loads((out / "summary.json").read_text())
             reasons = collections.Counter(f["fault"]["reason"] for f in s["failures"] if f["fault"])
             faults = ", ".join(f"{r}: {n}" for r, n in sorted(reasons.items())) or "none"

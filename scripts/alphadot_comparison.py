@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Runs the paper's simulation S1-S3 with each alphadot method, at the fine reproduction step
-(0.2 ms) and sampled at 500 Hz, and prints one table row per run from qarm-sim's summary.
+(0.2 ms) and sampled at 500 Hz, and prints one table row per run from qarm-sim's summary. The
+law as it is: qarmd's supervisor only observes (--supervisor observe).
 
 Usage: scripts/alphadot_comparison.py [--build build/release] [--duration 60]
 """
@@ -50,7 +51,8 @@ def main():
                 for step in STEPS:
                     path = variant(tmp, scenario, method, step, args.duration)
                     out = tmp / path.stem
-                    subprocess.run([str(sim), str(path), "--out", str(out), "--quiet"], check=False)
+                    subprocess.run([str(sim), str(path), "--out", str(out), "--quiet", "--supervisor", "observe"],
+                                   check=False)
                     s = json.loads((out / "summary.json").read_text())
                     j = s["joints"]
                     fault = "none" if s["fault"] is None else f"{s['fault']['reason']} Q{s['fault']['joint']} at {s['fault']['time']:.3f} s"

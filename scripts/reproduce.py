@@ -2,6 +2,9 @@
 """Regenerates docs/reproduction.md and docs/figures/*.png: the paper's simulation S1-S3 at the
 fine step, the deployed 500 Hz case for every controller on S1-S3 and on the grid of initial
 positions, the hardware configuration's grid, and the grid with velocity from encoder counts.
+Sections 1-5 measure the laws as they are (qarm-sim and qarm-sweep with --supervisor observe:
+qarmd's supervisor only reports); section 6 runs the shipped gains' grids with it enforced, as
+qarmd runs them.
 
 Usage: scripts/reproduce.py [--build build/release] [--jobs N] [--skip-grids] [--reuse]
 Takes about half an hour on two cores (the grids are 121 runs of 60 s each).
@@ -53,13 +56,15 @@ def reuse(args, out):
 
 def sim(args, scenario, out, *extra):
     if not reuse(args, out):
-        run([args.build / "daemon/qarm-sim", ROOT / scenario, "--out", out, "--quiet", *extra])
+        run([args.build / "daemon/qarm-sim", ROOT / scenario, "--out", out, "--quiet", "--supervisor", "observe",
+             *extra])
     return summary(out)
 
 
-def sweep(args, scenario, out, *extra):
+def sweep(args, scenario, out, *extra, supervisor="observe"):
     if not reuse(args, out):
-        run([args.build / "daemon/qarm-sweep", ROOT / scenario, "--out", out, "--jobs", args.jobs, *GRID, *extra])
+        run([args.build / "daemon/qarm-sweep", ROOT / scenario, "--out", out, "--jobs", args.jobs, *GRID,
+             "--supervisor", supervisor, *extra])
     s = summary(out)
     # Mean over the runs that did not fault of their RMS error after T_p, from runs.csv.
     with open(pathlib.Path(out) / "runs.csv", newline="") as f:
@@ -184,6 +189,26 @@ def main():
         run(["/usr/bin/python3", ROOT / "scripts/plot_figures.py", "grid", "--out", FIGURES / "grid_qarm_hw.png",
              OUT / "grid_hw_qarm_hw", "hardware gains, experiment envelope (lambda_inf = 0.05 rad)"])
         lines += ["", "![grid](figures/grid_qarm_hw.png)", ""]
+
+        lines += ["## 6. The shipped gains with qarmd's supervisor enforced", "",
+                  "The grids of sections 3 and 5 for the shipped gains, run as qarmd runs them: the same",
+                  "loop and supervisor (`qarm-sweep --supervisor enforce`, the default), which clamps the",
+                  "torque at the ratings and stops a run at a position, velocity, envelope, overload or",
+                  "sensor fault. The sections above observe the supervisor only, so they measure the laws.",
+                  "", "| gains, scenario | runs | passed | faulted | faults by reason |", "|---|---|---|---|---|"]
+        for label, scenario, gains, tag in [
+                ("500 Hz gains, `qarm_sim_500hz`", "config/scenarios/qarm_sim_500hz.yaml",
+                 "config/gains/qarm_sim_500hz.yaml", "enforced_qarm_sim_500hz"),
+                ("hardware gains, `qarm_hw`", "config/scenarios/qarm_hw.yaml", "config/gains/qarm_hw.yaml",
+                 "enforced_qarm_hw")]:
+            s = sweep(args, scenario, OUT / f"grid_{tag}", "--gains", ROOT / gains, supervisor="enforce")
+            reasons = {}
+            for f in s["failures"]:
+                if f["fault"] is not None:
+                    reasons[f["fault"]["reason"]] = reasons.get(f["fault"]["reason"], 0) + 1
+            text = ", ".join(f"`{r}` {n}" for r, n in sorted(reasons.items())) or "none"
+            lines.append(f"| {label} | {s['runs']} | {s['passed']} | {s['faulted']} | {text} |")
+        lines.append("")
 
     (ROOT / "docs" / "reproduction.md").write_text("\n".join(lines) + "\n")
     print("wrote docs/reproduction.md", file=sys.stderr)

@@ -51,7 +51,9 @@ long allocations_during_run(config::Scenario scenario, long cycles, bool faults 
   const long count = test::stop_counting_allocations_on_this_thread();
   EXPECT_EQ(loop.fault().has_value(), faults)
       << (loop.fault() ? describe(loop.fault()->finding) + " at t = " + std::to_string(loop.fault()->t_s) : "");
-  if (!faults) EXPECT_EQ(loop.cycles(), cycles) << "the run ended early: the cycles counted are not the ones asked for";
+  if (!faults) {
+    EXPECT_EQ(loop.cycles(), cycles) << "the run ended early: the cycles counted are not the ones asked for";
+  }
   return count;
 }
 

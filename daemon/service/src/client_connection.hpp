@@ -1,0 +1,50 @@
+#pragma once
+// One client of the command socket: what it sent that is not yet a whole line, the replies it
+// is owed, and what it is doing (waiting for the loop, streaming a tail, about to be closed).
+// All its I/O is non-blocking: a client that is slow, silent or gone costs only itself.
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace qarm::daemon {
+
+struct ClientConnection {
+  /// Unread replies a client may owe before it counts as not reading them [bytes].
+  static constexpr std::size_t kMaxOutputBytes = 256u << 10;
+
+  ClientConnection(std::uint64_t client_id, int socket_fd, std::int64_t now_ns)
+      : id(client_id), fd(socket_fd), last_activity_ns(now_ns) {}
+  ~ClientConnection();
+  ClientConnection(const ClientConnection&) = delete;
+  ClientConnection& operator=(const ClientConnection&) = delete;
+
+  /// Reads what has arrived, up to `max_pending` bytes waiting; false when the peer is gone
+  /// (the connection is closed then).
+  bool receive(std::size_t max_pending, std::int64_t now_ns);
+  /// The next whole line without its newline (and a trailing CR), if one has arrived.
+  std::optional<std::string> take_line();
+  /// Queues `line` and sends what it can; false, queueing nothing, when the client already owes
+  /// kMaxOutputBytes.
+  bool send(const std::string& line);
+  /// Sends what it can without blocking; closes the connection when the peer is gone, or once
+  /// everything is sent if it is closing.
+  void flush();
+  /// Closes the connection; with `last_try`, one more non-blocking send of what is queued.
+  void close(bool last_try) noexcept;
+
+  std::uint64_t id = 0;
+  int fd = -1;
+  std::string in, out;
+  bool busy = false;     ///< a request waits for the loop
+  bool closing = false;  ///< close once `out` is sent
+  bool closed = false;
+  bool tail = false;
+  double tail_rate_hz = 10.0;
+  std::int64_t next_tail_ns = 0;
+  long last_tail_cycle = -1;
+  std::int64_t last_activity_ns = 0;
+};
+
+}  // namespace qarm::daemon

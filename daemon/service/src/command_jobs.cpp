@@ -1,0 +1,182 @@
+#include "command_jobs.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+
+#include "qarm/config/config_error.hpp"
+#include "qarm/daemon/loop/control_loop.hpp"
+#include "qarm/daemon/loop/loop_clock.hpp"
+#include "qarm/hal/joint_hardware.hpp"
+#include "telemetry_writer.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+constexpr std::int64_t kLoopAnswerTimeoutNs = 2'000'000'000;
+
+}  // namespace
+
+// NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
+struct CommandJobs::Job {
+  std::uint64_t client = 0;  ///< 0: SIGHUP
+  Request request;
+  LoopCommand command;  ///< what goes to the loop; it keeps its objects until handed over
+  std::uint64_t command_id = 0;
+  std::string detail;  ///< clear-fault: why the recovery failed
+  std::string path;    ///< the file a start or reload loaded
+  std::int64_t deadline_ns = 0;
+};
+
+CommandJobs::CommandJobs(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
+                         hal::JointHardware& hardware, spdlog::logger& log, Reply reply)
+    : config_(config),
+      loop_(loop),
+      channel_(channel),
+      hardware_(hardware),
+      log_(log),
+      reply_(std::move(reply)),
+      files_{config.run.controller.source_file, config.source_file} {}
+
+CommandJobs::~CommandJobs() = default;
+
+void CommandJobs::add(std::uint64_t client, const Request& request) {
+  auto job = std::make_unique<Job>();
+  job->client = client;
+  job->request = request;
+  queued_.push_back(std::move(job));
+}
+
+void CommandJobs::reply(const Job& job, const std::string& line) {
+  if (job.client != 0) reply_(job.client, line);  // SIGHUP: the log has it
+}
+
+std::string CommandJobs::resolve_path(const std::string& path) const {
+  const std::filesystem::path p(path);
+  if (p.is_absolute()) return path;
+  return (std::filesystem::path(config_.source_file).parent_path() / p).lexically_normal().string();
+}
+
+void CommandJobs::turn(std::int64_t now_ns) {
+  if (in_flight_ && (now_ns > in_flight_->deadline_ns || loop_.finished())) {
+    const bool ended = loop_.finished();
+    reply(*in_flight_, error_line(ended ? "the control loop has ended" : "the control loop did not answer within 2 s",
+                                  in_flight_->request.id));
+    in_flight_.reset();
+  }
+  if (!in_flight_) start_next();
+}
+
+void CommandJobs::abandon() {
+  if (in_flight_) reply(*in_flight_, error_line("qarmd is shutting down", in_flight_->request.id));
+  for (const auto& job : queued_) reply(*job, error_line("qarmd is shutting down", job->request.id));
+  in_flight_.reset();
+  queued_.clear();
+}
+
+void CommandJobs::start_next() {
+  while (!queued_.empty() && !in_flight_) {
+    std::unique_ptr<Job> job = std::move(queued_.front());
+    queued_.pop_front();
+    LoopCommand& command = job->command;
+    try {
+      switch (job->request.kind) {
+        case Request::Kind::Start:
+          command.kind = LoopCommand::Kind::Start;
+          if (!job->request.path.empty()) {
+            job->path = resolve_path(job->request.path);
+            command.trajectory =
+                std::make_unique<Trajectory>(config::load_trajectory_file(job->path, config_.run.robot.joint_count()));
+          }
+          break;
+        case Request::Kind::Stop: command.kind = LoopCommand::Kind::Stop; break;
+        case Request::Kind::Hold: command.kind = LoopCommand::Kind::Hold; break;
+        case Request::Kind::ClearFault: command.kind = LoopCommand::Kind::ParkHardware; break;
+        case Request::Kind::Reload: {
+          job->path = job->request.path.empty() ? files_.gains : resolve_path(job->request.path);
+          const config::ControllerConfig gains = config::load_reload_gains(config_, job->path);
+          command.kind = LoopCommand::Kind::Reload;
+          command.law = loop_.make_law(gains);
+          command.blend_s = config_.commands.reload_blend_s;
+          break;
+        }
+        default: break;
+      }
+    } catch (const std::exception& e) {
+      const bool reload = job->request.kind == Request::Kind::Reload;
+      const std::string message = reload ? "reload rejected, the running gains stay: " + std::string(e.what())
+                                         : std::string(to_string(job->request.kind)) + " refused: " + e.what();
+      log_.error("{}{}", message, job->client == 0 ? " (SIGHUP)" : "");
+      reply(*job, error_line(message, job->request.id));
+      continue;
+    }
+    command.id = job->command_id = next_command_id_++;
+    // Refused, the command keeps its objects, and the job frees them.
+    if (loop_.finished() || !channel_.push(command)) {
+      reply(*job, error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
+                             job->request.id));
+      continue;
+    }
+    job->deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
+    in_flight_ = std::move(job);
+  }
+}
+
+void CommandJobs::answer(const CommandAck& ack) {
+  if (!in_flight_ || ack.id != in_flight_->command_id) return;  // answered by timeout already
+  Job& job = *in_flight_;
+  if (ack.kind == LoopCommand::Kind::ParkHardware) {
+    if (!ack.accepted) {
+      reply(job, error_line("clear-fault: no fault is latched", job.request.id));
+      in_flight_.reset();
+      return;
+    }
+    // The loop leaves the hardware alone now: recover it here, off the loop.
+    job.detail = hardware_.recover();
+    job.command = LoopCommand{};
+    job.command.kind = LoopCommand::Kind::ClearFault;
+    job.command.id = job.command_id = next_command_id_++;
+    job.command.recovered = job.detail.empty();
+    job.deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
+    if (!channel_.push(job.command)) {
+      reply(job, error_line("the loop's command queue is full", job.request.id));
+      in_flight_.reset();
+    }
+    return;
+  }
+  const std::string name(to_string(job.request.kind));
+  if (!ack.accepted) {
+    const std::string message = name + " refused: " + describe(ack.result, job.detail);
+    log_.warn("{}{}", message, job.client == 0 ? " (SIGHUP)" : "");
+    reply(job, error_line(message, job.request.id));
+    in_flight_.reset();
+    return;
+  }
+  const Reason result = ack.result.reason;
+  nlohmann::json body{{"result", std::string(to_string(result))}, {"cycle", ack.cycle}, {"t", ack.t_s}};
+  if (ack.kind == LoopCommand::Kind::Reload) {
+    files_.gains = job.path;
+    const bool blended = result == Reason::Blending;
+    log_.info("reload: {} in use from cycle {} (t = {:.3f} s){}; d_hat and the envelope's time carried over{}",
+              job.path, ack.cycle, ack.t_s,
+              blended ? fmt::format(", torque blended over {:.3f} s", config_.commands.reload_blend_s) : "",
+              job.client == 0 ? " (SIGHUP)" : "");
+    body["gains"] = job.path;
+    body["blend_s"] = blended ? config_.commands.reload_blend_s : 0.0;
+  } else if (ack.kind == LoopCommand::Kind::Start && !job.path.empty()) {
+    files_.trajectory = job.path;
+    body["trajectory"] = job.path;
+  } else if (ack.kind == LoopCommand::Kind::Start && result == Reason::Started) {
+    body["trajectory"] = files_.trajectory;
+  }
+  if (ack.kind == LoopCommand::Kind::Start && result == Reason::Started) {
+    body["telemetry"] = (std::filesystem::path(config_.telemetry.directory) /
+                         telemetry_file_name(ack.run, config_.loop.mode == config::DaemonMode::Service))
+                            .string();
+  }
+  if (ack.kind != LoopCommand::Kind::Reload) log_.info("{}: {} at cycle {}", name, to_string(result), ack.cycle);
+  reply(job, reply_line(std::move(body), job.request.id));
+  in_flight_.reset();
+}
+
+}  // namespace qarm::daemon

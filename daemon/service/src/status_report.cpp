@@ -1,0 +1,118 @@
+#include "status_report.hpp"
+
+#include <cmath>
+
+namespace qarm::daemon {
+namespace {
+
+// JSON has no infinity: an unbounded value is null.
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+nlohmann::json timing_json(const TimingSummary& t) {
+  const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
+  return {{"p50", us(t.p50)}, {"p99", us(t.p99)}, {"p99_9", us(t.p99_9)}, {"max", us(t.max)}, {"count", t.count}};
+}
+
+/// The loop's three timing summaries, for status and stats alike.
+nlohmann::json latency_json(const LoopStatus& s) {
+  return {
+      {"wake", timing_json(s.wake_latency)}, {"compute", timing_json(s.compute)}, {"hal_io", timing_json(s.hal_io)}};
+}
+
+nlohmann::json joints_array(const LoopStatus::Joints& values, int n) {
+  nlohmann::json out = nlohmann::json::array();
+  for (int i = 0; i < n; ++i) out.push_back(finite_or_null(values[static_cast<std::size_t>(i)]));
+  return out;
+}
+
+}  // namespace
+
+nlohmann::json status_json(const LoopStatus& s, SupervisorState state, const config::DaemonConfig& config,
+                           const RunFiles& files) {
+  const int n = s.joint_count;
+  nlohmann::json joints = nlohmann::json::array();
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    joints.push_back({{"joint", i + 1},
+                      {"q", s.q[k]},
+                      {"q_ref", s.q_ref[k]},
+                      {"e", s.e[k]},
+                      {"bound", s.bound[k]},
+                      {"envelope", s.envelope[k]},
+                      {"dq", s.dq[k]},
+                      {"dq_bound", finite_or_null(s.dq_bound[k])},
+                      {"tau", s.tau[k]},
+                      {"d_hat", s.dhat[k]}});
+  }
+  nlohmann::json fault = nullptr;
+  if (s.has_fault) {
+    fault = {{"reason", std::string(to_string(s.fault_reason))},
+             {"joint", s.fault_joint >= 0 ? nlohmann::json(s.fault_joint + 1) : nlohmann::json()},
+             {"time", s.fault_t_s},
+             {"latched", s.state == SupervisorState::Fault}};
+  }
+  return {{"state", std::string(to_string(state))},
+          {"mode", config.loop.mode == config::DaemonMode::Service ? "service" : "run"},
+          {"cycle", s.cycle},
+          {"uptime", s.uptime_s},
+          {"t", s.t_s},
+          {"reference_time", s.reference_s},
+          {"runs", s.runs},
+          {"joints", joints},
+          {"fault", fault},
+          {"faults", s.faults},
+          {"faults_cleared", s.faults_cleared},
+          {"latency_us", latency_json(s)},
+          {"overruns", s.overruns},
+          {"gains", files.gains},
+          {"trajectory", files.trajectory},
+          {"reloads", s.reloads},
+          {"blending", s.blending}};
+}
+
+nlohmann::json stats_json(const LoopStatus& s, const SocketFigures& socket, const TelemetryChannel& telemetry,
+                          const config::DaemonConfig& config) {
+  const CommandServerCounters& k = socket.counters;
+  return {{"cycles", s.cycle + (socket.have_status ? 1 : 0)},
+          {"uptime", s.uptime_s},
+          {"runs", s.runs},
+          {"overruns", s.overruns},
+          {"missed_periods", s.missed_periods},
+          {"hal_errors", s.hal_errors},
+          {"faults", s.faults},
+          {"faults_cleared", s.faults_cleared},
+          {"reloads", s.reloads},
+          {"latency_us", latency_json(s)},
+          {"telemetry",
+           {{"samples_pushed", telemetry.pushed()},
+            {"samples_dropped", telemetry.dropped()},
+            {"events_dropped", telemetry.events_dropped()},
+            {"directory", config.telemetry.directory}}},
+          {"status_dropped", socket.status_dropped},
+          {"clients",
+           {{"connected", socket.connected},
+            {"accepted", k.accepted},
+            {"refused", k.refused},
+            {"requests", k.requests},
+            {"malformed", k.malformed},
+            {"oversized", k.oversized},
+            {"timed_out", k.timed_out},
+            {"slow_readers", k.slow_readers},
+            {"tail_lines_dropped", k.tail_lines_dropped}}}};
+}
+
+nlohmann::json tail_json(const LoopStatus& s) {
+  const int n = s.joint_count;
+  return {{"cycle", s.cycle},
+          {"t", s.t_s},
+          {"state", std::string(to_string(s.state))},
+          {"q", joints_array(s.q, n)},
+          {"q_ref", joints_array(s.q_ref, n)},
+          {"e", joints_array(s.e, n)},
+          {"bound", joints_array(s.bound, n)},
+          {"dq", joints_array(s.dq, n)},
+          {"tau", joints_array(s.tau, n)},
+          {"d_hat", joints_array(s.dhat, n)}};
+}
+
+}  // namespace qarm::daemon
