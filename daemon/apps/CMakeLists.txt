@@ -3,8 +3,10 @@ add_library(qarm_apps INTERFACE)  # guarded_main.hpp
 add_library(qarm::apps ALIAS qarm_apps)
 target_include_directories(qarm_apps INTERFACE include)
 
+# Built into build/.../daemon/, where the README, the scripts and the tests look for them.
 function(qarm_app name source)
   add_executable(${name} ${source})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/daemon)
   target_link_libraries(${name} PRIVATE qarm::apps CLI11::CLI11 ${ARGN})
   target_compile_definitions(${name} PRIVATE QARM_VERSION="${PROJECT_VERSION}")
   qarm_set_warnings(${name})
