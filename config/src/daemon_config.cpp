@@ -128,6 +128,13 @@ ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string
 
 std::int64_t LoopConfig::period_ns() const { return std::llround(1e9 / rate_hz); }
 
+std::string clock_rule_broken(const DaemonConfig& config) {
+  if (config.backend != Backend::Simulated && config.loop.clock == ClockKind::Virtual) {
+    return "clock: virtual is for the simulated backend only; a USB device needs clock: real";
+  }
+  return {};
+}
+
 DaemonConfig load_daemon_config(const std::string& path) {
   MapReader top(load_yaml_file(path), path, "");
   DaemonConfig c;
@@ -170,10 +177,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
     s.initial.set_zero(n);
   }
   backend.finish();
-  if (c.backend == Backend::Usb && c.loop.clock == ClockKind::Virtual) {
-    // A real arm on a time base that jumps: the trajectory and the law's period would be wrong.
-    top.fail("loop", "clock: virtual is for the simulated backend only; a USB device needs clock: real");
-  }
+  if (const std::string broken = clock_rule_broken(c); !broken.empty()) top.fail("loop", broken);
 
   read_telemetry(top, c.telemetry);
   s.telemetry_decimation = c.telemetry.decimation;

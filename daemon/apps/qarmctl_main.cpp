@@ -1,18 +1,12 @@
 // qarmctl: talks to a running qarmd over its command socket (docs/commands.md). Human output
 // by default, one JSON object per line with --json.
 
-#include <sys/socket.h>
-#include <sys/time.h>
-#include <sys/un.h>
-#include <unistd.h>
 #include <CLI/CLI.hpp>
 
-#include <cerrno>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -20,6 +14,8 @@
 #include <nlohmann/json.hpp>
 
 #include "qarm/daemon/apps/guarded_main.hpp"
+#include "qarm/daemon/protocol/command_client.hpp"
+#include "qarm/daemon/protocol/command_protocol.hpp"
 
 namespace {
 
@@ -29,76 +25,6 @@ constexpr int kExitRefused = 1;   // qarmd answered with an error
 constexpr int kExitNoDaemon = 3;  // no socket, no answer
 
 volatile std::sig_atomic_t interrupted = 0;
-
-class Connection {
- public:
-  Connection(const std::string& path, double timeout_s) {
-    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (fd_ < 0) throw std::runtime_error(std::string("socket: ") + std::strerror(errno));
-    sockaddr_un address{};
-    address.sun_family = AF_UNIX;
-    if (path.size() >= sizeof address.sun_path) throw std::runtime_error("socket path too long: " + path);
-    std::memcpy(address.sun_path, path.c_str(), path.size() + 1);
-    if (::connect(fd_, reinterpret_cast<const sockaddr*>(&address), sizeof address) != 0) {
-      const int e = errno;
-      throw std::runtime_error("cannot connect to " + path + ": " + std::strerror(e) +
-                               (e == ENOENT || e == ECONNREFUSED ? " (is qarmd running? --socket names another socket)"
-                                : e == EACCES                    ? " (root or group qarm only)"
-                                                                 : ""));
-    }
-    set_timeout(timeout_s);
-  }
-  ~Connection() { ::close(fd_); }
-  Connection(const Connection&) = delete;
-  Connection& operator=(const Connection&) = delete;
-
-  void set_timeout(double timeout_s) {
-    timeval tv{};
-    tv.tv_sec = static_cast<time_t>(timeout_s);
-    tv.tv_usec = static_cast<suseconds_t>((timeout_s - std::floor(timeout_s)) * 1e6);
-    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-    ::setsockopt(fd_, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
-  }
-
-  void send_line(const std::string& line) {
-    std::size_t sent = 0;
-    while (sent < line.size()) {
-      const ssize_t n = ::send(fd_, line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
-      if (n < 0 && errno == EINTR) continue;
-      if (n <= 0) throw std::runtime_error(std::string("sending to qarmd: ") + std::strerror(errno));
-      sent += static_cast<std::size_t>(n);
-    }
-  }
-
-  /// The next line, or nothing when qarmd closed the connection or the read was interrupted.
-  std::optional<std::string> read_line() {
-    for (;;) {
-      const std::size_t newline = buffer_.find('\n');
-      if (newline != std::string::npos) {
-        std::string line = buffer_.substr(0, newline);
-        buffer_.erase(0, newline + 1);
-        return line;
-      }
-      char chunk[4096];
-      const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
-      if (n > 0) {
-        buffer_.append(chunk, static_cast<std::size_t>(n));
-        continue;
-      }
-      if (n == 0) return std::nullopt;
-      if (errno == EINTR) {
-        if (interrupted != 0) return std::nullopt;
-        continue;
-      }
-      if (errno == EAGAIN || errno == EWOULDBLOCK) throw std::runtime_error("qarmd did not answer in time");
-      throw std::runtime_error(std::string("reading from qarmd: ") + std::strerror(errno));
-    }
-  }
-
- private:
-  int fd_ = -1;
-  std::string buffer_;
-};
 
 std::string number(const json& v, int precision = 4) {
   if (!v.is_number()) return "-";
@@ -238,30 +164,40 @@ int run(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   const std::string command = app.get_subcommands().front()->get_name();
-  json request{{"cmd", command}};
-  if (command == "start" && !trajectory.empty()) request["trajectory"] = absolute(trajectory);
-  if (command == "reload" && !gains.empty()) request["gains"] = absolute(gains);
-  if (command == "tail") request["rate_hz"] = rate_hz;
+  qarm::daemon::Request request;
+  request.kind = qarm::daemon::parse_kind(command).value_or(qarm::daemon::Request::Kind::Status);
+  if (command == "start") request.path = absolute(trajectory);
+  if (command == "reload") request.path = absolute(gains);
+  if (command == "tail") request.rate_hz = rate_hz;
 
   struct sigaction action {};
   action.sa_handler = [](int) { interrupted = 1; };
   sigaction(SIGINT, &action, nullptr);  // no SA_RESTART: a blocked read returns
   sigaction(SIGTERM, &action, nullptr);
 
+  using End = qarm::daemon::CommandClient::End;
+  qarm::daemon::CommandClient client(socket_path, timeout_s);
+  // A read that failed: qarmd closed the connection, or did not answer in time.
+  const auto no_answer = [&] {
+    const bool closed = client.end() == End::Closed || client.end() == End::Interrupted;
+    std::fprintf(stderr, "qarmctl: %s\n",
+                 closed ? "qarmd closed the connection without an answer" : client.error().c_str());
+    return kExitNoDaemon;
+  };
   try {
-    Connection connection(socket_path, timeout_s);
-    std::string send_error;
-    try {
-      connection.send_line(request.dump() + "\n");
-    } catch (const std::runtime_error& e) {
-      send_error = e.what();  // a refusal may wait to be read, the connection closed behind it
-    }
-    const std::optional<std::string> line = connection.read_line();
-    if (!line && !send_error.empty()) throw std::runtime_error(send_error);
-    if (!line) {
-      std::fprintf(stderr, "qarmctl: qarmd closed the connection without an answer\n");
+    if (!client.connected()) {
+      std::fprintf(stderr, "qarmctl: %s\n", client.error().c_str());
       return kExitNoDaemon;
     }
+    // A refusal may wait to be read with the connection closed behind it: read anyway.
+    const bool sent = client.send(qarm::daemon::request_line(request));
+    const std::string send_error = sent ? std::string() : client.error();
+    const std::optional<std::string> line = client.read_line(&interrupted);
+    if (!line && !sent) {
+      std::fprintf(stderr, "qarmctl: %s\n", send_error.c_str());
+      return kExitNoDaemon;
+    }
+    if (!line) return no_answer();
     const json reply = json::parse(*line, nullptr, false);
     if (reply.is_discarded() || !reply.is_object()) {
       std::fprintf(stderr, "qarmctl: qarmd sent something that is not JSON: %s\n", line->c_str());
@@ -273,10 +209,13 @@ int run(int argc, char** argv) {
       return kExitRefused;
     }
     if (command == "tail") {
-      connection.set_timeout(std::max(timeout_s, 2.0 / rate_hz));
+      client.set_timeout(std::max(timeout_s, 2.0 / rate_hz));
       for (long n = 0; (count == 0 || n < count) && interrupted == 0;) {
-        const std::optional<std::string> next = connection.read_line();
-        if (!next) break;
+        const std::optional<std::string> next = client.read_line(&interrupted);
+        if (!next) {
+          if (client.end() == End::Timeout || client.end() == End::Error) return no_answer();
+          break;
+        }
         ++n;
         if (as_json) {
           std::printf("%s\n", next->c_str());

@@ -17,14 +17,12 @@
 #include "qarm/config/config_error.hpp"
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/apps/guarded_main.hpp"
-#include "qarm/daemon/backends/simulated_backend.hpp"
+#include "qarm/daemon/backends/backend.hpp"
 #include "qarm/daemon/service/config_report.hpp"
 #include "qarm/daemon/service/daemon.hpp"
 #include "qarm/daemon/service/logging.hpp"
 #include "qarm/daemon/service/service_notifier.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
-#include "qarm/hal/libusb_transport.hpp"
-#include "qarm/hal/qflex_driver.hpp"
 
 namespace {
 
@@ -144,8 +142,8 @@ int run(int argc, char** argv) {
     config.loop.mode = mode_name == "service" ? qarm::config::DaemonMode::Service : qarm::config::DaemonMode::Run;
   }
   if (socket_path) config.commands.socket_path = *socket_path;
-  if (config.backend == qarm::config::Backend::Usb && config.loop.clock == qarm::config::ClockKind::Virtual) {
-    std::fprintf(stderr, "qarmd: --clock virtual is for the simulated backend only; a USB device needs real time\n");
+  if (const std::string broken = qarm::config::clock_rule_broken(config); !broken.empty()) {
+    std::fprintf(stderr, "qarmd: --clock: %s\n", broken.c_str());
     return kExitConfigError;
   }
   if (check_only) {
@@ -166,45 +164,23 @@ int run(int argc, char** argv) {
                                                                         : static_cast<LoopClock&>(virtual_clock);
   DaemonResult result;
   try {
-    std::unique_ptr<SimulatedBackend> simulated;
-    std::unique_ptr<qarm::hal::LibusbTransport> usb;
-    std::unique_ptr<qarm::hal::QflexDriver> driver;
-    qarm::hal::JointHardware* hardware = nullptr;
-    GroundTruth* truth = nullptr;
-    if (config.backend == qarm::config::Backend::Simulated) {
-      simulated = std::make_unique<SimulatedBackend>(config.run, clock);
-      hardware = simulated.get();
-      truth = simulated.get();
-    } else {
-      qarm::hal::UsbDeviceSelector selector;
-      selector.vendor_id = static_cast<std::uint16_t>(config.usb.vendor_id);
-      selector.product_id = static_cast<std::uint16_t>(config.usb.product_id);
-      selector.serial = config.usb.serial;
-      qarm::hal::QflexDriverOptions driver_options;
-      driver_options.transfer_timeout_ms = config.usb.transfer_timeout_ms;
-      driver_options.handshake_timeout_ms = config.usb.handshake_timeout_ms;
-      driver_options.expected_serial = config.usb.serial;
-      usb = std::make_unique<qarm::hal::LibusbTransport>(selector);
-      driver = std::make_unique<qarm::hal::QflexDriver>(*usb, config.run.robot, driver_options);
-      try {
-        driver->connect();
-      } catch (const std::runtime_error& e) {
-        logger->error("USB device {:04x}:{:04x}: {}{}", config.usb.vendor_id, config.usb.product_id, e.what(),
-                      usb->last_error().empty() ? "" : " (" + usb->last_error() + ")");
-        spdlog::shutdown();
-        return kExitHardwareUnavailable;
-      }
-      hardware = driver.get();
+    std::unique_ptr<Backend> backend;
+    try {
+      backend = make_backend(config, clock);
+    } catch (const HardwareUnavailable& e) {
+      logger->error("{}", e.what());
+      spdlog::shutdown();
+      return kExitHardwareUnavailable;
     }
     DaemonOptions options;
     options.telemetry_directory = config.telemetry.directory;
     options.live_status = !journal && isatty(STDOUT_FILENO) == 1;
     options.logger = logger;
-    logger->info("{}: {} on the {} at {:.0f} Hz, {}", config_path, config.run.controller.law,
-                 simulated ? "simulated plant" : "USB device", config.loop.rate_hz,
+    logger->info("{}: {} on the {} at {:.0f} Hz, {}", config_path, config.run.controller.law, backend->description(),
+                 config.loop.rate_hz,
                  config.loop.duration_s > 0 ? fmt::format("for {:.3f} s", config.loop.duration_s)
                                             : std::string("until stopped"));
-    Daemon daemon(config, *hardware, clock, truth, options);
+    Daemon daemon(config, backend->hardware(), clock, backend->truth(), options);
     daemon.start();
     ServiceNotifier notifier;
     wait_for_end(daemon, signals, *logger, notifier);

@@ -4,7 +4,9 @@
 
 #include <grp.h>
 #include <gtest/gtest.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -453,14 +455,14 @@ TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
   const json before = s.status([](const json& x) { return x.value("t", 0.0) > 0.2; });
   const std::string path = s.config.commands.socket_path;
   {
-    test::RawClient c(path);
-    ASSERT_TRUE(c.send_raw("not json\n"));
+    daemon::CommandClient c(path, test::kReplyTimeoutS);
+    ASSERT_TRUE(c.send("not json\n"));
     EXPECT_NE(c.read_line().value_or("").find("not JSON"), std::string::npos);
-    ASSERT_TRUE(c.send_raw("{\"cmd\": \"fly\", \"id\": 7}\n"));
+    ASSERT_TRUE(c.send("{\"cmd\": \"fly\", \"id\": 7}\n"));
     const json unknown = json::parse(c.read_line().value_or("{}"));
     EXPECT_NE(unknown["error"].get<std::string>().find("unknown command 'fly'"), std::string::npos);
     EXPECT_EQ(unknown["id"], 7);
-    ASSERT_TRUE(c.send_raw("[1, 2]\n{\"cmd\": \"stop\", \"now\": true}\n"));
+    ASSERT_TRUE(c.send("[1, 2]\n{\"cmd\": \"stop\", \"now\": true}\n"));
     EXPECT_NE(c.read_line().value_or("").find("must be a JSON object"), std::string::npos);
     EXPECT_NE(c.read_line().value_or("").find("takes no arguments"), std::string::npos);
     const json fine = c.request({{"cmd", "status"}, {"id", "a"}});
@@ -468,28 +470,28 @@ TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
     EXPECT_EQ(fine["id"], "a");
   }
   {
-    test::RawClient c(path);
-    ASSERT_TRUE(c.send_raw(std::string(5000, 'a')));
+    daemon::CommandClient c(path, test::kReplyTimeoutS);
+    ASSERT_TRUE(c.send(std::string(5000, 'a')));
     EXPECT_NE(c.read_line().value_or("").find("longer than 4096 bytes"), std::string::npos);
     EXPECT_TRUE(c.peer_closed());
   }
   {
-    test::RawClient c(path);
-    ASSERT_TRUE(c.send_raw("{\"cmd\":"));
+    daemon::CommandClient c(path, test::kReplyTimeoutS);
+    ASSERT_TRUE(c.send("{\"cmd\":"));
     EXPECT_NE(c.read_line().value_or("").find("incomplete request"), std::string::npos);
     EXPECT_TRUE(c.peer_closed());
   }
   {
-    test::RawClient c(path);
+    daemon::CommandClient c(path, test::kReplyTimeoutS);
     EXPECT_NE(c.read_line().value_or("").find("no request"), std::string::npos);
     EXPECT_TRUE(c.peer_closed());
   }
   for (int k = 0; k < 20; ++k) {
     // Gone at once: with a tail asked for, a status unread, or a half-sent request.
-    test::RawClient c(path);
-    c.send_raw(k % 3 == 0   ? "{\"cmd\":\"tail\",\"rate_hz\":50}\n"
-               : k % 3 == 1 ? "{\"cmd\":\"status\"}\n"
-                            : "{\"cmd\":\"st");
+    daemon::CommandClient c(path, test::kReplyTimeoutS);
+    c.send(k % 3 == 0   ? "{\"cmd\":\"tail\",\"rate_hz\":50}\n"
+           : k % 3 == 1 ? "{\"cmd\":\"status\"}\n"
+                        : "{\"cmd\":\"st");
   }
   const json after = s.status([&](const json& x) { return x.value("t", 0.0) > before.value("t", 0.0) + 0.5; });
   EXPECT_EQ(state_of(after), "running");
@@ -508,10 +510,11 @@ TEST(CommandSocket, TooManyClientsAreTurnedAway) {
   config::DaemonConfig c = service_config();
   c.commands.max_clients = 2;
   Service s(c);
-  test::RawClient a(c.commands.socket_path), b(c.commands.socket_path);
+  daemon::CommandClient a(c.commands.socket_path, test::kReplyTimeoutS),
+      b(c.commands.socket_path, test::kReplyTimeoutS);
   ASSERT_TRUE(a.request({{"cmd", "status"}}).value("ok", false));
   ASSERT_TRUE(b.request({{"cmd", "status"}}).value("ok", false));
-  test::RawClient third(c.commands.socket_path);
+  daemon::CommandClient third(c.commands.socket_path, test::kReplyTimeoutS);
   EXPECT_NE(third.read_line().value_or("").find("too many clients"), std::string::npos);
   a.close();
   const json later = test::wait_for_status(c.commands.socket_path, [](const json&) { return true; });
@@ -521,7 +524,7 @@ TEST(CommandSocket, TooManyClientsAreTurnedAway) {
 TEST(CommandSocket, TailStreamsTheLoopsStatus) {
   Service s(service_config());
   ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
-  test::RawClient c(s.config.commands.socket_path);
+  daemon::CommandClient c(s.config.commands.socket_path, test::kReplyTimeoutS);
   const json first = c.request({{"cmd", "tail"}, {"rate_hz", 50}});
   ASSERT_TRUE(first.value("ok", false)) << first.dump();
   long last_cycle = -1;
@@ -532,7 +535,7 @@ TEST(CommandSocket, TailStreamsTheLoopsStatus) {
     EXPECT_GT(line["cycle"].get<long>(), last_cycle);
     last_cycle = line["cycle"].get<long>();
   }
-  test::RawClient bad(s.config.commands.socket_path);
+  daemon::CommandClient bad(s.config.commands.socket_path, test::kReplyTimeoutS);
   EXPECT_NE(bad.request({{"cmd", "tail"}, {"rate_hz", 500}}).value("error", std::string()).find("between 0.1 and 50"),
             std::string::npos);
 }
@@ -559,7 +562,7 @@ TEST(CommandSocket, OnlyRootAndTheGroupGetIn) {
       ::close(pipe_fds[0]);
       if (::setgroups(supplementary.size(), supplementary.data()) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0)
         _exit(2);
-      test::RawClient client(c.commands.socket_path);
+      daemon::CommandClient client(c.commands.socket_path, test::kReplyTimeoutS);
       const std::string reply = client.request({{"cmd", "status"}}).dump();
       [[maybe_unused]] const auto n = ::write(pipe_fds[1], reply.data(), reply.size());
       _exit(0);

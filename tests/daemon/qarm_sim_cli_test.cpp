@@ -60,13 +60,29 @@ TEST(QarmSimCli, AFaultedRunExitsNonZeroAndNamesTheFault) {
   text = replaced(text, "q_rad: [0.0, 0.1, 0.1, 0.0]", "q_rad: [0.0, 0.3, 0.3, 0.0]");
   text = replaced(text, "substeps: 1 ", "substeps: 10 ");
   const std::string scenario = qarm::test::write_file("s1_500hz.yaml", text);
+  // The paper's law at 500 Hz as it is (the supervisor observing): its own velocity barrier.
   const auto out = qarm::test::scratch_directory() / "out";
-  const Outcome o = run(kSim + " " + scenario + " --out " + out.string());
+  const Outcome o = run(kSim + " " + scenario + " --supervisor observe --out " + out.string());
   EXPECT_EQ(o.status, 1) << o.output;
   EXPECT_NE(o.output.find("FAULT at t ="), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("supervisor: observed only; it would have stopped the run at t ="), std::string::npos)
+      << o.output;
   const auto summary = nlohmann::json::parse(read((out / "summary.json").string()));
   EXPECT_EQ(summary["fault"]["reason"], "velocity_barrier");
   EXPECT_EQ(summary["fault"]["joint"], 3);
+  EXPECT_EQ(summary["supervisor"]["mode"], "observe");
+  EXPECT_EQ(summary["supervisor"]["observed"]["first"]["reason"], "velocity_limit");
+  EXPECT_LE(summary["supervisor"]["observed"]["first"]["time"].get<double>(), summary["fault"]["time"].get<double>())
+      << "the supervisor would have stopped the run no later than the law's barrier did";
+  // As qarmd runs it (the default): the supervisor stops it first, at Q4's hard velocity limit.
+  const auto enforced = qarm::test::scratch_directory() / "enforced";
+  const Outcome e = run(kSim + " " + scenario + " --out " + enforced.string());
+  EXPECT_EQ(e.status, 1) << e.output;
+  const auto stopped = nlohmann::json::parse(read((enforced / "summary.json").string()));
+  EXPECT_EQ(stopped["supervisor"]["mode"], "enforce");
+  EXPECT_TRUE(stopped["supervisor"]["observed"].is_null());
+  EXPECT_EQ(stopped["fault"]["reason"], "velocity_limit");
+  EXPECT_EQ(stopped["fault"]["joint"], 4);
 }
 
 TEST(QarmSimCli, ABadScenarioExitsTwoNamingFileLineAndKey) {

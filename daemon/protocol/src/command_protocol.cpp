@@ -31,6 +31,13 @@ ParsedRequest refuse(std::string error, nlohmann::json id = nullptr) {
   return out;
 }
 
+const Command& command_of(Request::Kind kind) noexcept {
+  for (const Command& c : kCommands) {
+    if (c.kind == kind) return c;
+  }
+  return kCommands[0];
+}
+
 std::string names() {
   std::string out;
   for (const Command& c : kCommands) out += (out.empty() ? "" : ", ") + std::string(c.name);
@@ -39,11 +46,13 @@ std::string names() {
 
 }  // namespace
 
-std::string_view to_string(Request::Kind kind) noexcept {
+std::string_view to_string(Request::Kind kind) noexcept { return command_of(kind).name; }
+
+std::optional<Request::Kind> parse_kind(std::string_view name) noexcept {
   for (const Command& c : kCommands) {
-    if (c.kind == kind) return c.name;
+    if (c.name == name) return c.kind;
   }
-  return "unknown";
+  return std::nullopt;
 }
 
 ParsedRequest parse_request(std::string_view line) {
@@ -61,11 +70,9 @@ ParsedRequest parse_request(std::string_view line) {
   const auto cmd = j.find("cmd");
   if (cmd == j.end() || !cmd->is_string()) return refuse("\"cmd\" must be a string: one of " + names(), id);
   const auto& name = cmd->get_ref<const std::string&>();
-  const Command* command = nullptr;
-  for (const Command& c : kCommands) {
-    if (c.name == name) command = &c;
-  }
-  if (command == nullptr) return refuse("unknown command '" + name + "': one of " + names(), id);
+  const std::optional<Request::Kind> kind = parse_kind(name);
+  if (!kind) return refuse("unknown command '" + name + "': one of " + names(), id);
+  const Command* command = &command_of(*kind);
 
   ParsedRequest out;
   out.request.kind = command->kind;
@@ -104,6 +111,18 @@ ParsedRequest parse_request(std::string_view line) {
   }
   out.ok = true;
   return out;
+}
+
+std::string request_line(const Request& request) {
+  const Command& command = command_of(request.kind);
+  nlohmann::json body{{"cmd", command.name}};
+  if (request.kind == Request::Kind::Tail) {
+    body[std::string(command.argument)] = request.rate_hz;
+  } else if (!command.argument.empty() && !request.path.empty()) {
+    body[std::string(command.argument)] = request.path;
+  }
+  if (!request.id.is_null()) body["id"] = request.id;
+  return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
 std::string error_line(std::string_view message, const nlohmann::json& id) {

@@ -98,6 +98,12 @@ struct DaemonConfig {
 /// Loads config/qarmd.yaml and every file it names (paths relative to it); throws ConfigError.
 DaemonConfig load_daemon_config(const std::string& path);
 
+/// The rule a clock and backend must keep, broken: empty when `config` keeps it. A real arm
+/// on a time base that jumps would get the trajectory and the law's period wrong, so only
+/// the simulated backend may run on the virtual clock. Checked at load and again after the
+/// command line's --clock.
+std::string clock_rule_broken(const DaemonConfig& config);
+
 /// A trajectory file for `qarmctl start FILE`: `trajectory:`, one entry per joint of the
 /// robot, as in qarmd.yaml; throws ConfigError.
 std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count);

@@ -1,8 +1,11 @@
 #pragma once
-// The command socket's requests: one JSON object per line (docs/commands.md). Parsing is a
-// pure function of the line, so it is fuzzed on its own.
+// The command socket's requests: one JSON object per line (docs/commands.md), written by
+// request_line() on the client's end and read by parse_request() on qarmd's, from one table
+// of commands and their arguments. Both are pure functions of their input, so they are fuzzed
+// on their own.
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -25,7 +28,10 @@ struct Request {
   double rate_hz = 10.0;  ///< tail
 };
 
+/// The command's name: "status", "clear-fault", ...
 std::string_view to_string(Request::Kind kind) noexcept;
+/// The command a name names, if any.
+std::optional<Request::Kind> parse_kind(std::string_view name) noexcept;
 
 // NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
 struct ParsedRequest {
@@ -36,6 +42,11 @@ struct ParsedRequest {
 
 /// One request line (without its newline). Never throws.
 ParsedRequest parse_request(std::string_view line);
+
+/// `request` as the line a client sends, its newline included: the command, its one argument
+/// when it has a value (a file name, or the tail rate), and the id when there is one.
+/// parse_request() reads back the same request.
+std::string request_line(const Request& request);
 
 /// {"ok": false, "error": message} (with the id when known), as one line with its newline.
 std::string error_line(std::string_view message, const nlohmann::json& id = nullptr);

@@ -1,0 +1,76 @@
+#include "qarm/daemon/backends/backend.hpp"
+
+#include <cstdio>
+
+#include "qarm/daemon/backends/simulated_backend.hpp"
+#include "qarm/hal/libusb_transport.hpp"
+#include "qarm/hal/qflex_driver.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+class SimulatedPlantBackend final : public Backend {
+ public:
+  SimulatedPlantBackend(const config::Scenario& run, LoopClock& clock) : plant_(run, clock) {}
+  hal::JointHardware& hardware() noexcept override { return plant_; }
+  GroundTruth* truth() noexcept override { return &plant_; }
+  [[nodiscard]] std::string description() const override { return "simulated plant"; }
+
+ private:
+  SimulatedBackend plant_;
+};
+
+class UsbBackend final : public Backend {
+ public:
+  explicit UsbBackend(const config::DaemonConfig& config)
+      : name_(device_name(config.usb)),
+        transport_(selector(config.usb)),
+        driver_(transport_, config.run.robot, driver_options(config.usb)) {
+    try {
+      driver_.connect();
+    } catch (const std::runtime_error& e) {
+      const std::string detail = transport_.last_error().empty() ? "" : " (" + transport_.last_error() + ")";
+      throw HardwareUnavailable(name_ + ": " + e.what() + detail);
+    }
+  }
+  hal::JointHardware& hardware() noexcept override { return driver_; }
+  [[nodiscard]] std::string description() const override { return name_; }
+
+ private:
+  static std::string device_name(const config::UsbBackendConfig& usb) {
+    char text[32];
+    std::snprintf(text, sizeof text, "USB device %04x:%04x", static_cast<unsigned>(usb.vendor_id),
+                  static_cast<unsigned>(usb.product_id));
+    return text;
+  }
+  static hal::UsbDeviceSelector selector(const config::UsbBackendConfig& usb) {
+    hal::UsbDeviceSelector s;
+    s.vendor_id = static_cast<std::uint16_t>(usb.vendor_id);
+    s.product_id = static_cast<std::uint16_t>(usb.product_id);
+    s.serial = usb.serial;
+    return s;
+  }
+  static hal::QflexDriverOptions driver_options(const config::UsbBackendConfig& usb) {
+    hal::QflexDriverOptions o;
+    o.transfer_timeout_ms = usb.transfer_timeout_ms;
+    o.handshake_timeout_ms = usb.handshake_timeout_ms;
+    o.expected_serial = usb.serial;
+    return o;
+  }
+
+  std::string name_;
+  hal::LibusbTransport transport_;
+  hal::QflexDriver driver_;
+};
+
+}  // namespace
+
+std::unique_ptr<Backend> make_backend(const config::DaemonConfig& config, LoopClock& clock) {
+  switch (config.backend) {
+    case config::Backend::Simulated: return std::make_unique<SimulatedPlantBackend>(config.run, clock);
+    case config::Backend::Usb: return std::make_unique<UsbBackend>(config);
+  }
+  throw HardwareUnavailable("backend.kind: unknown");
+}
+
+}  // namespace qarm::daemon
