@@ -1,5 +1,6 @@
 add_library(qarm_config
   src/config_error.cpp
+  src/config_schema.cpp
   src/daemon_config.cpp
   src/gains_loader.cpp
   src/robot_loader.cpp

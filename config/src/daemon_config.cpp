@@ -3,6 +3,7 @@
 #include <sys/un.h>
 #include <cmath>
 
+#include "key_table.hpp"
 #include "qarm/config/robot_loader.hpp"
 #include "scenario_sections.hpp"
 #include "yaml_reader.hpp"
@@ -10,21 +11,102 @@
 namespace qarm::config {
 namespace {
 
+using namespace keys;  // NOLINT(google-build-using-namespace): the table's vocabulary
+
+const KeyTable<LoopConfig> kLoopKeys{
+    choice("mode", &LoopConfig::mode, kDaemonModeNames,
+           "`run`: the trajectory starts at launch, the process ends with the run; `service`: torque off until "
+           "`qarmctl start`, runs and faults come and go until SIGTERM (docs/commands.md)"),
+    number("rate_hz", &LoopConfig::rate_hz, in_range(10.0, 10000.0), "number, Hz",
+           "control rate; the period is 1 / rate"),
+    choice("clock", &LoopConfig::clock, kClockNames,
+           "wall time on CLOCK_MONOTONIC, or a virtual clock that jumps to each deadline"),
+    number("duration_s", &LoopConfig::duration_s, non_negative(), "number, s",
+           "run length (each run's, in `service`); 0 runs until SIGTERM / SIGINT or `qarmctl stop`"),
+    integer("priority", &LoopConfig::priority, in_range(1, 99), "integer", "SCHED_FIFO priority of the loop thread"),
+    integer("cpu", &LoopConfig::cpu, in_range(-1, 1023), "integer", "CPU the loop thread is pinned to; -1 none"),
+    choice("realtime", &LoopConfig::realtime, kRealtimePolicyNames,
+           "when SCHED_FIFO, mlockall or the pinning is refused: exit 4, or warn and run"),
+};
+
+const KeyTable<OverrunPolicy> kOverrunKeys{
+    integer("max_consecutive", &OverrunPolicy::max_consecutive, in_range(1, 100000), "integer",
+            "this many overruns in a row: fault"),
+    integer("max_in_window", &OverrunPolicy::max_in_window, in_range(1, 1024), "integer",
+            "this many within `window_cycles`: fault", "in [1, 1024], <= window_cycles"),
+    integer("window_cycles", &OverrunPolicy::window_cycles, in_range(1, 10000000), "integer", "the window, in cycles"),
+};
+
+const KeyTable<TelemetryConfig> kTelemetryKeys{
+    integer("decimation", &TelemetryConfig::decimation, in_range(1, 1000000), "integer",
+            "every k-th cycle is written (the fault cycle always)"),
+    integer("queue_capacity", &TelemetryConfig::queue_capacity, in_range(16, 1048576), "integer",
+            "samples the loop may be ahead of the writer before it drops (and counts)"),
+};
+
+// The hard limit must sit above the law's own bound c2, or it would fault a run the law keeps
+// inside its guarantee.
+Rule above_one() {
+  Rule factor = greater_than(1.0);
+  factor.extra = "must be a finite number > 1 (the hard limit sits above c2)";
+  return factor;
+}
+
+const KeyTable<SafetyConfig> kSafetyKeys{
+    number("velocity_limit_factor", &SafetyConfig::velocity_limit_factor, above_one(), "number",
+           "hard velocity limit = factor x c_2 (x the robot's rated speed where c_2 = inf)"),
+    number("position_margin_rad", &SafetyConfig::position_margin_rad, in_range(0.0, 0.5), "number, rad",
+           "the robot's position limits, shrunk by this"),
+    number("torque_overload_s", &SafetyConfig::torque_overload_s, in_range(0.0, 0.1), "number, s",
+           "|tau| above the continuous rating for longer than this: fault (the actuators allow 0.1 s)"),
+    flag("envelope_fault", &SafetyConfig::envelope_fault, "|e| >= lambda(t) after T_p: fault"),
+    number("encoder_jump_rad", &SafetyConfig::encoder_jump_rad, positive(), "number, rad",
+           "a position step larger than this in one cycle: fault"),
+    number("frozen_sensor_motion_rad", &SafetyConfig::frozen_sensor_motion_rad, positive(), "number, rad",
+           "net motion the reported velocity implies (integrated with its sign) while the position has not changed: "
+           "fault"),
+    integer("hal_error_cycles", &SafetyConfig::hal_error_cycles, in_range(1, 1000), "integer",
+            "this many failed reads in a row: fault"),
+};
+
+const KeyTable<StopConfig> kStopKeys{
+    number("decelerate_s", &StopConfig::decelerate_s, in_range(0.0, 10.0), "number, s",
+           "on a stop, the reference slows to rest along its path over this time"),
+    number("hold_s", &StopConfig::hold_s, in_range(0.0, 60.0), "number, s",
+           "then holds for this long before the torque goes off; both 0: torque off at once"),
+};
+
+const KeyTable<CommandConfig> kCommandKeys{
+    text("socket", &CommandConfig::socket_path, "path", "shorter than 108 bytes",
+         "qarmctl's Unix socket (relative to the working directory)", "absent: no socket"),
+    text("group", &CommandConfig::socket_group, "string", "an existing group, checked at start (exit 2)",
+         "the socket's group; root, qarmd's user and this group's members may connect", "absent: qarmd's own group"),
+    number("reload_blend_s", &CommandConfig::reload_blend_s, in_range(0.0, 10.0), "number, s",
+           "a reload moves the torque from the old law's to the new one's over this; 0 swaps at once"),
+    number("client_idle_timeout_s", &CommandConfig::client_idle_timeout_s, in_range(0.01, 3600.0), "number, s",
+           "a client silent this long without a complete request is closed"),
+    integer("max_clients", &CommandConfig::max_clients, in_range(1, 256), "integer", "connections at once"),
+};
+
+const KeyTable<UsbBackendConfig> kUsbKeys{
+    integer("vendor_id", &UsbBackendConfig::vendor_id, in_range(0, 0xFFFF), "integer",
+            "the device's vendor ID (the pid.codes test ID by default, docs/usb_protocol.md)",
+            "in [0, 0xFFFF]; `usb` only", true),
+    integer("product_id", &UsbBackendConfig::product_id, in_range(0, 0xFFFF), "integer",
+            "the device's product ID (the pid.codes test ID by default)", "in [0, 0xFFFF]; `usb` only", true),
+    text("serial", &UsbBackendConfig::serial, "string", "",
+         "pick the device with this serial; \"\" the first one found", "\"\""),
+    integer("transfer_timeout_ms", &UsbBackendConfig::transfer_timeout_ms, in_range(1, 1000), "integer, ms",
+            "per bulk transfer in the cycle"),
+    integer("handshake_timeout_ms", &UsbBackendConfig::handshake_timeout_ms, in_range(1, 10000), "integer, ms",
+            "per transfer while connecting"),
+};
+
 void read_loop(MapReader& top, LoopConfig& loop) {
   MapReader l = top.map_or_empty("loop");
-  loop.mode = l.choice("mode", {"run", "service"}, "run") == "service" ? DaemonMode::Service : DaemonMode::Run;
-  loop.rate_hz = l.number_or("rate_hz", 500.0, in_range(10.0, 10000.0));
-  loop.clock = l.choice("clock", {"real", "virtual"}, "real") == "virtual" ? ClockKind::Virtual : ClockKind::Real;
-  loop.duration_s = l.number_or("duration_s", 0.0, non_negative());
-  loop.priority = static_cast<int>(l.integer_or("priority", 80, in_range(1, 99)));
-  loop.cpu = static_cast<int>(l.integer_or("cpu", -1, in_range(-1, 1023)));
-  loop.realtime = l.choice("realtime", {"required", "best_effort"}, "best_effort") == "required"
-                      ? RealtimePolicy::Required
-                      : RealtimePolicy::BestEffort;
+  read_keys(l, kLoopKeys, loop);
   MapReader o = l.map_or_empty("overruns");
-  loop.overruns.max_consecutive = static_cast<int>(o.integer_or("max_consecutive", 3, in_range(1, 100000)));
-  loop.overruns.max_in_window = static_cast<int>(o.integer_or("max_in_window", 10, in_range(1, 1024)));
-  loop.overruns.window_cycles = static_cast<int>(o.integer_or("window_cycles", 500, in_range(1, 10000000)));
+  read_keys(o, kOverrunKeys, loop.overruns);
   if (loop.overruns.max_in_window > loop.overruns.window_cycles) {
     o.fail("max_in_window", "must not exceed window_cycles");
   }
@@ -35,42 +117,26 @@ void read_loop(MapReader& top, LoopConfig& loop) {
 void read_telemetry(MapReader& top, TelemetryConfig& t) {
   MapReader m = top.map("telemetry");
   t.directory = m.text("directory");
-  t.decimation = static_cast<int>(m.integer_or("decimation", 1, in_range(1, 1000000)));
-  t.queue_capacity = static_cast<int>(m.integer_or("queue_capacity", 8192, in_range(16, 1048576)));
+  read_keys(m, kTelemetryKeys, t);
   m.finish();
 }
 
 void read_safety(MapReader& top, SafetyConfig& s) {
   MapReader m = top.map_or_empty("safety");
-  // The hard limit must sit above the law's own bound c2, or it would fault a run the law
-  // keeps inside its guarantee.
-  Rule factor = greater_than(1.0);
-  factor.extra = "must be a finite number > 1 (the hard limit sits above c2)";
-  s.velocity_limit_factor = m.number_or("velocity_limit_factor", 1.2, factor);
-  s.position_margin_rad = m.number_or("position_margin_rad", 0.0, in_range(0.0, 0.5));
-  s.torque_overload_s = m.number_or("torque_overload_s", 0.1, in_range(0.0, 0.1));
-  s.envelope_fault = m.boolean_or("envelope_fault", true);
-  s.encoder_jump_rad = m.number_or("encoder_jump_rad", 0.05, positive());
-  s.frozen_sensor_motion_rad = m.number_or("frozen_sensor_motion_rad", 0.003, positive());
-  s.hal_error_cycles = static_cast<int>(m.integer_or("hal_error_cycles", 1, in_range(1, 1000)));
+  read_keys(m, kSafetyKeys, s);
   MapReader stop = m.map_or_empty("stop");
-  s.stop.decelerate_s = stop.number_or("decelerate_s", 0.5, in_range(0.0, 10.0));
-  s.stop.hold_s = stop.number_or("hold_s", 0.5, in_range(0.0, 60.0));
+  read_keys(stop, kStopKeys, s.stop);
   stop.finish();
   m.finish();
 }
 
 void read_commands(MapReader& top, CommandConfig& c) {
   MapReader m = top.map_or_empty("commands");
-  c.socket_path = m.text_or("socket", "");
+  read_keys(m, kCommandKeys, c);
   if (c.socket_path.size() >= sizeof(sockaddr_un::sun_path)) {
     m.fail("socket",
            "must be shorter than " + std::to_string(sizeof(sockaddr_un::sun_path)) + " bytes (a Unix socket address)");
   }
-  c.socket_group = m.text_or("group", "");
-  c.reload_blend_s = m.number_or("reload_blend_s", 0.1, in_range(0.0, 10.0));
-  c.client_idle_timeout_s = m.number_or("client_idle_timeout_s", 5.0, in_range(0.01, 3600.0));
-  c.max_clients = static_cast<int>(m.integer_or("max_clients", 8, in_range(1, 256)));
   m.finish();
 }
 
@@ -95,6 +161,18 @@ std::string performance_difference(const controller::PerformanceSpec& a, const c
 }
 
 }  // namespace
+
+void document_daemon_keys(std::vector<DocumentedKey>& out) {
+  out.push_back({"telemetry.directory", "path", "required", "",
+                 "where `telemetry.csv` (in `service`: `telemetry-0001.csv` ... one per run) and `summary.json` go"});
+  document_keys(kLoopKeys, "loop.", out);
+  document_keys(kOverrunKeys, "loop.overruns.", out);
+  document_keys(kTelemetryKeys, "telemetry.", out);
+  document_keys(kSafetyKeys, "safety.", out);
+  document_keys(kStopKeys, "safety.stop.", out);
+  document_keys(kCommandKeys, "commands.", out);
+  document_keys(kUsbKeys, "backend.usb.", out);
+}
 
 std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count) {
   MapReader top(load_yaml_file(path), path, "");
@@ -156,7 +234,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
   s.velocity_estimator = read_velocity_estimator(top, s.control_period_s);
 
   MapReader backend = top.map("backend");
-  c.backend = backend.choice("kind", {"simulated", "usb"}) == "usb" ? Backend::Usb : Backend::Simulated;
+  c.backend = backend.choice("kind", kBackendNames, std::nullopt);
   if (c.backend == Backend::Simulated) {
     if (backend.has("usb")) backend.fail("usb", "applies only to kind: usb");
     MapReader simulated = backend.map("simulated");
@@ -167,11 +245,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
   } else {
     if (backend.has("simulated")) backend.fail("simulated", "applies only to kind: simulated");
     MapReader usb = backend.map_or_empty("usb");
-    c.usb.vendor_id = static_cast<int>(usb.integer_or("vendor_id", 0x1209, in_range(0, 0xFFFF)));
-    c.usb.product_id = static_cast<int>(usb.integer_or("product_id", 0x0001, in_range(0, 0xFFFF)));
-    c.usb.serial = usb.text_or("serial", "");
-    c.usb.transfer_timeout_ms = static_cast<int>(usb.integer_or("transfer_timeout_ms", 1, in_range(1, 1000)));
-    c.usb.handshake_timeout_ms = static_cast<int>(usb.integer_or("handshake_timeout_ms", 100, in_range(1, 10000)));
+    read_keys(usb, kUsbKeys, c.usb);
     usb.finish();
     // The arm's state comes from the device; the loop reads it before any torque.
     s.initial.set_zero(n);

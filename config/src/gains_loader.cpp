@@ -1,5 +1,6 @@
 #include "qarm/config/gains_loader.hpp"
 
+#include "key_table.hpp"
 #include "yaml_reader.hpp"
 
 namespace qarm::config {
@@ -25,6 +26,39 @@ controller::PerformanceSpec read_performance(MapReader& top, std::size_t n) {
   return spec;
 }
 
+using namespace keys;  // NOLINT(google-build-using-namespace): the table's vocabulary
+
+Rule fraction_of_c2() {
+  Rule fraction{0.0, true, 1.0, false, false, {}};
+  fraction.extra = "must be a fraction of c2 in [0, 1) (0 = no cap, the paper's law)";
+  return fraction;
+}
+
+// The adaptive PPC law's options, beyond its per-joint gains; their defaults are the paper's law.
+const KeyTable<controller::PpcParameters> kAdaptivePpcOptions{
+    choice("alphadot", &controller::PpcParameters::alphadot, controller::kAlphaDotMethodNames,
+           "how alphadot_1 is obtained (`docs/control.md`)"),
+    number("alphadot_filter_time_constant_s", &controller::PpcParameters::alphadot_filter_time_constant_s,
+           non_negative(), "number, s", "first-order filter on the difference; 0 = none",
+           ">= 0; only with `backward_difference`"),
+    choice("adaptive_discretisation", &controller::PpcParameters::adaptive, controller::kAdaptiveDiscretisationNames,
+           "how (24) is stepped over a period"),
+    number("barrier_threshold", &controller::PpcParameters::barrier_threshold, Rule{0.0, false, 1.0, false, false, {}},
+           "number", "g_1 or g_2 at or below this is a barrier fault"),
+    choice("velocity_step", &controller::PpcParameters::velocity_step, controller::kVelocityStepNames,
+           "how the psi_2 rate becomes an acceleration: `tangent` is the paper's (`docs/control.md`)"),
+    number("velocity_demand_limit", &controller::PpcParameters::velocity_demand_limit, fraction_of_c2(), "number",
+           "cap on the velocity alpha_1 stands for, as a fraction of c_2; 0 = none (the paper)"),
+    flag("clip_at_torque_limits", &controller::PpcParameters::clip_at_torque_limits,
+         "the law clips its torque at the robot file's instantaneous limits, coupling-aware"),
+    choice("anti_windup", &controller::PpcParameters::anti_windup, controller::kAntiWindupNames,
+           "hold d_hat of a clipped joint", "the latter needs clipping on"),
+    flag("friction_compensation", &controller::PpcParameters::friction_compensation,
+         "add the robot file's friction at the reference velocity to C dq + G"),
+    number("friction_smoothing_velocity_rad_s", &controller::PpcParameters::friction_smoothing_velocity_rad_s,
+           positive(), "number, rad/s", "v_s of Bc tanh(xdot_d / v_s)"),
+};
+
 void read_adaptive_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
   const auto k1 = law.numbers("K1", n, positive(), true);
   const auto k2 = law.numbers("K2", n, positive(), true);
@@ -35,37 +69,14 @@ void read_adaptive_ppc(MapReader& law, std::size_t n, ControllerConfig& config) 
   const auto h2 = law.numbers("h2", n, at_least(1.0), true);
   for (std::size_t i = 0; i < n; ++i) config.ppc.gains.push_back({k1[i], k2[i], kd[i], bd[i], h2[i]});
 
-  const std::string alphadot = law.choice(
-      "alphadot", {"consistent_prediction", "model_prediction", "backward_difference"}, "consistent_prediction");
-  config.ppc.alphadot = alphadot == "backward_difference" ? controller::AlphaDotMethod::BackwardDifference
-                        : alphadot == "model_prediction"  ? controller::AlphaDotMethod::ModelPrediction
-                                                          : controller::AlphaDotMethod::ConsistentPrediction;
-  config.ppc.alphadot_filter_time_constant_s = law.number_or("alphadot_filter_time_constant_s", 0.0, non_negative());
+  read_keys(law, kAdaptivePpcOptions, config.ppc);
   if (config.ppc.alphadot_filter_time_constant_s > 0.0 &&
       config.ppc.alphadot != controller::AlphaDotMethod::BackwardDifference) {
     law.fail("alphadot_filter_time_constant_s", "applies only to alphadot: backward_difference");
   }
-  const std::string adaptive =
-      law.choice("adaptive_discretisation", {"exponential", "implicit_euler", "explicit_euler"}, "exponential");
-  config.ppc.adaptive = adaptive == "explicit_euler"   ? controller::AdaptiveDiscretisation::ExplicitEuler
-                        : adaptive == "implicit_euler" ? controller::AdaptiveDiscretisation::ImplicitEuler
-                                                       : controller::AdaptiveDiscretisation::Exponential;
-  const std::string step = law.choice("velocity_step", {"tangent", "secant"}, "tangent");
-  config.ppc.velocity_step = step == "secant" ? controller::VelocityStep::Secant : controller::VelocityStep::Tangent;
-  config.ppc.clip_at_torque_limits = law.boolean_or("clip_at_torque_limits", false);
-  const std::string windup = law.choice("anti_windup", {"none", "conditional_integration"}, "none");
-  config.ppc.anti_windup = windup == "conditional_integration" ? controller::AntiWindup::ConditionalIntegration
-                                                               : controller::AntiWindup::None;
   if (config.ppc.anti_windup != controller::AntiWindup::None && !config.ppc.clip_at_torque_limits) {
     law.fail("anti_windup", "needs clip_at_torque_limits: true (the law only knows of clipping it does itself)");
   }
-  Rule fraction{0.0, true, 1.0, false, false, {}};
-  fraction.extra = "must be a fraction of c2 in [0, 1) (0 = no cap, the paper's law)";
-  config.ppc.velocity_demand_limit = law.number_or("velocity_demand_limit", 0.0, fraction);
-  config.ppc.friction_compensation = law.boolean_or("friction_compensation", false);
-  config.ppc.friction_smoothing_velocity_rad_s = law.number_or("friction_smoothing_velocity_rad_s", 0.01, positive());
-  Rule threshold{0.0, false, 1.0, false, false, {}};
-  config.ppc.barrier_threshold = law.number_or("barrier_threshold", 1e-6, threshold);
   law.finish();
 }
 
@@ -99,6 +110,8 @@ void read_classic_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
 }
 
 }  // namespace
+
+void document_gain_keys(std::vector<DocumentedKey>& out) { document_keys(kAdaptivePpcOptions, "adaptive_ppc.", out); }
 
 ControllerConfig load_gains(const std::string& path, int joint_count) {
   const auto n = static_cast<std::size_t>(joint_count);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "key_table.hpp"
 #include "qarm/config/robot_loader.hpp"
 #include "scenario_sections.hpp"
 #include "yaml_reader.hpp"
@@ -21,29 +22,66 @@ std::string referenced_file(MapReader& top, std::string_view key) {
   return path;
 }
 
-void read_plant(MapReader& top, const controller::RobotModel& robot, sim::PlantOptions& plant) {
-  MapReader p = top.map_or_empty("plant");
-  plant.substeps = static_cast<int>(p.integer_or("substeps", 10, in_range(1, 1000)));
-  plant.seed = static_cast<std::uint64_t>(p.integer_or("seed", 1, non_negative()));
+namespace {
+
+using namespace keys;  // NOLINT(google-build-using-namespace): the table's vocabulary
+
+Rule above_minus_one() {
   Rule delta = greater_than(-1.0);
   delta.extra = "must be a finite number > -1 (the true term is (1 + delta) times the nominal)";
+  return delta;
+}
+
+const KeyTable<sim::PlantOptions> kPlantKeys{
+    integer("substeps", &sim::PlantOptions::substeps, in_range(1, 1000), "integer", "RK4 steps per control period"),
+    integer("seed", &sim::PlantOptions::seed, non_negative(), "integer", "noise seed"),
+    flag("friction", &sim::PlantOptions::friction, "Quanser's viscous and Coulomb friction"),
+    number("coulomb_smoothing_velocity_rad_s", &sim::PlantOptions::coulomb_smoothing_velocity_rad_s, positive(),
+           "number, rad/s", "v_s of Bc tanh(dq / v_s)"),
+    flag("torque_saturation", &sim::PlantOptions::torque_saturation, "clamp at the instantaneous torque limit"),
+    flag("encoder_quantisation", &sim::PlantOptions::encoder_quantisation, "report whole encoder counts"),
+    number("position_noise_counts", &sim::PlantOptions::position_noise_counts, non_negative(), "number, counts",
+           "std. dev. of encoder noise"),
+    number("velocity_noise_rad_s", &sim::PlantOptions::velocity_noise_rad_s, non_negative(), "number, rad/s",
+           "std. dev. of velocity-channel noise"),
+};
+
+const KeyTable<sim::PlantOptions> kModelErrorKeys{
+    number("delta_M", &sim::PlantOptions::delta_mass, above_minus_one(), "number",
+           "the plant's M is (1 + delta_M) times the nominal one"),
+    number("delta_C", &sim::PlantOptions::delta_coriolis, above_minus_one(), "number",
+           "the plant's C dq is (1 + delta_C) times the nominal one"),
+    number("delta_G", &sim::PlantOptions::delta_gravity, above_minus_one(), "number",
+           "the plant's G is (1 + delta_G) times the nominal one"),
+};
+
+const KeyTable<controller::DynamicsOptions> kControllerModelKeys{
+    flag("rotor_inertia", &controller::DynamicsOptions::include_rotor_inertia,
+         "the law's nominal model includes the reflected rotor inertia"),
+    number("payload_kg", &controller::DynamicsOptions::payload_kg, non_negative(), "number, kg",
+           "payload in the law's nominal model"),
+};
+
+}  // namespace
+
+void document_scenario_keys(std::vector<DocumentedKey>& out) {
+  document_keys(kControllerModelKeys, "controller_model.", out);
+  document_keys(kPlantKeys, "plant.", out);
+  document_keys(kModelErrorKeys, "plant.model_error.", out);
+}
+
+void read_plant(MapReader& top, const controller::RobotModel& robot, sim::PlantOptions& plant) {
+  MapReader p = top.map_or_empty("plant");
+  read_keys(p, kPlantKeys, plant);
   MapReader error = p.map_or_empty("model_error");
-  plant.delta_mass = error.number_or("delta_M", 0.0, delta);
-  plant.delta_coriolis = error.number_or("delta_C", 0.0, delta);
-  plant.delta_gravity = error.number_or("delta_G", 0.0, delta);
+  read_keys(error, kModelErrorKeys, plant);
   error.finish();
-  plant.friction = p.boolean_or("friction", false);
-  plant.coulomb_smoothing_velocity_rad_s = p.number_or("coulomb_smoothing_velocity_rad_s", 0.01, positive());
-  plant.true_model.include_rotor_inertia = p.boolean_or("rotor_inertia", false);
-  plant.true_model.payload_kg = p.number_or("payload_kg", 0.0, non_negative());
+  plant.true_model.include_rotor_inertia = p.boolean_or("rotor_inertia", plant.true_model.include_rotor_inertia);
+  plant.true_model.payload_kg = p.number_or("payload_kg", plant.true_model.payload_kg, non_negative());
   if (plant.true_model.payload_kg > robot.payload_max_kg) {
     p.fail("payload_kg", "must not exceed the robot's payload_max_kg of " + std::to_string(robot.payload_max_kg) +
                              " (" + robot.source_file + ")");
   }
-  plant.torque_saturation = p.boolean_or("torque_saturation", false);
-  plant.encoder_quantisation = p.boolean_or("encoder_quantisation", false);
-  plant.position_noise_counts = p.number_or("position_noise_counts", 0.0, non_negative());
-  plant.velocity_noise_rad_s = p.number_or("velocity_noise_rad_s", 0.0, non_negative());
   p.finish();
 }
 
@@ -76,12 +114,12 @@ namespace {
 
 controller::JointTrajectory read_joint_trajectory(MapReader& j) {
   controller::JointTrajectory t;
-  const std::string type = j.choice("type", {"constant", "sinusoid", "paper_experiment"});
-  if (type == "constant") {
-    t.kind = controller::TrajectoryKind::Constant;
+  const controller::TrajectoryKind kind = j.choice("type", controller::kTrajectoryKindNames, std::nullopt);
+  if (kind == controller::TrajectoryKind::Constant) {
+    t.kind = kind;
     t.offset_rad = j.number("value_rad", finite());
-  } else if (type == "sinusoid") {
-    t.kind = controller::TrajectoryKind::Sinusoid;
+  } else if (kind == controller::TrajectoryKind::Sinusoid) {
+    t.kind = kind;
     t.amplitude_rad = j.number("amplitude_rad", finite());
     t.period_s = j.number("period_s", positive());
     t.phase_rad = j.number_or("phase_rad", 0.0, finite());
@@ -107,11 +145,8 @@ std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joi
 
 controller::VelocityEstimatorOptions read_velocity_estimator(MapReader& top, double control_period_s) {
   MapReader estimator = top.map_or_empty("velocity_estimator");
-  const std::string kind = estimator.choice("kind", {"channel", "difference", "tracking_observer"}, "channel");
   controller::VelocityEstimatorOptions ve;
-  ve.kind = kind == "difference"          ? controller::VelocityEstimatorKind::Difference
-            : kind == "tracking_observer" ? controller::VelocityEstimatorKind::TrackingObserver
-                                          : controller::VelocityEstimatorKind::Channel;
+  ve.kind = estimator.choice("kind", controller::kVelocityEstimatorKindNames, ve.kind);
   ve.period_s = control_period_s;
   ve.filter_cutoff_hz = estimator.number_or("filter_cutoff_hz", 0.0, non_negative());
   Rule bandwidth = positive();
@@ -134,8 +169,7 @@ controller::VelocityEstimatorOptions read_velocity_estimator(MapReader& top, dou
 
 void read_controller_model(MapReader& top, controller::DynamicsOptions& model_options) {
   MapReader model = top.map_or_empty("controller_model");
-  model_options.include_rotor_inertia = model.boolean_or("rotor_inertia", false);
-  model_options.payload_kg = model.number_or("payload_kg", 0.0, non_negative());
+  read_keys(model, kControllerModelKeys, model_options);
   model.finish();
 }
 

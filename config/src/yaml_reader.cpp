@@ -48,6 +48,20 @@ std::string Rule::describe(bool integer) const {
   return text;
 }
 
+std::string Rule::terse() const {
+  std::string text;
+  if (min && max) {
+    text = std::string("in ") + (min_inclusive ? "[" : "(") + format_number(*min) + ", " + format_number(*max) +
+           (max_inclusive ? "]" : ")");
+  } else if (min) {
+    text = std::string(min_inclusive ? ">= " : "> ") + format_number(*min);
+  } else if (max) {
+    text = std::string(max_inclusive ? "<= " : "< ") + format_number(*max);
+  }
+  if (allow_infinity) text += text.empty() ? "`.inf` allowed" : ", or `.inf`";
+  return text;
+}
+
 Rule finite() { return {}; }
 Rule positive() { return {0.0, false, std::nullopt, true, false, {}}; }
 Rule non_negative() { return {0.0, true, std::nullopt, true, false, {}}; }
@@ -219,6 +233,11 @@ std::string MapReader::text_or(std::string_view key, const std::string& fallback
 }
 
 std::string MapReader::choice(std::string_view key, std::initializer_list<std::string_view> allowed,
+                              std::string_view fallback) {
+  return choice(key, std::vector<std::string_view>(allowed), fallback);
+}
+
+std::string MapReader::choice(std::string_view key, const std::vector<std::string_view>& allowed,
                               std::string_view fallback) {
   std::string options;
   for (std::string_view a : allowed) options += (options.empty() ? "" : ", ") + std::string(a);

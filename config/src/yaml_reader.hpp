@@ -11,9 +11,11 @@
 #include <set>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "qarm/config/config_error.hpp"
+#include "qarm/controller/enum_names.hpp"
 
 namespace qarm::config {
 
@@ -28,6 +30,9 @@ struct Rule {
 
   [[nodiscard]] bool accepts(double v) const;
   [[nodiscard]] std::string describe(bool integer = false) const;
+  /// The bounds alone, as docs/configuration.md's rule column writes them: "in [10, 10000]",
+  /// "> 1", ">= 0, or .inf"; empty for any finite number.
+  [[nodiscard]] std::string terse() const;
 };
 
 Rule finite();
@@ -60,6 +65,17 @@ class MapReader {
   /// One of `allowed`; `fallback` empty means the key is required.
   std::string choice(std::string_view key, std::initializer_list<std::string_view> allowed,
                      std::string_view fallback = {});
+  std::string choice(std::string_view key, const std::vector<std::string_view>& allowed, std::string_view fallback);
+  /// One of the names of `names`, as its value; `fallback` when the key is absent (none: the
+  /// key is required).
+  template <class E, std::size_t N>
+  E choice(std::string_view key, const controller::EnumNames<E, N>& names,
+           std::optional<std::type_identity_t<E>> fallback) {
+    std::vector<std::string_view> allowed;
+    for (const auto& n : names) allowed.push_back(n.name);
+    const std::string name = choice(key, allowed, fallback ? controller::name_in(names, *fallback) : "");
+    return *controller::value_in(names, name);
+  }
   /// Exactly `count` numbers, each checked; a single scalar is repeated for every entry when
   /// `broadcast` is set (per-joint values that are all the same).
   std::vector<double> numbers(std::string_view key, std::size_t count, const Rule& rule, bool broadcast = false);

@@ -15,32 +15,6 @@ bool all_finite(const JointVector& v) noexcept { return v.allFinite(); }
 
 }  // namespace
 
-std::string_view to_string(AlphaDotMethod method) noexcept {
-  switch (method) {
-    case AlphaDotMethod::BackwardDifference: return "backward_difference";
-    case AlphaDotMethod::ModelPrediction: return "model_prediction";
-    case AlphaDotMethod::ConsistentPrediction: return "consistent_prediction";
-  }
-  return "unknown";
-}
-
-std::string_view to_string(AdaptiveDiscretisation method) noexcept {
-  switch (method) {
-    case AdaptiveDiscretisation::ExplicitEuler: return "explicit_euler";
-    case AdaptiveDiscretisation::ImplicitEuler: return "implicit_euler";
-    case AdaptiveDiscretisation::Exponential: return "exponential";
-  }
-  return "unknown";
-}
-
-std::string_view to_string(VelocityStep method) noexcept {
-  return method == VelocityStep::Secant ? "secant" : "tangent";
-}
-
-std::string_view to_string(AntiWindup method) noexcept {
-  return method == AntiWindup::ConditionalIntegration ? "conditional_integration" : "none";
-}
-
 double PerformanceSpec::error_bound(int joint, double t_s) const noexcept {
   const JointPerformance& p = joints[static_cast<std::size_t>(joint)];
   return position_shape_parameter(p.h_u, t_s, preset_time_s).value * performance_envelope(p.envelope, t_s).value;

@@ -15,15 +15,6 @@ JointTrajectory JointTrajectory::paper_experiment() {
   return t;
 }
 
-std::string_view to_string(TrajectoryKind kind) noexcept {
-  switch (kind) {
-    case TrajectoryKind::Constant: return "constant";
-    case TrajectoryKind::Sinusoid: return "sinusoid";
-    case TrajectoryKind::PaperExperiment: return "paper_experiment";
-  }
-  return "unknown";
-}
-
 void evaluate_trajectory(const std::vector<JointTrajectory>& joints, double t_s, ReferenceSample& out) noexcept {
   const auto n = static_cast<Eigen::Index>(joints.size());
   out.position.resize(n);

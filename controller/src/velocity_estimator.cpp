@@ -5,15 +5,6 @@
 
 namespace qarm::controller {
 
-std::string_view to_string(VelocityEstimatorKind kind) noexcept {
-  switch (kind) {
-    case VelocityEstimatorKind::Channel: return "channel";
-    case VelocityEstimatorKind::Difference: return "difference";
-    case VelocityEstimatorKind::TrackingObserver: return "tracking_observer";
-  }
-  return "unknown";
-}
-
 VelocityEstimator::VelocityEstimator(const VelocityEstimatorOptions& options, int joint_count) : options_(options) {
   previous_position_.setZero(joint_count);
   position_estimate_.setZero(joint_count);

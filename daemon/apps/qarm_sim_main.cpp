@@ -83,8 +83,7 @@ int run(int argc, char** argv) {
     qarm::daemon::CsvTelemetryWriter csv((std::filesystem::path(out_dir) / "telemetry.csv").string(),
                                          scenario.robot.joint_count());
     qarm::daemon::SimulationOptions options;
-    options.supervisor =
-        supervisor == "observe" ? qarm::daemon::SupervisorMode::Observe : qarm::daemon::SupervisorMode::Enforce;
+    options.supervisor = *qarm::controller::value_in(qarm::daemon::kSupervisorModeNames, supervisor);
     options.telemetry = &csv;
     const qarm::daemon::SimulationResult result = qarm::daemon::run_simulation(scenario, options);
     csv.close();

@@ -93,8 +93,7 @@ int run(int argc, char** argv) {
   };
 
   try {
-    const auto mode =
-        supervisor == "observe" ? qarm::daemon::SupervisorMode::Observe : qarm::daemon::SupervisorMode::Enforce;
+    const auto mode = *qarm::controller::value_in(qarm::daemon::kSupervisorModeNames, supervisor);
     qarm::daemon::run_expanded(runs, scenarios, mode, jobs, progress);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::filesystem::create_directories(out_dir);

@@ -38,7 +38,7 @@ void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon
   const auto& loop = daemon.loop();
   const double sim_s = static_cast<double>(r.cycles) * config.run.control_period_s;
   std::printf("qarmd: %ld cycles (%.3f s at %.0f Hz, %s clock), final state %.*s\n", r.cycles, sim_s,
-              config.loop.rate_hz, config.loop.clock == qarm::config::ClockKind::Real ? "real" : "virtual",
+              config.loop.rate_hz, std::string(qarm::config::to_string(config.loop.clock)).c_str(),
               static_cast<int>(to_string(r.state).size()), to_string(r.state).data());
   std::printf("telemetry: %ld samples written, %ld dropped, in %s\n", r.samples_written, r.samples_dropped,
               config.telemetry.directory.c_str());
@@ -135,11 +135,11 @@ int run(int argc, char** argv) {
     config.run.duration_s = *duration;
   }
   if (!clock_name.empty()) {
-    config.loop.clock = clock_name == "virtual" ? qarm::config::ClockKind::Virtual : qarm::config::ClockKind::Real;
+    config.loop.clock = *qarm::controller::value_in(qarm::config::kClockNames, clock_name);
   }
   if (!telemetry_dir.empty()) config.telemetry.directory = telemetry_dir;
   if (!mode_name.empty()) {
-    config.loop.mode = mode_name == "service" ? qarm::config::DaemonMode::Service : qarm::config::DaemonMode::Run;
+    config.loop.mode = *qarm::controller::value_in(qarm::config::kDaemonModeNames, mode_name);
   }
   if (socket_path) config.commands.socket_path = *socket_path;
   if (const std::string broken = qarm::config::clock_rule_broken(config); !broken.empty()) {

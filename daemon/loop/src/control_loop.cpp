@@ -17,10 +17,6 @@ bool never_tolerated(hal::HalStatus status) noexcept {
 
 }  // namespace
 
-std::string_view to_string(SupervisorMode mode) noexcept {
-  return mode == SupervisorMode::Observe ? "observe" : "enforce";
-}
-
 ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock,
                          TelemetrySink& telemetry, GroundTruth* truth, CommandChannel* commands, LoopOptions options)
     : config_(config),

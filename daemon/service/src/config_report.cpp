@@ -13,7 +13,7 @@ std::string absolute(const std::string& path) { return std::filesystem::absolute
 
 nlohmann::json backend_json(const config::DaemonConfig& c) {
   if (c.backend == config::Backend::Usb) {
-    return {{"kind", "usb"},
+    return {{"kind", config::to_string(c.backend)},
             {"usb",
              {{"vendor_id", c.usb.vendor_id},
               {"product_id", c.usb.product_id},
@@ -22,7 +22,7 @@ nlohmann::json backend_json(const config::DaemonConfig& c) {
               {"handshake_timeout_ms", c.usb.handshake_timeout_ms}}}};
   }
   const auto& plant = c.run.plant;
-  return {{"kind", "simulated"},
+  return {{"kind", config::to_string(c.backend)},
           {"plant",
            {{"substeps", plant.substeps},
             {"seed", plant.seed},
@@ -100,14 +100,14 @@ nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
       {"velocity_estimator", controller::to_string(s.velocity_estimator.kind)},
       {"backend", backend_json(c)},
       {"loop",
-       {{"mode", c.loop.mode == config::DaemonMode::Service ? "service" : "run"},
+       {{"mode", config::to_string(c.loop.mode)},
         {"rate_hz", c.loop.rate_hz},
         {"period_ns", c.loop.period_ns()},
-        {"clock", c.loop.clock == config::ClockKind::Real ? "real" : "virtual"},
+        {"clock", config::to_string(c.loop.clock)},
         {"duration_s", c.loop.duration_s},
         {"priority", c.loop.priority},
         {"cpu", c.loop.cpu},
-        {"realtime", c.loop.realtime == config::RealtimePolicy::Required ? "required" : "best_effort"},
+        {"realtime", config::to_string(c.loop.realtime)},
         {"overruns",
          {{"max_consecutive", c.loop.overruns.max_consecutive},
           {"max_in_window", c.loop.overruns.max_in_window},

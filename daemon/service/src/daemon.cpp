@@ -187,7 +187,7 @@ nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
   out["state"] = to_string(loop_.state());
   // In loop.mode service a fault can be cleared: `fault` is then the latest one, no longer latched.
   out["fault_latched"] = loop_.state() == SupervisorState::Fault;
-  out["mode"] = config_.loop.mode == config::DaemonMode::Service ? "service" : "run";
+  out["mode"] = config::to_string(config_.loop.mode);
   out["runs"] = loop_.runs();
   out["faults_cleared"] = loop_.faults_cleared();
   out["reloads"] = loop_.reloads();
@@ -224,7 +224,7 @@ nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
                      {"cpu", config_.loop.cpu},
                      {"pinned", realtime_.pinned},
                      {"memory_locked", realtime_.memory_locked},
-                     {"policy", config_.loop.realtime == config::RealtimePolicy::Required ? "required" : "best_effort"},
+                     {"policy", config::to_string(config_.loop.realtime)},
                      {"problems", realtime_.problems}};
   return out;
 }

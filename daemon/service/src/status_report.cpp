@@ -52,7 +52,7 @@ nlohmann::json status_json(const LoopStatus& s, SupervisorState state, const con
              {"latched", s.state == SupervisorState::Fault}};
   }
   return {{"state", std::string(to_string(state))},
-          {"mode", config.loop.mode == config::DaemonMode::Service ? "service" : "run"},
+          {"mode", config::to_string(config.loop.mode)},
           {"cycle", s.cycle},
           {"uptime", s.uptime_s},
           {"t", s.t_s},

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "qarm/config/scenario.hpp"
+#include "qarm/controller/enum_names.hpp"
 
 namespace qarm::config {
 
@@ -17,6 +18,20 @@ enum class RealtimePolicy : std::uint8_t { Required, BestEffort };
 /// starts with the torque off and waits for commands; runs, stops and faults come and go
 /// until SIGTERM/SIGINT.
 enum class DaemonMode : std::uint8_t { Run, Service };
+
+/// The names qarmd.yaml uses.
+inline constexpr controller::EnumNames<Backend, 2> kBackendNames{
+    {{Backend::Simulated, "simulated"}, {Backend::Usb, "usb"}}};
+inline constexpr controller::EnumNames<ClockKind, 2> kClockNames{
+    {{ClockKind::Real, "real"}, {ClockKind::Virtual, "virtual"}}};
+inline constexpr controller::EnumNames<RealtimePolicy, 2> kRealtimePolicyNames{
+    {{RealtimePolicy::Required, "required"}, {RealtimePolicy::BestEffort, "best_effort"}}};
+inline constexpr controller::EnumNames<DaemonMode, 2> kDaemonModeNames{
+    {{DaemonMode::Run, "run"}, {DaemonMode::Service, "service"}}};
+constexpr std::string_view to_string(Backend v) noexcept { return controller::name_in(kBackendNames, v); }
+constexpr std::string_view to_string(ClockKind v) noexcept { return controller::name_in(kClockNames, v); }
+constexpr std::string_view to_string(RealtimePolicy v) noexcept { return controller::name_in(kRealtimePolicyNames, v); }
+constexpr std::string_view to_string(DaemonMode v) noexcept { return controller::name_in(kDaemonModeNames, v); }
 
 /// The graded overrun policy: either count reached is a safe stop (torque off).
 struct OverrunPolicy {

@@ -7,6 +7,7 @@
 #include <Eigen/Cholesky>
 
 #include "qarm/controller/dynamics.hpp"
+#include "qarm/controller/enum_names.hpp"
 #include "qarm/controller/joint_controller.hpp"
 #include "qarm/controller/performance_envelope.hpp"
 #include "qarm/controller/robot_model.hpp"
@@ -42,10 +43,32 @@ enum class AntiWindup {
   ConditionalIntegration,  ///< d_hat of a clipped joint is held for that period
 };
 
-std::string_view to_string(AlphaDotMethod method) noexcept;
-std::string_view to_string(VelocityStep method) noexcept;
-std::string_view to_string(AntiWindup method) noexcept;
-std::string_view to_string(AdaptiveDiscretisation method) noexcept;
+/// The names the gain files use.
+inline constexpr EnumNames<AlphaDotMethod, 3> kAlphaDotMethodNames{{
+    {AlphaDotMethod::ConsistentPrediction, "consistent_prediction"},
+    {AlphaDotMethod::ModelPrediction, "model_prediction"},
+    {AlphaDotMethod::BackwardDifference, "backward_difference"},
+}};
+inline constexpr EnumNames<AdaptiveDiscretisation, 3> kAdaptiveDiscretisationNames{{
+    {AdaptiveDiscretisation::Exponential, "exponential"},
+    {AdaptiveDiscretisation::ImplicitEuler, "implicit_euler"},
+    {AdaptiveDiscretisation::ExplicitEuler, "explicit_euler"},
+}};
+inline constexpr EnumNames<VelocityStep, 2> kVelocityStepNames{{
+    {VelocityStep::Tangent, "tangent"},
+    {VelocityStep::Secant, "secant"},
+}};
+inline constexpr EnumNames<AntiWindup, 2> kAntiWindupNames{{
+    {AntiWindup::None, "none"},
+    {AntiWindup::ConditionalIntegration, "conditional_integration"},
+}};
+
+constexpr std::string_view to_string(AlphaDotMethod m) noexcept { return name_in(kAlphaDotMethodNames, m); }
+constexpr std::string_view to_string(AdaptiveDiscretisation m) noexcept {
+  return name_in(kAdaptiveDiscretisationNames, m);
+}
+constexpr std::string_view to_string(VelocityStep m) noexcept { return name_in(kVelocityStepNames, m); }
+constexpr std::string_view to_string(AntiWindup m) noexcept { return name_in(kAntiWindupNames, m); }
 
 /// The prescribed performance of one joint: envelope (3), h_u of (12), velocity bound c_2.
 struct JointPerformance {

@@ -4,6 +4,7 @@
 #include <string_view>
 #include <vector>
 
+#include "qarm/controller/enum_names.hpp"
 #include "qarm/controller/types.hpp"
 
 namespace qarm::controller {
@@ -27,7 +28,13 @@ struct JointTrajectory {
   static JointTrajectory paper_experiment();
 };
 
-std::string_view to_string(TrajectoryKind kind) noexcept;
+/// The names the trajectory files use.
+inline constexpr EnumNames<TrajectoryKind, 3> kTrajectoryKindNames{{
+    {TrajectoryKind::Constant, "constant"},
+    {TrajectoryKind::Sinusoid, "sinusoid"},
+    {TrajectoryKind::PaperExperiment, "paper_experiment"},
+}};
+constexpr std::string_view to_string(TrajectoryKind kind) noexcept { return name_in(kTrajectoryKindNames, kind); }
 
 /// Evaluates every joint's reference at t [s] into `out` (sized by the caller's joint count);
 /// real-time safe.

@@ -5,6 +5,7 @@
 
 #include <string_view>
 
+#include "qarm/controller/enum_names.hpp"
 #include "qarm/controller/types.hpp"
 
 namespace qarm::controller {
@@ -15,7 +16,15 @@ enum class VelocityEstimatorKind {
   TrackingObserver,  ///< second-order observer: qhat' = vhat + l1 (q - qhat), vhat' = l2 (q - qhat)
 };
 
-std::string_view to_string(VelocityEstimatorKind kind) noexcept;
+/// The names the configuration files use.
+inline constexpr EnumNames<VelocityEstimatorKind, 3> kVelocityEstimatorKindNames{{
+    {VelocityEstimatorKind::Channel, "channel"},
+    {VelocityEstimatorKind::Difference, "difference"},
+    {VelocityEstimatorKind::TrackingObserver, "tracking_observer"},
+}};
+constexpr std::string_view to_string(VelocityEstimatorKind kind) noexcept {
+  return name_in(kVelocityEstimatorKindNames, kind);
+}
 
 struct VelocityEstimatorOptions {
   VelocityEstimatorKind kind = VelocityEstimatorKind::Channel;

@@ -15,6 +15,7 @@
 
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/controller/dynamics.hpp"
+#include "qarm/controller/enum_names.hpp"
 #include "qarm/controller/joint_controller.hpp"
 #include "qarm/controller/velocity_estimator.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
@@ -44,7 +45,11 @@ struct Transition {
 /// and still report where the supervisor would have stopped it.
 enum class SupervisorMode : std::uint8_t { Enforce, Observe };
 
-std::string_view to_string(SupervisorMode mode) noexcept;
+inline constexpr controller::EnumNames<SupervisorMode, 2> kSupervisorModeNames{
+    {{SupervisorMode::Enforce, "enforce"}, {SupervisorMode::Observe, "observe"}}};
+constexpr std::string_view to_string(SupervisorMode mode) noexcept {
+  return controller::name_in(kSupervisorModeNames, mode);
+}
 
 /// The supervisor's findings a loop in SupervisorMode::Observe did not act on.
 struct ObservedFindings {
