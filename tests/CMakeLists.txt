@@ -39,13 +39,14 @@ qarm_add_test_executable(config_tests
   LIBS qarm::config)
 qarm_add_test_executable(daemon_tests
   SOURCES daemon/closed_loop_test.cpp daemon/telemetry_test.cpp daemon/qarm_sim_cli_test.cpp
-          daemon/sweep_test.cpp daemon/grid_test.cpp daemon/guarded_main_test.cpp
+          daemon/sweep_test.cpp daemon/grid_test.cpp daemon/guarded_main_test.cpp daemon/layering_test.cpp
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
 qarm_add_test_executable(qarmd_tests
   SOURCES daemon/qarmd_test.cpp daemon/qarmd_cli_test.cpp daemon/supervisor_test.cpp daemon/systemd_test.cpp
           daemon/install_test.cpp daemon/command_socket_test.cpp daemon/fault_matrix_test.cpp
-          daemon/latency_histogram_test.cpp
+          daemon/latency_histogram_test.cpp daemon/cycle_timer_test.cpp daemon/command_channel_test.cpp
+          daemon/reason_test.cpp daemon/command_protocol_test.cpp
   LIBS qarm::daemon)
 add_dependencies(qarmd_tests qarmd qarmctl)
 

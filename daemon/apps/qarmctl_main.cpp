@@ -110,18 +110,21 @@ void print_tail(const json& t) {
   std::fflush(stdout);
 }
 
-void print_result(const std::string& command, const json& r) {
+using Kind = qarm::daemon::Request::Kind;
+
+void print_result(Kind command, const json& r) {
   const std::string result = r.value("result", "");
-  if (command == "start") {
+  if (command == Kind::Start) {
     std::printf("%s at cycle %ld%s%s\n", result == "resumed" ? "resumed" : "started", r.value("cycle", 0L),
                 r.contains("trajectory") ? ("; trajectory " + r["trajectory"].get<std::string>()).c_str() : "",
                 r.contains("telemetry") ? ("; telemetry in " + r["telemetry"].get<std::string>()).c_str() : "");
-  } else if (command == "reload") {
+  } else if (command == Kind::Reload) {
     const double blend = r.value("blend_s", 0.0);
     std::printf("gains %s in use from cycle %ld%s\n", r.value("gains", "").c_str(), r.value("cycle", 0L),
                 blend > 0.0 ? (", torque blended over " + number(r["blend_s"], 3) + " s").c_str() : "");
   } else {
-    std::printf("%s: %s at cycle %ld\n", command.c_str(), result.c_str(), r.value("cycle", 0L));
+    std::printf("%s: %s at cycle %ld\n", std::string(qarm::daemon::to_string(command)).c_str(), result.c_str(),
+                r.value("cycle", 0L));
   }
 }
 
@@ -163,12 +166,12 @@ int run(int argc, char** argv) {
   tail->add_option("--count", count, "Stop after this many lines (0: until Ctrl-C)")->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
 
-  const std::string command = app.get_subcommands().front()->get_name();
+  // The subcommands are the protocol's command names.
   qarm::daemon::Request request;
-  request.kind = qarm::daemon::parse_kind(command).value_or(qarm::daemon::Request::Kind::Status);
-  if (command == "start") request.path = absolute(trajectory);
-  if (command == "reload") request.path = absolute(gains);
-  if (command == "tail") request.rate_hz = rate_hz;
+  request.kind = qarm::daemon::parse_kind(app.get_subcommands().front()->get_name()).value_or(Kind::Status);
+  if (request.kind == Kind::Start) request.path = absolute(trajectory);
+  if (request.kind == Kind::Reload) request.path = absolute(gains);
+  if (request.kind == Kind::Tail) request.rate_hz = rate_hz;
 
   struct sigaction action {};
   action.sa_handler = [](int) { interrupted = 1; };
@@ -208,7 +211,7 @@ int run(int argc, char** argv) {
       if (!as_json) std::fprintf(stderr, "qarmctl: %s\n", reply.value("error", std::string("refused")).c_str());
       return kExitRefused;
     }
-    if (command == "tail") {
+    if (request.kind == Kind::Tail) {
       client.set_timeout(std::max(timeout_s, 2.0 / rate_hz));
       for (long n = 0; (count == 0 || n < count) && interrupted == 0;) {
         const std::optional<std::string> next = client.read_line(&interrupted);
@@ -228,12 +231,12 @@ int run(int argc, char** argv) {
       return 0;
     }
     if (as_json) return 0;
-    if (command == "status") {
+    if (request.kind == Kind::Status) {
       print_status(reply["status"]);
-    } else if (command == "stats") {
+    } else if (request.kind == Kind::Stats) {
       print_stats(reply["stats"]);
     } else {
-      print_result(command, reply);
+      print_result(request.kind, reply);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qarmctl: %s\n", e.what());

@@ -1,4 +1,5 @@
 #include "qarm/controller/constraining_function.hpp"
+#include "randomizer.hpp"
 
 #include <gtest/gtest.h>
 
@@ -27,10 +28,9 @@ TEST(ConstrainingFunction, IsContinuousAcrossZero) {
 }
 
 TEST(ConstrainingFunction, StaysWithinZeroAndOneInside) {
-  std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> s_dist(-0.999999, 0.999999);
-  for (int k = 0; k < 10000; ++k) {
-    const double s = s_dist(rng);
+  test::Randomizer random(7, 10000);
+  for (long k = 0; k < random.count(); ++k) {
+    const double s = random.uniform(-0.999999, 0.999999);
     const double g = constraining_function(s);
     EXPECT_GT(g, 0.0) << s;
     EXPECT_LE(g, 1.0) << s;
@@ -45,11 +45,10 @@ TEST(ConstrainingFunction, MatchesEquationEightOnBothSides) {
 }
 
 TEST(ConstrainingFunction, SlopeMatchesCentralDifference) {
-  std::mt19937_64 rng(42);
-  std::uniform_real_distribution<double> s_dist(-0.995, 0.995);
+  test::Randomizer random(42, 5000);
   const double h = 1e-6;
-  for (int k = 0; k < 5000; ++k) {
-    const double s = s_dist(rng);
+  for (long k = 0; k < random.count(); ++k) {
+    const double s = random.uniform(-0.995, 0.995);
     if (std::abs(s) < 2 * h) continue;  // the branch switch at 0 is not differentiated across
     const double numeric = (constraining_function(s + h) - constraining_function(s - h)) / (2 * h);
     EXPECT_NEAR(constraining_function_slope(s), numeric, 1e-6) << "s = " << s;

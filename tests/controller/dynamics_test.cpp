@@ -8,6 +8,7 @@
 #include <random>
 
 #include "qarm/config/robot_loader.hpp"
+#include "randomizer.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::controller {
@@ -15,11 +16,11 @@ namespace {
 
 RobotModel qarm_model() { return config::load_robot_model(test::source_path("config/robots/qarm.yaml")); }
 
-JointVector random_pose(std::mt19937_64& rng, const RobotModel& model) {
+JointVector random_pose(test::Randomizer& random, const RobotModel& model) {
   JointVector q(model.joint_count());
   for (int i = 0; i < model.joint_count(); ++i) {
     const auto& l = model.limits[static_cast<std::size_t>(i)];
-    q[i] = std::uniform_real_distribution<double>(l.position_min_rad, l.position_max_rad)(rng);
+    q[i] = random.uniform(l.position_min_rad, l.position_max_rad);
   }
   return q;
 }
@@ -53,10 +54,10 @@ TEST(RigidBodyDynamics, HomePoseEndEffectorIsWherePublished) {
 TEST(RigidBodyDynamics, MassMatrixIsSymmetricPositiveDefiniteOverRandomPoses) {
   const RobotModel model = qarm_model();
   RigidBodyDynamics dyn(model, {});
-  std::mt19937_64 rng(1234);
+  test::Randomizer random(1234, 500);
   JointMatrix m;
-  for (int k = 0; k < 500; ++k) {
-    const JointVector q = random_pose(rng, model);
+  for (long k = 0; k < random.count(); ++k) {
+    const JointVector q = random_pose(random, model);
     ASSERT_TRUE(dyn.mass_matrix(q, m));
     EXPECT_LT((m - m.transpose()).cwiseAbs().maxCoeff(), 1e-12);
     const Eigen::VectorXd eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(m).eigenvalues();
@@ -105,13 +106,12 @@ TEST(RigidBodyDynamics, CoriolisTermsArePassive) {
   // dq' (Mdot - 2 C) dq = 0, with Mdot = dM/dq . dq by central differences.
   const RobotModel model = qarm_model();
   RigidBodyDynamics dyn(model, {});
-  std::mt19937_64 rng(99);
-  std::uniform_real_distribution<double> speed(-2.0, 2.0);
+  test::Randomizer random(99, 100);
   const double h = 1e-6;
-  for (int k = 0; k < 100; ++k) {
-    const JointVector q = random_pose(rng, model);
+  for (long k = 0; k < random.count(); ++k) {
+    const JointVector q = random_pose(random, model);
     JointVector dq(4);
-    for (int i = 0; i < 4; ++i) dq[i] = speed(rng);
+    for (int i = 0; i < 4; ++i) dq[i] = random.uniform(-2.0, 2.0);
     JointMatrix m_plus, m_minus;
     JointVector c;
     ASSERT_TRUE(dyn.mass_matrix(q + h * dq, m_plus));

@@ -11,16 +11,16 @@
 #include "qarm/config/robot_loader.hpp"
 #include "qarm/controller/ppc_controller.hpp"
 #include "qarm/controller/ppc_terms.hpp"
+#include "randomizer.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::controller {
 namespace {
 
 TEST(InverseVelocityTransform, UndoesPsiTwoAndStaysInsideTheBarrier) {
-  std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> u(-0.999, 0.999);
-  for (int k = 0; k < 2000; ++k) {
-    const double x2 = u(rng) * 1.5 * 2.5;
+  test::Randomizer random(5, 2000);
+  for (long k = 0; k < random.count(); ++k) {
+    const double x2 = random.uniform(-0.999, 0.999) * 1.5 * 2.5;
     const double psi2 = velocity_terms<double>(x2, 1.5, 2.5).psi2;
     EXPECT_NEAR(inverse_velocity_transform(psi2, 1.5, 2.5), x2, 1e-9 * (1 + std::abs(x2))) << psi2;
   }

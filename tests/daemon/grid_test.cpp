@@ -9,27 +9,29 @@
 
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/offline/sweep.hpp"
+#include "randomizer.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {
 namespace {
 
-// `count` points of the grid q2, q3 in {-0.5, ..., 0.5}, drawn without replacement, seeded.
-std::vector<std::pair<double, double>> grid_subset(std::size_t count, std::uint64_t seed) {
+// `count` points of the grid q2, q3 in {-0.5, ..., 0.5} (all 121 at most), drawn without
+// replacement.
+std::vector<std::pair<double, double>> grid_subset(test::Randomizer& random) {
   std::vector<std::pair<double, double>> all;
   for (int a = -5; a <= 5; ++a) {
     for (int b = -5; b <= 5; ++b) all.emplace_back(a / 10.0, b / 10.0);
   }
-  std::mt19937_64 rng(seed);
-  std::shuffle(all.begin(), all.end(), rng);
-  all.resize(count);
+  std::shuffle(all.begin(), all.end(), random.engine());
+  all.resize(std::min(all.size(), static_cast<std::size_t>(random.count())));
   return all;
 }
 
 void expect_every_point_holds(const std::string& scenario_file, std::size_t count, std::uint64_t seed) {
   const config::Scenario base = config::load_scenario(test::source_path(scenario_file));
+  test::Randomizer random(seed, static_cast<long>(count));
   std::vector<SweepRun> all;
-  for (const auto& [q2, q3] : grid_subset(count, seed)) {
+  for (const auto& [q2, q3] : grid_subset(random)) {
     SweepSpec spec;
     spec.base = base;
     spec.axes = {{1, {q2}}, {2, {q3}}};

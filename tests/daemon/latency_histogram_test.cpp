@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "qarm/daemon/loop/latency_histogram.hpp"
+#include "randomizer.hpp"
 
 namespace qarm::daemon {
 namespace {
@@ -19,10 +20,9 @@ TEST(LatencyHistogram, IsExactBelowSixtyFourNanoseconds) {
 }
 
 TEST(LatencyHistogram, BucketsHoldTheirValuesWithinOnePointSixPercent) {
-  std::mt19937_64 rng(7);
-  std::uniform_int_distribution<std::int64_t> values(64, 10'000'000'000);
-  for (int k = 0; k < 100000; ++k) {
-    const std::int64_t v = values(rng);
+  test::Randomizer random(7, 100000);
+  for (long k = 0; k < random.count(); ++k) {
+    const auto v = random.integer<std::int64_t>(64, 10'000'000'000);
     const int b = LatencyHistogram::bucket_of(v);
     const std::int64_t upper = LatencyHistogram::bucket_upper(b);
     ASSERT_GE(upper, v);
@@ -34,16 +34,16 @@ TEST(LatencyHistogram, BucketsHoldTheirValuesWithinOnePointSixPercent) {
 TEST(LatencyHistogram, QuantilesFollowTheRanks) {
   LatencyHistogram h;
   std::vector<std::int64_t> all;
-  std::mt19937_64 rng(3);
+  test::Randomizer random(3, 50000);
   std::lognormal_distribution<double> latency(10.0, 0.5);  // around 22 us
-  for (int k = 0; k < 50000; ++k) {
-    const auto v = static_cast<std::int64_t>(latency(rng));
+  for (long k = 0; k < random.count(); ++k) {
+    const auto v = static_cast<std::int64_t>(latency(random.engine()));
     all.push_back(v);
     h.add(v);
   }
   std::sort(all.begin(), all.end());
   for (const double q : {0.5, 0.99, 0.999}) {
-    const std::int64_t exact = all[static_cast<std::size_t>(std::ceil(q * 50000.0)) - 1];
+    const std::int64_t exact = all[static_cast<std::size_t>(std::ceil(q * static_cast<double>(all.size()))) - 1];
     EXPECT_GE(h.quantile(q), exact) << q;
     EXPECT_LE(static_cast<double>(h.quantile(q)), 1.016 * static_cast<double>(exact)) << q;
   }

@@ -1,7 +1,7 @@
 // libFuzzer target for the command socket's request parser: any bytes as one request line.
 // Nothing may crash or trip the sanitizers; a refusal always says why; whatever parses names a
 // known command and keeps its argument's rules; every reply line built from it is one line of
-// valid JSON.
+// valid JSON; and the line a client writes for it (request_line) reads back as the same request.
 //   scripts/fuzz.sh 60 command_request
 
 #include <cstddef>
@@ -40,5 +40,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (!(r.rate_hz >= d::kMinTailRateHz && r.rate_hz <= d::kMaxTailRateHz)) std::abort();
   if (!r.id.is_primitive()) std::abort();
   expect_one_json_line(d::reply_line({{"echo", r.path}}, r.id));
+  // What a client would write for this request reads back as the same request.
+  const std::string written = d::request_line(r);
+  const d::ParsedRequest again = d::parse_request(std::string_view(written).substr(0, written.size() - 1));
+  if (!again.ok || again.request.kind != r.kind || again.request.path != r.path || again.request.id != r.id)
+    std::abort();
+  if (r.kind == d::Request::Kind::Tail && again.request.rate_hz != r.rate_hz) std::abort();
   return 0;
 }

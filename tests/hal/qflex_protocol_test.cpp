@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "qarm/hal/qflex_protocol.hpp"
+#include "randomizer.hpp"
 
 namespace qarm::hal::qflex {
 namespace {
@@ -91,12 +92,13 @@ TEST(QflexProtocol, EveryFrameTypeRoundTrips) {
 }
 
 TEST(QflexProtocol, SeededRandomCommandsAndStatesRoundTrip) {
-  std::mt19937 rng(20261214);
+  test::Randomizer random(20261214, 5000);
+  std::mt19937_64& rng = random.engine();
   std::uniform_int_distribution<int> joints(1, kMaxJoints), i16(-32768, 32767), mode(0, 2), byte(0, 255);
   std::uniform_int_distribution<std::int32_t> i32(INT32_MIN, INT32_MAX);
   std::uniform_int_distribution<std::uint32_t> u32;
   FrameBuffer b{};
-  for (int trial = 0; trial < 5000; ++trial) {
+  for (long trial = 0; trial < random.count(); ++trial) {
     const int n = joints(rng);
     const auto seq = static_cast<std::uint16_t>(u32(rng));
     Command c;
