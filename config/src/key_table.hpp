@@ -41,7 +41,7 @@ inline std::string number_text(double v) {
 
 /// A number; `rule_text` replaces the bounds in the documentation where they say less.
 template <class S>
-Key<S> number(std::string_view name, double S::*member, Rule rule, std::string type, std::string_view meaning,
+Key<S> number(std::string_view name, double S::*member, const Rule& rule, std::string type, std::string_view meaning,
               std::string rule_text = {}) {
   std::string shown = rule_text.empty() ? rule.terse() : std::move(rule_text);
   return {name,
@@ -54,7 +54,7 @@ Key<S> number(std::string_view name, double S::*member, Rule rule, std::string t
 
 /// An integer of any width.
 template <class S, class I>
-Key<S> integer(std::string_view name, I S::*member, Rule rule, std::string type, std::string_view meaning,
+Key<S> integer(std::string_view name, I S::*member, const Rule& rule, std::string type, std::string_view meaning,
                std::string rule_text = {}, bool hex = false) {
   std::string shown = rule_text.empty() ? rule.terse() : std::move(rule_text);
   return {name,
