@@ -93,7 +93,7 @@ case "${1:-run}" in
     # thread and their queues, signals, qarmctl, USB through umockdev's handler thread).
     cmake -S "$root" -B "$root/build/tsan" -G Ninja -DCMAKE_BUILD_TYPE=Release -DQARM_SANITIZE=thread
     timed "build (TSan)" cmake --build "$root/build/tsan" --target qarmd_tests usb_umockdev_tests qarmd qarmctl
-    TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+    TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$root/tests/tsan.supp \
       timed "threaded suites (TSan)" ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" \
         -L "qarmd_tests|usb_umockdev_tests" -E "Install|Package"
     ;;

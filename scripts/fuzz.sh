@@ -2,7 +2,7 @@
 # Builds the libFuzzer targets with clang (ASan + UBSan) and runs each for SECONDS (default 30)
 # from its corpus kept in tests/fuzz/corpus/TARGET:
 #   frame_decoder    the USB frame decoder (hal/src/qflex_protocol.cpp)
-#   command_request  the command socket's request parser (daemon/src/command_protocol.cpp)
+#   command_request  the command socket's request parser (daemon/protocol/src/command_protocol.cpp)
 #   config_loader    the YAML loaders of config/ (robot, gains, trajectory, scenario, qarmd.yaml)
 # New inputs go to a scratch directory; `--keep` merges the interesting ones into the kept
 # corpus. A crash leaves its input in build/fuzz/ and a non-zero exit status.

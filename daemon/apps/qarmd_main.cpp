@@ -143,7 +143,7 @@ int run(int argc, char** argv) {
   }
   if (socket_path) config.commands.socket_path = *socket_path;
   if (const std::string broken = qarm::config::clock_rule_broken(config); !broken.empty()) {
-    std::fprintf(stderr, "qarmd: --clock: %s\n", broken.c_str());
+    std::fprintf(stderr, "qarmd: %s\n", broken.c_str());
     return kExitConfigError;
   }
   if (check_only) {

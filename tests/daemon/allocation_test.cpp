@@ -277,7 +277,7 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   ok({{"cmd", "stop"}});
   test::wait_for_status(socket, state_is("ready"));
   hardware.stop.store(true);
-  while (hardware.counted.load() < 0) std::this_thread::yield();
+  ASSERT_TRUE(test::wait_until([&] { return hardware.counted.load() >= 0; })) << "the counting never ended";
   daemon.request_stop();
   const DaemonResult r = daemon.join();
   EXPECT_EQ(r.exit_code, kExitOk);

@@ -67,8 +67,10 @@ TEST(CommandChannel, TheLoopCanAlwaysHandBackEverythingItHolds) {
     held.push_back(std::move(in.trajectory));
   }
   EXPECT_EQ(accepted, static_cast<long>(CommandChannel::kObjectCapacity) - 1) << "one place is the loop's first law";
+  // The loop hands back all it holds, its first law too: every place of the retired queue.
   for (auto& t : held) channel.retire(std::move(t));
-  EXPECT_EQ(channel.free_retired(), accepted) << "every one came back; none was dropped";
+  channel.retire(std::make_unique<CountedLaw>());
+  EXPECT_EQ(channel.free_retired(), accepted + 1) << "every one came back; none was dropped";
   LoopCommand again;
   again.trajectory = std::make_unique<Trajectory>(1);
   EXPECT_TRUE(channel.push(again)) << "freed, there is room again";

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <fstream>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -22,6 +23,9 @@ namespace {
 using test::FaultInjectingHardware;
 using test::InjectedFault;
 
+// qarmd as a whole (config/qarmd.yaml, the telemetry channel and writer thread, the summary)
+// against qarm-sim on the scenario file that describes the same run: both run the one loop, so
+// this catches the two files drifting apart and anything the daemon around the loop changes.
 TEST(Qarmd, SixtySecondsOfS1GiveTheSameSummaryAsQarmSim) {
   const config::DaemonConfig c = test::daemon_config(60.0);
   VirtualClock clock;
@@ -42,6 +46,23 @@ TEST(Qarmd, SixtySecondsOfS1GiveTheSameSummaryAsQarmSim) {
   }
   EXPECT_EQ(r.summary["telemetry"]["samples_dropped"], 0);
   EXPECT_EQ(r.summary["state"], "ready");
+}
+
+// The figures of that run as the closed-loop runner qarm-sim had before it ran qarmd's loop
+// computed them, to the last bit (tests/daemon/golden, from that runner): the one cycle changed
+// nothing the law, the plant or the statistics do. A deliberate change to any of them
+// regenerates the file (`qarm-sim config/scenarios/qarm_sim_500hz.yaml --out DIR`, its
+// summary.json without wall_seconds and supervisor).
+TEST(Qarmd, QarmSimGivesTheFiguresOfTheRunnerItReplaced) {
+  const config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  const SimulationResult sim = run_simulation(s);
+  const nlohmann::json now = summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
+  std::ifstream in(test::source_path("tests/daemon/golden/qarm_sim_500hz_summary.json"));
+  const nlohmann::json before = nlohmann::json::parse(in, nullptr, false);
+  ASSERT_TRUE(before.is_object());
+  for (const char* key : {"joints", "fault", "cycles", "samples", "sim_seconds"}) {
+    EXPECT_EQ(now[key], before[key]) << key;
+  }
 }
 
 // The supervisor's checks must not fault a run the law holds: the corners of the grid of

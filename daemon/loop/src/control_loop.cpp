@@ -104,11 +104,14 @@ bool ControlLoop::ends_in(SupervisorState to) const noexcept {
 
 Finding ControlLoop::supervise(const Finding& finding, long index, double t_s) noexcept {
   if (finding.ok() || options_.supervisor == SupervisorMode::Enforce) return finding;
-  if (observed_.count++ == 0) {
+  if (observed_.count == 0) {
     observed_.first = finding;
     observed_.first_t_s = t_s;
     telemetry_.push(LoopEvent{LoopEvent::Kind::Observed, index, t_s, state(), state(), finding});
   }
+  // Cycles, not findings: a cycle may fail more than one check.
+  if (observed_.count == 0 || index != last_observed_cycle_) ++observed_.count;
+  last_observed_cycle_ = index;
   return Finding::pass();
 }
 

@@ -43,6 +43,12 @@ Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::Rob
 double Supervisor::hard_velocity_limit(int joint) const noexcept { return velocity_limit_[joint]; }
 
 Finding Supervisor::check_start(const controller::JointState& state) noexcept {
+  // The per-cycle checks start from this reading whatever it is: a loop that only observes the
+  // findings goes on after a bad one, and must not judge the next against a stale position.
+  previous_position_ = state.position;
+  frozen_motion_.setZero();
+  overload_s_.setZero();
+  first_reading_ = true;
   for (int i = 0; i < n_; ++i) {
     const double q = state.position[i];
     const double dq = state.velocity[i];
@@ -53,10 +59,6 @@ Finding Supervisor::check_start(const controller::JointState& state) noexcept {
       return Finding::of(Reason::StartVelocity, i, dq, start_velocity_limit_[i]);
     }
   }
-  previous_position_ = state.position;
-  frozen_motion_.setZero();
-  overload_s_.setZero();
-  first_reading_ = true;
   return Finding::pass();
 }
 

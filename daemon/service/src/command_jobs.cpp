@@ -68,10 +68,16 @@ void CommandJobs::turn(std::int64_t now_ns) {
 }
 
 void CommandJobs::abandon() {
-  if (in_flight_) reply(*in_flight_, error_line("qarmd is shutting down", in_flight_->request.id));
-  for (const auto& job : queued_) reply(*job, error_line("qarmd is shutting down", job->request.id));
-  in_flight_.reset();
-  queued_.clear();
+  // A reply lets its client's next request in, which may queue another job: drain until none.
+  if (in_flight_) {
+    const std::unique_ptr<Job> job = std::move(in_flight_);
+    reply(*job, error_line("qarmd is shutting down", job->request.id));
+  }
+  while (!queued_.empty()) {
+    const std::unique_ptr<Job> job = std::move(queued_.front());
+    queued_.pop_front();
+    reply(*job, error_line("qarmd is shutting down", job->request.id));
+  }
 }
 
 void CommandJobs::start_next() {

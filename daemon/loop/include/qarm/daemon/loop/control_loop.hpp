@@ -187,6 +187,7 @@ class ControlLoop {
   TelemetryRecord record_;
   std::optional<FaultRecord> fault_;
   ObservedFindings observed_;
+  long last_observed_cycle_ = -1;
 
   double period_s_;
   long duration_cycles_;  ///< 0: unlimited
