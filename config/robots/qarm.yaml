@@ -25,6 +25,8 @@ joints:
       torque_per_current_nm_per_a: 2.409       # 10.6 N m / 4.4 A, one XM540-W270-R
       reflected_rotor_inertia_kg_m2: 0.28
       encoder_counts_per_rev: 4096
+      armature_resistance_ohm: 2.727          # PWM drive's motor model, through the gear:
+      back_emf_v_s_per_rad: 3.820             # 12 V / 4.4 A stall; 12 V / 30 rev/min no-load (XM540-W270-R at 12 V)
 
   - name: Q2 shoulder
     dh: {a_m: 0.35355339059327373, alpha_rad: 0.0, d_m: 0.0, theta_offset_rad: -1.4288992721907325}  # a = lambda2 = sqrt(L2^2 + L3^2)
@@ -41,6 +43,8 @@ joints:
                                                # Quanser's Simulink model uses 1.5 x 2.409 = 3.61
       reflected_rotor_inertia_kg_m2: 0.56
       encoder_counts_per_rev: 4096
+      armature_resistance_ohm: 1.364          # PWM drive's motor model, through the gear:
+      back_emf_v_s_per_rad: 3.820             # two XM540-W270-R as one: 12 V / 8.8 A; the same no-load speed
 
   - name: Q3 elbow
     dh: {a_m: 0.0, alpha_rad: -1.5707963267948966, d_m: 0.0, theta_offset_rad: -0.14189705460416394}
@@ -56,6 +60,8 @@ joints:
       torque_per_current_nm_per_a: 2.409       # 10.6 N m / 4.4 A, one XM540-W270-R
       reflected_rotor_inertia_kg_m2: 0.14
       encoder_counts_per_rev: 4096
+      armature_resistance_ohm: 2.727          # PWM drive's motor model, through the gear:
+      back_emf_v_s_per_rad: 3.820             # 12 V / 4.4 A; 12 V / 30 rev/min
 
   - name: Q4 wrist
     dh: {a_m: 0.0, alpha_rad: 0.0, d_m: 0.40, theta_offset_rad: 0.0}   # d = lambda3 = L4 + L5
@@ -71,3 +77,5 @@ joints:
       torque_per_current_nm_per_a: 1.783       # 4.1 N m / 2.3 A, XM430-W350-R
       reflected_rotor_inertia_kg_m2: 0.0       # not published for the wrist
       encoder_counts_per_rev: 4096
+      armature_resistance_ohm: 5.217          # PWM drive's motor model, through the gear:
+      back_emf_v_s_per_rad: 2.491             # 12 V / 2.3 A stall; 12 V / 46 rev/min no-load (XM430-W350-R at 12 V)

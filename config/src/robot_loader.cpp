@@ -72,6 +72,8 @@ controller::RobotModel load_robot_model(const std::string& path) {
     a.torque_per_current_nm_per_a = actuator.number("torque_per_current_nm_per_a", positive());
     a.reflected_rotor_inertia_kg_m2 = actuator.number_or("reflected_rotor_inertia_kg_m2", 0.0, non_negative());
     a.encoder_counts_per_rev = static_cast<int>(actuator.integer("encoder_counts_per_rev", in_range(2, 1 << 30)));
+    a.armature_resistance_ohm = actuator.number_or("armature_resistance_ohm", 0.0, non_negative());
+    a.back_emf_v_s_per_rad = actuator.number_or("back_emf_v_s_per_rad", 0.0, non_negative());
     actuator.finish();
     model.actuators.push_back(a);
     joint.finish();

@@ -37,6 +37,10 @@ struct JointActuator {
   double torque_per_current_nm_per_a = 0.0;    ///< through the gear, all motors of the joint
   double reflected_rotor_inertia_kg_m2 = 0.0;  ///< J * GR^2, added to M's diagonal when enabled
   int encoder_counts_per_rev = 4096;           ///< output-side encoder resolution
+  /// The motor model for PWM drive (a `hil` backend in PWM mode), through the gear, all motors of
+  /// the joint as one: V = R i + k_e dq. 0: not given (PWM drive refused).
+  double armature_resistance_ohm = 0.0;
+  double back_emf_v_s_per_rad = 0.0;
 };
 
 struct RobotModel {
