@@ -18,7 +18,7 @@ packages=(
   cmake g++ ninja-build pkg-config
   libeigen3-dev liborocos-kdl-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libfmt-dev libusb-1.0-0-dev libsystemd-dev libboost-dev
-  libgtest-dev libgmock-dev libbenchmark-dev umockdev libumockdev-dev
+  libgtest-dev libgmock-dev libbenchmark-dev umockdev libumockdev-dev libseccomp-dev
   clang libclang-rt-14-dev clang-format clang-tidy systemd dpkg-dev
   python3 python3-matplotlib python3-numpy
 )
@@ -90,12 +90,13 @@ case "${1:-run}" in
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
       timed "test suite (ASan + UBSan)" ctest --test-dir "$root/build/asan" --output-on-failure -j "$(nproc)"
     # ThreadSanitizer: the suites whose tests run threads (the loop, telemetry writer, command
-    # thread and their queues, signals, qarmctl, USB through umockdev's handler thread).
+    # thread and their queues, signals, qarmctl, USB through umockdev's handler thread, the
+    # loop through the fake HIL board and the fake's control from a test thread).
     cmake -S "$root" -B "$root/build/tsan" -G Ninja -DCMAKE_BUILD_TYPE=Release -DQARM_SANITIZE=thread
-    timed "build (TSan)" cmake --build "$root/build/tsan" --target qarmd_tests usb_umockdev_tests qarmd qarmctl
+    timed "build (TSan)" cmake --build "$root/build/tsan" --target qarmd_tests usb_umockdev_tests hil_tests fake_hil_tests qarmd qarmctl
     TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$root/tests/tsan.supp \
       timed "threaded suites (TSan)" ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" \
-        -L "qarmd_tests|usb_umockdev_tests" -E "Install|Package"
+        -L "qarmd_tests|usb_umockdev_tests|hil_tests|fake_hil_tests" -E "Install|Package"
     ;;
   build)
     install_missing_packages

@@ -31,6 +31,26 @@ qarm_add_test_executable(hal_tests
 qarm_add_test_executable(sim_backend_tests
   SOURCES sim_backend/plant_test.cpp
   LIBS qarm::sim_backend qarm::config)
+# The fake HIL SDK (libqarm_fake_hil.so) and its suite, which dlopens it by path as the hil
+# backend does; it counts allocations in hil_read/hil_write_other where no sanitizer owns malloc.
+add_subdirectory(fake_hil)
+qarm_add_test_executable(fake_hil_tests
+  SOURCES fake_hil/fake_hil_test.cpp fake_hil/fake_hil_fault_test.cpp fake_hil/fake_hil_servo_test.cpp
+  LIBS qarm::config ${CMAKE_DL_LIBS})
+target_include_directories(fake_hil_tests PRIVATE fake_hil)
+target_compile_definitions(fake_hil_tests PRIVATE QARM_FAKE_HIL_LIBRARY="$<TARGET_FILE:qarm_fake_hil>")
+add_dependencies(fake_hil_tests qarm_fake_hil)
+if(NOT QARM_SANITIZE)
+  target_sources(fake_hil_tests PRIVATE support/allocation_counter.cpp)
+  target_compile_definitions(fake_hil_tests PRIVATE QARM_FAKE_HIL_COUNTS_ALLOCATIONS)
+endif()
+# The hil backend on the fake board: its driver, qarmd's loop through it, --check-hardware.
+qarm_add_test_executable(hil_tests
+  SOURCES hal/hil_driver_test.cpp daemon/hil_daemon_test.cpp
+  LIBS qarm::daemon ${CMAKE_DL_LIBS})
+target_include_directories(hil_tests PRIVATE fake_hil daemon)
+target_compile_definitions(hil_tests PRIVATE QARM_FAKE_HIL_LIBRARY="$<TARGET_FILE:qarm_fake_hil>")
+add_dependencies(hil_tests qarm_fake_hil qarmd)
 qarm_add_test_executable(config_tests
   SOURCES config/robot_loader_test.cpp config/robot_values_test.cpp config/gains_loader_test.cpp
           config/scenario_loader_test.cpp config/scenario_values_test.cpp
@@ -42,13 +62,23 @@ qarm_add_test_executable(daemon_tests
           daemon/sweep_test.cpp daemon/grid_test.cpp daemon/guarded_main_test.cpp daemon/layering_test.cpp
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
+# Runs a command under the seccomp part of a unit's sandbox, without systemd (daemon/sandbox_test.cpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SECCOMP REQUIRED IMPORTED_TARGET libseccomp)
+add_executable(qarm-sandbox-exec support/sandbox_exec.cpp)
+target_link_libraries(qarm-sandbox-exec PRIVATE PkgConfig::SECCOMP)
+qarm_set_warnings(qarm-sandbox-exec)
+
 qarm_add_test_executable(qarmd_tests
   SOURCES daemon/qarmd_test.cpp daemon/qarmd_cli_test.cpp daemon/supervisor_test.cpp daemon/systemd_test.cpp
           daemon/install_test.cpp daemon/command_socket_test.cpp daemon/fault_matrix_test.cpp
           daemon/latency_histogram_test.cpp daemon/cycle_timer_test.cpp daemon/command_channel_test.cpp
-          daemon/reason_test.cpp daemon/command_protocol_test.cpp
+          daemon/reason_test.cpp daemon/command_protocol_test.cpp daemon/sandbox_test.cpp
   LIBS qarm::daemon)
-add_dependencies(qarmd_tests qarmd qarmctl)
+target_include_directories(qarmd_tests PRIVATE fake_hil)
+target_compile_definitions(qarmd_tests PRIVATE QARM_FAKE_HIL_LIBRARY="$<TARGET_FILE:qarm_fake_hil>")
+add_dependencies(qarmd_tests qarm_fake_hil)
+add_dependencies(qarmd_tests qarmd qarmctl qarm-sandbox-exec)
 
 # Interposes malloc to count allocations, so it gets a process of its own; the sanitizers
 # interpose malloc themselves, so under them the count is not taken.
@@ -56,6 +86,9 @@ if(NOT QARM_SANITIZE)
   qarm_add_test_executable(allocation_tests
     SOURCES support/allocation_counter.cpp daemon/allocation_test.cpp
     LIBS qarm::daemon)
+  target_include_directories(allocation_tests PRIVATE fake_hil)
+  target_compile_definitions(allocation_tests PRIVATE QARM_FAKE_HIL_LIBRARY="$<TARGET_FILE:qarm_fake_hil>")
+  add_dependencies(allocation_tests qarm_fake_hil)
 endif()
 
 # Google Benchmark: what one cycle's pieces cost (docs/performance.md). Not a test: run it by hand.

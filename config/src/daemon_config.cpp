@@ -67,6 +67,12 @@ const KeyTable<SafetyConfig> kSafetyKeys{
            "fault"),
     integer("hal_error_cycles", &SafetyConfig::hal_error_cycles, in_range(1, 1000), "integer",
             "this many failed reads in a row: fault"),
+    number("motor_temperature_max_c", &SafetyConfig::motor_temperature_max_c, in_range(1.0, 50.0), "number, C",
+           "a motor hotter than this, where the device reports temperatures (usb, hil): fault (the QArm's limit is "
+           "50 C)"),
+    number("current_overload_s", &SafetyConfig::current_overload_s, in_range(0.0, 0.1), "number, s",
+           "a motor current above the instantaneous rating (torque_instantaneous_nm / torque_per_current_nm_per_a) "
+           "for longer than this, where the device reports currents: fault (the actuators allow 0.1 s)"),
 };
 
 const KeyTable<StopConfig> kStopKeys{
@@ -101,6 +107,107 @@ const KeyTable<UsbBackendConfig> kUsbKeys{
     integer("handshake_timeout_ms", &UsbBackendConfig::handshake_timeout_ms, in_range(1, 10000), "integer, ms",
             "per transfer while connecting"),
 };
+
+// Four channel numbers of the HIL board, one a joint.
+Key<HilBackendConfig> channels(std::string_view name, HilBackendConfig::Channels HilBackendConfig::*member,
+                               std::string_view meaning) {
+  return {name,
+          "4 integers",
+          "in [0, 2^32 - 1]",
+          meaning,
+          [name, member](MapReader& m, HilBackendConfig& s) {
+            if (!m.has(name)) return;
+            const std::vector<double> v = m.numbers(name, 4, in_range(0.0, 4294967295.0));
+            for (std::size_t i = 0; i < 4; ++i) {
+              if (v[i] != std::floor(v[i])) m.fail(name, "must be 4 integer channel numbers");
+              (s.*member)[i] = static_cast<std::uint32_t>(v[i]);
+            }
+          },
+          [member](const HilBackendConfig& s) {
+            const auto& c = s.*member;
+            if (c == HilBackendConfig::Channels{}) return std::string("required for `drive: current`");
+            return "[" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " + std::to_string(c[2]) + ", " +
+                   std::to_string(c[3]) + "]";
+          }};
+}
+
+const KeyTable<HilBackendConfig> kHilKeys{
+    text("library", &HilBackendConfig::library, "path", "",
+         "the HIL SDK's shared library, loaded when the backend opens (a name without `/` is searched as the dynamic "
+         "loader does); never needed to build or for `--check-config`",
+         "`libhil.so`"),
+    text("board_type", &HilBackendConfig::board_type, "string", "", "the board type hil_open is given", "`qarm_usb`"),
+    text("board_identifier", &HilBackendConfig::board_identifier, "string", "", "which board: \"0\" the first arm",
+         "`\"0\"`"),
+    choice("drive", &HilBackendConfig::drive, kHilDriveNames,
+           "`pwm`: duty = (R tau / k_t + k_e dq) / supply, through the robot file's motor model; `current`: "
+           "tau / k_t"),
+    text("pwm_options", &HilBackendConfig::pwm_options, "string", "",
+         "card-specific options that put joints 0-3 in PWM mode (mode 1 in Quanser's driver)",
+         "`j0_mode=1;j1_mode=1;j2_mode=1;j3_mode=1;gripper_mode=0;`"),
+    text("current_options", &HilBackendConfig::current_options, "string", "required for `drive: current`",
+         "card-specific options that put joints 0-3 in current mode (its code is not in Quanser's public material)",
+         "none"),
+    text("safe_options", &HilBackendConfig::safe_options, "string", "",
+         "card-specific options torque off leaves the joints in (mode 0, position: the servos hold the last "
+         "position read)",
+         "`j0_mode=0;j1_mode=0;j2_mode=0;j3_mode=0;gripper_mode=0;`"),
+    number("supply_voltage_v", &HilBackendConfig::supply_voltage_v, in_range(1.0, 48.0), "number, V",
+           "the servos' supply, full duty"),
+    channels("position_channels", &HilBackendConfig::position_channels, "other channels read: joint positions [rad]"),
+    channels("speed_channels", &HilBackendConfig::speed_channels, "other channels read: joint speeds [rad/s]"),
+    channels("current_channels", &HilBackendConfig::current_channels, "analog channels read: motor currents [A]"),
+    channels("temperature_channels", &HilBackendConfig::temperature_channels,
+             "other channels read: motor temperatures [C]"),
+    channels("pwm_channels", &HilBackendConfig::pwm_channels, "other channels written in PWM drive: duty in [-1, 1]"),
+    channels("current_command_channels", &HilBackendConfig::current_command_channels,
+             "other channels written in current drive [A]"),
+    channels("position_command_channels", &HilBackendConfig::position_command_channels,
+             "other channels written at torque off: the last position read [rad], for the safe mode to hold"),
+};
+
+// The board's option string: "key=value;" pairs, as hil_set_card_specific_options takes them.
+void check_options(MapReader& m, std::string_view key, const std::string& options) {
+  if (options.empty() || options.size() > 1024 || options.find('=') == std::string::npos ||
+      options.find_first_of(std::string("\n\r\0", 3)) != std::string::npos) {
+    m.fail(key, "must be the board's options, \"key=value;...\", at most 1024 characters on one line");
+  }
+}
+
+void read_hil(MapReader& backend, const controller::RobotModel& robot, HilBackendConfig& h) {
+  MapReader m = backend.map_or_empty("hil");
+  read_keys(m, kHilKeys, h);
+  h.current_command_channels_given = m.has("current_command_channels");
+  if (h.library.empty()) m.fail("library", "must name the HIL SDK's library");
+  if (h.board_type.empty()) m.fail("board_type", "must not be empty");
+  check_options(m, "pwm_options", h.pwm_options);
+  check_options(m, "safe_options", h.safe_options);
+  if (h.drive == HilDrive::Current) {
+    if (!m.has("current_options")) {
+      m.fail("current_options",
+             "is required for drive: current (the current mode's code is not in Quanser's public material: confirm it "
+             "on the arm, docs/hardware.md)");
+    }
+    check_options(m, "current_options", h.current_options);
+    if (!h.current_command_channels_given) {
+      m.fail("current_command_channels", "is required for drive: current (docs/hardware.md)");
+    }
+  }
+  if (robot.joint_count() != 4) {
+    backend.fail("kind", "hil drives the QArm's 4 joints; the robot file " + robot.source_file + " has " +
+                             std::to_string(robot.joint_count()));
+  }
+  if (h.drive == HilDrive::Pwm) {
+    for (std::size_t i = 0; i < robot.actuators.size(); ++i) {
+      const auto& a = robot.actuators[i];
+      if (a.armature_resistance_ohm <= 0.0 || a.back_emf_v_s_per_rad <= 0.0) {
+        m.fail("drive", "pwm needs the motor model of every joint: joint " + std::to_string(i + 1) + " of " +
+                            robot.source_file + " has no actuator.armature_resistance_ohm or back_emf_v_s_per_rad");
+      }
+    }
+  }
+  m.finish();
+}
 
 void read_loop(MapReader& top, LoopConfig& loop) {
   MapReader l = top.map_or_empty("loop");
@@ -172,6 +279,7 @@ void document_daemon_keys(std::vector<DocumentedKey>& out) {
   document_keys(kStopKeys, "safety.stop.", out);
   document_keys(kCommandKeys, "commands.", out);
   document_keys(kUsbKeys, "backend.usb.", out);
+  document_keys(kHilKeys, "backend.hil.", out);
 }
 
 std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count) {
@@ -208,7 +316,7 @@ std::int64_t LoopConfig::period_ns() const { return std::llround(1e9 / rate_hz);
 
 std::string clock_rule_broken(const DaemonConfig& config) {
   if (config.backend != Backend::Simulated && config.loop.clock == ClockKind::Virtual) {
-    return "clock: virtual is for the simulated backend only; a USB device needs clock: real";
+    return "clock: virtual is for the simulated backend only; a real device (usb, hil) needs clock: real";
   }
   return {};
 }
@@ -237,6 +345,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
   c.backend = backend.choice("kind", kBackendNames, std::nullopt);
   if (c.backend == Backend::Simulated) {
     if (backend.has("usb")) backend.fail("usb", "applies only to kind: usb");
+    if (backend.has("hil")) backend.fail("hil", "applies only to kind: hil");
     MapReader simulated = backend.map("simulated");
     read_plant(simulated, s.robot, s.plant);
     s.plant.nominal_model = s.controller_model;
@@ -244,9 +353,15 @@ DaemonConfig load_daemon_config(const std::string& path) {
     simulated.finish();
   } else {
     if (backend.has("simulated")) backend.fail("simulated", "applies only to kind: simulated");
-    MapReader usb = backend.map_or_empty("usb");
-    read_keys(usb, kUsbKeys, c.usb);
-    usb.finish();
+    if (c.backend == Backend::Usb) {
+      if (backend.has("hil")) backend.fail("hil", "applies only to kind: hil");
+      MapReader usb = backend.map_or_empty("usb");
+      read_keys(usb, kUsbKeys, c.usb);
+      usb.finish();
+    } else {
+      if (backend.has("usb")) backend.fail("usb", "applies only to kind: usb");
+      read_hil(backend, s.robot, c.hil);
+    }
     // The arm's state comes from the device; the loop reads it before any torque.
     s.initial.set_zero(n);
   }

@@ -18,6 +18,7 @@
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/apps/guarded_main.hpp"
 #include "qarm/daemon/backends/backend.hpp"
+#include "qarm/daemon/backends/hardware_check.hpp"
 #include "qarm/daemon/service/config_report.hpp"
 #include "qarm/daemon/service/daemon.hpp"
 #include "qarm/daemon/service/logging.hpp"
@@ -101,6 +102,21 @@ void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log, 
   }
 }
 
+int check_configured_hardware(const qarm::config::DaemonConfig& config) {
+  MonotonicClock clock;  // the simulated plant's time does not move: nothing is run
+  std::unique_ptr<Backend> backend;
+  try {
+    backend = make_backend(config, clock);
+  } catch (const HardwareUnavailable& e) {
+    std::fprintf(stderr, "qarmd: %s\n", e.what());
+    return kExitHardwareUnavailable;
+  }
+  const HardwareCheck check = check_hardware(backend->hardware(), backend->description(), config);
+  std::fputs(check.report.c_str(), stdout);
+  if (!check.device_ok) return kExitHardwareUnavailable;
+  return check.readings_ok ? kExitOk : kExitFault;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"qarmd: real-time adaptive prescribed performance control of the Quanser QArm."};
   std::string config_path = "config/qarmd.yaml";
@@ -110,6 +126,7 @@ int run(int argc, char** argv) {
   std::string telemetry_dir;
   std::optional<std::string> socket_path;
   bool check_only = false;
+  bool check_hardware_only = false;
   app.add_option("--config", config_path, "Daemon configuration file")->capture_default_str();
   app.add_option("--duration", duration, "Run for S seconds, then stop (0: until SIGTERM/SIGINT)")
       ->check(CLI::NonNegativeNumber);
@@ -120,6 +137,9 @@ int run(int argc, char** argv) {
   app.add_option("--socket", socket_path, "The command socket (an empty string: none)");
   app.add_option("--telemetry", telemetry_dir, "Directory for telemetry.csv and summary.json");
   app.add_flag("--check-config", check_only, "Validate every file, print the resolved configuration, exit");
+  app.add_flag("--check-hardware", check_hardware_only,
+               "Open the configured device, read it a few times with the torque never enabled, print each joint's "
+               "position, speed, current and temperature against the robot file's limits, exit (0: all inside)");
   app.set_version_flag("--version", std::string("qarmd ") + QARM_VERSION);
   CLI11_PARSE(app, argc, argv);
 
@@ -151,6 +171,8 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "qarmd: %s and every file it names are valid\n", config_path.c_str());
     return kExitOk;
   }
+
+  if (check_hardware_only) return check_configured_hardware(config);
 
   const sigset_t signals = stop_signals();
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // before any thread, the logger's included

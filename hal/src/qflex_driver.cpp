@@ -182,4 +182,24 @@ HalStatus QflexDriver::disable() noexcept {
   return second;
 }
 
+bool QflexDriver::read_actuators(ActuatorReadings& out) const noexcept {
+  if (!have_state_) return false;
+  const int n = robot_.joint_count();
+  out.current_a.resize(n);
+  out.temperature_c.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const auto& j = state_.joints[static_cast<std::size_t>(i)];
+    out.current_a[i] = j.current_ma * 1e-3;
+    out.temperature_c[i] = j.temperature_dc * 0.1;
+  }
+  return true;
+}
+
+std::string QflexDriver::identity() const {
+  const std::string serial(device_.serial.data(), strnlen(device_.serial.data(), device_.serial.size()));
+  return "USB device serial " + serial + ", protocol version " + std::to_string(device_.device_version) + ", " +
+         std::to_string(device_.joint_count) + " joints, " + std::to_string(device_.encoder_counts_per_rev) +
+         " counts a revolution";
+}
+
 }  // namespace qarm::hal

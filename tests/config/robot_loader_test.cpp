@@ -172,7 +172,9 @@ TEST(RobotLoader, RejectsMissingActuator) {
                "    actuator:\n"
                "      torque_per_current_nm_per_a: 2.409       # 10.6 N m / 4.4 A, one XM540-W270-R\n"
                "      reflected_rotor_inertia_kg_m2: 0.14\n"
-               "      encoder_counts_per_rev: 4096\n",
+               "      encoder_counts_per_rev: 4096\n"
+               "      armature_resistance_ohm: 2.727          # PWM drive's motor model, through the gear:\n"
+               "      back_emf_v_s_per_rad: 3.820             # 12 V / 4.4 A; 12 V / 30 rev/min\n",
                "");
   expect_robot_error(text, "joints[2].actuator", "is required", "name: Q3 elbow");
 }

@@ -9,6 +9,7 @@
 #include "allocation_counter.hpp"
 #include "command_client.hpp"
 #include "daemon_test_support.hpp"
+#include "fake_hil_board.hpp"
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/backends/simulated_backend.hpp"
@@ -163,6 +164,7 @@ class CountingHardware final : public hal::JointHardware {
   hal::HalStatus enable() noexcept override { return inner_.enable(); }
   hal::HalStatus disable() noexcept override { return inner_.disable(); }
   [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
+  bool read_actuators(hal::ActuatorReadings& out) const noexcept override { return inner_.read_actuators(out); }
   [[nodiscard]] long reads() const noexcept { return reads_; }
   std::atomic<bool> counting{false}, stop{false};
   std::atomic<long> counted{-1};
@@ -231,6 +233,21 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateOnTheRealClockEither) {
   const DaemonResult r = d.join();
   ASSERT_TRUE(counted) << "the loop never ran the 600 counted cycles";
   EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
+  EXPECT_EQ(counter.counted.load(), 0);
+}
+
+TEST(Allocation, NoHeapAllocationInHilCycles) {
+  // Through the hil backend on the fake HIL board, loaded by dlopen: the driver's hil_read and
+  // hil_write_other (PWM drive) and the motor checks, 3000 cycles from 2 s on.
+  const config::DaemonConfig c = test::hil_daemon_config(10.0);
+  test::FakeHilBoard board(c);
+  VirtualClock clock;
+  CountingHardware counter(*board.driver, 1000, 4000);
+  Daemon d(c, counter, clock, nullptr, test::quiet_options(c));
+  d.start();
+  const DaemonResult r = d.join();
+  EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
+  EXPECT_GT(board.control.writes(), 4000) << "the torque was on in the counted cycles";
   EXPECT_EQ(counter.counted.load(), 0);
 }
 

@@ -24,6 +24,7 @@
 #include "cli_support.hpp"
 #include "command_client.hpp"
 #include "daemon_test_support.hpp"
+#include "fake_hil_board.hpp"
 #include "fault_injecting_hardware.hpp"
 #include "qarm/hal/qflex_driver.hpp"
 #include "qarm/sim_backend/in_process_transport.hpp"
@@ -62,6 +63,7 @@ class Recorder final : public hal::JointHardware {
   hal::HalStatus enable() noexcept override { return inner_.enable(); }
   hal::HalStatus disable() noexcept override { return inner_.disable(); }
   [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
+  bool read_actuators(hal::ActuatorReadings& out) const noexcept override { return inner_.read_actuators(out); }
   /// The largest |tau| written at cycle `from` or later.
   [[nodiscard]] double peak_from(long from) const {
     double out = 0.0;
@@ -174,6 +176,31 @@ Row usb_row(const char* name, const std::function<void(sim::QflexDeviceEmulator&
   device.tick(clock.now_ns() / 1000 + 100'000);
   if (device.torque_enabled()) row.note = "device torque still enabled";
   if (!device.connected() && !device.torque_enabled()) row.note = "the device's watchdog took its torque off by itself";
+  return row;
+}
+
+/// A fault of the HIL board (injected into the fake before the read of cycle kInjectAt, its
+/// times from `now`) in a run of config/qarmd_hil.yaml (its tolerance of 3 failed reads in a
+/// row) on the fake board.
+Row hil_row(const char* name, const std::string& fault, const char* reason, long max_detection) {
+  Row row{name, "fault", reason, max_detection};
+  const config::DaemonConfig c = test::hil_daemon_config(4.0);
+  test::FakeHilBoard board(c, "0,0.3,0.3,0");
+  VirtualClock clock;
+  Recorder recorder(*board.driver, kInjectAt, [&] {
+    if (board.control.inject(fault.c_str()) != 0) row.note = "UNEXPECTED: the fake refused " + fault + "; ";
+  });
+  Daemon d(c, recorder, clock, nullptr, test::quiet_options(c));
+  d.start();
+  const DaemonResult r = d.join();
+  measure(r, c, recorder, kInjectAt, row);
+  int held = 0;
+  for (int j = 0; j < 4; ++j) held += board.control.mode(j) == fake_hil::kPositionMode ? 1 : 0;
+  if (fault.rfind("unplug", 0) == 0) {
+    row.note += "nothing reaches the board: the arm falls (no brakes)";
+  } else {
+    row.note += held == 4 ? "the servos hold in position mode" : "UNEXPECTED: a joint is not in position mode";
+  }
   return row;
 }
 
@@ -326,6 +353,12 @@ TEST(FaultMatrix, EveryFaultEndsSafeWithCompleteTelemetry) {
                            "velocity_limit", 0));
   rows.push_back(plant_row("torque saturation held (Q2 actuator at 20 %)", InjectedFault::WeakActuator, 100, 1, 0.2,
                            "torque_overload", 80));
+  rows.push_back(hil_row("HIL board unplugged mid-run", "unplug@now", "hal_disconnected", 0));
+  rows.push_back(hil_row("HIL read timeouts (every call)", "timeout@now+10", "hal_timeout", 2));
+  rows.push_back(hil_row("HIL error code (QERR_INVALID_STATE, every call)", "error:63@now+10", "hal_device_fault", 0));
+  rows.push_back(hil_row("HIL NaN position (Q2, every read)", "nan:1@now", "hal_bad_frame", 2));
+  rows.push_back(hil_row("HIL stale readings (the arm moves on)", "stale@now+10", "frozen_sensor", 30));
+  rows.push_back(hil_row("HIL motor over-temperature (Q2 reads 55 C)", "overtemp:1@now", "motor_over_temperature", 0));
   rows.push_back(sigterm_row());
   rows.push_back(sigkill_row());
   rows.push_back(bad_reload_row());

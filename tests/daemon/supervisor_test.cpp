@@ -7,6 +7,7 @@
 
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/hal/joint_hardware.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {
@@ -120,6 +121,47 @@ TEST_F(SupervisorChecks, ClampsTorqueToTheInstantaneousRating) {
   EXPECT_DOUBLE_EQ(torque_[0], 10.6);
   EXPECT_DOUBLE_EQ(torque_[1], -21.2);
   EXPECT_DOUBLE_EQ(torque_[2], 1.0);
+}
+
+hal::ActuatorReadings quiet_motors() {
+  hal::ActuatorReadings a;
+  a.current_a.setZero(4);
+  a.temperature_c.setConstant(4, 30.0);
+  return a;
+}
+
+TEST_F(SupervisorChecks, AMotorAboveFiftyDegreesIsAFault) {
+  hal::ActuatorReadings a = quiet_motors();
+  EXPECT_TRUE(supervisor_.check_actuators(a).ok());
+  a.temperature_c[3] = 50.0;
+  EXPECT_TRUE(supervisor_.check_actuators(a).ok()) << "at the limit, not above it";
+  a.temperature_c[3] = 50.2;
+  const Finding v = supervisor_.check_actuators(a);
+  EXPECT_EQ(v.reason, Reason::MotorOverTemperature);
+  EXPECT_EQ(v.joint, 3);
+  EXPECT_DOUBLE_EQ(v.limit, 50.0);
+  a.temperature_c[3] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(supervisor_.check_actuators(a).reason, Reason::NonFiniteState);
+}
+
+TEST_F(SupervisorChecks, AllowsTheInstantaneousCurrentForATenthOfASecondOnly) {
+  // Q2's rating: 21.2 N m / 2.409 N m/A = 8.8 A; a current of either sign above it.
+  hal::ActuatorReadings a = quiet_motors();
+  int cycles = 0;
+  Finding v;
+  while (v.ok() && cycles < 1000) {
+    a.current_a[1] = cycles % 2 == 0 ? 9.0 : -9.0;
+    v = supervisor_.check_actuators(a);
+    ++cycles;
+  }
+  EXPECT_EQ(v.reason, Reason::CurrentOverload);
+  EXPECT_EQ(v.joint, 1);
+  EXPECT_EQ(cycles, 51);  // 50 cycles are 0.1 s: the 51st is beyond it
+  // Below the rating resets the allowance; at 8.7 A it never trips.
+  for (int k = 0; k < 500; ++k) {
+    a.current_a[1] = k % 40 == 0 ? 8.7 : 9.0;
+    ASSERT_TRUE(supervisor_.check_actuators(a).ok()) << k;
+  }
 }
 
 TEST_F(SupervisorChecks, AllowsTheInstantaneousRatingForATenthOfASecondOnly) {

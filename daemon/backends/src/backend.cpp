@@ -3,6 +3,8 @@
 #include <cstdio>
 
 #include "qarm/daemon/backends/simulated_backend.hpp"
+#include "qarm/hal/hil_driver.hpp"
+#include "qarm/hal/hil_library.hpp"
 #include "qarm/hal/libusb_transport.hpp"
 #include "qarm/hal/qflex_driver.hpp"
 
@@ -63,12 +65,57 @@ class UsbBackend final : public Backend {
   hal::QflexDriver driver_;
 };
 
+class HilBackend final : public Backend {
+ public:
+  explicit HilBackend(const config::DaemonConfig& config)
+      : library_(load(config.hil)), driver_(*library_, config.run.robot, hil_driver_options(config.hil)) {
+    try {
+      driver_.connect();
+    } catch (const std::runtime_error& e) {
+      throw HardwareUnavailable(e.what());
+    }
+  }
+  hal::JointHardware& hardware() noexcept override { return driver_; }
+  [[nodiscard]] std::string description() const override { return driver_.identity(); }
+
+ private:
+  static std::unique_ptr<hal::HilLibrary> load(const config::HilBackendConfig& hil) {
+    try {
+      return std::make_unique<hal::HilLibrary>(hil.library);
+    } catch (const hal::HilLoadError& e) {
+      throw HardwareUnavailable(e.what());
+    }
+  }
+
+  std::unique_ptr<hal::HilLibrary> library_;  // outlives the driver, which closes the board
+  hal::HilDriver driver_;
+};
+
 }  // namespace
+
+hal::HilDriverOptions hil_driver_options(const config::HilBackendConfig& hil) {
+  hal::HilDriverOptions o;
+  o.board_type = hil.board_type;
+  o.board_identifier = hil.board_identifier;
+  const bool current = hil.drive == config::HilDrive::Current;
+  o.drive = current ? hal::HilDrive::Current : hal::HilDrive::Pwm;
+  o.drive_options = current ? hil.current_options : hil.pwm_options;
+  o.safe_options = hil.safe_options;
+  o.supply_voltage_v = hil.supply_voltage_v;
+  o.position_channels = hil.position_channels;
+  o.speed_channels = hil.speed_channels;
+  o.current_channels = hil.current_channels;
+  o.temperature_channels = hil.temperature_channels;
+  o.drive_channels = current ? hil.current_command_channels : hil.pwm_channels;
+  o.position_command_channels = hil.position_command_channels;
+  return o;
+}
 
 std::unique_ptr<Backend> make_backend(const config::DaemonConfig& config, LoopClock& clock) {
   switch (config.backend) {
     case config::Backend::Simulated: return std::make_unique<SimulatedPlantBackend>(config.run, clock);
     case config::Backend::Usb: return std::make_unique<UsbBackend>(config);
+    case config::Backend::Hil: return std::make_unique<HilBackend>(config);
   }
   throw HardwareUnavailable("backend.kind: unknown");
 }

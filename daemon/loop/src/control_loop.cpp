@@ -39,6 +39,8 @@ ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware&
                                                     : 0) {
   const int n = config.run.robot.joint_count();
   state_.set_zero(n);
+  actuators_.current_a.setZero(n);
+  actuators_.temperature_c.setZero(n);
   reference_.set_zero(n);
   for (controller::JointVector* v : {&torque_, &zero_torque_, &checked_torque_, &blend_torque_}) v->setZero(n);
   record_.sample.prepare(config.run.controller.ppc.performance);
@@ -122,7 +124,10 @@ bool ControlLoop::start_up() noexcept {
     enter_fault(0, 0.0, finding_of(status));
     return service_;  // a service stays up, latched, for clear-fault
   }
-  const Finding checked = supervise(supervisor_.check_start(state_), 0, 0.0);
+  Finding checked = supervise(supervisor_.check_start(state_), 0, 0.0);
+  if (checked.ok() && hardware_.read_actuators(actuators_)) {
+    checked = supervise(supervisor_.check_actuators(actuators_), 0, 0.0);
+  }
   if (!checked.ok()) {
     enter_fault(0, 0.0, checked);
     return service_;
@@ -180,6 +185,9 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
 
   reference_timing_.evaluate(*trajectory_, t, reference_);
   Finding finding = supervise(supervisor_.check_reading(t, state_, reference_), index, t);
+  if (finding.ok() && hardware_.read_actuators(actuators_)) {
+    finding = supervise(supervisor_.check_actuators(actuators_), index, t);
+  }
   if (finding.ok()) {
     estimator_.update(state_);
     // An estimated velocity (no velocity channel) is held to the hard limit too.

@@ -20,9 +20,9 @@ std::string_view to_string(SupervisorState state) noexcept {
 Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::RobotModel& robot,
                        const controller::PerformanceSpec& performance, double period_s)
     : safety_(safety), performance_(performance), period_s_(period_s), n_(robot.joint_count()) {
-  for (controller::JointVector* v :
-       {&position_min_, &position_max_, &velocity_limit_, &start_velocity_limit_, &torque_instantaneous_,
-        &torque_continuous_, &previous_position_, &frozen_motion_, &overload_s_}) {
+  for (controller::JointVector* v : {&position_min_, &position_max_, &velocity_limit_, &start_velocity_limit_,
+                                     &torque_instantaneous_, &torque_continuous_, &current_instantaneous_a_,
+                                     &previous_position_, &frozen_motion_, &overload_s_, &current_overload_s_}) {
     v->setZero(n_);
   }
   for (int i = 0; i < n_; ++i) {
@@ -37,6 +37,8 @@ Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::Rob
     start_velocity_limit_[i] = std::isfinite(c2) ? c2 : velocity_limit_[i];
     torque_instantaneous_[i] = lim.torque_instantaneous_nm;
     torque_continuous_[i] = lim.torque_continuous_nm;
+    current_instantaneous_a_[i] =
+        lim.torque_instantaneous_nm / robot.actuators[static_cast<std::size_t>(i)].torque_per_current_nm_per_a;
   }
 }
 
@@ -48,6 +50,7 @@ Finding Supervisor::check_start(const controller::JointState& state) noexcept {
   previous_position_ = state.position;
   frozen_motion_.setZero();
   overload_s_.setZero();
+  current_overload_s_.setZero();
   first_reading_ = true;
   for (int i = 0; i < n_; ++i) {
     const double q = state.position[i];
@@ -99,6 +102,24 @@ Finding Supervisor::check_velocity(const controller::JointState& state) const no
   for (int i = 0; i < n_; ++i) {
     if (!(std::abs(state.velocity[i]) < velocity_limit_[i])) {
       return Finding::of(Reason::VelocityLimit, i, state.velocity[i], velocity_limit_[i]);
+    }
+  }
+  return Finding::pass();
+}
+
+Finding Supervisor::check_actuators(const hal::ActuatorReadings& readings) noexcept {
+  for (int i = 0; i < n_; ++i) {
+    const double temperature = readings.temperature_c[i];
+    const double current = readings.current_a[i];
+    if (!std::isfinite(temperature) || !std::isfinite(current)) {
+      return Finding::of(Reason::NonFiniteState, i, current, 0.0);
+    }
+    if (temperature > safety_.motor_temperature_max_c) {
+      return Finding::of(Reason::MotorOverTemperature, i, temperature, safety_.motor_temperature_max_c);
+    }
+    current_overload_s_[i] = std::abs(current) > current_instantaneous_a_[i] ? current_overload_s_[i] + period_s_ : 0.0;
+    if (current_overload_s_[i] > safety_.current_overload_s + 1e-9) {
+      return Finding::of(Reason::CurrentOverload, i, current_overload_s_[i], safety_.current_overload_s);
     }
   }
   return Finding::pass();

@@ -41,7 +41,7 @@ struct Daemon::Impl {
         // The virtual clock has no deadline to miss: its telemetry waits for room, never drops.
         channel_(config.telemetry.queue_capacity, config.run.robot.joint_count(), !clock.is_real()),
         writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service,
-                options_.logger, options_.live_status),
+                options_.logger, options_.live_status, &hardware),
         loop_(config, hardware, clock, channel_, truth, &commands_),
         server_(config, loop_, commands_, channel_, hardware, options_.logger) {}
   ~Impl();

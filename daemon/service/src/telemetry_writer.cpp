@@ -26,12 +26,14 @@ std::string telemetry_file_name(long run, bool file_per_run) {
 }
 
 TelemetryWriter::TelemetryWriter(TelemetryChannel& channel, std::string directory, bool file_per_run,
-                                 std::shared_ptr<spdlog::logger> logger, bool live_status)
+                                 std::shared_ptr<spdlog::logger> logger, bool live_status,
+                                 const hal::JointHardware* hardware)
     : channel_(channel),
       directory_(std::move(directory)),
       file_per_run_(file_per_run),
       logger_(std::move(logger)),
-      live_status_(live_status) {
+      live_status_(live_status),
+      hardware_(hardware) {
   record_.sample.resize(channel.joint_count());
   std::filesystem::create_directories(directory_);
   if (!file_per_run_) {
@@ -100,6 +102,25 @@ bool TelemetryWriter::drain() noexcept {
   return any;
 }
 
+namespace {
+
+bool is_hardware_reason(Reason r) {
+  return r == Reason::HalTimeout || r == Reason::HalDisconnected || r == Reason::HalDeviceFault ||
+         r == Reason::HalBadFrame;
+}
+
+}  // namespace
+
+std::string TelemetryWriter::hardware_detail(const Finding& f) const noexcept {
+  if (hardware_ == nullptr || !is_hardware_reason(f.reason)) return {};
+  try {
+    const std::string said = hardware_->describe_last_error();
+    return said.empty() ? std::string() : " (" + said + ")";
+  } catch (...) {
+    return {};
+  }
+}
+
 void TelemetryWriter::log_event(const LoopEvent& e) noexcept {
   if (live_status_) std::fputs("\r\033[K", stdout);  // the log line replaces the status line
   switch (e.kind) {
@@ -111,8 +132,8 @@ void TelemetryWriter::log_event(const LoopEvent& e) noexcept {
                      to_string(e.from), to_string(e.to), e.t_s, e.cycle, to_string(f.reason), f.joint + 1, f.value,
                      f.limit);
       } else {
-        logger_->log(level, "state {} -> {} at t = {:.3f} s (cycle {}): {}", to_string(e.from), to_string(e.to), e.t_s,
-                     e.cycle, to_string(f.reason));
+        logger_->log(level, "state {} -> {} at t = {:.3f} s (cycle {}): {}{}", to_string(e.from), to_string(e.to),
+                     e.t_s, e.cycle, to_string(f.reason), hardware_detail(f));
       }
       break;
     }
@@ -123,7 +144,8 @@ void TelemetryWriter::log_event(const LoopEvent& e) noexcept {
           e.t_s, e.cycle, e.finding.value * 1e3, e.finding.limit * 1e3);
       break;
     case LoopEvent::Kind::HalError:
-      logger_->warn("hardware read failed at t = {:.3f} s (cycle {}): {}", e.t_s, e.cycle, to_string(e.finding.reason));
+      logger_->warn("hardware read failed at t = {:.3f} s (cycle {}): {}{}", e.t_s, e.cycle,
+                    to_string(e.finding.reason), hardware_detail(e.finding));
       break;
     case LoopEvent::Kind::Observed:
       logger_->warn("supervisor, observing only, let pass at t = {:.3f} s (cycle {}): {}", e.t_s, e.cycle,

@@ -8,6 +8,7 @@
 #include "qarm/daemon/loop/latency_histogram.hpp"
 #include "qarm/daemon/loop/telemetry_channel.hpp"
 #include "qarm/daemon/telemetry/csv_writer.hpp"
+#include "qarm/hal/joint_hardware.hpp"
 
 namespace spdlog {
 class logger;
@@ -22,9 +23,11 @@ class TelemetryWriter {
  public:
   /// Writes `directory`/telemetry.csv, opened here; or with `file_per_run` (loop.mode
   /// service) `directory`/telemetry-0001.csv, -0002 ... for each run, opened as the run's
-  /// first sample arrives. Throws std::runtime_error naming what cannot be written.
+  /// first sample arrives. `hardware`, if given, adds its own words to a hardware fault's log
+  /// line (the HIL SDK's message). Throws std::runtime_error naming what cannot be written.
   TelemetryWriter(TelemetryChannel& channel, std::string directory, bool file_per_run,
-                  std::shared_ptr<spdlog::logger> logger, bool live_status);
+                  std::shared_ptr<spdlog::logger> logger, bool live_status,
+                  const hal::JointHardware* hardware = nullptr);
   ~TelemetryWriter();
   TelemetryWriter(const TelemetryWriter&) = delete;
   TelemetryWriter& operator=(const TelemetryWriter&) = delete;
@@ -42,6 +45,8 @@ class TelemetryWriter {
   bool drain() noexcept;
   bool open_run_file(long run) noexcept;
   void log_event(const LoopEvent& event) noexcept;
+  /// " (the device's own words)" for a hardware finding, else empty.
+  [[nodiscard]] std::string hardware_detail(const Finding& finding) const noexcept;
   void show_status(bool final) noexcept;
 
   TelemetryChannel& channel_;
@@ -52,6 +57,7 @@ class TelemetryWriter {
 
   std::shared_ptr<spdlog::logger> logger_;
   bool live_status_;
+  const hal::JointHardware* hardware_;
   TelemetryRecord record_;
   long written_ = 0;
   std::string error_;

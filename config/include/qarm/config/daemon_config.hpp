@@ -2,6 +2,7 @@
 // qarmd's configuration (config/qarmd.yaml): the files it loads, the backend, the loop's timing
 // and real-time set-up, telemetry and the supervisor's safety limits, validated at load.
 
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -10,7 +11,9 @@
 
 namespace qarm::config {
 
-enum class Backend : std::uint8_t { Simulated, Usb };
+enum class Backend : std::uint8_t { Simulated, Usb, Hil };
+/// How the hil backend drives the joints: PWM duty through the motor model, or current.
+enum class HilDrive : std::uint8_t { Pwm, Current };
 enum class ClockKind : std::uint8_t { Real, Virtual };
 /// What happens when SCHED_FIFO, mlockall or the CPU affinity cannot be had.
 enum class RealtimePolicy : std::uint8_t { Required, BestEffort };
@@ -20,8 +23,10 @@ enum class RealtimePolicy : std::uint8_t { Required, BestEffort };
 enum class DaemonMode : std::uint8_t { Run, Service };
 
 /// The names qarmd.yaml uses.
-inline constexpr controller::EnumNames<Backend, 2> kBackendNames{
-    {{Backend::Simulated, "simulated"}, {Backend::Usb, "usb"}}};
+inline constexpr controller::EnumNames<Backend, 3> kBackendNames{
+    {{Backend::Simulated, "simulated"}, {Backend::Usb, "usb"}, {Backend::Hil, "hil"}}};
+inline constexpr controller::EnumNames<HilDrive, 2> kHilDriveNames{
+    {{HilDrive::Pwm, "pwm"}, {HilDrive::Current, "current"}}};
 inline constexpr controller::EnumNames<ClockKind, 2> kClockNames{
     {{ClockKind::Real, "real"}, {ClockKind::Virtual, "virtual"}}};
 inline constexpr controller::EnumNames<RealtimePolicy, 2> kRealtimePolicyNames{
@@ -29,6 +34,7 @@ inline constexpr controller::EnumNames<RealtimePolicy, 2> kRealtimePolicyNames{
 inline constexpr controller::EnumNames<DaemonMode, 2> kDaemonModeNames{
     {{DaemonMode::Run, "run"}, {DaemonMode::Service, "service"}}};
 constexpr std::string_view to_string(Backend v) noexcept { return controller::name_in(kBackendNames, v); }
+constexpr std::string_view to_string(HilDrive v) noexcept { return controller::name_in(kHilDriveNames, v); }
 constexpr std::string_view to_string(ClockKind v) noexcept { return controller::name_in(kClockNames, v); }
 constexpr std::string_view to_string(RealtimePolicy v) noexcept { return controller::name_in(kRealtimePolicyNames, v); }
 constexpr std::string_view to_string(DaemonMode v) noexcept { return controller::name_in(kDaemonModeNames, v); }
@@ -76,6 +82,8 @@ struct SafetyConfig {
   double encoder_jump_rad = 0.05;           ///< a position step larger than this in one cycle: fault
   double frozen_sensor_motion_rad = 0.003;  ///< motion the reported velocity implies while the position stays put
   int hal_error_cycles = 1;                 ///< this many failed reads in a row: fault
+  double motor_temperature_max_c = 50.0;    ///< a motor hotter than this (where the device reports it): fault
+  double current_overload_s = 0.1;          ///< |i| above the instantaneous rating longer than this: fault
   StopConfig stop;
 };
 
@@ -97,6 +105,28 @@ struct UsbBackendConfig {
   int handshake_timeout_ms = 100;
 };
 
+/// A stock QArm through Quanser's HIL SDK (docs/hardware.md): the library, the board, and the
+/// options and channels of the board's driver.
+struct HilBackendConfig {
+  using Channels = std::array<std::uint32_t, 4>;
+  std::string library = "libhil.so";
+  std::string board_type = "qarm_usb";
+  std::string board_identifier = "0";
+  HilDrive drive = HilDrive::Pwm;
+  std::string pwm_options = "j0_mode=1;j1_mode=1;j2_mode=1;j3_mode=1;gripper_mode=0;";
+  std::string current_options;  ///< required for drive: current
+  std::string safe_options = "j0_mode=0;j1_mode=0;j2_mode=0;j3_mode=0;gripper_mode=0;";
+  double supply_voltage_v = 12.0;
+  Channels position_channels{1000, 1001, 1002, 1003};
+  Channels speed_channels{3000, 3001, 3002, 3003};
+  Channels current_channels{5, 6, 7, 8};
+  Channels temperature_channels{10000, 10001, 10002, 10003};
+  Channels pwm_channels{11000, 11001, 11002, 11003};
+  Channels current_command_channels{};  ///< required for drive: current
+  Channels position_command_channels{1000, 1001, 1002, 1003};
+  bool current_command_channels_given = false;
+};
+
 struct DaemonConfig {
   std::string source_file;
   Backend backend = Backend::Simulated;
@@ -104,6 +134,7 @@ struct DaemonConfig {
   /// state; duration_s and control_period_s follow `loop`.
   Scenario run;
   UsbBackendConfig usb;  ///< backend: usb only
+  HilBackendConfig hil;  ///< backend: hil only
   LoopConfig loop;
   TelemetryConfig telemetry;
   SafetyConfig safety;

@@ -20,6 +20,12 @@ enum class HalStatus : std::uint8_t {
 
 std::string_view to_string(HalStatus status) noexcept;
 
+/// What a device reports of its motors besides the joint state, from the latest read.
+struct ActuatorReadings {
+  controller::JointVector current_a;      ///< motor current [A], signed
+  controller::JointVector temperature_c;  ///< motor temperature [C]
+};
+
 class JointHardware {
  public:
   JointHardware() = default;
@@ -39,6 +45,15 @@ class JointHardware {
   /// Removes torque at once; real-time safe.
   virtual HalStatus disable() noexcept = 0;
   [[nodiscard]] virtual bool enabled() const noexcept = 0;
+  /// The motors' currents and temperatures from the latest read, sized to joint_count();
+  /// false when the device reports none (the simulated plant). Real-time safe.
+  virtual bool read_actuators(ActuatorReadings& /*out*/) const noexcept { return false; }
+  /// What went wrong in the latest failed call, as the device or its library says it (the HIL
+  /// SDK's own message); empty when it says nothing more than the HalStatus. Not real-time
+  /// safe: for the log, after the loop has reported the fault.
+  [[nodiscard]] virtual std::string describe_last_error() const { return {}; }
+  /// Who the device says it is, for `qarmd --check-hardware` and the log. Not real-time safe.
+  [[nodiscard]] virtual std::string identity() const { return {}; }
   /// Re-establishes the device after a fault, torque off (the USB driver shakes hands again);
   /// empty on success, else why it failed. Not real-time safe: called from another thread
   /// while the loop leaves the hardware alone (qarmctl clear-fault).

@@ -59,6 +59,9 @@ class QflexDriver final : public JointHardware {
   /// Sends a torque-off command at once; real-time safe.
   HalStatus disable() noexcept override;
   [[nodiscard]] bool enabled() const noexcept override { return enabled_; }
+  /// The latest STATE's currents and temperatures.
+  bool read_actuators(ActuatorReadings& out) const noexcept override;
+  [[nodiscard]] std::string identity() const override;
   /// reconnect(): a new handshake, which also clears the device's latches.
   std::string recover() override { return reconnect() ? std::string() : last_error_; }
 

@@ -20,6 +20,7 @@ class TimedHardware {
   HalStatus enable() noexcept { return hardware_.enable(); }
   HalStatus disable() noexcept { return hardware_.disable(); }
   [[nodiscard]] bool enabled() const noexcept { return hardware_.enabled(); }
+  bool read_actuators(ActuatorReadings& out) const noexcept { return hardware_.read_actuators(out); }
 
   [[nodiscard]] std::int64_t last_read_ns() const noexcept { return last_read_ns_; }
   [[nodiscard]] std::int64_t last_write_ns() const noexcept { return last_write_ns_; }

@@ -10,6 +10,7 @@
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/loop/ground_truth.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
+#include "qarm/hal/hil_driver.hpp"
 #include "qarm/hal/joint_hardware.hpp"
 
 namespace qarm::daemon {
@@ -34,6 +35,9 @@ class Backend {
   /// For the log: "the simulated plant", "USB device 1209:0001".
   [[nodiscard]] virtual std::string description() const = 0;
 };
+
+/// The HIL driver's options for `hil`: the drive's options and channels chosen by its drive.
+hal::HilDriverOptions hil_driver_options(const config::HilBackendConfig& hil);
 
 /// The backend `config` names; the simulated plant runs on `clock`, which must outlive it.
 /// Throws HardwareUnavailable naming the device and why (not found, handshake failed).

@@ -182,6 +182,7 @@ class ControlLoop {
   CycleTimer timer_;
 
   controller::JointState state_;
+  hal::ActuatorReadings actuators_;  ///< currents and temperatures, where the device reports them
   controller::ReferenceSample reference_;
   controller::JointVector torque_, zero_torque_, checked_torque_;
   TelemetryRecord record_;

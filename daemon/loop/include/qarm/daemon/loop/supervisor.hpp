@@ -11,6 +11,7 @@
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/controller/types.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
+#include "qarm/hal/joint_hardware.hpp"
 
 namespace qarm::daemon {
 
@@ -49,6 +50,11 @@ class Supervisor {
   /// the continuous rating for longer than the overload allowance. Real-time safe.
   Finding check_command(controller::JointVector& torque) noexcept;
 
+  /// What the motors report (usb, hil): no motor above the temperature limit, no current
+  /// above the instantaneous rating (torque_instantaneous / torque_per_current) for longer
+  /// than the overload allowance. Real-time safe.
+  Finding check_actuators(const hal::ActuatorReadings& readings) noexcept;
+
   [[nodiscard]] double hard_velocity_limit(int joint) const noexcept;
 
  private:
@@ -58,7 +64,8 @@ class Supervisor {
   int n_;
   controller::JointVector position_min_, position_max_, velocity_limit_, start_velocity_limit_;
   controller::JointVector torque_instantaneous_, torque_continuous_;
-  controller::JointVector previous_position_, frozen_motion_, overload_s_;
+  controller::JointVector current_instantaneous_a_;
+  controller::JointVector previous_position_, frozen_motion_, overload_s_, current_overload_s_;
   bool first_reading_ = true;  ///< the first cycle may return the start-up frame itself
 };
 

@@ -24,6 +24,9 @@ enum class Reason : std::uint8_t {
   // The supervisor's checks of a command.
   NonFiniteCommand,
   TorqueOverload,
+  // The supervisor's checks of what the motors report (usb, hil).
+  MotorOverTemperature,
+  CurrentOverload,
   // The law's own (controller::FaultReason).
   NonFiniteReference,
   PositionBarrier,

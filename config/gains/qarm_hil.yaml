@@ -1,0 +1,31 @@
+# Gains for a stock QArm through the HIL backend (config/qarmd_hil.yaml): the hardware gains of
+# gains/qarm_hw.yaml with every joint velocity-bounded, c2 = 1 rad/s on all four, below the
+# servos' pi/2 rad/s (qarm_hw.yaml leaves Q1 and Q4 unbounded).
+# The rest as gains/qarm_hw.yaml: the paper's experiment (Section V), its trajectory and
+# envelope (gamma 0.5, lambda0 0.2, lambda_inf 0.05 rad). What was measured with these gains is
+# in docs/hardware.md (the fake HIL board); the 121-run grid of docs/reproduction.md is
+# qarm_hw.yaml's.
+controller: adaptive_ppc
+
+performance:                        # the paper's experiment, unchanged but for h_u
+  preset_time_s: 1.0
+  gamma_per_s: 0.5
+  lambda0_rad: 0.2
+  lambda_inf_rad: 0.05
+  h_u: 10.0                         # paper 3: c2 = 1 rad/s cannot close 0.5 rad inside 3 lambda(t)
+  velocity_bound_rad_s: [1.0, 1.0, 1.0, 1.0]   # every joint bounded, below pi/2
+
+adaptive_ppc:
+  K1: [5, 11, 10, 5]                # paper's experiment [1, 25, 70, 1]
+  K2: [50, 150, 150, 50]            # paper's experiment [1, 30, 55, 1]
+  Kd: [1, 2000, 2000, 1]            # paper's experiment [1, 15, 15, 1]
+  Bd: 2.0
+  h2: 1.5
+  alphadot: consistent_prediction
+  adaptive_discretisation: exponential
+  # Beyond the paper (docs/control.md):
+  velocity_step: tangent            # the paper's; secant measured no better (docs/control.md)
+  velocity_demand_limit: 0.7        # alpha_1 never asks for more than 0.7 c2
+  clip_at_torque_limits: true       # the law clips at the robot file's limits, coupling-aware
+  anti_windup: conditional_integration
+  friction_compensation: true       # the robot file's friction at the reference velocity
