@@ -15,6 +15,7 @@
 
 #include "daemon_test_support.hpp"
 #include "qarm/config/robot_loader.hpp"
+#include "qarm/daemon/backends/hardware_check.hpp"
 #include "qarm/hal/libusb_transport.hpp"
 #include "qarm/hal/qflex_driver.hpp"
 #include "qarm/sim_backend/qflex_device_emulator.hpp"
@@ -282,6 +283,24 @@ TEST_F(UsbThroughUmockdev, TimeoutStallAndUnplugMapToDriverFaults) {
   EXPECT_TRUE(driver.reconnect()) << driver.last_error();
   EXPECT_FALSE(driver.enabled());
   EXPECT_EQ(driver.read(s), hal::HalStatus::Ok);
+}
+
+TEST_F(UsbThroughUmockdev, CheckHardwareReadsTheDeviceWithTheTorqueOff) {
+  hal::LibusbTransport transport({});
+  ASSERT_TRUE(transport.open()) << transport.last_error();
+  hal::QflexDriver driver(transport, config_.run.robot, options());
+  driver.connect();
+  const daemon::HardwareCheck check = daemon::check_hardware(driver, "USB device 1209:0001", config_, 5, 0.0);
+  EXPECT_TRUE(check.device_ok) << check.report;
+  EXPECT_TRUE(check.readings_ok) << check.report;
+  EXPECT_NE(check.report.find("serial QARM-EMU-0001"), std::string::npos) << check.report;
+  EXPECT_NE(check.report.find("30.0"), std::string::npos) << "the emulator's temperatures: " << check.report;
+  EXPECT_FALSE(player_.device()->torque_enabled());
+  // Unplugged: the check names the failed read.
+  player_.device()->set_connected(false);
+  const daemon::HardwareCheck gone = daemon::check_hardware(driver, "USB device 1209:0001", config_, 2, 0.0);
+  EXPECT_FALSE(gone.device_ok);
+  EXPECT_NE(gone.report.find("disconnected"), std::string::npos) << gone.report;
 }
 
 TEST_F(UsbThroughUmockdev, QarmdRunsTenSecondsOfS2ThroughLibusb) {

@@ -83,7 +83,12 @@ HardwareCheck check_hardware(hal::JointHardware& hardware, const std::string& na
       }
     }
     if (verdict != "ok") check.readings_ok = false;
-    check.report += format("Q%-11d %14.4f %12.4f", i + 1, q, dq) + current + temperature + "  " + verdict + "\n";
+    check.report.append(format("Q%-11d %14.4f %12.4f", i + 1, q, dq))
+        .append(current)
+        .append(temperature)
+        .append("  ")
+        .append(verdict)
+        .append("\n");
   }
   if (!have_actuators) check.report += "(this device reports no currents or temperatures)\n";
   check.report += check.readings_ok ? "every reading is inside the robot file's limits\n"

@@ -51,13 +51,13 @@ inline constexpr const char* kWriteOtherName = "hil_write_other";
 inline constexpr const char* kGetErrorMessageName = "msg_get_error_message";
 
 // Error numbers of quanser_errors.h (a call returns their negative).
-inline constexpr t_error kErrorTimedOut = 14;            ///< QERR_TIMED_OUT
-inline constexpr t_error kErrorConnectionShutdown = 44;  ///< QERR_CONNECTION_SHUTDOWN
-inline constexpr t_error kErrorBoardNotFound = 108;      ///< QERR_BOARD_NOT_FOUND
-inline constexpr t_error kErrorInvalidBoardHandle = 113; ///< QERR_INVALID_BOARD_HANDLE
-inline constexpr t_error kErrorConnectionReset = 176;    ///< QERR_CONNECTION_RESET
-inline constexpr t_error kErrorStreamNotConnected = 557; ///< QERR_STREAM_NOT_CONNECTED
-inline constexpr t_error kErrorConnectionAborted = 615;  ///< QERR_CONNECTION_ABORTED
-inline constexpr t_error kErrorNoSuchDevice = 670;       ///< QERR_NO_SUCH_DEVICE
+inline constexpr t_error kErrorTimedOut = 14;             ///< QERR_TIMED_OUT
+inline constexpr t_error kErrorConnectionShutdown = 44;   ///< QERR_CONNECTION_SHUTDOWN
+inline constexpr t_error kErrorBoardNotFound = 108;       ///< QERR_BOARD_NOT_FOUND
+inline constexpr t_error kErrorInvalidBoardHandle = 113;  ///< QERR_INVALID_BOARD_HANDLE
+inline constexpr t_error kErrorConnectionReset = 176;     ///< QERR_CONNECTION_RESET
+inline constexpr t_error kErrorStreamNotConnected = 557;  ///< QERR_STREAM_NOT_CONNECTED
+inline constexpr t_error kErrorConnectionAborted = 615;   ///< QERR_CONNECTION_ABORTED
+inline constexpr t_error kErrorNoSuchDevice = 670;        ///< QERR_NO_SUCH_DEVICE
 
 }  // namespace qarm::hal::hil
