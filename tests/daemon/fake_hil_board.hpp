@@ -4,7 +4,6 @@
 // fake's control functions for the test. The fake's state is the process's: each FakeHilBoard
 // resets it and sets the environment it reads at hil_open first.
 
-#include <dlfcn.h>
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
@@ -14,6 +13,7 @@
 
 #include "daemon_test_support.hpp"
 #include "fake_hil_control.hpp"
+#include "fake_hil_fixture.hpp"
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/backends/backend.hpp"
 #include "qarm/hal/hil_driver.hpp"
@@ -25,36 +25,6 @@ namespace qarm::test {
 inline constexpr const char* kFakeHilLibrary = QARM_FAKE_HIL_LIBRARY;
 /// The current-mode set-up the fake accepts (its own code and channels: Quanser's are not public).
 inline constexpr const char* kFakeCurrentOptions = "j0_mode=2;j1_mode=2;j2_mode=2;j3_mode=2;gripper_mode=0;";
-
-/// The fake's control functions, resolved on a handle of the test's own.
-struct FakeHilControl {
-  FakeHilControl() : handle(dlopen(kFakeHilLibrary, RTLD_NOW | RTLD_LOCAL)) {
-    if (handle == nullptr) return;
-    inject = reinterpret_cast<fake_hil::InjectFn>(dlsym(handle, fake_hil::kInjectName));                   // NOLINT
-    time_s = reinterpret_cast<fake_hil::TimeFn>(dlsym(handle, fake_hil::kTimeName));                       // NOLINT
-    true_position = reinterpret_cast<fake_hil::JointValueFn>(dlsym(handle, fake_hil::kTruePositionName));  // NOLINT
-    current_a = reinterpret_cast<fake_hil::JointValueFn>(dlsym(handle, fake_hil::kCurrentName));           // NOLINT
-    mode = reinterpret_cast<fake_hil::ModeFn>(dlsym(handle, fake_hil::kModeName));                         // NOLINT
-    reads = reinterpret_cast<fake_hil::CountFn>(dlsym(handle, fake_hil::kReadsName));                      // NOLINT
-    writes = reinterpret_cast<fake_hil::CountFn>(dlsym(handle, fake_hil::kWritesName));                    // NOLINT
-    reset = reinterpret_cast<fake_hil::ResetFn>(dlsym(handle, fake_hil::kResetName));                      // NOLINT
-  }
-  ~FakeHilControl() {
-    if (handle != nullptr) dlclose(handle);
-  }
-  FakeHilControl(const FakeHilControl&) = delete;
-  FakeHilControl& operator=(const FakeHilControl&) = delete;
-
-  void* handle;
-  fake_hil::InjectFn inject = nullptr;
-  fake_hil::TimeFn time_s = nullptr;
-  fake_hil::JointValueFn true_position = nullptr;
-  fake_hil::JointValueFn current_a = nullptr;
-  fake_hil::ModeFn mode = nullptr;
-  fake_hil::CountFn reads = nullptr;
-  fake_hil::CountFn writes = nullptr;
-  fake_hil::ResetFn reset = nullptr;
-};
 
 /// The fake's environment for a start at `q` ("q1,q2,q3,q4") with `faults` scheduled.
 inline void set_fake_hil_environment(const std::string& q, const std::string& faults = "") {
@@ -97,7 +67,7 @@ struct FakeHilBoard {
     driver = std::make_unique<hal::HilDriver>(library, c.run.robot, daemon::hil_driver_options(c.hil));
     driver->connect();
   }
-  FakeHilControl control;
+  const fake_hil::FakeHilApi& control = fake_hil::fake_hil();  ///< the fake's own functions
   hal::HilLibrary library;
   std::unique_ptr<hal::HilDriver> driver;
 };

@@ -113,6 +113,18 @@ SystemCallFilter=~@privileged
   EXPECT_EQ(killed.log, "");
 }
 
+// A robot-PC configuration's service made one run, its telemetry and socket in `dir`, the
+// socket's group one this machine has; real time stays required when the test can have it
+// (root, as in CI).
+void as_one_run_in(const std::filesystem::path& dir, std::string& text) {
+  text = replace_first(text, "directory: /var/lib/qarmd/telemetry", "directory: " + (dir / "telemetry").string());
+  text = replace_first(text, "socket: /run/qarmd/qarmd.sock", "socket: " + (dir / "qarmd.sock").string());
+  text = replace_first(text, "mode: service ", "mode: run ");
+  const group* own = getgrgid(getegid());
+  text = replace_first(text, "group: qarm ", "group: " + std::string(own != nullptr ? own->gr_name : "root") + " ");
+  if (geteuid() != 0) text = replace_first(text, "realtime: required", "realtime: best_effort");
+}
+
 // config/qarmd_hw.yaml with its robot and gain files in the scratch directory, its telemetry
 // and socket there too, one run instead of the service mode, and the socket's group one this
 // machine has. Real time stays required when the test can have it (root, as in CI).
@@ -123,12 +135,7 @@ std::string robot_pc_config() {
   std::filesystem::copy_file(qarm::test::source_path("config/robots/qarm.yaml"), dir / "robots/qarm.yaml");
   std::filesystem::copy_file(qarm::test::source_path("config/gains/qarm_hw.yaml"), dir / "gains/qarm_hw.yaml");
   std::string text = read_whole_file(qarm::test::source_path("config/qarmd_hw.yaml"));
-  text = replace_first(text, "directory: /var/lib/qarmd/telemetry", "directory: " + (dir / "telemetry").string());
-  text = replace_first(text, "socket: /run/qarmd/qarmd.sock", "socket: " + (dir / "qarmd.sock").string());
-  text = replace_first(text, "mode: service ", "mode: run ");
-  const group* own = getgrgid(getegid());
-  text = replace_first(text, "group: qarm ", "group: " + std::string(own != nullptr ? own->gr_name : "root") + " ");
-  if (geteuid() != 0) text = replace_first(text, "realtime: required", "realtime: best_effort");
+  as_one_run_in(dir, text);
   return text;
 }
 
@@ -194,12 +201,7 @@ TEST(Sandbox, QarmdThroughTheHilBackendRunsUnderTheUnit) {
   text = replace_first(text, "gains: gains/qarm_hil.yaml",
                        "gains: " + qarm::test::source_path("config/gains/qarm_hil.yaml"));
   text = replace_first(text, "library: libhil.so", std::string("library: ") + QARM_FAKE_HIL_LIBRARY);
-  text = replace_first(text, "directory: /var/lib/qarmd/telemetry", "directory: " + (dir / "telemetry").string());
-  text = replace_first(text, "socket: /run/qarmd/qarmd.sock", "socket: " + (dir / "qarmd.sock").string());
-  text = replace_first(text, "mode: service ", "mode: run ");
-  const group* own = getgrgid(getegid());
-  text = replace_first(text, "group: qarm ", "group: " + std::string(own != nullptr ? own->gr_name : "root") + " ");
-  if (geteuid() != 0) text = replace_first(text, "realtime: required", "realtime: best_effort");
+  as_one_run_in(dir, text);
   text = replace_first(text, "max_consecutive: 3, max_in_window: 10, window_cycles: 500",
                        "max_consecutive: 100000, max_in_window: 1024, window_cycles: 1024");
   const std::string config = qarm::test::write_file("qarmd.yaml", text);

@@ -189,8 +189,7 @@ TEST_F(HilDriverTest, AnOverheatedMotorIsReported) {
 
 TEST_F(HilDriverTest, ABoardThatIsNotThereCannotConnect) {
   config_.hil.board_identifier = "7";
-  FakeHilControl control;
-  control.reset();
+  fake_hil::fake_hil().reset();
   set_fake_hil_environment("0,0,0,0");
   const hal::HilLibrary library(kFakeHilLibrary);
   hal::HilDriverOptions o = daemon::hil_driver_options(config_.hil);
