@@ -58,12 +58,14 @@ endif()
 include(GNUInstallDirs)
 install(TARGETS qarmd qarmctl qarm-sim qarm-sweep qarm-model RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES config/qarmd_hw.yaml DESTINATION /etc/qarmd RENAME qarmd.yaml)
+install(FILES config/qarmd_hil.yaml DESTINATION /etc/qarmd)  # a stock QArm: copy over qarmd.yaml
 install(DIRECTORY config/robots config/gains config/trajectories DESTINATION /etc/qarmd)
 install(FILES systemd/qarmd.service DESTINATION lib/systemd/system)
 install(FILES systemd/70-qarm.rules DESTINATION lib/udev/rules.d)
 install(FILES systemd/qarmd.sysusers DESTINATION lib/sysusers.d RENAME qarmd.conf)
 install(FILES systemd/qarmd.tmpfiles DESTINATION lib/tmpfiles.d RENAME qarmd.conf)
 install(FILES README.md docs/daemon.md docs/commands.md docs/configuration.md docs/usb_protocol.md docs/control.md
+        docs/hardware.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # cpack -G DEB: the robot-PC package. Everything under /etc is a conffile, so a local edit of

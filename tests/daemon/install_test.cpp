@@ -21,6 +21,8 @@ const char* kLayout[] = {
     "usr/bin/qarm-sweep",
     "usr/bin/qarm-model",
     "etc/qarmd/qarmd.yaml",
+    "etc/qarmd/qarmd_hil.yaml",
+    "etc/qarmd/gains/qarm_hil.yaml",
     "etc/qarmd/robots/qarm.yaml",
     "etc/qarmd/gains/qarm_hw.yaml",
     "etc/qarmd/trajectories/home.yaml",
@@ -30,6 +32,7 @@ const char* kLayout[] = {
     "usr/lib/sysusers.d/qarmd.conf",
     "usr/lib/tmpfiles.d/qarmd.conf",
     "usr/share/doc/qarmd/daemon.md",
+    "usr/share/doc/qarmd/hardware.md",
 };
 
 TEST(Install, LaysOutTheRobotPcFilesInAStagingRoot) {
@@ -42,6 +45,9 @@ TEST(Install, LaysOutTheRobotPcFilesInAStagingRoot) {
   const Outcome check = run_command((stage / "usr/bin/qarmd").string() + " --check-config --config " +
                                     (stage / "etc/qarmd/qarmd.yaml").string() + " >/dev/null");
   EXPECT_EQ(check.status, 0) << check.output;
+  const Outcome hil = run_command((stage / "usr/bin/qarmd").string() + " --check-config --config " +
+                                  (stage / "etc/qarmd/qarmd_hil.yaml").string() + " >/dev/null");
+  EXPECT_EQ(hil.status, 0) << hil.output;
 }
 
 TEST(Package, BuildsADebWhoseConfigurationIsConffiles) {
