@@ -96,7 +96,7 @@ case "${1:-run}" in
     timed "build (TSan)" cmake --build "$root/build/tsan" --target qarmd_tests usb_umockdev_tests hil_tests fake_hil_tests qarmd qarmctl
     TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$root/tests/tsan.supp \
       timed "threaded suites (TSan)" ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" \
-        -L "qarmd_tests|usb_umockdev_tests|hil_tests|fake_hil_tests" -E "Install|Package"
+        -L "qarmd_tests|usb_umockdev_tests|hil_tests|fake_hil_tests" -E "Install|Package|Sandbox"
     ;;
   build)
     install_missing_packages

@@ -282,10 +282,10 @@ TEST_F(FakeHil, ControlFunctionsMayBeCalledFromAnotherThreadWhileTheLoopReads) {
   EXPECT_EQ(api().reads(), 1000);
 }
 
+// The sanitizers replace malloc: allocations are counted in the plain build only, where this
+// test is built (as allocation_tests is).
+#ifdef QARM_FAKE_HIL_COUNTS_ALLOCATIONS
 TEST_F(FakeHil, ReadAndWriteDoNotAllocate) {
-#ifndef QARM_FAKE_HIL_COUNTS_ALLOCATIONS
-  GTEST_SKIP() << "the sanitizers replace malloc: allocations are counted in the plain build";
-#else
   open();
   ASSERT_EQ(options("j0_mode=2;j1_mode=1;"), 0);
   const double t = api().time_s();
@@ -310,8 +310,8 @@ TEST_F(FakeHil, ReadAndWriteDoNotAllocate) {
   const long allocations = test::stop_counting_allocations_on_this_thread();
   EXPECT_EQ(allocations, 0);
   EXPECT_GT(failed, 5) << "the faults' paths were taken too";
-#endif
 }
+#endif
 
 }  // namespace
 }  // namespace qarm::fake_hil
