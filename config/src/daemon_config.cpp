@@ -177,7 +177,6 @@ void check_options(MapReader& m, std::string_view key, const std::string& option
 void read_hil(MapReader& backend, const controller::RobotModel& robot, HilBackendConfig& h) {
   MapReader m = backend.map_or_empty("hil");
   read_keys(m, kHilKeys, h);
-  h.current_command_channels_given = m.has("current_command_channels");
   if (h.library.empty()) m.fail("library", "must name the HIL SDK's library");
   if (h.board_type.empty()) m.fail("board_type", "must not be empty");
   check_options(m, "pwm_options", h.pwm_options);
@@ -189,7 +188,7 @@ void read_hil(MapReader& backend, const controller::RobotModel& robot, HilBacken
              "on the arm, docs/hardware.md)");
     }
     check_options(m, "current_options", h.current_options);
-    if (!h.current_command_channels_given) {
+    if (!m.has("current_command_channels")) {
       m.fail("current_command_channels", "is required for drive: current (docs/hardware.md)");
     }
   }

@@ -150,7 +150,7 @@ HalStatus QflexDriver::send_command(q::Mode mode, std::uint8_t flags, const cont
     double current_a = 0.0;
     if (torque != nullptr && std::isfinite((*torque)[i])) {
       const double kt = robot_.actuators[k].torque_per_current_nm_per_a;
-      const double limit_a = robot_.limits[k].torque_instantaneous_nm / kt;
+      const double limit_a = robot_.current_instantaneous_a(i);
       current_a = std::clamp((*torque)[i] / kt, -limit_a, limit_a);
     }
     command_.current_ma[k] = static_cast<std::int16_t>(std::clamp(std::lround(current_a * 1000.0), -32767L, 32767L));

@@ -67,7 +67,7 @@ ServoArm::ServoArm(const controller::RobotModel& model, const std::array<double,
     const double inertia = mass(static_cast<int>(j), static_cast<int>(j));
     joint.stiffness_nm_per_rad = inertia * kHoldNaturalFrequencyRadS * kHoldNaturalFrequencyRadS;
     joint.damping_nm_s_per_rad = 2.0 * inertia * kHoldNaturalFrequencyRadS;
-    joint.current_limit_a = limits.torque_instantaneous_nm / actuator.torque_per_current_nm_per_a;
+    joint.current_limit_a = model_.current_instantaneous_a(static_cast<int>(j));
     joint.velocity_limit_rad_s = limits.velocity_max_rad_s > 0.0 ? limits.velocity_max_rad_s : 1.0;
     // Steady state a i_c^2 tau_th = rise at the continuous current i_c.
     const double continuous_a = limits.torque_continuous_nm / actuator.torque_per_current_nm_per_a;

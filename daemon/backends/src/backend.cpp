@@ -97,16 +97,15 @@ hal::HilDriverOptions hil_driver_options(const config::HilBackendConfig& hil) {
   hal::HilDriverOptions o;
   o.board_type = hil.board_type;
   o.board_identifier = hil.board_identifier;
-  const bool current = hil.drive == config::HilDrive::Current;
-  o.drive = current ? hal::HilDrive::Current : hal::HilDrive::Pwm;
-  o.drive_options = current ? hil.current_options : hil.pwm_options;
+  o.drive = hil.drive == config::HilDrive::Current ? hal::HilDrive::Current : hal::HilDrive::Pwm;
+  o.drive_options = hil.drive_options();
   o.safe_options = hil.safe_options;
   o.supply_voltage_v = hil.supply_voltage_v;
   o.position_channels = hil.position_channels;
   o.speed_channels = hil.speed_channels;
   o.current_channels = hil.current_channels;
   o.temperature_channels = hil.temperature_channels;
-  o.drive_channels = current ? hil.current_command_channels : hil.pwm_channels;
+  o.drive_channels = hil.drive_channels();
   o.position_command_channels = hil.position_command_channels;
   return o;
 }

@@ -75,7 +75,7 @@ HardwareCheck check_hardware(hal::JointHardware& hardware, const std::string& na
       const double t_c = actuators.temperature_c[i];
       current = format("%12.3f", i_a);
       temperature = format("%15.1f", t_c);
-      const double rating = lim.torque_instantaneous_nm / robot.actuators[k].torque_per_current_nm_per_a;
+      const double rating = robot.current_instantaneous_a(i);
       if (verdict == "ok" && !(t_c <= config.safety.motor_temperature_max_c)) {
         verdict = format("hotter than %.1f C", config.safety.motor_temperature_max_c);
       } else if (verdict == "ok" && !(std::abs(i_a) <= rating)) {

@@ -37,8 +37,7 @@ Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::Rob
     start_velocity_limit_[i] = std::isfinite(c2) ? c2 : velocity_limit_[i];
     torque_instantaneous_[i] = lim.torque_instantaneous_nm;
     torque_continuous_[i] = lim.torque_continuous_nm;
-    current_instantaneous_a_[i] =
-        lim.torque_instantaneous_nm / robot.actuators[static_cast<std::size_t>(i)].torque_per_current_nm_per_a;
+    current_instantaneous_a_[i] = robot.current_instantaneous_a(i);
   }
 }
 

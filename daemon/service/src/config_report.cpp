@@ -23,21 +23,20 @@ nlohmann::json backend_json(const config::DaemonConfig& c) {
   }
   if (c.backend == config::Backend::Hil) {
     const auto& h = c.hil;
-    const bool current = h.drive == config::HilDrive::Current;
     return {{"kind", config::to_string(c.backend)},
             {"hil",
              {{"library", h.library},
               {"board_type", h.board_type},
               {"board_identifier", h.board_identifier},
               {"drive", config::to_string(h.drive)},
-              {"drive_options", current ? h.current_options : h.pwm_options},
+              {"drive_options", h.drive_options()},
               {"safe_options", h.safe_options},
               {"supply_voltage_v", h.supply_voltage_v},
               {"position_channels", h.position_channels},
               {"speed_channels", h.speed_channels},
               {"current_channels", h.current_channels},
               {"temperature_channels", h.temperature_channels},
-              {"drive_channels", current ? h.current_command_channels : h.pwm_channels},
+              {"drive_channels", h.drive_channels()},
               {"position_command_channels", h.position_command_channels}}}};
   }
   const auto& plant = c.run.plant;

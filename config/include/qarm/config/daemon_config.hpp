@@ -124,7 +124,14 @@ struct HilBackendConfig {
   Channels pwm_channels{11000, 11001, 11002, 11003};
   Channels current_command_channels{};  ///< required for drive: current
   Channels position_command_channels{1000, 1001, 1002, 1003};
-  bool current_command_channels_given = false;
+
+  /// The options and the channels of the configured drive.
+  [[nodiscard]] const std::string& drive_options() const {
+    return drive == HilDrive::Current ? current_options : pwm_options;
+  }
+  [[nodiscard]] const Channels& drive_channels() const {
+    return drive == HilDrive::Current ? current_command_channels : pwm_channels;
+  }
 };
 
 struct DaemonConfig {

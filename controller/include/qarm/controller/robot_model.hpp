@@ -54,6 +54,11 @@ struct RobotModel {
   double payload_max_kg = 0.0;                             ///< largest payload the arm is rated for
 
   [[nodiscard]] int joint_count() const { return static_cast<int>(links.size()); }
+  /// The motor current of a joint's instantaneous torque rating [A].
+  [[nodiscard]] double current_instantaneous_a(int joint) const {
+    const auto k = static_cast<std::size_t>(joint);
+    return limits[k].torque_instantaneous_nm / actuators[k].torque_per_current_nm_per_a;
+  }
 };
 
 /// Options that turn a RobotModel into a dynamics model: the nominal one the controller
