@@ -15,8 +15,9 @@ keep=${3:-}
 targets=(frame_decoder command_request config_loader)
 [[ $which == all ]] || targets=("$which")
 # The whole fuzz tree is instrumented, so the libraries a target links are covered too.
-cmake -S . -B build/fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined" \
+# Line tables only: a crash's stack still names file and line, without full debug information's build time.
+cmake -S . -B build/fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -gline-tables-only" \
   -DQARM_FUZZ=ON -DQARM_BUILD_TESTS=OFF >/dev/null
 for target in "${targets[@]}"; do
   cmake --build build/fuzz --target "qarm_${target}_fuzz"

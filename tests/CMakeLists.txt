@@ -1,6 +1,20 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Test code is compiled for compile time, the product code it drives as the build says:
+# GoogleTest's assertions cost far more to optimise than they gain (a test file took 26 s at
+# -O3 and 17 s at -O1; 87 s and 25 s under ASan at -O3 and -O0), and what a test spends its
+# time in is the product's libraries. The headers every test file reads are precompiled once
+# per executable.
+set(QARM_TEST_OPTIMIZATION "-O1" CACHE STRING "Optimisation of the test sources (not of the libraries they test)")
+function(qarm_test_compile_settings name)
+  target_compile_options(${name} PRIVATE ${QARM_TEST_OPTIMIZATION})
+  target_precompile_headers(${name} PRIVATE
+    <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Core>
+    <algorithm> <array> <chrono> <cmath> <filesystem> <fstream> <functional> <memory> <optional>
+    <sstream> <string> <thread> <vector>)
+endfunction()
+
 # One executable per folder of tests; every test case is registered with ctest, and fails
 # rather than hangs past 10 minutes.
 function(qarm_add_test_executable name)
@@ -8,6 +22,7 @@ function(qarm_add_test_executable name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} qarm_test_support GTest::gtest GTest::gtest_main)
   qarm_set_warnings(${name})
+  qarm_test_compile_settings(${name})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
                        PROPERTIES ENVIRONMENT "QARM_SOURCE_DIR=${PROJECT_SOURCE_DIR}" LABELS ${name} TIMEOUT 600)
 endfunction()
@@ -107,6 +122,7 @@ target_include_directories(usb_umockdev_tests PRIVATE daemon)
 target_link_libraries(usb_umockdev_tests PRIVATE qarm::daemon qarm_test_support PkgConfig::UMOCKDEV
                       GTest::gtest GTest::gtest_main)
 qarm_set_warnings(usb_umockdev_tests)
+qarm_test_compile_settings(usb_umockdev_tests)
 set_target_properties(usb_umockdev_tests PROPERTIES CROSSCOMPILING_EMULATOR
                       ${CMAKE_CURRENT_SOURCE_DIR}/hal/run_under_umockdev.sh)
 gtest_discover_tests(usb_umockdev_tests DISCOVERY_MODE PRE_TEST

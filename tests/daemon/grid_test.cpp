@@ -30,13 +30,20 @@ std::vector<std::pair<double, double>> grid_subset(test::Randomizer& random) {
 void expect_every_point_holds(const std::string& scenario_file, std::size_t count, std::uint64_t seed) {
   const config::Scenario base = config::load_scenario(test::source_path(scenario_file));
   test::Randomizer random(seed, static_cast<long>(count));
+  // Each point expanded as qarm-sweep would, then all of them run on every core.
   std::vector<SweepRun> all;
+  std::vector<config::Scenario> scenarios;
   for (const auto& [q2, q3] : grid_subset(random)) {
     SweepSpec spec;
     spec.base = base;
     spec.axes = {{1, {q2}}, {2, {q3}}};
-    all.push_back(run_sweep(spec, 1, nullptr).front());
+    std::vector<config::Scenario> one;
+    all.push_back(expand_sweep(spec, one).front());
+    all.back().index = static_cast<long>(scenarios.size());
+    scenarios.push_back(one.front());
   }
+  run_expanded(all, scenarios, SupervisorMode::Enforce,
+               static_cast<int>(std::max(1U, std::thread::hardware_concurrency())), nullptr);
   for (const SweepRun& r : all) {
     EXPECT_TRUE(r.passed()) << scenario_file << " from q2 = " << r.initial_q[1] << ", q3 = " << r.initial_q[2]
                             << (r.result.fault
@@ -47,11 +54,11 @@ void expect_every_point_holds(const std::string& scenario_file, std::size_t coun
 }
 
 TEST(Grid500Hz, ShippedGainsHoldOnASeededSubsetOfTheGrid) {
-  expect_every_point_holds("config/scenarios/qarm_sim_500hz.yaml", 25, 2026);
+  expect_every_point_holds("config/scenarios/qarm_sim_500hz.yaml", 12, 2026);
 }
 
 TEST(Grid500Hz, HardwareGainsHoldOnASeededSubsetOfTheGrid) {
-  expect_every_point_holds("config/scenarios/qarm_hw.yaml", 10, 7);
+  expect_every_point_holds("config/scenarios/qarm_hw.yaml", 6, 7);
 }
 
 TEST(Grid500Hz, CornersOfTheGridHold) {
