@@ -1,6 +1,5 @@
 add_library(qarm_controller
   src/baseline_controllers.cpp
-  src/chain_dynamics.cpp
   src/dynamics.cpp
   src/joint_controller.cpp
   src/performance_envelope.cpp

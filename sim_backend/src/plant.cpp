@@ -15,7 +15,6 @@ SimulatedPlant::SimulatedPlant(const controller::RobotModel& model, const PlantO
       n_(model.joint_count()),
       true_dynamics_(model, options.true_model),
       nominal_dynamics_(model, options.nominal_model),
-      true_energy_(model, options.true_model),
       mass_factor_(n_),
       rng_(options.seed) {
   if (options.substeps < 1) throw std::invalid_argument("plant substeps must be >= 1");
@@ -42,7 +41,10 @@ void SimulatedPlant::saturate(const JointVector& torque, JointVector& applied) c
 
 bool SimulatedPlant::acceleration(const JointVector& q, const JointVector& dq, const JointVector& torque,
                                   JointVector& qdd) noexcept {
-  if (!true_dynamics_.evaluate(q, dq, mass_, coriolis_, gravity_)) return false;
+  if (!true_dynamics_.mass_matrix(q, mass_) || !true_dynamics_.coriolis_torques(q, dq, coriolis_) ||
+      !true_dynamics_.gravity_torques(q, gravity_)) {
+    return false;
+  }
   rhs_ = torque - (1.0 + options_.delta_coriolis) * coriolis_ - (1.0 + options_.delta_gravity) * gravity_;
   if (options_.friction) {
     for (int i = 0; i < n_; ++i) {
@@ -121,7 +123,11 @@ void SimulatedPlant::measure(JointState& measured) noexcept {
 bool SimulatedPlant::lumped_uncertainty(const JointVector& torque, JointVector& d) noexcept {
   saturate(torque, applied_);
   if (!acceleration(state_.position, state_.velocity, applied_, qdd_)) return false;
-  if (!nominal_dynamics_.evaluate(state_.position, state_.velocity, mass_, coriolis_, gravity_)) return false;
+  if (!nominal_dynamics_.mass_matrix(state_.position, mass_) ||
+      !nominal_dynamics_.coriolis_torques(state_.position, state_.velocity, coriolis_) ||
+      !nominal_dynamics_.gravity_torques(state_.position, gravity_)) {
+    return false;
+  }
   mass_factor_.compute(mass_);
   if (mass_factor_.info() != Eigen::Success) return false;
   d = qdd_ - mass_factor_.solve(applied_ - coriolis_ - gravity_);
@@ -130,7 +136,8 @@ bool SimulatedPlant::lumped_uncertainty(const JointVector& torque, JointVector& 
 
 bool SimulatedPlant::mechanical_energy(double& energy) noexcept {
   double potential = 0.0;
-  if (!true_energy_.mass_matrix(state_.position, mass_) || !true_energy_.potential_energy(state_.position, potential)) {
+  if (!true_dynamics_.mass_matrix(state_.position, mass_) ||
+      !true_dynamics_.potential_energy(state_.position, potential)) {
     return false;
   }
   const double kinetic = 0.5 * (1.0 + options_.delta_mass) * state_.velocity.dot(mass_ * state_.velocity);

@@ -1,8 +1,7 @@
 #pragma once
 // The simulated QArm: the true dynamics the controller does not know exactly.
 //   (1 + dM) M(q) qdd + (1 + dC) C(q, dq) dq + (1 + dG) G(q) + F(dq) = sat(tau)
-// M, C, G by recursive Newton-Euler (controller::ChainDynamics, held to KDL's values by its
-// tests; optionally with reflected rotor inertia and a payload), friction
+// M, C, G from KDL (optionally with reflected rotor inertia and a payload), friction
 // F = Bv dq + Bc tanh(dq / v_s) (Coulomb smoothed over v_s), integrated by fixed-step RK4 with
 // the torque held over each control period; the measurement adds 12-bit quantisation and
 // seeded Gaussian noise.
@@ -12,7 +11,6 @@
 
 #include <Eigen/Cholesky>
 
-#include "qarm/controller/chain_dynamics.hpp"
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/controller/types.hpp"
@@ -84,9 +82,8 @@ class SimulatedPlant {
   controller::RobotModel model_;
   PlantOptions options_;
   int n_;
-  controller::ChainDynamics true_dynamics_;
-  controller::ChainDynamics nominal_dynamics_;
-  controller::RigidBodyDynamics true_energy_;  ///< KDL's kinematics, for the potential energy
+  controller::RigidBodyDynamics true_dynamics_;
+  controller::RigidBodyDynamics nominal_dynamics_;
   JointState state_;
   double time_s_ = 0.0;
   JointVector applied_, coriolis_, gravity_, rhs_;
