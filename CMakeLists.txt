@@ -16,6 +16,12 @@ set(QARM_SANITIZE "" CACHE STRING
 option(QARM_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(QARM_WERROR "Treat compiler warnings as errors" OFF)
 option(QARM_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+# The test sources and the executables' main files (argument parsing and dispatch) are
+# compiled for compile time, not run time: GoogleTest's assertions and CLI11 cost far more to
+# optimise than they gain (a test file: 26 s at -O3, 17 s at -O1; 87 s and 25 s under ASan at
+# -O3 and -O0). The libraries, where every test and run spends its time, keep the build type's.
+set(QARM_FRONT_END_OPTIMIZATION "-O1" CACHE STRING
+    "Optimisation of the test sources and of the executables' main files (not of the libraries)")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(QarmWarnings)
@@ -24,7 +30,12 @@ if(QARM_SANITIZE STREQUAL "thread")
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
 elseif(QARM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # UBSan's checks but four whose instrumentation of every access nearly doubles the compile
+  # and which are caught otherwise: null (a null access is ASan's SEGV report), object-size
+  # (ASan's bounds), alignment and vptr (kept in scripts/fuzz.sh's full -fsanitize=undefined on
+  # the parsers, where hostile bytes arrive).
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null,object-size,vptr
+                      -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -5,7 +5,7 @@
 # `--check-hardware` reads the arm with the torque never enabled. Real time is required.
 name: qarmd_hil
 robot: robots/qarm.yaml
-gains: gains/qarm_hil.yaml
+gains: gains/qarm_hw.yaml
 controller_model:
   rotor_inertia: true
 

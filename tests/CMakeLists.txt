@@ -1,18 +1,15 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# Test code is compiled for compile time, the product code it drives as the build says:
-# GoogleTest's assertions cost far more to optimise than they gain (a test file took 26 s at
-# -O3 and 17 s at -O1; 87 s and 25 s under ASan at -O3 and -O0), and what a test spends its
-# time in is the product's libraries. The headers every test file reads are precompiled once
-# per executable.
-set(QARM_TEST_OPTIMIZATION "-O1" CACHE STRING "Optimisation of the test sources (not of the libraries they test)")
+# Test code is compiled for compile time, the product code it drives as the build says
+# (QARM_FRONT_END_OPTIMIZATION, CMakeLists.txt). The headers every test file reads are
+# precompiled once, in qarm_test_support, and every test executable reuses them; a header is
+# precompiled for one code model, so these targets leave it at the compiler's default rather
+# than the project's -fPIC (libraries) and -fPIE (executables).
 function(qarm_test_compile_settings name)
-  target_compile_options(${name} PRIVATE ${QARM_TEST_OPTIMIZATION})
-  target_precompile_headers(${name} PRIVATE
-    <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Core>
-    <algorithm> <array> <chrono> <cmath> <filesystem> <fstream> <functional> <memory> <optional>
-    <sstream> <string> <thread> <vector>)
+  target_compile_options(${name} PRIVATE ${QARM_FRONT_END_OPTIMIZATION})
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+  target_precompile_headers(${name} REUSE_FROM qarm_test_support)
 endfunction()
 
 # One executable per folder of tests; every test case is registered with ctest, and fails
@@ -29,16 +26,25 @@ endfunction()
 
 add_library(qarm_test_support STATIC support/test_paths.cpp)
 target_include_directories(qarm_test_support PUBLIC support)
-target_compile_definitions(qarm_test_support PRIVATE
-  QARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" QARM_BINARY_DIR="${PROJECT_BINARY_DIR}")
-target_link_libraries(qarm_test_support PUBLIC GTest::gtest)
+# On the file, not the target: a macro the precompiled header was made with must be defined
+# wherever it is used.
+set_source_files_properties(support/test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
+  "QARM_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";QARM_BINARY_DIR=\"${PROJECT_BINARY_DIR}\"")
+target_link_libraries(qarm_test_support PUBLIC GTest::gtest PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_compile_options(qarm_test_support PRIVATE ${QARM_FRONT_END_OPTIMIZATION})
+set_target_properties(qarm_test_support PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+qarm_set_warnings(qarm_test_support)  # -Wpedantic changes predefined macros, so the header's flags match
+target_precompile_headers(qarm_test_support PRIVATE
+  <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Core>
+  <algorithm> <array> <chrono> <cmath> <filesystem> <fstream> <functional> <memory> <optional>
+  <sstream> <string> <thread> <vector>)
 
 qarm_add_test_executable(controller_tests
   SOURCES controller/constraining_function_test.cpp controller/performance_envelope_test.cpp
           controller/ppc_terms_test.cpp controller/dynamics_test.cpp
           controller/trajectory_test.cpp controller/ppc_controller_test.cpp
           controller/sampled_law_options_test.cpp controller/baseline_controllers_test.cpp
-          controller/velocity_estimator_test.cpp
+          controller/velocity_estimator_test.cpp controller/chain_dynamics_test.cpp
   LIBS qarm::controller qarm::config)
 qarm_add_test_executable(hal_tests
   SOURCES hal/qflex_protocol_test.cpp hal/qflex_driver_test.cpp
@@ -106,11 +112,14 @@ if(NOT QARM_SANITIZE)
   add_dependencies(allocation_tests qarm_fake_hil)
 endif()
 
-# Google Benchmark: what one cycle's pieces cost (docs/performance.md). Not a test: run it by hand.
-find_package(benchmark REQUIRED)
-add_executable(qarm-benchmarks benchmarks/qarm_benchmarks.cpp)
-target_link_libraries(qarm-benchmarks PRIVATE qarm::daemon qarm_test_support benchmark::benchmark)
-qarm_set_warnings(qarm-benchmarks)
+# Google Benchmark: what one cycle's pieces cost (docs/performance.md). Not a test: run it by
+# hand, on the Release build (a sanitizer build's figures would mean nothing).
+if(NOT QARM_SANITIZE)
+  find_package(benchmark REQUIRED)
+  add_executable(qarm-benchmarks benchmarks/qarm_benchmarks.cpp)
+  target_link_libraries(qarm-benchmarks PRIVATE qarm::daemon qarm_test_support benchmark::benchmark)
+  qarm_set_warnings(qarm-benchmarks)
+endif()
 
 # The libusb code path against the device emulator, through a umockdev testbed; the tests run
 # under umockdev-wrapper, which preloads umockdev into the test process.

@@ -1,5 +1,5 @@
 # The first run on a new arm (docs/hardware.md, bring-up step 5): the gains of
-# gains/qarm_hil.yaml with a wide envelope (lambda0 0.3 rad, lambda_inf 0.15 rad, T_p 2 s) and
+# gains/qarm_hw.yaml with a wide envelope (lambda0 0.3 rad, lambda_inf 0.15 rad, T_p 2 s) and
 # low speed (c2 = 0.3 rad/s on every joint), for holding the home pose
 # (config/trajectories/home.yaml) with the arm started near it.
 controller: adaptive_ppc
@@ -9,7 +9,7 @@ performance:                        # wide and slow: the first run on a new arm
   gamma_per_s: 0.5
   lambda0_rad: 0.3
   lambda_inf_rad: 0.15
-  h_u: 10.0                         # as gains/qarm_hil.yaml
+  h_u: 10.0                         # as gains/qarm_hw.yaml
   velocity_bound_rad_s: [0.3, 0.3, 0.3, 0.3]   # slow: a fifth of the servos' pi/2
 
 adaptive_ppc:

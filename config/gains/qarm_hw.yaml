@@ -1,6 +1,7 @@
-# Gains for the QArm itself on the paper's experiment (Section V): its trajectory, envelope
-# (gamma 0.5, lambda0 0.2, lambda_inf 0.05 rad) and velocity bound c2 = 1 rad/s, below the
-# servos' pi/2 rad/s. Measured on the simulated arm of config/scenarios/qarm_hw.yaml (500 Hz,
+# Gains for the QArm itself (qarmd_hw.yaml, usb; qarmd_hil.yaml, hil) on the paper's experiment
+# (Section V): its trajectory, envelope (gamma 0.5, lambda0 0.2, lambda_inf 0.05 rad) and
+# velocity bound c2 = 1 rad/s on every joint, below the servos' pi/2 rad/s (a real device's
+# configuration must bound every joint). Measured on the simulated arm of config/scenarios/qarm_hw.yaml (500 Hz,
 # torque limits, 12-bit encoders, friction, rotor inertia, the paper's model error) over the
 # grid q2, q3 in {-0.5, -0.4, ..., 0.5} rad: docs/reproduction.md gives the result and command.
 # The paper's experiment gains fault within 12 ms on that plant (docs/control.md).
@@ -12,7 +13,7 @@ performance:                        # the paper's experiment, unchanged but for 
   lambda0_rad: 0.2
   lambda_inf_rad: 0.05
   h_u: 10.0                         # paper 3: c2 = 1 rad/s cannot close 0.5 rad inside 3 lambda(t)
-  velocity_bound_rad_s: [.inf, 1.0, 1.0, .inf]
+  velocity_bound_rad_s: [1.0, 1.0, 1.0, 1.0]   # every joint bounded, below pi/2
 
 adaptive_ppc:
   K1: [5, 11, 10, 5]                # paper's experiment [1, 25, 70, 1]

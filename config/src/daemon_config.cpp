@@ -320,6 +320,29 @@ std::string clock_rule_broken(const DaemonConfig& config) {
   return {};
 }
 
+namespace {
+
+// On the arm every joint's velocity is bounded (Theorem 1's c_2 is the only bound the law itself
+// keeps), and below what its servo is rated for; the simulation may leave a joint unbounded.
+void check_hardware_velocity_bounds(const Scenario& s) {
+  const auto& joints = s.controller.ppc.performance.joints;
+  for (std::size_t i = 0; i < joints.size() && i < s.robot.limits.size(); ++i) {
+    const double c2 = joints[i].velocity_bound_rad_s;
+    const double rated = s.robot.limits[i].velocity_max_rad_s;
+    if (std::isfinite(c2) && c2 <= rated) continue;
+    const std::string& file = s.controller.source_file;
+    const YAML::Node bounds = load_yaml_file(file)["performance"]["velocity_bound_rad_s"];
+    const YAML::Node node = bounds.IsSequence() && i < bounds.size() ? bounds[i] : bounds;
+    fail_at(file, node, "performance.velocity_bound_rad_s[" + std::to_string(i) + "]",
+            "must be finite and at most joint " + std::to_string(i + 1) + "'s rated speed of " +
+                keys::number_text(rated) + " rad/s (" + s.robot.source_file +
+                ") on a real device (usb, hil): every joint of the arm is velocity-bounded",
+            describe_value(node));
+  }
+}
+
+}  // namespace
+
 DaemonConfig load_daemon_config(const std::string& path) {
   MapReader top(load_yaml_file(path), path, "");
   DaemonConfig c;
@@ -361,6 +384,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
       if (backend.has("usb")) backend.fail("usb", "applies only to kind: usb");
       read_hil(backend, s.robot, c.hil);
     }
+    check_hardware_velocity_bounds(s);
     // The arm's state comes from the device; the loop reads it before any torque.
     s.initial.set_zero(n);
   }

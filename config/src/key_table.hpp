@@ -71,6 +71,22 @@ Key<S> integer(std::string_view name, I S::*member, const Rule& rule, std::strin
           }};
 }
 
+/// One number for every joint, or a list of one per joint (the caller checks the length).
+template <class S>
+Key<S> per_joint(std::string_view name, std::vector<double> S::*member, const Rule& rule, std::string type,
+                 std::string_view meaning) {
+  return {name,
+          std::move(type),
+          rule.terse() + "; one number, or one per joint",
+          meaning,
+          [name, member, rule](MapReader& m, S& s) { s.*member = m.number_or_list(name, s.*member, rule); },
+          [member](const S& s) {
+            std::string text;
+            for (double v : s.*member) text.append(text.empty() ? "" : ", ").append(number_text(v));
+            return text;
+          }};
+}
+
 template <class S>
 Key<S> flag(std::string_view name, bool S::*member, std::string_view meaning) {
   return {name,

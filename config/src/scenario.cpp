@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <utility>
 
 #include "key_table.hpp"
 #include "qarm/config/robot_loader.hpp"
@@ -44,6 +45,20 @@ const KeyTable<sim::PlantOptions> kPlantKeys{
            "std. dev. of encoder noise"),
     number("velocity_noise_rad_s", &sim::PlantOptions::velocity_noise_rad_s, non_negative(), "number, rad/s",
            "std. dev. of velocity-channel noise"),
+    per_joint("friction_scale", &sim::PlantOptions::friction_scale, in_range(0.0, 10.0), "number or per joint",
+              "the plant's Bv and Bc over the robot file's (the law keeps the robot file's)"),
+    per_joint("stiction_nm", &sim::PlantOptions::stiction_nm, in_range(0.0, 10.0), "number or per joint, N m",
+              "breakaway torque above Coulomb, S exp(-(dq / v_S)^2) tanh(dq / v_s)"),
+    number("stiction_velocity_rad_s", &sim::PlantOptions::stiction_velocity_rad_s, in_range(1e-4, 1.0), "number, rad/s",
+           "v_S, the Stribeck velocity over which the breakaway fades"),
+    number("velocity_resolution_rad_s", &sim::PlantOptions::velocity_resolution_rad_s, in_range(0.0, 1.0),
+           "number, rad/s", "the velocity channel reports whole multiples of this (0: continuous)"),
+    integer("read_delay_cycles", &sim::PlantOptions::read_delay_cycles, in_range(0, sim::kMaxReadDelayCycles),
+            "integer", "the measurement is this many control periods old"),
+    number("current_lag_s", &sim::PlantOptions::current_lag_s, in_range(0.0, 0.1), "number, s",
+           "time constant of a first-order current loop between command and torque (0: none)"),
+    per_joint("torque_constant_scale", &sim::PlantOptions::torque_constant_scale, in_range(0.1, 10.0),
+              "number or per joint", "torque produced over torque commanded (the true torque constant's error)"),
 };
 
 const KeyTable<sim::PlantOptions> kModelErrorKeys{
@@ -77,12 +92,37 @@ void read_plant(MapReader& top, const controller::RobotModel& robot, sim::PlantO
   read_keys(error, kModelErrorKeys, plant);
   error.finish();
   plant.true_model.include_rotor_inertia = p.boolean_or("rotor_inertia", plant.true_model.include_rotor_inertia);
+  plant.true_model.rotor_inertia_scale =
+      p.number_or("rotor_inertia_scale", plant.true_model.rotor_inertia_scale, in_range(0.0, 10.0));
   plant.true_model.payload_kg = p.number_or("payload_kg", plant.true_model.payload_kg, non_negative());
+  const auto n = static_cast<std::size_t>(robot.joint_count());
+  for (const auto& [key, values] :
+       {std::pair<std::string_view, const std::vector<double>*>{"friction_scale", &plant.friction_scale},
+        {"stiction_nm", &plant.stiction_nm},
+        {"torque_constant_scale", &plant.torque_constant_scale}}) {
+    if (values->size() != 1 && values->size() != n) {
+      p.fail(key, "must be one number, or a list of " + std::to_string(n) + " (one per joint; got " +
+                      std::to_string(values->size()) + ")");
+    }
+  }
   if (plant.true_model.payload_kg > robot.payload_max_kg) {
     p.fail("payload_kg", "must not exceed the robot's payload_max_kg of " + std::to_string(robot.payload_max_kg) +
                              " (" + robot.source_file + ")");
   }
   p.finish();
+}
+
+void set_plant_option(Scenario& scenario, const std::string& key, double value, const std::string& origin) {
+  YAML::Node top(YAML::NodeType::Map);
+  YAML::Node at = top["plant"];
+  std::string rest = key;
+  for (std::size_t dot = rest.find('.'); dot != std::string::npos; dot = rest.find('.')) {
+    at.reset(at[rest.substr(0, dot)]);  // reset: rebinds (operator= would assign the content)
+    rest = rest.substr(dot + 1);
+  }
+  at[rest] = value;
+  MapReader reader(top, origin, "");
+  read_plant(reader, scenario.robot, scenario.plant);
 }
 
 void read_initial_state(MapReader& top, const Scenario& s, controller::JointState& initial) {

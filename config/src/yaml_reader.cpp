@@ -273,6 +273,22 @@ std::vector<double> MapReader::numbers(std::string_view key, std::size_t count, 
   return out;
 }
 
+std::vector<double> MapReader::number_or_list(std::string_view key, const std::vector<double>& fallback,
+                                              const Rule& rule) {
+  const YAML::Node n = optional(key);
+  if (!n.IsDefined()) return fallback;
+  const std::string name = key_path(key);
+  if (n.IsScalar()) return {scalar_number(n, name, rule)};
+  if (!n.IsSequence() || n.size() == 0) {
+    fail_at(file_, n, name, "must be a number, or a list of numbers (one per joint)", describe_value(n));
+  }
+  std::vector<double> out;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    out.push_back(scalar_number(n[i], name + "[" + std::to_string(i) + "]", rule));
+  }
+  return out;
+}
+
 std::vector<double> MapReader::numbers_or_zero(std::string_view key, std::size_t count, const Rule& rule) {
   if (has(key)) return numbers(key, count, rule);
   read_.emplace(key);

@@ -79,6 +79,9 @@ class MapReader {
   /// Exactly `count` numbers, each checked; a single scalar is repeated for every entry when
   /// `broadcast` is set (per-joint values that are all the same).
   std::vector<double> numbers(std::string_view key, std::size_t count, const Rule& rule, bool broadcast = false);
+  /// One number, or a list of numbers (one per joint, its length checked by the caller); an
+  /// absent key reads as `fallback`.
+  std::vector<double> number_or_list(std::string_view key, const std::vector<double>& fallback, const Rule& rule);
   /// As numbers(), but an absent key reads as all zeros.
   std::vector<double> numbers_or_zero(std::string_view key, std::size_t count, const Rule& rule);
   std::array<double, 3> vector3(std::string_view key, const Rule& rule);

@@ -19,7 +19,7 @@ KDL::Chain build_chain(const RobotModel& model, const DynamicsOptions& options) 
   for (std::size_t i = 0; i < n; ++i) {
     const LinkModel& link = model.links[i];
     const double rotor = options.include_rotor_inertia && i < model.actuators.size()
-                             ? model.actuators[i].reflected_rotor_inertia_kg_m2
+                             ? options.rotor_inertia_scale * model.actuators[i].reflected_rotor_inertia_kg_m2
                              : 0.0;
     // The joint rotates about z_{i-1}; KDL adds the joint inertia to M's diagonal, which is
     // exactly where a geared motor's reflected rotor inertia belongs.

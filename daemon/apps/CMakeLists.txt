@@ -9,6 +9,7 @@ function(qarm_app name source)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/daemon)
   target_link_libraries(${name} PRIVATE qarm::apps CLI11::CLI11 ${ARGN})
   target_compile_definitions(${name} PRIVATE QARM_VERSION="${PROJECT_VERSION}")
+  target_compile_options(${name} PRIVATE ${QARM_FRONT_END_OPTIMIZATION})  # CMakeLists.txt says why
   qarm_set_warnings(${name})
 endfunction()
 

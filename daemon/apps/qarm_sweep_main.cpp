@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <string_view>
 #include <thread>
 
 #include "qarm/config/config_error.hpp"
@@ -17,13 +18,20 @@
 
 namespace {
 
-// "q2=-0.5:0.5:0.1" -> joint 1 (0-based) and its values.
+// "q2=-0.5:0.5:0.1" -> joint 1 (0-based) and its values; "plant.payload_kg=0:0.35:0.175" ->
+// that plant key and its values (checked by the scenario's rules when the grid is expanded).
 qarm::daemon::SweepAxis parse_axis(const std::string& text) {
   const auto eq = text.find('=');
-  if (eq == std::string::npos || eq < 2 || text[0] != 'q') {
-    throw std::invalid_argument("--grid '" + text + "' is not qN=from:to:step or qN=v1,v2,...");
-  }
+  constexpr std::string_view plant = "plant.";
   qarm::daemon::SweepAxis axis;
+  if (eq != std::string::npos && text.rfind(plant, 0) == 0 && eq > plant.size()) {
+    axis.plant_key = text.substr(plant.size(), eq - plant.size());
+    axis.values = qarm::daemon::parse_values(text.substr(eq + 1));
+    return axis;
+  }
+  if (eq == std::string::npos || eq < 2 || text[0] != 'q') {
+    throw std::invalid_argument("--grid '" + text + "' is not qN=from:to:step, qN=v1,v2,... or plant.KEY=...");
+  }
   try {
     axis.joint = std::stoi(text.substr(1, eq - 1)) - 1;
   } catch (const std::exception&) {
@@ -44,7 +52,9 @@ int run(int argc, char** argv) {
   int jobs = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
   app.add_option("scenario", scenario_path, "Base scenario file")->required();
   app.add_option("--out", out_dir, "Directory for runs.csv and summary.json")->required();
-  app.add_option("--grid", grid, "Initial positions of a joint, qN=from:to:step or qN=v1,v2 (repeatable)");
+  app.add_option("--grid", grid,
+                 "Initial positions of a joint, qN=from:to:step or qN=v1,v2, or a plant option, "
+                 "plant.KEY=from:to:step (repeatable)");
   app.add_option("--gains", gains, "Gain file to try instead of the scenario's (repeatable)");
   app.add_option("--seeds", seeds_text, "Plant seeds, from:to:step or v1,v2");
   app.add_option("--duration", duration, "Override the scenario's duration [s]")->check(CLI::PositiveNumber);
@@ -98,7 +108,7 @@ int run(int argc, char** argv) {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::filesystem::create_directories(out_dir);
     std::ofstream csv(std::filesystem::path(out_dir) / "runs.csv");
-    csv << qarm::daemon::sweep_csv_header(spec.base.robot.joint_count());
+    csv << qarm::daemon::sweep_csv_header(spec.base.robot.joint_count(), qarm::daemon::plant_axis_keys(spec));
     for (const auto& r : runs) csv << qarm::daemon::sweep_csv_row(r);
     const nlohmann::json summary = qarm::daemon::sweep_summary(runs, wall);
     std::ofstream(std::filesystem::path(out_dir) / "summary.json") << summary.dump(2) << "\n";

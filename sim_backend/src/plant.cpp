@@ -15,6 +15,7 @@ SimulatedPlant::SimulatedPlant(const controller::RobotModel& model, const PlantO
       n_(model.joint_count()),
       true_dynamics_(model, options.true_model),
       nominal_dynamics_(model, options.nominal_model),
+      true_energy_(model, options.true_model),
       mass_factor_(n_),
       rng_(options.seed) {
   if (options.substeps < 1) throw std::invalid_argument("plant substeps must be >= 1");
@@ -22,12 +23,51 @@ SimulatedPlant::SimulatedPlant(const controller::RobotModel& model, const PlantO
     throw std::invalid_argument("initial state has " + std::to_string(initial.position.size()) + " joints, the robot " +
                                 std::to_string(n_));
   }
+  const auto per_joint = [this](const std::vector<double>& values, const char* name, double low,
+                                std::array<double, controller::kMaxJoints>& out) {
+    if (values.size() != 1 && values.size() != static_cast<std::size_t>(n_)) {
+      throw std::invalid_argument(std::string("plant ") + name + " needs one value or one per joint");
+    }
+    for (int i = 0; i < n_; ++i) {
+      const double v = values[values.size() == 1 ? 0 : static_cast<std::size_t>(i)];
+      if (!std::isfinite(v) || v < low) throw std::invalid_argument(std::string("plant ") + name + " out of range");
+      out[static_cast<std::size_t>(i)] = v;
+    }
+  };
+  per_joint(options.friction_scale, "friction_scale", 0.0, friction_scale_);
+  per_joint(options.stiction_nm, "stiction_nm", 0.0, stiction_nm_);
+  per_joint(options.torque_constant_scale, "torque_constant_scale", 0.0, torque_constant_scale_);
+  if (options.read_delay_cycles < 0 || options.read_delay_cycles > kMaxReadDelayCycles) {
+    throw std::invalid_argument("plant read_delay_cycles must be in 0.." + std::to_string(kMaxReadDelayCycles));
+  }
+  if (!(options.current_lag_s >= 0.0) || !(options.velocity_resolution_rad_s >= 0.0) ||
+      !(options.stiction_velocity_rad_s > 0.0)) {
+    throw std::invalid_argument(
+        "plant current_lag_s, velocity_resolution_rad_s or stiction_velocity_rad_s out of range");
+  }
   state_ = initial;
   for (JointVector* v : {&applied_, &coriolis_, &gravity_, &rhs_, &k1q_, &k1v_, &k2q_, &k2v_, &k3q_, &k3v_, &k4q_,
-                         &k4v_, &q_tmp_, &dq_tmp_, &qdd_}) {
+                         &k4v_, &q_tmp_, &dq_tmp_, &qdd_, &current_, &stage_torque_}) {
     v->setZero(n_);
   }
   mass_.setZero(n_, n_);
+  history_.fill(initial);  // before the first period, the sensors have only ever seen the start
+}
+
+void SimulatedPlant::produced_torque(double dt, JointVector& torque) const noexcept {
+  // The current loop: first order toward the (saturated) command, exact over any interval;
+  // the motor turns current into torque with its true constant.
+  const double lag = options_.current_lag_s;
+  const double decay = lag > 0.0 ? std::exp(-dt / lag) : 0.0;
+  for (int i = 0; i < n_; ++i) {
+    const double current = applied_[i] + (current_[i] - applied_[i]) * decay;
+    torque[i] = torque_constant_scale_[static_cast<std::size_t>(i)] * current;
+  }
+}
+
+void SimulatedPlant::remember_state() noexcept {
+  history_head_ = (history_head_ + 1) % static_cast<int>(history_.size());
+  history_[static_cast<std::size_t>(history_head_)] = state_;
 }
 
 void SimulatedPlant::saturate(const JointVector& torque, JointVector& applied) const noexcept {
@@ -41,16 +81,18 @@ void SimulatedPlant::saturate(const JointVector& torque, JointVector& applied) c
 
 bool SimulatedPlant::acceleration(const JointVector& q, const JointVector& dq, const JointVector& torque,
                                   JointVector& qdd) noexcept {
-  if (!true_dynamics_.mass_matrix(q, mass_) || !true_dynamics_.coriolis_torques(q, dq, coriolis_) ||
-      !true_dynamics_.gravity_torques(q, gravity_)) {
-    return false;
-  }
+  if (!true_dynamics_.evaluate(q, dq, mass_, coriolis_, gravity_)) return false;
   rhs_ = torque - (1.0 + options_.delta_coriolis) * coriolis_ - (1.0 + options_.delta_gravity) * gravity_;
-  if (options_.friction) {
-    for (int i = 0; i < n_; ++i) {
-      const controller::JointFriction& f = model_.friction[static_cast<std::size_t>(i)];
-      rhs_[i] -=
-          f.viscous_nm_s_per_rad * dq[i] + f.coulomb_nm * std::tanh(dq[i] / options_.coulomb_smoothing_velocity_rad_s);
+  for (int i = 0; i < n_; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const double direction = std::tanh(dq[i] / options_.coulomb_smoothing_velocity_rad_s);
+    if (options_.friction) {
+      const controller::JointFriction& f = model_.friction[k];
+      rhs_[i] -= friction_scale_[k] * (f.viscous_nm_s_per_rad * dq[i] + f.coulomb_nm * direction);
+    }
+    if (stiction_nm_[k] > 0.0) {
+      const double v = dq[i] / options_.stiction_velocity_rad_s;
+      rhs_[i] -= stiction_nm_[k] * std::exp(-v * v) * direction;
     }
   }
   mass_ *= 1.0 + options_.delta_mass;
@@ -61,32 +103,40 @@ bool SimulatedPlant::acceleration(const JointVector& q, const JointVector& dq, c
 }
 
 bool SimulatedPlant::advance(const JointVector& torque, double period_s) noexcept {
-  saturate(torque, applied_);
+  saturate(torque, applied_);  // the command, held over the period (zero-order hold)
   const double h = period_s / options_.substeps;
   JointVector q = state_.position;
   JointVector dq = state_.velocity;
   for (int s = 0; s < options_.substeps; ++s) {
-    // Classic RK4 on (q, dq) with the torque held (zero-order hold over the period).
-    if (!acceleration(q, dq, applied_, k1v_)) return false;
+    // Classic RK4 on (q, dq), the torque taken at each stage's time.
+    const double t0 = s * h;
+    produced_torque(t0, stage_torque_);
+    if (!acceleration(q, dq, stage_torque_, k1v_)) return false;
     k1q_ = dq;
     q_tmp_ = q + 0.5 * h * k1q_;
     dq_tmp_ = dq + 0.5 * h * k1v_;
-    if (!acceleration(q_tmp_, dq_tmp_, applied_, k2v_)) return false;
+    produced_torque(t0 + 0.5 * h, stage_torque_);
+    if (!acceleration(q_tmp_, dq_tmp_, stage_torque_, k2v_)) return false;
     k2q_ = dq_tmp_;
     q_tmp_ = q + 0.5 * h * k2q_;
     dq_tmp_ = dq + 0.5 * h * k2v_;
-    if (!acceleration(q_tmp_, dq_tmp_, applied_, k3v_)) return false;
+    if (!acceleration(q_tmp_, dq_tmp_, stage_torque_, k3v_)) return false;
     k3q_ = dq_tmp_;
     q_tmp_ = q + h * k3q_;
     dq_tmp_ = dq + h * k3v_;
-    if (!acceleration(q_tmp_, dq_tmp_, applied_, k4v_)) return false;
+    produced_torque(t0 + h, stage_torque_);
+    if (!acceleration(q_tmp_, dq_tmp_, stage_torque_, k4v_)) return false;
     k4q_ = dq_tmp_;
     q += (h / 6.0) * (k1q_ + 2.0 * k2q_ + 2.0 * k3q_ + k4q_);
     dq += (h / 6.0) * (k1v_ + 2.0 * k2v_ + 2.0 * k3v_ + k4v_);
   }
+  // The current loop's state at the period's end (its output without the torque constant).
+  const double decay = options_.current_lag_s > 0.0 ? std::exp(-period_s / options_.current_lag_s) : 0.0;
+  current_ = applied_ + (current_ - applied_) * decay;
   state_.position = q;
   state_.velocity = dq;
   time_s_ += period_s;
+  remember_state();
   return true;
 }
 
@@ -100,34 +150,42 @@ double SimulatedPlant::gaussian() noexcept {
 
 void SimulatedPlant::rest(double period_s) noexcept {
   state_.velocity.setZero();
+  current_.setZero(n_);
   time_s_ += period_s;
+  remember_state();
 }
 
 void SimulatedPlant::measure(JointState& measured) noexcept {
   measured.position.resize(n_);
   measured.velocity.resize(n_);
+  const int size = static_cast<int>(history_.size());
+  const JointState& seen =
+      history_[static_cast<std::size_t>((history_head_ - options_.read_delay_cycles + size) % size)];
+  const double resolution = options_.velocity_resolution_rad_s;
   for (int i = 0; i < n_; ++i) {
     const auto counts_per_rev =
         static_cast<double>(model_.actuators[static_cast<std::size_t>(i)].encoder_counts_per_rev);
     const double rad_per_count = 2.0 * std::numbers::pi / counts_per_rev;
-    double counts = state_.position[i] / rad_per_count;
+    double counts = seen.position[i] / rad_per_count;
     if (options_.position_noise_counts > 0.0) counts += options_.position_noise_counts * gaussian();
     if (options_.encoder_quantisation) counts = std::round(counts);
     measured.position[i] = counts * rad_per_count;
-    double velocity = state_.velocity[i];
+    double velocity = seen.velocity[i];
     if (options_.velocity_noise_rad_s > 0.0) velocity += options_.velocity_noise_rad_s * gaussian();
+    if (resolution > 0.0) velocity = resolution * std::round(velocity / resolution);  // whole speed units
     measured.velocity[i] = velocity;
   }
 }
 
 bool SimulatedPlant::lumped_uncertainty(const JointVector& torque, JointVector& d) noexcept {
+  // The law's view: the command it gave (saturated) through the nominal model; the plant's:
+  // what the joints produce now (current loop, torque constant) through the true dynamics.
   saturate(torque, applied_);
-  if (!acceleration(state_.position, state_.velocity, applied_, qdd_)) return false;
-  if (!nominal_dynamics_.mass_matrix(state_.position, mass_) ||
-      !nominal_dynamics_.coriolis_torques(state_.position, state_.velocity, coriolis_) ||
-      !nominal_dynamics_.gravity_torques(state_.position, gravity_)) {
-    return false;
-  }
+  for (int i = 0; i < n_; ++i)
+    stage_torque_[i] = torque_constant_scale_[static_cast<std::size_t>(i)] *
+                       (options_.current_lag_s > 0.0 ? current_[i] : applied_[i]);
+  if (!acceleration(state_.position, state_.velocity, stage_torque_, qdd_)) return false;
+  if (!nominal_dynamics_.evaluate(state_.position, state_.velocity, mass_, coriolis_, gravity_)) return false;
   mass_factor_.compute(mass_);
   if (mass_factor_.info() != Eigen::Success) return false;
   d = qdd_ - mass_factor_.solve(applied_ - coriolis_ - gravity_);
@@ -136,8 +194,7 @@ bool SimulatedPlant::lumped_uncertainty(const JointVector& torque, JointVector& 
 
 bool SimulatedPlant::mechanical_energy(double& energy) noexcept {
   double potential = 0.0;
-  if (!true_dynamics_.mass_matrix(state_.position, mass_) ||
-      !true_dynamics_.potential_energy(state_.position, potential)) {
+  if (!true_energy_.mass_matrix(state_.position, mass_) || !true_energy_.potential_energy(state_.position, potential)) {
     return false;
   }
   const double kinetic = 0.5 * (1.0 + options_.delta_mass) * state_.velocity.dot(mass_ * state_.velocity);

@@ -9,6 +9,7 @@
 
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/config/gains_loader.hpp"
+#include "qarm/controller/chain_dynamics.hpp"
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/trajectory.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
@@ -70,6 +71,22 @@ void BM_DynamicsMassCoriolisGravity(benchmark::State& bench) {
   }
 }
 BENCHMARK(BM_DynamicsMassCoriolisGravity);
+
+// The same three by the plant's recursive Newton-Euler passes, with its rotor inertia.
+void BM_PlantDynamicsMassCoriolisGravity(benchmark::State& bench) {
+  const auto& c = shipped();
+  controller::ChainDynamics dyn(c.run.robot, c.run.plant.true_model);
+  controller::JointVector q = c.run.initial.position;
+  controller::JointVector dq = controller::JointVector::Constant(4, 0.3);
+  controller::JointMatrix m;
+  controller::JointVector cdq, g;
+  for (auto _ : bench) {
+    q[1] += 1e-6;
+    benchmark::DoNotOptimize(dyn.evaluate(q, dq, m, cdq, g));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_PlantDynamicsMassCoriolisGravity);
 
 void BM_SupervisorChecks(benchmark::State& bench) {
   const auto& c = shipped();

@@ -66,6 +66,34 @@ TEST(DaemonConfig, LoadsTheRobotPcConfiguration) {
   EXPECT_EQ(c.safety.hal_error_cycles, 3);
 }
 
+// A real device's configuration bounds every joint below its servo's rated speed (pi/2 rad/s),
+// on usb and hil alike; the error is at the gain file's offending entry.
+TEST(DaemonConfig, RefusesARealDeviceWithAnUnboundedOrTooFastJoint) {
+  for (const char* daemon_file : {"config/qarmd_hw.yaml", "config/qarmd_hil.yaml"}) {
+    SCOPED_TRACE(daemon_file);
+    for (const char* bounds : {"[.inf, 1.0, 1.0, 1.0]", "[1.0, 1.0, 1.0, 1.6]"}) {
+      SCOPED_TRACE(bounds);
+      const std::string gains_text =
+          replaced(read_text(source_path("config/gains/qarm_hw.yaml")), "velocity_bound_rad_s: [1.0, 1.0, 1.0, 1.0]",
+                   std::string("velocity_bound_rad_s: ") + bounds);
+      const std::string gains_path = write_file("gains.yaml", gains_text);
+      std::string text = read_text(source_path(daemon_file));
+      text = replaced(text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
+      text = replaced(text, "gains: gains/qarm_hw.yaml", "gains: " + gains_path);
+      const std::string path = write_file("qarmd.yaml", text);
+      const std::string key =
+          bounds[1] == '.' ? "performance.velocity_bound_rad_s[0]" : "performance.velocity_bound_rad_s[3]";
+      expect_config_error([&] { (void)load_daemon_config(path); },
+                          {gains_path, key, "must be finite and at most joint", line_of(gains_text, bounds)});
+    }
+  }
+  // Every shipped configuration for a real device passes.
+  for (const char* daemon_file : {"config/qarmd_hw.yaml", "config/qarmd_hil.yaml"}) {
+    const config::DaemonConfig c = load_daemon_config(source_path(daemon_file));
+    for (const auto& j : c.run.controller.ppc.performance.joints) EXPECT_LE(j.velocity_bound_rad_s, 1.5708);
+  }
+}
+
 TEST(DaemonConfig, DescribesTheSameRunAsTheScenarioItMirrors) {
   const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd.yaml"));
   const config::Scenario s = config::load_scenario(source_path("config/scenarios/qarm_sim_500hz.yaml"));
@@ -145,8 +173,10 @@ TEST(DaemonConfig, RejectsUnknownKeysAndMissingSections) {
                       {path, "telemetry", "is required", line_of(no_telemetry, "name: qarmd_sim")});
 }
 
+// A real device needs every joint velocity-bounded: the hardware gains.
 std::string usb_text(const std::string& usb_section) {
-  const std::string text = shipped_daemon_text();
+  const std::string text = replaced(shipped_daemon_text(), source_path("config/gains/qarm_sim_500hz.yaml"),
+                                    source_path("config/gains/qarm_hw.yaml"));
   const std::size_t from = unique_position(text, "backend:");
   const std::size_t to = unique_position(text, "loop:");
   return text.substr(0, from) + "backend:\n  kind: usb\n" + usb_section + "\n" + text.substr(to);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 #include "config_test_support.hpp"
 #include "qarm/config/scenario.hpp"
@@ -51,6 +52,58 @@ TEST(ScenarioLoader, RejectsSubstepsOutOfRangeOrNotAnInteger) {
 
 TEST(ScenarioLoader, AcceptsThousandSubsteps) {
   EXPECT_EQ(load_full_scenario_with("substeps: 5", "substeps: 1000").plant.substeps, 1000);
+}
+
+TEST(ScenarioLoader, ReadsWhatARealArmAddsAsPlantOptions) {
+  const config::Scenario s = load_full_scenario_with(
+      "substeps: 5",
+      "substeps: 5\n  friction_scale: [0.5, 1, 1.5, 1]\n  stiction_nm: 0.1\n  velocity_resolution_rad_s: 0.024\n"
+      "  read_delay_cycles: 2\n  current_lag_s: 0.002\n  torque_constant_scale: 0.85\n  rotor_inertia_scale: 1.2");
+  EXPECT_EQ(s.plant.friction_scale, (std::vector<double>{0.5, 1.0, 1.5, 1.0}));
+  EXPECT_EQ(s.plant.stiction_nm, std::vector<double>{0.1});
+  EXPECT_DOUBLE_EQ(s.plant.velocity_resolution_rad_s, 0.024);
+  EXPECT_EQ(s.plant.read_delay_cycles, 2);
+  EXPECT_DOUBLE_EQ(s.plant.current_lag_s, 0.002);
+  EXPECT_EQ(s.plant.torque_constant_scale, std::vector<double>{0.85});
+  EXPECT_DOUBLE_EQ(s.plant.true_model.rotor_inertia_scale, 1.2);
+}
+
+TEST(ScenarioLoader, RejectsPlantOptionsOutsideTheirRules) {
+  auto rejected = [](const std::string& line, const std::string& key, const std::string& rule) {
+    SCOPED_TRACE(line);
+    expect_scenario_error(replaced(full_scenario(), "substeps: 5", "substeps: 5\n  " + line), key, rule, line);
+  };
+  rejected("friction_scale: [0.5, 1]", "plant.friction_scale",
+           "must be one number, or a list of 4 (one per joint; got 2)");
+  rejected("friction_scale: -1", "plant.friction_scale", "must be a finite number in [0, 10]");
+  rejected("stiction_nm: [0, .nan, 0, 0]", "plant.stiction_nm[1]", "must be a finite number in [0, 10]");
+  rejected("read_delay_cycles: 11", "plant.read_delay_cycles", "must be an integer in [0, 10]");
+  rejected("current_lag_s: 1", "plant.current_lag_s", "must be a finite number in [0, 0.1]");
+  rejected("torque_constant_scale: 0", "plant.torque_constant_scale", "must be a finite number in [0.1, 10]");
+  rejected("friction_scale: {a: 1}", "plant.friction_scale", "must be a number, or a list of numbers (one per joint)");
+}
+
+TEST(ScenarioLoader, SetsOnePlantOptionByTheFilesRules) {
+  config::Scenario s = load_full_scenario_with("substeps: 5", "substeps: 5");
+  config::set_plant_option(s, "payload_kg", 0.2, "--grid plant.payload_kg");
+  EXPECT_DOUBLE_EQ(s.plant.true_model.payload_kg, 0.2);
+  config::set_plant_option(s, "model_error.delta_M", 0.3, "--grid");
+  EXPECT_DOUBLE_EQ(s.plant.delta_mass, 0.3);
+  config::set_plant_option(s, "friction_scale", 1.5, "--grid");
+  EXPECT_EQ(s.plant.friction_scale, std::vector<double>{1.5});
+  EXPECT_EQ(s.plant.substeps, 5);  // the others keep their values
+  EXPECT_DOUBLE_EQ(s.plant.true_model.payload_kg, 0.2);
+  auto message = [&](const std::string& key, double value) {
+    try {
+      config::set_plant_option(s, key, value, "--grid plant." + key);
+    } catch (const config::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("payload_kg", 5.0).find("payload_max_kg"), std::string::npos);
+  EXPECT_NE(message("payload_kgs", 0.1).find("payload_kgs"), std::string::npos);
+  EXPECT_NE(message("read_delay_cycles", 2.5).find("must be an integer"), std::string::npos);
 }
 
 TEST(ScenarioLoader, RejectsNegativeOrNonIntegerSeed) {

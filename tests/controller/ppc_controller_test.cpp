@@ -8,6 +8,7 @@
 
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/config/robot_loader.hpp"
+#include "qarm/controller/ppc_terms.hpp"
 #include "qarm/controller/trajectory.hpp"
 #include "qarm/sim_backend/plant.hpp"
 #include "test_paths.hpp"
@@ -144,6 +145,38 @@ TEST_F(PpcControllerTest, AdaptiveLawDiscretisationsFollowTheirFormulas) {
   }
 }
 
+// (24) away from rest: a second step, from a non-zero d_hat, at a velocity where omega_2 is
+// far from 1, against omega_2 as the slope of psi_2 (10) taken numerically. A law without
+// omega_2 in the drive, or with B_d scaled, fails here.
+TEST_F(PpcControllerTest, AdaptiveLawIncrementIsEquationTwentyFourAwayFromRest) {
+  for (const auto method : {AdaptiveDiscretisation::ExplicitEuler, AdaptiveDiscretisation::ImplicitEuler,
+                            AdaptiveDiscretisation::Exponential}) {
+    params_.adaptive = method;
+    AdaptivePpcController law(params_, dynamics_);
+    state_.velocity = Eigen::Vector4d::Zero();
+    ASSERT_TRUE(law.step(0.0, state_, reference_, torque_).is_ok());
+    const double before = law.lumped_uncertainty_estimate()[2];
+    state_.velocity = Eigen::Vector4d(0.0, 0.4, -2.4, 0.0);  // Q3 at 0.64 of h_2 c_2 = 3.75 rad/s
+    ASSERT_TRUE(law.step(0.002, state_, reference_, torque_).is_ok());
+    const auto& d = law.diagnostics(2);
+    const double h2 = params_.gains[2].h2, c2 = params_.performance.joints[2].velocity_bound_rad_s;
+    const double x2 = state_.velocity[2], eps = 1e-6;
+    const double omega2 =
+        (velocity_terms<double>(x2 + eps, h2, c2).psi2 - velocity_terms<double>(x2 - eps, h2, c2).psi2) / (2 * eps);
+    ASSERT_GT(omega2, 1.5);  // the drive's omega_2 matters at this state
+    ASSERT_GT(std::abs(before), 1.0);
+    const double kd = params_.gains[2].kd, bd = params_.gains[2].bd, T = 0.002;
+    const double drive = kd * omega2 * d.z2;
+    const double expected = method == AdaptiveDiscretisation::ExplicitEuler ? before + T * (drive - bd * before)
+                            : method == AdaptiveDiscretisation::ImplicitEuler
+                                ? (before + T * drive) / (1 + T * bd)
+                                : std::exp(-bd * T) * before + (1 - std::exp(-bd * T)) / bd * drive;
+    // The B_d term moves the result by T B_d |d_hat| ~ 4e-3 |d_hat|; the tolerance is far below it.
+    EXPECT_NEAR(law.lumped_uncertainty_estimate()[2], expected, 1e-6 * (std::abs(expected) + std::abs(before)))
+        << to_string(method);
+  }
+}
+
 TEST_F(PpcControllerTest, ResetClearsTheEstimate) {
   AdaptivePpcController law(params_, dynamics_);
   ASSERT_TRUE(law.step(0.0, state_, reference_, torque_).is_ok());
@@ -189,6 +222,71 @@ TEST_F(PpcControllerTest, ConsistentPredictionIsTheDerivativeAlongTheTrajectory)
   }
   EXPECT_GT(scale, 0.1);  // alpha_1 really moves
   EXPECT_LT(worst, 0.02 * scale) << "worst " << worst << " of " << scale;
+}
+
+// The consistent prediction solves alphadot_1 = a_0 + a_1 xdot_2 with xdot_2 the acceleration
+// (25) commands: checked against a_0 (alpha_1's rate with x_2 held) and a_1 = d alpha_1 / d x_2
+// taken by central differences of the law's own alpha_1, at a velocity where a_1 is large. A
+// sign error in the solution's denominator omega_2 - a_1 fails here.
+TEST_F(PpcControllerTest, ConsistentPredictionIsTheFixedPointOfTheCommandedAcceleration) {
+  params_.alphadot = AlphaDotMethod::ConsistentPrediction;
+  state_.position = Eigen::Vector4d(0.0, 0.25, 0.2, 0.0);
+  state_.velocity = Eigen::Vector4d(0.0, -1.8, 2.6, 0.0);
+  const double t = 0.3, eps = 1e-6;
+  auto alpha1_at = [&](double time, double dx2_q3) {
+    AdaptivePpcController fresh(params_, dynamics_);
+    JointState s = state_;
+    s.position += (time - t) * state_.velocity;  // the joints move on at x_2 ...
+    s.velocity[2] += dx2_q3;                     // ... unless x_2 itself is perturbed
+    ReferenceSample r = reference_;
+    r.position += (time - t) * reference_.velocity;  // a constant-velocity reference
+    JointVector tau;
+    EXPECT_TRUE(fresh.step(time, s, r, tau).is_ok());
+    return fresh.diagnostics(2).alpha1;
+  };
+  const double a0 = (alpha1_at(t + eps, 0.0) - alpha1_at(t - eps, 0.0)) / (2 * eps);
+  const double a1 = (alpha1_at(t, eps) - alpha1_at(t, -eps)) / (2 * eps);
+
+  AdaptivePpcController law(params_, dynamics_);
+  ASSERT_TRUE(law.step(t, state_, reference_, torque_).is_ok());
+  const auto& d = law.diagnostics(2);
+  ASSERT_GT(std::abs(a1), 0.1 * d.omega2);  // the prediction's slope term matters here
+  const double xdot2 =
+      commanded_acceleration(d.alphadot1, d.beta2, params_.gains[2].k2, d.z2, d.g2, d.omega1, d.z1, d.omega2);
+  const double consistent = a0 + a1 * xdot2;
+  EXPECT_NEAR(d.alphadot1, consistent, 1e-4 * (std::abs(consistent) + std::abs(a1 * xdot2)))
+      << "a0 " << a0 << " a1 " << a1 << " xdot2 " << xdot2;
+}
+
+// d_hat learns a constant disturbance: the plant is the law's model plus an acceleration d on
+// Q3 alone, so the true lumped uncertainty of (2) is d e_3. At rest, (24)'s stationary point
+// is d_hat = K_d omega_2 z_2 / B_d, and the z_2 that d - d_hat leaves is small for
+// K_d / (K_2 B_d) ~ 119: d_hat settles within about 1/120 of d. A B_d five times too large
+// would leave it 4% short; no adaptation, 100%.
+TEST_F(PpcControllerTest, EstimateConvergesToAConstantDisturbance) {
+  AdaptivePpcController law(params_, dynamics_);
+  sim::PlantOptions options;
+  options.substeps = 2;
+  const JointState initial{Eigen::Vector4d(0.0, 0.3, -0.2, 0.0), Eigen::Vector4d::Zero()};
+  sim::SimulatedPlant plant(model_, options, initial);
+  ReferenceSample hold;
+  hold.position = initial.position;
+  hold.velocity = Eigen::Vector4d::Zero();
+  hold.acceleration = Eigen::Vector4d::Zero();
+  const double disturbance = 3.0;  // rad/s^2 on Q3
+  JointMatrix m;
+  JointState measured;
+  JointVector applied;
+  for (int k = 0; k < 2500; ++k) {  // 5 s at 500 Hz
+    measured = plant.true_state();
+    ASSERT_TRUE(law.step(k * 0.002, measured, hold, torque_).is_ok()) << k;
+    ASSERT_TRUE(dynamics_.mass_matrix(measured.position, m));
+    applied = torque_ + m.col(2) * disturbance;  // M (d e_3): qdd gains exactly d on Q3
+    ASSERT_TRUE(plant.advance(applied, 0.002));
+  }
+  const JointVector& d_hat = law.lumped_uncertainty_estimate();
+  EXPECT_NEAR(d_hat[2], disturbance, 0.015 * disturbance);
+  EXPECT_LT(std::abs(d_hat[1]), 0.01 * disturbance);  // and nothing where there is none
 }
 
 }  // namespace

@@ -92,7 +92,7 @@ std::string hil_config_file(const std::string& library) {
   std::string text = read_whole_file(source_path("config/qarmd_hil.yaml"));
   text = replace_first(text, "library: libhil.so", "library: " + library);
   text = replace_first(text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
-  text = replace_first(text, "gains: gains/qarm_hil.yaml", "gains: " + source_path("config/gains/qarm_hil.yaml"));
+  text = replace_first(text, "gains: gains/qarm_hw.yaml", "gains: " + source_path("config/gains/qarm_hw.yaml"));
   text = replace_first(text, "/var/lib/qarmd/telemetry", (scratch_directory() / "telemetry").string());
   return write_file("qarmd_hil.yaml", text);
 }

@@ -22,7 +22,6 @@ const char* kLayout[] = {
     "usr/bin/qarm-model",
     "etc/qarmd/qarmd.yaml",
     "etc/qarmd/qarmd_hil.yaml",
-    "etc/qarmd/gains/qarm_hil.yaml",
     "etc/qarmd/robots/qarm.yaml",
     "etc/qarmd/gains/qarm_hw.yaml",
     "etc/qarmd/trajectories/home.yaml",

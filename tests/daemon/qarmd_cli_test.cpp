@@ -236,6 +236,7 @@ TEST(QarmdCli, AMissingUsbDeviceExitsFiveWithTheReason) {
   const auto to = text.find("loop:");
   text = text.substr(0, from) + "backend:\n  kind: usb\n  usb: {vendor_id: 0x1209, product_id: 0x00fe}\n\n" +
          text.substr(to);
+  text = replaced(text, "config/gains/qarm_sim_500hz.yaml", "config/gains/qarm_hw.yaml");  // every joint bounded
   const std::string config = qarm::test::write_file("qarmd.yaml", text);
   const auto out = qarm::test::scratch_directory() / "out";
   const Outcome o = run(kQarmd + " --config " + config + " --duration 1 --telemetry " + out.string());

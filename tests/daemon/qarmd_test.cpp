@@ -48,9 +48,38 @@ TEST(Qarmd, SixtySecondsOfS1GiveTheSameSummaryAsQarmSim) {
   EXPECT_EQ(r.summary["state"], "ready");
 }
 
+// Every number of `now` within `relative` of `before` (counts, flags and strings exactly), at
+// the same keys.
+void expect_same_figures(const nlohmann::json& now, const nlohmann::json& before, double relative,
+                         const std::string& where) {
+  if (before.is_number_float() || (before.is_number() && now.is_number_float())) {
+    const double b = before.get<double>();
+    ASSERT_TRUE(now.is_number()) << where << ": " << now.dump();
+    EXPECT_NEAR(now.get<double>(), b, relative * std::max(1e-300, std::abs(b))) << where;
+  } else if (before.is_object()) {
+    ASSERT_TRUE(now.is_object()) << where;
+    EXPECT_EQ(now.size(), before.size()) << where;
+    for (const auto& [key, value] : before.items()) {
+      ASSERT_TRUE(now.contains(key)) << where << "." << key;
+      expect_same_figures(now[key], value, relative, where + "." + key);
+    }
+  } else if (before.is_array()) {
+    ASSERT_TRUE(now.is_array()) << where;
+    ASSERT_EQ(now.size(), before.size()) << where;
+    for (std::size_t i = 0; i < before.size(); ++i) {
+      expect_same_figures(now[i], before[i], relative, where + "[" + std::to_string(i) + "]");
+    }
+  } else {
+    EXPECT_EQ(now, before) << where;
+  }
+}
+
 // The figures of that run as the closed-loop runner qarm-sim had before it ran qarmd's loop
-// computed them, to the last bit (tests/daemon/golden, from that runner): the one cycle changed
-// nothing the law, the plant or the statistics do. A deliberate change to any of them
+// computed them (tests/daemon/golden, from that runner): the one cycle changed nothing the
+// law, the plant or the statistics do. To 1e-9 relative, not to the bit: the plant's dynamics
+// have since been computed by recursive Newton-Euler passes (controller::ChainDynamics), equal
+// to KDL's to rounding, which moves the last digits of some figures (1e-13 relative seen).
+// Counts and flags stay exact. A deliberate change to the law, the plant or the statistics
 // regenerates the file (`qarm-sim config/scenarios/qarm_sim_500hz.yaml --out DIR`, its
 // summary.json without wall_seconds and supervisor).
 TEST(Qarmd, QarmSimGivesTheFiguresOfTheRunnerItReplaced) {
@@ -61,7 +90,7 @@ TEST(Qarmd, QarmSimGivesTheFiguresOfTheRunnerItReplaced) {
   const nlohmann::json before = nlohmann::json::parse(in, nullptr, false);
   ASSERT_TRUE(before.is_object());
   for (const char* key : {"joints", "fault", "cycles", "samples", "sim_seconds"}) {
-    EXPECT_EQ(now[key], before[key]) << key;
+    expect_same_figures(now[key], before[key], 1e-9, key);
   }
 }
 

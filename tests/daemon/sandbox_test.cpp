@@ -198,8 +198,8 @@ TEST(Sandbox, QarmdThroughTheHilBackendRunsUnderTheUnit) {
   const auto dir = qarm::test::scratch_directory();
   std::string text = read_whole_file(qarm::test::source_path("config/qarmd_hil.yaml"));
   text = replace_first(text, "robot: robots/qarm.yaml", "robot: " + qarm::test::source_path("config/robots/qarm.yaml"));
-  text = replace_first(text, "gains: gains/qarm_hil.yaml",
-                       "gains: " + qarm::test::source_path("config/gains/qarm_hil.yaml"));
+  text = replace_first(text, "gains: gains/qarm_hw.yaml",
+                       "gains: " + qarm::test::source_path("config/gains/qarm_hw.yaml"));
   text = replace_first(text, "library: libhil.so", std::string("library: ") + QARM_FAKE_HIL_LIBRARY);
   as_one_run_in(dir, text);
   text = replace_first(text, "max_consecutive: 3, max_in_window: 10, window_cycles: 500",

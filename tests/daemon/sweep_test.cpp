@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "qarm/config/config_error.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {
@@ -81,6 +82,32 @@ TEST(Sweep, WritesARowPerRunAndCountsFailures) {
   EXPECT_EQ(summary["passed"], 1);
   EXPECT_EQ(summary["faulted"], 1);
   EXPECT_EQ(summary["failures"].size(), 1u);
+}
+
+TEST(Sweep, TakesPlantOptionsAsAxes) {
+  SweepSpec spec;
+  spec.base = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  spec.axes = {{0, {0.0, 0.175, 0.35}, "payload_kg"}, {0, {0.5, 1.5}, "friction_scale"}, {2, {0.1}}};
+  std::vector<config::Scenario> scenarios;
+  const auto runs = expand_sweep(spec, scenarios);
+  ASSERT_EQ(runs.size(), 6u);
+  EXPECT_DOUBLE_EQ(scenarios[5].plant.true_model.payload_kg, 0.35);
+  EXPECT_EQ(scenarios[5].plant.friction_scale, std::vector<double>{1.5});
+  EXPECT_DOUBLE_EQ(scenarios[5].initial.position[2], 0.1);
+  EXPECT_DOUBLE_EQ(scenarios[5].controller_model.payload_kg, spec.base.controller_model.payload_kg);  // law unchanged
+  EXPECT_EQ(runs[5].plant_values, (std::vector<double>{0.35, 1.5}));
+  const std::string header = sweep_csv_header(4, plant_axis_keys(spec));
+  EXPECT_NE(header.find(",q0_4,plant.payload_kg,plant.friction_scale,passed"), std::string::npos) << header;
+  // A value outside the key's rule, or a key the plant does not have, is refused naming it.
+  spec.axes = {{0, {0.5}, "payload_kg"}};
+  try {
+    expand_sweep(spec, scenarios);
+    ADD_FAILURE() << "a 0.5 kg payload was accepted";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("payload_max_kg"), std::string::npos) << e.what();
+  }
+  spec.axes = {{0, {1.0}, "no_such_key"}};
+  EXPECT_THROW(expand_sweep(spec, scenarios), config::ConfigError);
 }
 
 }  // namespace

@@ -4,8 +4,10 @@
 
 #include <Eigen/LU>
 #include <numbers>
+#include <vector>
 
 #include "qarm/config/robot_loader.hpp"
+#include "qarm/controller/chain_dynamics.hpp"
 #include "qarm/sim_backend/simulated_hardware.hpp"
 #include "test_paths.hpp"
 
@@ -138,6 +140,141 @@ TEST(SimulatedPlant, MoreSubstepsConvergeToTheSameMotion) {
     ASSERT_TRUE(b.advance(JointVector::Zero(4), 0.002));
   }
   EXPECT_LT((a.true_state().position - b.true_state().position).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+// What a real arm adds (the plant options issue 16 names), each against its formula through
+// the lumped uncertainty d = qdd - M^-1 (sat(tau) - C dq - G): the plant's true model equals
+// the nominal here, so d is exactly what the option adds, M^-1 times its torque.
+JointMatrix nominal_mass(const JointState& s) {
+  controller::RigidBodyDynamics dyn(qarm_model(), {});
+  JointMatrix m;
+  EXPECT_TRUE(dyn.mass_matrix(s.position, m));
+  return m;
+}
+
+JointVector uncertainty(const PlantOptions& options, const JointState& start, const JointVector& torque) {
+  SimulatedPlant plant(qarm_model(), options, start);
+  JointVector d;
+  EXPECT_TRUE(plant.lumped_uncertainty(torque, d));
+  return d;
+}
+
+TEST(SimulatedPlant, FrictionScaleScalesThePlantsFrictionPerJoint) {
+  PlantOptions nominal;
+  nominal.friction = true;
+  PlantOptions scaled = nominal;
+  scaled.friction_scale = {0.5, 1.5, 0.0, 2.0};
+  const JointVector zero = JointVector::Zero(4);
+  const JointVector d1 = uncertainty(nominal, moving_start(), zero);
+  const JointVector ds = uncertainty(scaled, moving_start(), zero);
+  const JointMatrix m = nominal_mass(moving_start());
+  const JointVector friction = -(m * d1);  // F(dq) of the robot file
+  const JointVector expected = -m.inverse() * (Eigen::Vector4d(0.5, 1.5, 0.0, 2.0).asDiagonal() * friction);
+  EXPECT_LT((ds - expected).cwiseAbs().maxCoeff(), 1e-9 * expected.cwiseAbs().maxCoeff());
+  EXPECT_GT(friction.cwiseAbs().minCoeff(), 0.01);  // every joint moves, so every joint has friction
+  scaled.friction_scale = {1.0, 2.0};
+  EXPECT_THROW(SimulatedPlant(qarm_model(), scaled, moving_start()), std::invalid_argument);
+}
+
+TEST(SimulatedPlant, StictionAddsABreakawayThatFadesWithSpeed) {
+  PlantOptions options;
+  options.stiction_nm = {0.3};
+  options.stiction_velocity_rad_s = 0.02;
+  const JointState slow{moving_start().position, Eigen::Vector4d(0.01, -0.02, 0.03, 0.005)};
+  const JointVector d = uncertainty(options, slow, JointVector::Zero(4));
+  JointVector torque(4);
+  for (int i = 0; i < 4; ++i) {
+    const double v = slow.velocity[i];
+    torque[i] = 0.3 * std::exp(-(v / 0.02) * (v / 0.02)) * std::tanh(v / options.coulomb_smoothing_velocity_rad_s);
+  }
+  const JointVector expected = -nominal_mass(slow).inverse() * torque;
+  EXPECT_LT((d - expected).cwiseAbs().maxCoeff(), 1e-9 * expected.cwiseAbs().maxCoeff());
+  // At 0.1 rad/s (5 v_S) the breakaway is gone.
+  const JointState fast{moving_start().position, Eigen::Vector4d::Constant(0.1)};
+  EXPECT_LT(uncertainty(options, fast, JointVector::Zero(4)).cwiseAbs().maxCoeff(), 1e-8);
+}
+
+TEST(SimulatedPlant, TorqueConstantScaleScalesTheProducedTorque) {
+  PlantOptions options;
+  options.torque_constant_scale = {0.85, 1.15, 1.0, 0.9};
+  const JointVector tau = Eigen::Vector4d(0.5, -3.0, 2.0, 0.2);
+  const JointVector d = uncertainty(options, moving_start(), tau);
+  const JointVector expected =
+      nominal_mass(moving_start()).inverse() * (Eigen::Vector4d(-0.15, 0.15, 0.0, -0.1).asDiagonal() * tau);
+  EXPECT_LT((d - expected).cwiseAbs().maxCoeff(), 1e-9 * expected.cwiseAbs().maxCoeff());
+}
+
+TEST(SimulatedPlant, CurrentLoopLagsTheCommandByItsTimeConstant) {
+  PlantOptions options;
+  options.current_lag_s = 0.002;
+  const JointState rest{moving_start().position, Eigen::Vector4d::Zero()};
+  SimulatedPlant plant(qarm_model(), options, rest);
+  const JointVector tau = Eigen::Vector4d(0.5, -3.0, 2.0, 0.2);
+  ASSERT_TRUE(plant.advance(tau, 0.002));  // from no current: after one time constant, 1 - 1/e of it
+  JointVector d;
+  ASSERT_TRUE(plant.lumped_uncertainty(tau, d));
+  const JointVector expected = -nominal_mass(plant.true_state()).inverse() * (std::exp(-1.0) * tau);
+  EXPECT_LT((d - expected).cwiseAbs().maxCoeff(), 1e-9 * expected.cwiseAbs().maxCoeff());
+  // Over that period the joints got on average 1 - (1 - 1/e) = 0.368 of the command: the
+  // velocity it adds (beyond gravity's, from a plant with no torque) is that fraction.
+  SimulatedPlant direct(qarm_model(), {}, rest);
+  SimulatedPlant unforced(qarm_model(), {}, rest);
+  ASSERT_TRUE(direct.advance(tau, 0.002));
+  ASSERT_TRUE(unforced.advance(JointVector::Zero(4), 0.002));
+  const double lagged = plant.true_state().velocity[1] - unforced.true_state().velocity[1];
+  const double immediate = direct.true_state().velocity[1] - unforced.true_state().velocity[1];
+  EXPECT_NEAR(lagged / immediate, std::exp(-1.0), 0.01);
+}
+
+TEST(SimulatedPlant, ReadDelayReportsTheStateOfEarlierPeriods) {
+  PlantOptions options;
+  options.read_delay_cycles = 2;
+  SimulatedPlant plant(qarm_model(), options, moving_start());
+  std::vector<JointState> truth{plant.true_state()};
+  JointState measured;
+  for (int k = 1; k <= 6; ++k) {
+    ASSERT_TRUE(plant.advance(JointVector::Zero(4), 0.002));
+    truth.push_back(plant.true_state());
+    plant.measure(measured);
+    const JointState& seen = truth[static_cast<std::size_t>(std::max(0, k - 2))];
+    EXPECT_LT((measured.position - seen.position).cwiseAbs().maxCoeff(), 1e-12) << k;
+    EXPECT_LT((measured.velocity - seen.velocity).cwiseAbs().maxCoeff(), 1e-12) << k;
+  }
+  EXPECT_GT((truth.back().position - truth[4].position).cwiseAbs().maxCoeff(), 1e-4);  // the delay is visible
+}
+
+TEST(SimulatedPlant, VelocityResolutionReportsWholeSpeedSteps) {
+  PlantOptions options;
+  options.velocity_resolution_rad_s = 0.024;
+  SimulatedPlant plant(qarm_model(), options, moving_start());
+  JointState measured;
+  for (int k = 0; k < 20; ++k) {
+    ASSERT_TRUE(plant.advance(JointVector::Zero(4), 0.002));
+    plant.measure(measured);
+    for (int i = 0; i < 4; ++i) {
+      const double steps = measured.velocity[i] / 0.024;
+      EXPECT_NEAR(steps, std::round(steps), 1e-9);
+      EXPECT_LE(std::abs(measured.velocity[i] - plant.true_state().velocity[i]), 0.012 + 1e-12);
+    }
+  }
+}
+
+TEST(SimulatedPlant, RotorInertiaScaleScalesTheReflectedInertiaOnTheDiagonal) {
+  const controller::RobotModel model = qarm_model();
+  controller::DynamicsOptions one{.include_rotor_inertia = true};
+  controller::DynamicsOptions twice = one;
+  twice.rotor_inertia_scale = 2.0;
+  controller::ChainDynamics a(model, one), b(model, twice);
+  JointMatrix ma, mb;
+  JointVector c, g;
+  const JointState s = moving_start();
+  ASSERT_TRUE(a.evaluate(s.position, s.velocity, ma, c, g));
+  ASSERT_TRUE(b.evaluate(s.position, s.velocity, mb, c, g));
+  JointMatrix expected = JointMatrix::Zero(4, 4);
+  for (int i = 0; i < 4; ++i)
+    expected(i, i) = model.actuators[static_cast<std::size_t>(i)].reflected_rotor_inertia_kg_m2;
+  EXPECT_LT((mb - ma - expected).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_GT(expected.maxCoeff(), 0.0);
 }
 
 TEST(SimulatedJointHardware, HoldsNoTorqueUntilEnabled) {

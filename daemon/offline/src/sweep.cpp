@@ -82,7 +82,7 @@ std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Sc
   // Odometer over the axes.
   std::vector<std::vector<double>> points{{}};
   for (const SweepAxis& axis : spec.axes) {
-    if (axis.joint < 0 || axis.joint >= spec.base.robot.joint_count()) {
+    if (axis.plant_key.empty() && (axis.joint < 0 || axis.joint >= spec.base.robot.joint_count())) {
       throw std::invalid_argument("grid joint " + std::to_string(axis.joint + 1) + " does not exist");
     }
     std::vector<std::vector<double>> next;
@@ -102,7 +102,13 @@ std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Sc
       for (const auto& point : points) {
         config::Scenario s = by_gains[g];
         s.plant.seed = seed;
+        SweepRun run;
         for (std::size_t a = 0; a < spec.axes.size(); ++a) {
+          if (!spec.axes[a].plant_key.empty()) {
+            config::set_plant_option(s, spec.axes[a].plant_key, point[a], "--grid plant." + spec.axes[a].plant_key);
+            run.plant_values.push_back(point[a]);
+            continue;
+          }
           const int j = spec.axes[a].joint;
           const auto& lim = s.robot.limits[static_cast<std::size_t>(j)];
           if (point[a] < lim.position_min_rad || point[a] > lim.position_max_rad) {
@@ -111,7 +117,6 @@ std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Sc
           }
           s.initial.position[j] = point[a];
         }
-        SweepRun run;
         run.index = static_cast<long>(runs.size());
         run.gains = gain_names[g];
         run.seed = seed;
@@ -158,9 +163,18 @@ void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenari
   for (auto& t : threads) t.join();
 }
 
-std::string sweep_csv_header(int joint_count) {
+std::vector<std::string> plant_axis_keys(const SweepSpec& spec) {
+  std::vector<std::string> keys;
+  for (const SweepAxis& axis : spec.axes) {
+    if (!axis.plant_key.empty()) keys.push_back(axis.plant_key);
+  }
+  return keys;
+}
+
+std::string sweep_csv_header(int joint_count, const std::vector<std::string>& plant_keys) {
   std::string h = "run,gains,seed";
   for (int i = 1; i <= joint_count; ++i) h += ",q0_" + std::to_string(i);
+  for (const std::string& key : plant_keys) h += ",plant." + key;
   h += ",passed,fault_time,fault_joint,fault_reason";
   for (int i = 1; i <= joint_count; ++i) {
     for (const char* c : {"envelope_violations", "max_error_ratio", "rms_error", "peak_abs_velocity",
@@ -179,6 +193,7 @@ std::string sweep_csv_row(const SweepRun& run) {
   out.precision(9);
   out << run.index << ',' << run.gains << ',' << run.seed;
   for (double q : run.initial_q) out << ',' << q;
+  for (double v : run.plant_values) out << ',' << v;
   out << ',' << (run.passed() ? 1 : 0) << ',';
   if (run.result.fault) {
     const FaultRecord& f = *run.result.fault;
@@ -217,6 +232,7 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
       ++passed;
     } else {
       nlohmann::json f = {{"run", r.index}, {"gains", r.gains}, {"seed", r.seed}, {"initial_q", r.initial_q}};
+      if (!r.plant_values.empty()) f["plant_values"] = r.plant_values;
       f["fault"] = fault_json(r.result.fault);
       failures.push_back(f);
     }

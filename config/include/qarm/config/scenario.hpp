@@ -40,4 +40,9 @@ Scenario load_scenario(const std::string& path);
 /// torque limits and friction and the scenario's control period); throws ConfigError.
 void use_gains(Scenario& scenario, const std::string& path);
 
+/// Sets one key of the scenario's `plant:` section ("payload_kg", "model_error.delta_M") to
+/// `value` by the rules a scenario file's key obeys; throws ConfigError naming `origin` (what
+/// asked for it, "--grid") and the rule on an unknown key or a value outside its rule.
+void set_plant_option(Scenario& scenario, const std::string& key, double value, const std::string& origin);
+
 }  // namespace qarm::config

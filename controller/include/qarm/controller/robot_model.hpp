@@ -65,7 +65,8 @@ struct RobotModel {
 /// uses, or the plant's, which may add what the controller does not know about.
 struct DynamicsOptions {
   bool include_rotor_inertia = false;
-  double payload_kg = 0.0;  ///< point mass at the origin of the last DH frame
+  double payload_kg = 0.0;           ///< point mass at the origin of the last DH frame
+  double rotor_inertia_scale = 1.0;  ///< the reflected rotor inertia over the robot file's
 };
 
 }  // namespace qarm::controller

@@ -1,16 +1,21 @@
 #pragma once
 // The simulated QArm: the true dynamics the controller does not know exactly.
-//   (1 + dM) M(q) qdd + (1 + dC) C(q, dq) dq + (1 + dG) G(q) + F(dq) = sat(tau)
-// M, C, G from KDL (optionally with reflected rotor inertia and a payload), friction
-// F = Bv dq + Bc tanh(dq / v_s) (Coulomb smoothed over v_s), integrated by fixed-step RK4 with
-// the torque held over each control period; the measurement adds 12-bit quantisation and
-// seeded Gaussian noise.
-
+//   (1 + dM) M(q) qdd + (1 + dC) C(q, dq) dq + (1 + dG) G(q) + F(dq) = k_s sat(tau) (lagged)
+// M, C, G by recursive Newton-Euler (controller::ChainDynamics, held to KDL's values by its
+// tests; optionally with reflected rotor inertia, scaled, and a payload), friction
+// F = s_f (Bv dq + Bc tanh(dq / v_s)) + S exp(-(dq / v_S)^2) tanh(dq / v_s) (Coulomb smoothed
+// over v_s, friction scaled by s_f, a Stribeck breakaway S above Coulomb), integrated by
+// fixed-step RK4 with the command held over each control period and the torque passed
+// through a first-order current loop; the measurement is the state some periods ago, with
+// 12-bit quantisation, seeded Gaussian noise and the servo's velocity steps.
+#include <array>
 #include <cstdint>
 #include <random>
+#include <vector>
 
 #include <Eigen/Cholesky>
 
+#include "qarm/controller/chain_dynamics.hpp"
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/controller/types.hpp"
@@ -35,7 +40,19 @@ struct PlantOptions {
   double velocity_noise_rad_s = 0.0;   ///< std. dev. of velocity-channel noise
   int substeps = 10;                   ///< RK4 steps per control period
   std::uint64_t seed = 1;
+  // What a real arm adds that the law's model leaves out. Per-joint values are one number for
+  // every joint or one per joint.
+  std::vector<double> friction_scale{1.0};         ///< the plant's Bv and Bc over the robot file's
+  std::vector<double> stiction_nm{0.0};            ///< breakaway torque above Coulomb [N m]
+  double stiction_velocity_rad_s = 0.02;           ///< v_S, the Stribeck velocity of the breakaway
+  double velocity_resolution_rad_s = 0.0;          ///< the velocity channel's step (0: continuous)
+  int read_delay_cycles = 0;                       ///< the measurement is this many periods old
+  double current_lag_s = 0.0;                      ///< time constant of the current loop (0: none)
+  std::vector<double> torque_constant_scale{1.0};  ///< torque produced over torque commanded
 };
+
+/// The longest measurement delay the plant models, in control periods.
+inline constexpr int kMaxReadDelayCycles = 10;
 
 class SimulatedPlant {
  public:
@@ -77,19 +94,29 @@ class SimulatedPlant {
 
  private:
   bool acceleration(const JointVector& q, const JointVector& dq, const JointVector& torque, JointVector& qdd) noexcept;
+  /// The torque the joints produce `dt` [s] into a period that commands `applied_`.
+  void produced_torque(double dt, JointVector& torque) const noexcept;
+  void remember_state() noexcept;
   double gaussian() noexcept;
 
   controller::RobotModel model_;
   PlantOptions options_;
   int n_;
-  controller::RigidBodyDynamics true_dynamics_;
-  controller::RigidBodyDynamics nominal_dynamics_;
+  controller::ChainDynamics true_dynamics_;
+  controller::ChainDynamics nominal_dynamics_;
+  controller::RigidBodyDynamics true_energy_;  ///< KDL's kinematics, for the potential energy
   JointState state_;
   double time_s_ = 0.0;
   JointVector applied_, coriolis_, gravity_, rhs_;
   JointVector k1q_, k1v_, k2q_, k2v_, k3q_, k3v_, k4q_, k4v_, q_tmp_, dq_tmp_, qdd_;
   JointMatrix mass_;
   Eigen::LDLT<JointMatrix> mass_factor_;
+  // The per-joint options, one entry per joint.
+  std::array<double, controller::kMaxJoints> friction_scale_{}, stiction_nm_{}, torque_constant_scale_{};
+  JointVector current_;  ///< the current loop's output at the period's start, as torque [N m]
+  JointVector stage_torque_;
+  std::array<JointState, kMaxReadDelayCycles + 1> history_{};  ///< true states, newest at history_head_
+  int history_head_ = 0;
   std::mt19937_64 rng_;
 };
 

@@ -14,10 +14,12 @@
 
 namespace qarm::daemon {
 
-/// Initial positions [rad] to try for one joint (0-based).
+/// Initial positions [rad] to try for one joint (0-based), or, when `plant_key` is set, the
+/// values of that key of the scenario's `plant:` section ("payload_kg", "model_error.delta_M").
 struct SweepAxis {
   int joint = 0;
   std::vector<double> values;
+  std::string plant_key{};
 };
 
 struct SweepSpec {
@@ -33,6 +35,7 @@ struct SweepRun {
   std::string gains;
   std::uint64_t seed = 0;
   std::vector<double> initial_q;
+  std::vector<double> plant_values;  ///< the plant axes' values, in the order of the axes
   SimulationResult result;
 
   /// No fault, no envelope violation after T_p, no velocity-bound violation, judged on what
@@ -55,9 +58,12 @@ std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs, const std::func
 void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, SupervisorMode mode,
                   int jobs, const std::function<void(long, long, long)>& progress);
 
-/// The CSV header and one row per run, and the sweep summary (which says the supervisor's mode
-/// and, observing only, how many runs it would have stopped).
-std::string sweep_csv_header(int joint_count);
+/// The plant keys the axes vary, in order ("payload_kg").
+std::vector<std::string> plant_axis_keys(const SweepSpec& spec);
+
+/// The CSV header (the plant axes' columns after the initial positions) and one row per run, and the sweep summary
+/// (which says the supervisor's mode and, observing only, how many runs it would have stopped).
+std::string sweep_csv_header(int joint_count, const std::vector<std::string>& plant_keys = {});
 std::string sweep_csv_row(const SweepRun& run);
 nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seconds);
 
