@@ -9,7 +9,7 @@ duration_s: 60
 control:
   period_s: 0.002
 plant:
-  substeps: 10
+  substeps: 5                         # RK4 steps of 0.4 ms; within 6e-6 rad of 10 steps (docs/control.md)
   model_error: {delta_M: 0.2, delta_C: 0.1, delta_G: 0.3}
   friction: true
   torque_saturation: true

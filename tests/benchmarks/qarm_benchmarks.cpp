@@ -108,7 +108,7 @@ void BM_SupervisorChecks(benchmark::State& bench) {
 }
 BENCHMARK(BM_SupervisorChecks);
 
-// One 2 ms period of the simulated plant: 10 RK4 substeps of the true dynamics (torque off,
+// One 2 ms period of the simulated plant: the shipped RK4 substeps of the true dynamics (torque off,
 // so the arm swings under gravity and friction).
 void BM_PlantPeriod(benchmark::State& bench) {
   const auto& c = shipped();

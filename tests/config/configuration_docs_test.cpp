@@ -39,7 +39,7 @@ TEST(ConfigurationDocs, DefaultsComeFromTheStructs) {
   for (const DocumentedKey& key : documented_keys()) {
     if (key.key == "loop.rate_hz") rate = key.default_text == "500";
     if (key.key == "adaptive_ppc.alphadot") alphadot = key.default_text == "`consistent_prediction`";
-    if (key.key == "plant.substeps") substeps = key.default_text == "10";
+    if (key.key == "plant.substeps") substeps = key.default_text == "5";
   }
   EXPECT_TRUE(rate && alphadot && substeps);
 }

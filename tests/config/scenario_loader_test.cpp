@@ -153,7 +153,7 @@ TEST(ScenarioLoader, AppliesDefaultsToOptionalKeys) {
   EXPECT_EQ(s.cycles(), 500);
   EXPECT_FALSE(s.controller_model.include_rotor_inertia);
   EXPECT_DOUBLE_EQ(s.controller_model.payload_kg, 0.0);
-  EXPECT_EQ(s.plant.substeps, 10);
+  EXPECT_EQ(s.plant.substeps, 5);
   EXPECT_EQ(s.plant.seed, 1U);
   EXPECT_DOUBLE_EQ(s.plant.delta_mass, 0.0);
   EXPECT_FALSE(s.plant.friction);

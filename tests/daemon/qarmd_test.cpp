@@ -83,7 +83,8 @@ void expect_same_figures(const nlohmann::json& now, const nlohmann::json& before
 // regenerates the file (`qarm-sim config/scenarios/qarm_sim_500hz.yaml --out DIR`, its
 // summary.json without wall_seconds and supervisor).
 TEST(Qarmd, QarmSimGivesTheFiguresOfTheRunnerItReplaced) {
-  const config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
+  s.plant.substeps = 10;  // the runner it replaced integrated 10 RK4 steps a period
   const SimulationResult sim = run_simulation(s);
   const nlohmann::json now = summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
   std::ifstream in(test::source_path("tests/daemon/golden/qarm_sim_500hz_summary.json"));

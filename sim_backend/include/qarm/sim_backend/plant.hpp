@@ -38,7 +38,7 @@ struct PlantOptions {
   bool encoder_quantisation = false;
   double position_noise_counts = 0.0;  ///< std. dev. of encoder noise, before quantisation
   double velocity_noise_rad_s = 0.0;   ///< std. dev. of velocity-channel noise
-  int substeps = 10;                   ///< RK4 steps per control period
+  int substeps = 5;                    ///< RK4 steps per control period
   std::uint64_t seed = 1;
   // What a real arm adds that the law's model leaves out. Per-joint values are one number for
   // every joint or one per joint.

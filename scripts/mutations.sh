@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Plants each of the known wrong laws in the source, rebuilds the controller tests (Release,
+# build/release) and checks that at least one test fails; restores the source afterwards.
+# Usage: scripts/mutations.sh   (after ./scripts/dev.sh build)
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+build="$root/build/release"
+law="$root/controller/src/ppc_controller.cpp"
+saved="$(mktemp)"
+cp "$law" "$saved"
+trap 'cp "$saved" "$law"' EXIT
+
+# name | sed expression on controller/src/ppc_controller.cpp (each must change it); every
+# mutation is in that one file, so a round recompiles it alone and relinks the tests.
+mutations=(
+  "(24) without Omega_2, implicit Euler and exponential|s/const double drive = g.kd \* d.omega2 \* d.z2;/const double drive = g.kd * d.z2;/"
+  "(24) without Omega_2, explicit Euler|s/adaptive_law_rate(g.kd, g.bd, d.omega2, d.z2/adaptive_law_rate(g.kd, g.bd, 1.0, d.z2/"
+  "B_d five times too large, explicit Euler|s/adaptive_law_rate(g.kd, g.bd,/adaptive_law_rate(g.kd, 5.0 * g.bd,/"
+  "B_d five times too large, implicit Euler|s/(1.0 + period \* g.bd)/(1.0 + period * 5.0 * g.bd)/"
+  "B_d five times too large, exponential|s/std::exp(-g.bd \* period)/std::exp(-5.0 * g.bd * period)/"
+  "consistent prediction's denominator sign|s/const double denominator = d.omega2 - a1;/const double denominator = d.omega2 + a1;/"
+)
+
+survived=0
+for m in "${mutations[@]}"; do
+  IFS='|' read -r name expression <<<"$m"
+  cp "$saved" "$law"
+  sed -i "$expression" "$law"
+  if cmp -s "$law" "$saved"; then
+    echo "mutation '$name' did not apply: the source changed, update this script" >&2
+    exit 2
+  fi
+  cmake --build "$build" --target controller_tests >/dev/null
+  output=$("$build/tests/controller_tests" 2>&1 || true)
+  failed=$(grep -E '^\[  FAILED  \] [A-Za-z]+\.[A-Za-z]+$' <<<"$output" | sed 's/\[  FAILED  \] //' | paste -sd' ' || true)
+  if [ -n "$failed" ]; then
+    echo "caught:   $name  by  $failed"
+  else
+    echo "SURVIVED: $name"
+    survived=$((survived + 1))
+  fi
+done
+cp "$saved" "$law"
+cmake --build "$build" --target controller_tests >/dev/null
+exit "$survived"
