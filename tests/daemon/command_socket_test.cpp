@@ -378,10 +378,16 @@ TEST(CommandSocket, AValidReloadBlendsInWithoutATorqueJump) {
     EXPECT_LE(at_swap, 1.5 * usual) << "joint " << j + 1 << ": the torque jumped at the swap";
     // The blend never steps harder than one of the two laws does on its own.
     EXPECT_LE(blending, 1.5 * std::max(usual, after)) << "joint " << j + 1 << ": the blend stepped";
-    // d_hat carries over: it neither resets nor jumps.
+    // d_hat carries over: it neither resets nor jumps. A reset would be a step of |d_hat|
+    // itself, which the law has learnt to well above its usual steps by now (the swap may
+    // still fall where d_hat crosses zero, where a reset would change nothing).
     const double dhat_usual = largest_step(blended.rows, swap - 250, swap, j, kDhat);
     EXPECT_LE(largest_step(blended.rows, swap, swap + 1, j, kDhat), 2.0 * dhat_usual + 1e-6) << "joint " << j + 1;
-    EXPECT_GT(std::abs(blended.rows[swap][column(j, kDhat)]), 0.1) << "joint " << j + 1 << ": d_hat was reset";
+    double dhat_learnt = 0.0;
+    for (std::size_t i = swap - 250; i < swap; ++i) {
+      dhat_learnt = std::max(dhat_learnt, std::abs(blended.rows[i][column(j, kDhat)]));
+    }
+    EXPECT_GT(dhat_learnt, 10.0 * (2.0 * dhat_usual + 1e-6)) << "joint " << j + 1 << ": no d_hat to carry over";
 
     const double abrupt_usual = largest_step(abrupt.rows, abrupt_swap - 250, abrupt_swap, j, kTau);
     if (largest_step(abrupt.rows, abrupt_swap, abrupt_swap + 1, j, kTau) > 1.5 * abrupt_usual) abrupt_jumped = true;
