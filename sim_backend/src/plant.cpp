@@ -54,11 +54,16 @@ SimulatedPlant::SimulatedPlant(const controller::RobotModel& model, const PlantO
   history_.fill(initial);  // before the first period, the sensors have only ever seen the start
 }
 
-void SimulatedPlant::produced_torque(double dt, JointVector& torque) const noexcept {
-  // The current loop: first order toward the (saturated) command, exact over any interval;
-  // the motor turns current into torque with its true constant.
+double SimulatedPlant::current_decay(double dt) const noexcept {
+  // The current loop: first order toward the (saturated) command, exact over any interval; with
+  // no loop the current is the command at once.
   const double lag = options_.current_lag_s;
-  const double decay = lag > 0.0 ? std::exp(-dt / lag) : 0.0;
+  return lag > 0.0 ? std::exp(-dt / lag) : 0.0;
+}
+
+void SimulatedPlant::produced_torque(double dt, JointVector& torque) const noexcept {
+  // The motor turns the loop's current into torque with its true constant.
+  const double decay = current_decay(dt);
   for (int i = 0; i < n_; ++i) {
     const double current = applied_[i] + (current_[i] - applied_[i]) * decay;
     torque[i] = torque_constant_scale_[static_cast<std::size_t>(i)] * current;
@@ -131,8 +136,7 @@ bool SimulatedPlant::advance(const JointVector& torque, double period_s) noexcep
     dq += (h / 6.0) * (k1v_ + 2.0 * k2v_ + 2.0 * k3v_ + k4v_);
   }
   // The current loop's state at the period's end (its output without the torque constant).
-  const double decay = options_.current_lag_s > 0.0 ? std::exp(-period_s / options_.current_lag_s) : 0.0;
-  current_ = applied_ + (current_ - applied_) * decay;
+  current_ = applied_ + (current_ - applied_) * current_decay(period_s);
   state_.position = q;
   state_.velocity = dq;
   time_s_ += period_s;
@@ -181,9 +185,7 @@ bool SimulatedPlant::lumped_uncertainty(const JointVector& torque, JointVector& 
   // The law's view: the command it gave (saturated) through the nominal model; the plant's:
   // what the joints produce now (current loop, torque constant) through the true dynamics.
   saturate(torque, applied_);
-  for (int i = 0; i < n_; ++i)
-    stage_torque_[i] = torque_constant_scale_[static_cast<std::size_t>(i)] *
-                       (options_.current_lag_s > 0.0 ? current_[i] : applied_[i]);
+  produced_torque(0.0, stage_torque_);
   if (!acceleration(state_.position, state_.velocity, stage_torque_, qdd_)) return false;
   if (!nominal_dynamics_.evaluate(state_.position, state_.velocity, mass_, coriolis_, gravity_)) return false;
   mass_factor_.compute(mass_);

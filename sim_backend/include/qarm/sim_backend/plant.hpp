@@ -94,6 +94,8 @@ class SimulatedPlant {
 
  private:
   bool acceleration(const JointVector& q, const JointVector& dq, const JointVector& torque, JointVector& qdd) noexcept;
+  /// How much of the current loop's distance to the command is left after `dt` [s].
+  [[nodiscard]] double current_decay(double dt) const noexcept;
   /// The torque the joints produce `dt` [s] into a period that commands `applied_`.
   void produced_torque(double dt, JointVector& torque) const noexcept;
   void remember_state() noexcept;
