@@ -2,6 +2,7 @@ add_library(qarm_controller
   src/baseline_controllers.cpp
   src/chain_dynamics.cpp
   src/dynamics.cpp
+  src/envelope_start.cpp
   src/joint_controller.cpp
   src/performance_envelope.cpp
   src/ppc_controller.cpp

@@ -45,6 +45,7 @@ qarm_add_test_executable(controller_tests
           controller/trajectory_test.cpp controller/ppc_controller_test.cpp
           controller/sampled_law_options_test.cpp controller/baseline_controllers_test.cpp
           controller/velocity_estimator_test.cpp controller/chain_dynamics_test.cpp
+          controller/envelope_start_test.cpp
   LIBS qarm::controller qarm::config)
 qarm_add_test_executable(hal_tests
   SOURCES hal/qflex_protocol_test.cpp hal/qflex_driver_test.cpp

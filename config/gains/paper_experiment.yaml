@@ -7,6 +7,7 @@ performance:
   lambda0_rad: 0.2
   lambda_inf_rad: 0.05
   h_u: 3.0
+  envelope_start: fixed                 # the paper's h_u and T_p, whatever the start (Remark 2 checked)
   velocity_bound_rad_s: [.inf, 1.0, 1.0, .inf]
 
 adaptive_ppc:

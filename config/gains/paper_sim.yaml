@@ -7,6 +7,7 @@ performance:
   lambda0_rad: 0.2                    # (3) initial envelope
   lambda_inf_rad: 0.005               # (3) final envelope
   h_u: 3.0                            # (12) h_1(0)
+  envelope_start: fixed                 # the paper's h_u and T_p, whatever the start (Remark 2 checked)
   velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]   # c_2; the paper bounds Q2 and Q3 only
 
 adaptive_ppc:

@@ -13,11 +13,11 @@ performance:                        # the paper's, unchanged
   lambda0_rad: 0.2
   lambda_inf_rad: 0.005
   h_u: 5.0                          # paper 3: a start at |e| = 0.5 rad sits at s = 0.5, not 0.83
-  velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]
+  velocity_bound_rad_s: [1.5, 2.5, 2.5, 1.5]   # paper: Q1, Q4 unbounded; bounded, a start anywhere is carried
 
 adaptive_ppc:
-  K1: [1, 11, 10, 1]                # the paper's
-  K2: [1, 150, 150, 1]              # paper [1, 19, 21, 1]: keeps the (z2, d_hat) loop stable at 2 ms
+  K1: [5, 11, 10, 5]                # paper [1, 25, 70, 1]; Q1, Q4 as qarm_hw.yaml
+  K2: [50, 150, 150, 50]            # paper [1, 19, 21, 1]: keeps the (z2, d_hat) loop stable at 2 ms
   Kd: [1, 2000, 5000, 1]            # the paper's
   Bd: 2.0
   h2: 1.5

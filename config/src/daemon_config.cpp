@@ -252,6 +252,9 @@ std::string performance_difference(const controller::PerformanceSpec& a, const c
                                    std::size_t& joint) {
   joint = 0;
   if (a.preset_time_s != b.preset_time_s) return "preset_time_s";
+  if (a.start_rule != b.start_rule) return "envelope_start";
+  if (a.h_u_max != b.h_u_max) return "h_u_max";
+  if (a.preset_time_max_s != b.preset_time_max_s) return "preset_time_max_s";
   for (std::size_t i = 0; i < a.joints.size(); ++i) {
     const auto& x = a.joints[i];
     const auto& y = b.joints[i];
@@ -341,6 +344,17 @@ void check_hardware_velocity_bounds(const Scenario& s) {
   }
 }
 
+/// A real arm starts wherever it was left: its envelope start is planned from the measured state.
+void check_hardware_envelope_start(const Scenario& s) {
+  if (s.controller.ppc.performance.start_rule == controller::EnvelopeStartRule::Planned) return;
+  const std::string& file = s.controller.source_file;
+  const YAML::Node node = load_yaml_file(file)["performance"]["envelope_start"];
+  fail_at(file, node, "performance.envelope_start",
+          "must be planned on a real device (usb, hil): the arm may start anywhere inside its limits, and a start "
+          "the envelope cannot carry is refused before any torque (docs/control.md)",
+          describe_value(node));
+}
+
 }  // namespace
 
 DaemonConfig load_daemon_config(const std::string& path) {
@@ -385,6 +399,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
       read_hil(backend, s.robot, c.hil);
     }
     check_hardware_velocity_bounds(s);
+    check_hardware_envelope_start(s);
     // The arm's state comes from the device; the loop reads it before any torque.
     s.initial.set_zero(n);
   }

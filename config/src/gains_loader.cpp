@@ -1,10 +1,20 @@
 #include "qarm/config/gains_loader.hpp"
 
+#include <algorithm>
+#include <string>
+
 #include "key_table.hpp"
 #include "yaml_reader.hpp"
 
 namespace qarm::config {
 namespace {
+
+// envelope_start: planned widens h_u and T_p from the measured start up to these
+// (docs/control.md, "Any start"); a gain file may narrow or widen them within the ceilings.
+constexpr double kDefaultPlannedHu = 100.0;
+constexpr double kMaxPlannedHu = 1000.0;
+constexpr double kDefaultPlannedPresetTimeS = 30.0;
+constexpr double kMaxPlannedPresetTimeS = 600.0;
 
 controller::PerformanceSpec read_performance(MapReader& top, std::size_t n) {
   MapReader perf = top.map("performance");
@@ -22,6 +32,20 @@ controller::PerformanceSpec read_performance(MapReader& top, std::size_t n) {
     }
     spec.joints.push_back({{lambda0[i], lambda_inf[i], gamma[i]}, h_u[i], c2[i]});
   }
+  spec.start_rule =
+      perf.choice("envelope_start", controller::kEnvelopeStartRuleNames, controller::EnvelopeStartRule::Planned);
+  double widest = 1.0;
+  for (const double h : h_u) widest = std::max(widest, h);
+  Rule h_u_max = at_least(widest);
+  h_u_max.max = kMaxPlannedHu;
+  h_u_max.extra = "must be at least every joint's h_u and at most " + std::to_string(static_cast<int>(kMaxPlannedHu));
+  spec.h_u_max = perf.number_or("h_u_max", std::max(widest, kDefaultPlannedHu), h_u_max);
+  Rule longest = at_least(spec.preset_time_s);
+  longest.max = kMaxPlannedPresetTimeS;
+  longest.extra =
+      "must be at least preset_time_s and at most " + std::to_string(static_cast<int>(kMaxPlannedPresetTimeS)) + " s";
+  spec.preset_time_max_s =
+      perf.number_or("preset_time_max_s", std::max(spec.preset_time_s, kDefaultPlannedPresetTimeS), longest);
   perf.finish();
   return spec;
 }

@@ -24,6 +24,15 @@ double PerformanceSpec::envelope(int joint, double t_s) const noexcept {
   return performance_envelope(joints[static_cast<std::size_t>(joint)].envelope, t_s).value;
 }
 
+void PerformanceSpec::take_envelope_start(const PerformanceSpec& run) noexcept {
+  preset_time_s = run.preset_time_s;
+  for (std::size_t i = 0; i < joints.size() && i < run.joints.size(); ++i) joints[i].h_u = run.joints[i].h_u;
+}
+
+void AdaptivePpcController::use_envelope_start(const PerformanceSpec& run) noexcept {
+  parameters_.performance.take_envelope_start(run);
+}
+
 AdaptivePpcController::AdaptivePpcController(PpcParameters parameters, RigidBodyDynamics& nominal)
     : parameters_(std::move(parameters)),
       nominal_(nominal),

@@ -38,4 +38,9 @@ void evaluate_trajectory(const std::vector<JointTrajectory>& joints, double t_s,
   }
 }
 
+double peak_velocity(const JointTrajectory& joint) noexcept {
+  if (joint.kind == TrajectoryKind::Constant) return 0.0;
+  return std::abs(joint.slope_rad_s) + std::abs(joint.amplitude_rad) * 2.0 * std::numbers::pi / joint.period_s;
+}
+
 }  // namespace qarm::controller

@@ -92,6 +92,11 @@ int run(int argc, char** argv) {
     summary["supervisor"] = qarm::daemon::supervisor_json(result);
     const auto summary_path = std::filesystem::path(out_dir) / "summary.json";
     std::ofstream(summary_path) << summary.dump(2) << "\n";
+    if (!result.start_refused.ok()) {
+      std::fprintf(stderr, "qarm-sim: start refused before any torque: %s\n",
+                   qarm::daemon::describe(result.start_refused).c_str());
+      return 6;  // as qarmd (docs/daemon.md)
+    }
     if (!quiet) print_summary(scenario, result);
     return result.fault ? 1 : 0;
   } catch (const std::exception& e) {

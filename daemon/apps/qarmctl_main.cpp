@@ -21,8 +21,14 @@ namespace {
 
 using nlohmann::json;
 
-constexpr int kExitRefused = 1;   // qarmd answered with an error
-constexpr int kExitNoDaemon = 3;  // no socket, no answer
+constexpr int kExitRefused = 1;       // qarmd answered with an error
+constexpr int kExitNoDaemon = 3;      // no socket, no answer
+constexpr int kExitStartRefused = 6;  // the envelope cannot carry the arm's start, as qarmd's own exit 6
+
+bool start_refused_by_envelope(const json& reply) {
+  const std::string reason = reply.value("reason", std::string());
+  return reason == "start_outside_envelope" || reason.starts_with("start_needs_") || reason.starts_with("start_no_");
+}
 
 volatile std::sig_atomic_t interrupted = 0;
 
@@ -209,7 +215,7 @@ int run(int argc, char** argv) {
     if (as_json) std::printf("%s\n", line->c_str());
     if (!reply.value("ok", false)) {
       if (!as_json) std::fprintf(stderr, "qarmctl: %s\n", reply.value("error", std::string("refused")).c_str());
-      return kExitRefused;
+      return start_refused_by_envelope(reply) ? kExitStartRefused : kExitRefused;
     }
     if (request.kind == Kind::Tail) {
       client.set_timeout(std::max(timeout_s, 2.0 / rate_hz));

@@ -3,10 +3,13 @@
 
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include <string>
 
 #include "config_test_support.hpp"
 #include "qarm/config/daemon_config.hpp"
+#include "qarm/config/gains_loader.hpp"
 
 namespace qarm::test {
 namespace {
@@ -91,6 +94,40 @@ TEST(DaemonConfig, RefusesARealDeviceWithAnUnboundedOrTooFastJoint) {
   for (const char* daemon_file : {"config/qarmd_hw.yaml", "config/qarmd_hil.yaml"}) {
     const config::DaemonConfig c = load_daemon_config(source_path(daemon_file));
     for (const auto& j : c.run.controller.ppc.performance.joints) EXPECT_LE(j.velocity_bound_rad_s, 1.5708);
+  }
+}
+
+TEST(DaemonConfig, RefusesARealDeviceWhoseEnvelopeStartIsNotPlanned) {
+  const std::string gains_text = replaced(read_text(source_path("config/gains/qarm_hw.yaml")), "  h_u: 10.0",
+                                          "  envelope_start: fixed\n  h_u: 10.0");
+  const std::string gains_path = write_file("gains.yaml", gains_text);
+  std::string text = read_text(source_path("config/qarmd_hw.yaml"));
+  text = replaced(text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
+  text = replaced(text, "gains: gains/qarm_hw.yaml", "gains: " + gains_path);
+  const std::string path = write_file("qarmd.yaml", text);
+  expect_config_error([&] { (void)load_daemon_config(path); },
+                      {gains_path, "performance.envelope_start", "must be planned on a real device",
+                       line_of(gains_text, "envelope_start: fixed")});
+  // The shipped ones plan it, within the default bounds.
+  const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd_hw.yaml"));
+  EXPECT_EQ(c.run.controller.ppc.performance.start_rule, controller::EnvelopeStartRule::Planned);
+  EXPECT_DOUBLE_EQ(c.run.controller.ppc.performance.h_u_max, 100.0);
+  EXPECT_DOUBLE_EQ(c.run.controller.ppc.performance.preset_time_max_s, 30.0);
+}
+
+TEST(DaemonConfig, PlannedEnvelopeBoundsHaveTheirRules) {
+  for (const auto& [line, key, rule] :
+       {std::tuple{"  h_u_max: 5.0", "performance.h_u_max", "must be at least every joint's h_u"},
+        std::tuple{"  h_u_max: 1e308", "performance.h_u_max", "at most 1000"},
+        std::tuple{"  preset_time_max_s: 0.5", "performance.preset_time_max_s", "must be at least preset_time_s"},
+        std::tuple{"  preset_time_max_s: .inf", "performance.preset_time_max_s", "at most 600 s"},
+        std::tuple{"  envelope_start: sometimes", "performance.envelope_start", "fixed"}}) {
+    SCOPED_TRACE(line);
+    const std::string gains_text = replaced(read_text(source_path("config/gains/qarm_hw.yaml")), "  h_u: 10.0",
+                                            std::string(line) + "\n  h_u: 10.0");
+    const std::string gains_path = write_file("gains.yaml", gains_text);
+    expect_config_error([&] { (void)config::load_gains(gains_path, 4); },
+                        {gains_path, key, rule, line_of(gains_text, line + 2)});
   }
 }
 
@@ -285,7 +322,7 @@ TEST(DaemonConfig, AReloadKeepsTheLawAndThePerformance) {
   EXPECT_DOUBLE_EQ(same.ppc.control_period_s, 0.002);
   EXPECT_EQ(same.ppc.torque_limits_nm.size(), 4u) << "the robot's data is attached";
   const std::string stiffer =
-      write_file("stiffer.yaml", replaced(shipped, "K2: [1, 150, 150, 1]", "K2: [1, 200, 200, 1]"));
+      write_file("stiffer.yaml", replaced(shipped, "K2: [50, 150, 150, 50]", "K2: [50, 200, 200, 50]"));
   EXPECT_DOUBLE_EQ(config::load_reload_gains(c, stiffer).ppc.gains[1].k2, 200.0);
 
   const std::string text = replaced(shipped, "lambda_inf_rad: 0.005", "lambda_inf_rad: 0.01");
@@ -295,7 +332,7 @@ TEST(DaemonConfig, AReloadKeepsTheLawAndThePerformance) {
       {envelope, "performance.lambda_inf_rad", "must equal the running value in a reload (joint 1 differs)",
        line_of(text, "lambda_inf_rad: 0.01")});
   const std::string bounds =
-      replaced(shipped, "velocity_bound_rad_s: [.inf, 2.5, 2.5, .inf]", "velocity_bound_rad_s: [.inf, 2.5, 2.0, .inf]");
+      replaced(shipped, "velocity_bound_rad_s: [1.5, 2.5, 2.5, 1.5]", "velocity_bound_rad_s: [1.5, 2.5, 2.0, 1.5]");
   const std::string bounds_path = write_file("bounds.yaml", bounds);
   expect_config_error(
       [&] { (void)config::load_reload_gains(c, bounds_path); },

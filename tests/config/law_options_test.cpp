@@ -66,9 +66,9 @@ TEST(GainsLoader, LoadsShippedSampledRateGainsWithTheirLawOptions) {
     double demand_limit, gamma, lambda_inf, h_u, c2;
     std::vector<double> k1, k2, kd;
   };
-  const std::vector<double> paper_k1{1, 11, 10, 1}, sampled_k2{1, 150, 150, 1}, paper_kd{1, 2000, 5000, 1};
+  const std::vector<double> sampled_k1{5, 11, 10, 5}, sampled_k2{50, 150, 150, 50}, paper_kd{1, 2000, 5000, 1};
   for (const Shipped& f :
-       {Shipped{"qarm_sim_500hz", 0.6, 2.0, 0.005, 5.0, 2.5, paper_k1, sampled_k2, paper_kd},
+       {Shipped{"qarm_sim_500hz", 0.6, 2.0, 0.005, 5.0, 2.5, sampled_k1, sampled_k2, paper_kd},
         Shipped{"qarm_hw", 0.7, 0.5, 0.05, 10.0, 1.0, {5, 11, 10, 5}, {50, 150, 150, 50}, {1, 2000, 2000, 1}}}) {
     SCOPED_TRACE(f.name);
     const ControllerConfig c = load_gains(shipped_gains_path(f.name), 4);

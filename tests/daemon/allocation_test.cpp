@@ -131,8 +131,24 @@ TEST(Allocation, BaselineControllersAreAllocationFree) {
 
 TEST(Allocation, FaultPathDoesNotAllocate) {
   config::Scenario s = s2_at_500hz();
-  s.initial.position[2] = 0.7;  // |e| > h_u lambda0 = 0.6 rad: a barrier fault at once
+  s.initial.position[2] = 0.55;  // |e| near h_u lambda0 = 0.6 rad: the paper's gains fault at 2 ms
   EXPECT_EQ(allocations_during_run(s, 5000, true), 0);
+}
+
+TEST(Allocation, ARefusedStartDoesNotAllocate) {
+  config::Scenario s = s2_at_500hz();
+  s.initial.position[2] = 0.7;  // |e| > h_u lambda0 = 0.6 rad: refused before any torque (Remark 2)
+  s.duration_s = 1.0;
+  const config::DaemonConfig c = offline_config(s);
+  VirtualClock clock;
+  SimulatedBackend backend(c.run, clock);
+  DiscardingSink sink;
+  ControlLoop loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{});
+  test::start_counting_allocations_on_this_thread();
+  loop.run();
+  EXPECT_EQ(test::stop_counting_allocations_on_this_thread(), 0);
+  EXPECT_EQ(loop.start_refused().reason, Reason::StartOutsideEnvelope);
+  EXPECT_FALSE(loop.fault().has_value());
 }
 
 }  // namespace

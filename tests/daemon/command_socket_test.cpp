@@ -262,15 +262,28 @@ TEST(CommandSocket, StartHoldResumeStopAndStartAgain) {
 TEST(CommandSocket, StartIsRefusedWithTheReason) {
   Service s(service_config());
   s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
-  const std::string far = test::write_file("far.yaml", R"(trajectory:
+  // Q2's reference at 3.1 rad/s, above the 0.6 c2 = 1.5 rad/s the law may ask for.
+  const std::string fast = test::write_file("fast.yaml", R"(trajectory:
   - {type: constant, value_rad: 0.0}
-  - {type: constant, value_rad: 1.4}
+  - {type: sinusoid, amplitude_rad: 0.5, period_s: 1.0}
   - {type: constant, value_rad: 0.3}
   - {type: constant, value_rad: 0.0}
 )");
-  json r = s.ask({{"cmd", "start"}, {"trajectory", far}});
+  json r = s.ask({{"cmd", "start"}, {"trajectory", fast}});
   EXPECT_FALSE(r.value("ok", true));
-  EXPECT_NE(r["error"].get<std::string>().find("joint 2: the initial error"), std::string::npos) << r.dump();
+  EXPECT_EQ(r.value("reason", std::string()), "start_no_velocity_room") << r.dump();
+  EXPECT_NE(r["error"].get<std::string>().find("joint 2: the reference moves"), std::string::npos) << r.dump();
+  // Q1 2.9 rad from its reference: the 500 Hz envelope (gamma 2) would need T_p of minutes.
+  const std::string far = test::write_file("far.yaml", R"(trajectory:
+  - {type: constant, value_rad: 2.9}
+  - {type: constant, value_rad: 0.3}
+  - {type: constant, value_rad: 0.3}
+  - {type: constant, value_rad: 0.0}
+)");
+  r = s.ask({{"cmd", "start"}, {"trajectory", far}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_NE(r["error"].get<std::string>().find("joint 1: the initial error 2.9 rad needs T_p ="), std::string::npos)
+      << r.dump();
   const std::string short_file = test::write_file("short.yaml", "trajectory:\n  - {type: constant, value_rad: 0.0}\n");
   r = s.ask({{"cmd", "start"}, {"trajectory", short_file}});
   EXPECT_FALSE(r.value("ok", true));
@@ -305,8 +318,8 @@ TEST(CommandSocket, AnInvalidReloadKeepsTheRunningGains) {
   EXPECT_NE(r.value("error", std::string()).find("'controller': must stay adaptive_ppc"), std::string::npos)
       << r.dump();
 
-  const std::string broken =
-      test::write_file("broken.yaml", test::replace_first(shipped, "K2: [1, 150, 150, 1]", "K2: [1, -150, 150, 1]"));
+  const std::string broken = test::write_file(
+      "broken.yaml", test::replace_first(shipped, "K2: [50, 150, 150, 50]", "K2: [50, -150, 150, 50]"));
   r = s.ask({{"cmd", "reload"}, {"gains", broken}});
   EXPECT_NE(r.value("error", std::string()).find("adaptive_ppc.K2"), std::string::npos) << r.dump();
 
@@ -332,8 +345,8 @@ ReloadRun reload_mid_run(double blend_s) {
   EXPECT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
   s.status([](const json& x) { return x.value("t", 0.0) > 3.0; });
   const std::string shipped = test::read_whole_file(test::source_path("config/gains/qarm_sim_500hz.yaml"));
-  std::string stiffer = test::replace_first(shipped, "K1: [1, 11, 10, 1]", "K1: [1, 30, 30, 1]");
-  stiffer = test::replace_first(stiffer, "K2: [1, 150, 150, 1]", "K2: [1, 300, 300, 1]");
+  std::string stiffer = test::replace_first(shipped, "K1: [5, 11, 10, 5]", "K1: [5, 30, 30, 5]");
+  stiffer = test::replace_first(stiffer, "K2: [50, 150, 150, 50]", "K2: [50, 300, 300, 50]");
   // Without friction compensation the law's torque loses the Coulomb term at once.
   stiffer = test::replace_first(stiffer, "friction_compensation: true", "friction_compensation: false");
   ReloadRun run;

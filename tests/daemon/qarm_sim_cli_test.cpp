@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <fstream>
@@ -52,6 +53,15 @@ TEST(QarmSimCli, WritesTelemetryAndSummaryAndExitsZero) {
   EXPECT_EQ(summary["cycles"], 2500);
   EXPECT_DOUBLE_EQ(summary["sim_seconds"].get<double>(), 0.5);
   EXPECT_EQ(summary["joints"].size(), 4u);
+}
+
+TEST(QarmSimCli, AStartTheEnvelopeCannotCarryExitsSixWithOneLine) {
+  const auto out = qarm::test::scratch_directory() / "refused";
+  const Outcome o = run(kSim + " " + qarm::test::source_path("config/scenarios/qarm_hw.yaml") +
+                        " --initial-q=0,0.95,-0.9,0 --out " + out.string());
+  EXPECT_EQ(o.status, 6) << o.output;
+  EXPECT_NE(o.output.find("qarm-sim: start refused before any torque: joint 2: "), std::string::npos) << o.output;
+  EXPECT_EQ(std::count(o.output.begin(), o.output.end(), '\n'), 1) << o.output;
 }
 
 TEST(QarmSimCli, AFaultedRunExitsNonZeroAndNamesTheFault) {

@@ -100,7 +100,7 @@ TEST(QarmdCli, CheckConfigPrintsTheResolvedConfigurationAndExitsZero) {
   ASSERT_EQ(c["joints"].size(), 4u);
   EXPECT_DOUBLE_EQ(c["joints"][1]["hard_velocity_limit_rad_s"].get<double>(), 1.2 * 2.5);
   EXPECT_EQ(c["joints"][1]["gains"]["K2"], 150.0);
-  EXPECT_TRUE(c["joints"][0]["velocity_bound_c2_rad_s"].is_null());
+  EXPECT_DOUBLE_EQ(c["joints"][0]["velocity_bound_c2_rad_s"].get<double>(), 1.5);
 }
 
 TEST(QarmdCli, ABadConfigurationExitsTwoNamingFileLineKeyAndRule) {

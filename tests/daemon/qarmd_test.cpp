@@ -9,6 +9,7 @@
 #include <sstream>
 #include <thread>
 
+#include "cli_support.hpp"
 #include "daemon_test_support.hpp"
 #include "fault_injecting_hardware.hpp"
 #include "qarm/config/scenario.hpp"
@@ -85,6 +86,13 @@ void expect_same_figures(const nlohmann::json& now, const nlohmann::json& before
 TEST(Qarmd, QarmSimGivesTheFiguresOfTheRunnerItReplaced) {
   config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
   s.plant.substeps = 10;  // the runner it replaced integrated 10 RK4 steps a period
+  // ... with the gains of its day: Q1 and Q4 unbounded at the paper's K = 1, the envelope fixed.
+  std::string gains = test::read_whole_file(test::source_path("config/gains/qarm_sim_500hz.yaml"));
+  gains = test::replace_first(gains, "[1.5, 2.5, 2.5, 1.5]", "[.inf, 2.5, 2.5, .inf]");
+  gains = test::replace_first(gains, "K1: [5, 11, 10, 5]", "K1: [1, 11, 10, 1]");
+  gains = test::replace_first(gains, "K2: [50, 150, 150, 50]", "K2: [1, 150, 150, 1]");
+  gains = test::replace_first(gains, "h_u: 5.0", "envelope_start: fixed\n  h_u: 5.0");
+  config::use_gains(s, test::write_file("qarm_sim_500hz_then.yaml", gains));
   const SimulationResult sim = run_simulation(s);
   const nlohmann::json now = summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
   std::ifstream in(test::source_path("tests/daemon/golden/qarm_sim_500hz_summary.json"));
@@ -93,6 +101,61 @@ TEST(Qarmd, QarmSimGivesTheFiguresOfTheRunnerItReplaced) {
   for (const char* key : {"joints", "fault", "cycles", "samples", "sim_seconds"}) {
     expect_same_figures(now[key], before[key], 1e-9, key);
   }
+}
+
+// A start anywhere inside the joint limits, on all four joints, on the hardware scenario: the
+// envelope's start is planned from it and the run holds (no fault, no envelope or velocity-bound
+// violation, measured or true), or it is refused before any cycle with torque. The starts are
+// the ones that broke the fixed envelope, corners near every joint's limits, and the one the
+// rule refuses though the arm could have been carried (the rule is conservative there).
+TEST(Qarmd, AnyStartInsideTheLimitsHoldsOrIsRefusedBeforeTorque) {
+  struct Start {
+    std::array<double, 4> q;
+    bool accepted;
+  };
+  const Start starts[] = {
+      {{0.0, -1.2, 0.05, 0.0}, true}, {{0.0, 0.05, -1.6, 0.0}, true},  {{2.5, 0.2, 0.2, -2.5}, true},
+      {{0.0, 0.0, -0.6, 0.0}, true},  {{-2.9, -1.4, 1.25, 2.7}, true}, {{2.9, 0.5, -1.6, -2.7}, true},
+      {{0.0, 1.4, 0.0, 0.0}, true},   {{0.0, 0.95, -0.9, 0.0}, false},  // Q2: 1.3 |G| + friction > 5.3 N m
+  };
+  for (const Start& start : starts) {
+    config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_hw.yaml"));
+    s.duration_s = 16.0;
+    for (int i = 0; i < 4; ++i) s.initial.position[i] = start.q[static_cast<std::size_t>(i)];
+    SCOPED_TRACE(testing::Message() << "q0 = " << s.initial.position.transpose());
+    const SimulationResult r = run_simulation(s);
+    ASSERT_EQ(r.start_refused.ok(), start.accepted) << describe(r.start_refused);
+    if (!start.accepted) {
+      EXPECT_EQ(r.start_refused.reason, Reason::StartNoAccelerationRoom);
+      EXPECT_EQ(r.start_refused.joint, 1);
+      EXPECT_EQ(r.cycles, 0) << "a refused start runs no cycle";
+      continue;
+    }
+    EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
+    EXPECT_EQ(r.cycles, 8000);
+    EXPECT_LT(r.preset_time_s, 12.0) << "T_p must leave time after it to judge the envelope";
+    for (std::size_t i = 0; i < r.joints.size(); ++i) {
+      const JointStatistics& j = r.joints[i];
+      EXPECT_GT(j.samples_after_tp, 0) << "joint " << i + 1;
+      EXPECT_EQ(j.envelope_violations_after_tp + j.true_envelope_violations_after_tp, 0) << "joint " << i + 1;
+      EXPECT_EQ(j.velocity_bound_violations + j.true_velocity_bound_violations, 0) << "joint " << i + 1;
+    }
+  }
+}
+
+// A start the envelope cannot carry ends qarmd (loop.mode run) with exit status 6 and the reason,
+// before the torque was ever on; summary.json is still written.
+TEST(Qarmd, ARefusedStartExitsSixBeforeAnyTorque) {
+  config::DaemonConfig c = test::daemon_config(5.0);
+  c.run.initial.position[0] = 2.9;  // Q1 2.9 rad from its reference: the 500 Hz envelope needs T_p of minutes
+  VirtualClock clock;
+  const DaemonResult r = test::run_daemon(c, clock);
+  EXPECT_EQ(r.exit_code, kExitStartRefused);
+  EXPECT_NE(r.error.find("joint 1: the initial error 2.9"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("needs T_p ="), std::string::npos) << r.error;
+  EXPECT_FALSE(r.fault);
+  EXPECT_EQ(r.state, SupervisorState::Ready) << "the torque never went on";
+  EXPECT_EQ(r.samples_written, 0);
 }
 
 // The supervisor's checks must not fault a run the law holds: the corners of the grid of

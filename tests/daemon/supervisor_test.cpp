@@ -57,8 +57,12 @@ TEST_F(SupervisorChecks, RefusesPositionsPastTheLimits) {
 }
 
 TEST_F(SupervisorChecks, RefusesVelocitiesAtTheHardLimit) {
-  EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(1), 3.0);             // 1.2 c2
-  EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(0), 1.2 * M_PI / 2);  // c2 = inf: the rated speed
+  EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(1), 3.0);        // 1.2 c2
+  EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(0), 1.2 * 1.5);  // 1.2 c2 on Q1 too
+  controller::PerformanceSpec unbounded = config_.run.controller.ppc.performance;
+  unbounded.joints[0].velocity_bound_rad_s = INFINITY;
+  const Supervisor without_c2(config_.safety, config_.run.robot, unbounded, 0.002);
+  EXPECT_DOUBLE_EQ(without_c2.hard_velocity_limit(0), 1.2 * M_PI / 2);  // c2 = inf: the rated speed
   state_.velocity[1] = 2.99;
   state_.position[1] = 0.006;
   EXPECT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok());

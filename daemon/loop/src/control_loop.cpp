@@ -34,6 +34,7 @@ ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware&
       supervisor_(config.safety, config.run.robot, config.run.controller.ppc.performance, config.run.control_period_s),
       statistics_(config.run.controller.ppc.performance, instantaneous_torque_limits(config.run.robot)),
       timer_(clock, config.loop.period_ns(), config.loop.overruns, timing_),
+      run_performance_(config.run.controller.ppc.performance),
       period_s_(config.run.control_period_s),
       duration_cycles_(config.loop.duration_s > 0.0 ? std::lround(config.loop.duration_s / config.run.control_period_s)
                                                     : 0) {
@@ -137,6 +138,11 @@ bool ControlLoop::start_up() noexcept {
   law_->reset(state_);
   transition(0, 0.0, SupervisorState::Ready, Finding::of(Reason::StateReadAndChecked));
   if (service_) return true;  // torque on with the first start command
+  start_refused_ = plan_start(*trajectory_);
+  if (!start_refused_.ok()) {
+    telemetry_.push(LoopEvent{LoopEvent::Kind::StartRefused, 0, 0.0, state(), state(), start_refused_});
+    return false;
+  }
   const hal::HalStatus enabled = hardware_.enable();
   if (enabled != hal::HalStatus::Ok) {
     enter_fault(0, 0.0, finding_of(enabled));
@@ -315,7 +321,7 @@ void ControlLoop::publish_status(long index, double t_s) noexcept {
     st.q_ref[k] = active ? sample.xd[i] : 0.0;
     st.e[k] = active ? sample.e[i] : 0.0;
     st.bound[k] = active ? sample.bound[i] : 0.0;
-    st.envelope[k] = active ? config_.run.controller.ppc.performance.envelope(i, t_s) : 0.0;
+    st.envelope[k] = active ? run_performance_.envelope(i, t_s) : 0.0;
     st.tau[k] = active ? torque_[i] : 0.0;
     st.dhat[k] = law_->lumped_uncertainty_estimate()[i];
   }
@@ -347,7 +353,7 @@ void ControlLoop::publish_status(long index, double t_s) noexcept {
 void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns,
                                 std::int64_t io_ns, bool final) noexcept {
   TelemetrySample& s = record_.sample;
-  s.record(t_s, reference_, state_, torque_, config_.run.controller.ppc.performance);
+  s.record(t_s, reference_, state_, torque_, run_performance_);
   if (truth_ != nullptr) {
     truth_->fill(s);
   } else {

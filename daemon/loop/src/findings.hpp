@@ -2,6 +2,7 @@
 // The loop's translation of what the law and the hardware report into the one vocabulary of
 // reasons (qarm/daemon/telemetry/reason.hpp); real-time safe.
 
+#include "qarm/controller/envelope_start.hpp"
 #include "qarm/controller/joint_controller.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 #include "qarm/hal/joint_hardware.hpp"
@@ -31,6 +32,18 @@ constexpr Reason reason_of(controller::FaultReason reason) noexcept {
     case controller::FaultReason::NonFiniteCommand: return Reason::NonFiniteCommand;
   }
   return Reason::DynamicsFailure;
+}
+
+constexpr Reason reason_of(controller::StartVerdict verdict) noexcept {
+  switch (verdict) {
+    case controller::StartVerdict::Accepted: return Reason::None;
+    case controller::StartVerdict::NeedsWiderEnvelope: return Reason::StartNeedsWiderEnvelope;
+    case controller::StartVerdict::NeedsLongerPresetTime: return Reason::StartNeedsLongerPresetTime;
+    case controller::StartVerdict::NoVelocityRoom: return Reason::StartNoVelocityRoom;
+    case controller::StartVerdict::NoAccelerationRoom: return Reason::StartNoAccelerationRoom;
+    case controller::StartVerdict::OutsideEnvelope: return Reason::StartOutsideEnvelope;
+  }
+  return Reason::StartOutsideEnvelope;
 }
 
 /// A failed hardware call as a finding (None when it succeeded).

@@ -70,14 +70,12 @@ void ControlLoop::acknowledge(long index, double t_s, bool accepted, const Findi
 void ControlLoop::start_run(long index, double t_s) noexcept {
   const Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
-  // The initial error must lie inside the envelope's start, h_u lambda0 (Theorem 1).
-  const Trajectory& next = command_.trajectory ? *command_.trajectory : *trajectory_;
-  controller::evaluate_trajectory(next, 0.0, reference_);
-  const auto& performance = config_.run.controller.ppc.performance;
-  for (int i = 0; i < static_cast<int>(state_.position.size()); ++i) {
-    const double e = std::abs(reference_.position[i] - state_.position[i]);
-    const double bound = performance.error_bound(i, 0.0);
-    if (!(e < bound)) return acknowledge(index, t_s, false, Finding::of(Reason::StartOutsideEnvelope, i, e, bound));
+  // The envelope's start is planned from the state just read; a start it cannot carry is
+  // refused before any torque (docs/control.md, "Any start").
+  start_refused_ = plan_start(command_.trajectory ? *command_.trajectory : *trajectory_);
+  if (!start_refused_.ok()) {
+    telemetry_.push(LoopEvent{LoopEvent::Kind::StartRefused, index, t_s, state(), state(), start_refused_});
+    return acknowledge(index, t_s, false, start_refused_);
   }
   const hal::HalStatus enabled = hardware_.enable();
   if (enabled != hal::HalStatus::Ok) {
@@ -101,6 +99,25 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
   acknowledge(index, 0.0, true, Finding::of(Reason::Started));
 }
 
+Finding ControlLoop::plan_start(const Trajectory& trajectory) noexcept {
+  const controller::PerformanceSpec& configured = config_.run.controller.ppc.performance;
+  controller::evaluate_trajectory(trajectory, 0.0, reference_);
+  if (!controller::measure_start(nominal_, config_.run.controller.ppc, config_.run.robot, trajectory, state_.position,
+                                 reference_, start_joints_.data())) {
+    return Finding::of(Reason::DynamicsFailure);
+  }
+  const controller::StartPlan plan = controller::plan_envelope_start(
+      configured, start_joints_.data(), static_cast<int>(state_.position.size()), run_performance_);
+  if (!plan.accepted()) {
+    run_performance_.take_envelope_start(configured);
+    return Finding::of(reason_of(plan.verdict), plan.joint, plan.error, plan.needed);
+  }
+  law_->use_envelope_start(run_performance_);
+  supervisor_.use_envelope_start(run_performance_);
+  statistics_.use_envelope_start(run_performance_);
+  return Finding::pass();
+}
+
 void ControlLoop::clear_fault(long index, double t_s) noexcept {
   const bool fault = state() == SupervisorState::Fault;
   hardware_parked_ = false;  // the command thread is done with it, whatever the outcome
@@ -120,8 +137,10 @@ void ControlLoop::reload(long index, double t_s) noexcept {
   if (!command_.law || blend_from_) {
     return acknowledge(index, t_s, false, Finding::of(command_.law ? Reason::BlendInProgress : Reason::NoLaw));
   }
-  // d_hat and the law's memory of the last step carry over; the envelope's time runs on.
+  // d_hat and the law's memory of the last step carry over; the envelope's time runs on, from
+  // the start this run planned.
   command_.law->continue_from(*law_);
+  command_.law->use_envelope_start(run_performance_);
   const bool blend = torque_on() && command_.blend_s > 0.0;
   if (blend) {
     blend_from_ = std::move(law_);

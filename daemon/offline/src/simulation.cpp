@@ -64,6 +64,9 @@ SimulationResult run_simulation(const config::Scenario& scenario, const Simulati
   result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   result.supervisor = options.supervisor;
   result.observed = loop.observed();
+  result.start_refused = loop.start_refused();
+  result.preset_time_s = loop.run_performance().preset_time_s;
+  for (const auto& j : loop.run_performance().joints) result.h_u.push_back(j.h_u);
   return result;
 }
 

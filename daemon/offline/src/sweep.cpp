@@ -16,7 +16,7 @@
 namespace qarm::daemon {
 
 bool SweepRun::passed() const {
-  if (result.fault) return false;
+  if (result.fault || !result.start_refused.ok()) return false;
   for (const JointStatistics& j : result.joints) {
     if (j.envelope_violations_after_tp > 0 || j.velocity_bound_violations > 0 ||
         j.true_envelope_violations_after_tp > 0 || j.true_velocity_bound_violations > 0) {
@@ -175,7 +175,7 @@ std::string sweep_csv_header(int joint_count, const std::vector<std::string>& pl
   std::string h = "run,gains,seed";
   for (int i = 1; i <= joint_count; ++i) h += ",q0_" + std::to_string(i);
   for (const std::string& key : plant_keys) h += ",plant." + key;
-  h += ",passed,fault_time,fault_joint,fault_reason";
+  h += ",passed,fault_time,fault_joint,fault_reason,start_refused,preset_time_s";
   for (int i = 1; i <= joint_count; ++i) {
     for (const char* c : {"envelope_violations", "max_error_ratio", "rms_error", "peak_abs_velocity",
                           "velocity_violations", "peak_abs_torque"}) {
@@ -201,6 +201,8 @@ std::string sweep_csv_row(const SweepRun& run) {
   } else {
     out << ",,";
   }
+  out << ',' << (run.result.start_refused.ok() ? "" : to_string(run.result.start_refused.reason)) << ','
+      << run.result.preset_time_s;
   for (const JointStatistics& j : run.result.joints) {
     out << ',' << j.envelope_violations_after_tp << ',' << j.max_error_ratio_after_tp << ',' << j.rms_error_after_tp
         << ',' << j.peak_abs_velocity << ',' << j.velocity_bound_violations << ',' << j.peak_abs_torque;
@@ -210,7 +212,7 @@ std::string sweep_csv_row(const SweepRun& run) {
 
 nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seconds) {
   nlohmann::json out;
-  long faulted = 0, envelope = 0, velocity = 0, passed = 0, observed = 0;
+  long faulted = 0, envelope = 0, velocity = 0, passed = 0, observed = 0, refused = 0;
   std::size_t n = runs.empty() ? 0 : runs.front().result.joints.size();
   std::vector<double> worst_ratio(n, 0.0), worst_velocity(n, 0.0), worst_torque(n, 0.0);
   nlohmann::json failures = nlohmann::json::array();
@@ -225,6 +227,7 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
       worst_torque[i] = std::max(worst_torque[i], j.peak_abs_torque);
     }
     faulted += r.result.fault ? 1 : 0;
+    refused += r.result.start_refused.ok() ? 0 : 1;
     observed += r.result.observed.count > 0 ? 1 : 0;
     envelope += env ? 1 : 0;
     velocity += vel ? 1 : 0;
@@ -234,12 +237,18 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
       nlohmann::json f = {{"run", r.index}, {"gains", r.gains}, {"seed", r.seed}, {"initial_q", r.initial_q}};
       if (!r.plant_values.empty()) f["plant_values"] = r.plant_values;
       f["fault"] = fault_json(r.result.fault);
+      if (!r.result.start_refused.ok()) {
+        f["start_refused"] = {{"reason", to_string(r.result.start_refused.reason)},
+                              {"joint", r.result.start_refused.joint + 1},
+                              {"message", describe(r.result.start_refused)}};
+      }
       failures.push_back(f);
     }
   }
   out["runs"] = runs.size();
   out["passed"] = passed;
   out["faulted"] = faulted;
+  out["start_refused"] = refused;
   out["with_envelope_violations"] = envelope;
   out["with_velocity_bound_violations"] = velocity;
   out["worst_max_error_ratio_after_tp"] = worst_ratio;

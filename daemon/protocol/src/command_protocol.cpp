@@ -125,8 +125,9 @@ std::string request_line(const Request& request) {
   return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
-std::string error_line(std::string_view message, const nlohmann::json& id) {
+std::string error_line(std::string_view message, const nlohmann::json& id, std::string_view reason) {
   nlohmann::json body{{"ok", false}, {"error", message}};
+  if (!reason.empty()) body["reason"] = reason;
   if (!id.is_null()) body["id"] = id;
   return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }

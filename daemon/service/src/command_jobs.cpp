@@ -154,7 +154,7 @@ void CommandJobs::answer(const CommandAck& ack) {
   if (!ack.accepted) {
     const std::string message = name + " refused: " + describe(ack.result, job.detail);
     log_.warn("{}{}", message, job.client == 0 ? " (SIGHUP)" : "");
-    reply(job, error_line(message, job.request.id));
+    reply(job, error_line(message, job.request.id, to_string(ack.result.reason)));
     in_flight_.reset();
     return;
   }

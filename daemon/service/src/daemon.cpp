@@ -166,6 +166,10 @@ DaemonResult Daemon::Impl::join() {
   } else {
     // A fault cleared with qarmctl clear-fault (loop.mode service) is history, not the outcome.
     result.exit_code = loop_.state() == SupervisorState::Fault ? kExitFault : kExitOk;
+    if (config_.loop.mode == config::DaemonMode::Run && !loop_.start_refused().ok()) {
+      result.exit_code = kExitStartRefused;
+      result.error = "start refused before any torque: " + describe(loop_.start_refused());
+    }
   }
   const auto path = std::filesystem::path(options_.telemetry_directory) / "summary.json";
   std::ofstream out(path);

@@ -151,6 +151,10 @@ void TelemetryWriter::log_event(const LoopEvent& e) noexcept {
       logger_->warn("supervisor, observing only, let pass at t = {:.3f} s (cycle {}): {}", e.t_s, e.cycle,
                     describe(e.finding));
       break;
+    case LoopEvent::Kind::StartRefused:
+      logger_->error("start refused before any torque (cycle {}): {}: {}", e.cycle, to_string(e.finding.reason),
+                     describe(e.finding));
+      break;
   }
   // Give the asynchronous logger time to print before the status line is drawn again.
   next_status_ns_ = monotonic_now_ns() + kStatusPeriodNs / 2;

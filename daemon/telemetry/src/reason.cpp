@@ -55,6 +55,20 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::StartOutsideEnvelope, "start_outside_envelope",
                 "{joint}: the initial error {value} rad is not inside the envelope's start h_u lambda0 = {limit} rad; "
                 "bring the arm nearer the trajectory's start or choose another trajectory"},
+    ReasonEntry{Reason::StartNeedsWiderEnvelope, "start_needs_wider_envelope",
+                "{joint}: the initial error {value} rad needs h_u = {limit}, above performance.h_u_max; "
+                "bring the arm nearer the trajectory's start or raise h_u_max"},
+    ReasonEntry{Reason::StartNeedsLongerPresetTime, "start_needs_longer_preset_time",
+                "{joint}: the initial error {value} rad needs T_p = {limit} s to close within its velocity bound "
+                "and torque, above performance.preset_time_max_s; bring the arm nearer the trajectory's start "
+                "or raise preset_time_max_s"},
+    ReasonEntry{Reason::StartNoVelocityRoom, "start_no_velocity_room",
+                "{joint}: the reference moves as fast as the velocity bound lets the law ask for ({limit} rad/s "
+                "left); slow the trajectory or raise c_2"},
+    ReasonEntry{Reason::StartNoAccelerationRoom, "start_no_acceleration_room",
+                "{joint}: gravity (taken 30 % above the model) and friction at speed leave {limit} rad/s^2 of "
+                "the continuous torque rating at the start; the arm cannot be carried from there within its "
+                "ratings"},
     ReasonEntry{Reason::FaultLatched, "fault_latched", "a fault is latched: qarmctl clear-fault first"},
     ReasonEntry{Reason::AlreadyRunning, "already_running", "a run is under way: qarmctl stop first"},
     ReasonEntry{Reason::HoldingStopFirst, "holding_stop_first",

@@ -32,6 +32,8 @@ struct StepResult {
   [[nodiscard]] constexpr bool is_ok() const noexcept { return reason == FaultReason::None; }
 };
 
+struct PerformanceSpec;
+
 class JointController {
  public:
   JointController() = default;
@@ -54,6 +56,11 @@ class JointController {
   /// so the swap continues the run rather than restarting it. Laws without internal state
   /// have nothing to take. Real-time safe.
   virtual void continue_from(const JointController& previous) noexcept { (void)previous; }
+
+  /// The envelope this run starts with: h_u and T_p as plan_envelope_start chose them from the
+  /// measured start (the same joints, lambda and c_2 as the law's own). Laws without h_u and
+  /// T_p ignore it. Real-time safe: values are copied, nothing is allocated.
+  virtual void use_envelope_start(const PerformanceSpec& run) noexcept { (void)run; }
 
   /// The torque that was actually written after the last step, when it is not the law's own
   /// (while a reload blends two laws). Real-time safe.

@@ -1,6 +1,7 @@
 #pragma once
 // The adaptive prescribed performance controller of the paper, equations (3), (8)-(25).
 
+#include <cstdint>
 #include <string_view>
 #include <vector>
 
@@ -77,14 +78,30 @@ struct JointPerformance {
   double velocity_bound_rad_s = 0;  ///< c_2 [rad/s]; +infinity leaves the joint unconstrained
 };
 
+/// How a run's envelope starts (docs/control.md, "Any start").
+enum class EnvelopeStartRule : std::uint8_t {
+  Fixed,    ///< h_u and T_p as configured; a start with |e(0)| >= h_u lambda0 is refused (Remark 2)
+  Planned,  ///< h_u and T_p widened from the measured start, within h_u_max and preset_time_max_s
+};
+inline constexpr EnumNames<EnvelopeStartRule, 2> kEnvelopeStartRuleNames{{
+    {EnvelopeStartRule::Fixed, "fixed"},
+    {EnvelopeStartRule::Planned, "planned"},
+}};
+constexpr std::string_view to_string(EnvelopeStartRule r) noexcept { return name_in(kEnvelopeStartRuleNames, r); }
+
 struct PerformanceSpec {
   std::vector<JointPerformance> joints;
   double preset_time_s = 1.0;  ///< T_p [s]
+  EnvelopeStartRule start_rule = EnvelopeStartRule::Fixed;
+  double h_u_max = 1.0;            ///< Planned: the widest h_u a start may get
+  double preset_time_max_s = 1.0;  ///< Planned: the longest T_p a start may get [s]
 
   /// The error bound h_1(t) lambda(t) [rad] of joint i; real-time safe.
   [[nodiscard]] double error_bound(int joint, double t_s) const noexcept;
   /// lambda(t) [rad] of joint i; real-time safe.
   [[nodiscard]] double envelope(int joint, double t_s) const noexcept;
+  /// Takes T_p and every joint's h_u from `run` (a run's planned start); real-time safe.
+  void take_envelope_start(const PerformanceSpec& run) noexcept;
 };
 
 struct PpcJointGains {
@@ -136,6 +153,7 @@ class AdaptivePpcController final : public JointController {
   /// From another adaptive PPC law of the same size: d_hat, the previous torque and alpha_1
   /// and the alphadot filter; from any other law, nothing.
   void continue_from(const JointController& previous) noexcept override;
+  void use_envelope_start(const PerformanceSpec& run) noexcept override;
   /// The next alphadot_1 prediction uses `torque` as tau[k-1].
   void torque_applied(const JointVector& torque) noexcept override { previous_torque_ = torque; }
   [[nodiscard]] const JointVector& lumped_uncertainty_estimate() const noexcept override { return d_hat_; }

@@ -40,4 +40,7 @@ constexpr std::string_view to_string(TrajectoryKind kind) noexcept { return name
 /// real-time safe.
 void evaluate_trajectory(const std::vector<JointTrajectory>& joints, double t_s, ReferenceSample& out) noexcept;
 
+/// An upper bound of |xdot_d(t)| over all t [rad/s] (exact for every kind above); real-time safe.
+double peak_velocity(const JointTrajectory& joint) noexcept;
+
 }  // namespace qarm::controller

@@ -12,10 +12,12 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/enum_names.hpp"
+#include "qarm/controller/envelope_start.hpp"
 #include "qarm/controller/joint_controller.hpp"
 #include "qarm/controller/velocity_estimator.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
@@ -109,6 +111,11 @@ class ControlLoop {
   [[nodiscard]] long reloads() const noexcept { return reloads_; }
   [[nodiscard]] SupervisorMode supervisor_mode() const noexcept { return options_.supervisor; }
   [[nodiscard]] const ObservedFindings& observed() const noexcept { return observed_; }
+  /// Why the last start was refused before any torque (the envelope could not carry its
+  /// error, docs/control.md); ok() if it was not.
+  [[nodiscard]] const Finding& start_refused() const noexcept { return start_refused_; }
+  /// The envelope the last accepted run started with (T_p and h_u as planned).
+  [[nodiscard]] const controller::PerformanceSpec& run_performance() const noexcept { return run_performance_; }
   /// From any thread: a law of `law` on the loop's nominal model, for a reload. Building one
   /// reads only the model's joint count, never its state. Throws std::invalid_argument.
   [[nodiscard]] std::unique_ptr<controller::JointController> make_law(const config::ControllerConfig& law);
@@ -153,6 +160,9 @@ class ControlLoop {
   void handle_command(long index, double t_s) noexcept;
   void acknowledge(long index, double t_s, bool accepted, const Finding& result) noexcept;
   void start_run(long index, double t_s) noexcept;
+  /// Plans the envelope's start for `trajectory` from the state just read; on acceptance the
+  /// law, supervisor and statistics take it. Real-time safe.
+  Finding plan_start(const Trajectory& trajectory) noexcept;
   void clear_fault(long index, double t_s) noexcept;
   void reload(long index, double t_s) noexcept;
   void retire(std::unique_ptr<controller::JointController> law) noexcept;
@@ -188,6 +198,9 @@ class ControlLoop {
   TelemetryRecord record_;
   std::optional<FaultRecord> fault_;
   ObservedFindings observed_;
+  controller::PerformanceSpec run_performance_;  ///< the configured one, with the run's h_u and T_p
+  std::array<controller::StartJoint, controller::kMaxJoints> start_joints_{};
+  Finding start_refused_;
   long last_observed_cycle_ = -1;
 
   double period_s_;

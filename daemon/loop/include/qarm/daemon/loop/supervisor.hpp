@@ -57,6 +57,9 @@ class Supervisor {
 
   [[nodiscard]] double hard_velocity_limit(int joint) const noexcept;
 
+  /// The run's planned envelope start (T_p, h_u) for the envelope check; real-time safe.
+  void use_envelope_start(const controller::PerformanceSpec& run) noexcept { performance_.take_envelope_start(run); }
+
  private:
   config::SafetyConfig safety_;
   controller::PerformanceSpec performance_;

@@ -49,7 +49,8 @@ ParsedRequest parse_request(std::string_view line);
 std::string request_line(const Request& request);
 
 /// {"ok": false, "error": message} (with the id when known), as one line with its newline.
-std::string error_line(std::string_view message, const nlohmann::json& id = nullptr);
+/// `reason`, where given, is the loop's reason name for a refused command ("start_no_velocity_room").
+std::string error_line(std::string_view message, const nlohmann::json& id = nullptr, std::string_view reason = {});
 /// `body` with "ok": true (and the id) added, as one line with its newline.
 std::string reply_line(nlohmann::json body, const nlohmann::json& id = nullptr);
 

@@ -29,6 +29,7 @@ enum ExitCode : int {
   kExitOutputError = 3,          ///< telemetry or summary could not be written
   kExitRealtimeRefused = 4,      ///< real-time set-up failed and loop.realtime is required
   kExitHardwareUnavailable = 5,  ///< the USB device is missing or failed the handshake
+  kExitStartRefused = 6,         ///< the envelope could not carry the measured start (docs/control.md)
 };
 
 struct DaemonOptions {

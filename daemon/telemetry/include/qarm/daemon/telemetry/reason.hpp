@@ -45,6 +45,10 @@ enum class Reason : std::uint8_t {
   TorqueOffUnconfirmed,
   // A command refused.
   StartOutsideEnvelope,
+  StartNeedsWiderEnvelope,
+  StartNeedsLongerPresetTime,
+  StartNoVelocityRoom,
+  StartNoAccelerationRoom,
   FaultLatched,
   AlreadyRunning,
   HoldingStopFirst,

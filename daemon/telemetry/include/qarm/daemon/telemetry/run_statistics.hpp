@@ -37,6 +37,8 @@ class RunStatistics {
   void add(const TelemetrySample& sample) noexcept;
   /// Forgets every sample, for a new run; real-time safe.
   void reset() noexcept;
+  /// The run's planned envelope start (T_p, h_u), for what counts as after T_p; real-time safe.
+  void use_envelope_start(const controller::PerformanceSpec& run) noexcept { performance_.take_envelope_start(run); }
   [[nodiscard]] long samples() const noexcept { return samples_; }
   /// Per-joint figures so far (means and RMS divided out).
   [[nodiscard]] std::vector<JointStatistics> joints() const;
