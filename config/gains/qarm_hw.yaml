@@ -4,7 +4,8 @@
 # configuration must bound every joint). Measured on the simulated arm of config/scenarios/qarm_hw.yaml (500 Hz,
 # torque limits, 12-bit encoders, friction, rotor inertia, the paper's model error) over the
 # grid q2, q3 in {-0.5, -0.4, ..., 0.5} rad: docs/reproduction.md gives the result and command.
-# The paper's experiment gains fault within 12 ms on that plant (docs/control.md).
+# The paper's experiment gains fault within 40 ms on that plant, and hold once the velocity alpha_1
+# asks for is capped (paper_experiment_capped.yaml; docs/control.md).
 controller: adaptive_ppc
 
 performance:                        # the paper's experiment, unchanged but for h_u
@@ -18,7 +19,7 @@ performance:                        # the paper's experiment, unchanged but for 
 adaptive_ppc:
   K1: [5, 11, 10, 5]                # paper's experiment [1, 25, 70, 1]
   K2: [50, 150, 150, 50]            # paper's experiment [1, 30, 55, 1]
-  Kd: [1, 2000, 2000, 1]            # paper's experiment [1, 15, 15, 1]
+  Kd: [1, 500, 500, 1]              # paper's experiment [1, 15, 15, 1]; 2000 lost 2 cycles of read delay (docs/robustness.md)
   Bd: 2.0
   h2: 1.5
   alphadot: consistent_prediction

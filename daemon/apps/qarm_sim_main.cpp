@@ -90,6 +90,7 @@ int run(int argc, char** argv) {
     nlohmann::json summary = qarm::daemon::summary_json(result.joints, result.fault, result.cycles, result.samples,
                                                         result.sim_seconds, result.wall_seconds);
     summary["supervisor"] = qarm::daemon::supervisor_json(result);
+    summary["envelope_start"] = result.envelope_start;
     const auto summary_path = std::filesystem::path(out_dir) / "summary.json";
     std::ofstream(summary_path) << summary.dump(2) << "\n";
     if (!result.start_refused.ok()) {

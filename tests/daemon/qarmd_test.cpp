@@ -143,6 +143,32 @@ TEST(Qarmd, AnyStartInsideTheLimitsHoldsOrIsRefusedBeforeTorque) {
   }
 }
 
+// The paper's experiment gains on the hardware scenario from the paper's S1: as printed, the law's
+// virtual control asks for 2.6 and 7.5 rad/s, past its own barrier, and faults at once; with the
+// velocity demand capped and nothing else changed, the run holds (docs/control.md).
+TEST(Qarmd, ThePaperExperimentGainsHoldOnTheHardwareScenarioOnlyWithTheDemandCapped) {
+  for (const char* gains : {"paper_experiment", "paper_experiment_capped"}) {
+    SCOPED_TRACE(gains);
+    config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_hw.yaml"));
+    config::use_gains(s, test::source_path(std::string("config/gains/") + gains + ".yaml"));
+    s.duration_s = 8.0;
+    const SimulationResult r = run_simulation(s);
+    ASSERT_TRUE(r.start_refused.ok()) << describe(r.start_refused);
+    if (std::string(gains) == "paper_experiment") {
+      ASSERT_TRUE(r.fault.has_value());
+      EXPECT_LT(r.fault->t_s, 0.05);
+      EXPECT_EQ(r.fault->finding.joint, 2);
+      continue;
+    }
+    EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
+    for (std::size_t i = 1; i < 3; ++i) {
+      EXPECT_EQ(r.joints[i].envelope_violations_after_tp, 0);
+      EXPECT_LT(r.joints[i].max_error_ratio_after_tp, 0.1);
+      EXPECT_LT(r.joints[i].peak_abs_velocity, 0.75);
+    }
+  }
+}
+
 // A start the envelope cannot carry ends qarmd (loop.mode run) with exit status 6 and the reason,
 // before the torque was ever on; summary.json is still written.
 TEST(Qarmd, ARefusedStartExitsSixBeforeAnyTorque) {

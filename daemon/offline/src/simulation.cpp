@@ -6,6 +6,7 @@
 
 #include "qarm/daemon/backends/simulated_backend.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
+#include "qarm/daemon/telemetry/run_summary.hpp"
 
 namespace qarm::daemon {
 namespace {
@@ -66,7 +67,7 @@ SimulationResult run_simulation(const config::Scenario& scenario, const Simulati
   result.observed = loop.observed();
   result.start_refused = loop.start_refused();
   result.preset_time_s = loop.run_performance().preset_time_s;
-  for (const auto& j : loop.run_performance().joints) result.h_u.push_back(j.h_u);
+  result.envelope_start = envelope_start_json(loop.run_performance(), loop.start_refused());
   return result;
 }
 

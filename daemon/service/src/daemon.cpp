@@ -195,6 +195,7 @@ nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
   out["runs"] = loop_.runs();
   out["faults_cleared"] = loop_.faults_cleared();
   out["reloads"] = loop_.reloads();
+  out["envelope_start"] = envelope_start_json(loop_.run_performance(), loop_.start_refused());
   const LoopTiming& t = loop_.timing();
   out["timing_us"] = {{"wake_latency", histogram_json(t.wake_latency)},
                       {"compute", histogram_json(t.compute)},

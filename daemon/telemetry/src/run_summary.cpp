@@ -34,6 +34,18 @@ nlohmann::json fault_json(const std::optional<FaultRecord>& fault) {
           {"reason", to_string(f.reason)}};
 }
 
+nlohmann::json envelope_start_json(const controller::PerformanceSpec& run, const Finding& refused) {
+  nlohmann::json h_u = nlohmann::json::array();
+  for (const auto& j : run.joints) h_u.push_back(j.h_u);
+  nlohmann::json out{
+      {"rule", controller::to_string(run.start_rule)}, {"preset_time_s", run.preset_time_s}, {"h_u", h_u}};
+  out["start_refused"] = refused.ok() ? nlohmann::json()
+                                      : nlohmann::json{{"reason", to_string(refused.reason)},
+                                                       {"joint", refused.joint + 1},
+                                                       {"message", describe(refused)}};
+  return out;
+}
+
 nlohmann::json summary_json(const std::vector<JointStatistics>& joints, const std::optional<FaultRecord>& fault,
                             long cycles, long samples, double sim_seconds, double wall_seconds) {
   nlohmann::json out;

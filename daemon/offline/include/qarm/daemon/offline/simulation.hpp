@@ -7,7 +7,7 @@
 #include <optional>
 #include <vector>
 
-#include <nlohmann/json_fwd.hpp>
+#include <nlohmann/json.hpp>
 
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/config/scenario.hpp"
@@ -36,10 +36,10 @@ struct SimulationResult {
   double sim_seconds = 0.0;
   double wall_seconds = 0.0;
   SupervisorMode supervisor = SupervisorMode::Enforce;
-  ObservedFindings observed;   ///< what the supervisor found and, observing only, let pass
-  Finding start_refused;       ///< why the start was refused before any torque; ok() if it was not
-  double preset_time_s = 0.0;  ///< the T_p the run's envelope started with (planned or configured)
-  std::vector<double> h_u;     ///< each joint's h_u the run started with
+  ObservedFindings observed;      ///< what the supervisor found and, observing only, let pass
+  Finding start_refused;          ///< why the start was refused before any torque; ok() if it was not
+  double preset_time_s = 0.0;     ///< the T_p the run's envelope started with (planned or configured)
+  nlohmann::json envelope_start;  ///< envelope_start_json of the run
 };
 
 /// The configuration qarmd would run `scenario` with: loop.mode run on the virtual clock at the

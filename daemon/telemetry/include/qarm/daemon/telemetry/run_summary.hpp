@@ -7,6 +7,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "qarm/daemon/telemetry/reason.hpp"
 #include "qarm/daemon/telemetry/run_statistics.hpp"
 #include "qarm/daemon/telemetry/sample.hpp"
 
@@ -20,6 +21,10 @@ nlohmann::json fault_json(const std::optional<FaultRecord>& fault);
 
 /// The run summary as JSON: per-joint statistics, fault (or null), control cycles, telemetry
 /// samples, simulated and wall seconds.
+/// The envelope a run started with (T_p, each joint's h_u) and, if the start was refused before
+/// any torque, why: {"preset_time_s", "h_u", "start_refused": null or {reason, joint, message}}.
+nlohmann::json envelope_start_json(const controller::PerformanceSpec& run, const Finding& refused);
+
 nlohmann::json summary_json(const std::vector<JointStatistics>& joints, const std::optional<FaultRecord>& fault,
                             long cycles, long samples, double sim_seconds, double wall_seconds);
 

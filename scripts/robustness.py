@@ -1,0 +1,198 @@
+#!/usr/bin/python3
+"""Regenerates docs/robustness.md and docs/figures/robustness_*.png: every plant perturbation a
+real QArm adds (the scenario `plant:` options), alone at two or three levels and then combined,
+for each configuration, over starts that move all four joints, most of them near the joint
+limits. Each run is qarm-sweep with the supervisor enforced, as qarmd runs; a start the envelope
+cannot carry is refused before any torque and counted apart.
+
+Usage: scripts/robustness.py [--build build/release] [--jobs N] [--duration S] [--reuse]
+Takes about 17 minutes on two cores (1692 runs of 20 s).
+"""
+import argparse
+import csv
+import json
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+OUT = ROOT / "out" / "robustness"
+FIGURES = ROOT / "docs" / "figures"
+
+# Starts: every joint moved, three of the four near a limit in most of them (Q1 +-170, Q2 +-85,
+# Q3 -95/+75, Q4 +-160 deg; the values are 3-10 deg inside).
+STARTS = ["--grid", "q1=-2.8,2.8", "--grid", "q2=-1.3,0.3,1.3", "--grid", "q3=-1.5,0.3,1.2", "--grid", "q4=0,2.6"]
+START_COUNT = 2 * 3 * 3 * 2
+
+# (label, [plant options]); each alone, then the combined worst case.
+PERTURBATIONS = [
+    ("nominal", []),
+    ("payload 0.1 kg", ["payload_kg=0.1"]),
+    ("payload 0.175 kg", ["payload_kg=0.175"]),
+    ("payload 0.35 kg", ["payload_kg=0.35"]),
+    ("friction 0.5x", ["friction_scale=0.5"]),
+    ("friction 1.5x", ["friction_scale=1.5"]),
+    ("stiction 0.1 N m", ["stiction_nm=0.1"]),
+    ("stiction 0.2 N m", ["stiction_nm=0.2"]),
+    ("speed resolution 0.024 rad/s", ["velocity_resolution_rad_s=0.024"]),
+    ("read delay 1 cycle", ["read_delay_cycles=1"]),
+    ("read delay 2 cycles", ["read_delay_cycles=2"]),
+    ("current loop 1 ms", ["current_lag_s=0.001"]),
+    ("current loop 2 ms", ["current_lag_s=0.002"]),
+    ("torque constant 0.85x", ["torque_constant_scale=0.85"]),
+    ("torque constant 1.15x", ["torque_constant_scale=1.15"]),
+    ("combined, payload 0.1 kg", ["payload_kg=0.1", "friction_scale=1.5", "stiction_nm=0.2",
+                                  "velocity_resolution_rad_s=0.024", "read_delay_cycles=2", "current_lag_s=0.002",
+                                  "torque_constant_scale=0.85"]),
+]
+
+# The baselines are measured on these only.
+BASELINE_PERTURBATIONS = ["nominal", "payload 0.175 kg", "friction 1.5x", "read delay 2 cycles",
+                          "combined, payload 0.1 kg"]
+
+# (label, scenario, gains or None for the scenario's own)
+CONFIGS = [
+    ("qarm_hw (adaptive PPC)", "config/scenarios/qarm_hw.yaml", None),
+    ("qarm_sim_500hz (adaptive PPC)", "config/scenarios/qarm_sim_500hz.yaml", None),
+    ("qarm_hw, PD + gravity", "config/scenarios/qarm_hw.yaml", "config/gains/baseline_pd_gravity.yaml"),
+    ("qarm_hw, computed torque", "config/scenarios/qarm_hw.yaml", "config/gains/baseline_computed_torque.yaml"),
+    ("qarm_hw, classic PPC", "config/scenarios/qarm_hw.yaml", "config/gains/baseline_classic_ppc.yaml"),
+]
+
+
+def slug(text):
+    return "".join(c if c.isalnum() else "_" for c in text).strip("_").lower()
+
+
+def sweep(args, scenario, gains, options, out):
+    if args.reuse and (out / "summary.json").exists():
+        return
+    cmd = [args.build / "daemon/qarm-sweep", ROOT / scenario, "--out", out, "--duration", str(args.duration), *STARTS]
+    if args.jobs:
+        cmd += ["--jobs", str(args.jobs)]
+    if gains:
+        cmd += ["--gains", ROOT / gains]
+    for o in options:
+        cmd += ["--grid", "plant." + o]
+    print("+", " ".join(str(c) for c in cmd), file=sys.stderr, flush=True)
+    # qarm-sweep exits 1 when a run did not pass; that is a result here, not an error.
+    subprocess.run([str(c) for c in cmd], check=False, stdout=subprocess.DEVNULL)
+    if not (out / "summary.json").exists():
+        sys.exit(f"qarm-sweep wrote no summary in {out}")
+
+
+def tally(out):
+    rows = list(csv.DictReader(open(out / "runs.csv")))
+    s = json.loads((out / "summary.json").read_text())
+    faults = {}
+    for r in rows:
+        if r["fault_reason"]:
+            key = f"{r['fault_reason']} Q{r['fault_joint']}"
+            faults[key] = faults.get(key, 0) + 1
+    violated = sum(1 for r in rows if not r["fault_reason"] and not r["start_refused"] and r["passed"] == "0")
+    return {
+        "runs": len(rows),
+        "held": sum(1 for r in rows if r["passed"] == "1"),
+        "refused": sum(1 for r in rows if r["start_refused"]),
+        "faulted": sum(1 for r in rows if r["fault_reason"]),
+        "violated": violated,
+        "faults": faults,
+        "worst_ratio": max(s["worst_max_error_ratio_after_tp"]),
+    }
+
+
+def heatmap(results, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    labels = [p[0] for p in PERTURBATIONS]
+    configs = [c[0] for c in CONFIGS]
+    share = np.zeros((len(labels), len(configs)))
+    text = [["" for _ in configs] for _ in labels]
+    for i, p in enumerate(labels):
+        for j, c in enumerate(configs):
+            t = results[c].get(p)
+            if t is None:
+                share[i, j] = np.nan
+                text[i][j] = "not run"
+                continue
+            accepted = t["runs"] - t["refused"]
+            share[i, j] = t["held"] / accepted if accepted else np.nan
+            text[i][j] = f"{t['held']}/{accepted}" + (f"\n{t['refused']} refused" if t["refused"] else "")
+    fig, ax = plt.subplots(figsize=(2.0 + 2.1 * len(configs), 0.9 + 0.42 * len(labels)))
+    im = ax.imshow(share, cmap="RdYlGn", vmin=0.0, vmax=1.0, aspect="auto")
+    for i in range(len(labels)):
+        for j in range(len(configs)):
+            ax.text(j, i, text[i][j], ha="center", va="center", fontsize=7)
+    ax.set_xticks(range(len(configs)), [c.replace(" (", "\n(").replace(", ", ",\n") for c in configs], fontsize=8)
+    ax.set_yticks(range(len(labels)), labels, fontsize=8)
+    ax.set_title(f"Accepted starts held for {START_COUNT} starts near the joint limits (supervisor enforced)",
+                 fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.03, label="held / accepted")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def ratio_plot(results, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    labels = [p[0] for p in PERTURBATIONS]
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    width = 0.8 / len(CONFIGS)
+    for j, (c, _, _) in enumerate(CONFIGS):
+        values = [results[c][p]["worst_ratio"] if p in results[c] else 0.0 for p in labels]
+        ax.bar(np.arange(len(labels)) + j * width, values, width, label=c)
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_yscale("log")
+    ax.set_ylabel("worst max |e| / lambda after T_p")
+    ax.set_xticks(np.arange(len(labels)) + 0.4 - width / 2, labels, rotation=40, ha="right", fontsize=8)
+    ax.legend(fontsize=7)
+    ax.set_title("Worst tracking error against the envelope (1 = its edge), over all runs of each cell", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--build", type=pathlib.Path, default=ROOT / "build" / "release")
+    parser.add_argument("--jobs", type=int, default=0)
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--reuse", action="store_true", help="keep sweeps already in out/robustness")
+    args = parser.parse_args()
+    results = {}
+    for label, scenario, gains in CONFIGS:
+        results[label] = {}
+        for p_label, options in PERTURBATIONS:
+            if gains and "baseline" in gains and p_label not in BASELINE_PERTURBATIONS:
+                continue
+            out = OUT / slug(label) / slug(p_label)
+            sweep(args, scenario, gains, options, out)
+            results[label][p_label] = tally(out)
+    (OUT / "results.json").write_text(json.dumps(results, indent=1))
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    heatmap(results, FIGURES / "robustness_matrix.png")
+    ratio_plot(results, FIGURES / "robustness_error_ratio.png")
+    for label, _, _ in CONFIGS:
+        print(f"\n{label}")
+        print("| perturbation | held | refused | faulted | held but a bound crossed | faults | worst max\\|e\\|/lambda |")
+        print("|---|---|---|---|---|---|---|")
+        for p_label, _ in PERTURBATIONS:
+            t = results[label].get(p_label)
+            if t is None:
+                continue
+            faults = ", ".join(f"{k}: {v}" for k, v in sorted(t["faults"].items())) or "-"
+            print(f"| {p_label} | {t['held']} | {t['refused']} | {t['faulted']} | {t['violated']} | {faults} | "
+                  f"{t['worst_ratio']:.3f} |")
+
+
+if __name__ == "__main__":
+    main()
