@@ -6,7 +6,7 @@ limits. Each run is qarm-sweep with the supervisor enforced, as qarmd runs; a st
 cannot carry is refused before any torque and counted apart.
 
 Usage: scripts/robustness.py [--build build/release] [--jobs N] [--duration S] [--reuse]
-Takes about 17 minutes on two cores (1692 runs of 20 s).
+Takes about 10 minutes on two cores (about 2600 runs of 20 s, most refused at once or ended by a fault).
 """
 import argparse
 import csv
@@ -21,8 +21,10 @@ FIGURES = ROOT / "docs" / "figures"
 
 # Starts: every joint moved, three of the four near a limit in most of them (Q1 +-170, Q2 +-85,
 # Q3 -95/+75, Q4 +-160 deg; the values are 3-10 deg inside).
-STARTS = ["--grid", "q1=-2.8,2.8", "--grid", "q2=-1.3,0.3,1.3", "--grid", "q3=-1.5,0.3,1.2", "--grid", "q4=0,2.6"]
-START_COUNT = 2 * 3 * 3 * 2
+NEAR_LIMITS = ["--grid", "q1=-2.8,2.8", "--grid", "q2=-1.3,0.3,1.3", "--grid", "q3=-1.5,0.3,1.2", "--grid", "q4=0,2.6"]
+# ... and moderate starts, every joint moved, around the paper's (q2, q3 within 0.4 rad of 0).
+MODERATE = ["--grid", "q1=-0.3,0.3", "--grid", "q2=-0.4,0.4", "--grid", "q3=-0.4,0.4", "--grid", "q4=-0.3,0.3"]
+START_SETS = [("near the limits", NEAR_LIMITS, 36), ("moderate", MODERATE, 16)]
 
 # (label, [plant options]); each alone, then the combined worst case.
 PERTURBATIONS = [
@@ -54,6 +56,7 @@ BASELINE_PERTURBATIONS = ["nominal", "payload 0.175 kg", "friction 1.5x", "read 
 CONFIGS = [
     ("qarm_hw (adaptive PPC)", "config/scenarios/qarm_hw.yaml", None),
     ("qarm_sim_500hz (adaptive PPC)", "config/scenarios/qarm_sim_500hz.yaml", None),
+    ("qarm_sim_500hz, lambda_inf 0.05 rad", "config/scenarios/qarm_sim_500hz.yaml", "lambda_inf=0.05"),
     ("qarm_hw, PD + gravity", "config/scenarios/qarm_hw.yaml", "config/gains/baseline_pd_gravity.yaml"),
     ("qarm_hw, computed torque", "config/scenarios/qarm_hw.yaml", "config/gains/baseline_computed_torque.yaml"),
     ("qarm_hw, classic PPC", "config/scenarios/qarm_hw.yaml", "config/gains/baseline_classic_ppc.yaml"),
@@ -64,14 +67,47 @@ def slug(text):
     return "".join(c if c.isalnum() else "_" for c in text).strip("_").lower()
 
 
-def sweep(args, scenario, gains, options, out):
+def judged_like_qarm_hw(gains):
+    """A baseline's gain file with qarm_hw's performance section, so that the same envelope plans
+    its start and judges its run."""
+    hw = (ROOT / "config/gains/qarm_hw.yaml").read_text()
+    block = hw[hw.index("performance:"):hw.index("adaptive_ppc:")]
+    text = (ROOT / gains).read_text()
+    start = text.index("performance:")
+    lines = text[start:].split("\n")
+    kept = 1
+    while kept < len(lines) and (lines[kept].startswith(" ") or not lines[kept].strip()):
+        kept += 1
+    end = start + len("\n".join(lines[:kept]))
+    out = OUT / "gains" / pathlib.Path(gains).name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text[:start] + block.rstrip() + "\n" + text[end:])
+    return out
+
+
+def widened(lambda_inf):
+    """The 500 Hz gains with lambda_inf widened to `lambda_inf` rad (the price of robustness)."""
+    text = (ROOT / "config/gains/qarm_sim_500hz.yaml").read_text()
+    out = OUT / "gains" / f"qarm_sim_500hz_lambda_inf_{lambda_inf}.yaml"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text.replace("lambda_inf_rad: 0.005", f"lambda_inf_rad: {lambda_inf}", 1))
+    return out
+
+
+def gains_file(gains):
+    if gains.startswith("lambda_inf="):
+        return widened(gains.split("=")[1])
+    return judged_like_qarm_hw(gains) if "baseline" in gains else ROOT / gains
+
+
+def sweep(args, scenario, gains, options, starts, out):
     if args.reuse and (out / "summary.json").exists():
         return
-    cmd = [args.build / "daemon/qarm-sweep", ROOT / scenario, "--out", out, "--duration", str(args.duration), *STARTS]
+    cmd = [args.build / "daemon/qarm-sweep", ROOT / scenario, "--out", out, "--duration", str(args.duration), *starts]
     if args.jobs:
         cmd += ["--jobs", str(args.jobs)]
     if gains:
-        cmd += ["--gains", ROOT / gains]
+        cmd += ["--gains", gains_file(gains)]
     for o in options:
         cmd += ["--grid", "plant." + o]
     print("+", " ".join(str(c) for c in cmd), file=sys.stderr, flush=True)
@@ -101,7 +137,7 @@ def tally(out):
     }
 
 
-def heatmap(results, path):
+def heatmap(results, path, title):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -129,8 +165,7 @@ def heatmap(results, path):
             ax.text(j, i, text[i][j], ha="center", va="center", fontsize=7)
     ax.set_xticks(range(len(configs)), [c.replace(" (", "\n(").replace(", ", ",\n") for c in configs], fontsize=8)
     ax.set_yticks(range(len(labels)), labels, fontsize=8)
-    ax.set_title(f"Accepted starts held for {START_COUNT} starts near the joint limits (supervisor enforced)",
-                 fontsize=9)
+    ax.set_title(f"Accepted starts held, {title} (supervisor enforced)", fontsize=9)
     fig.colorbar(im, ax=ax, fraction=0.03, label="held / accepted")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -155,10 +190,69 @@ def ratio_plot(results, path):
     ax.set_ylabel("worst max |e| / lambda after T_p")
     ax.set_xticks(np.arange(len(labels)) + 0.4 - width / 2, labels, rotation=40, ha="right", fontsize=8)
     ax.legend(fontsize=7)
-    ax.set_title("Worst tracking error against the envelope (1 = its edge), over all runs of each cell", fontsize=9)
+    ax.set_title("Worst tracking error against the envelope (1 = its edge), moderate starts, all runs of each cell",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+EXAMPLE_START = "2.8,-1.3,1.2,2.6"
+EXAMPLE_PLANT = {"read_delay_cycles": 2, "current_lag_s": 0.002, "velocity_resolution_rad_s": 0.024,
+                 "friction_scale": 1.5}
+
+
+def example(args):
+    """One run of qarm_hw from near the limits with the servos' sensing (2 cycles of delay, a 2 ms
+    current loop, 0.024 rad/s speed steps) and 1.5x friction: every joint's error inside its
+    barrier and its velocity against c_2."""
+    out = OUT / "example"
+    if not (args.reuse and (out / "telemetry.csv").exists()):
+        text = (ROOT / "config/scenarios/qarm_hw.yaml").read_text()
+        text = text.replace("../robots/", str(ROOT / "config/robots") + "/").replace(
+            "../gains/", str(ROOT / "config/gains") + "/")
+        extra = "".join(f"  {k}: {v}\n" for k, v in EXAMPLE_PLANT.items())
+        text = text.replace("plant:\n", "plant:\n" + extra, 1)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "scenario.yaml").write_text(text)
+        cmd = [args.build / "daemon/qarm-sim", out / "scenario.yaml", "--out", out, "--quiet",
+               "--initial-q=" + EXAMPLE_START, "--duration", str(args.duration)]
+        subprocess.run([str(c) for c in cmd], check=False)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(out / "telemetry.csv")))
+    t = [float(r["t"]) for r in rows]
+    fig, axes = plt.subplots(2, 4, figsize=(14, 6), sharex=True)
+    for j in range(1, 5):
+        e = [float(r[f"e_{j}"]) for r in rows]
+        bound = [float(r[f"bound_{j}"]) for r in rows]
+        dq = [float(r[f"dq_{j}"]) for r in rows]
+        c2 = float(rows[0][f"dq_bound_{j}"])
+        ax = axes[0][j - 1]
+        ax.plot(t, e, lw=1, label="e")
+        ax.plot(t, bound, "k:", lw=1, label=r"$\pm h_1\lambda$")
+        ax.plot(t, [-b for b in bound], "k:", lw=1)
+        ax.set_yscale("symlog", linthresh=0.01)
+        ax.set_title(f"Q{j} error inside its barrier", fontsize=9)
+        ax = axes[1][j - 1]
+        ax.plot(t, dq, lw=1, color="tab:orange", label="dq")
+        ax.axhline(c2, color="k", ls=":", lw=1, label=r"$\pm c_2$")
+        ax.axhline(-c2, color="k", ls=":", lw=1)
+        ax.set_title(f"Q{j} velocity against c_2", fontsize=9)
+        ax.set_xlabel("t [s]")
+    axes[0][0].set_ylabel("rad (symmetric log)")
+    axes[1][0].set_ylabel("rad/s")
+    axes[0][0].legend(fontsize=7)
+    axes[1][0].legend(fontsize=7)
+    fig.suptitle(f"qarm_hw from q(0) = ({EXAMPLE_START}) with "
+                 + ", ".join(f"{k} {v}" for k, v in EXAMPLE_PLANT.items()), fontsize=9)
+    fig.tight_layout()
+    fig.savefig(FIGURES / "robustness_example.png", dpi=110)
+    plt.close(fig)
+    return json.loads((out / "summary.json").read_text())
 
 
 def main():
@@ -168,21 +262,31 @@ def main():
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--reuse", action="store_true", help="keep sweeps already in out/robustness")
     args = parser.parse_args()
-    results = {}
-    for label, scenario, gains in CONFIGS:
-        results[label] = {}
-        for p_label, options in PERTURBATIONS:
-            if gains and "baseline" in gains and p_label not in BASELINE_PERTURBATIONS:
-                continue
-            out = OUT / slug(label) / slug(p_label)
-            sweep(args, scenario, gains, options, out)
-            results[label][p_label] = tally(out)
-    (OUT / "results.json").write_text(json.dumps(results, indent=1))
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    heatmap(results, FIGURES / "robustness_matrix.png")
-    ratio_plot(results, FIGURES / "robustness_error_ratio.png")
+    every = {}
+    for set_label, starts, count in START_SETS:
+        results = {}
+        for label, scenario, gains in CONFIGS:
+            results[label] = {}
+            for p_label, options in PERTURBATIONS:
+                if gains and "baseline" in gains and p_label not in BASELINE_PERTURBATIONS:
+                    continue
+                out = OUT / slug(set_label) / slug(label) / slug(p_label)
+                sweep(args, scenario, gains, options, starts, out)
+                results[label][p_label] = tally(out)
+        every[set_label] = results
+        FIGURES.mkdir(parents=True, exist_ok=True)
+        heatmap(results, FIGURES / f"robustness_{slug(set_label)}.png", f"{count} starts {set_label}")
+        print_tables(results, f"{count} starts {set_label}")
+    (OUT / "results.json").write_text(json.dumps(every, indent=1))
+    ratio_plot(every["moderate"], FIGURES / "robustness_error_ratio.png")
+    summary = example(args)
+    print(f"\nexample run: fault {summary['fault']}, envelope start {summary.get('envelope_start')}")
+
+
+def print_tables(results, title):
+    print(f"\n## {title}")
     for label, _, _ in CONFIGS:
-        print(f"\n{label}")
+        print(f"\n{label}\n")
         print("| perturbation | held | refused | faulted | held but a bound crossed | faults | worst max\\|e\\|/lambda |")
         print("|---|---|---|---|---|---|---|")
         for p_label, _ in PERTURBATIONS:

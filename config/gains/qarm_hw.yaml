@@ -26,7 +26,7 @@ adaptive_ppc:
   adaptive_discretisation: exponential
   # Beyond the paper (docs/control.md):
   velocity_step: tangent            # the paper's; secant measured no better (docs/control.md)
-  velocity_demand_limit: 0.7        # alpha_1 never asks for more than 0.7 c2
+  velocity_demand_limit: 0.5        # alpha_1 never asks for more than 0.5 c2 (0.7 lost Q4 to 1-2 cycles of read delay, docs/robustness.md)
   clip_at_torque_limits: true       # the law clips at the robot file's limits, coupling-aware
   anti_windup: conditional_integration
   friction_compensation: true       # the robot file's friction at the reference velocity

@@ -52,6 +52,29 @@ SimulatedPlant::SimulatedPlant(const controller::RobotModel& model, const PlantO
   }
   mass_.setZero(n_, n_);
   history_.fill(initial);  // before the first period, the sensors have only ever seen the start
+  // The friction's steepest slope at rest, c_i = s (B_v + B_c / v_s) + S / v_s, against the
+  // inertia at the start: RK4 on qdd = -(c / M) dq is stable for h c / M < 2.78; 2 leaves margin.
+  if (!true_dynamics_.evaluate(initial.position, initial.velocity, mass_, coriolis_, gravity_)) {
+    throw std::invalid_argument("the plant's dynamics refused the initial state");
+  }
+  for (int i = 0; i < n_; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    double slope = stiction_nm_[k] / options.coulomb_smoothing_velocity_rad_s;
+    if (options.friction) {
+      const controller::JointFriction& f = model.friction[k];
+      slope += friction_scale_[k] * (f.viscous_nm_s_per_rad + f.coulomb_nm / options.coulomb_smoothing_velocity_rad_s);
+    }
+    if (!(slope > 0.0)) continue;
+    const double step = 2.0 * (1.0 + options.delta_mass) * mass_(i, i) / slope;
+    if (stable_step_s_ == 0.0 || step < stable_step_s_) stable_step_s_ = step;
+  }
+  mass_.setZero(n_, n_);
+}
+
+int SimulatedPlant::substeps_for(double period_s) const noexcept {
+  if (!(stable_step_s_ > 0.0)) return options_.substeps;
+  const double needed = std::ceil(period_s / stable_step_s_ - 1e-9);
+  return std::max(options_.substeps, needed < 1e6 ? static_cast<int>(needed) : 1000000);
 }
 
 double SimulatedPlant::current_decay(double dt) const noexcept {
@@ -109,10 +132,11 @@ bool SimulatedPlant::acceleration(const JointVector& q, const JointVector& dq, c
 
 bool SimulatedPlant::advance(const JointVector& torque, double period_s) noexcept {
   saturate(torque, applied_);  // the command, held over the period (zero-order hold)
-  const double h = period_s / options_.substeps;
+  const int substeps = substeps_for(period_s);
+  const double h = period_s / substeps;
   JointVector q = state_.position;
   JointVector dq = state_.velocity;
-  for (int s = 0; s < options_.substeps; ++s) {
+  for (int s = 0; s < substeps; ++s) {
     // Classic RK4 on (q, dq), the torque taken at each stage's time.
     const double t0 = s * h;
     produced_torque(t0, stage_torque_);

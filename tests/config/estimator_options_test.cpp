@@ -257,7 +257,7 @@ TEST(GainsLoader, MadeAdaptivePpcCarriesTheFilesOptionsAndTheRobotsData) {
   const auto* ppc = dynamic_cast<controller::AdaptivePpcController*>(law.get());
   ASSERT_NE(ppc, nullptr);
   EXPECT_EQ(ppc->parameters().velocity_step, VelocityStep::Tangent);
-  EXPECT_DOUBLE_EQ(ppc->parameters().velocity_demand_limit, 0.7);
+  EXPECT_DOUBLE_EQ(ppc->parameters().velocity_demand_limit, 0.5);
   EXPECT_EQ(ppc->parameters().anti_windup, AntiWindup::ConditionalIntegration);
   EXPECT_EQ(ppc->parameters().torque_limits_nm, (std::vector<double>{10.6, 21.2, 10.6, 4.1}));
   EXPECT_EQ(ppc->parameters().friction.size(), 4U);

@@ -69,7 +69,7 @@ TEST(GainsLoader, LoadsShippedSampledRateGainsWithTheirLawOptions) {
   const std::vector<double> sampled_k1{5, 11, 10, 5}, sampled_k2{50, 150, 150, 50}, paper_kd{1, 2000, 5000, 1};
   for (const Shipped& f :
        {Shipped{"qarm_sim_500hz", 0.6, 2.0, 0.005, 5.0, 2.5, sampled_k1, sampled_k2, paper_kd},
-        Shipped{"qarm_hw", 0.7, 0.5, 0.05, 10.0, 1.0, {5, 11, 10, 5}, {50, 150, 150, 50}, {1, 500, 500, 1}}}) {
+        Shipped{"qarm_hw", 0.5, 0.5, 0.05, 10.0, 1.0, {5, 11, 10, 5}, {50, 150, 150, 50}, {1, 500, 500, 1}}}) {
     SCOPED_TRACE(f.name);
     const ControllerConfig c = load_gains(shipped_gains_path(f.name), 4);
     EXPECT_EQ(c.law, "adaptive_ppc");

@@ -120,7 +120,7 @@ TEST(Qarmd, AnyStartInsideTheLimitsHoldsOrIsRefusedBeforeTorque) {
   };
   for (const Start& start : starts) {
     config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_hw.yaml"));
-    s.duration_s = 16.0;
+    s.duration_s = 20.0;
     for (int i = 0; i < 4; ++i) s.initial.position[i] = start.q[static_cast<std::size_t>(i)];
     SCOPED_TRACE(testing::Message() << "q0 = " << s.initial.position.transpose());
     const SimulationResult r = run_simulation(s);
@@ -132,8 +132,8 @@ TEST(Qarmd, AnyStartInsideTheLimitsHoldsOrIsRefusedBeforeTorque) {
       continue;
     }
     EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
-    EXPECT_EQ(r.cycles, 8000);
-    EXPECT_LT(r.preset_time_s, 12.0) << "T_p must leave time after it to judge the envelope";
+    EXPECT_EQ(r.cycles, 10000);
+    EXPECT_LT(r.preset_time_s, 15.0) << "T_p must leave time after it to judge the envelope";
     for (std::size_t i = 0; i < r.joints.size(); ++i) {
       const JointStatistics& j = r.joints[i];
       EXPECT_GT(j.samples_after_tp, 0) << "joint " << i + 1;

@@ -8,6 +8,7 @@
 
 #include "qarm/config/robot_loader.hpp"
 #include "qarm/controller/chain_dynamics.hpp"
+#include "qarm/controller/dynamics.hpp"
 #include "qarm/sim_backend/simulated_hardware.hpp"
 #include "test_paths.hpp"
 
@@ -289,6 +290,46 @@ TEST(SimulatedJointHardware, HoldsNoTorqueUntilEnabled) {
   hw.disable();
   EXPECT_TRUE(hw.held_torque().isZero());
   EXPECT_EQ(hw.write(Eigen::Vector3d(1, 2, 3)), hal::HalStatus::BadFrame);
+}
+
+}  // namespace
+}  // namespace qarm::sim
+
+namespace qarm::sim {
+namespace {
+
+// Stiction on the wrist (0.0007 kg m^2 of link inertia, no published rotor inertia) makes its
+// smoothed friction stiff: time constant M / c of 54 us at 0.1 N m, below a 0.4 ms RK4 step. The
+// plant then integrates in steps short enough (h c / M <= 2), and a joint creeping under a torque
+// below its breakaway moves as its velocity says; at 5 steps of 0.4 ms its velocity chattered
+// while its position stood still, which the supervisor reads as a frozen sensor.
+TEST(SimulatedPlant, StiffFrictionGetsShortEnoughStepsAndTheVelocityMatchesTheMotion) {
+  const controller::RobotModel robot = qarm_model();
+  PlantOptions options;
+  options.friction = true;
+  const JointState rest{Eigen::Vector4d(0.0, 0.2, 0.2, 0.0), Eigen::Vector4d::Zero()};
+  EXPECT_EQ(SimulatedPlant(robot, options, rest).substeps_for(0.002), 5);  // nothing stiff: as configured
+  options.stiction_nm = {0.1};
+  SimulatedPlant plant(robot, options, rest);
+  EXPECT_GE(plant.substeps_for(0.002), 19);
+  controller::RigidBodyDynamics model(robot, options.true_model);
+  JointVector torque(4);
+  ASSERT_TRUE(model.gravity_torques(rest.position, torque));  // the other joints held where they are
+  torque[3] = 0.5 * robot.friction[3].coulomb_nm;             // the wrist below its breakaway: it creeps
+  double integrated = 0.0;
+  int sign_changes = 0;
+  double last = 0.0;
+  for (int k = 0; k < 500; ++k) {
+    ASSERT_TRUE(plant.advance(torque, 0.002));
+    const double v = plant.true_state().velocity[3];
+    integrated += v * 0.002;
+    if (k > 50 && v * last < 0.0) ++sign_changes;
+    last = v;
+  }
+  const double moved = plant.true_state().position[3] - rest.position[3];
+  EXPECT_GT(moved, 0.0);
+  EXPECT_NEAR(integrated, moved, 0.05 * moved);
+  EXPECT_EQ(sign_changes, 0);
 }
 
 }  // namespace

@@ -38,7 +38,7 @@ struct PlantOptions {
   bool encoder_quantisation = false;
   double position_noise_counts = 0.0;  ///< std. dev. of encoder noise, before quantisation
   double velocity_noise_rad_s = 0.0;   ///< std. dev. of velocity-channel noise
-  int substeps = 5;                    ///< RK4 steps per control period
+  int substeps = 5;  ///< RK4 steps per control period, at least; more where the friction is stiff (substeps_for)
   std::uint64_t seed = 1;
   // What a real arm adds that the law's model leaves out. Per-joint values are one number for
   // every joint or one per joint.
@@ -88,6 +88,11 @@ class SimulatedPlant {
   /// The torque sat(tau) the joints receive for a command [N m]; real-time safe.
   void saturate(const JointVector& torque, JointVector& applied) const noexcept;
 
+  /// The RK4 steps `period_s` is integrated in: `substeps`, or more where a joint's smoothed
+  /// friction is stiff against its inertia (stiction on the light wrist), so that every step h
+  /// keeps h c_i / M_ii <= 2, inside RK4's stability bound of 2.78 on a damping of slope c_i.
+  [[nodiscard]] int substeps_for(double period_s) const noexcept;
+
   [[nodiscard]] const JointState& true_state() const noexcept { return state_; }
   [[nodiscard]] double time_s() const noexcept { return time_s_; }
   [[nodiscard]] const PlantOptions& options() const noexcept { return options_; }
@@ -119,6 +124,7 @@ class SimulatedPlant {
   JointVector stage_torque_;
   std::array<JointState, kMaxReadDelayCycles + 1> history_{};  ///< true states, newest at history_head_
   int history_head_ = 0;
+  double stable_step_s_ = 0.0;  ///< the longest RK4 step the friction's stiffness allows; 0: no limit
   std::mt19937_64 rng_;
 };
 
