@@ -43,6 +43,8 @@ PERTURBATIONS = [
     ("current loop 2 ms", ["current_lag_s=0.002"]),
     ("torque constant 0.85x", ["torque_constant_scale=0.85"]),
     ("torque constant 1.15x", ["torque_constant_scale=1.15"]),
+    ("sensing combined: delay 2, current loop 2 ms, speed resolution", ["read_delay_cycles=2", "current_lag_s=0.002",
+                                                                       "velocity_resolution_rad_s=0.024"]),
     ("combined, payload 0.1 kg", ["payload_kg=0.1", "friction_scale=1.5", "stiction_nm=0.2",
                                   "velocity_resolution_rad_s=0.024", "read_delay_cycles=2", "current_lag_s=0.002",
                                   "torque_constant_scale=0.85"]),
@@ -198,25 +200,24 @@ def ratio_plot(results, path):
 
 
 EXAMPLE_START = "2.8,-1.3,1.2,2.6"
-EXAMPLE_PLANT = {"read_delay_cycles": 2, "current_lag_s": 0.002, "velocity_resolution_rad_s": 0.024,
-                 "friction_scale": 1.5}
+EXAMPLE_PLANT = {"read_delay_cycles": 2, "current_lag_s": 0.002, "velocity_resolution_rad_s": 0.024}
 
 
 def example(args):
     """One run of qarm_hw from near the limits with the servos' sensing (2 cycles of delay, a 2 ms
-    current loop, 0.024 rad/s speed steps) and 1.5x friction: every joint's error inside its
-    barrier and its velocity against c_2."""
+    current loop, 0.024 rad/s speed steps): every joint's error inside its barrier and its
+    velocity against c_2."""
     out = OUT / "example"
     if not (args.reuse and (out / "telemetry.csv").exists()):
         text = (ROOT / "config/scenarios/qarm_hw.yaml").read_text()
         text = text.replace("../robots/", str(ROOT / "config/robots") + "/").replace(
             "../gains/", str(ROOT / "config/gains") + "/")
         extra = "".join(f"  {k}: {v}\n" for k, v in EXAMPLE_PLANT.items())
-        text = text.replace("plant:\n", "plant:\n" + extra, 1)
+        text = text.replace("plant:\n", "plant:\n" + extra, 1).replace("duration_s: 60", f"duration_s: {args.duration}", 1)
         out.mkdir(parents=True, exist_ok=True)
         (out / "scenario.yaml").write_text(text)
         cmd = [args.build / "daemon/qarm-sim", out / "scenario.yaml", "--out", out, "--quiet",
-               "--initial-q=" + EXAMPLE_START, "--duration", str(args.duration)]
+               "--initial-q=" + EXAMPLE_START]
         subprocess.run([str(c) for c in cmd], check=False)
     import matplotlib
 

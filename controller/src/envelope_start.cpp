@@ -123,7 +123,8 @@ StartPlan plan_envelope_start(const PerformanceSpec& configured, const StartJoin
     }
     // Refused; say what it would need, looking up to 1024 times further.
     double needed = INFINITY;
-    for (double far = 2.0 * cap; far <= 1024.0 * cap; far *= 2.0) {
+    for (int doubling = 1; doubling <= 10; ++doubling) {
+      const double far = std::ldexp(cap, doubling);
       if (start_is_carried(s, p, far)) {
         needed = shortest_carrying(s, p, 0.5 * far, far);
         break;
