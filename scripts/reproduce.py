@@ -7,7 +7,7 @@ qarmd's supervisor only reports); section 6 runs the shipped gains' grids with i
 qarmd runs them.
 
 Usage: scripts/reproduce.py [--build build/release] [--jobs N] [--skip-grids] [--reuse]
-Takes about half an hour on two cores (the grids are 121 runs of 60 s each).
+Takes about 11 minutes on two cores (the grids are 121 runs of 60 s each).
 """
 import argparse
 import csv
