@@ -1,9 +1,13 @@
 #include "yaml_reader.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <array>
+#include <cerrno>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <limits>
 #include <sstream>
 
@@ -71,13 +75,45 @@ Rule in_range(double lo, double hi) { return {lo, true, hi, true, false, {}}; }
 Rule positive_or_infinity() { return {0.0, false, std::nullopt, true, true, {}}; }
 
 YAML::Node load_yaml_file(const std::string& path) {
-  if (std::filesystem::is_directory(path)) throw ConfigError(path, 0, 0, "", "is a directory, not a file", "");
-  std::ifstream in(path);
-  if (!in) {
-    throw ConfigError(path, 0, 0, "", std::filesystem::exists(path) ? "cannot be read" : "file does not exist", "");
+  // Opened without blocking and checked before a byte is read: a FIFO, device or socket named
+  // here is refused at once instead of hanging the reader, and a file is read only up to
+  // kMaxConfigFileBytes.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);  // NOLINT(cppcoreguidelines-pro-type-vararg)
+  if (fd < 0) {
+    throw ConfigError(path, 0, 0, "", errno == ENOENT ? "file does not exist" : "cannot be read", "");
   }
+  std::string text;
+  const char* refused = nullptr;
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    refused = "cannot be read";
+  } else if (S_ISDIR(st.st_mode)) {
+    refused = "is a directory, not a file";
+  } else if (!S_ISREG(st.st_mode)) {
+    refused = "is not a regular file (a FIFO, device or socket is never read)";
+  } else if (st.st_size > kMaxConfigFileBytes) {
+    refused = "is larger than 1 MiB, the most a configuration file may be";
+  } else {
+    std::array<char, 65536> buffer{};
+    for (;;) {
+      const ssize_t got = ::read(fd, buffer.data(), buffer.size());
+      if (got < 0 && errno == EINTR) continue;
+      if (got < 0) {
+        refused = "cannot be read";
+        break;
+      }
+      if (got == 0) break;
+      text.append(buffer.data(), static_cast<std::size_t>(got));
+      if (text.size() > static_cast<std::size_t>(kMaxConfigFileBytes)) {
+        refused = "is larger than 1 MiB, the most a configuration file may be";
+        break;
+      }
+    }
+  }
+  ::close(fd);
+  if (refused != nullptr) throw ConfigError(path, 0, 0, "", refused, "");
   try {
-    YAML::Node root = YAML::Load(in);
+    YAML::Node root = YAML::Load(text);
     if (!root.IsDefined() || root.IsNull()) throw ConfigError(path, 0, 0, "", "file is empty", "");
     return root;
   } catch (const YAML::Exception& e) {

@@ -43,7 +43,12 @@ Rule at_least(double bound);
 Rule in_range(double lo, double hi);
 Rule positive_or_infinity();
 
-/// Parses a file; a syntax error becomes a ConfigError at its line and column.
+/// The largest configuration, gain, robot or trajectory file read [bytes].
+inline constexpr long kMaxConfigFileBytes = 1L << 20;
+
+/// Parses a file; a syntax error becomes a ConfigError at its line and column. Only a regular
+/// file of at most kMaxConfigFileBytes is read; anything else (a FIFO, a device, a directory, a
+/// larger file) is refused before it is read, and never blocks.
 YAML::Node load_yaml_file(const std::string& path);
 
 [[noreturn]] void fail_at(const std::string& file, const YAML::Node& node, const std::string& key,

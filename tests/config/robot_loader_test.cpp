@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -309,6 +311,25 @@ TEST(RobotLoader, ReportsUnreadableFile) {
   }
   fs::permissions(path, fs::perms::owner_read | fs::perms::owner_write);
   if (still_readable) GTEST_SKIP() << "this user reads files without read permission (root)";
+}
+
+// A FIFO is refused at once, without waiting for a writer (opening one to read blocks until a
+// writer comes); so are a device and a directory, and a file larger than 1 MiB is not read.
+TEST(RobotLoader, RefusesAFifoADeviceADirectoryAndAnOversizedFileWithoutReadingThem) {
+  const std::string fifo = (scratch_directory() / "robot.fifo").string();
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  expect_config_error([&] { (void)load_robot_model(fifo); }, {fifo, "", "is not a regular file", 0});
+  expect_config_error([&] { (void)load_robot_model("/dev/zero"); }, {"/dev/zero", "", "is not a regular file", 0});
+  const std::string directory = scratch_directory().string();
+  expect_config_error([&] { (void)load_robot_model(directory); }, {directory, "", "is a directory", 0});
+  const std::string big = write_file("big.yaml", "name: " + std::string((1U << 20) + 1U, 'x') + "\n");
+  expect_config_error([&] { (void)load_robot_model(big); }, {big, "", "is larger than 1 MiB", 0});
+  // At the limit it is read (and then judged by its content).
+  const std::string padded =
+      shipped_robot_text() + "#" + std::string((1U << 20) - shipped_robot_text().size() - 2, ' ') + "\n";
+  ASSERT_EQ(padded.size(), 1U << 20);
+  EXPECT_NO_THROW((void)load_robot_model(write_file("padded.yaml", padded)));
 }
 
 TEST(RobotLoader, ReportsEmptyFile) {

@@ -301,6 +301,22 @@ TEST(CommandSocket, StartIsRefusedWithTheReason) {
   EXPECT_NE(r["error"].get<std::string>().find("holding"), std::string::npos) << r.dump();
 }
 
+// A FIFO named in a reload or a start is refused at once: the command thread never waits in
+// open() for a writer, and the next command is answered.
+TEST(CommandSocket, AFifoNamedInAReloadOrAStartIsRefusedWithoutBlocking) {
+  Service s(service_config());
+  const std::string fifo = (test::scratch_directory() / "gains.fifo").string();
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  json r = s.ask({{"cmd", "reload"}, {"gains", fifo}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_NE(r.value("error", std::string()).find("is not a regular file"), std::string::npos) << r.dump();
+  r = s.ask({{"cmd", "start"}, {"trajectory", fifo}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_NE(r.value("error", std::string()).find("is not a regular file"), std::string::npos) << r.dump();
+  EXPECT_TRUE(s.ask({{"cmd", "status"}}).value("ok", false));
+}
+
 TEST(CommandSocket, AnInvalidReloadKeepsTheRunningGains) {
   Service s(service_config());
   ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
