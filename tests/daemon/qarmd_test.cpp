@@ -133,7 +133,8 @@ TEST(Qarmd, AnyStartInsideTheLimitsHoldsOrIsRefusedBeforeTorque) {
     }
     EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
     EXPECT_EQ(r.cycles, 10000);
-    EXPECT_LT(r.preset_time_s, 15.0) << "T_p must leave time after it to judge the envelope";
+    EXPECT_LT(r.envelope_start["preset_time_s"].get<double>(), 15.0)
+        << "T_p must leave time after it to judge the envelope";
     for (std::size_t i = 0; i < r.joints.size(); ++i) {
       const JointStatistics& j = r.joints[i];
       EXPECT_GT(j.samples_after_tp, 0) << "joint " << i + 1;

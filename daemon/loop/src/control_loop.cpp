@@ -138,11 +138,7 @@ bool ControlLoop::start_up() noexcept {
   law_->reset(state_);
   transition(0, 0.0, SupervisorState::Ready, Finding::of(Reason::StateReadAndChecked));
   if (service_) return true;  // torque on with the first start command
-  start_refused_ = plan_start(*trajectory_);
-  if (!start_refused_.ok()) {
-    telemetry_.push(LoopEvent{LoopEvent::Kind::StartRefused, 0, 0.0, state(), state(), start_refused_});
-    return false;
-  }
+  if (!plan_start(*trajectory_, 0, 0.0)) return false;
   const hal::HalStatus enabled = hardware_.enable();
   if (enabled != hal::HalStatus::Ok) {
     enter_fault(0, 0.0, finding_of(enabled));

@@ -72,9 +72,7 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   // The envelope's start is planned from the state just read; a start it cannot carry is
   // refused before any torque (docs/control.md, "Any start").
-  start_refused_ = plan_start(command_.trajectory ? *command_.trajectory : *trajectory_);
-  if (!start_refused_.ok()) {
-    telemetry_.push(LoopEvent{LoopEvent::Kind::StartRefused, index, t_s, state(), state(), start_refused_});
+  if (!plan_start(command_.trajectory ? *command_.trajectory : *trajectory_, index, t_s)) {
     return acknowledge(index, t_s, false, start_refused_);
   }
   const hal::HalStatus enabled = hardware_.enable();
@@ -99,23 +97,27 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
   acknowledge(index, 0.0, true, Finding::of(Reason::Started));
 }
 
-Finding ControlLoop::plan_start(const Trajectory& trajectory) noexcept {
+bool ControlLoop::plan_start(const Trajectory& trajectory, long index, double t_s) noexcept {
   const controller::PerformanceSpec& configured = config_.run.controller.ppc.performance;
   controller::evaluate_trajectory(trajectory, 0.0, reference_);
+  start_refused_ = Finding::pass();
   if (!controller::measure_start(nominal_, config_.run.controller.ppc, config_.run.robot, trajectory, state_.position,
                                  reference_, start_joints_.data())) {
-    return Finding::of(Reason::DynamicsFailure);
+    start_refused_ = Finding::of(Reason::DynamicsFailure);
+  } else {
+    const controller::StartPlan plan = controller::plan_envelope_start(
+        configured, start_joints_.data(), static_cast<int>(state_.position.size()), run_performance_);
+    if (!plan.accepted()) start_refused_ = Finding::of(reason_of(plan.verdict), plan.joint, plan.error, plan.needed);
   }
-  const controller::StartPlan plan = controller::plan_envelope_start(
-      configured, start_joints_.data(), static_cast<int>(state_.position.size()), run_performance_);
-  if (!plan.accepted()) {
+  if (!start_refused_.ok()) {
     run_performance_.take_envelope_start(configured);
-    return Finding::of(reason_of(plan.verdict), plan.joint, plan.error, plan.needed);
+    telemetry_.push(LoopEvent{LoopEvent::Kind::StartRefused, index, t_s, state(), state(), start_refused_});
+    return false;
   }
   law_->use_envelope_start(run_performance_);
   supervisor_.use_envelope_start(run_performance_);
   statistics_.use_envelope_start(run_performance_);
-  return Finding::pass();
+  return true;
 }
 
 void ControlLoop::clear_fault(long index, double t_s) noexcept {

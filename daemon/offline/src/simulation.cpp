@@ -66,7 +66,6 @@ SimulationResult run_simulation(const config::Scenario& scenario, const Simulati
   result.supervisor = options.supervisor;
   result.observed = loop.observed();
   result.start_refused = loop.start_refused();
-  result.preset_time_s = loop.run_performance().preset_time_s;
   result.envelope_start = envelope_start_json(loop.run_performance(), loop.start_refused());
   return result;
 }

@@ -202,7 +202,7 @@ std::string sweep_csv_row(const SweepRun& run) {
     out << ",,";
   }
   out << ',' << (run.result.start_refused.ok() ? "" : to_string(run.result.start_refused.reason)) << ','
-      << run.result.preset_time_s;
+      << run.result.envelope_start.value("preset_time_s", 0.0);
   for (const JointStatistics& j : run.result.joints) {
     out << ',' << j.envelope_violations_after_tp << ',' << j.max_error_ratio_after_tp << ',' << j.rms_error_after_tp
         << ',' << j.peak_abs_velocity << ',' << j.velocity_bound_violations << ',' << j.peak_abs_torque;

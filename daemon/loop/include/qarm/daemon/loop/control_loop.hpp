@@ -161,8 +161,9 @@ class ControlLoop {
   void acknowledge(long index, double t_s, bool accepted, const Finding& result) noexcept;
   void start_run(long index, double t_s) noexcept;
   /// Plans the envelope's start for `trajectory` from the state just read; on acceptance the
-  /// law, supervisor and statistics take it. Real-time safe.
-  Finding plan_start(const Trajectory& trajectory) noexcept;
+  /// law, supervisor and statistics take it, on refusal start_refused_ says why and the event
+  /// is pushed. Real-time safe.
+  bool plan_start(const Trajectory& trajectory, long index, double t_s) noexcept;
   void clear_fault(long index, double t_s) noexcept;
   void reload(long index, double t_s) noexcept;
   void retire(std::unique_ptr<controller::JointController> law) noexcept;

@@ -38,7 +38,6 @@ struct SimulationResult {
   SupervisorMode supervisor = SupervisorMode::Enforce;
   ObservedFindings observed;      ///< what the supervisor found and, observing only, let pass
   Finding start_refused;          ///< why the start was refused before any torque; ok() if it was not
-  double preset_time_s = 0.0;     ///< the T_p the run's envelope started with (planned or configured)
   nlohmann::json envelope_start;  ///< envelope_start_json of the run
 };
 
