@@ -1,4 +1,5 @@
 add_library(qarm_config
+  src/client_file.cpp
   src/config_error.cpp
   src/config_schema.cpp
   src/daemon_config.cpp

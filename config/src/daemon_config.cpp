@@ -2,6 +2,7 @@
 
 #include <sys/un.h>
 #include <cmath>
+#include <filesystem>
 
 #include "key_table.hpp"
 #include "qarm/config/robot_loader.hpp"
@@ -239,6 +240,11 @@ void read_safety(MapReader& top, SafetyConfig& s) {
 void read_commands(MapReader& top, CommandConfig& c) {
   MapReader m = top.map_or_empty("commands");
   read_keys(m, kCommandKeys, c);
+  const std::filesystem::path base = std::filesystem::absolute(top.file()).parent_path();
+  c.allowed_directories.clear();
+  for (const std::string& d : m.texts_or("allowed_directories", {"gains", "trajectories"}, 1, 16)) {
+    c.allowed_directories.push_back((base / d).lexically_normal().string());
+  }
   if (c.socket_path.size() >= sizeof(sockaddr_un::sun_path)) {
     m.fail("socket",
            "must be shorter than " + std::to_string(sizeof(sockaddr_un::sun_path)) + " bytes (a Unix socket address)");
@@ -280,23 +286,44 @@ void document_daemon_keys(std::vector<DocumentedKey>& out) {
   document_keys(kSafetyKeys, "safety.", out);
   document_keys(kStopKeys, "safety.stop.", out);
   document_keys(kCommandKeys, "commands.", out);
+  out.push_back({"commands.allowed_directories", "list of paths", "`[gains, trajectories]`", "1 to 16 entries",
+                 "the only directories `qarmctl start FILE` and `reload FILE` read from (relative to this file); no "
+                 "symbolic link below them is followed (docs/security.md)"});
   document_keys(kUsbKeys, "backend.usb.", out);
   document_keys(kHilKeys, "backend.hil.", out);
 }
 
-std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count) {
-  MapReader top(load_yaml_file(path), path, "");
+namespace {
+
+std::vector<controller::JointTrajectory> read_trajectory_file(const YAML::Node& root, const std::string& path,
+                                                              int joint_count) {
+  MapReader top(root, path, "");
   top.text_or("name", "");
   auto trajectory = read_trajectory(top, joint_count);
   top.finish();
   return trajectory;
 }
 
+}  // namespace
+
+std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count) {
+  return read_trajectory_file(load_yaml_file(path), path, joint_count);
+}
+
+std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
+                                                              int joint_count) {
+  return read_trajectory_file(parse_yaml_text(text, path), path, joint_count);
+}
+
 ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string& path) {
-  ControllerConfig next = load_gains(path, config.run.robot.joint_count());
+  return load_reload_gains_text(config, path, read_config_file(path));
+}
+
+ControllerConfig load_reload_gains_text(const DaemonConfig& config, const std::string& path, const std::string& text) {
+  ControllerConfig next = load_gains_text(path, text, config.run.robot.joint_count());
   attach_robot_data(next, config.run.robot);
   next.ppc.control_period_s = config.run.control_period_s;
-  const YAML::Node root = load_yaml_file(path);
+  const YAML::Node root = parse_yaml_text(text, path);
   if (next.law != config.run.controller.law) {
     fail_at(path, root["controller"], "controller",
             "must stay " + config.run.controller.law + " in a reload (a different law needs a restart)", next.law);

@@ -16,14 +16,18 @@ constexpr double kMaxPlannedHu = 1000.0;
 constexpr double kDefaultPlannedPresetTimeS = 30.0;
 constexpr double kMaxPlannedPresetTimeS = 600.0;
 
+// Every gain and envelope number has a ceiling, far above any working value and far below what
+// would make the law's torque a matter of its clipping alone (a reload takes the same rules).
+Rule up_to(double ceiling) { return {0.0, false, ceiling, true, false, {}}; }
+
 controller::PerformanceSpec read_performance(MapReader& top, std::size_t n) {
   MapReader perf = top.map("performance");
   controller::PerformanceSpec spec;
-  spec.preset_time_s = perf.number("preset_time_s", positive());
-  const auto gamma = perf.numbers("gamma_per_s", n, positive(), true);
-  const auto lambda0 = perf.numbers("lambda0_rad", n, positive(), true);
-  const auto lambda_inf = perf.numbers("lambda_inf_rad", n, positive(), true);
-  const auto h_u = perf.numbers("h_u", n, at_least(1.0), true);
+  spec.preset_time_s = perf.number("preset_time_s", up_to(kMaxPlannedPresetTimeS));
+  const auto gamma = perf.numbers("gamma_per_s", n, up_to(100.0), true);
+  const auto lambda0 = perf.numbers("lambda0_rad", n, up_to(10.0), true);
+  const auto lambda_inf = perf.numbers("lambda_inf_rad", n, up_to(10.0), true);
+  const auto h_u = perf.numbers("h_u", n, in_range(1.0, kMaxPlannedHu), true);
   const auto c2 = perf.numbers("velocity_bound_rad_s", n, positive_or_infinity(), true);
   for (std::size_t i = 0; i < n; ++i) {
     if (lambda0[i] < lambda_inf[i]) {
@@ -84,13 +88,13 @@ const KeyTable<controller::PpcParameters> kAdaptivePpcOptions{
 };
 
 void read_adaptive_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
-  const auto k1 = law.numbers("K1", n, positive(), true);
-  const auto k2 = law.numbers("K2", n, positive(), true);
-  const auto kd = law.numbers("Kd", n, positive(), true);
-  Rule bd_rule = greater_than(1.0);
-  bd_rule.extra = "must be a finite number > 1 (B_d - I positive definite, (24))";
+  const auto k1 = law.numbers("K1", n, up_to(1000.0), true);
+  const auto k2 = law.numbers("K2", n, up_to(1000.0), true);
+  const auto kd = law.numbers("Kd", n, up_to(100000.0), true);
+  Rule bd_rule{1.0, false, 100.0, true, false, {}};
+  bd_rule.extra = "must be a finite number in (1, 100] (B_d - I positive definite, (24))";
   const auto bd = law.numbers("Bd", n, bd_rule, true);
-  const auto h2 = law.numbers("h2", n, at_least(1.0), true);
+  const auto h2 = law.numbers("h2", n, in_range(1.0, 100.0), true);
   for (std::size_t i = 0; i < n; ++i) config.ppc.gains.push_back({k1[i], k2[i], kd[i], bd[i], h2[i]});
 
   read_keys(law, kAdaptivePpcOptions, config.ppc);
@@ -105,24 +109,24 @@ void read_adaptive_ppc(MapReader& law, std::size_t n, ControllerConfig& config) 
 }
 
 void read_pd_gravity(MapReader& law, std::size_t n, ControllerConfig& config) {
-  config.pd_gravity.kp = law.numbers("Kp", n, positive(), true);
-  config.pd_gravity.kd = law.numbers("Kd", n, non_negative(), true);
+  config.pd_gravity.kp = law.numbers("Kp", n, up_to(10000.0), true);
+  config.pd_gravity.kd = law.numbers("Kd", n, in_range(0.0, 1000.0), true);
   law.finish();
 }
 
 void read_computed_torque(MapReader& law, std::size_t n, ControllerConfig& config) {
-  config.computed_torque.kp = law.numbers("Kp", n, positive(), true);
-  config.computed_torque.kv = law.numbers("Kv", n, positive(), true);
+  config.computed_torque.kp = law.numbers("Kp", n, up_to(100000.0), true);
+  config.computed_torque.kv = law.numbers("Kv", n, up_to(1000.0), true);
   law.finish();
 }
 
 void read_classic_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
   auto& g = config.classic_ppc;
-  g.k1 = law.numbers("k1", n, positive(), true);
-  g.k2 = law.numbers("k2", n, positive(), true);
-  g.rho2_0_rad_s = law.numbers("rho2_0_rad_s", n, positive(), true);
-  g.rho2_inf_rad_s = law.numbers("rho2_inf_rad_s", n, positive(), true);
-  g.rho2_decay_per_s = law.numbers("rho2_decay_per_s", n, positive(), true);
+  g.k1 = law.numbers("k1", n, up_to(1000.0), true);
+  g.k2 = law.numbers("k2", n, up_to(1000.0), true);
+  g.rho2_0_rad_s = law.numbers("rho2_0_rad_s", n, up_to(100.0), true);
+  g.rho2_inf_rad_s = law.numbers("rho2_inf_rad_s", n, up_to(100.0), true);
+  g.rho2_decay_per_s = law.numbers("rho2_decay_per_s", n, up_to(100.0), true);
   for (std::size_t i = 0; i < n; ++i) {
     if (g.rho2_0_rad_s[i] < g.rho2_inf_rad_s[i]) {
       law.fail("rho2_0_rad_s", "must be >= rho2_inf_rad_s for every joint; joint " + std::to_string(i + 1) + " has " +
@@ -137,9 +141,11 @@ void read_classic_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
 
 void document_gain_keys(std::vector<DocumentedKey>& out) { document_keys(kAdaptivePpcOptions, "adaptive_ppc.", out); }
 
-ControllerConfig load_gains(const std::string& path, int joint_count) {
+namespace {
+
+ControllerConfig read_gains(const YAML::Node& root, const std::string& path, int joint_count) {
   const auto n = static_cast<std::size_t>(joint_count);
-  MapReader top(load_yaml_file(path), path, "");
+  MapReader top(root, path, "");
   ControllerConfig config;
   config.source_file = path;
   config.law = top.choice("controller", {"adaptive_ppc", "pd_gravity", "computed_torque", "classic_ppc"});
@@ -151,6 +157,16 @@ ControllerConfig load_gains(const std::string& path, int joint_count) {
   if (config.law == "classic_ppc") read_classic_ppc(law, n, config);
   top.finish();
   return config;
+}
+
+}  // namespace
+
+ControllerConfig load_gains(const std::string& path, int joint_count) {
+  return read_gains(load_yaml_file(path), path, joint_count);
+}
+
+ControllerConfig load_gains_text(const std::string& path, const std::string& text, int joint_count) {
+  return read_gains(parse_yaml_text(text, path), path, joint_count);
 }
 
 void attach_robot_data(ControllerConfig& config, const controller::RobotModel& robot) {

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -13,6 +14,12 @@
 
 namespace qarm::config {
 namespace {
+
+std::int64_t monotonic_ns() {
+  timespec now{};
+  ::clock_gettime(CLOCK_MONOTONIC, &now);
+  return static_cast<std::int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
+}
 
 std::string format_number(double v) {
   if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
@@ -74,14 +81,7 @@ Rule at_least(double bound) { return {bound, true, std::nullopt, true, false, {}
 Rule in_range(double lo, double hi) { return {lo, true, hi, true, false, {}}; }
 Rule positive_or_infinity() { return {0.0, false, std::nullopt, true, true, {}}; }
 
-YAML::Node load_yaml_file(const std::string& path) {
-  // Opened without blocking and checked before a byte is read: a FIFO, device or socket named
-  // here is refused at once instead of hanging the reader, and a file is read only up to
-  // kMaxConfigFileBytes.
-  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);  // NOLINT(cppcoreguidelines-pro-type-vararg)
-  if (fd < 0) {
-    throw ConfigError(path, 0, 0, "", errno == ENOENT ? "file does not exist" : "cannot be read", "");
-  }
+std::string read_config_text(int fd, const std::string& path, std::int64_t deadline_ns) {
   std::string text;
   const char* refused = nullptr;
   struct stat st {};
@@ -96,6 +96,10 @@ YAML::Node load_yaml_file(const std::string& path) {
   } else {
     std::array<char, 65536> buffer{};
     for (;;) {
+      if (deadline_ns > 0 && monotonic_ns() > deadline_ns) {
+        refused = "was not read within its deadline";
+        break;
+      }
       const ssize_t got = ::read(fd, buffer.data(), buffer.size());
       if (got < 0 && errno == EINTR) continue;
       if (got < 0) {
@@ -112,13 +116,34 @@ YAML::Node load_yaml_file(const std::string& path) {
   }
   ::close(fd);
   if (refused != nullptr) throw ConfigError(path, 0, 0, "", refused, "");
+  return text;
+}
+
+YAML::Node parse_yaml_text(const std::string& text, const std::string& path) {
   try {
     YAML::Node root = YAML::Load(text);
     if (!root.IsDefined() || root.IsNull()) throw ConfigError(path, 0, 0, "", "file is empty", "");
     return root;
   } catch (const YAML::Exception& e) {
-    throw ConfigError(path, e.mark.line + 1, e.mark.column + 1, "", "YAML syntax: " + e.msg, "");
+    // A few of yaml-cpp's messages end in a character of the text ("unknown escape
+    // character: x"); the redacted form keeps the message up to its colon.
+    const std::string safe = e.msg.substr(0, e.msg.find(':'));
+    throw ConfigError(path, e.mark.line + 1, e.mark.column + 1, "", "YAML syntax: " + e.msg, "", "",
+                      "YAML syntax: " + safe);
   }
+}
+
+YAML::Node load_yaml_file(const std::string& path) { return parse_yaml_text(read_config_file(path), path); }
+
+std::string read_config_file(const std::string& path) {
+  // Opened without blocking and checked before a byte is read: a FIFO, device or socket named
+  // here is refused at once instead of hanging the reader, and a file is read only up to
+  // kMaxConfigFileBytes.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);  // NOLINT(cppcoreguidelines-pro-type-vararg)
+  if (fd < 0) {
+    throw ConfigError(path, 0, 0, "", errno == ENOENT ? "file does not exist" : "cannot be read", "");
+  }
+  return read_config_text(fd, path, 0);
 }
 
 std::string describe_value(const YAML::Node& node) {
@@ -129,10 +154,11 @@ std::string describe_value(const YAML::Node& node) {
 }
 
 void fail_at(const std::string& file, const YAML::Node& node, const std::string& key, const std::string& rule,
-             const std::string& value) {
+             const std::string& value, const std::string& safe_key, const std::string& safe_rule) {
   const YAML::Mark mark = node.IsDefined() ? node.Mark() : YAML::Mark::null_mark();
   const bool known = mark.line >= 0 && !mark.is_null();
-  throw ConfigError(file, known ? mark.line + 1 : 0, known ? mark.column + 1 : 0, key, rule, value);
+  throw ConfigError(file, known ? mark.line + 1 : 0, known ? mark.column + 1 : 0, key, rule, value, safe_key,
+                    safe_rule);
 }
 
 MapReader::MapReader(const YAML::Node& node, std::string file, std::string path)
@@ -194,7 +220,8 @@ YAML::Node MapReader::required(std::string_view key) {
     // Short keys (K1, Kd, Bd) are too alike to guess between.
     if (key.size() >= 5 && !read_.contains(present) && edit_distance(present, key) <= 2) {
       fail_at(file_, entry.first, key_path(key),
-              "is required; '" + present + "' is not a known key here, a misspelling?", "");
+              "is required; '" + present + "' is not a known key here, a misspelling?", "", "",
+              "is required; the key on this line is not a known key here, a misspelling?");
     }
   }
   fail_at(file_, node_, key_path(key), "is required", "");
@@ -266,6 +293,24 @@ std::string MapReader::text(std::string_view key) {
 
 std::string MapReader::text_or(std::string_view key, const std::string& fallback) {
   return has(key) ? text(key) : (read_.emplace(key), fallback);
+}
+
+std::vector<std::string> MapReader::texts_or(std::string_view key, const std::vector<std::string>& fallback,
+                                             std::size_t min_count, std::size_t max_count) {
+  const YAML::Node n = optional(key);
+  if (!n.IsDefined()) return fallback;
+  const std::string name = key_path(key);
+  const std::string rule =
+      "must be a list of " + std::to_string(min_count) + " to " + std::to_string(max_count) + " non-empty strings";
+  if (!n.IsSequence() || n.size() < min_count || n.size() > max_count) fail_at(file_, n, name, rule, describe_value(n));
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    if (!n[i].IsScalar() || n[i].Scalar().empty()) {
+      fail_at(file_, n[i], name + "[" + std::to_string(i) + "]", "must be a non-empty string", describe_value(n[i]));
+    }
+    out.push_back(n[i].Scalar());
+  }
+  return out;
 }
 
 std::string MapReader::choice(std::string_view key, std::initializer_list<std::string_view> allowed,
@@ -371,13 +416,17 @@ void MapReader::finish() const {
               describe_value(entry.first));
     }
     const std::string key = entry.first.as<std::string>();
+    // The key's own name is the file's text: the redacted form names the map it sits in.
+    const std::string unnamed = path_.empty() ? "(a top-level key)" : path_ + ".(a key)";
     if (!seen.insert(key).second) {
-      fail_at(file_, entry.first, key_path(key), "appears twice in the same map", "");
+      fail_at(file_, entry.first, key_path(key), "appears twice in the same map", "", unnamed,
+              "the key on this line appears twice in the same map");
     }
     if (!read_.contains(key)) {
       std::string known;
       for (const auto& k : read_) known += (known.empty() ? "" : ", ") + k;
-      fail_at(file_, entry.first, key_path(key), "is not a known key here (known: " + known + ")", "");
+      fail_at(file_, entry.first, key_path(key), "is not a known key here (known: " + known + ")", "", unnamed,
+              "the key on this line is not a known key here (known: " + known + ")");
     }
   }
 }

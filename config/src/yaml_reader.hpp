@@ -50,9 +50,19 @@ inline constexpr long kMaxConfigFileBytes = 1L << 20;
 /// file of at most kMaxConfigFileBytes is read; anything else (a FIFO, a device, a directory, a
 /// larger file) is refused before it is read, and never blocks.
 YAML::Node load_yaml_file(const std::string& path);
+/// The text load_yaml_file parses.
+std::string read_config_file(const std::string& path);
+/// Reads the regular file open on `fd` (closed here) with load_yaml_file's rules; a read still
+/// going at `deadline_ns` (CLOCK_MONOTONIC, 0: none) is refused. Throws ConfigError.
+std::string read_config_text(int fd, const std::string& path, std::int64_t deadline_ns);
+/// Parses text read from `path`; a syntax error becomes a ConfigError at its line and column.
+YAML::Node parse_yaml_text(const std::string& text, const std::string& path);
 
+/// Throws ConfigError at `node`; `safe_key` and `safe_rule` say it without the file's text
+/// (ConfigError::redacted()) where `key` or `rule` quote it.
 [[noreturn]] void fail_at(const std::string& file, const YAML::Node& node, const std::string& key,
-                          const std::string& rule, const std::string& value);
+                          const std::string& rule, const std::string& value, const std::string& safe_key = {},
+                          const std::string& safe_rule = {});
 std::string describe_value(const YAML::Node& node);
 
 class MapReader {
@@ -67,6 +77,9 @@ class MapReader {
   bool boolean_or(std::string_view key, bool fallback);
   std::string text(std::string_view key);
   std::string text_or(std::string_view key, const std::string& fallback);
+  /// A list of `min_count` to `max_count` non-empty strings; absent reads as `fallback`.
+  std::vector<std::string> texts_or(std::string_view key, const std::vector<std::string>& fallback,
+                                    std::size_t min_count, std::size_t max_count);
   /// One of `allowed`; `fallback` empty means the key is required.
   std::string choice(std::string_view key, std::initializer_list<std::string_view> allowed,
                      std::string_view fallback = {});

@@ -317,6 +317,80 @@ TEST(CommandSocket, AFifoNamedInAReloadOrAStartIsRefusedWithoutBlocking) {
   EXPECT_TRUE(s.ask({{"cmd", "status"}}).value("ok", false));
 }
 
+// Probe 1 of docs/security.md: a client may name any path. Only files beneath
+// commands.allowed_directories are read, no link below them is followed, whether a path outside
+// exists is not told, and no reply quotes a byte of the file.
+TEST(CommandSocket, ClientFilesOnlyFromAllowedDirsNeverQuoted) {
+  Service s(service_config());
+  const auto error_of = [&](const std::string& command, const std::string& path) {
+    const json r = s.ask({{"cmd", command}, {command == "reload" ? "gains" : "trajectory", path}});
+    EXPECT_FALSE(r.value("ok", true)) << r.dump();
+    return r.value("error", std::string());
+  };
+  const std::string scratch = test::scratch_directory().string();
+  for (const std::string command : {"reload", "start"}) {
+    const std::string passwd = error_of(command, "/etc/passwd");
+    EXPECT_NE(passwd.find("is not beneath commands.allowed_directories"), std::string::npos) << passwd;
+    EXPECT_EQ(passwd.find("root:"), std::string::npos) << passwd;
+    // The same answer for a path outside that does not exist: existence is not told.
+    const std::string missing = error_of(command, "/etc/no-such-file-here");
+    EXPECT_EQ(test::replace_first(missing, "/etc/no-such-file-here", "/etc/passwd"), passwd);
+    EXPECT_NE(error_of(command, scratch + "/../../../../etc/passwd").find("is not beneath"), std::string::npos);
+  }
+  // A link in an allowed directory, to the file or to a directory outside, is not followed.
+  std::filesystem::create_symlink("/etc/passwd", scratch + "/passwd.yaml");
+  std::filesystem::create_symlink("/etc", scratch + "/etc");
+  EXPECT_NE(error_of("reload", scratch + "/passwd.yaml").find("is a symbolic link"), std::string::npos);
+  EXPECT_NE(error_of("start", scratch + "/etc/passwd").find("a symbolic link or not a directory"), std::string::npos);
+  // Inside, a file that is not the schema's is refused by key path, line and rule alone.
+  const std::string key_file = test::write_file("key.yaml", "-----BEGIN OPENSSH PRIVATE KEY----- b3BlbnNzaC1rZXk\n");
+  for (const std::string command : {"reload", "start"}) {
+    const std::string text = error_of(command, key_file);
+    EXPECT_NE(text.find("must be a map of keys"), std::string::npos) << text;
+    EXPECT_EQ(text.find("b3BlbnNzaC1rZXk"), std::string::npos) << text;
+    EXPECT_EQ(text.find("OPENSSH"), std::string::npos) << text;
+  }
+  const std::string home = test::read_whole_file(test::source_path("config/trajectories/home.yaml"));
+  const std::string keyed = test::write_file("keyed.yaml", home + "secret_token_7f3a: 1\n");
+  const std::string unknown = error_of("start", keyed);
+  EXPECT_NE(unknown.find("is not a known key here"), std::string::npos) << unknown;
+  EXPECT_EQ(unknown.find("secret_token_7f3a"), std::string::npos) << unknown;
+  const std::string gains = test::read_whole_file(test::source_path("config/gains/qarm_sim_500hz.yaml"));
+  const std::string misspelt = test::write_file(
+      "misspelt.yaml", test::replace_first(gains, "preset_time_s:", "preset_timo_s:") + "\nsecret_token_7f3a: 1\n");
+  const std::string reload = error_of("reload", misspelt);
+  EXPECT_NE(reload.find("is required"), std::string::npos) << reload;
+  EXPECT_EQ(reload.find("preset_timo_s"), std::string::npos) << reload;
+  EXPECT_NE(reload.find(misspelt + ":"), std::string::npos) << reload;
+  EXPECT_TRUE(s.ask({{"cmd", "status"}}).value("ok", false));
+}
+
+// Probe 5 of docs/security.md: links planted at the names qarmd writes in its telemetry
+// directory; their targets stay as they were, and the run's files are written in their place.
+TEST(CommandSocket, TelemetryNamesReplacedNotFollowed) {
+  config::DaemonConfig c = service_config();
+  std::filesystem::create_directories(c.telemetry.directory);
+  const std::string csv_target = test::write_file("victim-csv", "kept\n");
+  const std::string summary_target = test::write_file("victim-summary", "kept\n");
+  std::filesystem::create_symlink(csv_target, c.telemetry.directory + "/telemetry-0001.csv");
+  std::filesystem::create_symlink(summary_target, c.telemetry.directory + "/summary.json");
+  {
+    Service s(c);
+    ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+    s.status([](const json& st) { return st.value("t", 0.0) > 0.2; });
+    ASSERT_TRUE(s.ask({{"cmd", "stop"}}).value("ok", false));
+    s.status([](const json& st) { return st.value("state", std::string()) == "ready"; });
+    EXPECT_EQ(s.finish().exit_code, kExitOk);
+  }
+  EXPECT_EQ(test::read_whole_file(csv_target), "kept\n");
+  EXPECT_EQ(test::read_whole_file(summary_target), "kept\n");
+  for (const char* name : {"/telemetry-0001.csv", "/summary.json"}) {
+    const auto status = std::filesystem::symlink_status(c.telemetry.directory + name);
+    EXPECT_EQ(status.type(), std::filesystem::file_type::regular) << name;
+  }
+  EXPECT_FALSE(csv_rows(c.telemetry.directory + "/telemetry-0001.csv").empty());
+}
+
 TEST(CommandSocket, AnInvalidReloadKeepsTheRunningGains) {
   Service s(service_config());
   ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));

@@ -46,6 +46,7 @@ inline config::DaemonConfig service_config() {
   c.loop.mode = config::DaemonMode::Service;
   c.safety.stop = {0.2, 0.1};
   c.commands.socket_path = (scratch_directory() / "qarmd.sock").string();
+  c.commands.allowed_directories.push_back(scratch_directory().string());  // the files tests write
   return c;
 }
 

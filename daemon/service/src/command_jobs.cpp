@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "qarm/config/client_file.hpp"
 #include "qarm/config/config_error.hpp"
 #include "qarm/daemon/loop/control_loop.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
@@ -51,10 +52,9 @@ void CommandJobs::reply(const Job& job, const std::string& line) {
   if (job.client != 0) reply_(job.client, line);  // SIGHUP: the log has it
 }
 
-std::string CommandJobs::resolve_path(const std::string& path) const {
-  const std::filesystem::path p(path);
-  if (p.is_absolute()) return path;
-  return (std::filesystem::path(config_.source_file).parent_path() / p).lexically_normal().string();
+config::ClientFile CommandJobs::read_client_file(const std::string& path) const {
+  const std::string base = std::filesystem::absolute(config_.source_file).parent_path().string();
+  return config::read_client_file(path, base, config_.commands.allowed_directories);
 }
 
 void CommandJobs::turn(std::int64_t now_ns) {
@@ -90,17 +90,28 @@ void CommandJobs::start_next() {
         case Request::Kind::Start:
           command.kind = LoopCommand::Kind::Start;
           if (!job->request.path.empty()) {
-            job->path = resolve_path(job->request.path);
-            command.trajectory =
-                std::make_unique<Trajectory>(config::load_trajectory_file(job->path, config_.run.robot.joint_count()));
+            const config::ClientFile file = read_client_file(job->request.path);
+            job->path = file.path;
+            command.trajectory = std::make_unique<Trajectory>(
+                config::load_trajectory_text(file.path, file.text, config_.run.robot.joint_count()));
           }
           break;
         case Request::Kind::Stop: command.kind = LoopCommand::Kind::Stop; break;
         case Request::Kind::Hold: command.kind = LoopCommand::Kind::Hold; break;
         case Request::Kind::ClearFault: command.kind = LoopCommand::Kind::ParkHardware; break;
         case Request::Kind::Reload: {
-          job->path = job->request.path.empty() ? files_.gains : resolve_path(job->request.path);
-          const config::ControllerConfig gains = config::load_reload_gains(config_, job->path);
+          // The configured gain file is the configuration's own; any other was named by a client,
+          // and is read (again, on a reload without a file or SIGHUP) under a client's rules.
+          const std::string& named = job->request.path.empty() ? files_.gains : job->request.path;
+          config::ControllerConfig gains;
+          if (named == config_.run.controller.source_file) {
+            job->path = named;
+            gains = config::load_reload_gains(config_, named);
+          } else {
+            const config::ClientFile file = read_client_file(named);
+            job->path = file.path;
+            gains = config::load_reload_gains_text(config_, file.path, file.text);
+          }
           command.kind = LoopCommand::Kind::Reload;
           command.law = loop_.make_law(gains);
           command.blend_s = config_.commands.reload_blend_s;
@@ -109,9 +120,13 @@ void CommandJobs::start_next() {
         default: break;
       }
     } catch (const std::exception& e) {
+      // A client may have named any file: what it is told, and what the log keeps, is the
+      // key path, line, column and rule, never a byte of the file.
+      const auto* config_error = dynamic_cast<const config::ConfigError*>(&e);
+      const std::string why = config_error != nullptr ? config_error->redacted() : std::string(e.what());
       const bool reload = job->request.kind == Request::Kind::Reload;
-      const std::string message = reload ? "reload rejected, the running gains stay: " + std::string(e.what())
-                                         : std::string(to_string(job->request.kind)) + " refused: " + e.what();
+      const std::string message = reload ? "reload rejected, the running gains stay: " + why
+                                         : std::string(to_string(job->request.kind)) + " refused: " + why;
       log_.error("{}{}", message, job->client == 0 ? " (SIGHUP)" : "");
       reply(*job, error_line(message, job->request.id));
       continue;

@@ -11,6 +11,7 @@
 #include <memory>
 #include <string>
 
+#include "qarm/config/client_file.hpp"
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
 #include "qarm/daemon/protocol/command_protocol.hpp"
@@ -56,7 +57,7 @@ class CommandJobs {
   struct Job;
   void start_next();
   void reply(const Job& job, const std::string& line);
-  [[nodiscard]] std::string resolve_path(const std::string& path) const;
+  [[nodiscard]] config::ClientFile read_client_file(const std::string& path) const;
 
   const config::DaemonConfig& config_;
   ControlLoop& loop_;

@@ -10,6 +10,7 @@
 #include "command_server.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
 #include "qarm/daemon/loop/telemetry_channel.hpp"
+#include "qarm/daemon/telemetry/output_file.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
 #include "telemetry_writer.hpp"
 
@@ -172,13 +173,16 @@ DaemonResult Daemon::Impl::join() {
     }
   }
   const auto path = std::filesystem::path(options_.telemetry_directory) / "summary.json";
-  std::ofstream out(path);
-  out << result.summary.dump(2) << "\n";
-  out.close();
-  if (!writer_.error().empty() || !out) {
+  std::string summary_error;
+  try {
+    write_output_file(path.string(), result.summary.dump(2) + "\n");
+  } catch (const std::exception& e) {
+    summary_error = e.what();
+  }
+  if (!writer_.error().empty() || !summary_error.empty()) {
     // A latched fault or a refused start stays the exit status; the output error is added.
     if (result.exit_code == kExitOk) result.exit_code = kExitOutputError;
-    const std::string output_error = !writer_.error().empty() ? writer_.error() : "cannot write " + path.string();
+    const std::string output_error = !writer_.error().empty() ? writer_.error() : summary_error;
     result.error = result.error.empty() ? output_error : result.error + "; " + output_error;
   }
   return result;

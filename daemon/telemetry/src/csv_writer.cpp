@@ -1,17 +1,24 @@
 #include "qarm/daemon/telemetry/csv_writer.hpp"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
 
+#include "qarm/daemon/telemetry/output_file.hpp"
+
 namespace qarm::daemon {
 
 CsvTelemetryWriter::CsvTelemetryWriter(const std::string& path, int joint_count)
     : path_(path), joint_count_(joint_count) {
-  file_ = std::fopen(path.c_str(), "w");
+  const int fd = create_output_file(path);  // never through a link planted at the name
+  file_ = ::fdopen(fd, "w");
   if (file_ == nullptr) {
-    throw std::runtime_error("cannot write telemetry to " + path + ": " + std::strerror(errno));
+    const int err = errno;
+    ::close(fd);
+    throw std::runtime_error("cannot write telemetry to " + path + ": " + std::strerror(err));
   }
   const std::string h = header(joint_count);
   std::fputs(h.c_str(), file_);

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "qarm/config/scenario.hpp"
 #include "qarm/controller/enum_names.hpp"
@@ -94,6 +95,9 @@ struct CommandConfig {
   double reload_blend_s = 0.1;         ///< the torque moves from the old law's to the new one's over this
   double client_idle_timeout_s = 5.0;  ///< a client silent this long inside a request is closed
   int max_clients = 8;
+  /// The only directories a file named by a client (start FILE, reload FILE) is read from;
+  /// absolute. Default: gains/ and trajectories/ beside the configuration file.
+  std::vector<std::string> allowed_directories;
 };
 
 /// The QFLEX-2-style USB device (docs/usb_protocol.md).
@@ -160,10 +164,15 @@ std::string clock_rule_broken(const DaemonConfig& config);
 /// A trajectory file for `qarmctl start FILE`: `trajectory:`, one entry per joint of the
 /// robot, as in qarmd.yaml; throws ConfigError.
 std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count);
+/// The same from text already read from `path` (a file a client named).
+std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
+                                                              int joint_count);
 
 /// A gain file for a hot reload of the running `config`: valid on its own, the same law, and
 /// the same performance section (the envelope and velocity bounds hold for a whole run);
 /// given the robot's torque limits and friction and the loop's period. Throws ConfigError.
 ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string& path);
+/// The same from text already read from `path` (a file a client named).
+ControllerConfig load_reload_gains_text(const DaemonConfig& config, const std::string& path, const std::string& text);
 
 }  // namespace qarm::config

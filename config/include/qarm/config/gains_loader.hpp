@@ -24,6 +24,8 @@ struct ControllerConfig {
 /// Loads and validates a gain file (config/gains/*.yaml) for a robot of `joint_count`
 /// joints; throws ConfigError.
 ControllerConfig load_gains(const std::string& path, int joint_count);
+/// The same from text already read from `path` (a file a client named, config/client_file.hpp).
+ControllerConfig load_gains_text(const std::string& path, const std::string& text, int joint_count);
 
 /// Gives the law what it takes from the robot file: torque limits and friction.
 void attach_robot_data(ControllerConfig& config, const controller::RobotModel& robot);
