@@ -3,8 +3,13 @@
 #include <sys/un.h>
 #include <cmath>
 #include <filesystem>
+#include <limits>
+
+#include <array>
+#include <cstdio>
 
 #include "key_table.hpp"
+#include "qarm/config/qarm_ratings.hpp"
 #include "qarm/config/robot_loader.hpp"
 #include "scenario_sections.hpp"
 #include "yaml_reader.hpp"
@@ -91,8 +96,14 @@ const KeyTable<CommandConfig> kCommandKeys{
     number("reload_blend_s", &CommandConfig::reload_blend_s, in_range(0.0, 10.0), "number, s",
            "a reload moves the torque from the old law's to the new one's over this; 0 swaps at once"),
     number("client_idle_timeout_s", &CommandConfig::client_idle_timeout_s, in_range(0.01, 3600.0), "number, s",
-           "a client silent this long without a complete request is closed"),
-    integer("max_clients", &CommandConfig::max_clients, in_range(1, 256), "integer", "connections at once"),
+           "a client that sends no whole request for this long is closed (bytes without a newline do not count)"),
+    number("request_timeout_s", &CommandConfig::request_timeout_s, in_range(0.01, 60.0), "number, s",
+           "a request must end in its newline this long after its first byte, or the client is closed"),
+    integer("max_clients", &CommandConfig::max_clients, in_range(2, 256), "integer",
+            "connections at once; the last is kept for root and qarmd's own user, who also push out the client "
+            "idle longest when all are taken"),
+    integer("max_tail_clients", &CommandConfig::max_tail_clients, in_range(1, 256), "integer",
+            "`qarmctl tail` streams at once"),
 };
 
 const KeyTable<UsbBackendConfig> kUsbKeys{
@@ -382,6 +393,185 @@ void check_hardware_envelope_start(const Scenario& s) {
           describe_value(node));
 }
 
+std::string g4(double v) {
+  std::array<char, 32> text{};
+  std::snprintf(text.data(), text.size(), "%.4g", v);
+  return text.data();
+}
+
+/// Fails at `key` of the robot file's joint `i` with `rule`.
+[[noreturn]] void fail_robot_limit(const controller::RobotModel& robot, std::size_t i, const std::string& section,
+                                   const std::string& key, const std::string& rule) {
+  const YAML::Node node = load_yaml_file(robot.source_file)["joints"][i][section][key];
+  fail_at(robot.source_file, node, "joints[" + std::to_string(i) + "]." + section + "." + key, rule,
+          describe_value(node));
+}
+
+std::string rating_rule(const char* what, double rating, const char* unit, std::size_t joint) {
+  return "must not exceed the QArm's rated " + std::string(what) + " of " + keys::number_text(rating) + " " + unit +
+         " for joint " + std::to_string(joint + 1) + " on a real device (usb, hil): the ratings are built in";
+}
+
+// The robot file of a real arm stays inside the QArm's published ratings (qarm_ratings.hpp):
+// whatever it says, no torque, speed or current above them is commanded or allowed.
+void check_robot_ratings(const controller::RobotModel& robot) {
+  if (robot.joint_count() != static_cast<int>(kQarmRatings.size())) {
+    const YAML::Node joints = load_yaml_file(robot.source_file)["joints"];
+    fail_at(robot.source_file, joints, "joints", "must list the QArm's 4 joints on a real device (usb, hil)",
+            describe_value(joints));
+  }
+  constexpr double kSlack = 1e-9;  // the ratings as the shipped file writes them, in radians
+  for (std::size_t i = 0; i < kQarmRatings.size(); ++i) {
+    const JointRating& r = kQarmRatings[i];
+    const controller::JointLimits& l = robot.limits[i];
+    if (l.position_min_rad < r.position_min_rad - kSlack) {
+      fail_robot_limit(robot, i, "limits", "position_min_rad",
+                       "must be at least the QArm's " + keys::number_text(r.position_min_rad) + " rad for joint " +
+                           std::to_string(i + 1) + " on a real device (usb, hil)");
+    }
+    if (l.position_max_rad > r.position_max_rad + kSlack) {
+      fail_robot_limit(robot, i, "limits", "position_max_rad",
+                       "must be at most the QArm's " + keys::number_text(r.position_max_rad) + " rad for joint " +
+                           std::to_string(i + 1) + " on a real device (usb, hil)");
+    }
+    if (l.velocity_max_rad_s > r.velocity_max_rad_s + kSlack) {
+      fail_robot_limit(robot, i, "limits", "velocity_max_rad_s",
+                       rating_rule("speed", r.velocity_max_rad_s, "rad/s", i));
+    }
+    if (l.torque_instantaneous_nm > r.torque_instantaneous_nm) {
+      fail_robot_limit(robot, i, "limits", "torque_instantaneous_nm",
+                       rating_rule("instantaneous torque", r.torque_instantaneous_nm, "N m", i));
+    }
+    if (l.torque_continuous_nm > r.torque_continuous_nm) {
+      fail_robot_limit(robot, i, "limits", "torque_continuous_nm",
+                       rating_rule("continuous torque", r.torque_continuous_nm, "N m", i));
+    }
+    // The current the supervisor allows is torque_instantaneous_nm / k_t: a small k_t would raise it.
+    const double kt = robot.actuators[i].torque_per_current_nm_per_a;
+    if (l.torque_instantaneous_nm / kt > r.current_instantaneous_a * 1.01) {
+      fail_robot_limit(robot, i, "actuator", "torque_per_current_nm_per_a",
+                       "must be at least " + keys::number_text(l.torque_instantaneous_nm / r.current_instantaneous_a) +
+                           " N m/A for joint " + std::to_string(i + 1) +
+                           ": torque_instantaneous_nm / torque_per_current_nm_per_a is the current allowed, and must "
+                           "not exceed the QArm's rated " +
+                           keys::number_text(r.current_instantaneous_a) + " A on a real device (usb, hil)");
+    }
+  }
+}
+
+// On a real arm no safety check may be switched off or set past what still makes it a check.
+void check_hardware_safety(const MapReader& top, const DaemonConfig& c) {
+  const YAML::Node safety = top.node()["safety"];
+  const auto fail = [&](const std::string& key, const std::string& rule) {
+    const YAML::Node node = safety[key];
+    fail_at(top.file(), node.IsDefined() ? node : top.node(), "safety." + key, rule, describe_value(node));
+  };
+  const SafetyConfig& s = c.safety;
+  if (!s.envelope_fault) fail("envelope_fault", "must be true on a real device (usb, hil)");
+  const auto& joints = c.run.controller.ppc.performance.joints;
+  for (std::size_t i = 0; i < joints.size() && i < kQarmRatings.size(); ++i) {
+    if (s.velocity_limit_factor * joints[i].velocity_bound_rad_s > kQarmRatings[i].velocity_max_rad_s + 1e-9) {
+      fail("velocity_limit_factor", "must keep the hard limit, factor x c_2, at most the QArm's rated " +
+                                        keys::number_text(kQarmRatings[i].velocity_max_rad_s) +
+                                        " rad/s on a real device (usb, hil); joint " + std::to_string(i + 1) +
+                                        " has c_2 " + keys::number_text(joints[i].velocity_bound_rad_s) + " rad/s");
+    }
+  }
+  if (s.encoder_jump_rad > kHardwareEncoderJumpMaxRad) {
+    fail("encoder_jump_rad",
+         "must be at most " + keys::number_text(kHardwareEncoderJumpMaxRad) + " rad on a real device (usb, hil)");
+  }
+  if (s.frozen_sensor_motion_rad > kHardwareFrozenSensorMotionMaxRad) {
+    fail("frozen_sensor_motion_rad", "must be at most " + keys::number_text(kHardwareFrozenSensorMotionMaxRad) +
+                                         " rad on a real device (usb, hil)");
+  }
+  if (s.hal_error_cycles > kHardwareHalErrorCyclesMax) {
+    fail("hal_error_cycles",
+         "must be at most " + std::to_string(kHardwareHalErrorCyclesMax) + " on a real device (usb, hil)");
+  }
+  if (s.motor_temperature_max_c > kQarmMotorTemperatureMaxC) {
+    fail("motor_temperature_max_c", "must be at most the QArm's 50 C");
+  }
+  const YAML::Node overruns = top.node()["loop"]["overruns"];
+  const auto fail_overruns = [&](const std::string& key, int most) {
+    const YAML::Node node = overruns[key];
+    fail_at(top.file(), node.IsDefined() ? node : top.node(), "loop.overruns." + key,
+            "must be at most " + std::to_string(most) + " on a real device (usb, hil)", describe_value(node));
+  };
+  if (c.loop.overruns.max_consecutive > kHardwareOverrunsConsecutiveMax) {
+    fail_overruns("max_consecutive", kHardwareOverrunsConsecutiveMax);
+  }
+  const int in_window_most = std::min(kHardwareOverrunsInWindowMax, c.loop.overruns.window_cycles / 5);
+  if (c.loop.overruns.max_in_window > in_window_most) fail_overruns("max_in_window", in_window_most);
+}
+
+}  // namespace
+
+std::string trajectory_beyond_limits(const DaemonConfig& config,
+                                     const std::vector<controller::JointTrajectory>& trajectory) {
+  const Scenario& s = config.run;
+  const bool real = config.backend != Backend::Simulated;
+  const double margin = config.safety.position_margin_rad;
+  double first_t = std::numeric_limits<double>::infinity();
+  std::string first;
+  for (std::size_t i = 0; i < trajectory.size() && i < s.robot.limits.size(); ++i) {
+    const controller::JointTrajectory& j = trajectory[i];
+    const double lo = s.robot.limits[i].position_min_rad + margin;
+    const double hi = s.robot.limits[i].position_max_rad - margin;
+    const double c2 = i < s.controller.ppc.performance.joints.size()
+                          ? s.controller.ppc.performance.joints[i].velocity_bound_rad_s
+                          : std::numeric_limits<double>::infinity();
+    const double speed =
+        real ? std::min(c2, kQarmRatings[std::min(i, kQarmRatings.size() - 1)].velocity_max_rad_s) : c2;
+    const double accel = real ? kQarmRatings[std::min(i, kQarmRatings.size() - 1)].acceleration_max_rad_s2
+                              : std::numeric_limits<double>::infinity();
+    // One period shows all a sinusoid does; a ramp is followed until it has left the limits or
+    // the run's duration ends.
+    const bool periodic = j.kind != controller::TrajectoryKind::Constant;
+    const double period = periodic ? j.period_s : 1.0;
+    double horizon = config.loop.duration_s > 0.0 ? config.loop.duration_s : period;
+    if (periodic && j.slope_rad_s != 0.0 && config.loop.duration_s <= 0.0) {
+      horizon = (hi - lo + std::abs(j.offset_rad) + std::abs(j.amplitude_rad)) / std::abs(j.slope_rad_s) + period;
+    }
+    const double step = std::max(std::min(period / 1000.0, 0.01), horizon / 1e7);
+    controller::ReferenceSample r;
+    const std::vector<controller::JointTrajectory> one{j};
+    for (double t = 0.0; t <= horizon + step && t < first_t; t += step) {
+      controller::evaluate_trajectory(one, t, r);
+      const double q = r.position[0];
+      const double v = std::abs(r.velocity[0]);
+      const double a = std::abs(r.acceleration[0]);
+      std::string what;
+      if (!std::isfinite(q) || q < lo || q > hi) {
+        what = "its position " + g4(q) + " rad leaves [" + g4(lo) + ", " + g4(hi) + "] rad (the joint's limits" +
+               (margin > 0 ? ", less safety.position_margin_rad)" : ")");
+      } else if (!(v < speed)) {
+        what = "its velocity " + g4(v) + " rad/s reaches " + (speed < c2 ? "the QArm's rated speed " : "c_2, ") +
+               g4(speed) + " rad/s";
+      } else if (!(a <= accel)) {
+        what = "its acceleration " + g4(a) + " rad/s^2 exceeds the QArm's rated " + g4(accel) + " rad/s^2";
+      }
+      if (!what.empty()) {
+        first_t = t;
+        std::array<char, 32> when{};
+        std::snprintf(when.data(), when.size(), "%.3f", t);
+        first = "joint " + std::to_string(i + 1) + " at t = " + when.data() + " s: " + what;
+        break;
+      }
+    }
+  }
+  return first;
+}
+
+namespace {
+
+// The configured trajectory is checked as a client's would be at `qarmctl start`.
+void check_configured_trajectory(MapReader& top, const DaemonConfig& c) {
+  const std::string beyond = trajectory_beyond_limits(c, c.run.trajectory);
+  if (!beyond.empty())
+    top.fail("trajectory", "must stay inside the joint limits, c_2 and rated speed and acceleration: " + beyond);
+}
+
 }  // namespace
 
 DaemonConfig load_daemon_config(const std::string& path) {
@@ -425,6 +615,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
       if (backend.has("usb")) backend.fail("usb", "applies only to kind: usb");
       read_hil(backend, s.robot, c.hil);
     }
+    check_robot_ratings(s.robot);
     check_hardware_velocity_bounds(s);
     check_hardware_envelope_start(s);
     // The arm's state comes from the device; the loop reads it before any torque.
@@ -437,6 +628,8 @@ DaemonConfig load_daemon_config(const std::string& path) {
   s.telemetry_decimation = c.telemetry.decimation;
   read_safety(top, c.safety);
   read_commands(top, c.commands);
+  if (c.backend != Backend::Simulated) check_hardware_safety(top, c);
+  check_configured_trajectory(top, c);
   top.finish();
   return c;
 }

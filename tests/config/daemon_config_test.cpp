@@ -115,6 +115,90 @@ TEST(DaemonConfig, RefusesARealDeviceWhoseEnvelopeStartIsNotPlanned) {
   EXPECT_DOUBLE_EQ(c.run.controller.ppc.performance.preset_time_max_s, 30.0);
 }
 
+// Probe 6 of docs/security.md: on a real device no file raises the QArm's ratings or switches
+// a safety check off; each is refused at its file, line and key with the rule.
+TEST(DaemonConfig, ARealDeviceCannotExceedTheArmsRatingsOrDropASafetyCheck) {
+  const std::string robot_text = read_text(source_path("config/robots/qarm.yaml"));
+  const std::string hw_text = read_text(source_path("config/qarmd_hw.yaml"));
+  const auto hw_with = [&](const std::string& robot, const std::string& from, const std::string& to) {
+    const std::string robot_path = write_file("robot.yaml", robot);
+    std::string text = replaced(hw_text, "robot: robots/qarm.yaml", "robot: " + robot_path);
+    text = replaced(text, "gains: gains/qarm_hw.yaml", "gains: " + source_path("config/gains/qarm_hw.yaml"));
+    if (!from.empty()) text = replaced(text, from, to);
+    return std::pair{write_file("qarmd.yaml", text), text};
+  };
+  for (const auto& [from, to, key, rule] :
+       {std::tuple{"torque_instantaneous_nm: 21.2", "torque_instantaneous_nm: 1e308",
+                   "joints[1].limits.torque_instantaneous_nm", "rated instantaneous torque of 21.2 N m"},
+        std::tuple{"torque_continuous_nm: 5.3", "torque_continuous_nm: 6", "joints[1].limits.torque_continuous_nm",
+                   "rated continuous torque"},
+        std::tuple{"velocity_max_rad_s: 1.5707963267948966  # pi/2, servo profile limit", "velocity_max_rad_s: 3",
+                   "joints[0].limits.velocity_max_rad_s", "rated speed"},
+        std::tuple{"position_max_rad: 1.3089969389957472    # +75 deg", "position_max_rad: 2.0",
+                   "joints[2].limits.position_max_rad", "at most the QArm's"},
+        std::tuple{"torque_per_current_nm_per_a: 1.783", "torque_per_current_nm_per_a: 0.001",
+                   "joints[3].actuator.torque_per_current_nm_per_a", "rated 2.3 A"}}) {
+    SCOPED_TRACE(to);
+    const std::string robot = replaced(robot_text, from, to);
+    const auto [path, text] = hw_with(robot, "", "");
+    expect_config_error([&] { (void)load_daemon_config(path); },
+                        {test::scratch_directory().string() + "/robot.yaml", key, rule, line_of(robot, to)});
+  }
+  for (const auto& [from, to, key, rule] :
+       {std::tuple{"velocity_limit_factor: 1.2", "velocity_limit_factor: 1e308", "safety.velocity_limit_factor",
+                   "at most the QArm's rated"},
+        std::tuple{"envelope_fault: true", "envelope_fault: false", "safety.envelope_fault", "must be true"},
+        std::tuple{"encoder_jump_rad: 0.05", "encoder_jump_rad: 1e308", "safety.encoder_jump_rad", "at most 0.1"},
+        std::tuple{"frozen_sensor_motion_rad: 0.003", "frozen_sensor_motion_rad: 1e308",
+                   "safety.frozen_sensor_motion_rad", "at most 0.02"},
+        std::tuple{"hal_error_cycles: 3 ", "hal_error_cycles: 1000 ", "safety.hal_error_cycles", "at most 5"},
+        std::tuple{"max_consecutive: 3,", "max_consecutive: 100000,", "loop.overruns.max_consecutive", "at most 10"}}) {
+    SCOPED_TRACE(to);
+    const auto [path, text] = hw_with(robot_text, from, to);
+    expect_config_error([&] { (void)load_daemon_config(path); }, {path, key, rule, line_of(text, to)});
+  }
+  // The simulated arm may be driven past them, as the paper's simulation is.
+  const std::string fast_robot = replaced(robot_text, "torque_instantaneous_nm: 21.2", "torque_instantaneous_nm: 40");
+  std::string sim = read_text(source_path("config/qarmd.yaml"));
+  sim = replaced(sim, "robot: robots/qarm.yaml", "robot: " + write_file("robot.yaml", fast_robot));
+  sim = replaced(sim, "gains: gains/qarm_sim_500hz.yaml", "gains: " + source_path("config/gains/qarm_sim_500hz.yaml"));
+  EXPECT_NO_THROW((void)load_daemon_config(write_file("qarmd.yaml", sim)));
+}
+
+// Probe 6: the configured trajectory is checked at load as `start FILE` checks a client's.
+TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) {
+  const config::DaemonConfig hw = load_daemon_config(source_path("config/qarmd_hw.yaml"));
+  EXPECT_EQ(config::trajectory_beyond_limits(hw, hw.run.trajectory), "");
+  std::vector<controller::JointTrajectory> t = hw.run.trajectory;
+  t[0].kind = controller::TrajectoryKind::Sinusoid;
+  t[0].amplitude_rad = 4.0;  // the 4 rad sinusoid on Q1, at 0.42 rad/s
+  t[0].period_s = 60.0;
+  EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 1 at t = 7.8"), std::string::npos)
+      << config::trajectory_beyond_limits(hw, t);
+  t[0] = hw.run.trajectory[0];
+  t[3].kind = controller::TrajectoryKind::Sinusoid;
+  t[3].amplitude_rad = 0.5;
+  t[3].period_s = 2.0;  // 1.57 rad/s: c_2 = 1 on the arm
+  EXPECT_NE(
+      config::trajectory_beyond_limits(hw, t).find("joint 4 at t = 0.000 s: its velocity 1.571 rad/s reaches c_2"),
+      std::string::npos)
+      << config::trajectory_beyond_limits(hw, t);
+  t[3].amplitude_rad = 0.02;
+  t[3].period_s = 0.5;  // 0.25 rad/s, and 3.2 rad/s^2 at its peak: past pi/3 from t = 0.027 s
+  EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 4 at t = 0.02"), std::string::npos)
+      << config::trajectory_beyond_limits(hw, t);
+  EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("acceleration"), std::string::npos);
+  const std::string text = replaced(shipped_daemon_text(), "{type: sinusoid, amplitude_rad: 0.5, period_s: 7.5}",
+                                    "{type: sinusoid, amplitude_rad: 3.0, period_s: 60.0}");
+  try {
+    (void)load_daemon_config(write_file("qarmd.yaml", text));
+    ADD_FAILURE() << "a trajectory past Q2's limits was accepted";
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "trajectory");
+    EXPECT_NE(e.rule().find("joint 2 at t = "), std::string::npos) << e.what();
+  }
+}
+
 TEST(DaemonConfig, PlannedEnvelopeBoundsHaveTheirRules) {
   for (const auto& [line, key, rule] :
        {std::tuple{"  h_u_max: 5.0", "performance.h_u_max", "must be at least every joint's h_u"},
@@ -289,7 +373,7 @@ TEST(DaemonConfig, RefusesBadCommandValues) {
   expect_daemon_error("socket: out/qarmd/qarmd.sock", "socket: out/" + std::string(120, 's') + ".sock",
                       "commands.socket", "shorter than 108 bytes");
   expect_daemon_error("reload_blend_s: 0.1 ", "reload_blend_s: -1 ", "commands.reload_blend_s", "[0, 10]");
-  expect_daemon_error("max_clients: 8", "max_clients: 0", "commands.max_clients", "[1, 256]");
+  expect_daemon_error("max_clients: 8", "max_clients: 1", "commands.max_clients", "[2, 256]");
   expect_daemon_error("client_idle_timeout_s: 5", "client_idle_timeout_s: 0", "commands.client_idle_timeout_s",
                       "[0.01, 3600]");
   const std::string text = replaced(shipped_daemon_text(), "max_clients: 8", "max_clients: 8\n  sockets: 2");

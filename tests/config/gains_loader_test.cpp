@@ -149,34 +149,45 @@ TEST(GainsLoader, RejectsBdNotAboveOne) {
   const auto e = expect_gains_error(replaced(paper_sim(), "Bd: 2.0", "Bd: [2.0, 2.0, 1.0, 2.0]"), "adaptive_ppc.Bd[2]",
                                     "B_d - I positive definite", "Bd:");
   ASSERT_TRUE(e.has_value());
-  EXPECT_NE(e->rule().find("> 1"), std::string::npos);
+  EXPECT_NE(e->rule().find("in (1, 100]"), std::string::npos);
   expect_replacement_rejected("Bd: 2.0", "Bd: 0.5", "adaptive_ppc.Bd", "B_d - I");
 }
 
 TEST(GainsLoader, RejectsNonPositiveK1) {
   expect_replacement_rejected("K1: [1, 11, 10, 1]", "K1: [1, 0, 10, 1]", "adaptive_ppc.K1[1]",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
 }
 
 TEST(GainsLoader, RejectsNonPositiveK2) {
-  expect_replacement_rejected("K2: [1, 19, 21, 1]", "K2: -1", "adaptive_ppc.K2", "must be a finite number > 0");
+  expect_replacement_rejected("K2: [1, 19, 21, 1]", "K2: -1", "adaptive_ppc.K2", "must be a finite number in (0, ");
 }
 
 TEST(GainsLoader, RejectsNonPositiveKd) {
   expect_replacement_rejected("Kd: [1, 2000, 5000, 1]", "Kd: [1, 2000, 5000, 0]", "adaptive_ppc.Kd[3]",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
   expect_replacement_rejected("Kd: [1, 2000, 5000, 1]", "Kd: [1, 2000, .inf, 1]", "adaptive_ppc.Kd[2]",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
+}
+
+// Probe 6 of docs/security.md: every gain and envelope number has a ceiling, so neither a
+// file nor a reload can ask for a law whose torque only its clipping bounds.
+TEST(GainsLoader, GainsAndTheEnvelopeHaveCeilings) {
+  expect_replacement_rejected("K1: [1, 11, 10, 1]", "K1: 1e6", "adaptive_ppc.K1", "in (0, 1000]");
+  expect_replacement_rejected("K2: [1, 19, 21, 1]", "K2: [1, 19, 1e6, 1]", "adaptive_ppc.K2[2]", "in (0, 1000]");
+  expect_replacement_rejected("Kd: [1, 2000, 5000, 1]", "Kd: 1e308", "adaptive_ppc.Kd", "in (0, 100000]");
+  expect_replacement_rejected("h2: 1.5", "h2: 1e9", "adaptive_ppc.h2", "in [1, 100]");
+  expect_replacement_rejected("preset_time_s: 1.0", "preset_time_s: 1e308", "performance.preset_time_s", "in (0, 600]");
+  expect_replacement_rejected("h_u: 3.0", "h_u: 1e4", "performance.h_u", "in [1, 1000]");
 }
 
 TEST(GainsLoader, RejectsH2BelowOne) {
-  expect_replacement_rejected("h2: 1.5", "h2: 0.99", "adaptive_ppc.h2", "must be a finite number >= 1");
+  expect_replacement_rejected("h2: 1.5", "h2: 0.99", "adaptive_ppc.h2", "must be a finite number in [1, ");
 }
 
 // ---- Performance specification.
 
 TEST(GainsLoader, RejectsHuBelowOne) {
-  expect_replacement_rejected("h_u: 3.0", "h_u: 0.5", "performance.h_u", "must be a finite number >= 1");
+  expect_replacement_rejected("h_u: 3.0", "h_u: 0.5", "performance.h_u", "must be a finite number in [1, ");
 }
 
 TEST(GainsLoader, RejectsLambda0BelowLambdaInf) {
@@ -193,26 +204,26 @@ TEST(GainsLoader, AcceptsLambda0EqualToLambdaInf) {
 
 TEST(GainsLoader, RejectsNonPositiveLambdaInf) {
   expect_replacement_rejected("lambda_inf_rad: 0.005", "lambda_inf_rad: 0", "performance.lambda_inf_rad",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
 }
 
 TEST(GainsLoader, RejectsNonPositiveLambda0) {
   expect_replacement_rejected("lambda0_rad: 0.2", "lambda0_rad: -0.2", "performance.lambda0_rad",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
 }
 
 TEST(GainsLoader, RejectsNonPositiveGamma) {
   expect_replacement_rejected("gamma_per_s: 2.0", "gamma_per_s: 0", "performance.gamma_per_s",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
   expect_replacement_rejected("gamma_per_s: 2.0", "gamma_per_s: [2, 2, -2, 2]", "performance.gamma_per_s[2]",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
 }
 
 TEST(GainsLoader, RejectsNonPositivePresetTime) {
   expect_replacement_rejected("preset_time_s: 1.0", "preset_time_s: 0", "performance.preset_time_s",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
   expect_replacement_rejected("preset_time_s: 1.0", "preset_time_s: .inf", "performance.preset_time_s",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
 }
 
 TEST(GainsLoader, RejectsNonPositiveVelocityBound) {

@@ -223,9 +223,9 @@ TEST(GainsLoader, LoadsClassicPpcBaseline) {
 
 TEST(GainsLoader, RejectsNonPositivePdGravityKp) {
   expect_replacement_rejected("baseline_pd_gravity", "Kp: [20, 100, 30, 5]", "Kp: [20, 0, 30, 5]", "pd_gravity.Kp[1]",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
   expect_replacement_rejected("baseline_pd_gravity", "Kp: [20, 100, 30, 5]", "Kp: -20", "pd_gravity.Kp",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
 }
 
 TEST(GainsLoader, AcceptsZeroPdGravityKd) {
@@ -235,27 +235,27 @@ TEST(GainsLoader, AcceptsZeroPdGravityKd) {
 
 TEST(GainsLoader, RejectsNegativePdGravityKd) {
   expect_replacement_rejected("baseline_pd_gravity", "Kd: [1.0, 6.0, 1.5, 0.1]", "Kd: [1.0, 6.0, -1.5, 0.1]",
-                              "pd_gravity.Kd[2]", "must be a finite number >= 0");
+                              "pd_gravity.Kd[2]", "must be a finite number in [0, 1000]");
 }
 
 TEST(GainsLoader, RejectsNonPositiveComputedTorqueGains) {
   expect_replacement_rejected("baseline_computed_torque", "Kp: 900", "Kp: 0", "computed_torque.Kp",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
   expect_replacement_rejected("baseline_computed_torque", "Kv: 60", "Kv: [60, 60, 0, 60]", "computed_torque.Kv[2]",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
   expect_replacement_rejected("baseline_computed_torque", "Kv: 60", "Kv: -60", "computed_torque.Kv",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
 }
 
 TEST(GainsLoader, RejectsNonPositiveClassicPpcGains) {
   const std::string file = "baseline_classic_ppc";
-  expect_replacement_rejected(file, "k1: 5", "k1: 0", "classic_ppc.k1", "must be a finite number > 0");
+  expect_replacement_rejected(file, "k1: 5", "k1: 0", "classic_ppc.k1", "must be a finite number in (0, ");
   expect_replacement_rejected(file, "k2: [1, 10, 4, 0.05]", "k2: [1, 10, 4, -0.05]", "classic_ppc.k2[3]",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
   expect_replacement_rejected(file, "rho2_inf_rad_s: 20", "rho2_inf_rad_s: 0", "classic_ppc.rho2_inf_rad_s",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
   expect_replacement_rejected(file, "rho2_decay_per_s: 2", "rho2_decay_per_s: 0", "classic_ppc.rho2_decay_per_s",
-                              "must be a finite number > 0");
+                              "must be a finite number in (0, ");
 }
 
 TEST(GainsLoader, RejectsClassicRho2StartBelowItsFinalValue) {

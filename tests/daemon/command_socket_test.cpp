@@ -19,6 +19,8 @@
 #include <thread>
 #include <vector>
 
+#include <spdlog/sinks/ostream_sink.h>
+
 #include "cli_support.hpp"
 #include "command_client.hpp"
 #include "daemon_test_support.hpp"
@@ -87,12 +89,17 @@ class SwitchableHardware final : public hal::JointHardware {
 
 /// qarmd in-process, started; a controlled stop and join at the end.
 struct Service {
-  explicit Service(config::DaemonConfig c)
+  explicit Service(config::DaemonConfig c, std::shared_ptr<spdlog::logger> logger = nullptr)
       : config(std::move(c)),
         backend(config.run, clock),
         hardware(backend),
-        daemon(config, hardware, clock, &backend, test::quiet_options(config)) {
+        daemon(config, hardware, clock, &backend, options(config, std::move(logger))) {
     daemon.start();
+  }
+  static DaemonOptions options(const config::DaemonConfig& c, std::shared_ptr<spdlog::logger> logger) {
+    DaemonOptions o = test::quiet_options(c);
+    if (logger) o.logger = std::move(logger);
+    return o;
   }
   ~Service() {
     if (!joined) finish();
@@ -262,10 +269,10 @@ TEST(CommandSocket, StartHoldResumeStopAndStartAgain) {
 TEST(CommandSocket, StartIsRefusedWithTheReason) {
   Service s(service_config());
   s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
-  // Q2's reference at 3.1 rad/s, above the 0.6 c2 = 1.5 rad/s the law may ask for.
+  // Q2's reference at 2.1 rad/s: below c2 = 2.5, above the 0.6 c2 = 1.5 rad/s the law may ask for.
   const std::string fast = test::write_file("fast.yaml", R"(trajectory:
   - {type: constant, value_rad: 0.0}
-  - {type: sinusoid, amplitude_rad: 0.5, period_s: 1.0}
+  - {type: sinusoid, amplitude_rad: 0.5, period_s: 1.5}
   - {type: constant, value_rad: 0.3}
   - {type: constant, value_rad: 0.0}
 )");
@@ -284,6 +291,17 @@ TEST(CommandSocket, StartIsRefusedWithTheReason) {
   EXPECT_FALSE(r.value("ok", true));
   EXPECT_NE(r["error"].get<std::string>().find("joint 1: the initial error 2.9 rad needs T_p ="), std::string::npos)
       << r.dump();
+  // Probe 6 of docs/security.md: a 4 rad sinusoid on Q1 is refused before any motion, with the
+  // first time and joint it would leave the limits at.
+  const std::string wide = test::write_file("wide.yaml", R"(trajectory:
+  - {type: sinusoid, amplitude_rad: 4.0, period_s: 60.0}
+  - {type: constant, value_rad: 0.3}
+  - {type: constant, value_rad: 0.3}
+  - {type: constant, value_rad: 0.0}
+)");
+  r = s.ask({{"cmd", "start"}, {"trajectory", wide}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_NE(r["error"].get<std::string>().find("joint 1 at t = 7.99"), std::string::npos) << r.dump();
   const std::string short_file = test::write_file("short.yaml", "trajectory:\n  - {type: constant, value_rad: 0.0}\n");
   r = s.ask({{"cmd", "start"}, {"trajectory", short_file}});
   EXPECT_FALSE(r.value("ok", true));
@@ -587,7 +605,7 @@ TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
   {
     daemon::CommandClient c(path, test::kReplyTimeoutS);
     ASSERT_TRUE(c.send("{\"cmd\":"));
-    EXPECT_NE(c.read_line().value_or("").find("incomplete request"), std::string::npos);
+    EXPECT_NE(c.read_line().value_or("").find("not whole (no newline)"), std::string::npos);
     EXPECT_TRUE(c.peer_closed());
   }
   {
@@ -628,6 +646,116 @@ TEST(CommandSocket, TooManyClientsAreTurnedAway) {
   a.close();
   const json later = test::wait_for_status(c.commands.socket_path, [](const json&) { return true; });
   EXPECT_FALSE(later.is_null()) << "a slot frees when a client leaves";
+}
+
+// Probe 3 of docs/security.md: bytes that trickle in without a newline do not keep a slot;
+// a request is whole within commands.request_timeout_s of its first byte, and a connection
+// without a whole request is idle, whatever it sends.
+TEST(CommandSocket, TricklingClientsAreClosedWithinTheRequestTimeout) {
+  config::DaemonConfig c = service_config();
+  c.commands.request_timeout_s = 0.3;
+  c.commands.client_idle_timeout_s = 0.6;
+  Service s(c);
+  daemon::CommandClient trickle(c.commands.socket_path, test::kReplyTimeoutS),
+      blank(c.commands.socket_path, test::kReplyTimeoutS);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  bool trickle_open = true, blank_open = true;
+  while (std::chrono::steady_clock::now() < until && (trickle_open || blank_open)) {
+    trickle_open = trickle_open && trickle.send(" ");
+    blank_open = blank_open && blank.send("\n");  // empty lines are no request
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_NE(trickle.read_line().value_or("").find("not whole (no newline) 0.3 s after its first byte"),
+            std::string::npos);
+  EXPECT_NE(blank.read_line().value_or("").find("no request for 0.6 s"), std::string::npos);
+  EXPECT_EQ(s.daemon.command_counters().timed_out, 2);
+}
+
+// Probe 3: eight operators' connections cannot lock out a stop. Members of the socket's group
+// get all slots but the last; root or qarmd's user takes that one, and when every slot is
+// taken pushes out the client longest without a request. Tail streams have their own limit.
+TEST(CommandSocket, GroupMembersCannotLockOutRootFromTheLastSlot) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to connect as another user";
+  group* nogroup = ::getgrnam("nogroup");
+  if (nogroup == nullptr) GTEST_SKIP() << "no group 'nogroup' here";
+  config::DaemonConfig c = service_config();
+  c.commands.socket_group = "nogroup";
+  c.commands.max_clients = 4;
+  std::filesystem::permissions(test::scratch_directory(), std::filesystem::perms(0755));
+  Service s(c);
+  int to_parent[2], to_child[2];
+  ASSERT_EQ(::pipe(to_parent), 0);
+  ASSERT_EQ(::pipe(to_child), 0);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    ::close(to_parent[0]);
+    ::close(to_child[1]);
+    const gid_t gid = nogroup->gr_gid;
+    if (::setgroups(0, nullptr) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0) _exit(2);
+    std::vector<std::unique_ptr<daemon::CommandClient>> held;
+    std::string report;
+    for (int k = 0; k < 4; ++k) {
+      held.push_back(std::make_unique<daemon::CommandClient>(c.commands.socket_path, test::kReplyTimeoutS));
+      report += held.back()->request({{"cmd", "status"}}).dump() + "\n";
+    }
+    [[maybe_unused]] const auto n = ::write(to_parent[1], report.data(), report.size());
+    ::close(to_parent[1]);
+    char done = 0;
+    [[maybe_unused]] const auto m = ::read(to_child[0], &done, 1);  // hold the slots until told
+    _exit(0);
+  }
+  ::close(to_parent[1]);
+  ::close(to_child[0]);
+  std::string report;
+  char chunk[4096];
+  for (ssize_t n; (n = ::read(to_parent[0], chunk, sizeof chunk)) > 0;)
+    report.append(chunk, static_cast<std::size_t>(n));
+  ::close(to_parent[0]);
+  EXPECT_EQ(std::count(report.begin(), report.end(), '\n'), 4) << report;
+  EXPECT_NE(report.find("the last slot is kept for root and qarmd's user"), std::string::npos) << report;
+  const auto first_ok = report.find("\"ok\":true");
+  EXPECT_NE(first_ok, std::string::npos) << report;
+  // Root takes the last slot, then pushes out the group member idle longest.
+  daemon::CommandClient root_a(c.commands.socket_path, test::kReplyTimeoutS);
+  EXPECT_TRUE(root_a.request({{"cmd", "status"}}).value("ok", false));
+  daemon::CommandClient root_b(c.commands.socket_path, test::kReplyTimeoutS);
+  EXPECT_TRUE(root_b.request({{"cmd", "stop"}}).contains("ok"));
+  EXPECT_EQ(s.daemon.command_counters().evicted, 1);
+  [[maybe_unused]] const auto n = ::write(to_child[1], "x", 1);
+  ::close(to_child[1]);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  // Tail streams: two at once by default, whoever asks.
+  root_a.close();
+  daemon::CommandClient t1(c.commands.socket_path, test::kReplyTimeoutS),
+      t2(c.commands.socket_path, test::kReplyTimeoutS);
+  ASSERT_TRUE(t1.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("ok", false));
+  ASSERT_TRUE(t2.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("ok", false));
+  EXPECT_NE(
+      root_b.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("error", std::string()).find("too many tail streams"),
+      std::string::npos);
+}
+
+// Probe 7: a path with a newline does not forge a log line; it is logged escaped.
+TEST(CommandSocket, AClientStringWithANewlineIsLoggedEscaped) {
+  auto text = std::make_shared<std::ostringstream>();
+  auto logger = std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::ostream_sink_mt>(*text));
+  logger->set_pattern("[%l] %v");
+  {
+    Service s(service_config(), logger);
+    const std::string forged = test::scratch_directory().string() + "/x\n[error] FORGED fault on joint 2";
+    EXPECT_FALSE(s.ask({{"cmd", "reload"}, {"gains", forged}}).value("ok", true));
+    s.finish();
+  }
+  logger->flush();
+  std::istringstream lines(text->str());
+  bool escaped = false;
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_NE(line.rfind("[error] FORGED", 0), 0u) << "a forged line: " << line;
+    escaped = escaped || line.find("x\\x0a[error] FORGED") != std::string::npos;
+  }
+  EXPECT_TRUE(escaped) << text->str();
 }
 
 TEST(CommandSocket, TailStreamsTheLoopsStatus) {

@@ -202,8 +202,9 @@ TEST(Sandbox, QarmdThroughTheHilBackendRunsUnderTheUnit) {
                        "gains: " + qarm::test::source_path("config/gains/qarm_hw.yaml"));
   text = replace_first(text, "library: libhil.so", std::string("library: ") + QARM_FAKE_HIL_LIBRARY);
   as_one_run_in(dir, text);
+  // The loosest overrun policy a real device may have (qarm_ratings.hpp): 10 in a row, 100 a second.
   text = replace_first(text, "max_consecutive: 3, max_in_window: 10, window_cycles: 500",
-                       "max_consecutive: 100000, max_in_window: 1024, window_cycles: 1024");
+                       "max_consecutive: 10, max_in_window: 100, window_cycles: 500");
   const std::string config = qarm::test::write_file("qarmd.yaml", text);
   const std::vector<std::string> env = {"QARM_FAKE_HIL_ROBOT=" + qarm::test::source_path("config/robots/qarm.yaml"),
                                         "QARM_FAKE_HIL_INITIAL_Q=0,0.1,0.1,0", "QARM_FAKE_HIL_FAULTS="};

@@ -15,8 +15,8 @@ bool ClientConnection::receive(std::size_t max_pending, std::int64_t now_ns) {
   for (;;) {
     const ssize_t n = ::recv(fd, buffer.data(), buffer.size(), MSG_DONTWAIT);
     if (n > 0) {
+      if (in.empty() && request_started_ns == 0) request_started_ns = now_ns;
       in.append(buffer.data(), static_cast<std::size_t>(n));
-      last_activity_ns = now_ns;
       if (in.size() > max_pending) return true;
       continue;
     }
@@ -27,11 +27,12 @@ bool ClientConnection::receive(std::size_t max_pending, std::int64_t now_ns) {
   }
 }
 
-std::optional<std::string> ClientConnection::take_line() {
+std::optional<std::string> ClientConnection::take_line(std::int64_t now_ns) {
   const std::size_t newline = in.find('\n');
   if (newline == std::string::npos) return std::nullopt;
   std::string line = in.substr(0, newline);
   in.erase(0, newline + 1);
+  request_started_ns = in.empty() ? 0 : now_ns;
   if (!line.empty() && line.back() == '\r') line.pop_back();
   return line;
 }

@@ -14,8 +14,8 @@ struct ClientConnection {
   /// Unread replies a client may owe before it counts as not reading them [bytes].
   static constexpr std::size_t kMaxOutputBytes = 256u << 10;
 
-  ClientConnection(std::uint64_t client_id, int socket_fd, std::int64_t now_ns)
-      : id(client_id), fd(socket_fd), last_activity_ns(now_ns) {}
+  ClientConnection(std::uint64_t client_id, int socket_fd, std::int64_t now_ns, bool is_privileged)
+      : id(client_id), fd(socket_fd), privileged(is_privileged), last_request_ns(now_ns) {}
   ~ClientConnection();
   ClientConnection(const ClientConnection&) = delete;
   ClientConnection& operator=(const ClientConnection&) = delete;
@@ -23,8 +23,9 @@ struct ClientConnection {
   /// Reads what has arrived, up to `max_pending` bytes waiting; false when the peer is gone
   /// (the connection is closed then).
   bool receive(std::size_t max_pending, std::int64_t now_ns);
-  /// The next whole line without its newline (and a trailing CR), if one has arrived.
-  std::optional<std::string> take_line();
+  /// The next whole line without its newline (and a trailing CR), if one has arrived;
+  /// `now_ns` restarts the request timer for what follows it.
+  std::optional<std::string> take_line(std::int64_t now_ns);
   /// Queues `line` and sends what it can; false, queueing nothing, when the client already owes
   /// kMaxOutputBytes.
   bool send(const std::string& line);
@@ -44,7 +45,12 @@ struct ClientConnection {
   double tail_rate_hz = 10.0;
   std::int64_t next_tail_ns = 0;
   long last_tail_cycle = -1;
-  std::int64_t last_activity_ns = 0;
+  bool privileged = false;  ///< root or qarmd's own user: may take the slot kept for them
+  /// When the last whole request arrived (or the connection, before any): the idle timer.
+  std::int64_t last_request_ns = 0;
+  /// When the first byte of the request still without its newline arrived; 0: none pending.
+  /// A request must be whole within commands.request_timeout_s of it, however it trickles in.
+  std::int64_t request_started_ns = 0;
 };
 
 }  // namespace qarm::daemon

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "log_text.hpp"
 #include "qarm/config/client_file.hpp"
 #include "qarm/config/config_error.hpp"
 #include "qarm/daemon/loop/control_loop.hpp"
@@ -94,6 +95,14 @@ void CommandJobs::start_next() {
             job->path = file.path;
             command.trajectory = std::make_unique<Trajectory>(
                 config::load_trajectory_text(file.path, file.text, config_.run.robot.joint_count()));
+            // Checked whole before any motion: the arm has no brakes, and a reference that
+            // leaves the limits would run until the position limit cut the torque.
+            const std::string beyond = config::trajectory_beyond_limits(config_, *command.trajectory);
+            if (!beyond.empty()) {
+              throw config::ConfigError(file.path, 0, 0, "trajectory",
+                                        "leaves the joint limits, c_2 or the rated speed or acceleration: " + beyond,
+                                        "");
+            }
           }
           break;
         case Request::Kind::Stop: command.kind = LoopCommand::Kind::Stop; break;
@@ -127,7 +136,7 @@ void CommandJobs::start_next() {
       const bool reload = job->request.kind == Request::Kind::Reload;
       const std::string message = reload ? "reload rejected, the running gains stay: " + why
                                          : std::string(to_string(job->request.kind)) + " refused: " + why;
-      log_.error("{}{}", message, job->client == 0 ? " (SIGHUP)" : "");
+      log_.error("{}{}", escape_for_log(message), job->client == 0 ? " (SIGHUP)" : "");
       reply(*job, error_line(message, job->request.id));
       continue;
     }
@@ -168,7 +177,7 @@ void CommandJobs::answer(const CommandAck& ack) {
   const std::string name(to_string(job.request.kind));
   if (!ack.accepted) {
     const std::string message = name + " refused: " + describe(ack.result, job.detail);
-    log_.warn("{}{}", message, job.client == 0 ? " (SIGHUP)" : "");
+    log_.warn("{}{}", escape_for_log(message), job.client == 0 ? " (SIGHUP)" : "");
     reply(job, error_line(message, job.request.id, to_string(ack.result.reason)));
     in_flight_.reset();
     return;
@@ -179,7 +188,7 @@ void CommandJobs::answer(const CommandAck& ack) {
     files_.gains = job.path;
     const bool blended = result == Reason::Blending;
     log_.info("reload: {} in use from cycle {} (t = {:.3f} s){}; d_hat and the envelope's time carried over{}",
-              job.path, ack.cycle, ack.t_s,
+              escape_for_log(job.path), ack.cycle, ack.t_s,
               blended ? fmt::format(", torque blended over {:.3f} s", config_.commands.reload_blend_s) : "",
               job.client == 0 ? " (SIGHUP)" : "");
     body["gains"] = job.path;

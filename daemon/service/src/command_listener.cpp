@@ -89,22 +89,24 @@ void CommandListener::close() noexcept {
   ::unlink(path_.c_str());
 }
 
-int CommandListener::accept(std::string& why) const {
+int CommandListener::accept(std::string& why, bool& privileged) const {
   const int fd = ::accept4(fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
   if (fd < 0) return -1;  // EAGAIN: no more; anything else: the next poll tries again
   why.clear();
-  if (!peer_allowed(fd, why) && why.empty()) why = "permission denied";
+  privileged = false;
+  if (!peer_allowed(fd, why, privileged) && why.empty()) why = "permission denied";
   return fd;
 }
 
-bool CommandListener::peer_allowed(int fd, std::string& why) const {
+bool CommandListener::peer_allowed(int fd, std::string& why, bool& privileged) const {
   ucred cred{};
   socklen_t length = sizeof cred;
   if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &cred, &length) != 0) {
     why = "cannot read the peer's credentials: " + errno_text();
     return false;
   }
-  if (cred.uid == 0 || cred.uid == ::geteuid() || cred.gid == allowed_gid_) return true;
+  privileged = cred.uid == 0 || cred.uid == ::geteuid();
+  if (privileged || cred.gid == allowed_gid_) return true;
   std::array<gid_t, 256> groups{};
   length = sizeof groups;
   if (::getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups.data(), &length) == 0) {

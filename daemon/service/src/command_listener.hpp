@@ -30,12 +30,13 @@ class CommandListener {
   /// The listening descriptor, -1 when there is none.
   [[nodiscard]] int fd() const noexcept { return fd_; }
   /// The next connection waiting (non-blocking, close-on-exec), or -1 when none waits. `why`
-  /// is empty when its peer may use the socket, else the refusal to send it.
-  int accept(std::string& why) const;
+  /// is empty when its peer may use the socket, else the refusal to send it; `privileged` says
+  /// whether the peer is root or qarmd's own user.
+  int accept(std::string& why, bool& privileged) const;
   [[nodiscard]] const std::string& path() const noexcept { return path_; }
 
  private:
-  [[nodiscard]] bool peer_allowed(int fd, std::string& why) const;
+  [[nodiscard]] bool peer_allowed(int fd, std::string& why, bool& privileged) const;
 
   std::string path_;
   std::string group_;

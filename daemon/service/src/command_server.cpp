@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include "log_text.hpp"
 #include "qarm/daemon/loop/control_loop.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
 #include "status_report.hpp"
@@ -126,21 +127,62 @@ void CommandServer::serve_once(int timeout_ms) {
 void CommandServer::accept_clients() {
   for (;;) {
     std::string why;
-    const int fd = listener_.accept(why);
+    bool privileged = false;
+    const int fd = listener_.accept(why, privileged);
     if (fd < 0) return;
-    const bool allowed = why.empty();
-    const bool room = static_cast<int>(clients_.size()) < config_.commands.max_clients;
-    if (!allowed || !room) {
+    if (why.empty()) why = make_room(privileged);
+    if (!why.empty()) {
       ++counters_.refused;
-      const std::string line = error_line(allowed ? "too many clients (commands.max_clients)" : why);
+      const std::string line = error_line(why);
       [[maybe_unused]] const auto n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
       ::close(fd);
-      logger_->warn("command socket: connection refused: {}", allowed ? "too many clients" : why);
+      log_refusal(why);
       continue;
     }
     ++counters_.accepted;
-    clients_.push_back(std::make_unique<ClientConnection>(next_client_id_++, fd, monotonic_now_ns()));
+    clients_.push_back(std::make_unique<ClientConnection>(next_client_id_++, fd, monotonic_now_ns(), privileged));
   }
+}
+
+std::string CommandServer::make_room(bool privileged) {
+  const auto taken =
+      static_cast<int>(std::count_if(clients_.begin(), clients_.end(), [](const auto& c) { return !c->closed; }));
+  const int slots = config_.commands.max_clients;
+  if (!privileged) {
+    // The last slot stays free for root and qarmd's user: no group member can lock out a stop.
+    if (taken < slots - 1) return {};
+    return "too many clients (commands.max_clients; the last slot is kept for root and qarmd's user)";
+  }
+  if (taken < slots) return {};
+  // Root or qarmd's user, and every slot taken: the client that has gone longest without a
+  // request (a tail stream counts as idle) makes way, unless every one waits for the loop.
+  ClientConnection* oldest = nullptr;
+  for (auto& c : clients_) {
+    if (c->closed || c->busy || c->privileged) continue;
+    if (oldest == nullptr || c->last_request_ns < oldest->last_request_ns) oldest = c.get();
+  }
+  if (oldest == nullptr) return "too many clients (commands.max_clients), each with a request under way";
+  ++counters_.evicted;
+  oldest->out += error_line("connection closed to make room for root or qarmd's own user");
+  close_client(*oldest, "made room for root or qarmd's user");
+  return {};
+}
+
+void CommandServer::log_refusal(const std::string& why) {
+  // At most one line a second, however fast refusals come: a client cannot flood the log.
+  const std::int64_t now = monotonic_now_ns();
+  if (now - last_refusal_log_ns_ < 1'000'000'000) {
+    ++refusals_unlogged_;
+    return;
+  }
+  if (refusals_unlogged_ > 0) {
+    logger_->warn("command socket: connection refused: {} ({} more refused, not logged, in the second before)",
+                  escape_for_log(why), refusals_unlogged_);
+  } else {
+    logger_->warn("command socket: connection refused: {}", escape_for_log(why));
+  }
+  refusals_unlogged_ = 0;
+  last_refusal_log_ns_ = now;
 }
 
 void CommandServer::read_client(ClientConnection& c) {
@@ -151,7 +193,7 @@ void CommandServer::read_client(ClientConnection& c) {
 void CommandServer::handle_lines(ClientConnection& c) {
   const std::string too_long = "request longer than " + std::to_string(kMaxRequestBytes) + " bytes; connection closed";
   while (!c.busy && !c.closing && !c.closed) {
-    std::optional<std::string> line = c.take_line();
+    std::optional<std::string> line = c.take_line(monotonic_now_ns());
     if (!line) {
       if (c.in.size() >= kMaxRequestBytes) {
         ++counters_.oversized;
@@ -162,6 +204,7 @@ void CommandServer::handle_lines(ClientConnection& c) {
       return;
     }
     if (line->empty()) continue;
+    c.last_request_ns = monotonic_now_ns();
     if (line->size() + 1 > kMaxRequestBytes) {
       ++counters_.oversized;
       send(c, error_line(too_long));
@@ -191,12 +234,21 @@ void CommandServer::handle_request(ClientConnection& c, const Request& request) 
       send(c, reply_line({{"stats", stats_json(status_, socket, telemetry_, config_)}}, request.id));
       return;
     }
-    case Request::Kind::Tail:
+    case Request::Kind::Tail: {
+      const auto tails = std::count_if(clients_.begin(), clients_.end(),
+                                       [&](const auto& o) { return o.get() != &c && !o->closed && o->tail; });
+      if (!c.tail && tails >= config_.commands.max_tail_clients) {
+        send(c, error_line("too many tail streams (commands.max_tail_clients = " +
+                               std::to_string(config_.commands.max_tail_clients) + ")",
+                           request.id));
+        return;
+      }
       c.tail = true;
       c.tail_rate_hz = request.rate_hz;
       c.next_tail_ns = monotonic_now_ns();
       send(c, reply_line({{"tail", {{"rate_hz", request.rate_hz}}}}, request.id));
       return;
+    }
     default:
       c.busy = true;
       jobs_.add(c.id, request);
@@ -260,15 +312,25 @@ void CommandServer::emit_tails(std::int64_t now_ns) {
 }
 
 void CommandServer::expire_clients(std::int64_t now_ns) {
-  const auto timeout = static_cast<std::int64_t>(config_.commands.client_idle_timeout_s * 1e9);
+  const auto idle = static_cast<std::int64_t>(config_.commands.client_idle_timeout_s * 1e9);
+  const auto whole = static_cast<std::int64_t>(config_.commands.request_timeout_s * 1e9);
   for (auto& c : clients_) {
-    if (c->closed || c->busy || c->tail || now_ns - c->last_activity_ns < timeout) continue;
+    if (c->closed || c->busy) continue;
+    // However slowly its bytes trickle in, a request is whole within request_timeout_s.
+    if (c->request_started_ns > 0 && now_ns - c->request_started_ns >= whole) {
+      ++counters_.timed_out;
+      c->out +=
+          error_line(fmt::format("a request not whole (no newline) {:g} s after its first byte; connection "
+                                 "closed",
+                                 config_.commands.request_timeout_s));
+      close_client(*c, "incomplete request");
+      continue;
+    }
+    if (c->tail || c->request_started_ns > 0 || now_ns - c->last_request_ns < idle) continue;
     ++counters_.timed_out;
-    const std::string text = fmt::format("{} for {:g} s; connection closed",
-                                         c->in.empty() ? "no request" : "an incomplete request (no newline)",
-                                         config_.commands.client_idle_timeout_s);
-    c->out += error_line(text);
-    close_client(*c, c->in.empty() ? "idle" : "incomplete request");
+    c->out +=
+        error_line(fmt::format("no request for {:g} s; connection closed", config_.commands.client_idle_timeout_s));
+    close_client(*c, "idle");
   }
 }
 

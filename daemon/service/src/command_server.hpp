@@ -57,6 +57,10 @@ class CommandServer {
   void run() noexcept;
   void serve_once(int timeout_ms);
   void accept_clients();
+  /// Empty when a peer (`privileged`: root or qarmd's user) may have a slot now, having made
+  /// one if need be; else why not.
+  std::string make_room(bool privileged);
+  void log_refusal(const std::string& why);
   void read_client(ClientConnection& client);
   void handle_lines(ClientConnection& client);
   void handle_request(ClientConnection& client, const Request& request);
@@ -85,6 +89,8 @@ class CommandServer {
   LoopStatus status_;
   bool have_status_ = false;
   CommandServerCounters counters_;
+  std::int64_t last_refusal_log_ns_ = -2'000'000'000;
+  long refusals_unlogged_ = 0;
 };
 
 }  // namespace qarm::daemon

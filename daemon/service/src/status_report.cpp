@@ -98,7 +98,8 @@ nlohmann::json stats_json(const LoopStatus& s, const SocketFigures& socket, cons
             {"oversized", k.oversized},
             {"timed_out", k.timed_out},
             {"slow_readers", k.slow_readers},
-            {"tail_lines_dropped", k.tail_lines_dropped}}}};
+            {"tail_lines_dropped", k.tail_lines_dropped},
+            {"evicted", k.evicted}}}};
 }
 
 nlohmann::json tail_json(const LoopStatus& s) {

@@ -93,8 +93,10 @@ struct CommandConfig {
   std::string socket_path;             ///< empty: no socket (SIGHUP still reloads)
   std::string socket_group;            ///< the socket's group, whose members may connect; empty: qarmd's own
   double reload_blend_s = 0.1;         ///< the torque moves from the old law's to the new one's over this
-  double client_idle_timeout_s = 5.0;  ///< a client silent this long inside a request is closed
-  int max_clients = 8;
+  double client_idle_timeout_s = 5.0;  ///< a client without a whole request this long is closed
+  double request_timeout_s = 2.0;      ///< a request must be whole this long after its first byte
+  int max_clients = 8;                 ///< the last one is kept for root and qarmd's own user
+  int max_tail_clients = 2;            ///< tail streams at once
   /// The only directories a file named by a client (start FILE, reload FILE) is read from;
   /// absolute. Default: gains/ and trajectories/ beside the configuration file.
   std::vector<std::string> allowed_directories;
@@ -167,6 +169,13 @@ std::vector<controller::JointTrajectory> load_trajectory_file(const std::string&
 /// The same from text already read from `path` (a file a client named).
 std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
                                                               int joint_count);
+
+/// Where `trajectory` first leaves what `config` allows: a joint's position limits (less
+/// safety.position_margin_rad), c_2, and on a real device the QArm's rated speed and
+/// acceleration; "joint J at t = T s: ..." or empty. Over one period of each sinusoid, or the
+/// run's duration, or until a ramp has left the limits.
+std::string trajectory_beyond_limits(const DaemonConfig& config,
+                                     const std::vector<controller::JointTrajectory>& trajectory);
 
 /// A gain file for a hot reload of the running `config`: valid on its own, the same law, and
 /// the same performance section (the envelope and velocity bounds hold for a whole run);

@@ -34,6 +34,6 @@ inline constexpr double kHardwareEncoderJumpMaxRad = 0.1;          ///< 32 cycle
 inline constexpr double kHardwareFrozenSensorMotionMaxRad = 0.02;  ///< 16 encoder counts
 inline constexpr int kHardwareHalErrorCyclesMax = 5;               ///< 10 ms of stale readings at 500 Hz
 inline constexpr int kHardwareOverrunsConsecutiveMax = 10;
-inline constexpr int kHardwareOverrunsInWindowMax = 100;
+inline constexpr int kHardwareOverrunsInWindowMax = 100;  ///< and at most a fifth of window_cycles
 
 }  // namespace qarm::config

@@ -21,6 +21,7 @@ struct CommandServerCounters {
   long timed_out = 0;           ///< clients closed for silence inside or before a request
   long slow_readers = 0;        ///< clients closed because they did not read their replies
   long tail_lines_dropped = 0;  ///< tail lines a slow tail reader missed
+  long evicted = 0;             ///< idle clients closed to let root or qarmd's user in
 };
 
 }  // namespace qarm::daemon
