@@ -65,4 +65,9 @@ commands:
   group: qarm                     # root and group qarm may use qarmctl
   reload_blend_s: 0.1
   client_idle_timeout_s: 5
-  max_clients: 8
+  request_timeout_s: 2
+  max_clients: 8                  # the last kept for root and qarmd's user
+  max_tail_clients: 2
+  # start FILE and reload FILE read only from these (docs/security.md): root's files beside this
+  # one, and the operators' directory of systemd/qarmd.tmpfiles.
+  allowed_directories: [gains, trajectories, /var/lib/qarmd/tuning]

@@ -1,7 +1,8 @@
 // qarmd: the QArm's real-time control daemon. Loads config/qarmd.yaml and the files it names,
 // runs the adaptive PPC law at a fixed rate against the configured hardware, and writes
-// telemetry and summary.json. SIGTERM/SIGINT stop it under control; a second one takes the
-// torque off at once. SIGHUP reloads the gain file. qarmctl talks to it over its socket.
+// telemetry and summary.json. SIGTERM/SIGINT (and every other signal that would end it) stop it
+// under control; a second one takes the torque off at once. SIGHUP reloads the gain file. qarmctl talks to it over its
+// socket.
 
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -60,13 +61,17 @@ void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon
 }
 
 // Signals are taken synchronously on the main thread: every other thread has them blocked.
+// Every signal whose default would end the process, other than the faults a thread raises on
+// itself (SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT, SIGTRAP, SIGSYS), is a controlled stop:
+// nothing sent to qarmd drops the arm without its stop, its summary and its socket removed.
 sigset_t stop_signals() {
   sigset_t set;
   sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGHUP);  // reload the gain file
-  sigaddset(&set, SIGQUIT);
+  for (const int sig : {SIGINT, SIGTERM, SIGHUP /* reload the gain file */, SIGQUIT, SIGUSR1, SIGUSR2, SIGALRM,
+                        SIGVTALRM, SIGPROF, SIGIO, SIGPWR, SIGSTKFLT, SIGXCPU, SIGXFSZ}) {
+    sigaddset(&set, sig);
+  }
+  for (int sig = SIGRTMIN; sig <= SIGRTMAX; ++sig) sigaddset(&set, sig);
   return set;
 }
 

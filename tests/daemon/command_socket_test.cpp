@@ -420,6 +420,15 @@ TEST(CommandSocket, AnInvalidReloadKeepsTheRunningGains) {
   const std::string text = r.value("error", std::string());
   EXPECT_NE(text.find("reload rejected, the running gains stay"), std::string::npos) << text;
   EXPECT_NE(text.find(envelope + ":"), std::string::npos) << text;
+  // Probe 6 of docs/security.md: gains of 1e6 are past their ceiling, in a reload as in a file.
+  const std::string huge =
+      test::write_file("huge.yaml", test::replace_first(test::replace_first(shipped, "K1: [5, 11, 10, 5]", "K1: 1e6"),
+                                                        "K2: [50, 150, 150, 50]", "K2: 1e6"));
+  r = s.ask({{"cmd", "reload"}, {"gains", huge}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_NE(r.value("error", std::string()).find("key 'adaptive_ppc.K1': must be a finite number in (0, 1000]"),
+            std::string::npos)
+      << r.dump();
   EXPECT_NE(text.find("performance.h_u"), std::string::npos) << text;
 
   r = s.ask({{"cmd", "reload"}, {"gains", test::source_path("config/gains/baseline_pd_gravity.yaml")}});

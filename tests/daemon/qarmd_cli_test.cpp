@@ -169,6 +169,27 @@ TEST(QarmdCli, SigtermMidRunStopsUnderControlWithCompleteTelemetry) {
   EXPECT_NE(read(log).find("controlled stop"), std::string::npos);
 }
 
+// Probe 7 of docs/security.md: a signal whose default would kill qarmd mid-run (SIGUSR1 did,
+// exit 138) is a controlled stop: exit 0, summary.json written, the socket removed.
+TEST(QarmdCli, EveryDefaultFatalSignalIsAControlledStop) {
+  for (const int sig : {SIGUSR1, SIGALRM, SIGRTMIN + 2}) {
+    SCOPED_TRACE(strsignal(sig));
+    const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
+    const auto out = qarm::test::scratch_directory() / ("out-" + std::to_string(sig));
+    const std::string log = (qarm::test::scratch_directory() / ("log-" + std::to_string(sig))).string();
+    const pid_t pid =
+        spawn({"--config", config, "--clock", "virtual", "--duration", "0", "--telemetry", out.string()}, log);
+    ASSERT_GT(pid, 0);
+    ASSERT_TRUE(wait_for_lines(pid, (out / "telemetry.csv").string(), 500)) << read(log);
+    kill(pid, sig);
+    EXPECT_EQ(wait_exit(pid), 0) << read(log);
+    EXPECT_NE(read(log).find("controlled stop"), std::string::npos) << read(log);
+    const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()));
+    EXPECT_EQ(s["state"], "ready");
+    EXPECT_FALSE(std::filesystem::exists(qarm::test::scratch_directory() / "qarmd.sock"));
+  }
+}
+
 TEST(QarmdCli, ASecondSignalTakesTheTorqueOffAtOnce) {
   const std::string config =
       qarm::test::write_file("qarmd.yaml", replaced(shipped_config(), "hold_s: 0.5", "hold_s: 60"));

@@ -81,7 +81,23 @@ TEST(SystemdFiles, SysusersAndTmpfilesApplyToAScratchRoot) {
   EXPECT_TRUE(std::filesystem::is_directory(root / "etc/qarmd"));
   const std::string rule = read_whole_file(qarm::test::source_path("systemd/70-qarm.rules"));
   EXPECT_NE(rule.find(R"(ATTR{idVendor}=="1209", ATTR{idProduct}=="0001")"), std::string::npos);
-  EXPECT_NE(rule.find(R"(GROUP="qarm")"), std::string::npos);
+  // Probe 7 of docs/security.md: the device is qarmd's user's alone, not the operators' group's.
+  EXPECT_NE(rule.find(R"(MODE="0600", OWNER="qarm", GROUP="root")"), std::string::npos);
+  EXPECT_EQ(rule.find(R"(GROUP="qarm")"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::is_directory(root / "var/lib/qarmd/tuning"));
+  const auto tuning = std::filesystem::status(root / "var/lib/qarmd/tuning").permissions();
+  EXPECT_EQ(tuning & std::filesystem::perms::others_all, std::filesystem::perms::none);
+  EXPECT_NE(tuning & std::filesystem::perms::sticky_bit, std::filesystem::perms::none);
+}
+
+// Probe 7: no restart resumes motion, and the locked memory is bounded.
+TEST(SystemdUnit, RestartsComeUpWithTheTorqueOffAndMemoryIsBounded) {
+  const std::string unit = read_whole_file(qarm::test::source_path("systemd/qarmd.service"));
+  EXPECT_NE(unit.find("--mode service\n"), std::string::npos);
+  EXPECT_NE(unit.find("\nMemoryMax="), std::string::npos);
+  EXPECT_NE(unit.find("\nMemorySwapMax=0\n"), std::string::npos);
+  EXPECT_NE(unit.find("\nOOMScoreAdjust="), std::string::npos);
+  EXPECT_NE(unit.find("\nRestartPreventExitStatus=2 4\n"), std::string::npos);
 }
 
 TEST(ServiceNotifier, PingsTheWatchdogOnlyWhileTheLoopProgresses) {
