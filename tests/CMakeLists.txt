@@ -77,7 +77,7 @@ qarm_add_test_executable(config_tests
   SOURCES config/robot_loader_test.cpp config/robot_values_test.cpp config/gains_loader_test.cpp
           config/scenario_loader_test.cpp config/scenario_values_test.cpp
           config/law_options_test.cpp config/estimator_options_test.cpp config/daemon_config_test.cpp
-          config/configuration_docs_test.cpp
+          config/configuration_docs_test.cpp config/client_file_test.cpp
   LIBS qarm::config)
 qarm_add_test_executable(daemon_tests
   SOURCES daemon/closed_loop_test.cpp daemon/telemetry_test.cpp daemon/qarm_sim_cli_test.cpp

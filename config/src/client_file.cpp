@@ -4,6 +4,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <filesystem>
 
@@ -26,18 +27,20 @@ std::int64_t monotonic_ns() {
 }
 
 /// `path` below `directory` (both absolute and normal), as its components; false if outside.
+/// Empty components (a trailing separator) are no part of either.
 bool components_below(const fs::path& path, const fs::path& directory, std::vector<std::string>& out) {
-  auto p = path.begin();
-  for (auto d = directory.begin(); d != directory.end(); ++d, ++p) {
-    if (d->empty()) continue;  // a trailing separator
-    if (p == path.end() || *p != *d) return false;
-  }
-  out.clear();
-  for (; p != path.end(); ++p) {
-    if (p->empty()) continue;
-    out.push_back(p->string());
-  }
-  return !out.empty();
+  const auto parts = [](const fs::path& p) {
+    std::vector<std::string> v;
+    for (const auto& c : p) {
+      if (!c.empty()) v.push_back(c.string());
+    }
+    return v;
+  };
+  const std::vector<std::string> whole = parts(path);
+  const std::vector<std::string> base = parts(directory);
+  if (whole.size() <= base.size() || !std::equal(base.begin(), base.end(), whole.begin())) return false;
+  out.assign(whole.begin() + static_cast<std::ptrdiff_t>(base.size()), whole.end());
+  return true;
 }
 
 }  // namespace

@@ -254,7 +254,9 @@ void read_commands(MapReader& top, CommandConfig& c) {
   const std::filesystem::path base = std::filesystem::absolute(top.file()).parent_path();
   c.allowed_directories.clear();
   for (const std::string& d : m.texts_or("allowed_directories", {"gains", "trajectories"}, 1, 16)) {
-    c.allowed_directories.push_back((base / d).lexically_normal().string());
+    std::filesystem::path dir = (base / d).lexically_normal();
+    if (!dir.has_filename() && dir.has_parent_path() && dir != dir.root_path()) dir = dir.parent_path();  // "gains/"
+    c.allowed_directories.push_back(dir.string());
   }
   if (c.socket_path.size() >= sizeof(sockaddr_un::sun_path)) {
     m.fail("socket",
@@ -507,58 +509,104 @@ void check_hardware_safety(const MapReader& top, const DaemonConfig& c) {
 
 }  // namespace
 
+namespace {
+
+/// The first t in [from, to] (sampled every `step`, then narrowed by bisection to 1 ms between
+/// the last good sample and the first bad one) at which `bad` holds, or infinity.
+template <class Bad>
+double first_time(double from, double to, double step, const Bad& bad) {
+  double good = from;
+  for (double t = from; t <= to + 0.5 * step; t += step) {
+    double b = std::min(t, to);
+    if (!bad(b)) {
+      good = b;
+      continue;
+    }
+    if (b == from) return b;
+    while (b - good > 1e-3) {
+      const double mid = 0.5 * (good + b);
+      (bad(mid) ? b : good) = mid;
+    }
+    return b;
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
 std::string trajectory_beyond_limits(const DaemonConfig& config,
                                      const std::vector<controller::JointTrajectory>& trajectory) {
   const Scenario& s = config.run;
   const bool real = config.backend != Backend::Simulated;
   const double margin = config.safety.position_margin_rad;
+  const double end = config.loop.duration_s > 0.0 ? config.loop.duration_s : std::numeric_limits<double>::infinity();
+  constexpr double kSamplesPerPeriod = 2000.0;
+  constexpr double kMaxRampSamples = 1e6;  // bounds the check's cost, whatever the file says
   double first_t = std::numeric_limits<double>::infinity();
   std::string first;
   for (std::size_t i = 0; i < trajectory.size() && i < s.robot.limits.size(); ++i) {
     const controller::JointTrajectory& j = trajectory[i];
+    const JointRating& rating = kQarmRatings[std::min(i, kQarmRatings.size() - 1)];
     const double lo = s.robot.limits[i].position_min_rad + margin;
     const double hi = s.robot.limits[i].position_max_rad - margin;
     const double c2 = i < s.controller.ppc.performance.joints.size()
                           ? s.controller.ppc.performance.joints[i].velocity_bound_rad_s
                           : std::numeric_limits<double>::infinity();
-    const double speed =
-        real ? std::min(c2, kQarmRatings[std::min(i, kQarmRatings.size() - 1)].velocity_max_rad_s) : c2;
-    const double accel = real ? kQarmRatings[std::min(i, kQarmRatings.size() - 1)].acceleration_max_rad_s2
-                              : std::numeric_limits<double>::infinity();
-    // One period shows all a sinusoid does; a ramp is followed until it has left the limits or
-    // the run's duration ends.
-    const bool periodic = j.kind != controller::TrajectoryKind::Constant;
-    const double period = periodic ? j.period_s : 1.0;
-    double horizon = config.loop.duration_s > 0.0 ? config.loop.duration_s : period;
-    if (periodic && j.slope_rad_s != 0.0 && config.loop.duration_s <= 0.0) {
-      horizon = (hi - lo + std::abs(j.offset_rad) + std::abs(j.amplitude_rad)) / std::abs(j.slope_rad_s) + period;
-    }
-    const double step = std::max(std::min(period / 1000.0, 0.01), horizon / 1e7);
+    const double speed = real ? std::min(c2, rating.velocity_max_rad_s) : c2;
+    const double accel = real ? rating.acceleration_max_rad_s2 : std::numeric_limits<double>::infinity();
     controller::ReferenceSample r;
     const std::vector<controller::JointTrajectory> one{j};
-    for (double t = 0.0; t <= horizon + step && t < first_t; t += step) {
+    const auto at = [&](double t) {
       controller::evaluate_trajectory(one, t, r);
-      const double q = r.position[0];
-      const double v = std::abs(r.velocity[0]);
-      const double a = std::abs(r.acceleration[0]);
-      std::string what;
-      if (!std::isfinite(q) || q < lo || q > hi) {
-        what = "its position " + g4(q) + " rad leaves [" + g4(lo) + ", " + g4(hi) + "] rad (the joint's limits" +
-               (margin > 0 ? ", less safety.position_margin_rad)" : ")");
-      } else if (!(v < speed)) {
-        what = "its velocity " + g4(v) + " rad/s reaches " + (speed < c2 ? "the QArm's rated speed " : "c_2, ") +
-               g4(speed) + " rad/s";
-      } else if (!(a <= accel)) {
-        what = "its acceleration " + g4(a) + " rad/s^2 exceeds the QArm's rated " + g4(accel) + " rad/s^2";
-      }
-      if (!what.empty()) {
-        first_t = t;
-        std::array<char, 32> when{};
-        std::snprintf(when.data(), when.size(), "%.3f", t);
-        first = "joint " + std::to_string(i + 1) + " at t = " + when.data() + " s: " + what;
-        break;
+      return r;
+    };
+    const auto outside = [&](double t) {
+      const double q = at(t).position[0];
+      return !std::isfinite(q) || q < lo || q > hi;
+    };
+    double t_position = std::numeric_limits<double>::infinity();
+    double t_speed = std::numeric_limits<double>::infinity();
+    double t_accel = std::numeric_limits<double>::infinity();
+    if (j.kind == controller::TrajectoryKind::Constant) {
+      t_position = outside(0.0) ? 0.0 : t_position;
+    } else {
+      // Velocity and acceleration repeat with the period, a ramp or not: one period shows them.
+      const double period = j.period_s;
+      const double step = period / kSamplesPerPeriod;
+      const double cycle_end = std::min(period, end);
+      t_speed = first_time(0.0, cycle_end, step, [&](double t) { return !(std::abs(at(t).velocity[0]) < speed); });
+      t_accel = first_time(0.0, cycle_end, step, [&](double t) { return !(std::abs(at(t).acceleration[0]) <= accel); });
+      t_position = first_time(0.0, cycle_end, step, outside);
+      if (j.slope_rad_s != 0.0 && !std::isfinite(t_position)) {
+        // A ramp leaves its limits between the times its sinusoid's envelope first touches one
+        // and wholly passes it: only that window is searched.
+        const double a = std::abs(j.amplitude_rad);
+        const double bound = j.slope_rad_s > 0.0 ? hi : lo;
+        const double touch = (bound - j.offset_rad - (j.slope_rad_s > 0.0 ? a : -a)) / j.slope_rad_s;
+        const double pass = (bound - j.offset_rad + (j.slope_rad_s > 0.0 ? a : -a)) / j.slope_rad_s;
+        const double from = std::max(0.0, touch - period);
+        const double to = std::min(end, pass + period);
+        if (from <= to) t_position = first_time(from, to, std::max(step, (to - from) / kMaxRampSamples), outside);
       }
     }
+    const double t = std::min({t_position, t_speed, t_accel});
+    if (!(t < first_t)) continue;
+    first_t = t;
+    const controller::ReferenceSample& x = at(t);
+    std::string what;
+    if (t == t_position) {
+      what = "its position " + g4(x.position[0]) + " rad leaves [" + g4(lo) + ", " + g4(hi) +
+             "] rad (the joint's limits" + (margin > 0 ? ", less safety.position_margin_rad)" : ")");
+    } else if (t == t_speed) {
+      what = "its velocity " + g4(std::abs(x.velocity[0])) + " rad/s reaches " +
+             (speed < c2 ? "the QArm's rated speed " : "c_2, ") + g4(speed) + " rad/s";
+    } else {
+      what = "its acceleration " + g4(std::abs(x.acceleration[0])) + " rad/s^2 exceeds the QArm's rated " + g4(accel) +
+             " rad/s^2";
+    }
+    std::array<char, 32> when{};
+    std::snprintf(when.data(), when.size(), "%.3f", t);
+    first = "joint " + std::to_string(i + 1) + " at t = " + when.data() + " s: " + what;
   }
   return first;
 }

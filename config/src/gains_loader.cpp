@@ -31,8 +31,8 @@ controller::PerformanceSpec read_performance(MapReader& top, std::size_t n) {
   const auto c2 = perf.numbers("velocity_bound_rad_s", n, positive_or_infinity(), true);
   for (std::size_t i = 0; i < n; ++i) {
     if (lambda0[i] < lambda_inf[i]) {
-      perf.fail("lambda0_rad", "lambda0 must be >= lambda_inf for every joint (3); joint " + std::to_string(i + 1) +
-                                   " has " + std::to_string(lambda0[i]) + " < " + std::to_string(lambda_inf[i]));
+      perf.fail("lambda0_rad",
+                "lambda0 must be >= lambda_inf for every joint (3); joint " + std::to_string(i + 1) + "'s is smaller");
     }
     spec.joints.push_back({{lambda0[i], lambda_inf[i], gamma[i]}, h_u[i], c2[i]});
   }
@@ -129,8 +129,8 @@ void read_classic_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
   g.rho2_decay_per_s = law.numbers("rho2_decay_per_s", n, up_to(100.0), true);
   for (std::size_t i = 0; i < n; ++i) {
     if (g.rho2_0_rad_s[i] < g.rho2_inf_rad_s[i]) {
-      law.fail("rho2_0_rad_s", "must be >= rho2_inf_rad_s for every joint; joint " + std::to_string(i + 1) + " has " +
-                                   std::to_string(g.rho2_0_rad_s[i]) + " < " + std::to_string(g.rho2_inf_rad_s[i]));
+      law.fail("rho2_0_rad_s",
+               "must be >= rho2_inf_rad_s for every joint; joint " + std::to_string(i + 1) + "'s is smaller");
     }
   }
   g.gravity_compensation = law.boolean_or("gravity_compensation", true);

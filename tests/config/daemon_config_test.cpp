@@ -188,6 +188,19 @@ TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) 
   EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 4 at t = 0.02"), std::string::npos)
       << config::trajectory_beyond_limits(hw, t);
   EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("acceleration"), std::string::npos);
+  // A ramp of 1 urad/s under a 0.1 rad sinusoid leaves Q1's limit (2.917 rad with the margin)
+  // between 2.82e6 s and 3.02e6 s: found there, not missed between far-apart samples.
+  t[3] = hw.run.trajectory[3];
+  t[0].kind = controller::TrajectoryKind::PaperExperiment;
+  t[0].amplitude_rad = 0.1;
+  t[0].period_s = 10.0;
+  t[0].offset_rad = 0.0;
+  t[0].slope_rad_s = 1e-6;
+  const std::string ramp = config::trajectory_beyond_limits(hw, t);
+  ASSERT_EQ(ramp.rfind("joint 1 at t = ", 0), 0u) << ramp;
+  const double when = std::stod(ramp.substr(std::string("joint 1 at t = ").size()));
+  EXPECT_GE(when, 2.817e6) << ramp;
+  EXPECT_LE(when, 3.018e6) << ramp;
   const std::string text = replaced(shipped_daemon_text(), "{type: sinusoid, amplitude_rad: 0.5, period_s: 7.5}",
                                     "{type: sinusoid, amplitude_rad: 3.0, period_s: 60.0}");
   try {

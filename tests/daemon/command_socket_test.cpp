@@ -301,7 +301,7 @@ TEST(CommandSocket, StartIsRefusedWithTheReason) {
 )");
   r = s.ask({{"cmd", "start"}, {"trajectory", wide}});
   EXPECT_FALSE(r.value("ok", true));
-  EXPECT_NE(r["error"].get<std::string>().find("joint 1 at t = 7.99"), std::string::npos) << r.dump();
+  EXPECT_NE(r["error"].get<std::string>().find("joint 1 at t = 7.981 s"), std::string::npos) << r.dump();
   const std::string short_file = test::write_file("short.yaml", "trajectory:\n  - {type: constant, value_rad: 0.0}\n");
   r = s.ask({{"cmd", "start"}, {"trajectory", short_file}});
   EXPECT_FALSE(r.value("ok", true));

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "log_text.hpp"
@@ -46,7 +47,16 @@ void CommandJobs::add(std::uint64_t client, const Request& request) {
   auto job = std::make_unique<Job>();
   job->client = client;
   job->request = request;
-  queued_.push_back(std::move(job));
+  // A stop or hold waits behind no file another client asked to be loaded.
+  const bool urgent = request.kind == Request::Kind::Stop || request.kind == Request::Kind::Hold;
+  if (urgent) {
+    const auto after = std::find_if(queued_.begin(), queued_.end(), [](const std::unique_ptr<Job>& j) {
+      return j->request.kind != Request::Kind::Stop && j->request.kind != Request::Kind::Hold;
+    });
+    queued_.insert(after, std::move(job));
+  } else {
+    queued_.push_back(std::move(job));
+  }
 }
 
 void CommandJobs::reply(const Job& job, const std::string& line) {
@@ -113,7 +123,7 @@ void CommandJobs::start_next() {
           // and is read (again, on a reload without a file or SIGHUP) under a client's rules.
           const std::string& named = job->request.path.empty() ? files_.gains : job->request.path;
           config::ControllerConfig gains;
-          if (named == config_.run.controller.source_file) {
+          if (job->request.path.empty() && named == config_.run.controller.source_file) {
             job->path = named;
             gains = config::load_reload_gains(config_, named);
           } else {

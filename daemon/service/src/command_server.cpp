@@ -117,6 +117,9 @@ void CommandServer::serve_once(int timeout_ms) {
     jobs_.add(0, reload);
   }
   drain_loop();
+  for (auto& c : clients_) {
+    if (!c->closed && !c->busy && c->in.find('\n') != std::string::npos) handle_lines(*c);
+  }
   const std::int64_t now = monotonic_now_ns();
   jobs_.turn(now);
   emit_tails(now);
@@ -161,7 +164,9 @@ std::string CommandServer::make_room(bool privileged) {
     if (c->closed || c->busy || c->privileged) continue;
     if (oldest == nullptr || c->last_request_ns < oldest->last_request_ns) oldest = c.get();
   }
-  if (oldest == nullptr) return "too many clients (commands.max_clients), each with a request under way";
+  if (oldest == nullptr) {
+    return "too many clients (commands.max_clients), each root's or qarmd's user's or with a request under way";
+  }
   ++counters_.evicted;
   oldest->out += error_line("connection closed to make room for root or qarmd's own user");
   close_client(*oldest, "made room for root or qarmd's user");
@@ -176,7 +181,7 @@ void CommandServer::log_refusal(const std::string& why) {
     return;
   }
   if (refusals_unlogged_ > 0) {
-    logger_->warn("command socket: connection refused: {} ({} more refused, not logged, in the second before)",
+    logger_->warn("command socket: connection refused: {} ({} more refused since the last such line)",
                   escape_for_log(why), refusals_unlogged_);
   } else {
     logger_->warn("command socket: connection refused: {}", escape_for_log(why));
@@ -204,7 +209,6 @@ void CommandServer::handle_lines(ClientConnection& c) {
       return;
     }
     if (line->empty()) continue;
-    c.last_request_ns = monotonic_now_ns();
     if (line->size() + 1 > kMaxRequestBytes) {
       ++counters_.oversized;
       send(c, error_line(too_long));
@@ -217,6 +221,7 @@ void CommandServer::handle_lines(ClientConnection& c) {
       send(c, error_line(parsed.error, parsed.request.id));
       continue;
     }
+    c.last_request_ns = monotonic_now_ns();  // only a request that parses is one
     handle_request(c, parsed.request);
   }
 }
@@ -284,7 +289,8 @@ void CommandServer::reply_to(std::uint64_t client, const std::string& line) {
   if (c == nullptr) return;  // gone: the answer is dropped
   c->busy = false;
   send(*c, line);
-  handle_lines(*c);
+  // Its next line waits for the next turn (serve_once), not this call: a client that pipelines
+  // many failing commands gets one a turn and cannot keep the thread from its poll.
 }
 
 void CommandServer::drain_loop() {

@@ -149,7 +149,10 @@ nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
         {"group", c.commands.socket_group.empty() ? nlohmann::json() : nlohmann::json(c.commands.socket_group)},
         {"reload_blend_s", c.commands.reload_blend_s},
         {"client_idle_timeout_s", c.commands.client_idle_timeout_s},
-        {"max_clients", c.commands.max_clients}}},
+        {"request_timeout_s", c.commands.request_timeout_s},
+        {"max_clients", c.commands.max_clients},
+        {"max_tail_clients", c.commands.max_tail_clients},
+        {"allowed_directories", c.commands.allowed_directories}}},
       {"joints", joints_json(c, supervisor)},
   };
 }
