@@ -516,8 +516,9 @@ namespace {
 template <class Bad>
 double first_time(double from, double to, double step, const Bad& bad) {
   double good = from;
-  for (double t = from; t <= to + 0.5 * step; t += step) {
-    double b = std::min(t, to);
+  const auto samples = static_cast<long>(std::ceil((to - from) / step));
+  for (long k = 0; k <= samples; ++k) {
+    double b = std::min(from + static_cast<double>(k) * step, to);
     if (!bad(b)) {
       good = b;
       continue;
