@@ -33,7 +33,9 @@ loop:
   priority: 80             # SCHED_FIFO
   cpu: 1                   # the loop thread's CPU; -1: any
   realtime: best_effort    # best_effort: warn and run without; required: refuse to start
-  overruns: {max_consecutive: 3, max_in_window: 10, window_cycles: 500}
+  # count: on the simulated arm a missed deadline is counted and reported, not a fault, and a
+  # stall pauses the simulated run (docs/daemon.md); every hardware configuration faults.
+  overruns: {max_consecutive: 3, max_in_window: 10, window_cycles: 500, action: count}
 
 telemetry:
   directory: out/qarmd     # relative to the working directory

@@ -14,7 +14,7 @@ faulted, dropped telemetry, or grew its RSS by more than --rss-growth-kib after 
     scripts/soak.py --minutes 2 --loads none
     scripts/soak.py --overruns count  # the whole run on a machine that misses deadlines
 
---overruns policy (the default) keeps config/qarmd.yaml's overrun policy, so a machine that
+--overruns policy (the default) keeps config/qarmd.yaml's overrun limits with the robot's action (fault), so a machine that
 cannot hold the 2 ms period ends the run with the overrun fault, as on the robot. --overruns
 count raises loop.overruns to the loosest values the configuration allows (100000 in a row,
 1024 in a window of 1024), so the run goes its whole length and the missed deadlines are
@@ -77,14 +77,16 @@ def ask(path, request):
         return None
 
 
-SHIPPED_OVERRUNS = "overruns: {max_consecutive: 3, max_in_window: 10, window_cycles: 500}"
-COUNTING_OVERRUNS = "overruns: {max_consecutive: 100000, max_in_window: 1024, window_cycles: 1024}"
+SHIPPED_OVERRUNS = "overruns: {max_consecutive: 3, max_in_window: 10, window_cycles: 500, action: count}"
+# Both modes fault as on the robot (action: fault): a stall is then a stall, not a pause.
+POLICY_OVERRUNS = "overruns: {max_consecutive: 3, max_in_window: 10, window_cycles: 500, action: fault}"
+COUNTING_OVERRUNS = "overruns: {max_consecutive: 100000, max_in_window: 1024, window_cycles: 1024, action: fault}"
 
 
-def counting_config(out):
-    """config/qarmd.yaml with the loosest overrun policy, in `out` (its files named absolutely)."""
+def soak_config(out, overruns):
+    """config/qarmd.yaml with the robot's overrun policy, or the loosest, in `out` (its files named absolutely)."""
     text = (ROOT / "config/qarmd.yaml").read_text()
-    for old, new in ((SHIPPED_OVERRUNS, COUNTING_OVERRUNS),
+    for old, new in ((SHIPPED_OVERRUNS, POLICY_OVERRUNS if overruns == "policy" else COUNTING_OVERRUNS),
                      ("\nrobot: robots/", f"\nrobot: {ROOT}/config/robots/"),
                      ("\ngains: gains/", f"\ngains: {ROOT}/config/gains/")):
         if old not in text:
@@ -98,7 +100,7 @@ def counting_config(out):
 def soak(load, seconds, out_dir, overruns):
     out = out_dir / load
     out.mkdir(parents=True, exist_ok=True)
-    config = ROOT / "config/qarmd.yaml" if overruns == "policy" else counting_config(out)
+    config = soak_config(out, overruns)
     sock = out / "qarmd.sock"
     stress = subprocess.Popen(STRESS + ["--timeout", str(int(seconds) + 30)]) if load == "stress" else None
     if stress:

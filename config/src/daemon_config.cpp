@@ -41,6 +41,9 @@ const KeyTable<OverrunPolicy> kOverrunKeys{
     integer("max_in_window", &OverrunPolicy::max_in_window, in_range(1, 1024), "integer",
             "this many within `window_cycles`: fault", "in [1, 1024], <= window_cycles"),
     integer("window_cycles", &OverrunPolicy::window_cycles, in_range(1, 10000000), "integer", "the window, in cycles"),
+    choice("action", &OverrunPolicy::action, kOverrunActionNames,
+           "`fault`: past the policy the loop faults; `count`: overruns are counted and reported only, and a stall "
+           "pauses the simulated arm's time (simulated backend only; docs/daemon.md)"),
 };
 
 const KeyTable<TelemetryConfig> kTelemetryKeys{
@@ -500,6 +503,12 @@ void check_hardware_safety(const MapReader& top, const DaemonConfig& c) {
     fail_at(top.file(), node.IsDefined() ? node : top.node(), "loop.overruns." + key,
             "must be at most " + std::to_string(most) + " on a real device (usb, hil)", describe_value(node));
   };
+  if (c.loop.overruns.action != OverrunAction::Fault) {
+    const YAML::Node node = overruns["action"];
+    fail_at(top.file(), node.IsDefined() ? node : top.node(), "loop.overruns.action",
+            "must be fault on a real device (usb, hil): a missed deadline leaves the arm on a stale torque",
+            describe_value(node));
+  }
   if (c.loop.overruns.max_consecutive > kHardwareOverrunsConsecutiveMax) {
     fail_overruns("max_consecutive", kHardwareOverrunsConsecutiveMax);
   }

@@ -50,8 +50,13 @@ void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon
   print_histogram_row("wake latency", t.wake_latency);
   print_histogram_row("compute", t.compute);
   print_histogram_row("HAL I/O", t.hal_io);
-  std::printf("overruns: %ld (missed periods %ld, longest run %d)\n", t.overruns, t.missed_periods,
+  std::printf("overruns: %ld (missed periods %ld, longest run %d)", t.overruns, t.missed_periods,
               t.max_consecutive_overruns);
+  if (config.loop.overruns.action == qarm::config::OverrunAction::Count) {
+    std::printf("; counted only, and %ld stalls (%.1f ms in all) paused the simulated arm", t.stalls_absorbed,
+                static_cast<double>(t.absorbed_ns) * 1e-6);
+  }
+  std::printf("\n");
   if (r.fault && r.state != SupervisorState::Fault) std::printf("(cleared) ");
   qarm::daemon::print_fault(stdout, r.fault);
   if (loop.runs() > 1 || loop.reloads() > 0) {
@@ -187,8 +192,29 @@ int run(int argc, char** argv) {
 
   MonotonicClock real_clock;
   VirtualClock virtual_clock;
-  LoopClock& clock = config.loop.clock == qarm::config::ClockKind::Real ? static_cast<LoopClock&>(real_clock)
-                                                                        : static_cast<LoopClock&>(virtual_clock);
+  // The simulated arm whose overruns are only counted pauses over a stall, with its reference
+  // (docs/daemon.md, "Over a stall"); a real device never does.
+  PausingClock simulated_arm_clock(real_clock);
+  const bool real = config.loop.clock == qarm::config::ClockKind::Real;
+  const bool pausing = real && config.backend == qarm::config::Backend::Simulated &&
+                       config.loop.overruns.action == qarm::config::OverrunAction::Count;
+  LoopClock& clock = pausing ? static_cast<LoopClock&>(simulated_arm_clock)
+                     : real  ? static_cast<LoopClock&>(real_clock)
+                             : static_cast<LoopClock&>(virtual_clock);
+  if (std::string kernel; real && !kernel_is_preempt_rt(kernel)) {
+    if (pausing) {
+      logger->warn(
+          "the kernel is not PREEMPT_RT ({}): deadlines will be missed under load. On this simulated arm they are "
+          "counted and reported (loop.overruns.action: count) and a stall pauses the simulated run; on the robot PC "
+          "every hardware configuration faults on them, so run a PREEMPT_RT kernel there (docs/performance.md)",
+          kernel);
+    } else {
+      logger->warn(
+          "the kernel is not PREEMPT_RT ({}): deadlines may be missed under load, and past "
+          "loop.overruns each is a fault (docs/performance.md)",
+          kernel);
+    }
+  }
   DaemonResult result;
   try {
     std::unique_ptr<Backend> backend;

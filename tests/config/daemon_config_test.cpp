@@ -152,7 +152,9 @@ TEST(DaemonConfig, ARealDeviceCannotExceedTheArmsRatingsOrDropASafetyCheck) {
         std::tuple{"frozen_sensor_motion_rad: 0.003", "frozen_sensor_motion_rad: 1e308",
                    "safety.frozen_sensor_motion_rad", "at most 0.02"},
         std::tuple{"hal_error_cycles: 3 ", "hal_error_cycles: 1000 ", "safety.hal_error_cycles", "at most 5"},
-        std::tuple{"max_consecutive: 3,", "max_consecutive: 100000,", "loop.overruns.max_consecutive", "at most 10"}}) {
+        std::tuple{"max_consecutive: 3,", "max_consecutive: 100000,", "loop.overruns.max_consecutive", "at most 10"},
+        std::tuple{"window_cycles: 500}", "window_cycles: 500, action: count}", "loop.overruns.action",
+                   "must be fault on a real device"}}) {
     SCOPED_TRACE(to);
     const auto [path, text] = hw_with(robot_text, from, to);
     expect_config_error([&] { (void)load_daemon_config(path); }, {path, key, rule, line_of(text, to)});
@@ -313,7 +315,9 @@ std::string usb_text(const std::string& usb_section) {
                                     source_path("config/gains/qarm_hw.yaml"));
   const std::size_t from = unique_position(text, "backend:");
   const std::size_t to = unique_position(text, "loop:");
-  return text.substr(0, from) + "backend:\n  kind: usb\n" + usb_section + "\n" + text.substr(to);
+  // A real device faults on overruns: the simulated arm's `action: count` is refused there.
+  return replaced(text.substr(0, from) + "backend:\n  kind: usb\n" + usb_section + "\n" + text.substr(to),
+                  "action: count", "action: fault");
 }
 
 TEST(DaemonConfig, ReadsTheUsbBackend) {

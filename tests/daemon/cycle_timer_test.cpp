@@ -69,6 +69,41 @@ TEST(CycleTimer, ACycleLatePastTheNextDeadlineResumesOnTheGrid) {
   EXPECT_EQ(t.timing.missed_periods, 1);
 }
 
+// The simulated arm on a real clock (loop.overruns.action: count): a stall before a cycle or
+// inside one is taken out of the clock's time, so the next cycle is the next period of the
+// simulated run, and overruns are counted, never a fault.
+TEST(CycleTimer, APausingClockTakesStallsOutOfTheSimulatedArmsTime) {
+  VirtualClock inner;
+  PausingClock clock(inner);
+  LoopTiming timing;
+  CycleTimer timer{clock, kPeriod, config::OverrunPolicy{3, 4, 100, config::OverrunAction::Count}, timing};
+  timer.start();
+  CycleTimer::Wake wake = timer.wait();
+  timer.advance(clock.now_ns());
+  inner.advance(100 * kPeriod + 1000);  // stopped for 200 ms before cycle 1
+  wake = timer.wait();
+  EXPECT_EQ(wake.index, 1) << "the next period of the run, not the one the wall clock reached";
+  EXPECT_EQ(clock.now_ns(), kPeriod) << "on time: exactly the lateness is taken out";
+  EXPECT_EQ(wake.wake_ns, kPeriod);
+  EXPECT_EQ(timing.stalls_absorbed, 1);
+  EXPECT_EQ(timing.absorbed_ns, 99 * kPeriod + 1000);
+  EXPECT_EQ(timing.missed_periods, 0);
+  inner.advance(5 * kPeriod);  // and for 10 ms inside it
+  const std::int64_t end = clock.now_ns();
+  const CycleTimer::Lateness late = timer.account(wake, end, true);
+  EXPECT_TRUE(late.overran) << "counted";
+  EXPECT_TRUE(late.policy.ok()) << "5 late periods in a row, and still no fault: counted only";
+  timer.advance(end);
+  wake = timer.wait();
+  EXPECT_EQ(wake.index, 2);
+  EXPECT_EQ(wake.wake_ns, 2 * kPeriod);
+  EXPECT_EQ(timing.stalls_absorbed, 2);
+  EXPECT_EQ(clock.paused_ns(), 103 * kPeriod + 1000);
+  // Time never goes back past a deadline already run: the simulated plant never stands still
+  // for a cycle (the frozen-sensor check would see it).
+  EXPECT_GE(clock.now_ns(), 2 * kPeriod);
+}
+
 TEST(CycleTimer, TheOverrunPolicyTripsOnARunAndOnAWindow) {
   {
     Timed t;

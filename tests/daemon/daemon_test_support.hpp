@@ -30,7 +30,8 @@ inline config::DaemonConfig daemon_config(double duration_s, bool immediate_stop
   c.loop.duration_s = duration_s;
   c.run.duration_s = duration_s;
   c.telemetry.directory = (scratch_directory() / "telemetry").string();
-  c.commands.socket_path.clear();  // tests that talk to qarmd give it a socket of their own
+  c.commands.socket_path.clear();                         // tests that talk to qarmd give it a socket of their own
+  c.loop.overruns.action = config::OverrunAction::Fault;  // the robot's policy, judged on the virtual clock
   if (immediate_stop) c.safety.stop = {0.0, 0.0};
   return c;
 }

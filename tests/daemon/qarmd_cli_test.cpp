@@ -190,6 +190,30 @@ TEST(QarmdCli, EveryDefaultFatalSignalIsAControlledStop) {
   }
 }
 
+// The README's first command on a machine that stalls: config/qarmd.yaml on the real clock,
+// stopped for 200 ms mid-run (SIGSTOP), runs to its end. The simulated arm and its reference
+// pause with qarmd (once an encoder_jump fault: the plant had run open-loop for the stall).
+TEST(QarmdCli, TheSimulatedArmPausesOverAStallAndTheRunEndsWell) {
+  const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
+  const auto out = qarm::test::scratch_directory() / "out";
+  const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
+  const pid_t pid = spawn({"--config", config, "--duration", "2", "--telemetry", out.string()}, log);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_for_lines(pid, (out / "telemetry.csv").string(), 200)) << read(log);
+  kill(pid, SIGSTOP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  kill(pid, SIGCONT);
+  EXPECT_EQ(wait_exit(pid), 0) << read(log);
+  const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()));
+  EXPECT_TRUE(s["fault"].is_null()) << s.dump(2);
+  EXPECT_EQ(s["overruns"]["action"], "count");
+  EXPECT_GE(s["overruns"]["stalls_absorbed"].get<long>(), 1) << s.dump(2);
+  EXPECT_GE(s["overruns"]["absorbed_ms"].get<double>(), 150.0) << s.dump(2);
+  EXPECT_EQ(s["overruns"]["missed_periods"], 0);
+  EXPECT_EQ(s["cycles"], 1500) << "2 s of run and 1 s of stop, every period of it run";
+  EXPECT_NE(read(log).find("paused the simulated arm"), std::string::npos) << read(log);
+}
+
 TEST(QarmdCli, ASecondSignalTakesTheTorqueOffAtOnce) {
   const std::string config =
       qarm::test::write_file("qarmd.yaml", replaced(shipped_config(), "hold_s: 0.5", "hold_s: 60"));
@@ -237,7 +261,7 @@ TEST(QarmdCli, BestEffortRealtimeWarnsAndRuns) {
   // about the policy, not the machine.
   std::string text = replaced(unpinnable("best_effort"), "stop: {decelerate_s: 0.5, hold_s: 0.5}",
                               "stop: {decelerate_s: 0, hold_s: 0}");
-  text = replaced(text, "overruns: {max_consecutive: 3, max_in_window: 10, window_cycles: 500}",
+  text = replaced(text, "overruns: {max_consecutive: 3, max_in_window: 10, window_cycles: 500, action: count}",
                   "overruns: {max_consecutive: 100000, max_in_window: 1024, window_cycles: 1024}");
   text = replaced(text, "encoder_jump_rad: 0.05", "encoder_jump_rad: 1.0");
   const std::string config = qarm::test::write_file("qarmd.yaml", text);
@@ -258,6 +282,7 @@ TEST(QarmdCli, AMissingUsbDeviceExitsFiveWithTheReason) {
   text = text.substr(0, from) + "backend:\n  kind: usb\n  usb: {vendor_id: 0x1209, product_id: 0x00fe}\n\n" +
          text.substr(to);
   text = replaced(text, "config/gains/qarm_sim_500hz.yaml", "config/gains/qarm_hw.yaml");  // every joint bounded
+  text = replaced(text, "action: count", "action: fault");                                 // a real device
   const std::string config = qarm::test::write_file("qarmd.yaml", text);
   const auto out = qarm::test::scratch_directory() / "out";
   const Outcome o = run(kQarmd + " --config " + config + " --duration 1 --telemetry " + out.string());

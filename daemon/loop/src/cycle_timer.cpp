@@ -23,8 +23,17 @@ CycleTimer::Wake CycleTimer::wait() noexcept {
   // against the reference of its own time and not one from before the stall.
   if (wake.wake_ns - deadline_ns_ >= period_ns_) {
     const std::int64_t skipped = (wake.wake_ns - deadline_ns_) / period_ns_;
-    deadline_ns_ += skipped * period_ns_;
-    timing_.missed_periods += static_cast<long>(skipped);
+    const std::int64_t late = wake.wake_ns - deadline_ns_;
+    if (clock_.absorb(late)) {
+      // The simulated arm's time stood still: the cycle runs as the next one, on time. Exactly
+      // the lateness is taken out, so its time never falls behind a period it has already run.
+      ++timing_.stalls_absorbed;
+      timing_.absorbed_ns += late;
+      wake.wake_ns = deadline_ns_;
+    } else {
+      deadline_ns_ += skipped * period_ns_;
+      timing_.missed_periods += static_cast<long>(skipped);
+    }
   }
   wake.index = static_cast<long>((deadline_ns_ - origin_ns_) / period_ns_);
   return wake;
@@ -33,10 +42,16 @@ CycleTimer::Wake CycleTimer::wait() noexcept {
 void CycleTimer::advance(std::int64_t end_ns) noexcept {
   deadline_ns_ += period_ns_;
   if (end_ns > deadline_ns_) {
-    // Late past the next deadline: resume on the grid at the first deadline still ahead.
+    // Late past the next deadline: resume on the grid at the first deadline still ahead, or
+    // take the lateness out of a pausing clock's time and resume at the next deadline.
     const std::int64_t skipped = (end_ns - deadline_ns_) / period_ns_ + 1;
-    deadline_ns_ += skipped * period_ns_;
-    timing_.missed_periods += static_cast<long>(skipped);
+    if (clock_.absorb(end_ns - deadline_ns_)) {  // the next cycle then starts at its deadline
+      ++timing_.stalls_absorbed;
+      timing_.absorbed_ns += end_ns - deadline_ns_;
+    } else {
+      deadline_ns_ += skipped * period_ns_;
+      timing_.missed_periods += static_cast<long>(skipped);
+    }
   }
 }
 
@@ -55,7 +70,7 @@ CycleTimer::Lateness CycleTimer::account(const Wake& wake, std::int64_t end_ns, 
   timing_.max_consecutive_overruns = std::max(timing_.max_consecutive_overruns, consecutive_);
   out.overran = true;
   out.late_s = static_cast<double>(end_ns - wake.deadline_ns) * 1e-9;
-  if (!judge) return out;
+  if (!judge || policy_.action == config::OverrunAction::Count) return out;
 
   window_[static_cast<std::size_t>(window_head_)] = wake.index;
   window_head_ = (window_head_ + 1) % policy_.max_in_window;

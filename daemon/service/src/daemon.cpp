@@ -1,6 +1,7 @@
 #include "qarm/daemon/service/daemon.hpp"
 
 #include <spdlog/spdlog.h>
+#include <sys/utsname.h>
 
 #include <filesystem>
 #include <fstream>
@@ -201,6 +202,7 @@ nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
   out["reloads"] = loop_.reloads();
   out["envelope_start"] = envelope_start_json(loop_.run_performance(), loop_.start_refused());
   const LoopTiming& t = loop_.timing();
+  std::string kernel;
   out["timing_us"] = {{"wake_latency", histogram_json(t.wake_latency)},
                       {"compute", histogram_json(t.compute)},
                       {"hal_io", histogram_json(t.hal_io)}};
@@ -211,7 +213,10 @@ nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
   out["overruns"] = {{"count", t.overruns},
                      {"missed_periods", t.missed_periods},
                      {"max_consecutive", t.max_consecutive_overruns},
-                     {"first_cycles", overrun_cycles}};
+                     {"first_cycles", overrun_cycles},
+                     {"action", config::to_string(config_.loop.overruns.action)},
+                     {"stalls_absorbed", t.stalls_absorbed},
+                     {"absorbed_ms", static_cast<double>(t.absorbed_ns) * 1e-6}};
   out["telemetry"] = {{"samples_pushed", channel_.pushed()},
                       {"samples_written", writer_.samples_written()},
                       {"samples_dropped", channel_.dropped()},
@@ -234,8 +239,19 @@ nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
                      {"pinned", realtime_.pinned},
                      {"memory_locked", realtime_.memory_locked},
                      {"policy", config::to_string(config_.loop.realtime)},
-                     {"problems", realtime_.problems}};
+                     {"problems", realtime_.problems},
+                     {"kernel_preempt_rt", kernel_is_preempt_rt(kernel)},
+                     {"kernel", kernel}};
   return out;
+}
+
+bool kernel_is_preempt_rt(std::string& version) {
+  utsname name{};
+  version = ::uname(&name) == 0 ? std::string(name.version) : std::string();
+  std::ifstream flag("/sys/kernel/realtime");
+  int value = 0;
+  if (flag >> value && value == 1) return true;
+  return version.find("PREEMPT_RT") != std::string::npos;
 }
 
 }  // namespace qarm::daemon

@@ -41,10 +41,18 @@ constexpr std::string_view to_string(RealtimePolicy v) noexcept { return control
 constexpr std::string_view to_string(DaemonMode v) noexcept { return controller::name_in(kDaemonModeNames, v); }
 
 /// The graded overrun policy: either count reached is a safe stop (torque off).
+/// What overruns past the policy do: fault (every real device), or are counted and reported
+/// only (the simulated arm, whose time a stall pauses: docs/daemon.md).
+enum class OverrunAction : std::uint8_t { Fault, Count };
+inline constexpr controller::EnumNames<OverrunAction, 2> kOverrunActionNames{
+    {{OverrunAction::Fault, "fault"}, {OverrunAction::Count, "count"}}};
+constexpr std::string_view to_string(OverrunAction v) noexcept { return controller::name_in(kOverrunActionNames, v); }
+
 struct OverrunPolicy {
   int max_consecutive = 3;  ///< this many overruns in a row
   int max_in_window = 10;   ///< or this many within window_cycles
   int window_cycles = 500;
+  OverrunAction action = OverrunAction::Fault;
 };
 
 struct LoopConfig {

@@ -21,6 +21,8 @@ struct LoopTiming {
   LatencyHistogram hal_io;        ///< read plus write
   long overruns = 0;              ///< cycles that ended after the next deadline
   long missed_periods = 0;        ///< deadlines skipped to get back on the grid
+  long stalls_absorbed = 0;       ///< stalls a PausingClock took out of the simulated arm's time
+  std::int64_t absorbed_ns = 0;   ///< their total length
   int max_consecutive_overruns = 0;
   static constexpr int kRecordedOverruns = 64;
   std::array<long, kRecordedOverruns> overrun_cycles{};  ///< the first ones
@@ -50,7 +52,8 @@ class CycleTimer {
 
   /// The grid starts now: the first deadline is the current time.
   void start() noexcept;
-  /// Sleeps to the next deadline; after a stall, first skips the periods missed.
+  /// Sleeps to the next deadline; after a stall, first skips the periods missed (or, on a
+  /// clock that absorbs stalls, takes them out of its time: no period is skipped).
   Wake wait() noexcept;
   /// The cycle of `wake` ended at `end_ns`: counts an overrun, and judges the policy when
   /// `judge` (the torque is on; with it off a late cycle endangers nothing).

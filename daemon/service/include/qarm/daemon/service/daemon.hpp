@@ -91,4 +91,8 @@ class Daemon {
 /// Times [ns] of a histogram as JSON [us]: p50, p90, p99, p99.9, p99.99, max, mean, count.
 nlohmann::json histogram_json(const LatencyHistogram& histogram);
 
+/// Whether the running kernel is PREEMPT_RT (/sys/kernel/realtime is 1, or uname's version
+/// says PREEMPT_RT); `version` gets uname's version string.
+bool kernel_is_preempt_rt(std::string& version);
+
 }  // namespace qarm::daemon
