@@ -4,6 +4,7 @@
 
 #include <grp.h>
 #include <gtest/gtest.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -691,16 +692,19 @@ TEST(CommandSocket, GroupMembersCannotLockOutRootFromTheLastSlot) {
   c.commands.socket_group = "nogroup";
   c.commands.max_clients = 4;
   std::filesystem::permissions(test::scratch_directory(), std::filesystem::perms(0755));
-  Service s(c);
   int to_parent[2], to_child[2];
   ASSERT_EQ(::pipe(to_parent), 0);
   ASSERT_EQ(::pipe(to_child), 0);
+  // Forked before qarmd's threads exist, so the child may allocate (no lock held by a thread
+  // that is not there); it waits for the word to connect.
   const pid_t child = ::fork();
   if (child == 0) {
     ::close(to_parent[0]);
     ::close(to_child[1]);
     const gid_t gid = nogroup->gr_gid;
     if (::setgroups(0, nullptr) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0) _exit(2);
+    char word = 0;
+    if (::read(to_child[0], &word, 1) != 1) _exit(3);
     std::vector<std::unique_ptr<daemon::CommandClient>> held;
     std::string report;
     for (int k = 0; k < 4; ++k) {
@@ -709,41 +713,49 @@ TEST(CommandSocket, GroupMembersCannotLockOutRootFromTheLastSlot) {
     }
     [[maybe_unused]] const auto n = ::write(to_parent[1], report.data(), report.size());
     ::close(to_parent[1]);
-    char done = 0;
-    [[maybe_unused]] const auto m = ::read(to_child[0], &done, 1);  // hold the slots until told
+    [[maybe_unused]] const auto m = ::read(to_child[0], &word, 1);  // hold the slots until told
     _exit(0);
   }
   ::close(to_parent[1]);
   ::close(to_child[0]);
   std::string report;
-  char chunk[4096];
-  for (ssize_t n; (n = ::read(to_parent[0], chunk, sizeof chunk)) > 0;)
-    report.append(chunk, static_cast<std::size_t>(n));
-  ::close(to_parent[0]);
-  EXPECT_EQ(std::count(report.begin(), report.end(), '\n'), 4) << report;
-  EXPECT_NE(report.find("the last slot is kept for root and qarmd's user"), std::string::npos) << report;
-  const auto first_ok = report.find("\"ok\":true");
-  EXPECT_NE(first_ok, std::string::npos) << report;
-  // Root takes the last slot, then pushes out the group member idle longest.
-  daemon::CommandClient root_a(c.commands.socket_path, test::kReplyTimeoutS);
-  EXPECT_TRUE(root_a.request({{"cmd", "status"}}).value("ok", false));
-  daemon::CommandClient root_b(c.commands.socket_path, test::kReplyTimeoutS);
-  EXPECT_TRUE(root_b.request({{"cmd", "stop"}}).contains("ok"));
-  EXPECT_EQ(s.daemon.command_counters().evicted, 1);
-  [[maybe_unused]] const auto n = ::write(to_child[1], "x", 1);
+  {
+    Service s(c);
+    [[maybe_unused]] const auto go = ::write(to_child[1], "g", 1);
+    char chunk[4096];
+    for (;;) {
+      pollfd p{to_parent[0], POLLIN, 0};
+      if (::poll(&p, 1, 30'000) <= 0) break;  // a child that hangs fails the test, not CI's clock
+      const ssize_t n = ::read(to_parent[0], chunk, sizeof chunk);
+      if (n <= 0) break;
+      report.append(chunk, static_cast<std::size_t>(n));
+    }
+    EXPECT_EQ(std::count(report.begin(), report.end(), '\n'), 4) << report;
+    EXPECT_NE(report.find("the last slot is kept for root and qarmd's user"), std::string::npos) << report;
+    EXPECT_NE(report.find("\"ok\":true"), std::string::npos) << report;
+    // Root takes the last slot, then pushes out the group member idle longest.
+    daemon::CommandClient root_a(c.commands.socket_path, test::kReplyTimeoutS);
+    EXPECT_TRUE(root_a.request({{"cmd", "status"}}).value("ok", false));
+    daemon::CommandClient root_b(c.commands.socket_path, test::kReplyTimeoutS);
+    EXPECT_TRUE(root_b.request({{"cmd", "stop"}}).contains("ok"));
+    EXPECT_EQ(s.daemon.command_counters().evicted, 1);
+    [[maybe_unused]] const auto done = ::write(to_child[1], "x", 1);
+    // Tail streams: two at once by default, whoever asks.
+    root_a.close();
+    daemon::CommandClient t1(c.commands.socket_path, test::kReplyTimeoutS),
+        t2(c.commands.socket_path, test::kReplyTimeoutS);
+    ASSERT_TRUE(t1.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("ok", false));
+    ASSERT_TRUE(t2.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("ok", false));
+    EXPECT_NE(
+        root_b.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("error", std::string()).find("too many tail streams"),
+        std::string::npos);
+  }
   ::close(to_child[1]);
+  ::close(to_parent[0]);
+  if (std::count(report.begin(), report.end(), '\n') != 4) ::kill(child, SIGKILL);  // stuck: end it
   int status = 0;
   ::waitpid(child, &status, 0);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-  // Tail streams: two at once by default, whoever asks.
-  root_a.close();
-  daemon::CommandClient t1(c.commands.socket_path, test::kReplyTimeoutS),
-      t2(c.commands.socket_path, test::kReplyTimeoutS);
-  ASSERT_TRUE(t1.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("ok", false));
-  ASSERT_TRUE(t2.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("ok", false));
-  EXPECT_NE(
-      root_b.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("error", std::string()).find("too many tail streams"),
-      std::string::npos);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
 }
 
 // Probe 7: a path with a newline does not forge a log line; it is logged escaped.
