@@ -6,6 +6,7 @@ add_library(qarm_config
   src/gains_loader.cpp
   src/robot_loader.cpp
   src/scenario.cpp
+  src/waypoints.cpp
   src/yaml_reader.cpp)
 add_library(qarm::config ALIAS qarm_config)
 target_include_directories(qarm_config PUBLIC include PRIVATE src)

@@ -109,6 +109,16 @@ const KeyTable<CommandConfig> kCommandKeys{
             "`qarmctl tail` streams at once"),
 };
 
+const KeyTable<MotionConfig> kMotionKeys{
+    number("speed_fraction", &MotionConfig::speed_fraction, in_range(0.05, 0.9), "number",
+           "`qarmctl move-to` and `home` move each joint at most this fraction of min(c_2, the QArm's rated "
+           "speed)"),
+    number("acceleration_max_rad_s2", &MotionConfig::acceleration_max_rad_s2, in_range(0.01, 100.0),
+           "number, rad/s^2",
+           "every trajectory (at load and at `qarmctl start FILE`) and every move keeps each joint's acceleration "
+           "within this; at most the QArm's rated pi/3 on usb and hil"),
+};
+
 const KeyTable<UsbBackendConfig> kUsbKeys{
     integer("vendor_id", &UsbBackendConfig::vendor_id, in_range(0, 0xFFFF), "integer",
             "the device's vendor ID (the pid.codes test ID by default, docs/usb_protocol.md)",
@@ -268,6 +278,26 @@ void read_commands(MapReader& top, CommandConfig& c) {
   m.finish();
 }
 
+void read_motion(MapReader& top, DaemonConfig& c) {
+  MapReader m = top.map_or_empty("motion");
+  read_keys(m, kMotionKeys, c.motion);
+  const controller::RobotModel& robot = c.run.robot;
+  const auto n = static_cast<std::size_t>(robot.joint_count());
+  c.motion.home_rad = m.numbers_or_zero("home_rad", n, finite());
+  const double margin = c.safety.position_margin_rad;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& lim = robot.limits[i];
+    if (c.motion.home_rad[i] < lim.position_min_rad + margin || c.motion.home_rad[i] > lim.position_max_rad - margin) {
+      m.fail("home_rad", "joint " + std::to_string(i + 1) +
+                             " must lie inside its position limits, less safety.position_margin_rad");
+    }
+  }
+  if (c.backend != Backend::Simulated && c.motion.acceleration_max_rad_s2 > kQarmRatings[0].acceleration_max_rad_s2) {
+    m.fail("acceleration_max_rad_s2", "must be at most the QArm's rated pi/3 rad/s^2 on a real device (usb, hil)");
+  }
+  m.finish();
+}
+
 /// The first key of the performance section in which `b` differs from `a` (and the 1-based
 /// joint, 0 when not per joint); empty when they are the same.
 std::string performance_difference(const controller::PerformanceSpec& a, const controller::PerformanceSpec& b,
@@ -305,6 +335,9 @@ void document_daemon_keys(std::vector<DocumentedKey>& out) {
   out.push_back({"commands.allowed_directories", "list of paths", "`[gains, trajectories]`", "1 to 16 entries",
                  "the only directories `qarmctl start FILE` and `reload FILE` read from (relative to this file); no "
                  "symbolic link below them is followed (docs/security.md)"});
+  document_keys(kMotionKeys, "motion.", out);
+  out.push_back({"motion.home_rad", "list of numbers, rad", "all 0", "one per joint, inside the position limits less "
+                 "`safety.position_margin_rad`", "where `qarmctl home` moves the arm"});
   document_keys(kUsbKeys, "backend.usb.", out);
   document_keys(kHilKeys, "backend.hil.", out);
 }
@@ -312,10 +345,10 @@ void document_daemon_keys(std::vector<DocumentedKey>& out) {
 namespace {
 
 std::vector<controller::JointTrajectory> read_trajectory_file(const YAML::Node& root, const std::string& path,
-                                                              int joint_count) {
+                                                              int joint_count, const FileReader& read) {
   MapReader top(root, path, "");
   top.text_or("name", "");
-  auto trajectory = read_trajectory(top, joint_count);
+  auto trajectory = read_trajectory(top, joint_count, read);
   top.finish();
   return trajectory;
 }
@@ -323,12 +356,12 @@ std::vector<controller::JointTrajectory> read_trajectory_file(const YAML::Node& 
 }  // namespace
 
 std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count) {
-  return read_trajectory_file(load_yaml_file(path), path, joint_count);
+  return read_trajectory_file(load_yaml_file(path), path, joint_count, read_config_file);
 }
 
 std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
-                                                              int joint_count) {
-  return read_trajectory_file(parse_yaml_text(text, path), path, joint_count);
+                                                              int joint_count, const TrajectoryFileReader& read) {
+  return read_trajectory_file(parse_yaml_text(text, path), path, joint_count, read);
 }
 
 ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string& path) {
@@ -563,7 +596,8 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
                           ? s.controller.ppc.performance.joints[i].velocity_bound_rad_s
                           : std::numeric_limits<double>::infinity();
     const double speed = real ? std::min(c2, rating.velocity_max_rad_s) : c2;
-    const double accel = real ? rating.acceleration_max_rad_s2 : std::numeric_limits<double>::infinity();
+    const double accel = real ? std::min(rating.acceleration_max_rad_s2, config.motion.acceleration_max_rad_s2)
+                              : config.motion.acceleration_max_rad_s2;
     controller::ReferenceSample r;
     const std::vector<controller::JointTrajectory> one{j};
     const auto at = [&](double t) {
@@ -577,8 +611,24 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
     double t_position = std::numeric_limits<double>::infinity();
     double t_speed = std::numeric_limits<double>::infinity();
     double t_accel = std::numeric_limits<double>::infinity();
+    int segment = -1;  // waypoints: the segment the first bad time lies in
     if (j.kind == controller::TrajectoryKind::Constant) {
       t_position = outside(0.0) ? 0.0 : t_position;
+    } else if (j.kind == controller::TrajectoryKind::Waypoints) {
+      // Each segment on its own, 200 samples and then bisection: the first one that leaves a
+      // limit is the one named.
+      for (std::size_t k = 0; k < j.segments.size(); ++k) {
+        const double from = j.segments[k].t0_s;
+        const double to = from + j.segments[k].duration_s;
+        const double step = j.segments[k].duration_s / 200.0;
+        t_speed = first_time(from, to, step, [&](double t) { return !(std::abs(at(t).velocity[0]) < speed); });
+        t_accel = first_time(from, to, step, [&](double t) { return !(std::abs(at(t).acceleration[0]) <= accel); });
+        t_position = first_time(from, to, step, outside);
+        if (std::isfinite(std::min({t_position, t_speed, t_accel}))) {
+          segment = static_cast<int>(k);
+          break;
+        }
+      }
     } else {
       // Velocity and acceleration repeat with the period, a ramp or not: one period shows them.
       const double period = j.period_s;
@@ -611,14 +661,33 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
       what = "its velocity " + g4(std::abs(x.velocity[0])) + " rad/s reaches " +
              (speed < c2 ? "the QArm's rated speed " : "c_2, ") + g4(speed) + " rad/s";
     } else {
-      what = "its acceleration " + g4(std::abs(x.acceleration[0])) + " rad/s^2 exceeds the QArm's rated " + g4(accel) +
-             " rad/s^2";
+      what = "its acceleration " + g4(std::abs(x.acceleration[0])) + " rad/s^2 exceeds " + g4(accel) +
+             " rad/s^2 (motion.acceleration_max_rad_s2" + (real ? ", at most the QArm's rated pi/3)" : ")");
     }
     std::array<char, 32> when{};
     std::snprintf(when.data(), when.size(), "%.3f", t);
-    first = "joint " + std::to_string(i + 1) + " at t = " + when.data() + " s: " + what;
+    std::string where;
+    if (segment >= 0) {
+      const auto& seg = j.segments[static_cast<std::size_t>(segment)];
+      std::array<char, 96> span{};
+      std::snprintf(span.data(), span.size(), " in segment %d (waypoints %d to %d, t = %.3f to %.3f s)", segment + 1,
+                    segment + 1, segment + 2, seg.t0_s, seg.t0_s + seg.duration_s);
+      where = span.data();
+    }
+    first = "joint " + std::to_string(i + 1) + where + " at t = " + when.data() + " s: " + what;
   }
   return first;
+}
+
+controller::MoveLimits move_limits(const DaemonConfig& config) {
+  controller::MoveLimits limits;
+  const auto& joints = config.run.controller.ppc.performance.joints;
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    const double rated = kQarmRatings[std::min(i, kQarmRatings.size() - 1)].velocity_max_rad_s;
+    limits.speed_rad_s.push_back(config.motion.speed_fraction * std::min(joints[i].velocity_bound_rad_s, rated));
+    limits.acceleration_rad_s2.push_back(config.motion.acceleration_max_rad_s2);
+  }
+  return limits;
 }
 
 namespace {
@@ -649,7 +718,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
   s.duration_s = c.loop.duration_s;
   s.controller.ppc.control_period_s = s.control_period_s;
   read_controller_model(top, s.controller_model);
-  s.trajectory = read_trajectory(top, n);
+  s.trajectory = read_trajectory(top, n, read_config_file);
   s.velocity_estimator = read_velocity_estimator(top, s.control_period_s);
 
   MapReader backend = top.map("backend");
@@ -686,6 +755,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
   s.telemetry_decimation = c.telemetry.decimation;
   read_safety(top, c.safety);
   read_commands(top, c.commands);
+  read_motion(top, c);
   if (c.backend != Backend::Simulated) check_hardware_safety(top, c);
   check_configured_trajectory(top, c);
   top.finish();

@@ -165,8 +165,10 @@ controller::JointTrajectory read_joint_trajectory(MapReader& j) {
     t.phase_rad = j.number_or("phase_rad", 0.0, finite());
     t.offset_rad = j.number_or("offset_rad", 0.0, finite());
     t.slope_rad_s = j.number_or("slope_rad_s", 0.0, finite());
-  } else {
+  } else if (kind == controller::TrajectoryKind::PaperExperiment) {
     t = controller::JointTrajectory::paper_experiment();
+  } else {
+    j.fail("type", "waypoints are the whole trajectory's, not one joint's: trajectory: {type: waypoints, points: ...}");
   }
   j.finish();
   return t;
@@ -174,7 +176,11 @@ controller::JointTrajectory read_joint_trajectory(MapReader& j) {
 
 }  // namespace
 
-std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joint_count) {
+std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joint_count, const FileReader& read) {
+  if (top.has("trajectory") && top.node()["trajectory"].IsMap()) {
+    MapReader waypoints = top.map("trajectory");
+    return read_waypoints(waypoints, joint_count, read);
+  }
   std::vector<controller::JointTrajectory> out;
   for (MapReader& j :
        top.map_sequence("trajectory", static_cast<std::size_t>(joint_count), static_cast<std::size_t>(joint_count))) {
@@ -238,7 +244,7 @@ Scenario load_scenario(const std::string& path) {
   s.plant.nominal_model = s.controller_model;
   read_initial_state(top, s, s.initial);
 
-  s.trajectory = read_trajectory(top, n);
+  s.trajectory = read_trajectory(top, n, read_config_file);
   s.velocity_estimator = read_velocity_estimator(top, s.control_period_s);
 
   MapReader telemetry = top.map_or_empty("telemetry");

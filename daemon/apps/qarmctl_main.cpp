@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -30,7 +31,25 @@ bool start_refused_by_envelope(const json& reply) {
   return reason == "start_outside_envelope" || reason.starts_with("start_needs_") || reason.starts_with("start_no_");
 }
 
+constexpr int kExitUsage = 2;  // as CLI11's own for a bad command line
+
 volatile std::sig_atomic_t interrupted = 0;
+
+/// "0,0.3,-0.2,0" as numbers: each finite, the whole text used; none when not.
+std::optional<std::vector<double>> parse_angles(const std::string& text) {
+  std::vector<double> out;
+  std::size_t at = 0;
+  while (at <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', at), text.size());
+    const std::string cell = text.substr(at, comma - at);
+    char* end = nullptr;
+    const double v = std::strtod(cell.c_str(), &end);
+    if (cell.empty() || end != cell.c_str() + cell.size() || !std::isfinite(v)) return std::nullopt;
+    out.push_back(v);
+    at = comma + 1;
+  }
+  return out;
+}
 
 std::string number(const json& v, int precision = 4) {
   if (!v.is_number()) return "-";
@@ -124,6 +143,11 @@ void print_result(Kind command, const json& r) {
     std::printf("%s at cycle %ld%s%s\n", result == "resumed" ? "resumed" : "started", r.value("cycle", 0L),
                 r.contains("trajectory") ? ("; trajectory " + r["trajectory"].get<std::string>()).c_str() : "",
                 r.contains("telemetry") ? ("; telemetry in " + r["telemetry"].get<std::string>()).c_str() : "");
+  } else if (command == Kind::MoveTo || command == Kind::Home) {
+    std::printf("%s over %s s from cycle %ld%s%s; it holds there when it arrives\n",
+                result == "started" ? "started a run: moving" : "moving", number(r["duration_s"], 3).c_str(),
+                r.value("cycle", 0L), r.contains("goal_rad") ? (" to " + r["goal_rad"].dump()).c_str() : "",
+                r.contains("goal_rad") ? " rad" : "");
   } else if (command == Kind::Reload) {
     const double blend = r.value("blend_s", 0.0);
     std::printf("gains %s in use from cycle %ld%s\n", r.value("gains", "").c_str(), r.value("cycle", 0L),
@@ -164,6 +188,18 @@ int run(int argc, char** argv) {
   app.add_subcommand("clear-fault", "Recover the hardware and clear a latched fault (torque stays off)");
   auto* reload = app.add_subcommand("reload", "Load a gain file (validated first) and blend it in");
   reload->add_option("gains", gains, "A gain file; default: the one in use");
+  std::vector<std::string> goal_text;
+  double move_s = 0.0;
+  auto* move_to = app.add_subcommand(
+      "move-to", "Move smoothly to joint angles, from where the arm holds or stands, then hold there");
+  move_to->add_option("q", goal_text, "The goal, one angle per joint [rad]: Q1,Q2,Q3,Q4 or Q1 Q2 Q3 Q4")
+      ->required()
+      ->allow_extra_args();
+  move_to->add_option("--duration", move_s, "Seconds the move takes (default: the shortest the limits allow)")
+      ->check(CLI::Range(1e-3, 3600.0));
+  auto* home = app.add_subcommand("home", "Move to motion.home_rad (all 0 by default), then hold there");
+  home->add_option("--duration", move_s, "Seconds the move takes (default: the shortest the limits allow)")
+      ->check(CLI::Range(1e-3, 3600.0));
   app.add_subcommand("stats", "Counters: cycles, overruns, latency, telemetry, clients");
   auto* tail = app.add_subcommand("tail", "Live telemetry at a decimated rate, until Ctrl-C");
   tail->add_option("--rate", rate_hz, "Lines per second (0.1 to 50)")
@@ -178,6 +214,17 @@ int run(int argc, char** argv) {
   if (request.kind == Kind::Start) request.path = absolute(trajectory);
   if (request.kind == Kind::Reload) request.path = absolute(gains);
   if (request.kind == Kind::Tail) request.rate_hz = rate_hz;
+  if (request.kind == Kind::MoveTo || request.kind == Kind::Home) request.duration_s = move_s;
+  if (request.kind == Kind::MoveTo) {
+    std::string joined;
+    for (const std::string& part : goal_text) joined += (joined.empty() ? "" : ",") + part;
+    const std::optional<std::vector<double>> goal = parse_angles(joined);
+    if (!goal) {
+      std::fprintf(stderr, "qarmctl: move-to: the goal must be finite angles [rad], e.g. 0,0.3,-0.2,0\n");
+      return kExitUsage;
+    }
+    request.goal_rad = *goal;
+  }
 
   struct sigaction action {};
   action.sa_handler = [](int) { interrupted = 1; };

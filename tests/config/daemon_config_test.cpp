@@ -403,7 +403,7 @@ TEST(DaemonConfig, LoadsATrajectoryFileAndRefusesABadOne) {
   const auto home = config::load_trajectory_file(source_path("config/trajectories/home.yaml"), 4);
   ASSERT_EQ(home.size(), 4u);
   for (const auto& j : home) EXPECT_DOUBLE_EQ(j.offset_rad, 0.0);
-  for (const char* shipped : {"paper_sim.yaml", "shoulder_wave.yaml"}) {
+  for (const char* shipped : {"paper_sim.yaml", "shoulder_wave.yaml", "pick_and_place.yaml", "circle.yaml"}) {
     EXPECT_EQ(config::load_trajectory_file(source_path(std::string("config/trajectories/") + shipped), 4).size(), 4u);
   }
   const std::string three =
@@ -413,6 +413,89 @@ TEST(DaemonConfig, LoadsATrajectoryFileAndRefusesABadOne) {
   expect_config_error([&] { (void)config::load_trajectory_file(path, 4); }, {path, "trajectory", "4", 2});
   const std::string typo = write_file("typo.yaml", "name: x\ntrajectroy: []\n");
   expect_config_error([&] { (void)config::load_trajectory_file(typo, 4); }, {typo, "trajectory", "a misspelling", 2});
+}
+
+// Waypoints, in the file or in a CSV beside it: read, joined, checked with the segment and joint
+// named; every bad line named by file, line, column and key.
+TEST(DaemonConfig, ReadsWaypointsFromTheFileOrACsvAndNamesTheBadLine) {
+  const config::DaemonConfig sim = load_daemon_config(source_path("config/qarmd.yaml"));
+  const config::DaemonConfig hw = load_daemon_config(source_path("config/qarmd_hw.yaml"));
+  for (const char* shipped : {"pick_and_place.yaml", "circle.yaml"}) {
+    const auto t = config::load_trajectory_file(source_path(std::string("config/trajectories/") + shipped), 4);
+    ASSERT_EQ(t.size(), 4u);
+    EXPECT_EQ(t[1].kind, controller::TrajectoryKind::Waypoints);
+    EXPECT_EQ(config::trajectory_beyond_limits(sim, t), "") << shipped;
+    EXPECT_EQ(config::trajectory_beyond_limits(hw, t), "") << shipped;
+  }
+  const auto circle = config::load_trajectory_file(source_path("config/trajectories/circle.yaml"), 4);
+  EXPECT_DOUBLE_EQ(controller::trajectory_end(circle), 9.5);
+  EXPECT_EQ(circle[2].segments.size(), 32u);
+
+  const std::string points =
+      "trajectory:\n  type: waypoints\n  points:\n    - {t_s: 0.0, q_rad: [0, 0, 0, 0]}\n"
+      "    - {t_s: 1.0, q_rad: [0, 0.1, 0, 0]}\n    - {t_s: 1.0, q_rad: [0, 0.2, 0, 0]}\n";
+  const std::string same_time = write_file("same_time.yaml", points);
+  expect_config_error([&] { (void)config::load_trajectory_file(same_time, 4); },
+                      {same_time, "trajectory.points[2].t_s", "at least 1 ms after", 6});
+  const std::string late_start = write_file(
+      "late_start.yaml", replaced(replaced(points, "{t_s: 0.0", "{t_s: 0.5"), "{t_s: 1.0, q_rad: [0, 0.2", "{t_s: 2.0, q_rad: [0, 0.2"));
+  expect_config_error([&] { (void)config::load_trajectory_file(late_start, 4); },
+                      {late_start, "trajectory.points[0].t_s", "t_s = 0", 4});
+  const std::string both = write_file("both.yaml", points + "  csv: x.csv\n");
+  expect_config_error([&] { (void)config::load_trajectory_file(both, 4); },
+                      {both, "trajectory.points", "exactly one of points: or csv:", 4});
+  const std::string per_joint = write_file(
+      "per_joint.yaml",
+      "trajectory:\n  - {type: waypoints}\n  - {type: constant, value_rad: 0}\n"
+      "  - {type: constant, value_rad: 0}\n  - {type: constant, value_rad: 0}\n");
+  expect_config_error([&] { (void)config::load_trajectory_file(per_joint, 4); },
+                      {per_joint, "trajectory[0].type", "the whole trajectory's", 2});
+
+  const std::string yaml = "trajectory:\n  type: waypoints\n  csv: wp.csv\n";
+  const std::string wp_csv = (test::scratch_directory() / "wp.csv").string();
+  const std::string with_csv = write_file("wp.yaml", yaml);
+  write_file("wp.csv", "# a comment\nt_s,a,b,c,d\n0,0,0,0,0\n\n0.5,0,0.1,0,0\n1.0,0,0.1,x,0\n");
+  expect_config_error([&] { (void)config::load_trajectory_file(with_csv, 4); },
+                      {wp_csv, "q3_rad", "a finite number", 6});
+  write_file("wp.csv", "0,0,0,0,0\n0.5,0,0.1,0\n");
+  expect_config_error([&] { (void)config::load_trajectory_file(with_csv, 4); },
+                      {wp_csv, "t_s", "5 comma-separated numbers", 2});
+  write_file("wp.csv", "0,0,0,0,0\n0.5,0,0.1,0,0\n0.4,0,0.1,0,0\n");
+  expect_config_error([&] { (void)config::load_trajectory_file(with_csv, 4); },
+                      {wp_csv, "t_s", "at least 1 ms after", 3});
+  write_file("wp.csv", "0,0,0,0,0\n0.5,0,nan,0,0\n");
+  expect_config_error([&] { (void)config::load_trajectory_file(with_csv, 4); },
+                      {wp_csv, "q2_rad", "a finite number", 2});
+  write_file("wp.csv", "0,0,0,0,0\n");
+  expect_config_error([&] { (void)config::load_trajectory_file(with_csv, 4); },
+                      {wp_csv, "t_s", "at least 2 waypoints", 0});
+
+  // Q2 over 0.8 rad in 0.5 s: past c_2 and the acceleration limit in the second segment.
+  write_file("wp.csv", "0,0,0,0,0\n2,0,0.1,0,0\n2.5,0,0.9,0,0\n5,0,0.9,0,0\n");
+  const auto fast = config::load_trajectory_file(with_csv, 4);
+  const std::string beyond = config::trajectory_beyond_limits(sim, fast);
+  EXPECT_EQ(beyond.rfind("joint 2 in segment 2 (waypoints 2 to 3, t = 2.000 to 2.500 s) at t = 2.", 0), 0u) << beyond;
+}
+
+// motion: the QArm's rated acceleration on the arm, and a home inside the limits.
+TEST(DaemonConfig, MotionKeepsTheRatedAccelerationOnTheArmAndHomeInsideTheLimits) {
+  const config::DaemonConfig sim = load_daemon_config(source_path("config/qarmd.yaml"));
+  EXPECT_EQ(sim.motion.home_rad, std::vector<double>(4, 0.0));
+  const controller::MoveLimits limits = config::move_limits(sim);
+  EXPECT_DOUBLE_EQ(limits.speed_rad_s[1], 0.5 * std::min(sim.run.controller.ppc.performance.joints[1].velocity_bound_rad_s,
+                                                         std::numbers::pi / 2));
+  std::string hw_text = read_text(source_path("config/qarmd_hw.yaml"));
+  hw_text = replaced(hw_text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
+  hw_text = replaced(hw_text, "gains: gains/qarm_hw.yaml", "gains: " + source_path("config/gains/qarm_hw.yaml"));
+  const std::string fast = replaced(hw_text, "\ncommands:", "\nmotion: {acceleration_max_rad_s2: 2.0}\n\ncommands:");
+  const std::string path = write_file("qarmd_hw_fast.yaml", fast);
+  expect_config_error([&] { (void)load_daemon_config(path); },
+                      {path, "motion.acceleration_max_rad_s2", "rated pi/3", line_of(fast, "motion:")});
+  const std::string sim_text = shipped_daemon_text();
+  const std::string far = replaced(sim_text, "\ncommands:", "\nmotion: {home_rad: [0, 1.6, 0, 0]}\n\ncommands:");
+  const std::string far_path = write_file("qarmd_far.yaml", far);
+  expect_config_error([&] { (void)load_daemon_config(far_path); },
+                      {far_path, "motion.home_rad", "joint 2 must lie inside", line_of(far, "motion:")});
 }
 
 TEST(DaemonConfig, AReloadKeepsTheLawAndThePerformance) {

@@ -268,7 +268,9 @@ TEST(CommandSocket, StartHoldResumeStopAndStartAgain) {
 }
 
 TEST(CommandSocket, StartIsRefusedWithTheReason) {
-  Service s(service_config());
+  config::DaemonConfig config = service_config();
+  config.motion.acceleration_max_rad_s2 = 100.0;  // the simulated arm may go past the QArm's rating
+  Service s(config);
   s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
   // Q2's reference at 2.1 rad/s: below c2 = 2.5, above the 0.6 c2 = 1.5 rad/s the law may ask for.
   const std::string fast = test::write_file("fast.yaml", R"(trajectory:

@@ -10,6 +10,7 @@ std::string_view to_string(LoopCommand::Kind kind) noexcept {
     case LoopCommand::Kind::ParkHardware: return "park_hardware";
     case LoopCommand::Kind::ClearFault: return "clear-fault";
     case LoopCommand::Kind::Reload: return "reload";
+    case LoopCommand::Kind::Move: return "move";
   }
   return "unknown";
 }

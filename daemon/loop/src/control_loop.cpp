@@ -30,6 +30,7 @@ ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware&
       nominal_(config.run.robot, config.run.controller_model),
       law_(config::make_controller(config.run.controller, nominal_)),
       trajectory_(&config.run.trajectory),
+      trajectory_end_s_(controller::trajectory_end(config.run.trajectory)),
       estimator_(config.run.velocity_estimator, config.run.robot.joint_count()),
       supervisor_(config.safety, config.run.robot, config.run.controller.ppc.performance, config.run.control_period_s),
       statistics_(config.run.controller.ppc.performance, instantaneous_torque_limits(config.run.robot)),
@@ -43,6 +44,7 @@ ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware&
   actuators_.current_a.setZero(n);
   actuators_.temperature_c.setZero(n);
   reference_.set_zero(n);
+  reference_scratch_.set_zero(n);
   for (controller::JointVector* v : {&torque_, &zero_torque_, &checked_torque_, &blend_torque_}) v->setZero(n);
   record_.sample.prepare(config.run.controller.ppc.performance);
   status_.joint_count = n;
@@ -271,8 +273,17 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
   const bool stop = stop_requested_.load(std::memory_order_acquire);
   if (stop && (state() == SupervisorState::Running || state() == SupervisorState::Holding)) {
     begin_stop(index, t_s, Reason::StopRequested);
-  } else if (state() == SupervisorState::Running && duration_cycles_ > 0 && index - run_origin_ >= duration_cycles_) {
+  } else if ((state() == SupervisorState::Running || state() == SupervisorState::Holding) && duration_cycles_ > 0 &&
+             index - run_origin_ >= duration_cycles_) {
     begin_stop(index, t_s, Reason::DurationReached);
+  } else if (state() == SupervisorState::Running && std::isfinite(trajectory_end_s_)) {
+    // A trajectory that ends (waypoints, a move) holds where it came to rest.
+    double rate = 1.0;
+    double rate_dot = 0.0;
+    if (reference_timing_.time(t_s, rate, rate_dot) >= trajectory_end_s_) {
+      reference_timing_.change_rate(t_s, 0.0, 0.0);
+      transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::MotionComplete));
+    }
   }
   const auto& stop_config = config_.safety.stop;
   if (state() == SupervisorState::Stopping &&

@@ -55,6 +55,7 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
     }
     case LoopCommand::Kind::ClearFault: clear_fault(index, t_s); break;
     case LoopCommand::Kind::Reload: reload(index, t_s); break;
+    case LoopCommand::Kind::Move: move(index, t_s); break;
   }
 }
 
@@ -81,11 +82,7 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
     enter_fault(index, t_s, finding_of(enabled));
     return;
   }
-  if (command_.trajectory) {
-    retire(std::move(started_trajectory_));
-    started_trajectory_ = std::move(command_.trajectory);
-    trajectory_ = started_trajectory_.get();
-  }
+  if (command_.trajectory) follow(std::move(command_.trajectory));
   estimator_.reset(state_.position);
   estimator_.update(state_);
   law_->reset(state_);
@@ -95,6 +92,40 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
   ++runs_;
   transition(index, 0.0, SupervisorState::Running, Finding::of(Reason::StartCommand));
   acknowledge(index, 0.0, true, Finding::of(Reason::Started));
+}
+
+void ControlLoop::move(long index, double t_s) noexcept {
+  const SupervisorState s = state();
+  if (!command_.trajectory) return acknowledge(index, t_s, false, Finding::of(Reason::NoLaw));
+  if (s == SupervisorState::Ready) return start_run(index, t_s);
+  if (s != SupervisorState::Holding) {
+    const Reason why = s == SupervisorState::Fault     ? Reason::FaultLatched
+                       : s == SupervisorState::Running ? Reason::MoveWhileRunning
+                                                       : Reason::AlreadyRunning;
+    return acknowledge(index, t_s, false, Finding::of(why));
+  }
+  // The move was planned from the held reference the command thread last saw: it takes over
+  // only if the reference is still there, at rest, so the reference never jumps.
+  controller::ReferenceSample& start = reference_scratch_;
+  controller::evaluate_trajectory(*command_.trajectory, 0.0, start);
+  for (Eigen::Index i = 0; i < start.position.size(); ++i) {
+    const double off = std::abs(start.position[i] - reference_.position[i]);
+    if (!(off <= kMoveStartToleranceRad) || reference_.velocity[i] != 0.0) {
+      return acknowledge(index, t_s, false, Finding::of(Reason::MoveNotFromHold, static_cast<int>(i), off,
+                                                        kMoveStartToleranceRad));
+    }
+  }
+  follow(std::move(command_.trajectory));
+  reference_timing_.restart(t_s);
+  transition(index, t_s, SupervisorState::Running, Finding::of(Reason::MoveCommand));
+  acknowledge(index, t_s, true, Finding::of(Reason::Moving));
+}
+
+void ControlLoop::follow(std::unique_ptr<Trajectory> trajectory) noexcept {
+  retire(std::move(started_trajectory_));
+  started_trajectory_ = std::move(trajectory);
+  trajectory_ = started_trajectory_.get();
+  trajectory_end_s_ = controller::trajectory_end(*trajectory_);
 }
 
 bool ControlLoop::plan_start(const Trajectory& trajectory, long index, double t_s) noexcept {

@@ -10,19 +10,33 @@ namespace {
 struct Command {
   std::string_view name;
   Request::Kind kind;
-  std::string_view argument;  ///< the one optional argument key, or empty
+  std::array<std::string_view, 2> arguments;  ///< the optional argument keys (empty: none)
+  bool goal_required = false;
 };
 
-constexpr std::array<Command, 8> kCommands{{
-    {"status", Request::Kind::Status, ""},
-    {"start", Request::Kind::Start, "trajectory"},
-    {"stop", Request::Kind::Stop, ""},
-    {"hold", Request::Kind::Hold, ""},
-    {"clear-fault", Request::Kind::ClearFault, ""},
-    {"reload", Request::Kind::Reload, "gains"},
-    {"stats", Request::Kind::Stats, ""},
-    {"tail", Request::Kind::Tail, "rate_hz"},
+constexpr std::array<Command, 10> kCommands{{
+    {"status", Request::Kind::Status, {}},
+    {"start", Request::Kind::Start, {"trajectory"}},
+    {"stop", Request::Kind::Stop, {}},
+    {"hold", Request::Kind::Hold, {}},
+    {"clear-fault", Request::Kind::ClearFault, {}},
+    {"reload", Request::Kind::Reload, {"gains"}},
+    {"stats", Request::Kind::Stats, {}},
+    {"tail", Request::Kind::Tail, {"rate_hz"}},
+    {"move-to", Request::Kind::MoveTo, {"q_rad", "duration_s"}, true},
+    {"home", Request::Kind::Home, {"duration_s"}},
 }};
+
+bool takes(const Command& c, std::string_view key) noexcept {
+  return !key.empty() && (c.arguments[0] == key || c.arguments[1] == key);
+}
+
+std::string arguments_text(const Command& c) {
+  if (c.arguments[0].empty()) return "no arguments";
+  std::string out = "only \"" + std::string(c.arguments[0]) + '"';
+  if (!c.arguments[1].empty()) out += " and \"" + std::string(c.arguments[1]) + '"';
+  return out;
+}
 
 ParsedRequest refuse(std::string error, nlohmann::json id = nullptr) {
   ParsedRequest out;
@@ -79,27 +93,33 @@ ParsedRequest parse_request(std::string_view line) {
   out.request.id = id;
   for (const auto& [key, value] : j.items()) {
     if (key == "cmd" || key == "id") continue;
-    if (command->argument.empty() || key != command->argument) {
-      std::string why = "'" + name + "' takes ";
-      if (command->argument.empty()) {
-        why += "no arguments";
-      } else {
-        why += "only \"";
-        why += command->argument;
-        why += '"';
-      }
-      why += ", not \"";
-      why += key;
-      why += '"';
-      return refuse(std::move(why), id);
+    if (!takes(*command, key)) {
+      return refuse("'" + name + "' takes " + arguments_text(*command) + ", not \"" + key + '"', id);
     }
-    if (command->kind == Request::Kind::Tail) {
+    if (key == "rate_hz") {
       if (!value.is_number()) return refuse("\"rate_hz\" must be a number", id);
       const double rate = value.get<double>();
       if (!(rate >= kMinTailRateHz && rate <= kMaxTailRateHz)) {
         return refuse("\"rate_hz\" must be between 0.1 and 50 (the loop publishes its status at 50 Hz)", id);
       }
       out.request.rate_hz = rate;
+    } else if (key == "duration_s") {
+      if (!value.is_number()) return refuse("\"duration_s\" must be a number of seconds", id);
+      const double d = value.get<double>();
+      if (!(d > 0.0 && d <= kMaxMoveDurationS)) {
+        return refuse("\"duration_s\" must be > 0 and at most 3600 s (leave it out for the shortest move)", id);
+      }
+      out.request.duration_s = d;
+    } else if (key == "q_rad") {
+      if (!value.is_array() || value.empty() || value.size() > kMaxGoalJoints) {
+        return refuse("\"q_rad\" must be a list of 1 to 8 joint angles [rad]", id);
+      }
+      for (const auto& q : value) {
+        if (!q.is_number() || !std::isfinite(q.get<double>())) {
+          return refuse("\"q_rad\" must hold finite numbers [rad]", id);
+        }
+        out.request.goal_rad.push_back(q.get<double>());
+      }
     } else {
       if (!value.is_string() || value.get_ref<const std::string&>().empty()) {
         return refuse("\"" + key + "\" must be a file name", id);
@@ -109,6 +129,9 @@ ParsedRequest parse_request(std::string_view line) {
       out.request.path = path;
     }
   }
+  if (command->goal_required && out.request.goal_rad.empty()) {
+    return refuse("'" + name + "' needs \"q_rad\": one angle per joint [rad]", id);
+  }
   out.ok = true;
   return out;
 }
@@ -117,9 +140,12 @@ std::string request_line(const Request& request) {
   const Command& command = command_of(request.kind);
   nlohmann::json body{{"cmd", command.name}};
   if (request.kind == Request::Kind::Tail) {
-    body[std::string(command.argument)] = request.rate_hz;
-  } else if (!command.argument.empty() && !request.path.empty()) {
-    body[std::string(command.argument)] = request.path;
+    body["rate_hz"] = request.rate_hz;
+  } else if (takes(command, "q_rad") || takes(command, "duration_s")) {
+    if (takes(command, "q_rad")) body["q_rad"] = request.goal_rad;
+    if (request.duration_s > 0.0) body["duration_s"] = request.duration_s;
+  } else if (!command.arguments[0].empty() && !request.path.empty()) {
+    body[std::string(command.arguments[0])] = request.path;
   }
   if (!request.id.is_null()) body["id"] = request.id;
   return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";

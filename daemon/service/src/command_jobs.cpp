@@ -3,7 +3,11 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <stdexcept>
 
 #include "log_text.hpp"
 #include "qarm/config/client_file.hpp"
@@ -17,6 +21,28 @@ namespace qarm::daemon {
 namespace {
 
 constexpr std::int64_t kLoopAnswerTimeoutNs = 2'000'000'000;
+constexpr double kShortestMoveS = 0.1;  ///< a move of nothing, or a tiny one, still takes this
+// A move asked for while the reference still slows to rest after a hold is planned again from
+// where it has got to, every 20 ms, for as long as the slowest stop could take.
+constexpr std::int64_t kMoveRetryNs = 20'000'000;
+
+std::string fixed(double v, int digits = 3) {
+  std::array<char, 48> text{};
+  std::snprintf(text.data(), text.size(), "%.*f", digits, v);
+  return text.data();
+}
+
+std::string general(double v) {
+  std::array<char, 48> text{};
+  std::snprintf(text.data(), text.size(), "%.4g", v);
+  return text.data();
+}
+
+std::string angles(const std::vector<double>& q) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < q.size(); ++i) out += (i == 0 ? "" : ", ") + fixed(q[i]);
+  return out + "]";
+}
 
 }  // namespace
 
@@ -29,16 +55,21 @@ struct CommandJobs::Job {
   std::string detail;  ///< clear-fault: why the recovery failed
   std::string path;    ///< the file a start or reload loaded
   std::int64_t deadline_ns = 0;
+  std::vector<double> from_rad, goal_rad;  ///< a move's ends
+  double move_s = 0.0;                     ///< and its duration
+  std::int64_t not_before_ns = 0;          ///< a move planned again waits for this
+  std::int64_t retry_until_ns = 0;         ///< and is planned again until this
 };
 
 CommandJobs::CommandJobs(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
-                         hal::JointHardware& hardware, spdlog::logger& log, Reply reply)
+                         hal::JointHardware& hardware, spdlog::logger& log, Reply reply, LatestStatus status)
     : config_(config),
       loop_(loop),
       channel_(channel),
       hardware_(hardware),
       log_(log),
       reply_(std::move(reply)),
+      status_(std::move(status)),
       files_{config.run.controller.source_file, config.source_file} {}
 
 CommandJobs::~CommandJobs() = default;
@@ -93,6 +124,7 @@ void CommandJobs::abandon() {
 
 void CommandJobs::start_next() {
   while (!queued_.empty() && !in_flight_) {
+    if (queued_.front()->not_before_ns > monotonic_now_ns()) return;
     std::unique_ptr<Job> job = std::move(queued_.front());
     queued_.pop_front();
     LoopCommand& command = job->command;
@@ -103,8 +135,10 @@ void CommandJobs::start_next() {
           if (!job->request.path.empty()) {
             const config::ClientFile file = read_client_file(job->request.path);
             job->path = file.path;
+            // A waypoint CSV the file names is read under the same rules as the file itself.
+            const auto read = [this](const std::string& csv) { return read_client_file(csv).text; };
             command.trajectory = std::make_unique<Trajectory>(
-                config::load_trajectory_text(file.path, file.text, config_.run.robot.joint_count()));
+                config::load_trajectory_text(file.path, file.text, config_.run.robot.joint_count(), read));
             // Checked whole before any motion: the arm has no brakes, and a reference that
             // leaves the limits would run until the position limit cut the torque.
             const std::string beyond = config::trajectory_beyond_limits(config_, *command.trajectory);
@@ -114,6 +148,11 @@ void CommandJobs::start_next() {
                                         "");
             }
           }
+          break;
+        case Request::Kind::MoveTo:
+        case Request::Kind::Home:
+          command.kind = LoopCommand::Kind::Move;
+          command.trajectory = plan_move(*job);
           break;
         case Request::Kind::Stop: command.kind = LoopCommand::Kind::Stop; break;
         case Request::Kind::Hold: command.kind = LoopCommand::Kind::Hold; break;
@@ -162,6 +201,64 @@ void CommandJobs::start_next() {
   }
 }
 
+std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
+  const config::Scenario& s = config_.run;
+  const auto n = static_cast<std::size_t>(s.robot.joint_count());
+  const bool home = job.request.kind == Request::Kind::Home;
+  // A configuration built in code, not loaded, may leave home empty: all 0, as the loader's default.
+  const std::vector<double> home_rad =
+      config_.motion.home_rad.empty() ? std::vector<double>(n, 0.0) : config_.motion.home_rad;
+  const std::vector<double>& goal = home ? home_rad : job.request.goal_rad;
+  if (goal.size() != n) {
+    throw std::runtime_error("needs " + std::to_string(n) + " joint angles, one per joint; got " +
+                             std::to_string(goal.size()));
+  }
+  const double margin = config_.safety.position_margin_rad;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double lo = s.robot.limits[i].position_min_rad + margin;
+    const double hi = s.robot.limits[i].position_max_rad - margin;
+    if (!(goal[i] >= lo && goal[i] <= hi)) {
+      throw std::runtime_error("joint " + std::to_string(i + 1) + ": " + general(goal[i]) + " rad lies outside [" +
+                               fixed(lo) + ", " + fixed(hi) +
+                               "] rad, its position limits less safety.position_margin_rad");
+    }
+  }
+  const LoopStatus* status = status_();
+  if (status == nullptr) throw std::runtime_error("qarmd has not read the arm yet; try again");
+  if (status->state == SupervisorState::Running || status->state == SupervisorState::Stopping) {
+    throw std::runtime_error(std::string(explanation(status->state == SupervisorState::Running
+                                                         ? Reason::MoveWhileRunning
+                                                         : Reason::AlreadyRunning)));
+  }
+  if (status->state == SupervisorState::Fault) throw std::runtime_error(std::string(explanation(Reason::FaultLatched)));
+  // Holding, the move begins where the reference holds; torque off, where the arm stands.
+  const bool holding = status->state == SupervisorState::Holding;
+  job.from_rad.assign(n, 0.0);
+  for (std::size_t i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) {
+    job.from_rad[i] = holding ? status->q_ref[i] : status->q[i];
+  }
+  job.goal_rad = goal;
+  const controller::MoveLimits limits = config::move_limits(config_);
+  const controller::MoveDuration shortest = controller::shortest_move(job.from_rad, goal, limits);
+  double duration = job.request.duration_s;
+  if (duration > 0.0 && duration + 1e-9 < shortest.duration_s) {
+    const auto j = static_cast<std::size_t>(shortest.joint);
+    throw std::runtime_error(fixed(duration) + " s is too short: joint " + std::to_string(j + 1) + " moves " +
+                             fixed(std::abs(goal[j] - job.from_rad[j])) + " rad and needs at least " +
+                             fixed(shortest.duration_s) + " s at " + fixed(limits.speed_rad_s[j]) + " rad/s and " +
+                             fixed(limits.acceleration_rad_s2[j]) +
+                             " rad/s^2 (motion.speed_fraction, motion.acceleration_max_rad_s2)");
+  }
+  if (duration <= 0.0) duration = std::max(kShortestMoveS, std::ceil(shortest.duration_s * 1000.0) / 1000.0);
+  job.move_s = duration;
+  auto trajectory = std::make_unique<Trajectory>(controller::joint_move(job.from_rad, goal, duration));
+  // Built inside the limits; checked as every trajectory is (a start inside the position
+  // margin shows here).
+  const std::string beyond = config::trajectory_beyond_limits(config_, *trajectory);
+  if (!beyond.empty()) throw std::runtime_error("the move leaves the limits: " + beyond);
+  return trajectory;
+}
+
 void CommandJobs::answer(const CommandAck& ack) {
   if (!in_flight_ || ack.id != in_flight_->command_id) return;  // answered by timeout already
   Job& job = *in_flight_;
@@ -185,6 +282,18 @@ void CommandJobs::answer(const CommandAck& ack) {
     return;
   }
   const std::string name(to_string(job.request.kind));
+  if (!ack.accepted && ack.result.reason == Reason::MoveNotFromHold) {
+    const std::int64_t now = monotonic_now_ns();
+    if (job.retry_until_ns == 0) {
+      job.retry_until_ns = now + static_cast<std::int64_t>(config_.safety.stop.decelerate_s * 1e9) + kLoopAnswerTimeoutNs;
+    }
+    if (now < job.retry_until_ns) {
+      job.not_before_ns = now + kMoveRetryNs;
+      job.command = LoopCommand{};
+      queued_.push_front(std::move(in_flight_));
+      return;
+    }
+  }
   if (!ack.accepted) {
     const std::string message = name + " refused: " + describe(ack.result, job.detail);
     log_.warn("{}{}", escape_for_log(message), job.client == 0 ? " (SIGHUP)" : "");
@@ -209,7 +318,15 @@ void CommandJobs::answer(const CommandAck& ack) {
   } else if (ack.kind == LoopCommand::Kind::Start && result == Reason::Started) {
     body["trajectory"] = files_.trajectory;
   }
-  if (ack.kind == LoopCommand::Kind::Start && result == Reason::Started) {
+  if (ack.kind == LoopCommand::Kind::Move) {
+    body["from_rad"] = job.from_rad;
+    body["goal_rad"] = job.goal_rad;
+    body["duration_s"] = job.move_s;
+    files_.trajectory = "(" + name + " from " + angles(job.from_rad) + " to " + angles(job.goal_rad) + " rad over " +
+                        fixed(job.move_s) + " s)";
+    body["trajectory"] = files_.trajectory;
+  }
+  if ((ack.kind == LoopCommand::Kind::Start || ack.kind == LoopCommand::Kind::Move) && result == Reason::Started) {
     body["telemetry"] = (std::filesystem::path(config_.telemetry.directory) /
                          telemetry_file_name(ack.run, config_.loop.mode == config::DaemonMode::Service))
                             .string();

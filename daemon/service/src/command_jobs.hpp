@@ -1,7 +1,7 @@
 #pragma once
-// The requests that need the loop (start, stop, hold, clear-fault, reload; from a client or
-// SIGHUP), one at a time: each is prepared off the loop (a trajectory or gain file loaded and
-// validated, a law built), handed over, and answered once the loop has answered, or when it
+// The requests that need the loop (start, stop, hold, clear-fault, reload, move-to, home; from
+// a client or SIGHUP), one at a time: each is prepared off the loop (a trajectory or gain file
+// loaded and validated, a move planned, a law built), handed over, and answered once the loop has answered, or when it
 // has not within 2 s. A clear-fault is two steps: the loop parks the hardware, this thread
 // recovers it, then the loop takes it back. Not real-time: the command thread.
 
@@ -33,9 +33,13 @@ class CommandJobs {
   /// Hands a reply line to client `client` (never called for SIGHUP's client 0).
   using Reply = std::function<void(std::uint64_t client, const std::string& line)>;
 
-  /// `hardware` is what clear-fault recovers; all must outlive the jobs.
+  /// The loop's latest status, or null before the first.
+  using LatestStatus = std::function<const LoopStatus*()>;
+
+  /// `hardware` is what clear-fault recovers; all must outlive the jobs. A move starts from
+  /// what `status` says.
   CommandJobs(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
-              hal::JointHardware& hardware, spdlog::logger& log, Reply reply);
+              hal::JointHardware& hardware, spdlog::logger& log, Reply reply, LatestStatus status);
   ~CommandJobs();
   CommandJobs(const CommandJobs&) = delete;
   CommandJobs& operator=(const CommandJobs&) = delete;
@@ -58,6 +62,9 @@ class CommandJobs {
   void start_next();
   void reply(const Job& job, const std::string& line);
   [[nodiscard]] config::ClientFile read_client_file(const std::string& path) const;
+  /// A move-to or home: the move from where the arm holds (or, torque off, stands) to the goal,
+  /// in the shortest time the limits allow or the one asked for. Throws std::runtime_error.
+  [[nodiscard]] std::unique_ptr<Trajectory> plan_move(Job& job) const;
 
   const config::DaemonConfig& config_;
   ControlLoop& loop_;
@@ -65,6 +72,7 @@ class CommandJobs {
   hal::JointHardware& hardware_;
   spdlog::logger& log_;
   Reply reply_;
+  LatestStatus status_;
   std::deque<std::unique_ptr<Job>> queued_;
   std::unique_ptr<Job> in_flight_;
   std::uint64_t next_command_id_ = 1;

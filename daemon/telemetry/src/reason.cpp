@@ -73,6 +73,11 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::AlreadyRunning, "already_running", "a run is under way: qarmctl stop first"},
     ReasonEntry{Reason::HoldingStopFirst, "holding_stop_first",
                 "holding: qarmctl start without a trajectory resumes; a new trajectory needs qarmctl stop first"},
+    ReasonEntry{Reason::MoveWhileRunning, "move_while_running",
+                "a run is under way: qarmctl hold first, then move-to or home from where it holds"},
+    ReasonEntry{Reason::MoveNotFromHold, "move_not_from_hold",
+                "{joint}: the move starts {value} rad from where the reference holds (the reference was still "
+                "slowing to rest); try again"},
     ReasonEntry{Reason::NotRunning, "not_running", "nothing is running to hold"},
     ReasonEntry{Reason::NoFault, "no_fault", "no fault is latched"},
     ReasonEntry{Reason::RecoveryFailed, "recovery_failed", "the hardware could not be recovered: {detail}"},
@@ -82,6 +87,7 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::Resumed, "resumed", "the run resumed along its path"},
     ReasonEntry{Reason::Stopping, "stopping", "the controlled stop is under way"},
     ReasonEntry{Reason::Holding, "holding", "the reference slows to rest along its path and holds"},
+    ReasonEntry{Reason::Moving, "moving", "the arm moves to the goal, then holds there"},
     ReasonEntry{Reason::TorqueAlreadyOff, "torque_already_off", "the torque was off already"},
     ReasonEntry{Reason::Parked, "parked", "the loop leaves the hardware alone while it is recovered"},
     ReasonEntry{Reason::Cleared, "cleared", "the fault is cleared; the torque stays off"},
@@ -97,6 +103,8 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::TorqueOffRequested, "torque_off_requested", "the torque off was asked for (a second signal)"},
     ReasonEntry{Reason::Resume, "resume", "qarmctl start while holding"},
     ReasonEntry{Reason::HoldCommand, "hold_command", "qarmctl hold"},
+    ReasonEntry{Reason::MoveCommand, "move_command", "qarmctl move-to or home"},
+    ReasonEntry{Reason::MotionComplete, "motion_complete", "the trajectory reached its last waypoint; holding there"},
     ReasonEntry{Reason::FaultCleared, "fault_cleared", "qarmctl clear-fault"},
 };
 

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -97,6 +98,13 @@ struct SafetyConfig {
 };
 
 /// The command socket (qarmctl) and hot reload.
+/// Motion on demand (`qarmctl move-to`, `home`) and the acceleration every trajectory keeps.
+struct MotionConfig {
+  double speed_fraction = 0.5;  ///< a move's peak speed: this x min(c_2, the QArm's rated speed)
+  double acceleration_max_rad_s2 = 1.0471975511965976;  ///< every trajectory's, a move's peak (rated: pi/3)
+  std::vector<double> home_rad;                         ///< `qarmctl home`'s goal, one per joint
+};
+
 struct CommandConfig {
   std::string socket_path;             ///< empty: no socket (SIGHUP still reloads)
   std::string socket_group;            ///< the socket's group, whose members may connect; empty: qarmd's own
@@ -160,6 +168,7 @@ struct DaemonConfig {
   TelemetryConfig telemetry;
   SafetyConfig safety;
   CommandConfig commands;
+  MotionConfig motion;
 };
 
 /// Loads config/qarmd.yaml and every file it names (paths relative to it); throws ConfigError.
@@ -172,18 +181,26 @@ DaemonConfig load_daemon_config(const std::string& path);
 std::string clock_rule_broken(const DaemonConfig& config);
 
 /// A trajectory file for `qarmctl start FILE`: `trajectory:`, one entry per joint of the
-/// robot, as in qarmd.yaml; throws ConfigError.
+/// robot or a map of waypoints, as in qarmd.yaml; throws ConfigError.
 std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count);
-/// The same from text already read from `path` (a file a client named).
+/// Reads a file a trajectory file names (its waypoints' CSV), given its resolved path.
+using TrajectoryFileReader = std::function<std::string(const std::string& path)>;
+/// The same from text already read from `path` (a file a client named); a CSV it names is read
+/// through `read`, under the same rules.
 std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
-                                                              int joint_count);
+                                                              int joint_count, const TrajectoryFileReader& read);
 
 /// Where `trajectory` first leaves what `config` allows: a joint's position limits (less
-/// safety.position_margin_rad), c_2, and on a real device the QArm's rated speed and
-/// acceleration; "joint J at t = T s: ..." or empty. Over one period of each sinusoid, or the
-/// run's duration, or until a ramp has left the limits.
+/// safety.position_margin_rad), c_2, motion.acceleration_max_rad_s2, and on a real device the
+/// QArm's rated speed; "joint J at t = T s: ..." (waypoints: "joint J in segment K (waypoints K
+/// to K+1, ...) at t = T s: ...") or empty. Over one period of each sinusoid, or the run's
+/// duration, or until a ramp has left the limits; waypoints segment by segment.
 std::string trajectory_beyond_limits(const DaemonConfig& config,
                                      const std::vector<controller::JointTrajectory>& trajectory);
+
+/// The limits a move keeps under `config`: per joint, motion.speed_fraction x min(c_2, the
+/// QArm's rated speed), and motion.acceleration_max_rad_s2.
+controller::MoveLimits move_limits(const DaemonConfig& config);
 
 /// A gain file for a hot reload of the running `config`: valid on its own, the same law, and
 /// the same performance section (the envelope and velocity bounds hold for a whole run);

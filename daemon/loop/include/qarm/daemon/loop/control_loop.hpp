@@ -69,6 +69,8 @@ class ControlLoop {
   static constexpr int kRecordedTransitions = 16;
   static constexpr int kStatusDecimation = 10;      ///< a LoopStatus every this many cycles
   static constexpr int kTimingRefreshCycles = 250;  ///< percentiles in LoopStatus refreshed this often
+  /// How far a move from holding may start from the held reference [rad].
+  static constexpr double kMoveStartToleranceRad = 1e-6;
 
   /// Builds the law, estimator and supervisor for `config`; throws on a bad model. `hardware`,
   /// `clock`, `telemetry`, `truth` and `commands` (both may be null) must outlive the loop.
@@ -160,6 +162,11 @@ class ControlLoop {
   void handle_command(long index, double t_s) noexcept;
   void acknowledge(long index, double t_s, bool accepted, const Finding& result) noexcept;
   void start_run(long index, double t_s) noexcept;
+  /// Move: from ready a new run; from holding the new trajectory, if it starts where the
+  /// reference holds, at rest.
+  void move(long index, double t_s) noexcept;
+  /// `trajectory` becomes the one the loop follows (the one it replaces is handed back).
+  void follow(std::unique_ptr<Trajectory> trajectory) noexcept;
   /// Plans the envelope's start for `trajectory` from the state just read; on acceptance the
   /// law, supervisor and statistics take it, on refusal start_refused_ says why and the event
   /// is pushed. Real-time safe.
@@ -185,6 +192,7 @@ class ControlLoop {
   controller::JointVector blend_torque_;
   std::unique_ptr<Trajectory> started_trajectory_;  ///< the trajectory a start handed over, if any
   const Trajectory* trajectory_;                    ///< config.run.trajectory, or started_trajectory_
+  double trajectory_end_s_;  ///< reference time at which trajectory_ has come to rest for good, or infinity
   ReferenceTiming reference_timing_;
   controller::VelocityEstimator estimator_;
   Supervisor supervisor_;
@@ -195,6 +203,7 @@ class ControlLoop {
   controller::JointState state_;
   hal::ActuatorReadings actuators_;  ///< currents and temperatures, where the device reports them
   controller::ReferenceSample reference_;
+  controller::ReferenceSample reference_scratch_;  ///< a move's start, checked against reference_
   controller::JointVector torque_, zero_torque_, checked_torque_;
   TelemetryRecord record_;
   std::optional<FaultRecord> fault_;

@@ -15,6 +15,8 @@ class ReferenceTiming {
  public:
   /// s = t again, for a new run.
   void reset() noexcept { scaling_ = Scaling{}; }
+  /// s = t - t_s from `t_s` on: a new trajectory begins there, in the same run.
+  void restart(double t_s) noexcept { scaling_ = Scaling{true, t_s, 0.0, 1.0, 1.0, 0.0}; }
   /// From `t_s` on, the rate moves linearly from its value now to `to_rate` over `over_s`.
   void change_rate(double t_s, double to_rate, double over_s) noexcept;
   /// s at run time `t_s` [s], with its rate ds/dt and that rate's derivative [1/s].

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -21,12 +22,18 @@ inline constexpr double kMaxTailRateHz = 50.0;
 
 // NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
 struct Request {
-  enum class Kind { Status, Start, Stop, Hold, ClearFault, Reload, Stats, Tail };
+  enum class Kind { Status, Start, Stop, Hold, ClearFault, Reload, Stats, Tail, MoveTo, Home };
   Kind kind = Kind::Status;
-  nlohmann::json id;      ///< echoed in the reply when given
-  std::string path;       ///< start: trajectory file; reload: gain file; empty: the configured one
-  double rate_hz = 10.0;  ///< tail
+  nlohmann::json id;              ///< echoed in the reply when given
+  std::string path;               ///< start: trajectory file; reload: gain file; empty: the configured one
+  double rate_hz = 10.0;          ///< tail
+  std::vector<double> goal_rad;   ///< move-to: one angle per joint
+  double duration_s = 0.0;        ///< move-to, home: 0 for the shortest the limits allow
 };
+
+/// The most joints a move-to may name, and its longest duration [s].
+inline constexpr std::size_t kMaxGoalJoints = 8;
+inline constexpr double kMaxMoveDurationS = 3600.0;
 
 /// The command's name: "status", "clear-fault", ...
 std::string_view to_string(Request::Kind kind) noexcept;
@@ -43,8 +50,8 @@ struct ParsedRequest {
 /// One request line (without its newline). Never throws.
 ParsedRequest parse_request(std::string_view line);
 
-/// `request` as the line a client sends, its newline included: the command, its one argument
-/// when it has a value (a file name, or the tail rate), and the id when there is one.
+/// `request` as the line a client sends, its newline included: the command, its arguments when
+/// they have a value (a file name, the tail rate, a goal, a duration), and the id when there is one.
 /// parse_request() reads back the same request.
 std::string request_line(const Request& request);
 

@@ -52,6 +52,8 @@ enum class Reason : std::uint8_t {
   FaultLatched,
   AlreadyRunning,
   HoldingStopFirst,
+  MoveWhileRunning,
+  MoveNotFromHold,
   NotRunning,
   NoFault,
   RecoveryFailed,
@@ -62,6 +64,7 @@ enum class Reason : std::uint8_t {
   Resumed,
   Stopping,
   Holding,
+  Moving,
   TorqueAlreadyOff,
   Parked,
   Cleared,
@@ -78,6 +81,8 @@ enum class Reason : std::uint8_t {
   TorqueOffRequested,
   Resume,
   HoldCommand,
+  MoveCommand,
+  MotionComplete,
   FaultCleared,
 };
 
