@@ -113,8 +113,7 @@ const KeyTable<MotionConfig> kMotionKeys{
     number("speed_fraction", &MotionConfig::speed_fraction, in_range(0.05, 0.9), "number",
            "`qarmctl move-to` and `home` move each joint at most this fraction of min(c_2, the QArm's rated "
            "speed)"),
-    number("acceleration_max_rad_s2", &MotionConfig::acceleration_max_rad_s2, in_range(0.01, 100.0),
-           "number, rad/s^2",
+    number("acceleration_max_rad_s2", &MotionConfig::acceleration_max_rad_s2, in_range(0.01, 100.0), "number, rad/s^2",
            "every trajectory (at load and at `qarmctl start FILE`) and every move keeps each joint's acceleration "
            "within this; at most the QArm's rated pi/3 on usb and hil"),
 };
@@ -336,8 +335,10 @@ void document_daemon_keys(std::vector<DocumentedKey>& out) {
                  "the only directories `qarmctl start FILE` and `reload FILE` read from (relative to this file); no "
                  "symbolic link below them is followed (docs/security.md)"});
   document_keys(kMotionKeys, "motion.", out);
-  out.push_back({"motion.home_rad", "list of numbers, rad", "all 0", "one per joint, inside the position limits less "
-                 "`safety.position_margin_rad`", "where `qarmctl home` moves the arm"});
+  out.push_back({"motion.home_rad", "list of numbers, rad", "all 0",
+                 "one per joint, inside the position limits less "
+                 "`safety.position_margin_rad`",
+                 "where `qarmctl home` moves the arm"});
   document_keys(kUsbKeys, "backend.usb.", out);
   document_keys(kHilKeys, "backend.hil.", out);
 }
@@ -674,7 +675,12 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
                     segment + 1, segment + 2, seg.t0_s, seg.t0_s + seg.duration_s);
       where = span.data();
     }
-    first = "joint " + std::to_string(i + 1) + where + " at t = " + when.data() + " s: " + what;
+    first = "joint " + std::to_string(i + 1);
+    first += where;
+    first += " at t = ";
+    first += when.data();
+    first += " s: ";
+    first += what;
   }
   return first;
 }

@@ -33,8 +33,7 @@ std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joi
 /// `trajectory: {type: waypoints, points: [{t_s, q_rad}, ...]}` or `{type: waypoints, csv: FILE}`
 /// (FILE relative to this file: `t_s,q1_rad,...` per line, a header line and # comments allowed):
 /// from t_s = 0, each at least 1 ms after the one before, at most kMaxWaypoints.
-std::vector<controller::JointTrajectory> read_waypoints(MapReader& trajectory, int joint_count,
-                                                        const FileReader& read);
+std::vector<controller::JointTrajectory> read_waypoints(MapReader& trajectory, int joint_count, const FileReader& read);
 /// `velocity_estimator:` (optional, default: the velocity channel).
 controller::VelocityEstimatorOptions read_velocity_estimator(MapReader& top, double control_period_s);
 /// `controller_model:` (optional): what the law's nominal model includes.

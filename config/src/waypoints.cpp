@@ -22,7 +22,8 @@ std::string column_name(std::size_t column) {
 /// the first point).
 std::string time_rule_broken(double t, const double* previous) {
   if (previous == nullptr) return t == 0.0 ? "" : "the first waypoint must be at t_s = 0";
-  if (!(t <= kMaxWaypointTimeS)) return "must be at most " + std::to_string(static_cast<long>(kMaxWaypointTimeS)) + " s";
+  if (!(t <= kMaxWaypointTimeS))
+    return "must be at most " + std::to_string(static_cast<long>(kMaxWaypointTimeS)) + " s";
   if (!(t >= *previous + kMinWaypointGapS)) return "must be at least 1 ms after the previous waypoint's t_s";
   return {};
 }
@@ -72,7 +73,8 @@ Waypoints read_csv(const std::string& path, const std::string& text, std::size_t
     }
     seen_row = true;
     if (cells.size() != joints + 1) {
-      fail(line_number, 0, "needs " + std::to_string(joints + 1) + " comma-separated numbers: t_s and one angle per joint");
+      fail(line_number, 0,
+           "needs " + std::to_string(joints + 1) + " comma-separated numbers: t_s and one angle per joint");
     }
     std::vector<double> q(joints);
     double t = 0.0;
@@ -83,7 +85,8 @@ Waypoints read_csv(const std::string& path, const std::string& text, std::size_t
     }
     const std::string broken = time_rule_broken(t, w.times.empty() ? nullptr : &w.times.back());
     if (!broken.empty()) fail(line_number, 0, broken);
-    if (w.times.size() >= kMaxWaypoints) fail(line_number, 0, "at most " + std::to_string(kMaxWaypoints) + " waypoints");
+    if (w.times.size() >= kMaxWaypoints)
+      fail(line_number, 0, "at most " + std::to_string(kMaxWaypoints) + " waypoints");
     w.times.push_back(t);
     w.points.push_back(std::move(q));
   }

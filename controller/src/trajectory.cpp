@@ -41,7 +41,8 @@ Evaluated evaluate_waypoints(const JointTrajectory& j, double t) noexcept {
   if (segments.empty()) return {j.offset_rad, 0.0, 0.0};
   if (!(t > 0.0)) return {segments.front().c[0], 0.0, 0.0};
   const QuinticSegment& last = segments.back();
-  if (t >= last.t0_s + last.duration_s) return {evaluate_segment(last, last.duration_s).position, 0.0, 0.0};
+  // At rest at the last point, exactly (the polynomial reaches it only to rounding).
+  if (t >= last.t0_s + last.duration_s) return {j.offset_rad, 0.0, 0.0};
   // The last segment starting at or before t.
   const auto after = std::upper_bound(segments.begin(), segments.end(), t,
                                       [](double time, const QuinticSegment& s) { return time < s.t0_s; });
@@ -154,8 +155,8 @@ std::vector<JointTrajectory> waypoint_trajectory(const std::vector<double>& time
     j.offset_rad = points.back()[i];
     j.segments.reserve(m - 1);
     for (std::size_t k = 0; k + 1 < m; ++k) {
-      j.segments.push_back(hermite(times_s[k], times_s[k + 1] - times_s[k], points[k][i], v[k], a[k],
-                                   points[k + 1][i], v[k + 1], a[k + 1]));
+      j.segments.push_back(hermite(times_s[k], times_s[k + 1] - times_s[k], points[k][i], v[k], a[k], points[k + 1][i],
+                                   v[k + 1], a[k + 1]));
     }
     j.peak_speed_rad_s = sampled_peak_speed(j.segments);
   }
@@ -168,7 +169,8 @@ MoveDuration shortest_move(const std::vector<double>& from, const std::vector<do
     const double distance = std::abs(to[i] - from[i]);
     if (distance == 0.0) continue;
     const double by_speed = kMinimumJerkPeakSpeed * distance / limits.speed_rad_s.at(i);
-    const double by_acceleration = std::sqrt(kMinimumJerkPeakAcceleration * distance / limits.acceleration_rad_s2.at(i));
+    const double by_acceleration =
+        std::sqrt(kMinimumJerkPeakAcceleration * distance / limits.acceleration_rad_s2.at(i));
     const double needed = std::max(by_speed, by_acceleration);
     if (needed > out.duration_s) out = MoveDuration{needed, static_cast<int>(i)};
   }

@@ -438,16 +438,16 @@ TEST(DaemonConfig, ReadsWaypointsFromTheFileOrACsvAndNamesTheBadLine) {
   expect_config_error([&] { (void)config::load_trajectory_file(same_time, 4); },
                       {same_time, "trajectory.points[2].t_s", "at least 1 ms after", 6});
   const std::string late_start = write_file(
-      "late_start.yaml", replaced(replaced(points, "{t_s: 0.0", "{t_s: 0.5"), "{t_s: 1.0, q_rad: [0, 0.2", "{t_s: 2.0, q_rad: [0, 0.2"));
+      "late_start.yaml",
+      replaced(replaced(points, "{t_s: 0.0", "{t_s: 0.5"), "{t_s: 1.0, q_rad: [0, 0.2", "{t_s: 2.0, q_rad: [0, 0.2"));
   expect_config_error([&] { (void)config::load_trajectory_file(late_start, 4); },
                       {late_start, "trajectory.points[0].t_s", "t_s = 0", 4});
   const std::string both = write_file("both.yaml", points + "  csv: x.csv\n");
   expect_config_error([&] { (void)config::load_trajectory_file(both, 4); },
                       {both, "trajectory.points", "exactly one of points: or csv:", 4});
-  const std::string per_joint = write_file(
-      "per_joint.yaml",
-      "trajectory:\n  - {type: waypoints}\n  - {type: constant, value_rad: 0}\n"
-      "  - {type: constant, value_rad: 0}\n  - {type: constant, value_rad: 0}\n");
+  const std::string per_joint = write_file("per_joint.yaml",
+                                           "trajectory:\n  - {type: waypoints}\n  - {type: constant, value_rad: 0}\n"
+                                           "  - {type: constant, value_rad: 0}\n  - {type: constant, value_rad: 0}\n");
   expect_config_error([&] { (void)config::load_trajectory_file(per_joint, 4); },
                       {per_joint, "trajectory[0].type", "the whole trajectory's", 2});
 
@@ -482,8 +482,9 @@ TEST(DaemonConfig, MotionKeepsTheRatedAccelerationOnTheArmAndHomeInsideTheLimits
   const config::DaemonConfig sim = load_daemon_config(source_path("config/qarmd.yaml"));
   EXPECT_EQ(sim.motion.home_rad, std::vector<double>(4, 0.0));
   const controller::MoveLimits limits = config::move_limits(sim);
-  EXPECT_DOUBLE_EQ(limits.speed_rad_s[1], 0.5 * std::min(sim.run.controller.ppc.performance.joints[1].velocity_bound_rad_s,
-                                                         std::numbers::pi / 2));
+  EXPECT_DOUBLE_EQ(
+      limits.speed_rad_s[1],
+      0.5 * std::min(sim.run.controller.ppc.performance.joints[1].velocity_bound_rad_s, std::numbers::pi / 2));
   std::string hw_text = read_text(source_path("config/qarmd_hw.yaml"));
   hw_text = replaced(hw_text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
   hw_text = replaced(hw_text, "gains: gains/qarm_hw.yaml", "gains: " + source_path("config/gains/qarm_hw.yaml"));

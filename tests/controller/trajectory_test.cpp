@@ -51,8 +51,7 @@ TEST(Trajectory, DerivativesMatchCentralDifferences) {
 // continuous at every interior point, and at rest where a joint turns.
 TEST(Trajectory, WaypointsPassThroughTheirPointsWithContinuousVelocityAndAcceleration) {
   const std::vector<double> times{0.0, 1.0, 2.5, 3.0, 5.0};
-  const std::vector<std::vector<double>> points{
-      {0.0, 0.3}, {0.4, 0.2}, {0.8, -0.1}, {0.5, -0.2}, {0.5, 0.0}};
+  const std::vector<std::vector<double>> points{{0.0, 0.3}, {0.4, 0.2}, {0.8, -0.1}, {0.5, -0.2}, {0.5, 0.0}};
   const std::vector<JointTrajectory> joints = waypoint_trajectory(times, points);
   ASSERT_EQ(joints.size(), 2u);
   ReferenceSample r, before, after;
@@ -121,8 +120,7 @@ TEST(Trajectory, AMoveIsMinimumJerkAndTimeSynchronised) {
     evaluate_trajectory(move, t, r);
     for (int i = 0; i < 3; ++i) {
       peak_v[static_cast<std::size_t>(i)] = std::max(peak_v[static_cast<std::size_t>(i)], std::abs(r.velocity[i]));
-      peak_a[static_cast<std::size_t>(i)] =
-          std::max(peak_a[static_cast<std::size_t>(i)], std::abs(r.acceleration[i]));
+      peak_a[static_cast<std::size_t>(i)] = std::max(peak_a[static_cast<std::size_t>(i)], std::abs(r.acceleration[i]));
     }
   }
   for (std::size_t i = 0; i < 3; ++i) {

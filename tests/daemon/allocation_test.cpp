@@ -293,7 +293,7 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   test::wait_for_status(socket, [](const json& x) { return x.value("cycle", 0L) > 30; });
   ASSERT_TRUE(hardware.counting.load());
   // Every command the loop takes, each with its cycles after: start, hold, resume, a reload
-  // and its blend, stop, a start with a new trajectory, and the stop at the end.
+  // and its blend, stop, a start with a new trajectory, moves, waypoints, and the stops.
   ok({{"cmd", "start"}});
   test::wait_for_status(socket, [](const json& x) { return x.value("t", 0.0) > 0.5; });
   ok({{"cmd", "hold"}});
@@ -309,13 +309,27 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   test::wait_for_status(socket, [](const json& x) { return x.value("runs", 0) == 2 && x.value("t", 0.0) > 0.3; });
   ok({{"cmd", "stop"}});
   test::wait_for_status(socket, state_is("ready"));
+  // A move from ready (a new run) to its end and the hold it ends in, a move from holding, a
+  // waypoint run to its last point.
+  ok({{"cmd", "move-to"}, {"q_rad", {0.2, 0.4, 0.1, -0.2}}});
+  test::wait_for_status(socket, state_is("holding"));
+  ok({{"cmd", "home"}});
+  test::wait_for_status(socket, [](const json& x) {
+    return x.value("state", std::string()) == "holding" && x["joints"][1]["q_ref"].get<double>() == 0.0;
+  });
+  ok({{"cmd", "stop"}});
+  test::wait_for_status(socket, state_is("ready"));
+  ok({{"cmd", "start"}, {"trajectory", test::source_path("config/trajectories/pick_and_place.yaml")}});
+  test::wait_for_status(socket, [](const json& x) { return x.value("runs", 0) == 4 && x.value("t", 0.0) > 14.2; });
+  ok({{"cmd", "stop"}});
+  test::wait_for_status(socket, state_is("ready"));
   hardware.stop.store(true);
   ASSERT_TRUE(test::wait_until([&] { return hardware.counted.load() >= 0; })) << "the counting never ended";
   daemon.request_stop();
   const DaemonResult r = daemon.join();
   EXPECT_EQ(r.exit_code, kExitOk);
   EXPECT_EQ(daemon.loop().reloads(), 1);
-  EXPECT_EQ(daemon.loop().runs(), 2);
+  EXPECT_EQ(daemon.loop().runs(), 4);
   EXPECT_EQ(hardware.counted.load(), 0);
 }
 

@@ -324,6 +324,166 @@ TEST(CommandSocket, StartIsRefusedWithTheReason) {
 
 // A FIFO named in a reload or a start is refused at once: the command thread never waits in
 // open() for a writer, and the next command is answered.
+TEST(CommandProtocol, ReadsMoveToAndHomeAndRefusesHostileValues) {
+  ParsedRequest p = parse_request(R"({"cmd":"move-to","q_rad":[0.1,-0.2,0.3,0],"duration_s":2.5})");
+  ASSERT_TRUE(p.ok) << p.error;
+  EXPECT_EQ(p.request.kind, Request::Kind::MoveTo);
+  EXPECT_EQ(p.request.goal_rad, (std::vector<double>{0.1, -0.2, 0.3, 0.0}));
+  EXPECT_DOUBLE_EQ(p.request.duration_s, 2.5);
+  EXPECT_EQ(parse_request(request_line(p.request)).request.goal_rad, p.request.goal_rad);
+  EXPECT_DOUBLE_EQ(parse_request(request_line(p.request)).request.duration_s, 2.5);
+  p = parse_request(R"({"cmd":"home"})");
+  ASSERT_TRUE(p.ok) << p.error;
+  EXPECT_EQ(p.request.kind, Request::Kind::Home);
+  EXPECT_EQ(p.request.duration_s, 0.0);
+  for (const char* line :
+       {R"({"cmd":"move-to"})", R"({"cmd":"move-to","q_rad":[]})", R"({"cmd":"move-to","q_rad":0.1})",
+        R"({"cmd":"move-to","q_rad":["0",0,0,0]})", R"({"cmd":"move-to","q_rad":[1e400,0,0,0]})",
+        R"({"cmd":"move-to","q_rad":[0,0,0,0,0,0,0,0,0]})", R"({"cmd":"move-to","q_rad":[0,0,0,0],"duration_s":1e308})",
+        R"({"cmd":"move-to","q_rad":[0,0,0,0],"duration_s":0})",
+        R"({"cmd":"move-to","q_rad":[0,0,0,0],"duration_s":-1})",
+        R"({"cmd":"move-to","q_rad":[0,0,0,0],"duration_s":"2"})", R"({"cmd":"home","q_rad":[0,0,0,0]})",
+        R"({"cmd":"move-to","q_rad":[0,0,0,0],"trajectory":"x"})"}) {
+    const ParsedRequest bad = parse_request(line);
+    EXPECT_FALSE(bad.ok) << line;
+    EXPECT_FALSE(bad.error.empty()) << line;
+  }
+}
+
+/// The columns of joint `j` in a run's telemetry: reference, error, bound.
+struct Tracked {
+  std::vector<double> xd, e, bound;
+};
+Tracked tracked(const std::vector<std::vector<double>>& rows, int j) {
+  Tracked out;
+  for (const auto& row : rows) {
+    out.xd.push_back(row[column(j, 0)]);
+    out.e.push_back(row[column(j, 2)]);
+    out.bound.push_back(row[column(j, 3)]);
+  }
+  return out;
+}
+
+// From ready a move is a new run: it starts where the arm stands, keeps every joint within the
+// move's speed, arrives inside the envelope and holds. From holding the next move starts where
+// the reference holds, in the same run; home goes to motion.home_rad.
+TEST(CommandSocket, MoveToGoesToTheGoalInsideTheEnvelopeAndHoldsThere) {
+  Service s(service_config());
+  const json ready = s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
+  const std::vector<double> goal{0.4, 0.5, 0.1, -0.5};
+  const json moved = s.ask({{"cmd", "move-to"}, {"q_rad", goal}});
+  ASSERT_TRUE(moved.value("ok", false)) << moved.dump();
+  EXPECT_EQ(moved["result"], "started");
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_DOUBLE_EQ(moved["from_rad"][i].get<double>(), ready["joints"][i]["q"].get<double>());
+  }
+  const double duration = moved["duration_s"].get<double>();
+  const controller::MoveLimits limits = config::move_limits(s.config);
+  std::vector<double> from;
+  for (const json& q : moved["from_rad"]) from.push_back(q.get<double>());
+  EXPECT_NEAR(duration, std::ceil(controller::shortest_move(from, goal, limits).duration_s * 1000) / 1000, 1e-9);
+  const json held = s.status([](const json& x) { return state_of(x) == "holding"; });
+  // The reference's own time stopped at the first cycle at or past the move's end.
+  EXPECT_GE(held["reference_time"].get<double>(), duration - 1e-9);
+  EXPECT_LT(held["reference_time"].get<double>(), duration + 0.002);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const json& j = held["joints"][i];
+    EXPECT_DOUBLE_EQ(j["q_ref"].get<double>(), goal[i]) << i;
+    EXPECT_LT(std::abs(j["e"].get<double>()), j["bound"].get<double>()) << i;
+  }
+  EXPECT_TRUE(s.backend.enabled()) << "a move ends holding, torque on";
+
+  // A second move, over a duration asked for; too short a one is refused first.
+  const std::vector<double> second{-0.3, 0.2, 0.4, 0.0};
+  const json short_move = s.ask({{"cmd", "move-to"}, {"q_rad", second}, {"duration_s", 0.2}});
+  EXPECT_FALSE(short_move.value("ok", true));
+  EXPECT_NE(short_move["error"].get<std::string>().find("too short: joint"), std::string::npos) << short_move.dump();
+  const json again = s.ask({{"cmd", "move-to"}, {"q_rad", second}, {"duration_s", 3.0}});
+  ASSERT_TRUE(again.value("ok", false)) << again.dump();
+  EXPECT_EQ(again["result"], "moving");
+  EXPECT_DOUBLE_EQ(again["duration_s"].get<double>(), 3.0);
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ(again["from_rad"][i].get<double>(), goal[i]);
+  // A move while one is under way: hold first.
+  const json busy = s.ask({{"cmd", "home"}});
+  EXPECT_FALSE(busy.value("ok", true));
+  EXPECT_NE(busy["error"].get<std::string>().find("hold first"), std::string::npos) << busy.dump();
+  const json there = s.status([](const json& x) { return state_of(x) == "holding"; });
+  EXPECT_EQ(there["runs"], 1) << "a move from holding goes on in the same run";
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ(there["joints"][i]["q_ref"].get<double>(), second[i]);
+
+  const json home = s.ask({{"cmd", "home"}});
+  ASSERT_TRUE(home.value("ok", false)) << home.dump();
+  const json at_home = s.status([&](const json& x) {
+    return state_of(x) == "holding" && x.value("t", 0.0) > there.value("t", 0.0) + home["duration_s"].get<double>();
+  });
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ(at_home["joints"][i]["q_ref"].get<double>(), 0.0);
+  const DaemonResult r = s.finish();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_FALSE(r.fault.has_value());
+
+  // The whole run: the reference never faster than the move's speed, the error always inside
+  // its bound.
+  const auto rows = csv_rows((std::filesystem::path(s.config.telemetry.directory) / "telemetry-0001.csv").string());
+  ASSERT_GT(rows.size(), 1000u);
+  for (int j = 0; j < 4; ++j) {
+    const Tracked t = tracked(rows, j);
+    for (std::size_t k = 1; k < t.xd.size(); ++k) {
+      ASSERT_LE(std::abs(t.xd[k] - t.xd[k - 1]) / 0.002, limits.speed_rad_s[static_cast<std::size_t>(j)] * 1.001)
+          << "joint " << j + 1 << " row " << k;
+      ASSERT_LT(std::abs(t.e[k]), t.bound[k]) << "joint " << j + 1 << " row " << k;
+    }
+  }
+}
+
+// Where a move cannot go, or a request that is not one: refused, the torque stays off.
+TEST(CommandSocket, MoveToRefusesGoalsOutsideTheLimitsAndKeepsTheTorqueOff) {
+  Service s(service_config());
+  s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
+  const auto refused = [&](const json& body, const std::string& why) {
+    const json r = s.ask(body);
+    EXPECT_FALSE(r.value("ok", true)) << body.dump();
+    EXPECT_NE(r.value("error", std::string()).find(why), std::string::npos) << r.dump();
+  };
+  refused({{"cmd", "move-to"}, {"q_rad", {1e308, 0, 0, 0}}}, "joint 1: 1e+308 rad lies outside");
+  refused({{"cmd", "move-to"}, {"q_rad", {0, 1.6, 0, 0}}}, "joint 2: 1.6 rad lies outside");
+  refused({{"cmd", "move-to"}, {"q_rad", {0, 0, 0}}}, "needs 4 joint angles");
+  refused({{"cmd", "move-to"}, {"q_rad", {0, 0, 0, 0}}, {"duration_s", 1e308}}, "at most 3600");
+  refused({{"cmd", "move-to"}, {"q_rad", {2.9, 0, 0, 0}}, {"duration_s", 0.5}}, "too short");
+  const json st = s.status([](const json& x) { return x.value("cycle", 0L) > 20; });
+  EXPECT_EQ(state_of(st), "ready");
+  EXPECT_FALSE(s.backend.enabled());
+  EXPECT_EQ(st["runs"], 0);
+}
+
+// A waypoint file, from the file itself or a CSV beside it, runs to its last point and holds;
+// a CSV outside the allowed directories is refused as any file there is.
+TEST(CommandSocket, AWaypointFileRunsToItsLastPointAndHolds) {
+  Service s(service_config());
+  s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
+  const std::string circle = test::source_path("config/trajectories/circle.yaml");
+  const json started = s.ask({{"cmd", "start"}, {"trajectory", circle}});
+  ASSERT_TRUE(started.value("ok", false)) << started.dump();
+  const json held = s.status([](const json& x) { return state_of(x) == "holding"; });
+  EXPECT_GE(held["reference_time"].get<double>(), 9.5 - 1e-9);
+  EXPECT_LT(held["reference_time"].get<double>(), 9.5 + 0.002);
+  EXPECT_DOUBLE_EQ(held["joints"][1]["q_ref"].get<double>(), 0.3);
+  for (const json& j : held["joints"]) EXPECT_LT(std::abs(j["e"].get<double>()), j["bound"].get<double>());
+  EXPECT_EQ(held["trajectory"], circle);
+  s.ask({{"cmd", "stop"}});
+  s.status([](const json& x) { return state_of(x) == "ready"; });
+
+  const std::string outside = "/tmp/qarm-outside-" + std::to_string(::getpid()) + ".csv";
+  { std::ofstream(outside) << "0,0,0,0,0\n1,0,0.1,0,0\n"; }
+  const std::string named =
+      test::write_file("outside.yaml", "trajectory:\n  type: waypoints\n  csv: " + outside + "\n");
+  const json refused = s.ask({{"cmd", "start"}, {"trajectory", named}});
+  std::filesystem::remove(outside);
+  EXPECT_FALSE(refused.value("ok", true));
+  EXPECT_NE(refused["error"].get<std::string>().find("allowed"), std::string::npos) << refused.dump();
+  const DaemonResult r = s.finish();
+  EXPECT_FALSE(r.fault.has_value());
+}
+
 TEST(CommandSocket, AFifoNamedInAReloadOrAStartIsRefusedWithoutBlocking) {
   Service s(service_config());
   const std::string fifo = (test::scratch_directory() / "gains.fifo").string();

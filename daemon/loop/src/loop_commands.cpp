@@ -111,8 +111,8 @@ void ControlLoop::move(long index, double t_s) noexcept {
   for (Eigen::Index i = 0; i < start.position.size(); ++i) {
     const double off = std::abs(start.position[i] - reference_.position[i]);
     if (!(off <= kMoveStartToleranceRad) || reference_.velocity[i] != 0.0) {
-      return acknowledge(index, t_s, false, Finding::of(Reason::MoveNotFromHold, static_cast<int>(i), off,
-                                                        kMoveStartToleranceRad));
+      return acknowledge(index, t_s, false,
+                         Finding::of(Reason::MoveNotFromHold, static_cast<int>(i), off, kMoveStartToleranceRad));
     }
   }
   follow(std::move(command_.trajectory));

@@ -94,7 +94,11 @@ ParsedRequest parse_request(std::string_view line) {
   for (const auto& [key, value] : j.items()) {
     if (key == "cmd" || key == "id") continue;
     if (!takes(*command, key)) {
-      return refuse("'" + name + "' takes " + arguments_text(*command) + ", not \"" + key + '"', id);
+      std::string why = "'" + name + "' takes " + arguments_text(*command);
+      why += ", not \"";
+      why += key;
+      why += '"';
+      return refuse(std::move(why), id);
     }
     if (key == "rate_hz") {
       if (!value.is_number()) return refuse("\"rate_hz\" must be a number", id);

@@ -226,9 +226,8 @@ std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
   const LoopStatus* status = status_();
   if (status == nullptr) throw std::runtime_error("qarmd has not read the arm yet; try again");
   if (status->state == SupervisorState::Running || status->state == SupervisorState::Stopping) {
-    throw std::runtime_error(std::string(explanation(status->state == SupervisorState::Running
-                                                         ? Reason::MoveWhileRunning
-                                                         : Reason::AlreadyRunning)));
+    throw std::runtime_error(std::string(
+        explanation(status->state == SupervisorState::Running ? Reason::MoveWhileRunning : Reason::AlreadyRunning)));
   }
   if (status->state == SupervisorState::Fault) throw std::runtime_error(std::string(explanation(Reason::FaultLatched)));
   // Holding, the move begins where the reference holds; torque off, where the arm stands.
@@ -285,7 +284,8 @@ void CommandJobs::answer(const CommandAck& ack) {
   if (!ack.accepted && ack.result.reason == Reason::MoveNotFromHold) {
     const std::int64_t now = monotonic_now_ns();
     if (job.retry_until_ns == 0) {
-      job.retry_until_ns = now + static_cast<std::int64_t>(config_.safety.stop.decelerate_s * 1e9) + kLoopAnswerTimeoutNs;
+      job.retry_until_ns =
+          now + static_cast<std::int64_t>(config_.safety.stop.decelerate_s * 1e9) + kLoopAnswerTimeoutNs;
     }
     if (now < job.retry_until_ns) {
       job.not_before_ns = now + kMoveRetryNs;

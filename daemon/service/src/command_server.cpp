@@ -33,9 +33,10 @@ CommandServer::CommandServer(const config::DaemonConfig& config, ControlLoop& lo
       telemetry_(telemetry),
       logger_(std::move(logger)),
       listener_(config.commands.socket_path, config.commands.socket_group),
-      jobs_(config, loop, channel, hardware, *logger_,
-            [this](std::uint64_t client, const std::string& line) { reply_to(client, line); },
-            [this]() -> const LoopStatus* { return have_status_ ? &status_ : nullptr; }) {}
+      jobs_(
+          config, loop, channel, hardware, *logger_,
+          [this](std::uint64_t client, const std::string& line) { reply_to(client, line); },
+          [this]() -> const LoopStatus* { return have_status_ ? &status_ : nullptr; }) {}
 
 CommandServer::~CommandServer() { stop(); }
 

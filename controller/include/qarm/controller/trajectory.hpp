@@ -34,7 +34,7 @@ struct JointTrajectory {
   double amplitude_rad = 0.0;
   double period_s = 1.0;
   double phase_rad = 0.0;
-  double offset_rad = 0.0;
+  double offset_rad = 0.0;  ///< Waypoints: the last point
   double slope_rad_s = 0.0;
   std::vector<QuinticSegment> segments;  ///< Waypoints: contiguous, from t = 0
   double peak_speed_rad_s = 0.0;         ///< Waypoints: max |xdot_d|, found when built

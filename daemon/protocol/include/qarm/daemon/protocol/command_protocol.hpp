@@ -24,11 +24,11 @@ inline constexpr double kMaxTailRateHz = 50.0;
 struct Request {
   enum class Kind { Status, Start, Stop, Hold, ClearFault, Reload, Stats, Tail, MoveTo, Home };
   Kind kind = Kind::Status;
-  nlohmann::json id;              ///< echoed in the reply when given
-  std::string path;               ///< start: trajectory file; reload: gain file; empty: the configured one
-  double rate_hz = 10.0;          ///< tail
-  std::vector<double> goal_rad;   ///< move-to: one angle per joint
-  double duration_s = 0.0;        ///< move-to, home: 0 for the shortest the limits allow
+  nlohmann::json id;             ///< echoed in the reply when given
+  std::string path;              ///< start: trajectory file; reload: gain file; empty: the configured one
+  double rate_hz = 10.0;         ///< tail
+  std::vector<double> goal_rad;  ///< move-to: one angle per joint
+  double duration_s = 0.0;       ///< move-to, home: 0 for the shortest the limits allow
 };
 
 /// The most joints a move-to may name, and its longest duration [s].
