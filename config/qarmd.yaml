@@ -53,6 +53,8 @@ safety:
 
 commands:                         # qarmctl and hot reload (docs/commands.md)
   socket: out/qarmd/qarmd.sock    # relative to the working directory; absent: no socket
+  stream_socket: out/qarmd/stream.sock  # setpoints from a program (docs/streaming.md); absent: none
+  stream_timeout_s: 0.1           # no setpoint this long: slow to rest and hold
   # group: qarm                   # absent: qarmd's own group may connect (and root, and qarmd's user)
   reload_blend_s: 0.1             # a reload moves the torque from the old law's to the new one's over this
   client_idle_timeout_s: 5

@@ -95,7 +95,7 @@ qarm_add_test_executable(qarmd_tests
   SOURCES daemon/qarmd_test.cpp daemon/qarmd_cli_test.cpp daemon/supervisor_test.cpp daemon/systemd_test.cpp
           daemon/install_test.cpp daemon/command_socket_test.cpp daemon/fault_matrix_test.cpp
           daemon/latency_histogram_test.cpp daemon/cycle_timer_test.cpp daemon/command_channel_test.cpp
-          daemon/reason_test.cpp daemon/command_protocol_test.cpp daemon/sandbox_test.cpp
+          daemon/reason_test.cpp daemon/command_protocol_test.cpp daemon/sandbox_test.cpp daemon/stream_test.cpp
   LIBS qarm::daemon)
 target_include_directories(qarmd_tests PRIVATE fake_hil)
 target_compile_definitions(qarmd_tests PRIVATE QARM_FAKE_HIL_LIBRARY="$<TARGET_FILE:qarm_fake_hil>")

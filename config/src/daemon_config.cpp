@@ -107,6 +107,13 @@ const KeyTable<CommandConfig> kCommandKeys{
             "idle longest when all are taken"),
     integer("max_tail_clients", &CommandConfig::max_tail_clients, in_range(1, 256), "integer",
             "`qarmctl tail` streams at once"),
+    text("stream_socket", &CommandConfig::stream_socket_path, "path", "shorter than 108 bytes",
+         "the setpoint stream's Unix socket (SOCK_SEQPACKET, the command socket's mode, group and peer rules; "
+         "docs/streaming.md)",
+         "absent: no stream"),
+    number("stream_timeout_s", &CommandConfig::stream_timeout_s, in_range(0.004, 10.0), "number, s",
+           "no setpoint this long: the stream's reference slows to rest at motion.acceleration_max_rad_s2 and "
+           "holds"),
 };
 
 const KeyTable<MotionConfig> kMotionKeys{
@@ -269,6 +276,13 @@ void read_commands(MapReader& top, CommandConfig& c) {
     std::filesystem::path dir = (base / d).lexically_normal();
     if (!dir.has_filename() && dir.has_parent_path() && dir != dir.root_path()) dir = dir.parent_path();  // "gains/"
     c.allowed_directories.push_back(dir.string());
+  }
+  if (c.stream_socket_path.size() >= sizeof(sockaddr_un::sun_path)) {
+    m.fail("stream_socket",
+           "must be shorter than " + std::to_string(sizeof(sockaddr_un::sun_path)) + " bytes (a Unix socket address)");
+  }
+  if (!c.stream_socket_path.empty() && c.stream_socket_path == c.socket_path) {
+    m.fail("stream_socket", "must differ from commands.socket");
   }
   if (c.socket_path.size() >= sizeof(sockaddr_un::sun_path)) {
     m.fail("socket",

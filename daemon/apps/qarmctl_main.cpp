@@ -140,7 +140,9 @@ using Kind = qarm::daemon::Request::Kind;
 void print_result(Kind command, const json& r) {
   const std::string result = r.value("result", "");
   if (command == Kind::Start) {
-    std::printf("%s at cycle %ld%s%s\n", result == "resumed" ? "resumed" : "started", r.value("cycle", 0L),
+    std::printf("%s at cycle %ld%s%s\n",
+                result == "resumed" ? "resumed" : (result == "streaming" ? "streaming" : "started"),
+                r.value("cycle", 0L),
                 r.contains("trajectory") ? ("; trajectory " + r["trajectory"].get<std::string>()).c_str() : "",
                 r.contains("telemetry") ? ("; telemetry in " + r["telemetry"].get<std::string>()).c_str() : "");
   } else if (command == Kind::MoveTo || command == Kind::Home) {
@@ -183,6 +185,9 @@ int run(int argc, char** argv) {
   app.add_subcommand("status", "State, run time, per-joint error against the envelope, latency, faults");
   auto* start = app.add_subcommand("start", "Start a run (ready), or resume one (holding)");
   start->add_option("trajectory", trajectory, "A trajectory file (config/trajectories/); default: the current one");
+  bool stream = false;
+  start->add_flag("--stream", stream,
+                  "The reference comes from the setpoint stream (commands.stream_socket, docs/streaming.md)");
   app.add_subcommand("stop", "Slow to rest along the path, hold, then torque off");
   app.add_subcommand("hold", "Slow to rest along the path and hold there, torque on, until start or stop");
   app.add_subcommand("clear-fault", "Recover the hardware and clear a latched fault (torque stays off)");
@@ -212,6 +217,7 @@ int run(int argc, char** argv) {
   qarm::daemon::Request request;
   request.kind = qarm::daemon::parse_kind(app.get_subcommands().front()->get_name()).value_or(Kind::Status);
   if (request.kind == Kind::Start) request.path = absolute(trajectory);
+  if (request.kind == Kind::Start) request.stream = stream;
   if (request.kind == Kind::Reload) request.path = absolute(gains);
   if (request.kind == Kind::Tail) request.rate_hz = rate_hz;
   if (request.kind == Kind::MoveTo || request.kind == Kind::Home) request.duration_s = move_s;

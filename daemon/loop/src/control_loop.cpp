@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "findings.hpp"
+#include "qarm/config/daemon_config.hpp"
 #include "qarm/config/gains_loader.hpp"
 
 namespace qarm::daemon {
@@ -13,6 +14,21 @@ namespace {
 /// safety.hal_error_cycles reads in a row.
 bool never_tolerated(hal::HalStatus status) noexcept {
   return status == hal::HalStatus::DeviceFault || status == hal::HalStatus::Disconnected;
+}
+
+StreamReference::Limits stream_limits(const config::DaemonConfig& config) {
+  StreamReference::Limits l;
+  const controller::MoveLimits move = config::move_limits(config);
+  const double margin = config.safety.position_margin_rad;
+  for (std::size_t i = 0; i < l.speed.size() && i < config.run.robot.limits.size(); ++i) {
+    l.position_min[i] = config.run.robot.limits[i].position_min_rad + margin;
+    l.position_max[i] = config.run.robot.limits[i].position_max_rad - margin;
+    l.speed[i] = move.speed_rad_s[i];
+  }
+  l.acceleration = config.motion.acceleration_max_rad_s2;
+  l.period_s = config.run.control_period_s;
+  l.timeout_s = config.commands.stream_timeout_s;
+  return l;
 }
 
 }  // namespace
@@ -31,6 +47,7 @@ ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware&
       law_(config::make_controller(config.run.controller, nominal_)),
       trajectory_(&config.run.trajectory),
       trajectory_end_s_(controller::trajectory_end(config.run.trajectory)),
+      stream_(stream_limits(config)),
       estimator_(config.run.velocity_estimator, config.run.robot.joint_count()),
       supervisor_(config.safety, config.run.robot, config.run.controller.ppc.performance, config.run.control_period_s),
       statistics_(config.run.controller.ppc.performance, instantaneous_torque_limits(config.run.robot)),
@@ -158,8 +175,67 @@ ControlLoop::CycleResult ControlLoop::cycle(const CycleTimer::Wake& wake) noexce
   const double t = run_time(index);
   if (!handle_requests(index, t)) return CycleResult::Stop;
   ++cycles_run_;
-  if (!torque_on()) return idle_cycle(index, t);
-  return active_cycle(index, t, wake.wake_ns - wake.deadline_ns);
+  if (!torque_on()) {
+    take_setpoints(t);
+    const CycleResult result = idle_cycle(index, t);
+    publish_stream(index, std::max(0.0, run_time(index)));
+    return result;
+  }
+  const CycleResult result = active_cycle(index, t, wake.wake_ns - wake.deadline_ns);
+  publish_stream(index, t);
+  return result;
+}
+
+void ControlLoop::take_setpoints(double t_s) noexcept {
+  StreamChannel* channel = options_.stream;
+  if (channel == nullptr) return;
+  StreamSetpoint s;
+  while (channel->pop(s)) {
+    const StreamVerdict verdict = streaming_ && torque_on() ? stream_.offer(s, t_s) : StreamVerdict::NotStreaming;
+    channel->count(verdict);
+    if (verdict != StreamVerdict::Accepted || s.sent_ns == 0) continue;
+    const std::int64_t latency = monotonic_now_ns() - static_cast<std::int64_t>(s.sent_ns);
+    if (latency >= 0 && latency < 10'000'000'000) stream_latency_.add(latency);
+  }
+}
+
+void ControlLoop::evaluate_reference(long index, double t_s) noexcept {
+  if (!streaming_) {
+    reference_timing_.evaluate(*trajectory_, t_s, reference_);
+    return;
+  }
+  take_setpoints(t_s);
+  if (stream_.evaluate(t_s, reference_)) {
+    if (options_.stream != nullptr) options_.stream->counters.timeouts.fetch_add(1, std::memory_order_relaxed);
+    if (state() == SupervisorState::Running) {
+      transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::StreamTimeout));
+    }
+  }
+}
+
+void ControlLoop::publish_stream(long index, double t_s) noexcept {
+  StreamChannel* channel = options_.stream;
+  if (channel == nullptr || !channel->subscribed.load(std::memory_order_relaxed)) return;
+  StreamSample& out = stream_sample_;
+  const bool active = torque_on();
+  out.state = state();
+  out.cycle = static_cast<std::uint64_t>(index);
+  out.sequence = stream_.sequence();
+  out.t_s = t_s;
+  out.mode = streaming_ ? stream_.mode() : StreamMode::Off;
+  out.rejected = stream_.rejected();
+  const TelemetrySample& sample = record_.sample;
+  for (std::size_t i = 0; i < out.q.size(); ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    const bool have = k < state_.position.size();
+    out.q[i] = have ? state_.position[k] : 0.0;
+    out.dq[i] = have ? state_.velocity[k] : 0.0;
+    out.q_ref[i] = have && active ? reference_.position[k] : 0.0;
+    out.e[i] = have && active ? sample.e[k] : 0.0;
+    out.bound[i] = have && active ? sample.bound[k] : 0.0;
+    out.tau[i] = have && active ? torque_[k] : 0.0;
+  }
+  channel->push(out);
 }
 
 // Read, check the reading, run the law, check the command, write, record.
@@ -187,7 +263,7 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   // Commands take effect here, between the reading and the law: at a cycle boundary.
   if (have_command_) handle_command(index, t);
 
-  reference_timing_.evaluate(*trajectory_, t, reference_);
+  evaluate_reference(index, t);
   Finding finding = supervise(supervisor_.check_reading(t, state_, reference_), index, t);
   if (finding.ok() && hardware_.read_actuators(actuators_)) {
     finding = supervise(supervisor_.check_actuators(actuators_), index, t);
@@ -276,7 +352,7 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
   } else if ((state() == SupervisorState::Running || state() == SupervisorState::Holding) && duration_cycles_ > 0 &&
              index - run_origin_ >= duration_cycles_) {
     begin_stop(index, t_s, Reason::DurationReached);
-  } else if (state() == SupervisorState::Running && std::isfinite(trajectory_end_s_)) {
+  } else if (state() == SupervisorState::Running && !streaming_ && std::isfinite(trajectory_end_s_)) {
     // A trajectory that ends (waypoints, a move) holds where it came to rest.
     double rate = 1.0;
     double rate_dot = 0.0;
@@ -286,8 +362,11 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
     }
   }
   const auto& stop_config = config_.safety.stop;
+  // A stream slows at the acceleration limit, which may take longer: the torque stays on until
+  // it is at rest.
   if (state() == SupervisorState::Stopping &&
-      t_s >= stop_start_s_ + stop_config.decelerate_s + stop_config.hold_s - 1e-9) {
+      t_s >= stop_start_s_ + stop_config.decelerate_s + stop_config.hold_s - 1e-9 &&
+      (!streaming_ || stream_.mode() == StreamMode::Held)) {
     torque_off(index, t_s, SupervisorState::Ready, Reason::StopComplete);
   }
   if (state() == SupervisorState::Ready || state() == SupervisorState::Fault) return !ends_in(state());
@@ -302,6 +381,7 @@ void ControlLoop::begin_stop(long index, double t_s, Reason cause) noexcept {
   }
   stop_start_s_ = t_s;
   reference_timing_.change_rate(t_s, 0.0, stop.decelerate_s);
+  if (streaming_) stream_.slow_to_rest(t_s);
   transition(index, t_s, SupervisorState::Stopping, Finding::of(cause));
 }
 
@@ -353,7 +433,9 @@ void ControlLoop::publish_status(long index, double t_s) noexcept {
     summarise(timing_.wake_latency, st.wake_latency);
     summarise(timing_.compute, st.compute);
     summarise(timing_.hal_io, st.hal_io);
+    summarise(stream_latency_, st.stream_latency);
   }
+  st.stream = streaming_ ? stream_.mode() : StreamMode::Off;
   commands_->push(st);
 }
 

@@ -13,7 +13,11 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
   const SupervisorState s = state();
   switch (command_.kind) {
     case LoopCommand::Kind::Start:
-      if (s == SupervisorState::Holding && !command_.trajectory) {
+      if (s == SupervisorState::Holding && command_.stream) {
+        start_stream(index, t_s);
+      } else if (s == SupervisorState::Holding && !command_.trajectory && streaming_) {
+        acknowledge(index, t_s, false, Finding::of(Reason::StreamEnded));
+      } else if (s == SupervisorState::Holding && !command_.trajectory) {
         reference_timing_.change_rate(t_s, 1.0, config_.safety.stop.decelerate_s);
         transition(index, t_s, SupervisorState::Running, Finding::of(Reason::Resume));
         acknowledge(index, t_s, true, Finding::of(Reason::Resumed));
@@ -40,6 +44,7 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
     case LoopCommand::Kind::Hold:
       if (s == SupervisorState::Running) {
         reference_timing_.change_rate(t_s, 0.0, config_.safety.stop.decelerate_s);
+        if (streaming_) stream_.slow_to_rest(t_s);
         transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::HoldCommand));
         acknowledge(index, t_s, true, Finding::of(Reason::Holding));
       } else {
@@ -83,6 +88,9 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
     return;
   }
   if (command_.trajectory) follow(std::move(command_.trajectory));
+  // A stream starts from the trajectory's start (where the arm stands), at rest.
+  streaming_ = command_.stream;
+  if (streaming_) stream_.begin(reference_, 0.0);
   estimator_.reset(state_.position);
   estimator_.update(state_);
   law_->reset(state_);
@@ -106,22 +114,38 @@ void ControlLoop::move(long index, double t_s) noexcept {
   }
   // The move was planned from the held reference the command thread last saw: it takes over
   // only if the reference is still there, at rest, so the reference never jumps.
-  controller::ReferenceSample& start = reference_scratch_;
-  controller::evaluate_trajectory(*command_.trajectory, 0.0, start);
-  for (Eigen::Index i = 0; i < start.position.size(); ++i) {
-    const double off = std::abs(start.position[i] - reference_.position[i]);
-    if (!(off <= kMoveStartToleranceRad) || reference_.velocity[i] != 0.0) {
-      return acknowledge(index, t_s, false,
-                         Finding::of(Reason::MoveNotFromHold, static_cast<int>(i), off, kMoveStartToleranceRad));
-    }
-  }
+  controller::evaluate_trajectory(*command_.trajectory, 0.0, reference_scratch_);
+  Finding refusal;
+  if (!reference_at_rest(&reference_scratch_, refusal)) return acknowledge(index, t_s, false, refusal);
   follow(std::move(command_.trajectory));
   reference_timing_.restart(t_s);
   transition(index, t_s, SupervisorState::Running, Finding::of(Reason::MoveCommand));
   acknowledge(index, t_s, true, Finding::of(Reason::Moving));
 }
 
+bool ControlLoop::reference_at_rest(const controller::ReferenceSample* start, Finding& refusal) const noexcept {
+  for (Eigen::Index i = 0; i < reference_.position.size(); ++i) {
+    const double off = start != nullptr ? std::abs(start->position[i] - reference_.position[i]) : 0.0;
+    if (!(off <= kMoveStartToleranceRad) || reference_.velocity[i] != 0.0) {
+      refusal = Finding::of(Reason::MoveNotFromHold, static_cast<int>(i), off, kMoveStartToleranceRad);
+      return false;
+    }
+  }
+  return true;
+}
+
+void ControlLoop::start_stream(long index, double t_s) noexcept {
+  Finding refusal;
+  if (!reference_at_rest(nullptr, refusal)) return acknowledge(index, t_s, false, refusal);
+  retire(std::move(command_.trajectory));  // planned for a start from ready; holding needs none
+  streaming_ = true;
+  stream_.begin(reference_, t_s);
+  transition(index, t_s, SupervisorState::Running, Finding::of(Reason::StreamStart));
+  acknowledge(index, t_s, true, Finding::of(Reason::Streaming));
+}
+
 void ControlLoop::follow(std::unique_ptr<Trajectory> trajectory) noexcept {
+  streaming_ = false;
   retire(std::move(started_trajectory_));
   started_trajectory_ = std::move(trajectory);
   trajectory_ = started_trajectory_.get();

@@ -16,7 +16,7 @@ struct Command {
 
 constexpr std::array<Command, 10> kCommands{{
     {"status", Request::Kind::Status, {}},
-    {"start", Request::Kind::Start, {"trajectory"}},
+    {"start", Request::Kind::Start, {"trajectory", "stream"}},
     {"stop", Request::Kind::Stop, {}},
     {"hold", Request::Kind::Hold, {}},
     {"clear-fault", Request::Kind::ClearFault, {}},
@@ -107,6 +107,9 @@ ParsedRequest parse_request(std::string_view line) {
         return refuse("\"rate_hz\" must be between 0.1 and 50 (the loop publishes its status at 50 Hz)", id);
       }
       out.request.rate_hz = rate;
+    } else if (key == "stream") {
+      if (!value.is_boolean()) return refuse("\"stream\" must be true or false", id);
+      out.request.stream = value.get<bool>();
     } else if (key == "duration_s") {
       if (!value.is_number()) return refuse("\"duration_s\" must be a number of seconds", id);
       const double d = value.get<double>();
@@ -133,6 +136,9 @@ ParsedRequest parse_request(std::string_view line) {
       out.request.path = path;
     }
   }
+  if (out.request.stream && !out.request.path.empty()) {
+    return refuse("'start' takes a trajectory or \"stream\": true, not both", id);
+  }
   if (command->goal_required && out.request.goal_rad.empty()) {
     return refuse("'" + name + "' needs \"q_rad\": one angle per joint [rad]", id);
   }
@@ -151,6 +157,7 @@ std::string request_line(const Request& request) {
   } else if (!command.arguments[0].empty() && !request.path.empty()) {
     body[std::string(command.arguments[0])] = request.path;
   }
+  if (request.kind == Request::Kind::Start && request.stream) body["stream"] = true;
   if (!request.id.is_null()) body["id"] = request.id;
   return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }

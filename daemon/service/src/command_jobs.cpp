@@ -132,7 +132,10 @@ void CommandJobs::start_next() {
       switch (job->request.kind) {
         case Request::Kind::Start:
           command.kind = LoopCommand::Kind::Start;
-          if (!job->request.path.empty()) {
+          if (job->request.stream) {
+            command.stream = true;
+            command.trajectory = plan_stream_start(*job);
+          } else if (!job->request.path.empty()) {
             const config::ClientFile file = read_client_file(job->request.path);
             job->path = file.path;
             // A waypoint CSV the file names is read under the same rules as the file itself.
@@ -199,6 +202,27 @@ void CommandJobs::start_next() {
     job->deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
     in_flight_ = std::move(job);
   }
+}
+
+std::unique_ptr<Trajectory> CommandJobs::plan_stream_start(Job& job) const {
+  if (config_.commands.stream_socket_path.empty()) {
+    throw std::runtime_error("no setpoint stream is configured (commands.stream_socket)");
+  }
+  const LoopStatus* status = status_();
+  if (status == nullptr) throw std::runtime_error("qarmd has not read the arm yet; try again");
+  if (status->state == SupervisorState::Running || status->state == SupervisorState::Stopping) {
+    throw std::runtime_error("a run is under way: qarmctl hold first, then start --stream from where it holds");
+  }
+  // From ready the run holds where the arm stands until the first setpoint (from holding the
+  // loop streams from where the reference holds, and lets this go).
+  const auto n = static_cast<std::size_t>(config_.run.robot.joint_count());
+  job.from_rad.assign(n, 0.0);
+  for (std::size_t i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) {
+    job.from_rad[i] = status->state == SupervisorState::Holding ? status->q_ref[i] : status->q[i];
+  }
+  auto trajectory = std::make_unique<Trajectory>(n);
+  for (std::size_t i = 0; i < n; ++i) (*trajectory)[i].offset_rad = job.from_rad[i];
+  return trajectory;
 }
 
 std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
@@ -312,6 +336,10 @@ void CommandJobs::answer(const CommandAck& ack) {
               job.client == 0 ? " (SIGHUP)" : "");
     body["gains"] = job.path;
     body["blend_s"] = blended ? config_.commands.reload_blend_s : 0.0;
+  } else if (ack.kind == LoopCommand::Kind::Start && job.request.stream) {
+    files_.trajectory = "(the setpoint stream on " + config_.commands.stream_socket_path + ")";
+    body["trajectory"] = files_.trajectory;
+    body["stream_socket"] = config_.commands.stream_socket_path;
   } else if (ack.kind == LoopCommand::Kind::Start && !job.path.empty()) {
     files_.trajectory = job.path;
     body["trajectory"] = job.path;

@@ -65,6 +65,9 @@ class CommandJobs {
   /// A move-to or home: the move from where the arm holds (or, torque off, stands) to the goal,
   /// in the shortest time the limits allow or the one asked for. Throws std::runtime_error.
   [[nodiscard]] std::unique_ptr<Trajectory> plan_move(Job& job) const;
+  /// A start --stream: the reference holds where the arm stands (or holds) until the first
+  /// setpoint. Throws std::runtime_error.
+  [[nodiscard]] std::unique_ptr<Trajectory> plan_stream_start(Job& job) const;
 
   const config::DaemonConfig& config_;
   ControlLoop& loop_;

@@ -23,8 +23,8 @@ std::string errno_text() { return std::strerror(errno); }
 
 }  // namespace
 
-CommandListener::CommandListener(std::string path, std::string group)
-    : path_(std::move(path)), group_(std::move(group)) {}
+CommandListener::CommandListener(std::string path, std::string group, int type, std::string key)
+    : path_(std::move(path)), group_(std::move(group)), type_(type), key_(std::move(key)) {}
 
 CommandListener::~CommandListener() { close(); }
 
@@ -43,7 +43,7 @@ void CommandListener::open(spdlog::logger& log) {
     allowed_gid_ = found->gr_gid;
   }
   if (path_.size() >= sizeof(sockaddr_un::sun_path)) {
-    throw CommandSocketError("commands.socket: " + path_ + " is too long for a Unix socket address");
+    throw CommandSocketError(key_ + ": " + path_ + " is too long for a Unix socket address");
   }
   const std::filesystem::path path(path_);
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
@@ -54,18 +54,18 @@ void CommandListener::open(spdlog::logger& log) {
   struct stat existing {};
   if (::lstat(path_.c_str(), &existing) == 0) {
     if (!S_ISSOCK(existing.st_mode)) {
-      throw CommandSocketError("commands.socket: " + path_ + " exists and is not a socket");
+      throw CommandSocketError(key_ + ": " + path_ + " exists and is not a socket");
     }
-    const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    const int probe = ::socket(AF_UNIX, type_ | SOCK_CLOEXEC, 0);
     const bool live = probe >= 0 && ::connect(probe, sa, sizeof address) == 0;
     if (probe >= 0) ::close(probe);
-    if (live) throw CommandSocketError("commands.socket: another qarmd listens on " + path_);
+    if (live) throw CommandSocketError(key_ + ": another qarmd listens on " + path_);
     ::unlink(path_.c_str());  // left by a qarmd that did not end cleanly
   }
-  fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-  if (fd_ < 0) throw CommandSocketError("commands.socket: socket: " + errno_text());
+  fd_ = ::socket(AF_UNIX, type_ | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (fd_ < 0) throw CommandSocketError(key_ + ": socket: " + errno_text());
   if (::bind(fd_, sa, sizeof address) != 0) {
-    throw CommandSocketError("commands.socket: cannot bind " + path_ + ": " + errno_text());
+    throw CommandSocketError(key_ + ": cannot bind " + path_ + ": " + errno_text());
   }
   // chown only when the group differs from qarmd's own: under systemd (Group=qarm) it does
   // not, and the unit's system call filter leaves chown out.
@@ -75,10 +75,11 @@ void CommandListener::open(spdlog::logger& log) {
       (chown_needed && ::chown(path_.c_str(), static_cast<uid_t>(-1), allowed_gid_) != 0)) {
     const std::string why = errno_text();
     ::unlink(path_.c_str());
-    throw CommandSocketError("commands.socket: cannot give " + path_ + " mode 0660 and its group: " + why);
+    throw CommandSocketError(key_ + ": cannot give " + path_ + " mode 0660 and its group: " + why);
   }
-  if (::listen(fd_, 16) != 0) throw CommandSocketError("commands.socket: listen: " + errno_text());
-  log.info("commands on {} (mode 0660, group {}; root, qarmd's user and the group may connect)", path_,
+  if (::listen(fd_, 16) != 0) throw CommandSocketError(key_ + ": listen: " + errno_text());
+  log.info("{} on {} (mode 0660, group {}; root, qarmd's user and the group may connect)",
+           type_ == SOCK_STREAM ? "commands" : "setpoint stream", path_,
            group_.empty() ? std::to_string(allowed_gid_) : group_);
 }
 

@@ -4,6 +4,7 @@
 // behind; and, for each connection, whether its peer may use it: root, qarmd's own user, or a
 // member of the socket's group (SO_PEERCRED, SO_PEERGROUPS). Not real-time: the command thread.
 
+#include <sys/socket.h>
 #include <sys/types.h>
 
 #include <string>
@@ -16,8 +17,10 @@ namespace qarm::daemon {
 
 class CommandListener {
  public:
-  /// `path` empty: no socket (SIGHUP still reloads). `group` empty: qarmd's own group.
-  CommandListener(std::string path, std::string group);
+  /// `path` empty: no socket (SIGHUP still reloads). `group` empty: qarmd's own group. `type`
+  /// SOCK_STREAM (the command socket) or SOCK_SEQPACKET (the setpoint stream); `key` names the
+  /// configuration key in errors.
+  CommandListener(std::string path, std::string group, int type = SOCK_STREAM, std::string key = "commands.socket");
   ~CommandListener();
   CommandListener(const CommandListener&) = delete;
   CommandListener& operator=(const CommandListener&) = delete;
@@ -40,6 +43,8 @@ class CommandListener {
 
   std::string path_;
   std::string group_;
+  int type_;
+  std::string key_;
   gid_t allowed_gid_ = 0;
   int fd_ = -1;
 };

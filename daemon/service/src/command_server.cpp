@@ -26,11 +26,12 @@ constexpr int kPollMs = 10;
 
 CommandServer::CommandServer(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
                              TelemetryChannel& telemetry, hal::JointHardware& hardware,
-                             std::shared_ptr<spdlog::logger> logger)
+                             std::shared_ptr<spdlog::logger> logger, const StreamChannel* stream)
     : config_(config),
       loop_(loop),
       channel_(channel),
       telemetry_(telemetry),
+      stream_(stream),
       logger_(std::move(logger)),
       listener_(config.commands.socket_path, config.commands.socket_group),
       jobs_(
@@ -237,7 +238,7 @@ void CommandServer::handle_request(ClientConnection& c, const Request& request) 
       return;
     }
     case Request::Kind::Stats: {
-      const SocketFigures socket{counters_, clients_.size(), channel_.dropped(), have_status_};
+      const SocketFigures socket{counters_, clients_.size(), channel_.dropped(), have_status_, stream_};
       send(c, reply_line({{"stats", stats_json(status_, socket, telemetry_, config_)}}, request.id));
       return;
     }

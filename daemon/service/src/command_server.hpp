@@ -37,7 +37,8 @@ class CommandServer {
   /// Queues with `loop` through `channel`; `hardware` is what clear-fault recovers. All must
   /// outlive the server.
   CommandServer(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
-                TelemetryChannel& telemetry, hal::JointHardware& hardware, std::shared_ptr<spdlog::logger> logger);
+                TelemetryChannel& telemetry, hal::JointHardware& hardware, std::shared_ptr<spdlog::logger> logger,
+                const StreamChannel* stream = nullptr);
   ~CommandServer();
   CommandServer(const CommandServer&) = delete;
   CommandServer& operator=(const CommandServer&) = delete;
@@ -76,6 +77,7 @@ class CommandServer {
   ControlLoop& loop_;
   CommandChannel& channel_;
   TelemetryChannel& telemetry_;
+  const StreamChannel* stream_;
   std::shared_ptr<spdlog::logger> logger_;
   CommandListener listener_;
   CommandJobs jobs_;

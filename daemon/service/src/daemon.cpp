@@ -13,6 +13,7 @@
 #include "qarm/daemon/loop/telemetry_channel.hpp"
 #include "qarm/daemon/telemetry/output_file.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
+#include "stream_server.hpp"
 #include "telemetry_writer.hpp"
 
 namespace qarm::daemon {
@@ -44,8 +45,12 @@ struct Daemon::Impl {
         channel_(config.telemetry.queue_capacity, config.run.robot.joint_count(), !clock.is_real()),
         writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service,
                 options_.logger, options_.live_status, &hardware),
-        loop_(config, hardware, clock, channel_, truth, &commands_),
-        server_(config, loop_, commands_, channel_, hardware, options_.logger) {}
+        stream_channel_(config.commands.stream_socket_path.empty() ? nullptr : std::make_unique<StreamChannel>()),
+        loop_(config, hardware, clock, channel_, truth, &commands_,
+              LoopOptions{SupervisorMode::Enforce, stream_channel_.get()}),
+        server_(config, loop_, commands_, channel_, hardware, options_.logger, stream_channel_.get()) {
+    if (stream_channel_) stream_server_ = std::make_unique<StreamServer>(config, *stream_channel_, options_.logger);
+  }
   ~Impl();
   Impl(const Impl&) = delete;
   Impl& operator=(const Impl&) = delete;
@@ -61,8 +66,10 @@ struct Daemon::Impl {
   TelemetryChannel channel_;
   TelemetryWriter writer_;
   CommandChannel commands_;
+  std::unique_ptr<StreamChannel> stream_channel_;  ///< with commands.stream_socket
   ControlLoop loop_;
   CommandServer server_;
+  std::unique_ptr<StreamServer> stream_server_;
   RealtimeReport realtime_;
   bool refused_ = false;
   std::thread loop_thread_;
@@ -85,10 +92,14 @@ SupervisorState Daemon::state() const noexcept { return impl_->loop_.state(); }
 DaemonResult Daemon::join() { return impl_->join(); }
 const ControlLoop& Daemon::loop() const noexcept { return impl_->loop_; }
 CommandServerCounters Daemon::command_counters() const { return impl_->server_.counters(); }
+const StreamCounters* Daemon::stream_counters() const noexcept {
+  return impl_->stream_channel_ ? &impl_->stream_channel_->counters : nullptr;
+}
 const RealtimeReport& Daemon::realtime() const noexcept { return impl_->realtime_; }
 
 Daemon::Impl::~Impl() {
   server_.stop();
+  if (stream_server_) stream_server_->stop();
   if (loop_thread_.joinable()) {
     loop_.request_torque_off();
     loop_thread_.join();
@@ -123,6 +134,7 @@ void Daemon::Impl::start() {
   set_up_done.wait();
   log_realtime_report();
   if (!refused_) server_.start();
+  if (!refused_ && stream_server_) stream_server_->start();
 }
 
 void Daemon::Impl::log_realtime_report() const {
@@ -151,6 +163,7 @@ void Daemon::Impl::log_realtime_report() const {
 DaemonResult Daemon::Impl::join() {
   if (loop_thread_.joinable()) loop_thread_.join();
   server_.stop();
+  if (stream_server_) stream_server_->stop();
   commands_.discard_pending();
   if (writer_thread_.joinable()) writer_thread_.join();
   const double wall = static_cast<double>(monotonic_now_ns() - start_ns_) * 1e-9;

@@ -1,9 +1,20 @@
 #include "status_report.hpp"
 
+#include <array>
 #include <cmath>
 
 namespace qarm::daemon {
 namespace {
+
+const char* stream_mode_name(StreamMode mode) {
+  switch (mode) {
+    case StreamMode::Off: return "off";
+    case StreamMode::Following: return "following";
+    case StreamMode::Slowing: return "slowing";
+    case StreamMode::Held: return "held";
+  }
+  return "off";
+}
 
 // JSON has no infinity: an unbounded value is null.
 nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
@@ -67,8 +78,40 @@ nlohmann::json status_json(const LoopStatus& s, SupervisorState state, const con
           {"gains", files.gains},
           {"trajectory", files.trajectory},
           {"reloads", s.reloads},
-          {"blending", s.blending}};
+          {"blending", s.blending},
+          {"stream", stream_mode_name(s.stream)}};
 }
+
+namespace {
+
+nlohmann::json stream_json(const LoopStatus& s, const StreamChannel* channel) {
+  if (channel == nullptr) return nullptr;
+  const StreamCounters& c = channel->counters;
+  static constexpr std::array<const char*, kStreamVerdicts> kNames{"accepted", "not_streaming", "non_finite",
+                                                                   "stale",    "too_fast",      "outside_limits",
+                                                                   "velocity", "acceleration",  "cannot_stop"};
+  nlohmann::json verdicts;
+  for (std::size_t i = 0; i < kNames.size(); ++i) verdicts[kNames[i]] = c.verdicts[i].load(std::memory_order_relaxed);
+  const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
+  return {{"setpoints", verdicts},
+          {"timeouts", c.timeouts.load(std::memory_order_relaxed)},
+          {"malformed", c.malformed.load(std::memory_order_relaxed)},
+          {"setpoints_received", c.setpoints_received.load(std::memory_order_relaxed)},
+          {"setpoints_dropped", c.setpoints_dropped.load(std::memory_order_relaxed)},
+          {"states_sent", c.states_sent.load(std::memory_order_relaxed)},
+          {"states_unsent",
+           c.states_unsent.load(std::memory_order_relaxed) + c.states_dropped.load(std::memory_order_relaxed)},
+          {"clients", c.clients.load(std::memory_order_relaxed)},
+          {"clients_refused", c.clients_refused.load(std::memory_order_relaxed)},
+          {"latency_us",
+           {{"p50", us(s.stream_latency.p50)},
+            {"p99", us(s.stream_latency.p99)},
+            {"p99_9", us(s.stream_latency.p99_9)},
+            {"max", us(s.stream_latency.max)},
+            {"count", s.stream_latency.count}}}};
+}
+
+}  // namespace
 
 nlohmann::json stats_json(const LoopStatus& s, const SocketFigures& socket, const TelemetryChannel& telemetry,
                           const config::DaemonConfig& config) {
@@ -99,7 +142,8 @@ nlohmann::json stats_json(const LoopStatus& s, const SocketFigures& socket, cons
             {"timed_out", k.timed_out},
             {"slow_readers", k.slow_readers},
             {"tail_lines_dropped", k.tail_lines_dropped},
-            {"evicted", k.evicted}}}};
+            {"evicted", k.evicted}}},
+          {"stream", stream_json(s, socket.stream)}};
 }
 
 nlohmann::json tail_json(const LoopStatus& s) {

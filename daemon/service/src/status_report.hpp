@@ -31,6 +31,7 @@ struct SocketFigures {
   std::size_t connected = 0;
   long status_dropped = 0;  ///< statuses and answers the loop could not hand over
   bool have_status = false;
+  const StreamChannel* stream = nullptr;  ///< the setpoint stream's counters, when configured
 };
 nlohmann::json stats_json(const LoopStatus& status, const SocketFigures& socket, const TelemetryChannel& telemetry,
                           const config::DaemonConfig& config);

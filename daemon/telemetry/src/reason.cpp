@@ -78,6 +78,8 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::MoveNotFromHold, "move_not_from_hold",
                 "{joint}: the move starts {value} rad from where the reference holds (the reference was still "
                 "slowing to rest); try again"},
+    ReasonEntry{Reason::StreamEnded, "stream_ended",
+                "the stream slowed to rest and holds: qarmctl start --stream to stream again, move-to, or stop"},
     ReasonEntry{Reason::NotRunning, "not_running", "nothing is running to hold"},
     ReasonEntry{Reason::NoFault, "no_fault", "no fault is latched"},
     ReasonEntry{Reason::RecoveryFailed, "recovery_failed", "the hardware could not be recovered: {detail}"},
@@ -88,6 +90,7 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::Stopping, "stopping", "the controlled stop is under way"},
     ReasonEntry{Reason::Holding, "holding", "the reference slows to rest along its path and holds"},
     ReasonEntry{Reason::Moving, "moving", "the arm moves to the goal, then holds there"},
+    ReasonEntry{Reason::Streaming, "streaming", "the reference follows the setpoint stream"},
     ReasonEntry{Reason::TorqueAlreadyOff, "torque_already_off", "the torque was off already"},
     ReasonEntry{Reason::Parked, "parked", "the loop leaves the hardware alone while it is recovered"},
     ReasonEntry{Reason::Cleared, "cleared", "the fault is cleared; the torque stays off"},
@@ -105,6 +108,9 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::HoldCommand, "hold_command", "qarmctl hold"},
     ReasonEntry{Reason::MoveCommand, "move_command", "qarmctl move-to or home"},
     ReasonEntry{Reason::MotionComplete, "motion_complete", "the trajectory reached its last waypoint; holding there"},
+    ReasonEntry{Reason::StreamStart, "stream_start", "qarmctl start --stream"},
+    ReasonEntry{Reason::StreamTimeout, "stream_timeout",
+                "no setpoint for commands.stream_timeout_s: the reference slows to rest and holds"},
     ReasonEntry{Reason::FaultCleared, "fault_cleared", "qarmctl clear-fault"},
 };
 

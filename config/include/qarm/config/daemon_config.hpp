@@ -113,6 +113,8 @@ struct CommandConfig {
   double request_timeout_s = 2.0;      ///< a request must be whole this long after its first byte
   int max_clients = 8;                 ///< the last one is kept for root and qarmd's own user
   int max_tail_clients = 2;            ///< tail streams at once
+  std::string stream_socket_path;      ///< the setpoint stream's socket; empty: none
+  double stream_timeout_s = 0.1;       ///< no setpoint this long: the stream slows to rest and holds
   /// The only directories a file named by a client (start FILE, reload FILE) is read from;
   /// absolute. Default: gains/ and trajectories/ beside the configuration file.
   std::vector<std::string> allowed_directories;

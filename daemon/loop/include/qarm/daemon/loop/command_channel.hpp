@@ -18,6 +18,7 @@
 
 #include "qarm/controller/joint_controller.hpp"
 #include "qarm/controller/trajectory.hpp"
+#include "qarm/daemon/loop/stream_channel.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 
@@ -41,6 +42,7 @@ struct LoopCommand {
   std::unique_ptr<controller::JointController> law;  ///< Reload
   double blend_s = 0.0;                              ///< Reload
   bool recovered = true;                             ///< ClearFault: false when recovery failed
+  bool stream = false;                               ///< Start: the reference comes from the stream
 };
 
 std::string_view to_string(LoopCommand::Kind kind) noexcept;
@@ -88,6 +90,8 @@ struct LoopStatus {
   bool blending = false;  ///< a reload's blend is under way
   bool hardware_parked = false;
   TimingSummary wake_latency, compute, hal_io;
+  TimingSummary stream_latency;  ///< a setpoint's send to the cycle that took it
+  StreamMode stream = StreamMode::Off;
 };
 
 class CommandChannel {
@@ -141,6 +145,7 @@ class CommandChannel {
     controller::JointController* law = nullptr;
     double blend_s = 0.0;
     bool recovered = true;
+    bool stream = false;
   };
   struct Retired {
     controller::JointController* law = nullptr;

@@ -25,6 +25,8 @@
 #include "qarm/daemon/loop/ground_truth.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
 #include "qarm/daemon/loop/reference_timing.hpp"
+#include "qarm/daemon/loop/stream_channel.hpp"
+#include "qarm/daemon/loop/stream_reference.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
 #include "qarm/daemon/loop/telemetry_channel.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
@@ -62,6 +64,8 @@ struct ObservedFindings {
 
 struct LoopOptions {
   SupervisorMode supervisor = SupervisorMode::Enforce;
+  /// The setpoint stream's channel (commands.stream_socket), or null for none; must outlive the loop.
+  StreamChannel* stream = nullptr;
 };
 
 class ControlLoop {
@@ -142,6 +146,14 @@ class ControlLoop {
   void record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns, std::int64_t io_ns,
                      bool final) noexcept;
   void publish_status(long index, double t_s) noexcept;
+  /// Takes what the stream sent since the last cycle: checked into the stream's reference when
+  /// one follows, else counted as not streaming.
+  void take_setpoints(double t_s) noexcept;
+  /// The cycle's state to the stream's subscriber.
+  void publish_stream(long index, double t_s) noexcept;
+  /// The reference at run time `t_s`: the stream's, or the trajectory's; a stream gone silent
+  /// while running holds.
+  void evaluate_reference(long index, double t_s) noexcept;
 
   // Requests, stops and faults (control_loop.cpp).
   bool handle_requests(long index, double t_s) noexcept;
@@ -165,8 +177,13 @@ class ControlLoop {
   /// Move: from ready a new run; from holding the new trajectory, if it starts where the
   /// reference holds, at rest.
   void move(long index, double t_s) noexcept;
+  /// Start --stream while holding: the stream follows from where the reference holds, at rest.
+  void start_stream(long index, double t_s) noexcept;
   /// `trajectory` becomes the one the loop follows (the one it replaces is handed back).
   void follow(std::unique_ptr<Trajectory> trajectory) noexcept;
+  /// Whether the reference is at rest now (a move or a stream may begin from it), and if not,
+  /// the finding that refuses `why` (the joint and how far it is from `start`, if given).
+  [[nodiscard]] bool reference_at_rest(const controller::ReferenceSample* start, Finding& refusal) const noexcept;
   /// Plans the envelope's start for `trajectory` from the state just read; on acceptance the
   /// law, supervisor and statistics take it, on refusal start_refused_ says why and the event
   /// is pushed. Real-time safe.
@@ -193,6 +210,10 @@ class ControlLoop {
   std::unique_ptr<Trajectory> started_trajectory_;  ///< the trajectory a start handed over, if any
   const Trajectory* trajectory_;                    ///< config.run.trajectory, or started_trajectory_
   double trajectory_end_s_;  ///< reference time at which trajectory_ has come to rest for good, or infinity
+  StreamReference stream_;
+  bool streaming_ = false;  ///< the reference is the stream's (from a start --stream until another start or move)
+  LatencyHistogram stream_latency_;  ///< a setpoint's send to the cycle that takes it
+  StreamSample stream_sample_;
   ReferenceTiming reference_timing_;
   controller::VelocityEstimator estimator_;
   Supervisor supervisor_;

@@ -29,6 +29,7 @@ struct Request {
   double rate_hz = 10.0;         ///< tail
   std::vector<double> goal_rad;  ///< move-to: one angle per joint
   double duration_s = 0.0;       ///< move-to, home: 0 for the shortest the limits allow
+  bool stream = false;           ///< start: the reference comes from the setpoint stream
 };
 
 /// The most joints a move-to may name, and its longest duration [s].

@@ -81,6 +81,8 @@ class Daemon {
   [[nodiscard]] const ControlLoop& loop() const noexcept;
   /// Counters of the command socket; after join().
   [[nodiscard]] CommandServerCounters command_counters() const;
+  /// The setpoint stream's counters (commands.stream_socket), null without one.
+  [[nodiscard]] const StreamCounters* stream_counters() const noexcept;
   [[nodiscard]] const RealtimeReport& realtime() const noexcept;
 
  private:

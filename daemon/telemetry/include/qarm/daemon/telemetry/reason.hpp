@@ -54,6 +54,7 @@ enum class Reason : std::uint8_t {
   HoldingStopFirst,
   MoveWhileRunning,
   MoveNotFromHold,
+  StreamEnded,
   NotRunning,
   NoFault,
   RecoveryFailed,
@@ -65,6 +66,7 @@ enum class Reason : std::uint8_t {
   Stopping,
   Holding,
   Moving,
+  Streaming,
   TorqueAlreadyOff,
   Parked,
   Cleared,
@@ -83,6 +85,8 @@ enum class Reason : std::uint8_t {
   HoldCommand,
   MoveCommand,
   MotionComplete,
+  StreamStart,
+  StreamTimeout,
   FaultCleared,
 };
 

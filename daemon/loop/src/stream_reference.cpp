@@ -1,0 +1,133 @@
+#include "qarm/daemon/loop/stream_reference.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace qarm::daemon {
+namespace {
+
+double sign(double v) noexcept { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
+
+}  // namespace
+
+void StreamReference::begin(const controller::ReferenceSample& from, double t_s) noexcept {
+  mode_ = StreamMode::Following;
+  for (std::size_t i = 0; i < anchor_.size(); ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    anchor_[i] = Joint{k < from.position.size() ? from.position[k] : 0.0, 0.0, 0.0};
+    last_q_[i] = anchor_[i].q;
+    last_v_[i] = 0.0;
+  }
+  t0_ = t_s;
+  last_taken_s_ = t_s;
+  have_setpoint_ = false;
+  last_sequence_ = 0;
+  last_t_s_ = 0.0;
+  rejected_ = 0;
+}
+
+void StreamReference::at(double t_s, std::size_t i, double& q, double& v, double& a) const noexcept {
+  const Joint& j = anchor_[i];
+  const double dt = std::max(0.0, t_s - t0_);
+  if (mode_ == StreamMode::Following) {
+    q = j.q + j.v * dt;
+    v = j.v;
+    a = j.a;
+    return;
+  }
+  if (mode_ == StreamMode::Off) {
+    q = j.q;
+    v = a = 0.0;
+    return;
+  }
+  // Slowing at the acceleration limit, then at rest.
+  const double decel = limits_.acceleration;
+  const double stop = std::abs(j.v) / decel;
+  const double tau = std::min(dt, stop);
+  q = j.q + j.v * tau - sign(j.v) * decel * tau * tau / 2.0;
+  v = dt < stop ? j.v - sign(j.v) * decel * tau : 0.0;
+  a = dt < stop ? -sign(j.v) * decel : 0.0;
+}
+
+void StreamReference::slow_to_rest(double t_s) noexcept {
+  if (mode_ != StreamMode::Following) return;
+  for (std::size_t i = 0; i < anchor_.size(); ++i) {
+    double q = 0.0, v = 0.0, a = 0.0;
+    at(t_s, i, q, v, a);
+    anchor_[i] = Joint{q, v, 0.0};
+  }
+  t0_ = t_s;
+  mode_ = StreamMode::Slowing;
+}
+
+StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexcept {
+  if (mode_ != StreamMode::Following) return StreamVerdict::NotStreaming;
+  const auto refuse = [&](StreamVerdict v) {
+    ++rejected_;
+    return v;
+  };
+  const bool has_v = (s.flags & 1U) != 0;
+  const bool has_a = (s.flags & 2U) != 0;
+  bool finite = std::isfinite(s.t_s);
+  for (std::size_t i = 0; i < s.q.size(); ++i) {
+    finite =
+        finite && std::isfinite(s.q[i]) && (!has_v || std::isfinite(s.dq[i])) && (!has_a || std::isfinite(s.ddq[i]));
+  }
+  if (!finite) return refuse(StreamVerdict::NonFinite);
+  // The first setpoint is measured from the reference at rest one period before.
+  double dt = limits_.period_s;
+  if (have_setpoint_) {
+    if (s.sequence <= last_sequence_ || !(s.t_s > last_t_s_)) return refuse(StreamVerdict::Stale);
+    dt = s.t_s - last_t_s_;
+    if (dt < 0.5 * limits_.period_s) return refuse(StreamVerdict::TooFast);
+  }
+  StreamJoints v{}, a{};
+  for (std::size_t i = 0; i < s.q.size(); ++i) {
+    if (s.q[i] < limits_.position_min[i] || s.q[i] > limits_.position_max[i]) {
+      return refuse(StreamVerdict::OutsideLimits);
+    }
+    v[i] = has_v ? s.dq[i] : (s.q[i] - last_q_[i]) / dt;
+    if (std::abs(v[i]) > limits_.speed[i]) return refuse(StreamVerdict::Velocity);
+    a[i] = has_a ? s.ddq[i] : (v[i] - last_v_[i]) / dt;
+    if (std::abs(a[i]) > limits_.acceleration * (1.0 + 1e-9)) return refuse(StreamVerdict::Acceleration);
+    // Coasting one timeout and then braking at the limit must stay inside the limits.
+    const double rest = s.q[i] + v[i] * limits_.timeout_s + v[i] * std::abs(v[i]) / (2.0 * limits_.acceleration);
+    if (rest < limits_.position_min[i] || rest > limits_.position_max[i]) return refuse(StreamVerdict::CannotStop);
+  }
+  for (std::size_t i = 0; i < s.q.size(); ++i) {
+    anchor_[i] = Joint{s.q[i], v[i], has_a ? s.ddq[i] : 0.0};
+    last_q_[i] = s.q[i];
+    last_v_[i] = v[i];
+  }
+  t0_ = t_s;
+  last_taken_s_ = t_s;
+  have_setpoint_ = true;
+  last_sequence_ = s.sequence;
+  last_t_s_ = s.t_s;
+  return StreamVerdict::Accepted;
+}
+
+bool StreamReference::evaluate(double t_s, controller::ReferenceSample& out) noexcept {
+  bool timed_out = false;
+  // Before its first setpoint a stream holds where it began, at rest, for as long as it takes.
+  if (mode_ == StreamMode::Following && have_setpoint_ && t_s - last_taken_s_ > limits_.timeout_s) {
+    slow_to_rest(t_s);
+    timed_out = true;
+  }
+  bool moving = false;
+  for (std::size_t i = 0; i < anchor_.size(); ++i) {
+    double q = 0.0, v = 0.0, a = 0.0;
+    at(t_s, i, q, v, a);
+    moving = moving || v != 0.0;
+    const auto k = static_cast<Eigen::Index>(i);
+    if (k < out.position.size()) {
+      out.position[k] = q;
+      out.velocity[k] = v;
+      out.acceleration[k] = a;
+    }
+  }
+  if (mode_ == StreamMode::Slowing && !moving) mode_ = StreamMode::Held;
+  return timed_out;
+}
+
+}  // namespace qarm::daemon

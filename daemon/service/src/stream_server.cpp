@@ -1,0 +1,193 @@
+#include "stream_server.hpp"
+
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <spdlog/spdlog.h>
+
+#include <array>
+#include <cerrno>
+#include <cstring>
+
+#include "qarm/daemon/service/command_socket.hpp"
+#include "qarm/stream/stream_layout.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+// With a client the thread wakes every millisecond to pass the loop's states on (the loop may
+// not make a system call to wake it); without one, only for a connection or the stop.
+constexpr int kClientPollMs = 1;
+constexpr int kIdlePollMs = 100;
+
+StreamSetpoint to_setpoint(const stream::Setpoint& s) {
+  StreamSetpoint out;
+  out.flags = s.flags;
+  out.sequence = s.sequence;
+  out.t_s = s.t_s;
+  out.sent_ns = s.sent_ns;
+  out.q = s.q;
+  out.dq = s.dq;
+  out.ddq = s.ddq;
+  return out;
+}
+
+std::uint32_t state_number(SupervisorState s) {
+  switch (s) {
+    case SupervisorState::Initialising: return 0;
+    case SupervisorState::Ready: return 1;
+    case SupervisorState::Running: return 2;
+    case SupervisorState::Holding: return 3;
+    case SupervisorState::Stopping: return 4;
+    case SupervisorState::Fault: return 5;
+  }
+  return 0;
+}
+
+stream::State to_state(const StreamSample& s) {
+  stream::State out;
+  out.state = state_number(s.state);
+  out.cycle = s.cycle;
+  out.sequence = s.sequence;
+  out.t_s = s.t_s;
+  out.mode = static_cast<stream::StreamMode>(s.mode);
+  out.rejected = s.rejected;
+  out.q = s.q;
+  out.dq = s.dq;
+  out.q_ref = s.q_ref;
+  out.e = s.e;
+  out.bound = s.bound;
+  out.tau = s.tau;
+  return out;
+}
+
+}  // namespace
+
+StreamServer::StreamServer(const config::DaemonConfig& config, StreamChannel& channel,
+                           std::shared_ptr<spdlog::logger> logger)
+    : channel_(channel),
+      logger_(std::move(logger)),
+      listener_(config.commands.stream_socket_path, config.commands.socket_group, SOCK_SEQPACKET,
+                "commands.stream_socket") {}
+
+StreamServer::~StreamServer() { stop(); }
+
+void StreamServer::start() {
+  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (wake_fd_ < 0) throw CommandSocketError(std::string("stream thread: eventfd: ") + std::strerror(errno));
+  listener_.open(*logger_);
+  thread_ = std::thread([this] { run(); });
+}
+
+void StreamServer::stop() noexcept {
+  stopping_.store(true, std::memory_order_release);
+  if (wake_fd_ >= 0) {
+    const std::uint64_t one = 1;
+    [[maybe_unused]] const auto n = ::write(wake_fd_, &one, sizeof one);
+  }
+  if (thread_.joinable()) thread_.join();
+  if (client_ >= 0) ::close(client_);
+  client_ = -1;
+  listener_.close();
+  if (wake_fd_ >= 0) ::close(wake_fd_);
+  wake_fd_ = -1;
+}
+
+void StreamServer::run() noexcept {
+  while (!stopping_.load(std::memory_order_acquire)) {
+    try {
+      serve_once();
+    } catch (const std::exception& e) {
+      logger_->error("stream thread: {}", e.what());
+    }
+  }
+}
+
+void StreamServer::serve_once() {
+  std::array<pollfd, 3> fds{{{wake_fd_, POLLIN, 0}, {listener_.fd(), POLLIN, 0}, {client_, POLLIN, 0}}};
+  const nfds_t count = client_ >= 0 ? 3 : 2;
+  ::poll(fds.data(), count, client_ >= 0 ? kClientPollMs : kIdlePollMs);
+  if ((fds[1].revents & POLLIN) != 0) accept_clients();
+  if (client_ >= 0 && (fds[2].revents & (POLLIN | POLLHUP | POLLERR)) != 0) read_client();
+  send_states();
+}
+
+void StreamServer::accept_clients() {
+  for (;;) {
+    std::string why;
+    bool privileged = false;
+    const int fd = listener_.accept(why, privileged);
+    if (fd < 0) return;
+    if (!why.empty()) {
+      channel_.counters.clients_refused.fetch_add(1, std::memory_order_relaxed);
+      logger_->warn("setpoint stream: {}", why);
+      ::close(fd);
+      continue;
+    }
+    if (client_ >= 0 && !(privileged && !client_privileged_)) {
+      channel_.counters.clients_refused.fetch_add(1, std::memory_order_relaxed);
+      logger_->warn("setpoint stream: a second client refused (one at a time)");
+      ::close(fd);
+      continue;
+    }
+    if (client_ >= 0) close_client("root or qarmd's user took the slot");
+    StreamSample stale;
+    while (channel_.pop(stale)) {
+    }
+    channel_.subscribed.store(true, std::memory_order_relaxed);
+    client_ = fd;
+    client_privileged_ = privileged;
+    channel_.counters.clients.fetch_add(1, std::memory_order_relaxed);
+    logger_->info("setpoint stream: a client connected");
+  }
+}
+
+void StreamServer::read_client() {
+  std::array<std::uint8_t, 512> buffer{};
+  for (;;) {
+    const ssize_t n = ::recv(client_, buffer.data(), buffer.size(), MSG_DONTWAIT | MSG_TRUNC);
+    if (n == 0) return close_client("it left");
+    if (n < 0) {
+      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return;
+      return close_client(std::strerror(errno));
+    }
+    // MSG_TRUNC: n is the message's whole size, so one too long for the buffer is seen as such.
+    const auto size = static_cast<std::size_t>(n);
+    const std::optional<stream::Setpoint> s =
+        size <= buffer.size() ? stream::decode_setpoint(buffer.data(), size) : std::nullopt;
+    if (!s) {
+      channel_.counters.malformed.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    channel_.push(to_setpoint(*s));
+  }
+}
+
+void StreamServer::send_states() {
+  StreamSample sample;
+  while (channel_.pop(sample)) {
+    if (client_ < 0) continue;
+    const auto bytes = stream::encode(to_state(sample));
+    const ssize_t n = ::send(client_, bytes.data(), bytes.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+    if (n == static_cast<ssize_t>(bytes.size())) {
+      channel_.counters.states_sent.fetch_add(1, std::memory_order_relaxed);
+    } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+      channel_.counters.states_unsent.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      close_client(n < 0 ? std::strerror(errno) : "a short send");
+    }
+  }
+}
+
+void StreamServer::close_client(const char* why) {
+  if (client_ < 0) return;
+  logger_->info("setpoint stream: client closed: {}", why);
+  ::close(client_);
+  client_ = -1;
+  client_privileged_ = false;
+  channel_.subscribed.store(false, std::memory_order_relaxed);
+}
+
+}  // namespace qarm::daemon

@@ -1,0 +1,471 @@
+// The setpoint stream (docs/streaming.md): its layout, the loop's checks of each setpoint, and
+// a client streaming into qarmd on the virtual clock, one setpoint a cycle, through the socket.
+
+#include <gtest/gtest.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <thread>
+
+#include "command_client.hpp"
+#include "daemon_test_support.hpp"
+#include "qarm/daemon/loop/stream_reference.hpp"
+#include "qarm/daemon/service/daemon.hpp"
+#include "qarm/stream/stream_client.hpp"
+#include "test_paths.hpp"
+#include "wait_until.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+using nlohmann::json;
+
+/// Polls `done` every 20 us for up to 20 s: the stepped loop moves in microseconds.
+template <class Done>
+bool spin_until(const Done& done) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::microseconds(20));
+  }
+  return true;
+}
+
+TEST(StreamLayout, SetpointsAndStatesRoundTripAndOthersAreRefused) {
+  stream::Setpoint s;
+  s.flags = stream::kHasVelocity;
+  s.sequence = 42;
+  s.t_s = 1.25;
+  s.sent_ns = 7;
+  s.q = {0.1, -0.2, 0.3, -0.4};
+  s.dq = {1, 2, 3, 4};
+  const auto bytes = stream::encode(s);
+  ASSERT_EQ(bytes.size(), 128u);
+  const auto back = stream::decode_setpoint(bytes.data(), bytes.size());
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back->sequence, 42u);
+  EXPECT_EQ(back->q, s.q);
+  EXPECT_EQ(back->dq, s.dq);
+  EXPECT_EQ(back->flags, stream::kHasVelocity);
+  // The documented offsets: sequence at 8, q[0] at 32.
+  std::uint64_t sequence = 0;
+  std::memcpy(&sequence, bytes.data() + 8, 8);
+  EXPECT_EQ(sequence, 42u);
+  double q0 = 0;
+  std::memcpy(&q0, bytes.data() + 32, 8);
+  EXPECT_EQ(q0, 0.1);
+  EXPECT_FALSE(stream::decode_setpoint(bytes.data(), 127));
+  auto wrong = bytes;
+  wrong[0] = 2;  // version 2
+  EXPECT_FALSE(stream::decode_setpoint(wrong.data(), wrong.size()));
+  wrong = bytes;
+  wrong[2] = 2;  // a state's type
+  EXPECT_FALSE(stream::decode_setpoint(wrong.data(), wrong.size()));
+
+  stream::State st;
+  st.state = 2;
+  st.cycle = 9;
+  st.mode = stream::StreamMode::Slowing;
+  st.e = {0.01, 0.02, 0.03, 0.04};
+  const auto state_bytes = stream::encode(st);
+  ASSERT_EQ(state_bytes.size(), 232u);
+  const auto state_back = stream::decode_state(state_bytes.data(), state_bytes.size());
+  ASSERT_TRUE(state_back);
+  EXPECT_EQ(state_back->cycle, 9u);
+  EXPECT_EQ(state_back->mode, stream::StreamMode::Slowing);
+  EXPECT_EQ(state_back->e, st.e);
+  EXPECT_FALSE(stream::decode_state(bytes.data(), bytes.size()));
+}
+
+StreamReference::Limits limits() {
+  StreamReference::Limits l;
+  l.position_min.fill(-1.0);
+  l.position_max.fill(1.0);
+  l.speed.fill(0.5);
+  l.acceleration = 1.0;
+  l.period_s = 0.002;
+  l.timeout_s = 0.1;
+  return l;
+}
+
+controller::ReferenceSample at_rest(double q) {
+  controller::ReferenceSample r;
+  r.set_zero(4);
+  r.position.setConstant(q);
+  return r;
+}
+
+StreamSetpoint setpoint(std::uint64_t sequence, double t_s, double q) {
+  StreamSetpoint s;
+  s.sequence = sequence;
+  s.t_s = t_s;
+  s.q.fill(q);
+  return s;
+}
+
+// Each check, each failing for its own reason; the reference keeps the last good setpoint.
+TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) {
+  StreamReference stream(limits());
+  EXPECT_EQ(stream.offer(setpoint(1, 0.0, 0.0), 0.0), StreamVerdict::NotStreaming);
+  stream.begin(at_rest(0.2), 0.0);
+  // The first: 0.0008 rad from the held 0.2 in one period is 0.4 rad/s, and 200 rad/s^2 from rest.
+  EXPECT_EQ(stream.offer(setpoint(1, 10.0, 0.2008), 0.0), StreamVerdict::Acceleration);
+  EXPECT_EQ(stream.offer(setpoint(1, 10.0, 0.2), 0.0), StreamVerdict::Accepted);
+  EXPECT_EQ(stream.offer(setpoint(1, 10.002, 0.2), 0.002), StreamVerdict::Stale);     // same sequence
+  EXPECT_EQ(stream.offer(setpoint(2, 10.0, 0.2), 0.002), StreamVerdict::Stale);       // same time
+  EXPECT_EQ(stream.offer(setpoint(2, 10.0005, 0.2), 0.002), StreamVerdict::TooFast);  // 0.5 ms on
+  StreamSetpoint nan = setpoint(2, 10.002, 0.2);
+  nan.q[2] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(stream.offer(nan, 0.002), StreamVerdict::NonFinite);
+  EXPECT_EQ(stream.offer(setpoint(2, 10.002, 1.5), 0.002), StreamVerdict::OutsideLimits);
+  EXPECT_EQ(stream.offer(setpoint(2, 10.002, 0.21), 0.002), StreamVerdict::Velocity);  // 5 rad/s
+  StreamSetpoint given = setpoint(2, 10.002, 0.2);
+  given.flags = 2;  // an acceleration given
+  given.ddq.fill(3.0);
+  EXPECT_EQ(stream.offer(given, 0.002), StreamVerdict::Acceleration);
+  EXPECT_EQ(stream.rejected(), 8u);
+  controller::ReferenceSample r = at_rest(0.0);
+  EXPECT_FALSE(stream.evaluate(0.004, r));
+  EXPECT_EQ(r.position[0], 0.2) << "the last good setpoint is kept";
+  EXPECT_EQ(stream.sequence(), 1u);
+
+  // Near a limit, moving towards it: coasting 0.1 s and braking would pass it.
+  StreamReference edge(limits());
+  edge.begin(at_rest(0.95), 0.0);
+  EXPECT_EQ(edge.offer(setpoint(1, 0.0, 0.95), 0.0), StreamVerdict::Accepted);
+  StreamSetpoint fast = setpoint(2, 0.002, 0.95);
+  fast.flags = 1;  // a velocity given
+  fast.dq.fill(0.0018);
+  EXPECT_EQ(edge.offer(fast, 0.002), StreamVerdict::Accepted);
+  double v = 0.0018;
+  double q = 0.95;
+  double t = 0.002;
+  std::uint64_t k = 3;
+  // Speeding up at 0.9 rad/s^2 until it cannot stop in time.
+  StreamVerdict verdict = StreamVerdict::Accepted;
+  while (verdict == StreamVerdict::Accepted && k < 1000) {
+    t += 0.002;
+    v += 0.9 * 0.002;
+    q += v * 0.002;
+    StreamSetpoint next = setpoint(k++, t, q);
+    next.flags = 1;
+    next.dq.fill(v);
+    verdict = edge.offer(next, t);
+  }
+  EXPECT_EQ(verdict, StreamVerdict::CannotStop);
+  EXPECT_LT(q + v * 0.1 - 1.0, v * v / 2.0) << "refused only once the stop would pass the limit";
+}
+
+// Silence for the timeout: each joint slows to rest at the acceleration limit, where
+// v^2 / 2a from where it was, and stays there.
+TEST(StreamReference, ASilentStreamSlowsToRestAtTheAccelerationLimitAndHolds) {
+  StreamReference stream(limits());
+  stream.begin(at_rest(0.0), 0.0);
+  controller::ReferenceSample r = at_rest(0.0);
+  EXPECT_FALSE(stream.evaluate(5.0, r)) << "before its first setpoint a stream waits, at rest";
+  EXPECT_EQ(stream.mode(), StreamMode::Following);
+  // 0.4 rad/s, reached at 1 rad/s^2.
+  double t = 0.0;
+  double v = 0.0;
+  double q = 0.0;
+  std::uint64_t k = 1;
+  for (; v < 0.4 - 1e-12; ++k) {
+    v = std::min(0.4, v + 0.002);
+    q += v * 0.002;
+    t += 0.002;
+    StreamSetpoint s = setpoint(k, t, q);
+    s.flags = 1;
+    s.dq.fill(v);
+    ASSERT_EQ(stream.offer(s, t), StreamVerdict::Accepted) << k;
+  }
+  const double last = t;
+  EXPECT_FALSE(stream.evaluate(last + 0.05, r));
+  EXPECT_NEAR(r.position[1], q + 0.4 * 0.05, 1e-12) << "between setpoints it moves on with the last velocity";
+  EXPECT_TRUE(stream.evaluate(last + 0.1021, r));
+  EXPECT_EQ(stream.mode(), StreamMode::Slowing);
+  const double from = q + 0.4 * 0.1021;
+  EXPECT_FALSE(stream.evaluate(last + 0.1021 + 0.2, r));
+  EXPECT_NEAR(r.velocity[0], 0.4 - 0.2, 1e-12);
+  EXPECT_NEAR(r.acceleration[0], -1.0, 1e-12);
+  stream.evaluate(last + 2.0, r);
+  EXPECT_EQ(stream.mode(), StreamMode::Held);
+  EXPECT_NEAR(r.position[3], from + 0.4 * 0.4 / 2.0, 1e-12);
+  EXPECT_EQ(r.velocity[3], 0.0);
+  EXPECT_EQ(stream.offer(setpoint(k, last + 2.0, r.position[0]), last + 2.0), StreamVerdict::NotStreaming);
+}
+
+// Hardware that lets the loop run only as many cycles as the test allows: a client and the
+// virtual clock in step, one setpoint a cycle.
+class SteppedHardware final : public hal::JointHardware {
+ public:
+  explicit SteppedHardware(hal::JointHardware& inner) : inner_(inner) {}
+  [[nodiscard]] int joint_count() const noexcept override { return inner_.joint_count(); }
+  hal::HalStatus read(controller::JointState& state) noexcept override {
+    const long r = reads_.load();
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (r >= allowed_.load() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::microseconds(20));
+    }
+    const hal::HalStatus status = inner_.read(state);
+    reads_.store(r + 1);
+    return status;
+  }
+  hal::HalStatus write(const controller::JointVector& torque) noexcept override { return inner_.write(torque); }
+  hal::HalStatus enable() noexcept override { return inner_.enable(); }
+  hal::HalStatus disable() noexcept override { return inner_.disable(); }
+  [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
+  /// From now on the loop reads only when let.
+  void hold() { allowed_.store(reads_.load()); }
+  /// Lets the loop read `n` more times and waits until it has.
+  void step(long n = 1) {
+    const long target = allowed_.load() + n;
+    allowed_.store(target);
+    ASSERT_TRUE(spin_until([&] { return reads_.load() >= target; }));
+  }
+  void release() { allowed_.store(std::numeric_limits<long>::max()); }
+
+ private:
+  hal::JointHardware& inner_;
+  std::atomic<long> reads_{0};
+  std::atomic<long> allowed_{std::numeric_limits<long>::max()};
+};
+
+config::DaemonConfig stream_config() {
+  config::DaemonConfig c = test::service_config();
+  c.commands.client_idle_timeout_s = 60.0;
+  c.commands.stream_socket_path = (test::scratch_directory() / "stream.sock").string();
+  return c;
+}
+
+/// qarmd in-process on the virtual clock, its loop stepped by the test.
+struct StreamService {
+  explicit StreamService(config::DaemonConfig c)
+      : config(std::move(c)),
+        backend(config.run, clock),
+        hardware(backend),
+        daemon(config, hardware, clock, &backend, test::quiet_options(config)) {
+    daemon.start();
+  }
+  ~StreamService() {
+    hardware.release();
+    daemon.request_stop();
+    daemon.join();
+  }
+  json ask(const json& body) const { return test::request(config.commands.socket_path, body); }
+  [[nodiscard]] long received() const { return daemon.stream_counters()->setpoints_received.load(); }
+  [[nodiscard]] long verdicts(StreamVerdict v) const {
+    return daemon.stream_counters()->verdicts[static_cast<std::size_t>(v)].load();
+  }
+  /// Sends `s`, waits until the stream thread has handed it to the loop, then runs one cycle.
+  void send_and_step(stream::Client& client, const stream::Setpoint& s) {
+    const long before = received();
+    ASSERT_TRUE(client.send(s)) << client.error();
+    ASSERT_TRUE(spin_until([&] { return received() > before; }));
+    hardware.step();
+  }
+  /// With the loop held: one cycle, then the state it made, the newest the client has.
+  std::optional<stream::State> step_and_read(stream::Client& client) {
+    hardware.step();
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the stream thread passes it on within 1 ms
+    return client.latest();
+  }
+  /// The newest state the client has, after the stream thread has passed the last cycle's on.
+  std::optional<stream::State> newest(stream::Client& client, std::uint64_t cycle_at_least) {
+    std::optional<stream::State> last;
+    spin_until([&] {
+      while (auto s = client.receive(0)) last = s;
+      return last && last->cycle >= cycle_at_least;
+    });
+    return last;
+  }
+
+  config::DaemonConfig config;
+  VirtualClock clock;
+  SimulatedBackend backend;
+  SteppedHardware hardware;
+  Daemon daemon;
+};
+
+/// Starts a stream from ready and connects a client; the loop is stepped from here on.
+stream::Client start_streaming(StreamService& s) {
+  test::wait_for_status(s.config.commands.socket_path, [](const json& x) { return x.value("cycle", 0L) > 10; });
+  const json started = s.ask({{"cmd", "start"}, {"stream", true}});
+  EXPECT_TRUE(started.value("ok", false)) << started.dump();
+  test::wait_for_status(s.config.commands.socket_path,
+                        [](const json& x) { return x.value("state", std::string()) == "running"; });
+  s.hardware.hold();
+  stream::Client client(s.config.commands.stream_socket_path);
+  EXPECT_TRUE(client.connected()) << client.error();
+  return client;
+}
+
+// The test: 10 s at 500 Hz of a circle in joint space, every setpoint taken, the error
+// inside its bound at every cycle.
+TEST(StreamSocket, TenSecondsAt500HzStayInsideTheEnvelope) {
+  StreamService s(stream_config());
+  stream::Client client = start_streaming(s);
+  ASSERT_TRUE(client.connected());
+  const std::optional<stream::State> first = s.step_and_read(client);
+  ASSERT_TRUE(first);
+  ASSERT_EQ(first->mode, stream::StreamMode::Following);
+  const stream::Joints centre = first->q_ref;
+  constexpr int kSetpoints = 5000;
+  constexpr double dt = 0.002;
+  const double w = 2.0 * std::numbers::pi / 5.0;
+  std::uint64_t checked = 0;
+  for (int k = 1; k <= kSetpoints; ++k) {
+    const double t = k * dt;
+    const double ramp = std::clamp(std::min(t, kSetpoints * dt - t), 0.0, 1.0);
+    const double r = 0.1 * ramp * ramp * (3.0 - 2.0 * ramp);
+    stream::Setpoint sp;
+    sp.sequence = static_cast<std::uint64_t>(k);
+    sp.t_s = t;
+    sp.q = centre;
+    sp.q[1] = centre[1] + r * std::sin(w * t);
+    sp.q[2] = centre[2] + r * (1.0 - std::cos(w * t));
+    s.send_and_step(client, sp);
+    while (auto st = client.receive(0)) {
+      if (st->mode != stream::StreamMode::Following) continue;
+      ++checked;
+      for (int i = 0; i < 4; ++i)
+        ASSERT_LT(std::abs(st->e[i]), st->bound[i]) << "cycle " << st->cycle << " joint " << i + 1;
+    }
+  }
+  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), kSetpoints);
+  EXPECT_EQ(s.daemon.stream_counters()->timeouts.load(), 0);
+  const std::optional<stream::State> last = s.newest(client, first->cycle + kSetpoints);
+  ASSERT_TRUE(last);
+  EXPECT_EQ(last->sequence, static_cast<std::uint64_t>(kSetpoints));
+  EXPECT_EQ(last->mode, stream::StreamMode::Following);
+  EXPECT_GT(checked, 4000u) << "the states came back, one a cycle";
+  EXPECT_NEAR(last->q_ref[1], centre[1], 1e-9);
+}
+
+// Malformed messages, stale, too fast and out-of-limit setpoints: counted, the last good
+// reference kept, the run goes on.
+TEST(StreamSocket, BadSetpointsCountedLastGoodKept) {
+  StreamService s(stream_config());
+  stream::Client client = start_streaming(s);
+  ASSERT_TRUE(client.connected());
+  const std::optional<stream::State> first = s.step_and_read(client);
+  ASSERT_TRUE(first);
+  ASSERT_EQ(first->mode, stream::StreamMode::Following);
+  stream::Setpoint good;
+  good.sequence = 1;
+  good.t_s = 0.002;
+  good.q = first->q_ref;
+  s.send_and_step(client, good);
+  stream::Setpoint stale = good;  // the same sequence again
+  s.send_and_step(client, stale);
+  stream::Setpoint fast = good;
+  fast.sequence = 2;
+  fast.t_s = good.t_s + 0.0004;
+  s.send_and_step(client, fast);
+  stream::Setpoint outside = good;
+  outside.sequence = 3;
+  outside.t_s = 0.004;
+  outside.q[1] = 5.0;
+  s.send_and_step(client, outside);
+  stream::Setpoint jump = good;
+  jump.sequence = 4;
+  jump.t_s = 0.006;
+  jump.q[0] += 0.05;  // 25 rad/s
+  s.send_and_step(client, jump);
+  stream::Setpoint nan = good;
+  nan.sequence = 5;
+  nan.t_s = 0.008;
+  nan.q[3] = std::numeric_limits<double>::infinity();
+  s.send_and_step(client, nan);
+  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), 1);
+  EXPECT_EQ(s.verdicts(StreamVerdict::Stale), 1);
+  EXPECT_EQ(s.verdicts(StreamVerdict::TooFast), 1);
+  EXPECT_EQ(s.verdicts(StreamVerdict::OutsideLimits), 1);
+  EXPECT_EQ(s.verdicts(StreamVerdict::Velocity), 1);
+  EXPECT_EQ(s.verdicts(StreamVerdict::NonFinite), 1);
+  const std::optional<stream::State> after = s.newest(client, first->cycle + 6);
+  ASSERT_TRUE(after);
+  EXPECT_EQ(after->rejected, 5u);
+  EXPECT_EQ(after->sequence, 1u);
+  EXPECT_EQ(after->q_ref, good.q) << "the last good reference, at rest";
+  EXPECT_EQ(after->state, 2u) << "running";
+}
+
+// Messages that are not version 1 setpoints are counted by the stream thread and never reach
+// the loop.
+TEST(StreamSocket, MalformedMessagesCounted) {
+  StreamService s(stream_config());
+  test::wait_for_status(s.config.commands.socket_path, [](const json& x) { return x.value("cycle", 0L) > 10; });
+  const int fd = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  std::strncpy(address.sun_path, s.config.commands.stream_socket_path.c_str(), sizeof address.sun_path - 1);
+  ASSERT_EQ(::connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address), 0) << std::strerror(errno);
+  ASSERT_TRUE(test::wait_until([&] { return s.daemon.stream_counters()->clients.load() == 1; }, 10.0));
+  const std::array<std::uint8_t, 5> short_one{1, 0, 1, 0, 0};
+  std::array<std::uint8_t, 128> wrong_version = stream::encode(stream::Setpoint{});
+  wrong_version[0] = 9;
+  std::array<std::uint8_t, 4096> huge{};
+  ASSERT_EQ(::send(fd, short_one.data(), short_one.size(), 0), 5);
+  ASSERT_EQ(::send(fd, wrong_version.data(), wrong_version.size(), 0), 128);
+  ASSERT_EQ(::send(fd, huge.data(), huge.size(), 0), 4096);
+  EXPECT_TRUE(test::wait_until([&] { return s.daemon.stream_counters()->malformed.load() == 3; }, 10.0));
+  EXPECT_EQ(s.received(), 0);
+  ::close(fd);
+}
+
+// A client that vanishes mid-stream: after the timeout the reference slows to rest and holds;
+// the state says so; `start` alone does not resume it, `start --stream` streams again.
+TEST(StreamSocket, AVanishedClientLeavesTheArmHeld) {
+  StreamService s(stream_config());
+  std::uint64_t cycle = 0;
+  stream::Joints centre{};
+  {
+    stream::Client client = start_streaming(s);
+    ASSERT_TRUE(client.connected());
+    const std::optional<stream::State> first = s.step_and_read(client);
+    ASSERT_TRUE(first);
+    ASSERT_EQ(first->mode, stream::StreamMode::Following);
+    centre = first->q_ref;
+    for (int k = 1; k <= 200; ++k) {
+      stream::Setpoint sp;
+      sp.sequence = static_cast<std::uint64_t>(k);
+      sp.t_s = k * 0.002;
+      sp.q = centre;
+      sp.q[1] += 0.1 * (k * 0.002) * (k * 0.002);  // 0.2 rad/s^2 from rest
+      s.send_and_step(client, sp);
+    }
+    cycle = first->cycle + 200;
+  }  // gone, mid-stream, moving at 0.08 rad/s
+  s.hardware.release();
+  const json held = test::wait_for_status(s.config.commands.socket_path, [](const json& x) {
+    return x.value("state", std::string()) == "holding" && x.value("stream", std::string()) == "held";
+  });
+  EXPECT_EQ(held.value("state", std::string()), "holding");
+  EXPECT_EQ(s.daemon.stream_counters()->timeouts.load(), 1);
+  // Where it stopped: 0.1 s coasting at 0.08 rad/s, then 0.08^2 / 2a of braking, past the last setpoint.
+  const double last = centre[1] + 0.1 * 0.4 * 0.4;
+  const double a = s.config.motion.acceleration_max_rad_s2;
+  EXPECT_NEAR(held["joints"][1]["q_ref"].get<double>(), last + 0.08 * 0.1 + 0.08 * 0.08 / (2 * a), 2e-3);
+  for (const json& j : held["joints"]) EXPECT_LT(std::abs(j["e"].get<double>()), j["bound"].get<double>());
+  const json resume = s.ask({{"cmd", "start"}});
+  EXPECT_FALSE(resume.value("ok", true));
+  EXPECT_EQ(resume.value("reason", std::string()), "stream_ended") << resume.dump();
+  const json again = s.ask({{"cmd", "start"}, {"stream", true}});
+  EXPECT_TRUE(again.value("ok", false)) << again.dump();
+  EXPECT_EQ(again.value("result", std::string()), "streaming");
+  EXPECT_GT(cycle, 0u);
+}
+
+}  // namespace
+}  // namespace qarm::daemon
