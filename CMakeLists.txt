@@ -71,12 +71,18 @@ install(TARGETS qarmd qarmctl qarm-sim qarm-sweep qarm-model RUNTIME DESTINATION
 install(FILES config/qarmd_hw.yaml DESTINATION /etc/qarmd RENAME qarmd.yaml)
 install(FILES config/qarmd_hil.yaml DESTINATION /etc/qarmd)  # a stock QArm: copy over qarmd.yaml
 install(DIRECTORY config/robots config/gains config/trajectories DESTINATION /etc/qarmd)
+# The setpoint stream's clients (docs/streaming.md): the header-only C++ client, the Python
+# module (standard library only) and an example in each.
+install(DIRECTORY daemon/protocol/include/qarm/stream DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/qarm)
+install(FILES daemon/protocol/python/qarm_stream.py DESTINATION lib/python3/dist-packages)
+install(FILES daemon/protocol/examples/stream_circle.cpp DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
+install(PROGRAMS daemon/protocol/examples/stream_circle.py DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
 install(FILES systemd/qarmd.service DESTINATION lib/systemd/system)
 install(FILES systemd/70-qarm.rules DESTINATION lib/udev/rules.d)
 install(FILES systemd/qarmd.sysusers DESTINATION lib/sysusers.d RENAME qarmd.conf)
 install(FILES systemd/qarmd.tmpfiles DESTINATION lib/tmpfiles.d RENAME qarmd.conf)
 install(FILES README.md docs/daemon.md docs/commands.md docs/configuration.md docs/usb_protocol.md docs/control.md
-        docs/hardware.md
+        docs/hardware.md docs/streaming.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # cpack -G DEB: the robot-PC package. Everything under /etc is a conffile, so a local edit of

@@ -45,6 +45,7 @@ safety:
 
 commands:
   socket: /run/qarmd/qarmd.sock   # RuntimeDirectory=qarmd
+  stream_socket: /run/qarmd/stream.sock   # setpoints from a program (docs/streaming.md)
   group: qarm                     # root and group qarm may use qarmctl
   reload_blend_s: 0.1
   client_idle_timeout_s: 5

@@ -107,7 +107,7 @@ def soak(load, seconds, out_dir, overruns):
         time.sleep(2)
     log = open(out / "qarmd.log", "w")
     proc = subprocess.Popen([str(QARMD), "--config", str(config), "--duration", str(seconds),
-                             "--telemetry", str(out), "--socket", str(sock)], stdout=log, stderr=subprocess.STDOUT)
+                             "--telemetry", str(out), "--socket", str(sock), "--stream-socket", ""], stdout=log, stderr=subprocess.STDOUT)
     start = time.monotonic()
     rss, latency, answered, asked = [], [], 0, 0
     next_rss = 0.0

@@ -145,6 +145,8 @@ int run(int argc, char** argv) {
   app.add_option("--mode", mode_name, "run (start at launch, end with the run) or service (wait for qarmctl)")
       ->check(CLI::IsMember({"run", "service"}));
   app.add_option("--socket", socket_path, "The command socket (an empty string: none)");
+  std::optional<std::string> stream_socket_path;
+  app.add_option("--stream-socket", stream_socket_path, "The setpoint stream's socket (an empty string: none)");
   app.add_option("--telemetry", telemetry_dir, "Directory for telemetry.csv and summary.json");
   app.add_flag("--check-config", check_only, "Validate every file, print the resolved configuration, exit");
   app.add_flag("--check-hardware", check_hardware_only,
@@ -172,6 +174,7 @@ int run(int argc, char** argv) {
     config.loop.mode = *qarm::controller::value_in(qarm::config::kDaemonModeNames, mode_name);
   }
   if (socket_path) config.commands.socket_path = *socket_path;
+  if (stream_socket_path) config.commands.stream_socket_path = *stream_socket_path;
   if (const std::string broken = qarm::config::clock_rule_broken(config); !broken.empty()) {
     std::fprintf(stderr, "qarmd: %s\n", broken.c_str());
     return kExitConfigError;

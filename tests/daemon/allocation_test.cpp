@@ -15,6 +15,7 @@
 #include "qarm/daemon/backends/simulated_backend.hpp"
 #include "qarm/daemon/loop/control_loop.hpp"
 #include "qarm/daemon/offline/simulation.hpp"
+#include "qarm/stream/stream_client.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {
@@ -330,6 +331,51 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   EXPECT_EQ(r.exit_code, kExitOk);
   EXPECT_EQ(daemon.loop().reloads(), 1);
   EXPECT_EQ(daemon.loop().runs(), 4);
+  EXPECT_EQ(hardware.counted.load(), 0);
+}
+
+// The streaming path: setpoints taken and refused, the state published every cycle, a stream
+// gone silent slowing to rest.
+TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStreaming) {
+  using nlohmann::json;
+  config::DaemonConfig c = test::service_config();
+  c.commands.stream_socket_path = (test::scratch_directory() / "stream.sock").string();
+  VirtualClock clock;
+  SimulatedBackend backend(c.run, clock);
+  CountingHardware hardware(backend, 20);
+  Daemon daemon(c, hardware, clock, &backend, test::quiet_options(c));
+  daemon.start();
+  const std::string& socket = c.commands.socket_path;
+  test::wait_for_status(socket, [](const json& x) { return x.value("cycle", 0L) > 30; });
+  ASSERT_TRUE(hardware.counting.load());
+  const json started = test::request(socket, {{"cmd", "start"}, {"stream", true}});
+  ASSERT_TRUE(started.value("ok", false)) << started.dump();
+  const json running =
+      test::wait_for_status(socket, [](const json& x) { return x.value("state", std::string()) == "running"; });
+  stream::Client client(c.commands.stream_socket_path);
+  ASSERT_TRUE(client.connected()) << client.error();
+  stream::Setpoint sp;
+  for (std::size_t i = 0; i < 4; ++i) sp.q[i] = running["joints"][i]["q_ref"].get<double>();
+  for (std::uint64_t k = 1; k <= 300; ++k) {
+    sp.sequence = k;
+    sp.t_s = static_cast<double>(k) * 0.002;
+    if (k % 50 == 0) sp.q[1] += 1.0;  // refused: too fast a jump
+    ASSERT_TRUE(client.send(sp)) << client.error();
+    if (k % 50 == 0) sp.q[1] -= 1.0;
+    client.latest();
+  }
+  const StreamCounters& counters = *daemon.stream_counters();
+  ASSERT_TRUE(test::wait_until(
+      [&] { return counters.setpoints_received.load() + counters.setpoints_dropped.load() == 300; }, 20.0));
+  // Silent now: slows to rest and holds.
+  test::wait_for_status(socket, [](const json& x) { return x.value("stream", std::string()) == "held"; });
+  hardware.stop.store(true);
+  ASSERT_TRUE(test::wait_until([&] { return hardware.counted.load() >= 0; })) << "the counting never ended";
+  daemon.request_stop();
+  const DaemonResult r = daemon.join();
+  EXPECT_EQ(r.exit_code, kExitOk);
+  EXPECT_GT(counters.verdicts[static_cast<std::size_t>(StreamVerdict::Accepted)].load(), 0);
+  EXPECT_GT(counters.states_sent.load(), 0);
   EXPECT_EQ(hardware.counted.load(), 0);
 }
 

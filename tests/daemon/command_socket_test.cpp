@@ -332,6 +332,13 @@ TEST(CommandProtocol, ReadsMoveToAndHomeAndRefusesHostileValues) {
   EXPECT_DOUBLE_EQ(p.request.duration_s, 2.5);
   EXPECT_EQ(parse_request(request_line(p.request)).request.goal_rad, p.request.goal_rad);
   EXPECT_DOUBLE_EQ(parse_request(request_line(p.request)).request.duration_s, 2.5);
+  p = parse_request(R"({"cmd":"start","stream":true})");
+  ASSERT_TRUE(p.ok) << p.error;
+  EXPECT_TRUE(p.request.stream);
+  EXPECT_TRUE(parse_request(request_line(p.request)).request.stream);
+  EXPECT_FALSE(parse_request(R"({"cmd":"start","stream":1})").ok);
+  EXPECT_FALSE(parse_request(R"({"cmd":"start","stream":true,"trajectory":"t.yaml"})").ok);
+  EXPECT_FALSE(parse_request(R"({"cmd":"hold","stream":true})").ok);
   p = parse_request(R"({"cmd":"home"})");
   ASSERT_TRUE(p.ok) << p.error;
   EXPECT_EQ(p.request.kind, Request::Kind::Home);

@@ -31,6 +31,7 @@ inline config::DaemonConfig daemon_config(double duration_s, bool immediate_stop
   c.run.duration_s = duration_s;
   c.telemetry.directory = (scratch_directory() / "telemetry").string();
   c.commands.socket_path.clear();                         // tests that talk to qarmd give it a socket of their own
+  c.commands.stream_socket_path.clear();                  // and a stream socket
   c.loop.overruns.action = config::OverrunAction::Fault;  // the robot's policy, judged on the virtual clock
   if (immediate_stop) c.safety.stop = {0.0, 0.0};
   return c;

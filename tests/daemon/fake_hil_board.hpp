@@ -53,6 +53,7 @@ inline config::DaemonConfig hil_daemon_config(double duration_s, config::HilDriv
   c.run.duration_s = duration_s;
   c.telemetry.directory = (scratch_directory() / "telemetry").string();
   c.commands.socket_path.clear();
+  c.commands.stream_socket_path.clear();
   c.commands.socket_group.clear();
   return c;
 }

@@ -249,10 +249,11 @@ Row sigterm_row() {
   Row row{"SIGTERM", "ready", "", 0};
   const auto out = test::scratch_directory() / "sigterm";
   const std::string log = (test::scratch_directory() / "sigterm.log").string();
-  const pid_t pid = test::spawn_process(test::binary_path("daemon/qarmd"),
-                                        {"--config", test::source_path("config/qarmd.yaml"), "--clock", "virtual",
-                                         "--duration", "0", "--telemetry", out.string(), "--socket", ""},
-                                        log);
+  const pid_t pid =
+      test::spawn_process(test::binary_path("daemon/qarmd"),
+                          {"--config", test::source_path("config/qarmd.yaml"), "--clock", "virtual", "--duration", "0",
+                           "--telemetry", out.string(), "--socket", "", "--stream-socket", ""},
+                          log);
   const std::string csv = (out / "telemetry.csv").string();
   const bool running = test::wait_until(
       [&] {  // until 2000 rows are written (4 s of the run)
@@ -283,11 +284,12 @@ Row sigkill_row() {
   const auto out = test::scratch_directory() / "sigkill";
   const std::string socket = (test::scratch_directory() / "k.sock").string();
   // On the virtual clock, so the run's rows are one period apart however slow the build is.
-  const std::vector<std::string> args = {"--config",    test::source_path("config/qarmd.yaml"),
-                                         "--mode",      "service",
-                                         "--clock",     "virtual",
-                                         "--telemetry", out.string(),
-                                         "--socket",    socket};
+  const std::vector<std::string> args = {"--config",        test::source_path("config/qarmd.yaml"),
+                                         "--mode",          "service",
+                                         "--clock",         "virtual",
+                                         "--telemetry",     out.string(),
+                                         "--socket",        socket,
+                                         "--stream-socket", ""};
   const std::string qarmd = test::binary_path("daemon/qarmd");
   pid_t pid = test::spawn_process(qarmd, args, (test::scratch_directory() / "kill1.log").string());
   test::wait_for_status(socket, [](const json& s) { return s.value("cycle", 0L) > 10; });

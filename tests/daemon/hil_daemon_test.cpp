@@ -94,6 +94,7 @@ std::string hil_config_file(const std::string& library) {
   text = replace_first(text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
   text = replace_first(text, "gains: gains/qarm_hw.yaml", "gains: " + source_path("config/gains/qarm_hw.yaml"));
   text = replace_first(text, "/var/lib/qarmd/telemetry", (scratch_directory() / "telemetry").string());
+  text = replace_first(text, "/run/qarmd/stream.sock", (scratch_directory() / "stream.sock").string());
   return write_file("qarmd_hil.yaml", text);
 }
 

@@ -32,6 +32,12 @@ const char* kLayout[] = {
     "usr/lib/tmpfiles.d/qarmd.conf",
     "usr/share/doc/qarmd/daemon.md",
     "usr/share/doc/qarmd/hardware.md",
+    "usr/share/doc/qarmd/streaming.md",
+    "usr/include/qarm/stream/stream_layout.hpp",
+    "usr/include/qarm/stream/stream_client.hpp",
+    "usr/lib/python3/dist-packages/qarm_stream.py",
+    "usr/share/doc/qarmd/examples/stream_circle.py",
+    "usr/share/doc/qarmd/examples/stream_circle.cpp",
 };
 
 TEST(Install, LaysOutTheRobotPcFilesInAStagingRoot) {

@@ -34,11 +34,13 @@ std::string replaced(const std::string& text, const std::string& from, const std
 }
 
 // config/qarmd.yaml with its files made absolute, so it can live in the scratch directory,
-// and its command socket there too.
+// and its command and stream sockets there too.
 std::string shipped_config() {
   std::string text = read(qarm::test::source_path("config/qarmd.yaml"));
   text = replaced(text, "socket: out/qarmd/qarmd.sock",
                   "socket: " + (qarm::test::scratch_directory() / "qarmd.sock").string());
+  text = replaced(text, "stream_socket: out/qarmd/stream.sock",
+                  "stream_socket: " + (qarm::test::scratch_directory() / "stream.sock").string());
   text = replaced(text, "robot: robots/qarm.yaml", "robot: " + qarm::test::source_path("config/robots/qarm.yaml"));
   return replaced(text, "gains: gains/qarm_sim_500hz.yaml",
                   "gains: " + qarm::test::source_path("config/gains/qarm_sim_500hz.yaml"));

@@ -119,6 +119,7 @@ SystemCallFilter=~@privileged
 void as_one_run_in(const std::filesystem::path& dir, std::string& text) {
   text = replace_first(text, "directory: /var/lib/qarmd/telemetry", "directory: " + (dir / "telemetry").string());
   text = replace_first(text, "socket: /run/qarmd/qarmd.sock", "socket: " + (dir / "qarmd.sock").string());
+  text = replace_first(text, "socket: /run/qarmd/stream.sock", "socket: " + (dir / "stream.sock").string());
   text = replace_first(text, "mode: service ", "mode: run ");
   const group* own = getgrgid(getegid());
   text = replace_first(text, "group: qarm ", "group: " + std::string(own != nullptr ? own->gr_name : "root") + " ");

@@ -12,11 +12,13 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <numbers>
 #include <thread>
 
+#include "cli_support.hpp"
 #include "command_client.hpp"
 #include "daemon_test_support.hpp"
 #include "qarm/daemon/loop/stream_reference.hpp"
@@ -85,6 +87,45 @@ TEST(StreamLayout, SetpointsAndStatesRoundTripAndOthersAreRefused) {
   EXPECT_EQ(state_back->mode, stream::StreamMode::Slowing);
   EXPECT_EQ(state_back->e, st.e);
   EXPECT_FALSE(stream::decode_state(bytes.data(), bytes.size()));
+}
+
+// The Python client writes the bytes the C++ header reads, and reads the bytes it writes.
+TEST(StreamLayout, ThePythonClientSpeaksTheSameLayout) {
+  const std::string module_dir = test::source_path("daemon/protocol/python");
+  const test::Outcome o = test::run_command(
+      "PYTHONPATH=" + module_dir +
+      " python3 -c 'import qarm_stream,sys; sys.stdout.write(qarm_stream.encode_setpoint(7, 0.5, [0.1, 0.2, 0.3, 0.4],"
+      " dq=[1, 2, 3, 4], sent_ns=99).hex())'");
+  ASSERT_EQ(o.status, 0) << o.output;
+  std::array<std::uint8_t, stream::kSetpointBytes> bytes{};
+  ASSERT_EQ(o.output.size(), 2 * bytes.size()) << o.output;
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    bytes[i] = static_cast<std::uint8_t>(std::stoi(o.output.substr(2 * i, 2), nullptr, 16));
+  }
+  const auto s = stream::decode_setpoint(bytes.data(), bytes.size());
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->sequence, 7u);
+  EXPECT_EQ(s->t_s, 0.5);
+  EXPECT_EQ(s->sent_ns, 99u);
+  EXPECT_EQ(s->flags, stream::kHasVelocity);
+  EXPECT_EQ(s->q[3], 0.4);
+  EXPECT_EQ(s->dq[2], 3.0);
+  stream::State st;
+  st.state = 3;
+  st.cycle = 11;
+  st.mode = stream::StreamMode::Held;
+  st.bound = {0.5, 0.25, 0.125, 1.0};
+  std::string hex;
+  for (const std::uint8_t b : stream::encode(st)) {
+    std::array<char, 3> two{};
+    std::snprintf(two.data(), two.size(), "%02x", b);
+    hex += two.data();
+  }
+  const test::Outcome back = test::run_command(
+      "PYTHONPATH=" + module_dir + " python3 -c 'import qarm_stream; s = qarm_stream.decode_state(bytes.fromhex(\"" +
+      hex + "\")); print(s.state, s.cycle, s.mode, s.bound[1])'");
+  ASSERT_EQ(back.status, 0) << back.output;
+  EXPECT_EQ(back.output, "holding 11 held 0.25\n");
 }
 
 StreamReference::Limits limits() {
@@ -276,8 +317,13 @@ struct StreamService {
   /// With the loop held: one cycle, then the state it made, the newest the client has.
   std::optional<stream::State> step_and_read(stream::Client& client) {
     hardware.step();
-    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the stream thread passes it on within 1 ms
-    return client.latest();
+    std::optional<stream::State> newest;
+    spin_until([&] { return (newest = client.receive(0)).has_value(); });
+    // The stream thread passes states on within a millisecond of the cycle; wait a little
+    // longer for one still on its way.
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (auto later = client.latest()) newest = later;
+    return newest;
   }
   /// The newest state the client has, after the stream thread has passed the last cycle's on.
   std::optional<stream::State> newest(stream::Client& client, std::uint64_t cycle_at_least) {
@@ -337,8 +383,9 @@ TEST(StreamSocket, TenSecondsAt500HzStayInsideTheEnvelope) {
     while (auto st = client.receive(0)) {
       if (st->mode != stream::StreamMode::Following) continue;
       ++checked;
-      for (int i = 0; i < 4; ++i)
+      for (std::size_t i = 0; i < 4; ++i) {
         ASSERT_LT(std::abs(st->e[i]), st->bound[i]) << "cycle " << st->cycle << " joint " << i + 1;
+      }
     }
   }
   EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), kSetpoints);

@@ -141,7 +141,7 @@ TEST(SystemdNotify, QarmdSaysReadyFeedsTheWatchdogAndSaysStopping) {
   const pid_t pid = qarm::test::spawn_process(
       kQarmd,
       {"--config", qarm::test::source_path("config/qarmd.yaml"), "--clock", "virtual", "--duration", "0", "--telemetry",
-       out, "--socket", (qarm::test::scratch_directory() / "qarmd.sock").string()},
+       out, "--socket", (qarm::test::scratch_directory() / "qarmd.sock").string(), "--stream-socket", ""},
       (qarm::test::scratch_directory() / "log.txt").string(), {"NOTIFY_SOCKET=" + path, "WATCHDOG_USEC=100000"});
   ASSERT_GT(pid, 0);
 
