@@ -491,6 +491,25 @@ TEST(CommandSocket, AWaypointFileRunsToItsLastPointAndHolds) {
   EXPECT_FALSE(r.fault.has_value());
 }
 
+// scripts/live_plot.py, headless (matplotlib's Agg backend): frames of a run as it goes.
+TEST(CommandSocket, TheLivePlotDrawsFramesOfARunHeadless) {
+  Service s(service_config());
+  s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  const auto frames = test::scratch_directory() / "frames";
+  const test::Outcome o =
+      test::run_command("/usr/bin/python3 " + test::source_path("scripts/live_plot.py") + " --socket " +
+                        s.config.commands.socket_path + " --frames " + frames.string() + " --count 3 --fps 4");
+  ASSERT_EQ(o.status, 0) << o.output;
+  int count = 0;
+  for (const auto& f : std::filesystem::directory_iterator(frames)) {
+    EXPECT_GT(std::filesystem::file_size(f.path()), 10000u) << f.path();
+    ++count;
+  }
+  EXPECT_GE(count, 3) << o.output;
+  EXPECT_NE(o.output.find("frames in"), std::string::npos) << o.output;
+}
+
 TEST(CommandSocket, AFifoNamedInAReloadOrAStartIsRefusedWithoutBlocking) {
   Service s(service_config());
   const std::string fifo = (test::scratch_directory() / "gains.fifo").string();

@@ -16,7 +16,12 @@
 
 int main(int argc, char** argv) {
   const std::string path = argc > 1 ? argv[1] : "/run/qarmd/stream.sock";
-  const double seconds = argc > 2 ? std::atof(argv[2]) : 10.0;
+  char* end = nullptr;
+  const double seconds = argc > 2 ? std::strtod(argv[2], &end) : 10.0;
+  if (argc > 2 && (end == argv[2] || *end != '\0' || !(seconds > 0.0 && seconds < 86400.0))) {
+    std::fprintf(stderr, "stream_circle: the seconds must be a number > 0\n");
+    return 2;
+  }
   qarm::stream::Client client(path);
   if (!client.connected()) {
     std::fprintf(stderr, "stream_circle: %s\n", client.error().c_str());

@@ -77,7 +77,8 @@ inline void put_joints(std::uint8_t* out, std::size_t at, const Joints& j) {
 }
 inline Joints get_joints(const std::uint8_t* in, std::size_t at) {
   Joints j{};
-  for (int i = 0; i < kJoints; ++i) j[static_cast<std::size_t>(i)] = get<double>(in, at + 8 * static_cast<std::size_t>(i));
+  for (int i = 0; i < kJoints; ++i)
+    j[static_cast<std::size_t>(i)] = get<double>(in, at + 8 * static_cast<std::size_t>(i));
   return j;
 }
 inline void put_header(std::uint8_t* out, std::uint16_t type) {
