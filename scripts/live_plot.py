@@ -78,6 +78,10 @@ def main():
 
     tail = Tail(a.socket, a.rate)
     joints = len(tail.status["joints"])
+    # The x axis is the loop's own time (cycle x period): the run time t stops with the torque off
+    # and starts at 0 with each run.
+    cycle0 = max(1, tail.status.get("cycle", 1))
+    period = tail.status.get("uptime", 0.0) / cycle0 if tail.status.get("uptime") else 0.002
     c2 = [j.get("dq_bound") for j in tail.status["joints"]]
     keep = int(a.window * a.rate) + 1
     history = collections.deque(maxlen=keep)
@@ -92,7 +96,7 @@ def main():
         axes[0][i].set_title(f"Q{i + 1}")
         axes[0][i].set_ylabel("e, +-bound [rad]" if i == 0 else "")
         axes[1][i].set_ylabel("dq [rad/s]" if i == 0 else "")
-        axes[1][i].set_xlabel("t [s]")
+        axes[1][i].set_xlabel("loop time [s]")
         if c2[i] is not None:
             for sign in (1, -1):
                 axes[1][i].axhline(sign * c2[i], color="r", lw=0.8, ls=":")
@@ -103,7 +107,7 @@ def main():
     def draw():
         if not history:
             return
-        t = [h["t"] for h in history]
+        t = [h["cycle"] * period for h in history]
         for ax_row in axes:
             for ax in ax_row:
                 for patch in list(ax.patches):
@@ -134,13 +138,13 @@ def main():
                 for when in faults:
                     ax.axvline(when, color="r", lw=1.5, gid="fault")
         last = history[-1]
-        status_text.set_text(f"t {last['t']:.2f} s  {last['state']}  cycle {last['cycle']}"
-                             + (f"  FAULT at t = {faults[-1]:.2f} s" if faults else ""))
+        status_text.set_text(f"run time t {last['t']:.2f} s  {last['state']}  cycle {last['cycle']}"
+                             + (f"  FAULT at {faults[-1]:.2f} s of loop time" if faults else ""))
 
     def take():
         for line in tail.lines():
             if line.get("state") == "fault" and (not history or history[-1]["state"] != "fault"):
-                faults.append(line["t"])
+                faults.append(line["cycle"] * period)
             history.append(line)
 
     if a.frames:

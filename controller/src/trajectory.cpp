@@ -46,6 +46,7 @@ Evaluated evaluate_waypoints(const JointTrajectory& j, double t) noexcept {
   // The last segment starting at or before t.
   const auto after = std::upper_bound(segments.begin(), segments.end(), t,
                                       [](double time, const QuinticSegment& s) { return time < s.t0_s; });
+  if (after == segments.begin()) return {segments.front().c[0], 0.0, 0.0};  // before a first point later than 0
   const QuinticSegment& s = *(after - 1);
   return evaluate_segment(s, t - s.t0_s);
 }

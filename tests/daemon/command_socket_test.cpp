@@ -442,6 +442,25 @@ TEST(CommandSocket, MoveToGoesToTheGoalInsideTheEnvelopeAndHoldsThere) {
   }
 }
 
+// After a move and a stop, a plain start runs the configured trajectory, not the move again.
+TEST(CommandSocket, APlainStartAfterAMoveRunsTheConfiguredTrajectory) {
+  Service s(service_config());
+  s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
+  ASSERT_TRUE(s.ask({{"cmd", "move-to"}, {"q_rad", {0.2, 0.2, 0.2, 0.2}}}).value("ok", false));
+  const json moving = s.status([](const json& x) { return state_of(x) == "holding"; });
+  EXPECT_NE(moving["trajectory"].get<std::string>().find("move-to from"), std::string::npos) << moving.dump();
+  ASSERT_TRUE(s.ask({{"cmd", "stop"}}).value("ok", false));
+  s.status([](const json& x) { return state_of(x) == "ready"; });
+  const json started = s.ask({{"cmd", "start"}});
+  ASSERT_TRUE(started.value("ok", false)) << started.dump();
+  EXPECT_EQ(started["trajectory"], s.config.source_file);
+  const json running = s.status([](const json& x) { return state_of(x) == "running" && x.value("t", 0.0) > 0.5; });
+  EXPECT_EQ(running["trajectory"], s.config.source_file);
+  controller::ReferenceSample r;
+  controller::evaluate_trajectory(s.config.run.trajectory, running["reference_time"].get<double>(), r);
+  EXPECT_NEAR(running["joints"][1]["q_ref"].get<double>(), r.position[1], 0.02);
+}
+
 // Where a move cannot go, or a request that is not one: refused, the torque stays off.
 TEST(CommandSocket, MoveToRefusesGoalsOutsideTheLimitsAndKeepsTheTorqueOff) {
   Service s(service_config());

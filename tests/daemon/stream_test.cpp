@@ -169,12 +169,21 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
   nan.q[2] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(stream.offer(nan, 0.002), StreamVerdict::NonFinite);
   EXPECT_EQ(stream.offer(setpoint(2, 10.002, 1.5), 0.002), StreamVerdict::OutsideLimits);
-  EXPECT_EQ(stream.offer(setpoint(2, 10.002, 0.21), 0.002), StreamVerdict::Velocity);  // 5 rad/s
+  EXPECT_EQ(stream.offer(setpoint(2, 10.002, 0.21), 0.002), StreamVerdict::Jump);  // 10 mrad in a period
+  StreamSetpoint quick = setpoint(2, 10.002, 0.2);
+  quick.flags = 1;  // a velocity given, above the 0.5 rad/s limit
+  quick.dq.fill(0.6);
+  EXPECT_EQ(stream.offer(quick, 0.002), StreamVerdict::Velocity);
+  // A velocity given with the positions standing still: held to the acceleration limit all the same.
+  quick.dq.fill(0.4);
+  EXPECT_EQ(stream.offer(quick, 0.002), StreamVerdict::Acceleration);
+  // The client's clock may not stretch a jump: 0.1 rad 1000 s later by its clock is 0.002 s by the loop's.
+  EXPECT_EQ(stream.offer(setpoint(2, 1010.0, 0.3), 0.002), StreamVerdict::Jump);
   StreamSetpoint given = setpoint(2, 10.002, 0.2);
   given.flags = 2;  // an acceleration given
   given.ddq.fill(3.0);
   EXPECT_EQ(stream.offer(given, 0.002), StreamVerdict::Acceleration);
-  EXPECT_EQ(stream.rejected(), 8u);
+  EXPECT_EQ(stream.rejected(), 11u);
   controller::ReferenceSample r = at_rest(0.0);
   EXPECT_FALSE(stream.evaluate(0.004, r));
   EXPECT_EQ(r.position[0], 0.2) << "the last good setpoint is kept";
@@ -253,9 +262,14 @@ class SteppedHardware final : public hal::JointHardware {
   [[nodiscard]] int joint_count() const noexcept override { return inner_.joint_count(); }
   hal::HalStatus read(controller::JointState& state) noexcept override {
     const long r = reads_.load();
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (r >= allowed_.load() && std::chrono::steady_clock::now() < deadline) {
-      std::this_thread::sleep_for(std::chrono::microseconds(20));
+    if (r >= allowed_.load()) {
+      blocked_at_.store(r);
+      waiting_.store(true);
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+      while (r >= allowed_.load() && std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::microseconds(20));
+      }
+      waiting_.store(false);
     }
     const hal::HalStatus status = inner_.read(state);
     reads_.store(r + 1);
@@ -265,13 +279,18 @@ class SteppedHardware final : public hal::JointHardware {
   hal::HalStatus enable() noexcept override { return inner_.enable(); }
   hal::HalStatus disable() noexcept override { return inner_.disable(); }
   [[nodiscard]] bool enabled() const noexcept override { return inner_.enabled(); }
-  /// From now on the loop reads only when let.
-  void hold() { allowed_.store(reads_.load()); }
-  /// Lets the loop read `n` more times and waits until it has.
+  /// From now on the loop reads only when let; returns once it waits at a read.
+  void hold() {
+    allowed_.store(reads_.load());
+    ASSERT_TRUE(spin_until([&] { return waiting_.load(); }));
+  }
+  /// Lets the loop run `n` more cycles and waits until it waits at the next read: every cycle
+  /// let has run to its end (taken its setpoints, written, published).
   void step(long n = 1) {
-    const long target = allowed_.load() + n;
+    ASSERT_TRUE(spin_until([&] { return waiting_.load(); }));
+    const long target = blocked_at_.load() + n;
     allowed_.store(target);
-    ASSERT_TRUE(spin_until([&] { return reads_.load() >= target; }));
+    ASSERT_TRUE(spin_until([&] { return waiting_.load() && blocked_at_.load() == target; }));
   }
   void release() { allowed_.store(std::numeric_limits<long>::max()); }
 
@@ -279,6 +298,8 @@ class SteppedHardware final : public hal::JointHardware {
   hal::JointHardware& inner_;
   std::atomic<long> reads_{0};
   std::atomic<long> allowed_{std::numeric_limits<long>::max()};
+  std::atomic<long> blocked_at_{-1};
+  std::atomic<bool> waiting_{false};
 };
 
 config::DaemonConfig stream_config() {
@@ -437,7 +458,7 @@ TEST(StreamSocket, BadSetpointsCountedLastGoodKept) {
   EXPECT_EQ(s.verdicts(StreamVerdict::Stale), 1);
   EXPECT_EQ(s.verdicts(StreamVerdict::TooFast), 1);
   EXPECT_EQ(s.verdicts(StreamVerdict::OutsideLimits), 1);
-  EXPECT_EQ(s.verdicts(StreamVerdict::Velocity), 1);
+  EXPECT_EQ(s.verdicts(StreamVerdict::Jump), 1);
   EXPECT_EQ(s.verdicts(StreamVerdict::NonFinite), 1);
   const std::optional<stream::State> after = s.newest(client, first->cycle + 6);
   ASSERT_TRUE(after);
@@ -445,6 +466,48 @@ TEST(StreamSocket, BadSetpointsCountedLastGoodKept) {
   EXPECT_EQ(after->sequence, 1u);
   EXPECT_EQ(after->q_ref, good.q) << "the last good reference, at rest";
   EXPECT_EQ(after->state, 2u) << "running";
+  // Two in one cycle: the newest is taken, the other superseded.
+  stream::Setpoint one = good;
+  one.sequence = 6;
+  one.t_s = 0.010;
+  stream::Setpoint two = good;
+  two.sequence = 7;
+  two.t_s = 0.012;
+  const long before = s.received();
+  ASSERT_TRUE(client.send(one) && client.send(two));
+  ASSERT_TRUE(spin_until([&] { return s.received() == before + 2; }));
+  s.hardware.step();
+  EXPECT_EQ(s.verdicts(StreamVerdict::Superseded), 1);
+  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), 2);
+  const std::optional<stream::State> newest = s.newest(client, after->cycle + 1);
+  ASSERT_TRUE(newest);
+  EXPECT_EQ(newest->sequence, 7u);
+}
+
+// A stop with no stop time configured still slows a moving stream to rest before the torque
+// goes off: the arm has no brakes.
+TEST(StreamSocket, AStopWithNoStopTimeWaitsForTheStreamAtRest) {
+  config::DaemonConfig c = stream_config();
+  c.safety.stop = {0.0, 0.0};
+  StreamService s(c);
+  stream::Client client = start_streaming(s);
+  ASSERT_TRUE(client.connected());
+  const std::optional<stream::State> first = s.step_and_read(client);
+  ASSERT_TRUE(first);
+  for (int k = 1; k <= 150; ++k) {
+    stream::Setpoint sp;
+    sp.sequence = static_cast<std::uint64_t>(k);
+    sp.t_s = k * 0.002;
+    sp.q = first->q_ref;
+    sp.q[0] += 0.25 * (k * 0.002) * (k * 0.002);  // 0.5 rad/s^2: 0.15 rad/s at the end
+    s.send_and_step(client, sp);
+  }
+  s.hardware.release();
+  const json stopped = s.ask({{"cmd", "stop"}});
+  ASSERT_TRUE(stopped.value("ok", false)) << stopped.dump();
+  const json ready = test::wait_for_status(s.config.commands.socket_path,
+                                           [](const json& x) { return x.value("state", std::string()) == "ready"; });
+  EXPECT_EQ(ready.value("stream", std::string()), "held") << "the torque went off with the reference moving";
 }
 
 // Messages that are not version 1 setpoints are counted by the stream thread and never reach

@@ -189,18 +189,28 @@ ControlLoop::CycleResult ControlLoop::cycle(const CycleTimer::Wake& wake) noexce
 void ControlLoop::take_setpoints(double t_s) noexcept {
   StreamChannel* channel = options_.stream;
   if (channel == nullptr) return;
-  StreamSetpoint s;
-  while (channel->pop(s)) {
-    const StreamVerdict verdict = streaming_ && torque_on() ? stream_.offer(s, t_s) : StreamVerdict::NotStreaming;
-    channel->count(verdict);
-    if (verdict != StreamVerdict::Accepted || s.sent_ns == 0) continue;
-    const std::int64_t latency = monotonic_now_ns() - static_cast<std::int64_t>(s.sent_ns);
-    if (latency >= 0 && latency < 10'000'000'000) stream_latency_.add(latency);
+  // One setpoint a cycle, the newest: a client that sends faster, or in bursts, cannot move the
+  // reference further in a cycle than one setpoint may. At most the queue's capacity is taken.
+  StreamSetpoint& newest = stream_setpoint_;
+  bool have = false;
+  for (std::size_t k = 0; k < StreamChannel::kSetpointCapacity && channel->pop(stream_scratch_); ++k) {
+    if (have) channel->count(StreamVerdict::Superseded);
+    newest = stream_scratch_;
+    have = true;
+  }
+  if (!have) return;
+  const StreamVerdict verdict = streaming_ && torque_on() ? stream_.offer(newest, t_s) : StreamVerdict::NotStreaming;
+  channel->count(verdict);
+  if (verdict != StreamVerdict::Accepted || newest.sent_ns == 0) return;
+  const auto now = static_cast<std::uint64_t>(monotonic_now_ns());
+  if (newest.sent_ns <= now && now - newest.sent_ns < 10'000'000'000ULL) {
+    stream_latency_.add(static_cast<std::int64_t>(now - newest.sent_ns));
   }
 }
 
 void ControlLoop::evaluate_reference(long index, double t_s) noexcept {
   if (!streaming_) {
+    take_setpoints(t_s);  // counted as not streaming, so none waits for a later stream
     reference_timing_.evaluate(*trajectory_, t_s, reference_);
     return;
   }
@@ -375,7 +385,8 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
 
 void ControlLoop::begin_stop(long index, double t_s, Reason cause) noexcept {
   const auto& stop = config_.safety.stop;
-  if (stop.decelerate_s <= 0.0 && stop.hold_s <= 0.0) {
+  // A stream still moving slows to rest first, however short the configured stop.
+  if (stop.decelerate_s <= 0.0 && stop.hold_s <= 0.0 && (!streaming_ || stream_.mode() == StreamMode::Held)) {
     torque_off(index, t_s, SupervisorState::Ready, cause);
     return;
   }

@@ -78,7 +78,10 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   // The envelope's start is planned from the state just read; a start it cannot carry is
   // refused before any torque (docs/control.md, "Any start").
-  if (!plan_start(command_.trajectory ? *command_.trajectory : *trajectory_, index, t_s)) {
+  // Without a trajectory a start runs the last one started from a file, or the configured one,
+  // never a move or a stream's hold from an earlier run.
+  const Trajectory& base = started_trajectory_ ? *started_trajectory_ : config_.run.trajectory;
+  if (!plan_start(command_.trajectory ? *command_.trajectory : base, index, t_s)) {
     return acknowledge(index, t_s, false, start_refused_);
   }
   const hal::HalStatus enabled = hardware_.enable();
@@ -87,10 +90,19 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
     enter_fault(index, t_s, finding_of(enabled));
     return;
   }
-  if (command_.trajectory) follow(std::move(command_.trajectory));
-  // A stream starts from the trajectory's start (where the arm stands), at rest.
-  streaming_ = command_.stream;
-  if (streaming_) stream_.begin(reference_, 0.0);
+  const bool transient = command_.kind == LoopCommand::Kind::Move || command_.stream;
+  if (command_.trajectory) {
+    follow(std::move(command_.trajectory), transient);
+  } else {
+    follow_base();
+  }
+  // A stream starts from the trajectory's start (where the arm stands), at rest; what a client
+  // sent before is not part of it.
+  if (command_.stream) {
+    take_setpoints(0.0);
+    streaming_ = true;
+    stream_.begin(reference_, 0.0);
+  }
   estimator_.reset(state_.position);
   estimator_.update(state_);
   law_->reset(state_);
@@ -117,7 +129,7 @@ void ControlLoop::move(long index, double t_s) noexcept {
   controller::evaluate_trajectory(*command_.trajectory, 0.0, reference_scratch_);
   Finding refusal;
   if (!reference_at_rest(&reference_scratch_, refusal)) return acknowledge(index, t_s, false, refusal);
-  follow(std::move(command_.trajectory));
+  follow(std::move(command_.trajectory), true);
   reference_timing_.restart(t_s);
   transition(index, t_s, SupervisorState::Running, Finding::of(Reason::MoveCommand));
   acknowledge(index, t_s, true, Finding::of(Reason::Moving));
@@ -138,17 +150,31 @@ void ControlLoop::start_stream(long index, double t_s) noexcept {
   Finding refusal;
   if (!reference_at_rest(nullptr, refusal)) return acknowledge(index, t_s, false, refusal);
   retire(std::move(command_.trajectory));  // planned for a start from ready; holding needs none
+  take_setpoints(t_s);                     // what a client sent before is not part of this stream
   streaming_ = true;
   stream_.begin(reference_, t_s);
   transition(index, t_s, SupervisorState::Running, Finding::of(Reason::StreamStart));
   acknowledge(index, t_s, true, Finding::of(Reason::Streaming));
 }
 
-void ControlLoop::follow(std::unique_ptr<Trajectory> trajectory) noexcept {
+void ControlLoop::follow(std::unique_ptr<Trajectory> trajectory, bool transient) noexcept {
   streaming_ = false;
-  retire(std::move(started_trajectory_));
-  started_trajectory_ = std::move(trajectory);
-  trajectory_ = started_trajectory_.get();
+  retire(std::move(transient_trajectory_));
+  if (transient) {
+    transient_trajectory_ = std::move(trajectory);
+    trajectory_ = transient_trajectory_.get();
+  } else {
+    retire(std::move(started_trajectory_));
+    started_trajectory_ = std::move(trajectory);
+    trajectory_ = started_trajectory_.get();
+  }
+  trajectory_end_s_ = controller::trajectory_end(*trajectory_);
+}
+
+void ControlLoop::follow_base() noexcept {
+  streaming_ = false;
+  retire(std::move(transient_trajectory_));
+  trajectory_ = started_trajectory_ ? started_trajectory_.get() : &config_.run.trajectory;
   trajectory_end_s_ = controller::trajectory_end(*trajectory_);
 }
 

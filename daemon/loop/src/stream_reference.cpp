@@ -80,22 +80,36 @@ StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexce
     if (s.sequence <= last_sequence_ || !(s.t_s > last_t_s_)) return refuse(StreamVerdict::Stale);
     dt = s.t_s - last_t_s_;
     if (dt < 0.5 * limits_.period_s) return refuse(StreamVerdict::TooFast);
+    // The client's clock may say anything: velocities and accelerations are taken over at most
+    // the loop's own time since the last setpoint plus one timeout.
+    dt = std::min(dt, t_s - last_taken_s_ + limits_.timeout_s);
   }
-  StreamJoints v{}, a{};
+  StreamJoints v{};
   for (std::size_t i = 0; i < s.q.size(); ++i) {
     if (s.q[i] < limits_.position_min[i] || s.q[i] > limits_.position_max[i]) {
       return refuse(StreamVerdict::OutsideLimits);
     }
+    // Wherever the client's numbers say it goes, the reference never steps more than two
+    // periods' motion at the speed limit from where it is now.
+    double q_now = 0.0, v_now = 0.0, a_now = 0.0;
+    at(t_s, i, q_now, v_now, a_now);
+    if (std::abs(s.q[i] - q_now) > 2.0 * limits_.speed[i] * limits_.period_s) return refuse(StreamVerdict::Jump);
     v[i] = has_v ? s.dq[i] : (s.q[i] - last_q_[i]) / dt;
     if (std::abs(v[i]) > limits_.speed[i]) return refuse(StreamVerdict::Velocity);
-    a[i] = has_a ? s.ddq[i] : (v[i] - last_v_[i]) / dt;
-    if (std::abs(a[i]) > limits_.acceleration * (1.0 + 1e-9)) return refuse(StreamVerdict::Acceleration);
+    // The velocity's change is held to the limit whatever acceleration is given, and so is a
+    // given one.
+    const double implied = (v[i] - last_v_[i]) / dt;
+    const double a_max = limits_.acceleration * (1.0 + 1e-9);
+    if (std::abs(implied) > a_max || (has_a && !(std::abs(s.ddq[i]) <= a_max))) {
+      return refuse(StreamVerdict::Acceleration);
+    }
     // Coasting one timeout and then braking at the limit must stay inside the limits.
     const double rest = s.q[i] + v[i] * limits_.timeout_s + v[i] * std::abs(v[i]) / (2.0 * limits_.acceleration);
     if (rest < limits_.position_min[i] || rest > limits_.position_max[i]) return refuse(StreamVerdict::CannotStop);
   }
   for (std::size_t i = 0; i < s.q.size(); ++i) {
-    anchor_[i] = Joint{s.q[i], v[i], has_a ? s.ddq[i] : 0.0};
+    // Between setpoints the reference moves on at constant velocity: its acceleration is 0.
+    anchor_[i] = Joint{s.q[i], v[i], 0.0};
     last_q_[i] = s.q[i];
     last_v_[i] = v[i];
   }

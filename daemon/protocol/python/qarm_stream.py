@@ -38,8 +38,8 @@ def encode_setpoint(sequence, t_s, q, dq=None, ddq=None, sent_ns=None):
     zeros = [0.0] * JOINTS
     return _SETPOINT.pack(VERSION, SETPOINT_TYPE, flags, sequence, float(t_s),
                           time.monotonic_ns() if sent_ns is None else sent_ns,
-                          *[float(v) for v in q], *[float(v) for v in (dq or zeros)],
-                          *[float(v) for v in (ddq or zeros)])
+                          *[float(v) for v in q], *[float(v) for v in (zeros if dq is None else dq)],
+                          *[float(v) for v in (zeros if ddq is None else ddq)])
 
 
 def decode_state(data):

@@ -70,7 +70,7 @@ CommandJobs::CommandJobs(const config::DaemonConfig& config, ControlLoop& loop, 
       log_(log),
       reply_(std::move(reply)),
       status_(std::move(status)),
-      files_{config.run.controller.source_file, config.source_file} {}
+      files_{config.run.controller.source_file, config.source_file, {}} {}
 
 CommandJobs::~CommandJobs() = default;
 
@@ -337,22 +337,24 @@ void CommandJobs::answer(const CommandAck& ack) {
     body["gains"] = job.path;
     body["blend_s"] = blended ? config_.commands.reload_blend_s : 0.0;
   } else if (ack.kind == LoopCommand::Kind::Start && job.request.stream) {
-    files_.trajectory = "(the setpoint stream on " + config_.commands.stream_socket_path + ")";
-    body["trajectory"] = files_.trajectory;
+    files_.following = "(the setpoint stream on " + config_.commands.stream_socket_path + ")";
+    body["trajectory"] = files_.following;
     body["stream_socket"] = config_.commands.stream_socket_path;
   } else if (ack.kind == LoopCommand::Kind::Start && !job.path.empty()) {
     files_.trajectory = job.path;
+    files_.following.clear();
     body["trajectory"] = job.path;
   } else if (ack.kind == LoopCommand::Kind::Start && result == Reason::Started) {
+    files_.following.clear();
     body["trajectory"] = files_.trajectory;
   }
   if (ack.kind == LoopCommand::Kind::Move) {
     body["from_rad"] = job.from_rad;
     body["goal_rad"] = job.goal_rad;
     body["duration_s"] = job.move_s;
-    files_.trajectory = "(" + name + " from " + angles(job.from_rad) + " to " + angles(job.goal_rad) + " rad over " +
-                        fixed(job.move_s) + " s)";
-    body["trajectory"] = files_.trajectory;
+    files_.following = "(" + name + " from " + angles(job.from_rad) + " to " + angles(job.goal_rad) + " rad over " +
+                       fixed(job.move_s) + " s)";
+    body["trajectory"] = files_.following;
   }
   if ((ack.kind == LoopCommand::Kind::Start || ack.kind == LoopCommand::Kind::Move) && result == Reason::Started) {
     body["telemetry"] = (std::filesystem::path(config_.telemetry.directory) /

@@ -76,7 +76,7 @@ nlohmann::json status_json(const LoopStatus& s, SupervisorState state, const con
           {"latency_us", latency_json(s)},
           {"overruns", s.overruns},
           {"gains", files.gains},
-          {"trajectory", files.trajectory},
+          {"trajectory", files.following.empty() ? files.trajectory : files.following},
           {"reloads", s.reloads},
           {"blending", s.blending},
           {"stream", stream_mode_name(s.stream)}};
@@ -87,9 +87,9 @@ namespace {
 nlohmann::json stream_json(const LoopStatus& s, const StreamChannel* channel) {
   if (channel == nullptr) return nullptr;
   const StreamCounters& c = channel->counters;
-  static constexpr std::array<const char*, kStreamVerdicts> kNames{"accepted", "not_streaming", "non_finite",
-                                                                   "stale",    "too_fast",      "outside_limits",
-                                                                   "velocity", "acceleration",  "cannot_stop"};
+  static constexpr std::array<const char*, kStreamVerdicts> kNames{
+      "accepted", "not_streaming", "non_finite",  "stale", "too_fast",  "outside_limits",
+      "velocity", "acceleration",  "cannot_stop", "jump",  "superseded"};
   nlohmann::json verdicts;
   for (std::size_t i = 0; i < kNames.size(); ++i) verdicts[kNames[i]] = c.verdicts[i].load(std::memory_order_relaxed);
   const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };

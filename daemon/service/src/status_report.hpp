@@ -14,10 +14,13 @@
 
 namespace qarm::daemon {
 
-/// The files the runs use now: the gain file of the last reload, the trajectory of the last start.
+/// The files the runs use now: the gain file of the last reload, the trajectory of the last start
+/// (a file, or the configured one), and what the reference follows instead of it, if anything (a
+/// move, a stream).
 struct RunFiles {
   std::string gains;
   std::string trajectory;
+  std::string following;  ///< empty: the trajectory
 };
 
 /// `status`: state, run time, per joint the error against the envelope, faults, latency.

@@ -145,8 +145,10 @@ void StreamServer::accept_clients() {
 }
 
 void StreamServer::read_client() {
+  // At most a queue's worth a turn: a flooding client cannot keep the thread from its states,
+  // its listener or its stop.
   std::array<std::uint8_t, 512> buffer{};
-  for (;;) {
+  for (std::size_t taken = 0; taken < StreamChannel::kSetpointCapacity; ++taken) {
     const ssize_t n = ::recv(client_, buffer.data(), buffer.size(), MSG_DONTWAIT | MSG_TRUNC);
     if (n == 0) return close_client("it left");
     if (n < 0) {

@@ -179,8 +179,11 @@ class ControlLoop {
   void move(long index, double t_s) noexcept;
   /// Start --stream while holding: the stream follows from where the reference holds, at rest.
   void start_stream(long index, double t_s) noexcept;
-  /// `trajectory` becomes the one the loop follows (the one it replaces is handed back).
-  void follow(std::unique_ptr<Trajectory> trajectory) noexcept;
+  /// `trajectory` becomes the one the loop follows (the one it replaces is handed back):
+  /// `transient` for a move or a stream's hold, which a later plain start does not repeat.
+  void follow(std::unique_ptr<Trajectory> trajectory, bool transient) noexcept;
+  /// The last trajectory started from a file, or the configured one.
+  void follow_base() noexcept;
   /// Whether the reference is at rest now (a move or a stream may begin from it), and if not,
   /// the finding that refuses `why` (the joint and how far it is from `start`, if given).
   [[nodiscard]] bool reference_at_rest(const controller::ReferenceSample* start, Finding& refusal) const noexcept;
@@ -207,13 +210,15 @@ class ControlLoop {
   double blend_start_s_ = 0.0;
   double blend_duration_s_ = 0.0;
   controller::JointVector blend_torque_;
-  std::unique_ptr<Trajectory> started_trajectory_;  ///< the trajectory a start handed over, if any
-  const Trajectory* trajectory_;                    ///< config.run.trajectory, or started_trajectory_
+  std::unique_ptr<Trajectory> started_trajectory_;    ///< the trajectory a start FILE handed over, if any
+  std::unique_ptr<Trajectory> transient_trajectory_;  ///< a move's, or a stream's hold, while followed
+  const Trajectory* trajectory_;                      ///< config.run.trajectory, or one of the two above
   double trajectory_end_s_;  ///< reference time at which trajectory_ has come to rest for good, or infinity
   StreamReference stream_;
   bool streaming_ = false;  ///< the reference is the stream's (from a start --stream until another start or move)
   LatencyHistogram stream_latency_;  ///< a setpoint's send to the cycle that takes it
   StreamSample stream_sample_;
+  StreamSetpoint stream_setpoint_, stream_scratch_;
   ReferenceTiming reference_timing_;
   controller::VelocityEstimator estimator_;
   Supervisor supervisor_;

@@ -51,8 +51,10 @@ enum class StreamVerdict : std::uint8_t {
   Velocity,       ///< given, or implied by the positions, above the stream's speed limit
   Acceleration,   ///< given, or implied by the velocities, above motion.acceleration_max_rad_s2
   CannotStop,     ///< coasting a timeout and braking would leave the limits
+  Jump,           ///< more than two periods' motion at the speed limit from where the reference is
+  Superseded,     ///< a newer one arrived in the same cycle (the loop takes one a cycle)
 };
-inline constexpr int kStreamVerdicts = 9;
+inline constexpr int kStreamVerdicts = 11;
 
 struct StreamCounters {
   std::array<std::atomic<long>, kStreamVerdicts> verdicts{};  ///< by StreamVerdict
@@ -70,6 +72,8 @@ struct StreamCounters {
 
 class StreamChannel {
  public:
+  static constexpr std::size_t kSetpointCapacity = 64;
+
   // Stream thread -> loop.
   bool push(const StreamSetpoint& s) noexcept {
     if (setpoints_.push(s)) {
@@ -96,7 +100,7 @@ class StreamChannel {
   std::atomic<bool> subscribed{false};
 
  private:
-  boost::lockfree::spsc_queue<StreamSetpoint, boost::lockfree::capacity<64>> setpoints_;
+  boost::lockfree::spsc_queue<StreamSetpoint, boost::lockfree::capacity<kSetpointCapacity>> setpoints_;
   boost::lockfree::spsc_queue<StreamSample, boost::lockfree::capacity<256>> states_;
 };
 
