@@ -146,6 +146,19 @@ std::string error_line(const std::string& log) {
   return std::regex_search(log, m, std::regex("qarmd error: (.*)")) ? m[1].str() : std::string();
 }
 
+// A hardware configuration faults past its overrun policy, and this shared machine can pass it
+// (27 ms without the CPU under AddressSanitizer, on two busy cores). Such an ending says nothing
+// about the sandbox, so that run is repeated, three runs at most; any other ending stands.
+Ending run_past_stalls(const std::string& unit, const std::vector<std::string>& command, const std::string& log_name,
+                       const std::vector<std::string>& extra_env) {
+  Ending e;
+  for (int run = 0; run < 3; ++run) {
+    e = run_to_end(unit, command, log_name, extra_env);
+    if (error_line(e.log).find(": overrun_") == std::string::npos) break;
+  }
+  return e;
+}
+
 TEST(Sandbox, QarmdWithTheRobotPcConfigurationStartsUnderTheUnit) {
   const std::string config = qarm::test::write_file("qarmd.yaml", robot_pc_config());
   ASSERT_EQ(qarm::test::run_command(kQarmd + " --config " + config + " --check-config").status, 0);
@@ -210,9 +223,9 @@ TEST(Sandbox, QarmdThroughTheHilBackendRunsUnderTheUnit) {
   const std::vector<std::string> env = {"QARM_FAKE_HIL_ROBOT=" + qarm::test::source_path("config/robots/qarm.yaml"),
                                         "QARM_FAKE_HIL_INITIAL_Q=0,0.1,0.1,0", "QARM_FAKE_HIL_FAULTS="};
   const std::vector<std::string> qarmd = {kQarmd, "--config", config, "--duration", "1"};
-  const Ending plain = run_to_end("", qarmd, "plain.txt", env);
+  const Ending plain = run_past_stalls("", qarmd, "plain.txt", env);
   ASSERT_EQ(plain.status, 0) << plain.log;
-  const Ending sandboxed = run_to_end(kUnit, qarmd, "sandboxed.txt", env);
+  const Ending sandboxed = run_past_stalls(kUnit, qarmd, "sandboxed.txt", env);
   EXPECT_EQ(sandboxed.status, 0) << sandboxed.log;
   EXPECT_EQ(sandboxed.signal, 0) << "killed by a signal: a system call outside SystemCallFilter=?\n" << sandboxed.log;
   EXPECT_EQ(error_line(sandboxed.log), "") << sandboxed.log;
