@@ -18,7 +18,7 @@ performance:                        # the paper's experiment, unchanged but for 
 
 adaptive_ppc:
   K1: [5, 11, 10, 5]                # paper's experiment [1, 25, 70, 1]
-  K2: [50, 150, 150, 50]            # paper's experiment [1, 30, 55, 1]
+  K2: [50, 150, 150, 150]           # paper's experiment [1, 30, 55, 1]; Q4 150, not 50: friction 0.5x (docs/robustness.md)
   Kd: [1, 500, 500, 1]              # paper's experiment [1, 15, 15, 1]; 2000 lost 2 cycles of read delay (docs/robustness.md)
   Bd: 2.0
   h2: 1.5
@@ -29,4 +29,5 @@ adaptive_ppc:
   velocity_demand_limit: 0.5        # alpha_1 never asks for more than 0.5 c2 (0.7 lost Q4 to 1-2 cycles of read delay, docs/robustness.md)
   clip_at_torque_limits: true       # the law clips at the robot file's limits, coupling-aware
   anti_windup: conditional_integration
-  friction_compensation: true       # the robot file's friction at the reference velocity
+  friction_compensation: true       # the robot file's friction ...
+  friction_velocity: demand         # ... at the velocity alpha_1 asks for, not xdot_d (docs/control.md)

@@ -82,9 +82,13 @@ const KeyTable<controller::PpcParameters> kAdaptivePpcOptions{
     choice("anti_windup", &controller::PpcParameters::anti_windup, controller::kAntiWindupNames,
            "hold d_hat of a clipped joint", "the latter needs clipping on"),
     flag("friction_compensation", &controller::PpcParameters::friction_compensation,
-         "add the robot file's friction at the reference velocity to C dq + G"),
+         "add the robot file's friction at `friction_velocity` to C dq + G"),
+    choice("friction_velocity", &controller::PpcParameters::friction_velocity, controller::kFrictionVelocityNames,
+           "where that friction is evaluated: `reference`, xdot_d; `demand`, psi_2^-1(alpha_1), the velocity the "
+           "law asks for (`docs/control.md`)",
+           "`demand` needs friction_compensation: true"),
     number("friction_smoothing_velocity_rad_s", &controller::PpcParameters::friction_smoothing_velocity_rad_s,
-           positive(), "number, rad/s", "v_s of Bc tanh(xdot_d / v_s)"),
+           positive(), "number, rad/s", "v_s of Bc tanh(v / v_s)"),
 };
 
 void read_adaptive_ppc(MapReader& law, std::size_t n, ControllerConfig& config) {
@@ -101,6 +105,9 @@ void read_adaptive_ppc(MapReader& law, std::size_t n, ControllerConfig& config) 
   if (config.ppc.alphadot_filter_time_constant_s > 0.0 &&
       config.ppc.alphadot != controller::AlphaDotMethod::BackwardDifference) {
     law.fail("alphadot_filter_time_constant_s", "applies only to alphadot: backward_difference");
+  }
+  if (config.ppc.friction_velocity != controller::FrictionVelocity::Reference && !config.ppc.friction_compensation) {
+    law.fail("friction_velocity", "applies only with friction_compensation: true");
   }
   if (config.ppc.anti_windup != controller::AntiWindup::None && !config.ppc.clip_at_torque_limits) {
     law.fail("anti_windup", "needs clip_at_torque_limits: true (the law only knows of clipping it does itself)");

@@ -281,12 +281,17 @@ StepResult AdaptivePpcController::step(double t_s, const JointState& state, cons
       !nominal_.gravity_torques(state.position, gravity_)) {
     return StepResult::fault(FaultReason::DynamicsFailure);
   }
-  // h = C dq + G, plus (beyond the paper) the identified friction at the reference velocity.
+  // h = C dq + G, plus (beyond the paper) the identified friction at the reference velocity or
+  // at the velocity alpha_1 asks for (psi_2^-1(alpha_1), inside h_2 c_2 and under the cap).
   bias_ = coriolis_ + gravity_;
   if (parameters_.friction_compensation) {
     for (int i = 0; i < n_; ++i) {
-      const JointFriction& f = parameters_.friction[static_cast<std::size_t>(i)];
-      const double v = reference.velocity[i];
+      const auto idx = static_cast<std::size_t>(i);
+      const JointFriction& f = parameters_.friction[idx];
+      const double v = parameters_.friction_velocity == FrictionVelocity::Demand
+                           ? inverse_velocity_transform(diagnostics_[idx].alpha1, parameters_.gains[idx].h2,
+                                                        parameters_.performance.joints[idx].velocity_bound_rad_s)
+                           : reference.velocity[i];
       bias_[i] +=
           f.viscous_nm_s_per_rad * v + f.coulomb_nm * std::tanh(v / parameters_.friction_smoothing_velocity_rad_s);
     }

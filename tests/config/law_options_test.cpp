@@ -19,6 +19,7 @@ namespace {
 using config::ControllerConfig;
 using config::load_gains;
 using controller::AntiWindup;
+using controller::FrictionVelocity;
 using controller::VelocityStep;
 
 /// The last key of paper_sim.yaml's adaptive_ppc section, after which options are added.
@@ -65,11 +66,14 @@ TEST(GainsLoader, LoadsShippedSampledRateGainsWithTheirLawOptions) {
     const char* name;
     double demand_limit, gamma, lambda_inf, h_u, c2;
     std::vector<double> k1, k2, kd;
+    FrictionVelocity friction_velocity;
   };
   const std::vector<double> sampled_k1{5, 11, 10, 5}, sampled_k2{50, 150, 150, 50}, paper_kd{1, 2000, 5000, 1};
   for (const Shipped& f :
-       {Shipped{"qarm_sim_500hz", 0.6, 2.0, 0.005, 5.0, 2.5, sampled_k1, sampled_k2, paper_kd},
-        Shipped{"qarm_hw", 0.5, 0.5, 0.05, 10.0, 1.0, {5, 11, 10, 5}, {50, 150, 150, 50}, {1, 500, 500, 1}}}) {
+       {Shipped{"qarm_sim_500hz", 0.6, 2.0, 0.005, 5.0, 2.5, sampled_k1, sampled_k2, paper_kd,
+                FrictionVelocity::Reference},
+        Shipped{"qarm_hw", 0.5, 0.5, 0.05, 10.0, 1.0, {5, 11, 10, 5}, {50, 150, 150, 150}, {1, 500, 500, 1},
+                FrictionVelocity::Demand}}) {
     SCOPED_TRACE(f.name);
     const ControllerConfig c = load_gains(shipped_gains_path(f.name), 4);
     EXPECT_EQ(c.law, "adaptive_ppc");
@@ -78,6 +82,7 @@ TEST(GainsLoader, LoadsShippedSampledRateGainsWithTheirLawOptions) {
     EXPECT_TRUE(c.ppc.clip_at_torque_limits);
     EXPECT_EQ(c.ppc.anti_windup, AntiWindup::ConditionalIntegration);
     EXPECT_TRUE(c.ppc.friction_compensation);
+    EXPECT_EQ(c.ppc.friction_velocity, f.friction_velocity);
     EXPECT_DOUBLE_EQ(c.ppc.friction_smoothing_velocity_rad_s, 0.01);
     ASSERT_EQ(c.ppc.gains.size(), 4U);
     ASSERT_EQ(c.ppc.performance.joints.size(), 4U);
@@ -164,6 +169,21 @@ TEST(GainsLoader, ReadsFrictionCompensationAndItsSmoothingVelocity) {
   EXPECT_FALSE(c.ppc.friction_compensation);
   EXPECT_DOUBLE_EQ(c.ppc.friction_smoothing_velocity_rad_s, 0.05);
   EXPECT_TRUE(load_paper_sim_with("friction_compensation: true").ppc.friction_compensation);
+}
+
+TEST(GainsLoader, ReadsWhereTheFrictionIsEvaluatedAndRefusesItWithoutCompensation) {
+  EXPECT_EQ(load_paper_sim_with("friction_compensation: true").ppc.friction_velocity, FrictionVelocity::Reference);
+  EXPECT_EQ(load_paper_sim_with("friction_compensation: true\n  friction_velocity: demand").ppc.friction_velocity,
+            FrictionVelocity::Demand);
+  EXPECT_EQ(load_paper_sim_with("friction_compensation: true\n  friction_velocity: reference").ppc.friction_velocity,
+            FrictionVelocity::Reference);
+  expect_replacement_rejected("qarm_hw", "friction_velocity: demand", "friction_velocity: measured",
+                              "adaptive_ppc.friction_velocity", "must be one of: reference, demand");
+  // Without the compensation the key would change nothing: refused, not ignored.
+  const auto e = expect_gains_error(
+      replaced(shipped_gains_text("qarm_hw"), "friction_compensation: true", "friction_compensation: false"),
+      "adaptive_ppc.friction_velocity", "applies only with friction_compensation: true", "friction_velocity:");
+  ASSERT_TRUE(e.has_value());
 }
 
 TEST(GainsLoader, RejectsNonPositiveFrictionSmoothingVelocity) {

@@ -140,6 +140,36 @@ TEST_F(SampledLawTest, FrictionCompensationAddsTheModelFrictionAtTheReferenceVel
   }
 }
 
+// A reference at rest with the arm away from it: at the reference velocity there is nothing to
+// compensate, at the demanded velocity the friction the joint will meet as it closes the error.
+TEST_F(SampledLawTest, FrictionAtTheDemandedVelocityPushesTheWayTheLawDrives) {
+  reference_.velocity.setZero();
+  state_.position = Eigen::Vector4d(0.0, 0.4, 0.4, 0.0);
+  state_.velocity.setZero();
+  params_.velocity_demand_limit = 0.1;  // the demand on Q2 and Q3 is capped: exactly -0.1 c_2
+  AdaptivePpcController plain(params_, dynamics_);
+  ASSERT_TRUE(plain.step(0.0, state_, reference_, torque_).is_ok());
+  const JointVector without = torque_;
+  params_.friction_compensation = true;
+  AdaptivePpcController at_reference(params_, dynamics_);
+  ASSERT_TRUE(at_reference.step(0.0, state_, reference_, torque_).is_ok());
+  EXPECT_NEAR((torque_ - without).norm(), 0.0, 1e-12) << "xdot_d = 0: no friction at the reference velocity";
+  params_.friction_velocity = FrictionVelocity::Demand;
+  AdaptivePpcController at_demand(params_, dynamics_);
+  ASSERT_TRUE(at_demand.step(0.0, state_, reference_, torque_).is_ok());
+  for (int i : {1, 2}) {
+    ASSERT_TRUE(at_demand.diagnostics(i).velocity_demand_limited) << i;
+    const double c2 = params_.performance.joints[static_cast<std::size_t>(i)].velocity_bound_rad_s;
+    const double v = std::copysign(0.1 * c2, reference_.position[i] - state_.position[i]);
+    const auto& f = model_.friction[static_cast<std::size_t>(i)];
+    EXPECT_NEAR(torque_[i] - without[i], f.viscous_nm_s_per_rad * v + f.coulomb_nm * std::tanh(v / 0.01), 1e-9) << i;
+    EXPECT_LT(torque_[i] - without[i], -0.5 * f.coulomb_nm) << i;  // e < 0: the push is negative
+  }
+  for (int i : {0, 3}) {  // no error, no velocity: no demand, nothing added
+    EXPECT_NEAR(torque_[i] - without[i], 0.0, 1e-9) << i;
+  }
+}
+
 TEST_F(SampledLawTest, DefaultsAreThePapersLaw) {
   const PpcParameters defaults;
   EXPECT_EQ(defaults.velocity_step, VelocityStep::Tangent);
@@ -147,6 +177,7 @@ TEST_F(SampledLawTest, DefaultsAreThePapersLaw) {
   EXPECT_FALSE(defaults.clip_at_torque_limits);
   EXPECT_EQ(defaults.anti_windup, AntiWindup::None);
   EXPECT_FALSE(defaults.friction_compensation);
+  EXPECT_EQ(defaults.friction_velocity, FrictionVelocity::Reference);
   EXPECT_EQ(params_.velocity_step, VelocityStep::Tangent);  // paper_sim.yaml sets none of them
   EXPECT_FALSE(params_.clip_at_torque_limits);
 }

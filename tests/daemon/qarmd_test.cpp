@@ -170,6 +170,38 @@ TEST(Qarmd, ThePaperExperimentGainsHoldOnTheHardwareScenarioOnlyWithTheDemandCap
   }
 }
 
+// The wrist from 2.6 rad with the servos' 2 cycles of read delay and 1.5x the model's friction.
+// Its reference stands still, so friction at the reference velocity compensates nothing while
+// it closes the error: the velocity lags, the error climbs towards its barrier, the law's gain
+// in x_2 (through G_2 Omega_1 z_1) grows past what the delay allows and Q4 oscillates out past
+// 1.2 c_2 in about 1.4 s. The friction at the demanded velocity carries it (docs/robustness.md).
+TEST(Qarmd, TheWristClosesALargeStartUnderDelayAndExtraFrictionWithTheFrictionAtTheDemand) {
+  for (const auto at : {controller::FrictionVelocity::Reference, controller::FrictionVelocity::Demand}) {
+    SCOPED_TRACE(std::string(controller::to_string(at)));
+    config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_hw.yaml"));
+    config::set_plant_option(s, "read_delay_cycles", 2, "test");
+    config::set_plant_option(s, "friction_scale", 1.5, "test");
+    s.controller.ppc.friction_velocity = at;
+    s.initial.position = Eigen::Vector4d(2.8, 0.3, 1.2, 2.6);
+    s.duration_s = 12.0;
+    const SimulationResult r = run_simulation(s);
+    ASSERT_TRUE(r.start_refused.ok()) << describe(r.start_refused);
+    if (at == controller::FrictionVelocity::Reference) {
+      ASSERT_TRUE(r.fault.has_value());
+      EXPECT_EQ(r.fault->finding.joint, 3);
+      EXPECT_LT(r.fault->t_s, 3.0);
+      continue;
+    }
+    EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
+    for (const auto& j : r.joints) {
+      EXPECT_EQ(j.velocity_bound_violations, 0);
+      EXPECT_EQ(j.true_velocity_bound_violations, 0);
+      EXPECT_EQ(j.envelope_violations_after_tp, 0);
+    }
+    EXPECT_LT(r.joints[3].peak_abs_velocity, 0.8);  // c_2 = 1 rad/s
+  }
+}
+
 // A start the envelope cannot carry ends qarmd (loop.mode run) with exit status 6 and the reason,
 // before the torque was ever on; summary.json is still written.
 TEST(Qarmd, ARefusedStartExitsSixBeforeAnyTorque) {

@@ -44,6 +44,12 @@ enum class AntiWindup {
   ConditionalIntegration,  ///< d_hat of a clipped joint is held for that period
 };
 
+/// The velocity at which the friction compensation evaluates the robot file's friction.
+enum class FrictionVelocity {
+  Reference,  ///< xdot_d: none while the reference stands still, whatever the error
+  Demand,     ///< psi_2^-1(alpha_1), the velocity the law asks for: the direction it drives in
+};
+
 /// The names the gain files use.
 inline constexpr EnumNames<AlphaDotMethod, 3> kAlphaDotMethodNames{{
     {AlphaDotMethod::ConsistentPrediction, "consistent_prediction"},
@@ -64,12 +70,18 @@ inline constexpr EnumNames<AntiWindup, 2> kAntiWindupNames{{
     {AntiWindup::ConditionalIntegration, "conditional_integration"},
 }};
 
+inline constexpr EnumNames<FrictionVelocity, 2> kFrictionVelocityNames{{
+    {FrictionVelocity::Reference, "reference"},
+    {FrictionVelocity::Demand, "demand"},
+}};
+
 constexpr std::string_view to_string(AlphaDotMethod m) noexcept { return name_in(kAlphaDotMethodNames, m); }
 constexpr std::string_view to_string(AdaptiveDiscretisation m) noexcept {
   return name_in(kAdaptiveDiscretisationNames, m);
 }
 constexpr std::string_view to_string(VelocityStep m) noexcept { return name_in(kVelocityStepNames, m); }
 constexpr std::string_view to_string(AntiWindup m) noexcept { return name_in(kAntiWindupNames, m); }
+constexpr std::string_view to_string(FrictionVelocity m) noexcept { return name_in(kFrictionVelocityNames, m); }
 
 /// The prescribed performance of one joint: envelope (3), h_u of (12), velocity bound c_2.
 struct JointPerformance {
@@ -127,8 +139,10 @@ struct PpcParameters {
   AntiWindup anti_windup = AntiWindup::None;
   /// > 0: the velocity alpha_1 asks for is capped at this fraction of c_2; 0 = the paper.
   double velocity_demand_limit = 0.0;
-  /// Adds the robot file's friction Bv xdot_d + Bc tanh(xdot_d / v_s) to the model's C dq + G.
+  /// Adds the robot file's friction Bv v + Bc tanh(v / v_s) to the model's C dq + G, with v
+  /// the velocity `friction_velocity` names.
   bool friction_compensation = false;
+  FrictionVelocity friction_velocity = FrictionVelocity::Reference;
   std::vector<JointFriction> friction;  ///< per joint; set from the robot model by the loader
   double friction_smoothing_velocity_rad_s = 0.01;
 };
