@@ -27,6 +27,7 @@ adaptive_ppc:
   # Beyond the paper (docs/control.md):
   velocity_step: tangent            # the paper's; secant measured no better (docs/control.md)
   velocity_demand_limit: 0.5        # alpha_1 never asks for more than 0.5 c2 (0.7 lost Q4 to 1-2 cycles of read delay, docs/robustness.md)
+  velocity_demand_rate_rad_s2: 10.0 # ... and its demand changes by at most 10 rad/s^2: no step of demand behind the servos' lag (docs/robustness.md)
   clip_at_torque_limits: true       # the law clips at the robot file's limits, coupling-aware
   anti_windup: conditional_integration
   friction_compensation: true       # the robot file's friction ...

@@ -46,6 +46,10 @@ bool measure_start(RigidBodyDynamics& model, const PpcParameters& law, const Rob
     out[i].velocity_room_rad_s = rho * c2 - peak_velocity(trajectory[k]);
     out[i].acceleration_room_rad_s2 =
         kStartAccelerationShare * (robot.limits[k].torque_continuous_nm - sustained) / mass(i, i);
+    // The law's demand moves no faster than its slew rate, whatever the torque would allow.
+    if (law.velocity_demand_rate_rad_s2 > 0.0 && out[i].acceleration_room_rad_s2 > 0.0) {
+      out[i].acceleration_room_rad_s2 = std::min(out[i].acceleration_room_rad_s2, law.velocity_demand_rate_rad_s2);
+    }
   }
   return true;
 }

@@ -40,9 +40,9 @@ AdaptivePpcController::AdaptivePpcController(PpcParameters parameters, RigidBody
       mass_factor_(n_),
       clip_factor_(n_),
       diagnostics_(static_cast<std::size_t>(n_)) {
-  for (JointVector* v :
-       {&d_hat_, &previous_torque_, &previous_alpha1_, &filtered_alphadot_, &alphadot_without_acceleration_,
-        &alpha1_velocity_slope_, &command_, &coriolis_, &gravity_, &bias_, &acceleration_}) {
+  for (JointVector* v : {&d_hat_, &previous_torque_, &previous_alpha1_, &filtered_alphadot_, &previous_demand_,
+                         &alphadot_without_acceleration_, &alpha1_velocity_slope_, &command_, &coriolis_, &gravity_,
+                         &bias_, &acceleration_}) {
     v->setZero(n_);
   }
   mass_.setZero(n_, n_);
@@ -59,6 +59,7 @@ void AdaptivePpcController::reset(const JointState& /*initial*/) noexcept {
   previous_torque_.setZero(n_);
   previous_alpha1_.setZero(n_);
   filtered_alphadot_.setZero(n_);
+  previous_demand_.setZero(n_);
   first_step_ = true;
 }
 
@@ -69,6 +70,7 @@ void AdaptivePpcController::continue_from(const JointController& previous) noexc
   previous_torque_ = other->previous_torque_;
   previous_alpha1_ = other->previous_alpha1_;
   filtered_alphadot_ = other->filtered_alphadot_;
+  previous_demand_ = other->previous_demand_;
   first_step_ = other->first_step_;
 }
 
@@ -113,6 +115,8 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
     alpha1.derivative = 0.0;
     alpha1_slope = 0.0;
   }
+  d.velocity_demand_slewed = slew_velocity_demand(i, x2, alpha1.value, alpha1.derivative, alpha1_slope);
+  d.velocity_demand = previous_demand_[i];
   d.omega1 = p.omega1.value;
   d.omega2 = v.omega2.value;
   d.beta1 = p.beta1.value;
@@ -137,6 +141,34 @@ bool AdaptivePpcController::cap_velocity_demand(int i, double& alpha1) const noe
   const double demanded = inverse_velocity_transform(alpha1, h2, c2);
   if (std::abs(demanded) <= cap * c2) return false;
   alpha1 = velocity_terms<double>(std::copysign(cap * c2, demanded), h2, c2).psi2;
+  return true;
+}
+
+// Beyond the paper: the velocity alpha_1 stands for changes by at most velocity_demand_rate T a
+// period, from the measured velocity at the first step. A start far from its reference, or a cap
+// reached, then asks for its speed at a bounded acceleration instead of in one step: behind a
+// read delay and a current loop's lag, a step of demand overshoots by the acceleration it
+// commands times the lag. A slewed demand moves at +-rate: alphadot_1 = Omega_2 (+-rate), no
+// slope in x_2. Records the demand used, slewed or not.
+bool AdaptivePpcController::slew_velocity_demand(int i, double velocity, double& alpha1, double& alpha1_rate,
+                                                 double& slope) noexcept {
+  const auto idx = static_cast<std::size_t>(i);
+  const double h2 = parameters_.gains[idx].h2;
+  const double c2 = parameters_.performance.joints[idx].velocity_bound_rad_s;
+  const double demanded = inverse_velocity_transform(alpha1, h2, c2);
+  const double rate = parameters_.velocity_demand_rate_rad_s2;
+  if (first_step_) previous_demand_[i] = velocity;
+  const double change = demanded - previous_demand_[i];
+  if (!(rate > 0.0) || std::abs(change) <= rate * parameters_.control_period_s) {
+    previous_demand_[i] = demanded;
+    return false;
+  }
+  const double used = previous_demand_[i] + std::copysign(rate * parameters_.control_period_s, change);
+  const VelocityTerms<double> v = velocity_terms<double>(used, h2, c2);
+  alpha1 = v.psi2;
+  alpha1_rate = std::copysign(rate, change) * v.omega2;
+  slope = 0.0;
+  previous_demand_[i] = used;
   return true;
 }
 
@@ -282,16 +314,14 @@ StepResult AdaptivePpcController::step(double t_s, const JointState& state, cons
     return StepResult::fault(FaultReason::DynamicsFailure);
   }
   // h = C dq + G, plus (beyond the paper) the identified friction at the reference velocity or
-  // at the velocity alpha_1 asks for (psi_2^-1(alpha_1), inside h_2 c_2 and under the cap).
+  // at the velocity alpha_1 asks for (psi_2^-1(alpha_1), inside h_2 c_2, capped and slewed).
   bias_ = coriolis_ + gravity_;
   if (parameters_.friction_compensation) {
     for (int i = 0; i < n_; ++i) {
       const auto idx = static_cast<std::size_t>(i);
       const JointFriction& f = parameters_.friction[idx];
-      const double v = parameters_.friction_velocity == FrictionVelocity::Demand
-                           ? inverse_velocity_transform(diagnostics_[idx].alpha1, parameters_.gains[idx].h2,
-                                                        parameters_.performance.joints[idx].velocity_bound_rad_s)
-                           : reference.velocity[i];
+      const double v = parameters_.friction_velocity == FrictionVelocity::Demand ? diagnostics_[idx].velocity_demand
+                                                                                 : reference.velocity[i];
       bias_[i] +=
           f.viscous_nm_s_per_rad * v + f.coulomb_nm * std::tanh(v / parameters_.friction_smoothing_velocity_rad_s);
     }

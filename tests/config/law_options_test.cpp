@@ -52,6 +52,7 @@ TEST(GainsLoader, LeavesLawOptionsAtThePapersLawByDefault) {
   const ControllerConfig c = load_gains(shipped_gains_path("paper_sim"), 4);
   EXPECT_EQ(c.ppc.velocity_step, VelocityStep::Tangent);
   EXPECT_DOUBLE_EQ(c.ppc.velocity_demand_limit, 0.0);
+  EXPECT_DOUBLE_EQ(c.ppc.velocity_demand_rate_rad_s2, 0.0);
   EXPECT_FALSE(c.ppc.clip_at_torque_limits);
   EXPECT_EQ(c.ppc.anti_windup, AntiWindup::None);
   EXPECT_FALSE(c.ppc.friction_compensation);
@@ -67,13 +68,22 @@ TEST(GainsLoader, LoadsShippedSampledRateGainsWithTheirLawOptions) {
     double demand_limit, gamma, lambda_inf, h_u, c2;
     std::vector<double> k1, k2, kd;
     FrictionVelocity friction_velocity;
+    double demand_rate;
   };
   const std::vector<double> sampled_k1{5, 11, 10, 5}, sampled_k2{50, 150, 150, 50}, paper_kd{1, 2000, 5000, 1};
-  for (const Shipped& f :
-       {Shipped{"qarm_sim_500hz", 0.6, 2.0, 0.005, 5.0, 2.5, sampled_k1, sampled_k2, paper_kd,
-                FrictionVelocity::Reference},
-        Shipped{"qarm_hw", 0.5, 0.5, 0.05, 10.0, 1.0, {5, 11, 10, 5}, {50, 150, 150, 150}, {1, 500, 500, 1},
-                FrictionVelocity::Demand}}) {
+  for (const Shipped& f : {Shipped{"qarm_sim_500hz", 0.6, 2.0, 0.005, 5.0, 2.5, sampled_k1, sampled_k2, paper_kd,
+                                   FrictionVelocity::Reference, 0.0},
+                           Shipped{"qarm_hw",
+                                   0.5,
+                                   0.5,
+                                   0.05,
+                                   10.0,
+                                   1.0,
+                                   {5, 11, 10, 5},
+                                   {50, 150, 150, 150},
+                                   {1, 500, 500, 1},
+                                   FrictionVelocity::Demand,
+                                   10.0}}) {
     SCOPED_TRACE(f.name);
     const ControllerConfig c = load_gains(shipped_gains_path(f.name), 4);
     EXPECT_EQ(c.law, "adaptive_ppc");
@@ -83,6 +93,7 @@ TEST(GainsLoader, LoadsShippedSampledRateGainsWithTheirLawOptions) {
     EXPECT_EQ(c.ppc.anti_windup, AntiWindup::ConditionalIntegration);
     EXPECT_TRUE(c.ppc.friction_compensation);
     EXPECT_EQ(c.ppc.friction_velocity, f.friction_velocity);
+    EXPECT_DOUBLE_EQ(c.ppc.velocity_demand_rate_rad_s2, f.demand_rate);
     EXPECT_DOUBLE_EQ(c.ppc.friction_smoothing_velocity_rad_s, 0.01);
     ASSERT_EQ(c.ppc.gains.size(), 4U);
     ASSERT_EQ(c.ppc.performance.joints.size(), 4U);
@@ -121,6 +132,17 @@ TEST(GainsLoader, RejectsVelocityDemandLimitOutsideHalfOpenUnitInterval) {
     expect_replacement_rejected("qarm_sim_500hz", "velocity_demand_limit: 0.6",
                                 std::string("velocity_demand_limit: ") + bad, "adaptive_ppc.velocity_demand_limit",
                                 "must be a fraction of c2 in [0, 1)");
+  }
+}
+
+TEST(GainsLoader, ReadsTheVelocityDemandRateAndRefusesOneOutsideItsRule) {
+  const std::string from = "velocity_demand_rate_rad_s2: 10.0";
+  EXPECT_DOUBLE_EQ(load_with("qarm_hw", from, "velocity_demand_rate_rad_s2: 0").ppc.velocity_demand_rate_rad_s2, 0.0);
+  EXPECT_DOUBLE_EQ(load_with("qarm_hw", from, "velocity_demand_rate_rad_s2: 2.5").ppc.velocity_demand_rate_rad_s2, 2.5);
+  for (const char* bad : {"-1", "1e308", ".nan", ".inf", "fast", "[10, 10, 10, 10]"}) {
+    SCOPED_TRACE(bad);
+    expect_replacement_rejected("qarm_hw", from, std::string("velocity_demand_rate_rad_s2: ") + bad,
+                                "adaptive_ppc.velocity_demand_rate_rad_s2", "in [0, 1000]");
   }
 }
 

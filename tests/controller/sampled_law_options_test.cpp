@@ -170,6 +170,43 @@ TEST_F(SampledLawTest, FrictionAtTheDemandedVelocityPushesTheWayTheLawDrives) {
   }
 }
 
+// From rest, a capped demand of -0.1 c_2 = -0.25 rad/s reached at 5 rad/s^2: 0.01 rad/s a period
+// for 24 periods, each with alphadot_1 = Omega_2 (-5); then the cap, unslewed, with no derivative.
+TEST_F(SampledLawTest, TheVelocityDemandMovesAtItsSlewRateAndAlphadotFollows) {
+  reference_.velocity.setZero();
+  state_.position = Eigen::Vector4d(0.0, 0.4, 0.4, 0.0);
+  state_.velocity.setZero();
+  params_.velocity_demand_limit = 0.1;
+  params_.velocity_demand_rate_rad_s2 = 5.0;
+  AdaptivePpcController law(params_, dynamics_);
+  for (int k = 1; k <= 30; ++k) {
+    ASSERT_TRUE(law.step(0.002 * (k - 1), state_, reference_, torque_).is_ok()) << k;
+    for (int i : {1, 2}) {
+      const auto& d = law.diagnostics(i);
+      const double c2 = params_.performance.joints[static_cast<std::size_t>(i)].velocity_bound_rad_s;
+      const double h2 = params_.gains[static_cast<std::size_t>(i)].h2;
+      const double expected = -std::min(0.01 * k, 0.1 * c2);
+      ASSERT_NEAR(d.velocity_demand, expected, 1e-12) << "joint " << i << ", period " << k;
+      EXPECT_NEAR(d.alpha1, velocity_terms<double>(expected, h2, c2).psi2, 1e-9) << i << " " << k;
+      if (k < 25) {  // the 25th step lands on the cap within one step: not slewed
+        EXPECT_TRUE(d.velocity_demand_slewed) << i << " " << k;
+        EXPECT_NEAR(d.alphadot1, -5.0 * velocity_terms<double>(expected, h2, c2).omega2, 1e-9) << i << " " << k;
+      } else {
+        EXPECT_FALSE(d.velocity_demand_slewed) << i << " " << k;
+        EXPECT_TRUE(d.velocity_demand_limited) << i << " " << k;
+        EXPECT_EQ(d.alphadot1, 0.0) << i << " " << k;
+      }
+    }
+  }
+  // Without a rate the demand is the cap from the first period: the paper's law with the cap.
+  params_.velocity_demand_rate_rad_s2 = 0.0;
+  AdaptivePpcController unslewed(params_, dynamics_);
+  ASSERT_TRUE(unslewed.step(0.0, state_, reference_, torque_).is_ok());
+  EXPECT_NEAR(unslewed.diagnostics(1).velocity_demand, -0.1 * params_.performance.joints[1].velocity_bound_rad_s,
+              1e-12);
+  EXPECT_FALSE(unslewed.diagnostics(1).velocity_demand_slewed);
+}
+
 TEST_F(SampledLawTest, DefaultsAreThePapersLaw) {
   const PpcParameters defaults;
   EXPECT_EQ(defaults.velocity_step, VelocityStep::Tangent);
@@ -178,6 +215,7 @@ TEST_F(SampledLawTest, DefaultsAreThePapersLaw) {
   EXPECT_EQ(defaults.anti_windup, AntiWindup::None);
   EXPECT_FALSE(defaults.friction_compensation);
   EXPECT_EQ(defaults.friction_velocity, FrictionVelocity::Reference);
+  EXPECT_EQ(defaults.velocity_demand_rate_rad_s2, 0.0);
   EXPECT_EQ(params_.velocity_step, VelocityStep::Tangent);  // paper_sim.yaml sets none of them
   EXPECT_FALSE(params_.clip_at_torque_limits);
 }

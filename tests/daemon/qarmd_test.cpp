@@ -202,6 +202,37 @@ TEST(Qarmd, TheWristClosesALargeStartUnderDelayAndExtraFrictionWithTheFrictionAt
   }
 }
 
+// The wrist, 0.3 rad out, behind 2 cycles of read delay and a 2 ms current loop, with half the
+// model's friction and 1.15x its torque constant. A demand that steps to its cap at once has the
+// 0.0007 kg m^2 link accelerate at some 140 rad/s^2 for the 7 ms before the law sees it, past c_2;
+// a demand slewed at 10 rad/s^2 does not (docs/robustness.md).
+TEST(Qarmd, ASlewedVelocityDemandKeepsTheWristInsideItsBoundBehindTheServosLag) {
+  for (const double rate : {0.0, 10.0}) {
+    SCOPED_TRACE(rate);
+    config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_hw.yaml"));
+    for (const auto& [key, value] : {std::pair<const char*, double>{"read_delay_cycles", 2},
+                                     {"current_lag_s", 0.002},
+                                     {"friction_scale", 0.5},
+                                     {"torque_constant_scale", 1.15}}) {
+      config::set_plant_option(s, key, value, "test");
+    }
+    s.controller.ppc.velocity_demand_rate_rad_s2 = rate;
+    s.initial.position = Eigen::Vector4d(0.3, 0.4, 0.4, 0.3);
+    s.duration_s = 6.0;
+    const SimulationResult r = run_simulation(s);
+    ASSERT_TRUE(r.start_refused.ok()) << describe(r.start_refused);
+    if (rate == 0.0) {
+      EXPECT_GT(r.joints[3].peak_abs_velocity, r.joints[3].velocity_bound) << "the step of demand overshoots";
+      continue;
+    }
+    EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
+    for (const auto& j : r.joints) {
+      EXPECT_EQ(j.velocity_bound_violations, 0);
+      EXPECT_EQ(j.true_velocity_bound_violations, 0);
+    }
+  }
+}
+
 // A start the envelope cannot carry ends qarmd (loop.mode run) with exit status 6 and the reason,
 // before the torque was ever on; summary.json is still written.
 TEST(Qarmd, ARefusedStartExitsSixBeforeAnyTorque) {

@@ -53,7 +53,8 @@ inline constexpr double kStartGravityMargin = 1.3;
 /// its peak speed), the robot file and the law's model:
 ///   velocity room      v = rho c_2 - max |xdot_d|  (rho the law's velocity_demand_limit, 1 if none)
 ///   sustained torque   tau_s = 1.3 max(|G(q)|, |G(x_d(0))|) + B_v min(rho c_2, c_2) + B_c
-///   acceleration room  a = 0.5 (tau_continuous - tau_s) / M_ii(q)
+///   acceleration room  a = 0.5 (tau_continuous - tau_s) / M_ii(q), at most the law's
+///                      velocity_demand_rate_rad_s2 when it has one
 /// The continuous rating, not the instantaneous one: the supervisor allows the latter for
 /// torque_overload_s (0.1 s) at a time, and closing a large error takes longer. Real-time safe;
 /// false if the model refused the state.

@@ -139,6 +139,8 @@ struct PpcParameters {
   AntiWindup anti_windup = AntiWindup::None;
   /// > 0: the velocity alpha_1 asks for is capped at this fraction of c_2; 0 = the paper.
   double velocity_demand_limit = 0.0;
+  /// > 0: that velocity changes by at most this much a second [rad/s^2]; 0 = the paper.
+  double velocity_demand_rate_rad_s2 = 0.0;
   /// Adds the robot file's friction Bv v + Bc tanh(v / v_s) to the model's C dq + G, with v
   /// the velocity `friction_velocity` names.
   bool friction_compensation = false;
@@ -152,8 +154,10 @@ struct PpcJointDiagnostics {
   double error = 0, error_bound = 0;
   double g1 = 0, g2 = 0, omega1 = 0, omega2 = 0, beta1 = 0, beta2 = 0;
   double psi2 = 0, z1 = 0, z2 = 0, alpha1 = 0, alphadot1 = 0;
+  double velocity_demand = 0;  ///< psi_2^-1(alpha_1) [rad/s], the velocity alpha_1 stands for
   bool torque_clipped = false;
   bool velocity_demand_limited = false;
+  bool velocity_demand_slewed = false;
 };
 
 class AdaptivePpcController final : public JointController {
@@ -180,13 +184,14 @@ class AdaptivePpcController final : public JointController {
   StepResult transform_joint(int i, double t_s, const JointState& state, const ReferenceSample& reference) noexcept;
   StepResult predict_alphadot() noexcept;
   bool cap_velocity_demand(int i, double& alpha1) const noexcept;
+  bool slew_velocity_demand(int i, double velocity, double& alpha1, double& alpha1_rate, double& slope) noexcept;
   void update_adaptive_law() noexcept;
   void clip_torque(JointVector& torque) noexcept;
 
   PpcParameters parameters_;
   RigidBodyDynamics& nominal_;
   int n_;
-  JointVector d_hat_, previous_torque_, previous_alpha1_, filtered_alphadot_;
+  JointVector d_hat_, previous_torque_, previous_alpha1_, filtered_alphadot_, previous_demand_;
   JointVector alphadot_without_acceleration_, alpha1_velocity_slope_;
   JointVector command_, coriolis_, gravity_, bias_, acceleration_;
   JointMatrix mass_;
