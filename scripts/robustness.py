@@ -45,6 +45,13 @@ PERTURBATIONS = [
     ("torque constant 1.15x", ["torque_constant_scale=1.15"]),
     ("sensing combined: delay 2, current loop 2 ms, speed resolution", ["read_delay_cycles=2", "current_lag_s=0.002",
                                                                        "velocity_resolution_rad_s=0.024"]),
+    ("stiction 0.2 N m with read delay 2 cycles", ["stiction_nm=0.2", "read_delay_cycles=2"]),
+    ("combined: sensing, friction 1.5x, stiction 0.1 N m, Kt 0.85x",
+     ["read_delay_cycles=2", "current_lag_s=0.002", "velocity_resolution_rad_s=0.024", "friction_scale=1.5",
+      "stiction_nm=0.1", "torque_constant_scale=0.85"]),
+    ("combined: sensing, friction 0.5x, Kt 1.15x",
+     ["read_delay_cycles=2", "current_lag_s=0.002", "velocity_resolution_rad_s=0.024", "friction_scale=0.5",
+      "torque_constant_scale=1.15"]),
     ("combined, payload 0.1 kg", ["payload_kg=0.1", "friction_scale=1.5", "stiction_nm=0.2",
                                   "velocity_resolution_rad_s=0.024", "read_delay_cycles=2", "current_lag_s=0.002",
                                   "torque_constant_scale=0.85"]),
@@ -52,6 +59,7 @@ PERTURBATIONS = [
 
 # The baselines are measured on these only.
 BASELINE_PERTURBATIONS = ["nominal", "payload 0.175 kg", "friction 1.5x", "read delay 2 cycles",
+                          "combined: sensing, friction 1.5x, stiction 0.1 N m, Kt 0.85x",
                           "combined, payload 0.1 kg"]
 
 # (label, scenario, gains or None for the scenario's own)
@@ -200,13 +208,14 @@ def ratio_plot(results, path):
 
 
 EXAMPLE_START = "2.8,-1.3,1.2,2.6"
-EXAMPLE_PLANT = {"read_delay_cycles": 2, "current_lag_s": 0.002, "velocity_resolution_rad_s": 0.024}
+EXAMPLE_PLANT = {"read_delay_cycles": 2, "current_lag_s": 0.002, "velocity_resolution_rad_s": 0.024,
+                 "friction_scale": 1.5, "stiction_nm": 0.1, "torque_constant_scale": 0.85}
 
 
 def example(args):
-    """One run of qarm_hw from near the limits with the servos' sensing (2 cycles of delay, a 2 ms
-    current loop, 0.024 rad/s speed steps): every joint's error inside its barrier and its
-    velocity against c_2."""
+    """One run of qarm_hw from near the limits in the combined case with more friction (2 cycles
+    of delay, a 2 ms current loop, 0.024 rad/s speed steps, friction 1.5x, stiction 0.1 N m,
+    torque constant 0.85x): every joint's error inside its barrier and its velocity against c_2."""
     out = OUT / "example"
     if not (args.reuse and (out / "telemetry.csv").exists()):
         text = (ROOT / "config/scenarios/qarm_hw.yaml").read_text()
