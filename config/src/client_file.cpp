@@ -1,7 +1,6 @@
 #include "qarm/config/client_file.hpp"
 
 #include <fcntl.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -15,12 +14,6 @@ namespace qarm::config {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::int64_t monotonic_ns() {
-  timespec now{};
-  ::clock_gettime(CLOCK_MONOTONIC, &now);
-  return static_cast<std::int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
-}
 
 [[noreturn]] void refuse(const std::string& path, const std::string& rule) {
   throw ConfigError(path, 0, 0, "", rule, "");

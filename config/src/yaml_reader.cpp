@@ -13,13 +13,14 @@
 #include <sstream>
 
 namespace qarm::config {
-namespace {
 
 std::int64_t monotonic_ns() {
   timespec now{};
   ::clock_gettime(CLOCK_MONOTONIC, &now);
   return static_cast<std::int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
 }
+
+namespace {
 
 std::string format_number(double v) {
   if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";

@@ -55,6 +55,8 @@ std::string read_config_file(const std::string& path);
 /// Reads the regular file open on `fd` (closed here) with load_yaml_file's rules; a read still
 /// going at `deadline_ns` (CLOCK_MONOTONIC, 0: none) is refused. Throws ConfigError.
 std::string read_config_text(int fd, const std::string& path, std::int64_t deadline_ns);
+/// CLOCK_MONOTONIC now [ns], the clock of read_config_text's deadline.
+std::int64_t monotonic_ns();
 /// Parses text read from `path`; a syntax error becomes a ConfigError at its line and column.
 YAML::Node parse_yaml_text(const std::string& text, const std::string& path);
 

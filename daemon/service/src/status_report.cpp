@@ -87,11 +87,10 @@ namespace {
 nlohmann::json stream_json(const LoopStatus& s, const StreamChannel* channel) {
   if (channel == nullptr) return nullptr;
   const StreamCounters& c = channel->counters;
-  static constexpr std::array<const char*, kStreamVerdicts> kNames{
-      "accepted", "not_streaming", "non_finite",  "stale", "too_fast",  "outside_limits",
-      "velocity", "acceleration",  "cannot_stop", "jump",  "superseded"};
   nlohmann::json verdicts;
-  for (std::size_t i = 0; i < kNames.size(); ++i) verdicts[kNames[i]] = c.verdicts[i].load(std::memory_order_relaxed);
+  for (const auto& [verdict, name] : kStreamVerdictNames) {
+    verdicts[std::string(name)] = c.verdicts[static_cast<std::size_t>(verdict)].load(std::memory_order_relaxed);
+  }
   const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
   return {{"setpoints", verdicts},
           {"timeouts", c.timeouts.load(std::memory_order_relaxed)},

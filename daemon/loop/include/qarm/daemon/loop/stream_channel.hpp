@@ -10,6 +10,7 @@
 
 #include <boost/lockfree/spsc_queue.hpp>
 
+#include "qarm/controller/enum_names.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
 
 namespace qarm::daemon {
@@ -55,6 +56,20 @@ enum class StreamVerdict : std::uint8_t {
   Superseded,     ///< a newer one arrived in the same cycle (the loop takes one a cycle)
 };
 inline constexpr int kStreamVerdicts = 11;
+/// The names `qarmctl stats` and the state's counters use.
+inline constexpr controller::EnumNames<StreamVerdict, kStreamVerdicts> kStreamVerdictNames{{
+    {StreamVerdict::Accepted, "accepted"},
+    {StreamVerdict::NotStreaming, "not_streaming"},
+    {StreamVerdict::NonFinite, "non_finite"},
+    {StreamVerdict::Stale, "stale"},
+    {StreamVerdict::TooFast, "too_fast"},
+    {StreamVerdict::OutsideLimits, "outside_limits"},
+    {StreamVerdict::Velocity, "velocity"},
+    {StreamVerdict::Acceleration, "acceleration"},
+    {StreamVerdict::CannotStop, "cannot_stop"},
+    {StreamVerdict::Jump, "jump"},
+    {StreamVerdict::Superseded, "superseded"},
+}};
 
 struct StreamCounters {
   std::array<std::atomic<long>, kStreamVerdicts> verdicts{};  ///< by StreamVerdict
