@@ -47,6 +47,13 @@ class SampledLawTest : public ::testing::Test {
     reference_.acceleration = Eigen::Vector4d::Zero();
   }
 
+  // The torque of one step of a new law with params_ from state_ towards reference_.
+  JointVector first_torque() {
+    AdaptivePpcController law(params_, dynamics_);
+    EXPECT_TRUE(law.step(0.0, state_, reference_, torque_).is_ok());
+    return torque_;
+  }
+
   // The acceleration the law commands, read back from its torque through the model.
   JointVector commanded_acceleration(const JointVector& torque) {
     JointMatrix m;
@@ -127,12 +134,9 @@ TEST_F(SampledLawTest, AntiWindupHoldsTheEstimateOfAClippedJoint) {
 }
 
 TEST_F(SampledLawTest, FrictionCompensationAddsTheModelFrictionAtTheReferenceVelocity) {
-  AdaptivePpcController plain(params_, dynamics_);
-  ASSERT_TRUE(plain.step(0.0, state_, reference_, torque_).is_ok());
-  const JointVector without = torque_;
+  const JointVector without = first_torque();
   params_.friction_compensation = true;
-  AdaptivePpcController compensated(params_, dynamics_);
-  ASSERT_TRUE(compensated.step(0.0, state_, reference_, torque_).is_ok());
+  torque_ = first_torque();
   for (int i = 0; i < 4; ++i) {
     const auto& f = model_.friction[static_cast<std::size_t>(i)];
     const double v = reference_.velocity[i];
@@ -147,13 +151,9 @@ TEST_F(SampledLawTest, FrictionAtTheDemandedVelocityPushesTheWayTheLawDrives) {
   state_.position = Eigen::Vector4d(0.0, 0.4, 0.4, 0.0);
   state_.velocity.setZero();
   params_.velocity_demand_limit = 0.1;  // the demand on Q2 and Q3 is capped: exactly -0.1 c_2
-  AdaptivePpcController plain(params_, dynamics_);
-  ASSERT_TRUE(plain.step(0.0, state_, reference_, torque_).is_ok());
-  const JointVector without = torque_;
+  const JointVector without = first_torque();
   params_.friction_compensation = true;
-  AdaptivePpcController at_reference(params_, dynamics_);
-  ASSERT_TRUE(at_reference.step(0.0, state_, reference_, torque_).is_ok());
-  EXPECT_NEAR((torque_ - without).norm(), 0.0, 1e-12) << "xdot_d = 0: no friction at the reference velocity";
+  EXPECT_NEAR((first_torque() - without).norm(), 0.0, 1e-12) << "xdot_d = 0: no friction at the reference velocity";
   params_.friction_velocity = FrictionVelocity::Demand;
   AdaptivePpcController at_demand(params_, dynamics_);
   ASSERT_TRUE(at_demand.step(0.0, state_, reference_, torque_).is_ok());
