@@ -110,13 +110,18 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
                                    Dual(p.beta1.value)};
   double alpha1_slope = virtual_control(frozen, dv, gains.k1).derivative;
 
-  d.velocity_demand_limited = cap_velocity_demand(i, alpha1.value);
-  if (d.velocity_demand_limited) {
-    alpha1.derivative = 0.0;
+  // The velocity alpha_1 stands for, capped and slewed (beyond the paper); a demand either
+  // changed stands for a new alpha_1 with the demand's own rate and no slope in x_2.
+  double demand = inverse_velocity_transform(alpha1.value, gains.h2, perf.velocity_bound_rad_s);
+  double demand_rate = 0.0;
+  d.velocity_demand_limited = cap_velocity_demand(i, demand);
+  d.velocity_demand_slewed = slew_velocity_demand(i, x2, demand, demand_rate);
+  if (d.velocity_demand_limited || d.velocity_demand_slewed) {
+    const VelocityTerms<double> shaped = velocity_terms<double>(demand, gains.h2, perf.velocity_bound_rad_s);
+    alpha1 = Dual(shaped.psi2, demand_rate * shaped.omega2);
     alpha1_slope = 0.0;
   }
-  d.velocity_demand_slewed = slew_velocity_demand(i, x2, alpha1.value, alpha1.derivative, alpha1_slope);
-  d.velocity_demand = previous_demand_[i];
+  d.velocity_demand = demand;
   d.omega1 = p.omega1.value;
   d.omega2 = v.omega2.value;
   d.beta1 = p.beta1.value;
@@ -133,14 +138,11 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
 // Beyond the paper: caps the velocity alpha_1 stands for, psi_2^-1(alpha_1), at a fraction of
 // c_2, so that the law never asks for more speed than the actuators can take back within a
 // period or two. A capped demand is constant: no time derivative, no slope in x_2.
-bool AdaptivePpcController::cap_velocity_demand(int i, double& alpha1) const noexcept {
+bool AdaptivePpcController::cap_velocity_demand(int i, double& demand) const noexcept {
   const double cap = parameters_.velocity_demand_limit;
   const double c2 = parameters_.performance.joints[static_cast<std::size_t>(i)].velocity_bound_rad_s;
-  if (!(cap > 0.0) || !std::isfinite(c2)) return false;
-  const double h2 = parameters_.gains[static_cast<std::size_t>(i)].h2;
-  const double demanded = inverse_velocity_transform(alpha1, h2, c2);
-  if (std::abs(demanded) <= cap * c2) return false;
-  alpha1 = velocity_terms<double>(std::copysign(cap * c2, demanded), h2, c2).psi2;
+  if (!(cap > 0.0) || !std::isfinite(c2) || std::abs(demand) <= cap * c2) return false;
+  demand = std::copysign(cap * c2, demand);
   return true;
 }
 
@@ -148,28 +150,19 @@ bool AdaptivePpcController::cap_velocity_demand(int i, double& alpha1) const noe
 // period, from the measured velocity at the first step. A start far from its reference, or a cap
 // reached, then asks for its speed at a bounded acceleration instead of in one step: behind a
 // read delay and a current loop's lag, a step of demand overshoots by the acceleration it
-// commands times the lag. A slewed demand moves at +-rate: alphadot_1 = Omega_2 (+-rate), no
-// slope in x_2. Records the demand used, slewed or not.
-bool AdaptivePpcController::slew_velocity_demand(int i, double velocity, double& alpha1, double& alpha1_rate,
-                                                 double& slope) noexcept {
-  const auto idx = static_cast<std::size_t>(i);
-  const double h2 = parameters_.gains[idx].h2;
-  const double c2 = parameters_.performance.joints[idx].velocity_bound_rad_s;
-  const double demanded = inverse_velocity_transform(alpha1, h2, c2);
-  const double rate = parameters_.velocity_demand_rate_rad_s2;
+// commands times the lag. A slewed demand moves at +-rate (`rate`). Records the demand used,
+// slewed or not.
+bool AdaptivePpcController::slew_velocity_demand(int i, double velocity, double& demand, double& rate) noexcept {
+  const double limit = parameters_.velocity_demand_rate_rad_s2;
   if (first_step_) previous_demand_[i] = velocity;
-  const double change = demanded - previous_demand_[i];
-  if (!(rate > 0.0) || std::abs(change) <= rate * parameters_.control_period_s) {
-    previous_demand_[i] = demanded;
-    return false;
+  const double change = demand - previous_demand_[i];
+  const bool slewed = limit > 0.0 && std::abs(change) > limit * parameters_.control_period_s;
+  if (slewed) {
+    demand = previous_demand_[i] + std::copysign(limit * parameters_.control_period_s, change);
+    rate = std::copysign(limit, change);
   }
-  const double used = previous_demand_[i] + std::copysign(rate * parameters_.control_period_s, change);
-  const VelocityTerms<double> v = velocity_terms<double>(used, h2, c2);
-  alpha1 = v.psi2;
-  alpha1_rate = std::copysign(rate, change) * v.omega2;
-  slope = 0.0;
-  previous_demand_[i] = used;
-  return true;
+  previous_demand_[i] = demand;
+  return slewed;
 }
 
 StepResult AdaptivePpcController::predict_alphadot() noexcept {

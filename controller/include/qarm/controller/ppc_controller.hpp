@@ -183,8 +183,8 @@ class AdaptivePpcController final : public JointController {
  private:
   StepResult transform_joint(int i, double t_s, const JointState& state, const ReferenceSample& reference) noexcept;
   StepResult predict_alphadot() noexcept;
-  bool cap_velocity_demand(int i, double& alpha1) const noexcept;
-  bool slew_velocity_demand(int i, double velocity, double& alpha1, double& alpha1_rate, double& slope) noexcept;
+  bool cap_velocity_demand(int i, double& demand) const noexcept;
+  bool slew_velocity_demand(int i, double velocity, double& demand, double& rate) noexcept;
   void update_adaptive_law() noexcept;
   void clip_torque(JointVector& torque) noexcept;
 
