@@ -191,11 +191,11 @@ void ControlLoop::take_setpoints(double t_s) noexcept {
   if (channel == nullptr) return;
   // One setpoint a cycle, the newest: a client that sends faster, or in bursts, cannot move the
   // reference further in a cycle than one setpoint may. At most the queue's capacity is taken.
-  StreamSetpoint& newest = stream_setpoint_;
+  // A pop that finds the queue empty leaves `newest` as it was: the last one popped.
+  StreamSetpoint newest;
   bool have = false;
-  for (std::size_t k = 0; k < StreamChannel::kSetpointCapacity && channel->pop(stream_scratch_); ++k) {
+  for (std::size_t k = 0; k < StreamChannel::kSetpointCapacity && channel->pop(newest); ++k) {
     if (have) channel->count(StreamVerdict::Superseded);
-    newest = stream_scratch_;
     have = true;
   }
   if (!have) return;

@@ -218,7 +218,6 @@ class ControlLoop {
   bool streaming_ = false;  ///< the reference is the stream's (from a start --stream until another start or move)
   LatencyHistogram stream_latency_;  ///< a setpoint's send to the cycle that takes it
   StreamSample stream_sample_;
-  StreamSetpoint stream_setpoint_, stream_scratch_;
   ReferenceTiming reference_timing_;
   controller::VelocityEstimator estimator_;
   Supervisor supervisor_;
