@@ -192,6 +192,28 @@ class CountingHardware final : public hal::JointHardware {
   long reads_ = 0;
 };
 
+// qarmd on `c` (service mode, the command socket) on the simulated arm, behind hardware that
+// counts the loop thread's allocations from its 20th read; constructed once it has run 30 cycles.
+struct CountedService {
+  explicit CountedService(const config::DaemonConfig& c)
+      : backend(c.run, clock), hardware(backend, 20), daemon(c, hardware, clock, &backend, test::quiet_options(c)) {
+    daemon.start();
+    test::wait_for_status(c.commands.socket_path, [](const nlohmann::json& x) { return x.value("cycle", 0L) > 30; });
+  }
+  // Ends the counting at the loop's next read, then qarmd.
+  DaemonResult finish() {
+    hardware.stop.store(true);
+    EXPECT_TRUE(test::wait_until([&] { return hardware.counted.load() >= 0; })) << "the counting never ended";
+    daemon.request_stop();
+    return daemon.join();
+  }
+
+  VirtualClock clock;
+  SimulatedBackend backend;
+  CountingHardware hardware;
+  Daemon daemon;
+};
+
 long loop_thread_allocations(config::DaemonConfig c, LoopClock& clock, long first, long last) {
   std::unique_ptr<CountingHardware> counter;
   const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
@@ -277,11 +299,8 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStopping) {
 TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   using nlohmann::json;
   const config::DaemonConfig c = test::service_config();
-  VirtualClock clock;
-  SimulatedBackend backend(c.run, clock);
-  CountingHardware hardware(backend, 20);
-  Daemon daemon(c, hardware, clock, &backend, test::quiet_options(c));
-  daemon.start();
+  CountedService service(c);
+  CountingHardware& hardware = service.hardware;
   const std::string& socket = c.commands.socket_path;
   const auto state_is = [](const char* s) {
     return [s](const json& x) { return x.value("state", std::string()) == s; };
@@ -291,7 +310,6 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
     EXPECT_TRUE(reply.value("ok", false)) << request.dump() << " -> " << reply.dump();
     return reply;
   };
-  test::wait_for_status(socket, [](const json& x) { return x.value("cycle", 0L) > 30; });
   ASSERT_TRUE(hardware.counting.load());
   // Every command the loop takes, each with its cycles after: start, hold, resume, a reload
   // and its blend, stop, a start with a new trajectory, moves, waypoints, and the stops.
@@ -324,13 +342,10 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   test::wait_for_status(socket, [](const json& x) { return x.value("runs", 0) == 4 && x.value("t", 0.0) > 14.2; });
   ok({{"cmd", "stop"}});
   test::wait_for_status(socket, state_is("ready"));
-  hardware.stop.store(true);
-  ASSERT_TRUE(test::wait_until([&] { return hardware.counted.load() >= 0; })) << "the counting never ended";
-  daemon.request_stop();
-  const DaemonResult r = daemon.join();
+  const DaemonResult r = service.finish();
   EXPECT_EQ(r.exit_code, kExitOk);
-  EXPECT_EQ(daemon.loop().reloads(), 1);
-  EXPECT_EQ(daemon.loop().runs(), 4);
+  EXPECT_EQ(service.daemon.loop().reloads(), 1);
+  EXPECT_EQ(service.daemon.loop().runs(), 4);
   EXPECT_EQ(hardware.counted.load(), 0);
 }
 
@@ -340,13 +355,9 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStreaming) {
   using nlohmann::json;
   config::DaemonConfig c = test::service_config();
   c.commands.stream_socket_path = (test::scratch_directory() / "stream.sock").string();
-  VirtualClock clock;
-  SimulatedBackend backend(c.run, clock);
-  CountingHardware hardware(backend, 20);
-  Daemon daemon(c, hardware, clock, &backend, test::quiet_options(c));
-  daemon.start();
+  CountedService service(c);
+  CountingHardware& hardware = service.hardware;
   const std::string& socket = c.commands.socket_path;
-  test::wait_for_status(socket, [](const json& x) { return x.value("cycle", 0L) > 30; });
   ASSERT_TRUE(hardware.counting.load());
   const json started = test::request(socket, {{"cmd", "start"}, {"stream", true}});
   ASSERT_TRUE(started.value("ok", false)) << started.dump();
@@ -364,15 +375,12 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStreaming) {
     if (k % 50 == 0) sp.q[1] -= 1.0;
     client.latest();
   }
-  const StreamCounters& counters = *daemon.stream_counters();
+  const StreamCounters& counters = *service.daemon.stream_counters();
   ASSERT_TRUE(test::wait_until(
       [&] { return counters.setpoints_received.load() + counters.setpoints_dropped.load() == 300; }, 20.0));
   // Silent now: slows to rest and holds.
   test::wait_for_status(socket, [](const json& x) { return x.value("stream", std::string()) == "held"; });
-  hardware.stop.store(true);
-  ASSERT_TRUE(test::wait_until([&] { return hardware.counted.load() >= 0; })) << "the counting never ended";
-  daemon.request_stop();
-  const DaemonResult r = daemon.join();
+  const DaemonResult r = service.finish();
   EXPECT_EQ(r.exit_code, kExitOk);
   EXPECT_GT(counters.verdicts[static_cast<std::size_t>(StreamVerdict::Accepted)].load(), 0);
   EXPECT_GT(counters.states_sent.load(), 0);
