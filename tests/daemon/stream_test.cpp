@@ -1,9 +1,12 @@
 // The setpoint stream (docs/streaming.md): its layout, the loop's checks of each setpoint, and
 // a client streaming into qarmd on the virtual clock, one setpoint a cycle, through the socket.
 
+#include <grp.h>
 #include <gtest/gtest.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,8 +17,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <numbers>
+#include <random>
 #include <thread>
 
 #include "cli_support.hpp"
@@ -168,6 +173,10 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
   StreamSetpoint nan = setpoint(2, 10.002, 0.2);
   nan.q[2] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(stream.offer(nan, 0.002), StreamVerdict::NonFinite);
+  StreamSetpoint nan_velocity = setpoint(2, 10.002, 0.2);
+  nan_velocity.flags = 1;  // a velocity given, one of it NaN: every comparison with it would pass
+  nan_velocity.dq[1] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(stream.offer(nan_velocity, 0.002), StreamVerdict::NonFinite);
   EXPECT_EQ(stream.offer(setpoint(2, 10.002, 1.5), 0.002), StreamVerdict::OutsideLimits);
   EXPECT_EQ(stream.offer(setpoint(2, 10.002, 0.21), 0.002), StreamVerdict::Jump);  // 10 mrad in a period
   StreamSetpoint quick = setpoint(2, 10.002, 0.2);
@@ -183,7 +192,7 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
   given.flags = 2;  // an acceleration given
   given.ddq.fill(3.0);
   EXPECT_EQ(stream.offer(given, 0.002), StreamVerdict::Acceleration);
-  EXPECT_EQ(stream.rejected(), 11u);
+  EXPECT_EQ(stream.rejected(), 12u);
   controller::ReferenceSample r = at_rest(0.0);
   EXPECT_FALSE(stream.evaluate(0.004, r));
   EXPECT_EQ(r.position[0], 0.2) << "the last good setpoint is kept";
@@ -214,6 +223,51 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
   }
   EXPECT_EQ(verdict, StreamVerdict::CannotStop);
   EXPECT_LT(q + v * 0.1 - 1.0, v * v / 2.0) << "refused only once the stop would pass the limit";
+}
+
+// 0.0015 rad a period is 0.75 rad/s, 1.5 times the 0.5 rad/s limit, yet inside the two periods'
+// jump. Neither a client's clock that runs fast nor a velocity it gives that the positions do not
+// keep makes that motion look slower: over loop time t the reference goes no further than the
+// speed limit allows over 1.05 t plus one timeout.
+TEST(StreamReference, NeitherAFastClockNorAGivenVelocityMakesAMotionLookSlower) {
+  struct Case {
+    const char* what;
+    double clock_step;  ///< the client's time a setpoint [s]
+    bool velocity_given;
+  };
+  for (const Case c : {Case{"a clock 50 times fast", 0.1, false}, Case{"a velocity of 0 given", 0.002, true}}) {
+    StreamReference stream(limits());
+    stream.begin(at_rest(0.0), 0.0);
+    controller::ReferenceSample r = at_rest(0.0);
+    for (std::uint64_t k = 0; k < 500; ++k) {
+      const double t = 0.002 * static_cast<double>(k);
+      StreamSetpoint s = setpoint(k + 1, c.clock_step * static_cast<double>(k), 0.0015 * static_cast<double>(k));
+      if (c.velocity_given) s.flags = 1;  // dq all 0
+      stream.offer(s, t);
+      stream.evaluate(t, r);
+      ASSERT_LE(std::abs(r.position[0]), 0.5 * (1.05 * t + 0.1) + 1e-12) << c.what << ", at t = " << t;
+    }
+    // Refused from the second or third on, until the silence slowed it to rest.
+    EXPECT_LE(stream.sequence(), 2u) << c.what;
+    EXPECT_EQ(stream.mode(), StreamMode::Held) << c.what;
+  }
+}
+
+// An honest client at 100 Hz whose setpoints reach the loop up to two periods late, at random, for
+// 20 s: its clock runs ahead of the loop's and falls behind again, and every setpoint is taken.
+TEST(StreamReference, SetpointsThatArriveWithJitterAreTakenForAsLongAsTheStreamLasts) {
+  StreamReference stream(limits());
+  stream.begin(at_rest(0.0), 0.0);
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> late(0, 2);
+  for (std::uint64_t k = 0; k < 2000; ++k) {
+    const double t_client = 0.01 * static_cast<double>(k);
+    // From rest: at most 0.4 rad/s and 0.32 rad/s^2.
+    const double q = 0.4 * (1.0 - std::cos(0.8 * t_client));
+    ASSERT_EQ(stream.offer(setpoint(k + 1, t_client, q), t_client + 0.002 * late(rng)), StreamVerdict::Accepted)
+        << "at " << t_client << " s";
+  }
+  EXPECT_EQ(stream.rejected(), 0u);
 }
 
 // Silence for the timeout: each joint slows to rest at the acceleration limit, where
@@ -362,6 +416,18 @@ struct StreamService {
   SteppedHardware hardware;
   Daemon daemon;
 };
+
+/// 200 setpoints from `centre`, Q2 speeding up at 0.2 rad/s^2 from rest to 0.08 rad/s.
+void speed_up(StreamService& s, stream::Client& client, const stream::Joints& centre) {
+  for (int k = 1; k <= 200; ++k) {
+    stream::Setpoint sp;
+    sp.sequence = static_cast<std::uint64_t>(k);
+    sp.t_s = k * 0.002;
+    sp.q = centre;
+    sp.q[1] += 0.1 * (k * 0.002) * (k * 0.002);
+    s.send_and_step(client, sp);
+  }
+}
 
 /// Starts a stream from ready and connects a client; the loop is stepped from here on.
 stream::Client start_streaming(StreamService& s) {
@@ -538,7 +604,6 @@ TEST(StreamSocket, MalformedMessagesCounted) {
 // the state says so; `start` alone does not resume it, `start --stream` streams again.
 TEST(StreamSocket, AVanishedClientLeavesTheArmHeld) {
   StreamService s(stream_config());
-  std::uint64_t cycle = 0;
   stream::Joints centre{};
   {
     stream::Client client = start_streaming(s);
@@ -547,15 +612,7 @@ TEST(StreamSocket, AVanishedClientLeavesTheArmHeld) {
     ASSERT_TRUE(first);
     ASSERT_EQ(first->mode, stream::StreamMode::Following);
     centre = first->q_ref;
-    for (int k = 1; k <= 200; ++k) {
-      stream::Setpoint sp;
-      sp.sequence = static_cast<std::uint64_t>(k);
-      sp.t_s = k * 0.002;
-      sp.q = centre;
-      sp.q[1] += 0.1 * (k * 0.002) * (k * 0.002);  // 0.2 rad/s^2 from rest
-      s.send_and_step(client, sp);
-    }
-    cycle = first->cycle + 200;
+    speed_up(s, client, centre);
   }  // gone, mid-stream, moving at 0.08 rad/s
   s.hardware.release();
   const json held = test::wait_for_status(s.config.commands.socket_path, [](const json& x) {
@@ -574,7 +631,102 @@ TEST(StreamSocket, AVanishedClientLeavesTheArmHeld) {
   const json again = s.ask({{"cmd", "start"}, {"stream", true}});
   EXPECT_TRUE(again.value("ok", false)) << again.dump();
   EXPECT_EQ(again.value("result", std::string()), "streaming");
-  EXPECT_GT(cycle, 0u);
+}
+
+// A client that stays but sends nothing more is told, state by state: following for the timeout,
+// then slowing, then held, with qarmd holding.
+TEST(StreamSocket, ASilentClientIsToldTheArmSlowsToRestAndHolds) {
+  StreamService s(stream_config());
+  stream::Client client = start_streaming(s);
+  ASSERT_TRUE(client.connected());
+  const std::optional<stream::State> first = s.step_and_read(client);
+  ASSERT_TRUE(first);
+  speed_up(s, client, first->q_ref);
+  const std::uint64_t last_setpoint = first->cycle + 200;
+  std::uint64_t slowing_from = 0;
+  std::uint64_t held_from = 0;
+  stream::StreamMode mode = stream::StreamMode::Following;
+  for (int k = 0; k < 300 && held_from == 0; ++k) {
+    s.hardware.step();
+    while (auto st = client.receive(0)) {
+      ASSERT_GE(static_cast<int>(st->mode), static_cast<int>(mode)) << "cycle " << st->cycle << ": never back";
+      if (st->mode == stream::StreamMode::Slowing && slowing_from == 0) slowing_from = st->cycle;
+      if (st->mode == stream::StreamMode::Held && held_from == 0) held_from = st->cycle;
+      if (st->mode == stream::StreamMode::Held) {
+        EXPECT_EQ(st->state, 3u) << "holding";
+      }
+      mode = st->mode;
+    }
+  }
+  const std::optional<stream::State> last = s.step_and_read(client);
+  ASSERT_TRUE(last);
+  EXPECT_EQ(last->mode, stream::StreamMode::Held);
+  EXPECT_EQ(last->state, 3u);
+  // 0.1 s of silence is 50 cycles; 0.08 rad/s at the acceleration limit stops in 0.08 / a.
+  ASSERT_GT(slowing_from, 0u);
+  ASSERT_GT(held_from, slowing_from);
+  EXPECT_NEAR(static_cast<double>(slowing_from - last_setpoint), 50.0, 2.0);
+  const double stop_cycles = 0.08 / s.config.motion.acceleration_max_rad_s2 / 0.002;
+  EXPECT_NEAR(static_cast<double>(held_from - slowing_from), stop_cycles, 2.0);
+  EXPECT_EQ(s.daemon.stream_counters()->timeouts.load(), 1);
+}
+
+// The command socket's peer rules, on the stream socket: its mode and group; a user outside the
+// group refused; a group member in; a second client refused while it streams; root takes the slot.
+TEST(StreamSocket, OnlyRootAndTheGroupGetInOneAtATimeAndRootTakesTheSlot) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to connect as other users";
+  group* nogroup = ::getgrnam("nogroup");
+  if (nogroup == nullptr) GTEST_SKIP() << "no group 'nogroup' here";
+  const gid_t allowed = nogroup->gr_gid;
+  config::DaemonConfig c = stream_config();
+  c.commands.socket_group = "nogroup";
+  std::filesystem::permissions(test::scratch_directory(), std::filesystem::perms(0755));
+  StreamService s(c);
+  const std::string& path = c.commands.stream_socket_path;
+  struct stat st {};
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777U, 0660U);
+  EXPECT_EQ(st.st_gid, allowed);
+  // Let the file system pass everyone, so the refusal seen is qarmd's own SO_PEERCRED check.
+  ::chmod(path.c_str(), 0666);
+  // A client as uid 65534: exit 0 once it has a state (then, with `stay`, 4 when qarmd closes it
+  // later), 3 when qarmd closes it before any state.
+  const auto as_user = [&](gid_t gid, bool stay, int ready_fd) {
+    const pid_t child = ::fork();
+    if (child == 0) {
+      if (::setgroups(0, nullptr) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0) _exit(2);
+      stream::Client client(path);
+      std::optional<stream::State> state;
+      for (int k = 0; k < 100 && !state && client.connected(); ++k) state = client.receive(100);
+      if (!state) _exit(client.connected() ? 5 : 3);
+      if (!stay) _exit(0);
+      [[maybe_unused]] const auto n = ::write(ready_fd, "r", 1);
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+      while (client.connected() && std::chrono::steady_clock::now() < until) client.receive(100);
+      _exit(client.connected() ? 5 : 4);
+    }
+    return child;
+  };
+  const auto exit_status = [](pid_t child) {
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  EXPECT_EQ(exit_status(as_user(1, false, -1)), 3) << "outside the group: refused";
+  int ready[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  const pid_t member = as_user(allowed, true, ready[1]);
+  char byte = 0;
+  ASSERT_EQ(::read(ready[0], &byte, 1), 1) << "the group member has its states";
+  EXPECT_EQ(exit_status(as_user(allowed, false, -1)), 3) << "a second member while one streams: refused";
+  stream::Client root(path);
+  ASSERT_TRUE(root.connected()) << root.error();
+  EXPECT_TRUE(s.newest(root, 0)) << "root has the slot and its states";
+  EXPECT_EQ(exit_status(member), 4) << "the member's stream closed for root";
+  ::close(ready[0]);
+  ::close(ready[1]);
+  EXPECT_EQ(s.daemon.stream_counters()->clients.load(), 2);
+  EXPECT_EQ(s.daemon.stream_counters()->clients_refused.load(), 2);
 }
 
 }  // namespace

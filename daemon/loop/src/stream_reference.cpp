@@ -8,6 +8,10 @@ namespace {
 
 double sign(double v) noexcept { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
 
+// What the client's clock may gain on the loop's comes back at this fraction of the loop's time
+// (and whenever the client's clock falls behind again), up to one timeout.
+constexpr double kClockCreditRate = 0.05;
+
 }  // namespace
 
 void StreamReference::begin(const controller::ReferenceSample& from, double t_s) noexcept {
@@ -23,6 +27,7 @@ void StreamReference::begin(const controller::ReferenceSample& from, double t_s)
   have_setpoint_ = false;
   last_sequence_ = 0;
   last_t_s_ = 0.0;
+  clock_credit_s_ = limits_.timeout_s;
   rejected_ = 0;
 }
 
@@ -76,13 +81,21 @@ StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexce
   if (!finite) return refuse(StreamVerdict::NonFinite);
   // The first setpoint is measured from the reference at rest one period before.
   double dt = limits_.period_s;
+  double credit = clock_credit_s_;
   if (have_setpoint_) {
     if (s.sequence <= last_sequence_ || !(s.t_s > last_t_s_)) return refuse(StreamVerdict::Stale);
     dt = s.t_s - last_t_s_;
     if (dt < 0.5 * limits_.period_s) return refuse(StreamVerdict::TooFast);
-    // The client's clock may say anything: velocities and accelerations are taken over at most
-    // the loop's own time since the last setpoint plus one timeout.
-    dt = std::min(dt, t_s - last_taken_s_ + limits_.timeout_s);
+    // The client's clock may say anything. Velocities and accelerations are taken over its time,
+    // but over no more than the loop's own time since the last setpoint plus what the client's
+    // clock may still gain on the loop's: up to one timeout (a late send, a stall), given back
+    // when it falls behind again and at 5 % of the loop's time. Over any stretch of the stream the
+    // time they are taken over exceeds the loop's by at most 5 % plus one timeout, so a clock
+    // that runs fast cannot make a motion look slower than it is for long.
+    const double loop_dt = t_s - last_taken_s_;
+    credit = std::min(limits_.timeout_s, credit + kClockCreditRate * loop_dt + std::max(0.0, loop_dt - dt));
+    dt = std::min(dt, loop_dt + credit);
+    credit -= std::max(0.0, dt - loop_dt);
   }
   StreamJoints v{};
   for (std::size_t i = 0; i < s.q.size(); ++i) {
@@ -94,8 +107,13 @@ StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexce
     double q_now = 0.0, v_now = 0.0, a_now = 0.0;
     at(t_s, i, q_now, v_now, a_now);
     if (std::abs(s.q[i] - q_now) > 2.0 * limits_.speed[i] * limits_.period_s) return refuse(StreamVerdict::Jump);
-    v[i] = has_v ? s.dq[i] : (s.q[i] - last_q_[i]) / dt;
-    if (std::abs(v[i]) > limits_.speed[i]) return refuse(StreamVerdict::Velocity);
+    // The positions' own velocity is held to the limit whatever velocity is given, and so is a
+    // given one.
+    const double moved = (s.q[i] - last_q_[i]) / dt;
+    v[i] = has_v ? s.dq[i] : moved;
+    if (std::abs(v[i]) > limits_.speed[i] || std::abs(moved) > limits_.speed[i]) {
+      return refuse(StreamVerdict::Velocity);
+    }
     // The velocity's change is held to the limit whatever acceleration is given, and so is a
     // given one.
     const double implied = (v[i] - last_v_[i]) / dt;
@@ -118,6 +136,7 @@ StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexce
   have_setpoint_ = true;
   last_sequence_ = s.sequence;
   last_t_s_ = s.t_s;
+  clock_credit_s_ = credit;
   return StreamVerdict::Accepted;
 }
 

@@ -1,7 +1,7 @@
 #pragma once
 // The reference a setpoint stream makes (docs/streaming.md). Each setpoint is checked before it
 // is taken: finite, after the last one (sequence and time), not faster than half a control
-// period, inside the position limits, its velocity (given, or implied by the positions) and
+// period, inside the position limits, its velocity (given, and implied by the positions) and
 // acceleration within the stream's limits, and able to stop inside the limits after coasting
 // one timeout; a stream's first setpoint is measured from where the reference stood, at rest,
 // one control period before. Between setpoints the reference moves on with the last velocity.
@@ -56,7 +56,8 @@ class StreamReference {
   double last_taken_s_ = 0.0;  ///< run time the last setpoint was taken
   bool have_setpoint_ = false;
   std::uint64_t last_sequence_ = 0;
-  double last_t_s_ = 0.0;  ///< the last setpoint's own time
+  double last_t_s_ = 0.0;        ///< the last setpoint's own time
+  double clock_credit_s_ = 0.0;  ///< how far the client's clock may still run ahead of the loop's [s]
   StreamJoints last_q_{}, last_v_{};
   std::uint32_t rejected_ = 0;
 };
