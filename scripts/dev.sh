@@ -90,14 +90,14 @@ case "${1:-run}" in
     # Left out here, and run by the README's test command: the long grid subsets and the fine
     # reproductions (minutes of the same closed-loop code that the shorter runs cover) and the
     # install and package tests (file layout, no code of ours beyond cmake's), and the sandbox
-    # test whose simulated arm runs on the real clock (a sanitized plant cannot be relied on to
-    # keep the 2 ms period on a loaded 2-core machine).
+    # test and the stream examples' test, whose simulated arm runs on the real clock (a sanitized
+    # plant cannot be relied on to keep the 2 ms period on a loaded 2-core machine).
     cmake -S "$root" -B "$root/build/asan" -G Ninja -DCMAKE_BUILD_TYPE=Release -DQARM_SANITIZE=address \
       -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" -DQARM_FRONT_END_OPTIMIZATION=-O0
     timed "build (ASan + UBSan)" cmake --build "$root/build/asan"
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
       timed "test suite (ASan + UBSan)" ctest --test-dir "$root/build/asan" --output-on-failure -j "$(nproc)" \
-        -E "Grid500Hz[.](Shipped|Hardware)|FineReproduction|Install|Package|Sandbox[.]QarmdOnTheSimulatedArm"
+        -E "Grid500Hz[.](Shipped|Hardware)|FineReproduction|Install|Package|Sandbox[.]QarmdOnTheSimulatedArm|StreamExamples"
     # ThreadSanitizer: the suites whose tests run threads (the loop, telemetry writer, command
     # thread and their queues, signals, qarmctl, USB through umockdev's handler thread, the
     # loop through the fake HIL board and the fake's control from a test thread).
@@ -107,7 +107,7 @@ case "${1:-run}" in
     timed "build (TSan)" cmake --build "$root/build/tsan" --target qarmd_tests usb_umockdev_tests hil_tests fake_hil_tests qarmd qarmctl
     TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$root/tests/tsan.supp \
       timed "threaded suites (TSan)" ctest --test-dir "$root/build/tsan" --output-on-failure -j "$(nproc)" \
-        -L "qarmd_tests|usb_umockdev_tests|hil_tests|fake_hil_tests" -E "Install|Package|Sandbox"
+        -L "qarmd_tests|usb_umockdev_tests|hil_tests|fake_hil_tests" -E "Install|Package|Sandbox|StreamExamples"
     ;;
   build)
     install_missing_packages

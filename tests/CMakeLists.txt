@@ -100,7 +100,7 @@ qarm_add_test_executable(qarmd_tests
 target_include_directories(qarmd_tests PRIVATE fake_hil)
 target_compile_definitions(qarmd_tests PRIVATE QARM_FAKE_HIL_LIBRARY="$<TARGET_FILE:qarm_fake_hil>")
 add_dependencies(qarmd_tests qarm_fake_hil)
-add_dependencies(qarmd_tests qarmd qarmctl qarm-sandbox-exec)
+add_dependencies(qarmd_tests qarmd qarmctl qarm-sandbox-exec qarm-stream-circle-example)
 
 # Interposes malloc to count allocations, so it gets a process of its own; the sanitizers
 # interpose malloc themselves, so under them the count is not taken.

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -374,6 +375,105 @@ TEST(QarmctlCli, DrivesAServiceAndSighupReloadsOnlyAValidFile) {
   kill(pid, SIGTERM);
   EXPECT_EQ(wait_exit(pid), 0) << read(log);
   EXPECT_TRUE(std::filesystem::exists(out / "telemetry-0001.csv"));
+}
+
+// qarmctl's motion commands as a user types them: the goal with commas or spaces, negative
+// angles, --duration, and refusals with qarmd's reason; home; start --stream.
+TEST(QarmctlCli, MovesHomesAndStartsAStreamFromTheCommandLine) {
+  const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
+  const std::string socket = (qarm::test::scratch_directory() / "qarmd.sock").string();
+  const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
+  const auto out = qarm::test::scratch_directory() / "out";
+  const pid_t pid =
+      spawn({"--config", config, "--clock", "virtual", "--mode", "service", "--telemetry", out.string()}, log);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_for_log(pid, log, "commands on " + socket)) << read(log);
+  const auto holding_at = [&](const std::array<double, 4>& goal) {
+    nlohmann::json status;
+    const bool there = qarm::test::wait_until([&] {
+      const Outcome o = qarmctl(socket, "--json status");
+      if (o.status != 0) return false;
+      status = nlohmann::json::parse(o.output)["status"];
+      if (status["state"] != "holding") return false;
+      for (std::size_t i = 0; i < goal.size(); ++i) {
+        if (std::abs(status["joints"][i]["q_ref"].get<double>() - goal[i]) > 1e-9) return false;
+      }
+      return true;
+    });
+    return there ? std::string() : status.dump();
+  };
+
+  Outcome o = qarmctl(socket, "move-to 0.2,-0.3,0.4,-0.1");
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("to [0.2,-0.3,0.4,-0.1] rad"), std::string::npos) << o.output;
+  EXPECT_EQ(holding_at({0.2, -0.3, 0.4, -0.1}), "");
+  o = qarmctl(socket, "move-to -0.3 0.2 0.4 0 --duration 3");
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("moving over 3.000 s"), std::string::npos) << o.output;
+  EXPECT_EQ(holding_at({-0.3, 0.2, 0.4, 0.0}), "");
+  o = qarmctl(socket, "move-to 0.3,0.2,0.4,0 --duration 0.05");
+  EXPECT_EQ(o.status, 1) << o.output;
+  EXPECT_NE(o.output.find("too short: joint 1 moves 0.600 rad"), std::string::npos) << o.output;
+  for (const char* bad : {"move-to 0.1,0.2,0.3", "move-to 0.1,0.2,0.3,nan", "move-to 0.1,x,0.3,0.4", "move-to"}) {
+    o = qarmctl(socket, bad);
+    EXPECT_NE(o.status, 0) << bad;
+    EXPECT_EQ(o.output.find("moving"), std::string::npos) << bad << ": " << o.output;
+  }
+  o = qarmctl(socket, "move-to 3.1,0,0,0");
+  EXPECT_EQ(o.status, 1) << o.output;
+  EXPECT_NE(o.output.find("joint 1: 3.1 rad lies outside"), std::string::npos) << o.output;
+  EXPECT_EQ(holding_at({-0.3, 0.2, 0.4, 0.0}), "") << "every refusal left the arm where it held";
+  o = qarmctl(socket, "home");
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_EQ(holding_at({0.0, 0.0, 0.0, 0.0}), "");
+  o = qarmctl(socket, "start --stream");
+  EXPECT_EQ(o.status, 0) << o.output;
+  EXPECT_NE(o.output.find("the setpoint stream on"), std::string::npos) << o.output;
+  o = qarmctl(socket, "--json status");
+  EXPECT_EQ(nlohmann::json::parse(o.output)["status"]["stream"], "following") << o.output;
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid), 0) << read(log);
+}
+
+// The installed examples, run as the docs say, against qarmd on the real clock: each streams its
+// circle to the end while qarmd follows, and prints the worst error. The timeout is 2 s here, so
+// a stall of a loaded machine is not taken for a client gone.
+TEST(StreamExamples, ThePythonAndTheCppExampleStreamACircleIntoQarmd) {
+  const std::string config = qarm::test::write_file(
+      "qarmd.yaml", replaced(shipped_config(), "stream_timeout_s: 0.1", "stream_timeout_s: 2.0"));
+  const std::string socket = (qarm::test::scratch_directory() / "qarmd.sock").string();
+  const std::string stream = (qarm::test::scratch_directory() / "stream.sock").string();
+  const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
+  const auto out = qarm::test::scratch_directory() / "out";
+  const pid_t pid = spawn({"--config", config, "--mode", "service", "--telemetry", out.string()}, log);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_for_log(pid, log, "commands on " + socket)) << read(log);
+  const std::string python = "PYTHONPATH=" + qarm::test::source_path("daemon/protocol/python") + " python3 " +
+                             qarm::test::source_path("daemon/protocol/examples/stream_circle.py") + " --socket " +
+                             stream + " --seconds 2.5";
+  const std::string cpp = qarm::test::binary_path("daemon/protocol/qarm-stream-circle-example") + " " + stream + " 2.5";
+  long accepted = 0;
+  for (const std::string& example : {python, cpp}) {
+    Outcome o = qarmctl(socket, "start --stream");
+    ASSERT_EQ(o.status, 0) << o.output;
+    o = run(example);
+    EXPECT_EQ(o.status, 0) << example << "\n" << o.output;
+    EXPECT_NE(o.output.find("worst |e| [rad]: "), std::string::npos) << o.output;
+    o = qarmctl(socket, "--json stats");
+    const nlohmann::json stats = nlohmann::json::parse(o.output)["stats"]["stream"];
+    EXPECT_GT(stats["setpoints"]["accepted"].get<long>(), accepted + 1000) << stats.dump();
+    accepted = stats["setpoints"]["accepted"].get<long>();
+    const nlohmann::json latency = stats["latency_us"];
+    EXPECT_GT(latency["count"].get<long>(), 1000) << "each setpoint's send to the cycle that took it";
+    EXPECT_GT(latency["p50"].get<double>(), 0.0);
+    EXPECT_LE(latency["p99"].get<double>(), latency["max"].get<double>());
+    EXPECT_EQ(qarmctl(socket, "hold").status, 0);
+    EXPECT_TRUE(qarm::test::wait_until([&] {
+      return qarmctl(socket, "status").output.find("qarmd: holding") != std::string::npos;
+    })) << "the stream ended at rest, then held";
+  }
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid), 0) << read(log);
 }
 
 TEST(QarmctlCli, SaysWhenThereIsNoQarmd) {

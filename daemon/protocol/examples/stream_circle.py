@@ -7,7 +7,8 @@ Start qarmd with a stream socket and `qarmctl start --stream` (docs/streaming.md
 
 The shoulder and elbow trace a circle of radius 0.1 rad around where the arm holds, eased in
 and out so the first setpoint starts at rest; one setpoint every 2 ms (500 Hz) on the clock
-of this program, with velocity and acceleration given.
+of this program, positions only: qarmd takes their velocity from them (send() also takes dq and
+ddq, each checked in its turn).
 """
 
 import argparse
