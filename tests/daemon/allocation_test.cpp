@@ -355,6 +355,8 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStreaming) {
   using nlohmann::json;
   config::DaemonConfig c = test::service_config();
   c.commands.stream_socket_path = (test::scratch_directory() / "stream.sock").string();
+  // The loop runs as fast as it computes: no silence between two of the client's setpoints.
+  c.commands.stream_timeout_s = 10.0;
   CountedService service(c);
   CountingHardware& hardware = service.hardware;
   const std::string& socket = c.commands.socket_path;
@@ -365,24 +367,38 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStreaming) {
       test::wait_for_status(socket, [](const json& x) { return x.value("state", std::string()) == "running"; });
   stream::Client client(c.commands.stream_socket_path);
   ASSERT_TRUE(client.connected()) << client.error();
+  const StreamCounters& counters = *service.daemon.stream_counters();
+  const auto verdicts = [&] {
+    long n = 0;
+    for (const auto& v : counters.verdicts) n += v.load();
+    return n;
+  };
+  const auto count = [&](StreamVerdict v) { return counters.verdicts[static_cast<std::size_t>(v)].load(); };
   stream::Setpoint sp;
-  for (std::size_t i = 0; i < 4; ++i) sp.q[i] = running["joints"][i]["q_ref"].get<double>();
+  stream::Joints start{};
+  for (std::size_t i = 0; i < 4; ++i) start[i] = running["joints"][i]["q_ref"].get<double>();
   for (std::uint64_t k = 1; k <= 300; ++k) {
+    // Where it holds; every 50th a jump of 1 rad, refused. (The loop runs on as fast as it
+    // computes between two setpoints: a moving stream would be refused for the reference's own
+    // coasting, not for what it sends.)
     sp.sequence = k;
-    sp.t_s = static_cast<double>(k) * 0.002;
-    if (k % 50 == 0) sp.q[1] += 1.0;  // refused: too fast a jump
+    sp.t_s = static_cast<double>(k - 1) * 0.002;
+    sp.q = start;
+    sp.q[1] += k % 50 == 0 ? 1.0 : 0.0;
+    const long before = verdicts();
     ASSERT_TRUE(client.send(sp)) << client.error();
-    if (k % 50 == 0) sp.q[1] -= 1.0;
+    // One setpoint a cycle: each is checked, none superseded.
+    ASSERT_TRUE(test::wait_until([&] { return verdicts() > before; }, 20.0)) << k;
     client.latest();
   }
-  const StreamCounters& counters = *service.daemon.stream_counters();
-  ASSERT_TRUE(test::wait_until(
-      [&] { return counters.setpoints_received.load() + counters.setpoints_dropped.load() == 300; }, 20.0));
+  EXPECT_EQ(count(StreamVerdict::Superseded), 0);
   // Silent now: slows to rest and holds.
   test::wait_for_status(socket, [](const json& x) { return x.value("stream", std::string()) == "held"; });
   const DaemonResult r = service.finish();
   EXPECT_EQ(r.exit_code, kExitOk);
-  EXPECT_GT(counters.verdicts[static_cast<std::size_t>(StreamVerdict::Accepted)].load(), 0);
+  EXPECT_GT(count(StreamVerdict::Accepted), 0);
+  EXPECT_GT(count(StreamVerdict::Jump) + count(StreamVerdict::OutsideLimits), 0) << "the jumps refused";
+  EXPECT_GE(counters.timeouts.load(), 1);
   EXPECT_GT(counters.states_sent.load(), 0);
   EXPECT_EQ(hardware.counted.load(), 0);
 }

@@ -428,18 +428,25 @@ TEST(CommandSocket, MoveToGoesToTheGoalInsideTheEnvelopeAndHoldsThere) {
   EXPECT_EQ(r.exit_code, kExitOk);
   EXPECT_FALSE(r.fault.has_value());
 
-  // The whole run: the reference never faster than the move's speed, the error always inside
-  // its bound.
+  // The whole run: the reference never faster than the move's speed nor quicker to change it than
+  // the acceleration limit, the error always inside its bound.
   const auto rows = csv_rows((std::filesystem::path(s.config.telemetry.directory) / "telemetry-0001.csv").string());
   ASSERT_GT(rows.size(), 1000u);
+  double fastest_change = 0.0;
   for (int j = 0; j < 4; ++j) {
     const Tracked t = tracked(rows, j);
+    const auto i = static_cast<std::size_t>(j);
     for (std::size_t k = 1; k < t.xd.size(); ++k) {
-      ASSERT_LE(std::abs(t.xd[k] - t.xd[k - 1]) / 0.002, limits.speed_rad_s[static_cast<std::size_t>(j)] * 1.001)
+      ASSERT_LE(std::abs(t.xd[k] - t.xd[k - 1]) / 0.002, limits.speed_rad_s[i] * 1.001)
           << "joint " << j + 1 << " row " << k;
       ASSERT_LT(std::abs(t.e[k]), t.bound[k]) << "joint " << j + 1 << " row " << k;
+      if (k < 2) continue;
+      const double change = std::abs(t.xd[k] - 2.0 * t.xd[k - 1] + t.xd[k - 2]) / (0.002 * 0.002);
+      ASSERT_LE(change, limits.acceleration_rad_s2[i] * 1.01) << "joint " << j + 1 << " row " << k;
+      fastest_change = std::max(fastest_change, change / limits.acceleration_rad_s2[i]);
     }
   }
+  EXPECT_GT(fastest_change, 0.9) << "the shortest move meets the acceleration limit on some joint";
 }
 
 // After a move and a stop, a plain start runs the configured trajectory, not the move again.
@@ -475,6 +482,14 @@ TEST(CommandSocket, MoveToRefusesGoalsOutsideTheLimitsAndKeepsTheTorqueOff) {
   refused({{"cmd", "move-to"}, {"q_rad", {0, 0, 0}}}, "needs 4 joint angles");
   refused({{"cmd", "move-to"}, {"q_rad", {0, 0, 0, 0}}, {"duration_s", 1e308}}, "at most 3600");
   refused({{"cmd", "move-to"}, {"q_rad", {2.9, 0, 0, 0}}, {"duration_s", 0.5}}, "too short");
+  // 0.05 rad in 0.3 s is well inside the speed limit (0.31 rad/s at the peak), but its peak
+  // acceleration, 3.2 rad/s^2, is not: it needs sqrt(5.77 x 0.05 / 1.047) = 0.525 s.
+  const json at = s.status([](const json& x) { return x.value("cycle", 0L) > 10; });
+  std::vector<double> near;
+  for (const json& j : at["joints"]) near.push_back(j["q"].get<double>());
+  near[0] += 0.05;
+  refused({{"cmd", "move-to"}, {"q_rad", near}, {"duration_s", 0.3}},
+          "joint 1 moves 0.050 rad and needs at least 0.52");
   const json st = s.status([](const json& x) { return x.value("cycle", 0L) > 20; });
   EXPECT_EQ(state_of(st), "ready");
   EXPECT_FALSE(s.backend.enabled());
@@ -506,6 +521,22 @@ TEST(CommandSocket, AWaypointFileRunsToItsLastPointAndHolds) {
   std::filesystem::remove(outside);
   EXPECT_FALSE(refused.value("ok", true));
   EXPECT_NE(refused["error"].get<std::string>().find("allowed"), std::string::npos) << refused.dump();
+
+  // Waypoints whose second segment takes the shoulder past its limit (85 degrees, 1.484 rad):
+  // refused at start, the first segment and joint named, the torque never on.
+  const std::string beyond = test::write_file("beyond.yaml",
+                                              "trajectory:\n  type: waypoints\n  points:\n"
+                                              "    - {t_s: 0.0, q_rad: [0, 0, 0, 0]}\n"
+                                              "    - {t_s: 4.0, q_rad: [0, 0.5, 0, 0]}\n"
+                                              "    - {t_s: 8.0, q_rad: [0, 1.55, 0, 0]}\n");
+  const json past = s.ask({{"cmd", "start"}, {"trajectory", beyond}});
+  EXPECT_FALSE(past.value("ok", true));
+  const std::string why = past.value("error", std::string());
+  EXPECT_NE(why.find("joint 2 in segment 2 (waypoints 2 to 3, t = 4.000 to 8.000 s)"), std::string::npos) << why;
+  EXPECT_NE(why.find("leaves ["), std::string::npos) << why;
+  const json still = s.status([](const json& x) { return x.value("cycle", 0L) > 0; });
+  EXPECT_EQ(state_of(still), "ready");
+  EXPECT_FALSE(s.backend.enabled());
   const DaemonResult r = s.finish();
   EXPECT_FALSE(r.fault.has_value());
 }

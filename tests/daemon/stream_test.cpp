@@ -633,6 +633,55 @@ TEST(StreamSocket, AVanishedClientLeavesTheArmHeld) {
   EXPECT_EQ(again.value("result", std::string()), "streaming");
 }
 
+// The most a setpoint may move the reference off its path in one cycle is two periods' motion at
+// the speed limit (the jump check), whatever its clock says. After T_p, where the envelope is at
+// its narrowest, a step of all of that on every joint at once stays inside the envelope.
+TEST(StreamSocket, TheLargestStepASetpointMayMakeStaysInsideTheEnvelope) {
+  StreamService s(stream_config());
+  stream::Client client = start_streaming(s);
+  ASSERT_TRUE(client.connected());
+  const std::optional<stream::State> first = s.step_and_read(client);
+  ASSERT_TRUE(first);
+  stream::Setpoint sp;
+  sp.q = first->q_ref;
+  std::uint64_t k = 1;
+  const auto hold_for = [&](int cycles) {
+    for (int n = 0; n < cycles; ++n, ++k) {
+      sp.sequence = k;
+      sp.t_s = sp.t_s + 0.002;
+      s.send_and_step(client, sp);
+    }
+  };
+  hold_for(600);  // 1.2 s, past T_p
+  while (client.receive(0)) {
+  }
+  const controller::MoveLimits limits = config::move_limits(s.config);
+  for (std::size_t i = 0; i < 4; ++i) sp.q[i] += 0.98 * 2.0 * limits.speed_rad_s[i] * 0.002;
+  // Its clock leaps 0.1 s, so the step looks slow enough to the velocity check, and it gives a
+  // velocity of 0, so the reference stands at the step's end (the next ones there are taken).
+  sp.sequence = k++;
+  sp.t_s += 0.1;
+  sp.flags = 1;
+  s.send_and_step(client, sp);
+  sp.flags = 0;
+  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), 601) << "the step is taken";
+  std::array<double, 4> worst{};
+  for (int n = 0; n < 100; ++n, ++k) {
+    sp.sequence = k;
+    sp.t_s += 0.002;
+    s.send_and_step(client, sp);
+    while (auto st = client.receive(0)) {
+      ASSERT_EQ(st->state, 2u) << "running, no fault, at cycle " << st->cycle;
+      ASSERT_EQ(st->rejected, 0u);
+      for (std::size_t i = 0; i < 4; ++i) worst[i] = std::max(worst[i], std::abs(st->e[i]) / st->bound[i]);
+    }
+  }
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_LT(worst[i], 0.95) << "joint " << i + 1;
+    EXPECT_GT(worst[i], 0.2) << "joint " << i + 1 << ": the step was seen";
+  }
+}
+
 // A client that stays but sends nothing more is told, state by state: following for the timeout,
 // then slowing, then held, with qarmd holding.
 TEST(StreamSocket, ASilentClientIsToldTheArmSlowsToRestAndHolds) {
