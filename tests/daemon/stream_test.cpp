@@ -633,6 +633,36 @@ TEST(StreamSocket, AVanishedClientLeavesTheArmHeld) {
   EXPECT_EQ(again.value("result", std::string()), "streaming");
 }
 
+// A client that floods while the loop is between cycles: the queue to the loop holds what it
+// can, the rest is dropped and counted, and the next cycle takes the newest queued, one setpoint.
+TEST(StreamSocket, AFloodFillsTheQueueTheRestIsDroppedAndOneCycleTakesOne) {
+  StreamService s(stream_config());
+  stream::Client client = start_streaming(s);
+  ASSERT_TRUE(client.connected());
+  const std::optional<stream::State> first = s.step_and_read(client);
+  ASSERT_TRUE(first);
+  stream::Setpoint sp;
+  sp.q = first->q_ref;
+  constexpr long kSent = 500;
+  for (long k = 1; k <= kSent; ++k) {
+    sp.sequence = static_cast<std::uint64_t>(k);
+    sp.t_s = 0.002 * static_cast<double>(k);
+    ASSERT_TRUE(client.send(sp)) << client.error();
+  }
+  const StreamCounters& c = *s.daemon.stream_counters();
+  ASSERT_TRUE(spin_until([&] { return c.setpoints_received.load() + c.setpoints_dropped.load() == kSent; }));
+  const long queued = c.setpoints_received.load();
+  EXPECT_LE(queued, static_cast<long>(StreamChannel::kSetpointCapacity));
+  EXPECT_GE(queued, static_cast<long>(StreamChannel::kSetpointCapacity) - 1);
+  EXPECT_EQ(c.setpoints_dropped.load(), kSent - queued);
+  const std::optional<stream::State> after = s.step_and_read(client);
+  ASSERT_TRUE(after);
+  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), 1);
+  EXPECT_EQ(s.verdicts(StreamVerdict::Superseded), queued - 1);
+  EXPECT_EQ(after->sequence, static_cast<std::uint64_t>(queued)) << "the newest that was queued";
+  EXPECT_EQ(after->state, 2u);
+}
+
 // The most a setpoint may move the reference off its path in one cycle is two periods' motion at
 // the speed limit (the jump check), whatever its clock says. After T_p, where the envelope is at
 // its narrowest, a step of all of that on every joint at once stays inside the envelope.
