@@ -80,8 +80,7 @@ def main():
     joints = len(tail.status["joints"])
     # The x axis is the loop's own time (cycle x period): the run time t stops with the torque off
     # and starts at 0 with each run.
-    cycle0 = max(1, tail.status.get("cycle", 1))
-    period = tail.status.get("uptime", 0.0) / cycle0 if tail.status.get("uptime") else 0.002
+    period = tail.status.get("period_s", 0.002)
     c2 = [j.get("dq_bound") for j in tail.status["joints"]]
     keep = int(a.window * a.rate) + 1
     history = collections.deque(maxlen=keep)

@@ -16,6 +16,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -195,6 +196,7 @@ TEST(CommandSocket, AServiceStartsReadyWithTheTorqueOff) {
   const json status = s.status([](const json& st) { return st.value("cycle", 0L) > 100; });
   EXPECT_EQ(state_of(status), "ready");
   EXPECT_EQ(status["mode"], "service");
+  EXPECT_DOUBLE_EQ(status["period_s"].get<double>(), 0.002) << "the loop's period, 500 Hz";
   EXPECT_EQ(status["runs"], 0);
   EXPECT_TRUE(status["fault"].is_null());
   EXPECT_FALSE(s.backend.enabled());
@@ -558,6 +560,11 @@ TEST(CommandSocket, TheLivePlotDrawsFramesOfARunHeadless) {
   }
   EXPECT_GE(count, 3) << o.output;
   EXPECT_NE(o.output.find("frames in"), std::string::npos) << o.output;
+  // It scrolls: no two frames alike.
+  std::set<std::string> frames_seen;
+  for (const auto& f : std::filesystem::directory_iterator(frames))
+    frames_seen.insert(test::read_whole_file(f.path().string()));
+  EXPECT_EQ(static_cast<int>(frames_seen.size()), count) << "a frame repeated: the plot stood still";
 }
 
 TEST(CommandSocket, AFifoNamedInAReloadOrAStartIsRefusedWithoutBlocking) {

@@ -664,8 +664,8 @@ TEST(StreamSocket, AFloodFillsTheQueueTheRestIsDroppedAndOneCycleTakesOne) {
 }
 
 // The most a setpoint may move the reference off its path in one cycle is two periods' motion at
-// the speed limit (the jump check), whatever its clock says. After T_p, where the envelope is at
-// its narrowest, a step of all of that on every joint at once stays inside the envelope.
+// the speed limit (the jump check), whatever its clock says. Where the envelope is at its
+// narrowest, a step of all of that on every joint at once stays inside the envelope.
 TEST(StreamSocket, TheLargestStepASetpointMayMakeStaysInsideTheEnvelope) {
   StreamService s(stream_config());
   stream::Client client = start_streaming(s);
@@ -682,7 +682,17 @@ TEST(StreamSocket, TheLargestStepASetpointMayMakeStaysInsideTheEnvelope) {
       s.send_and_step(client, sp);
     }
   };
-  hold_for(600);  // 1.2 s, past T_p
+  // Until every joint's envelope is within 2 % of its narrowest, lambda_inf (T_p is planned from
+  // the start, so the time that takes is not known beforehand).
+  const auto& joints = s.config.run.controller.ppc.performance.joints;
+  bool narrow = false;
+  while (!narrow && k < 20000) {
+    hold_for(50);
+    const std::optional<stream::State> st = client.latest();
+    narrow = st.has_value();
+    for (std::size_t i = 0; i < 4 && narrow; ++i) narrow = st->bound[i] <= 1.02 * joints[i].envelope.lambda_inf;
+  }
+  ASSERT_TRUE(narrow);
   while (client.receive(0)) {
   }
   const controller::MoveLimits limits = config::move_limits(s.config);
@@ -694,7 +704,7 @@ TEST(StreamSocket, TheLargestStepASetpointMayMakeStaysInsideTheEnvelope) {
   sp.flags = 1;
   s.send_and_step(client, sp);
   sp.flags = 0;
-  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), 601) << "the step is taken";
+  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), static_cast<long>(k) - 1) << "every setpoint and the step taken";
   std::array<double, 4> worst{};
   for (int n = 0; n < 100; ++n, ++k) {
     sp.sequence = k;
@@ -707,7 +717,8 @@ TEST(StreamSocket, TheLargestStepASetpointMayMakeStaysInsideTheEnvelope) {
     }
   }
   for (std::size_t i = 0; i < 4; ++i) {
-    EXPECT_LT(worst[i], 0.95) << "joint " << i + 1;
+    // About 0.6 of the envelope, give or take the 1.5 mrad an encoder count makes of the error.
+    EXPECT_LT(worst[i], 1.0) << "joint " << i + 1;
     EXPECT_GT(worst[i], 0.2) << "joint " << i + 1 << ": the step was seen";
   }
 }
