@@ -4,8 +4,10 @@ add_library(qarm_config
   src/config_schema.cpp
   src/daemon_config.cpp
   src/gains_loader.cpp
+  src/hardware_rules.cpp
   src/robot_loader.cpp
   src/scenario.cpp
+  src/trajectory_limits.cpp
   src/waypoints.cpp
   src/yaml_reader.cpp)
 add_library(qarm::config ALIAS qarm_config)

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdio>
 
+#include "hardware_rules.hpp"
 #include "key_table.hpp"
 #include "qarm/config/qarm_ratings.hpp"
 #include "qarm/config/robot_loader.hpp"
@@ -65,7 +66,11 @@ const KeyTable<SafetyConfig> kSafetyKeys{
     number("velocity_limit_factor", &SafetyConfig::velocity_limit_factor, above_one(), "number",
            "hard velocity limit = factor x c_2 (x the robot's rated speed where c_2 = inf)"),
     number("position_margin_rad", &SafetyConfig::position_margin_rad, in_range(0.0, 0.5), "number, rad",
-           "the robot's position limits, shrunk by this"),
+           "the robot's position limits, shrunk by this: outside them the arm faults `position_limit`"),
+    number("overshoot_margin_rad", &SafetyConfig::overshoot_margin_rad, in_range(0.0, 0.1), "number, rad",
+           "every goal, waypoint and setpoint stays lambda_inf_rad + this inside those limits (the goal margin: the "
+           "error the envelope allows after T_p, and the servo's overshoot beyond it); at least 2 encoder counts on "
+           "usb and hil"),
     number("torque_overload_s", &SafetyConfig::torque_overload_s, in_range(0.0, 0.1), "number, s",
            "|tau| above the continuous rating for longer than this: fault (the actuators allow 0.1 s)"),
     flag("envelope_fault", &SafetyConfig::envelope_fault, "|e| >= lambda(t) after T_p: fault"),
@@ -82,6 +87,11 @@ const KeyTable<SafetyConfig> kSafetyKeys{
     number("current_overload_s", &SafetyConfig::current_overload_s, in_range(0.0, 0.1), "number, s",
            "a motor current above the instantaneous rating (torque_instantaneous_nm / torque_per_current_nm_per_a) "
            "for longer than this, where the device reports currents: fault (the actuators allow 0.1 s)"),
+    number("recover_max_rad", &SafetyConfig::recover_max_rad, in_range(0.0, 0.2), "number, rad",
+           "`qarmctl recover` brings a joint back inside its limits from at most this far outside them; further "
+           "out, it is moved by hand"),
+    number("recover_speed_rad_s", &SafetyConfig::recover_speed_rad_s, in_range(0.005, 0.2), "number, rad/s",
+           "the peak speed of `qarmctl recover`'s move back inside the limits"),
 };
 
 const KeyTable<StopConfig> kStopKeys{
@@ -297,12 +307,10 @@ void read_motion(MapReader& top, DaemonConfig& c) {
   const controller::RobotModel& robot = c.run.robot;
   const auto n = static_cast<std::size_t>(robot.joint_count());
   c.motion.home_rad = m.numbers_or_zero("home_rad", n, finite());
-  const double margin = c.safety.position_margin_rad;
   for (std::size_t i = 0; i < n; ++i) {
-    const auto& lim = robot.limits[i];
-    if (c.motion.home_rad[i] < lim.position_min_rad + margin || c.motion.home_rad[i] > lim.position_max_rad - margin) {
-      m.fail("home_rad", "joint " + std::to_string(i + 1) +
-                             " must lie inside its position limits, less safety.position_margin_rad");
+    const PositionRange range = goal_range(c, i);
+    if (c.motion.home_rad[i] < range.min_rad || c.motion.home_rad[i] > range.max_rad) {
+      m.fail("home_rad", "joint " + std::to_string(i + 1) + " must lie in " + goal_range_text(c, i));
     }
   }
   if (c.backend != Backend::Simulated && c.motion.acceleration_max_rad_s2 > kQarmRatings[0].acceleration_max_rad_s2) {
@@ -350,8 +358,8 @@ void document_daemon_keys(std::vector<DocumentedKey>& out) {
                  "symbolic link below them is followed (docs/security.md)"});
   document_keys(kMotionKeys, "motion.", out);
   out.push_back({"motion.home_rad", "list of numbers, rad", "all 0",
-                 "one per joint, inside the position limits less "
-                 "`safety.position_margin_rad`",
+                 "one per joint, inside its goal range (the position limits less `safety.position_margin_rad` and "
+                 "the goal margin)",
                  "where `qarmctl home` moves the arm"});
   document_keys(kUsbKeys, "backend.usb.", out);
   document_keys(kHilKeys, "backend.hil.", out);
@@ -416,302 +424,6 @@ std::string clock_rule_broken(const DaemonConfig& config) {
 
 namespace {
 
-// On the arm every joint's velocity is bounded (Theorem 1's c_2 is the only bound the law itself
-// keeps), and below what its servo is rated for; the simulation may leave a joint unbounded.
-void check_hardware_velocity_bounds(const Scenario& s) {
-  const auto& joints = s.controller.ppc.performance.joints;
-  for (std::size_t i = 0; i < joints.size() && i < s.robot.limits.size(); ++i) {
-    const double c2 = joints[i].velocity_bound_rad_s;
-    const double rated = s.robot.limits[i].velocity_max_rad_s;
-    if (std::isfinite(c2) && c2 <= rated) continue;
-    const std::string& file = s.controller.source_file;
-    const YAML::Node bounds = load_yaml_file(file)["performance"]["velocity_bound_rad_s"];
-    const YAML::Node node = bounds.IsSequence() && i < bounds.size() ? bounds[i] : bounds;
-    fail_at(file, node, "performance.velocity_bound_rad_s[" + std::to_string(i) + "]",
-            "must be finite and at most joint " + std::to_string(i + 1) + "'s rated speed of " +
-                keys::number_text(rated) + " rad/s (" + s.robot.source_file +
-                ") on a real device (usb, hil): every joint of the arm is velocity-bounded",
-            describe_value(node));
-  }
-}
-
-/// A real arm starts wherever it was left: its envelope start is planned from the measured state.
-void check_hardware_envelope_start(const Scenario& s) {
-  if (s.controller.ppc.performance.start_rule == controller::EnvelopeStartRule::Planned) return;
-  const std::string& file = s.controller.source_file;
-  const YAML::Node node = load_yaml_file(file)["performance"]["envelope_start"];
-  fail_at(file, node, "performance.envelope_start",
-          "must be planned on a real device (usb, hil): the arm may start anywhere inside its limits, and a start "
-          "the envelope cannot carry is refused before any torque (docs/control.md)",
-          describe_value(node));
-}
-
-std::string g4(double v) {
-  std::array<char, 32> text{};
-  std::snprintf(text.data(), text.size(), "%.4g", v);
-  return text.data();
-}
-
-/// Fails at `key` of the robot file's joint `i` with `rule`.
-[[noreturn]] void fail_robot_limit(const controller::RobotModel& robot, std::size_t i, const std::string& section,
-                                   const std::string& key, const std::string& rule) {
-  const YAML::Node node = load_yaml_file(robot.source_file)["joints"][i][section][key];
-  fail_at(robot.source_file, node, "joints[" + std::to_string(i) + "]." + section + "." + key, rule,
-          describe_value(node));
-}
-
-std::string rating_rule(const char* what, double rating, const char* unit, std::size_t joint) {
-  return "must not exceed the QArm's rated " + std::string(what) + " of " + keys::number_text(rating) + " " + unit +
-         " for joint " + std::to_string(joint + 1) + " on a real device (usb, hil): the ratings are built in";
-}
-
-// The robot file of a real arm stays inside the QArm's published ratings (qarm_ratings.hpp):
-// whatever it says, no torque, speed or current above them is commanded or allowed.
-void check_robot_ratings(const controller::RobotModel& robot) {
-  if (robot.joint_count() != static_cast<int>(kQarmRatings.size())) {
-    const YAML::Node joints = load_yaml_file(robot.source_file)["joints"];
-    fail_at(robot.source_file, joints, "joints", "must list the QArm's 4 joints on a real device (usb, hil)",
-            describe_value(joints));
-  }
-  constexpr double kSlack = 1e-9;  // the ratings as the shipped file writes them, in radians
-  for (std::size_t i = 0; i < kQarmRatings.size(); ++i) {
-    const JointRating& r = kQarmRatings[i];
-    const controller::JointLimits& l = robot.limits[i];
-    if (l.position_min_rad < r.position_min_rad - kSlack) {
-      fail_robot_limit(robot, i, "limits", "position_min_rad",
-                       "must be at least the QArm's " + keys::number_text(r.position_min_rad) + " rad for joint " +
-                           std::to_string(i + 1) + " on a real device (usb, hil)");
-    }
-    if (l.position_max_rad > r.position_max_rad + kSlack) {
-      fail_robot_limit(robot, i, "limits", "position_max_rad",
-                       "must be at most the QArm's " + keys::number_text(r.position_max_rad) + " rad for joint " +
-                           std::to_string(i + 1) + " on a real device (usb, hil)");
-    }
-    if (l.velocity_max_rad_s > r.velocity_max_rad_s + kSlack) {
-      fail_robot_limit(robot, i, "limits", "velocity_max_rad_s",
-                       rating_rule("speed", r.velocity_max_rad_s, "rad/s", i));
-    }
-    if (l.torque_instantaneous_nm > r.torque_instantaneous_nm) {
-      fail_robot_limit(robot, i, "limits", "torque_instantaneous_nm",
-                       rating_rule("instantaneous torque", r.torque_instantaneous_nm, "N m", i));
-    }
-    if (l.torque_continuous_nm > r.torque_continuous_nm) {
-      fail_robot_limit(robot, i, "limits", "torque_continuous_nm",
-                       rating_rule("continuous torque", r.torque_continuous_nm, "N m", i));
-    }
-    // The current the supervisor allows is torque_instantaneous_nm / k_t: a small k_t would raise it.
-    const double kt = robot.actuators[i].torque_per_current_nm_per_a;
-    if (l.torque_instantaneous_nm / kt > r.current_instantaneous_a * 1.01) {
-      fail_robot_limit(robot, i, "actuator", "torque_per_current_nm_per_a",
-                       "must be at least " + keys::number_text(l.torque_instantaneous_nm / r.current_instantaneous_a) +
-                           " N m/A for joint " + std::to_string(i + 1) +
-                           ": torque_instantaneous_nm / torque_per_current_nm_per_a is the current allowed, and must "
-                           "not exceed the QArm's rated " +
-                           keys::number_text(r.current_instantaneous_a) + " A on a real device (usb, hil)");
-    }
-  }
-}
-
-// On a real arm no safety check may be switched off or set past what still makes it a check.
-void check_hardware_safety(const MapReader& top, const DaemonConfig& c) {
-  const YAML::Node safety = top.node()["safety"];
-  const auto fail = [&](const std::string& key, const std::string& rule) {
-    const YAML::Node node = safety[key];
-    fail_at(top.file(), node.IsDefined() ? node : top.node(), "safety." + key, rule, describe_value(node));
-  };
-  const SafetyConfig& s = c.safety;
-  if (!s.envelope_fault) fail("envelope_fault", "must be true on a real device (usb, hil)");
-  const auto& joints = c.run.controller.ppc.performance.joints;
-  for (std::size_t i = 0; i < joints.size() && i < kQarmRatings.size(); ++i) {
-    if (s.velocity_limit_factor * joints[i].velocity_bound_rad_s > kQarmRatings[i].velocity_max_rad_s + 1e-9) {
-      fail("velocity_limit_factor", "must keep the hard limit, factor x c_2, at most the QArm's rated " +
-                                        keys::number_text(kQarmRatings[i].velocity_max_rad_s) +
-                                        " rad/s on a real device (usb, hil); joint " + std::to_string(i + 1) +
-                                        " has c_2 " + keys::number_text(joints[i].velocity_bound_rad_s) + " rad/s");
-    }
-  }
-  if (s.encoder_jump_rad > kHardwareEncoderJumpMaxRad) {
-    fail("encoder_jump_rad",
-         "must be at most " + keys::number_text(kHardwareEncoderJumpMaxRad) + " rad on a real device (usb, hil)");
-  }
-  if (s.frozen_sensor_motion_rad > kHardwareFrozenSensorMotionMaxRad) {
-    fail("frozen_sensor_motion_rad", "must be at most " + keys::number_text(kHardwareFrozenSensorMotionMaxRad) +
-                                         " rad on a real device (usb, hil)");
-  }
-  if (s.hal_error_cycles > kHardwareHalErrorCyclesMax) {
-    fail("hal_error_cycles",
-         "must be at most " + std::to_string(kHardwareHalErrorCyclesMax) + " on a real device (usb, hil)");
-  }
-  if (s.motor_temperature_max_c > kQarmMotorTemperatureMaxC) {
-    fail("motor_temperature_max_c", "must be at most the QArm's 50 C");
-  }
-  const YAML::Node overruns = top.node()["loop"]["overruns"];
-  const auto fail_overruns = [&](const std::string& key, int most) {
-    const YAML::Node node = overruns[key];
-    fail_at(top.file(), node.IsDefined() ? node : top.node(), "loop.overruns." + key,
-            "must be at most " + std::to_string(most) + " on a real device (usb, hil)", describe_value(node));
-  };
-  if (c.loop.overruns.action != OverrunAction::Fault) {
-    const YAML::Node node = overruns["action"];
-    fail_at(top.file(), node.IsDefined() ? node : top.node(), "loop.overruns.action",
-            "must be fault on a real device (usb, hil): a missed deadline leaves the arm on a stale torque",
-            describe_value(node));
-  }
-  if (c.loop.overruns.max_consecutive > kHardwareOverrunsConsecutiveMax) {
-    fail_overruns("max_consecutive", kHardwareOverrunsConsecutiveMax);
-  }
-  const int in_window_most = std::min(kHardwareOverrunsInWindowMax, c.loop.overruns.window_cycles / 5);
-  if (c.loop.overruns.max_in_window > in_window_most) fail_overruns("max_in_window", in_window_most);
-}
-
-}  // namespace
-
-namespace {
-
-/// The first t in [from, to] (sampled every `step`, then narrowed by bisection to 1 ms between
-/// the last good sample and the first bad one) at which `bad` holds, or infinity.
-template <class Bad>
-double first_time(double from, double to, double step, const Bad& bad) {
-  double good = from;
-  const auto samples = static_cast<long>(std::ceil((to - from) / step));
-  for (long k = 0; k <= samples; ++k) {
-    double b = std::min(from + static_cast<double>(k) * step, to);
-    if (!bad(b)) {
-      good = b;
-      continue;
-    }
-    if (b == from) return b;
-    while (b - good > 1e-3) {
-      const double mid = 0.5 * (good + b);
-      (bad(mid) ? b : good) = mid;
-    }
-    return b;
-  }
-  return std::numeric_limits<double>::infinity();
-}
-
-}  // namespace
-
-std::string trajectory_beyond_limits(const DaemonConfig& config,
-                                     const std::vector<controller::JointTrajectory>& trajectory) {
-  const Scenario& s = config.run;
-  const bool real = config.backend != Backend::Simulated;
-  const double margin = config.safety.position_margin_rad;
-  const double end = config.loop.duration_s > 0.0 ? config.loop.duration_s : std::numeric_limits<double>::infinity();
-  constexpr double kSamplesPerPeriod = 2000.0;
-  constexpr double kMaxRampSamples = 1e6;  // bounds the check's cost, whatever the file says
-  double first_t = std::numeric_limits<double>::infinity();
-  std::string first;
-  for (std::size_t i = 0; i < trajectory.size() && i < s.robot.limits.size(); ++i) {
-    const controller::JointTrajectory& j = trajectory[i];
-    const JointRating& rating = kQarmRatings[std::min(i, kQarmRatings.size() - 1)];
-    const double lo = s.robot.limits[i].position_min_rad + margin;
-    const double hi = s.robot.limits[i].position_max_rad - margin;
-    const double c2 = i < s.controller.ppc.performance.joints.size()
-                          ? s.controller.ppc.performance.joints[i].velocity_bound_rad_s
-                          : std::numeric_limits<double>::infinity();
-    const double speed = real ? std::min(c2, rating.velocity_max_rad_s) : c2;
-    const double accel = real ? std::min(rating.acceleration_max_rad_s2, config.motion.acceleration_max_rad_s2)
-                              : config.motion.acceleration_max_rad_s2;
-    controller::ReferenceSample r;
-    const std::vector<controller::JointTrajectory> one{j};
-    const auto at = [&](double t) {
-      controller::evaluate_trajectory(one, t, r);
-      return r;
-    };
-    const auto outside = [&](double t) {
-      const double q = at(t).position[0];
-      return !std::isfinite(q) || q < lo || q > hi;
-    };
-    double t_position = std::numeric_limits<double>::infinity();
-    double t_speed = std::numeric_limits<double>::infinity();
-    double t_accel = std::numeric_limits<double>::infinity();
-    int segment = -1;  // waypoints: the segment the first bad time lies in
-    if (j.kind == controller::TrajectoryKind::Constant) {
-      t_position = outside(0.0) ? 0.0 : t_position;
-    } else if (j.kind == controller::TrajectoryKind::Waypoints) {
-      // Each segment on its own, 200 samples and then bisection: the first one that leaves a
-      // limit is the one named.
-      for (std::size_t k = 0; k < j.segments.size(); ++k) {
-        const double from = j.segments[k].t0_s;
-        const double to = from + j.segments[k].duration_s;
-        const double step = j.segments[k].duration_s / 200.0;
-        t_speed = first_time(from, to, step, [&](double t) { return !(std::abs(at(t).velocity[0]) < speed); });
-        t_accel = first_time(from, to, step, [&](double t) { return !(std::abs(at(t).acceleration[0]) <= accel); });
-        t_position = first_time(from, to, step, outside);
-        if (std::isfinite(std::min({t_position, t_speed, t_accel}))) {
-          segment = static_cast<int>(k);
-          break;
-        }
-      }
-    } else {
-      // Velocity and acceleration repeat with the period, a ramp or not: one period shows them.
-      const double period = j.period_s;
-      const double step = period / kSamplesPerPeriod;
-      const double cycle_end = std::min(period, end);
-      t_speed = first_time(0.0, cycle_end, step, [&](double t) { return !(std::abs(at(t).velocity[0]) < speed); });
-      t_accel = first_time(0.0, cycle_end, step, [&](double t) { return !(std::abs(at(t).acceleration[0]) <= accel); });
-      t_position = first_time(0.0, cycle_end, step, outside);
-      if (j.slope_rad_s != 0.0 && !std::isfinite(t_position)) {
-        // A ramp leaves its limits between the times its sinusoid's envelope first touches one
-        // and wholly passes it: only that window is searched.
-        const double a = std::abs(j.amplitude_rad);
-        const double bound = j.slope_rad_s > 0.0 ? hi : lo;
-        const double touch = (bound - j.offset_rad - (j.slope_rad_s > 0.0 ? a : -a)) / j.slope_rad_s;
-        const double pass = (bound - j.offset_rad + (j.slope_rad_s > 0.0 ? a : -a)) / j.slope_rad_s;
-        const double from = std::max(0.0, touch - period);
-        const double to = std::min(end, pass + period);
-        if (from <= to) t_position = first_time(from, to, std::max(step, (to - from) / kMaxRampSamples), outside);
-      }
-    }
-    const double t = std::min({t_position, t_speed, t_accel});
-    if (!(t < first_t)) continue;
-    first_t = t;
-    const controller::ReferenceSample& x = at(t);
-    std::string what;
-    if (t == t_position) {
-      what = "its position " + g4(x.position[0]) + " rad leaves [" + g4(lo) + ", " + g4(hi) +
-             "] rad (the joint's limits" + (margin > 0 ? ", less safety.position_margin_rad)" : ")");
-    } else if (t == t_speed) {
-      what = "its velocity " + g4(std::abs(x.velocity[0])) + " rad/s reaches " +
-             (speed < c2 ? "the QArm's rated speed " : "c_2, ") + g4(speed) + " rad/s";
-    } else {
-      what = "its acceleration " + g4(std::abs(x.acceleration[0])) + " rad/s^2 exceeds " + g4(accel) +
-             " rad/s^2 (motion.acceleration_max_rad_s2" + (real ? ", at most the QArm's rated pi/3)" : ")");
-    }
-    std::array<char, 32> when{};
-    std::snprintf(when.data(), when.size(), "%.3f", t);
-    std::string where;
-    if (segment >= 0) {
-      const auto& seg = j.segments[static_cast<std::size_t>(segment)];
-      std::array<char, 96> span{};
-      std::snprintf(span.data(), span.size(), " in segment %d (waypoints %d to %d, t = %.3f to %.3f s)", segment + 1,
-                    segment + 1, segment + 2, seg.t0_s, seg.t0_s + seg.duration_s);
-      where = span.data();
-    }
-    first = "joint " + std::to_string(i + 1);
-    first += where;
-    first += " at t = ";
-    first += when.data();
-    first += " s: ";
-    first += what;
-  }
-  return first;
-}
-
-controller::MoveLimits move_limits(const DaemonConfig& config) {
-  controller::MoveLimits limits;
-  const auto& joints = config.run.controller.ppc.performance.joints;
-  for (std::size_t i = 0; i < joints.size(); ++i) {
-    const double rated = kQarmRatings[std::min(i, kQarmRatings.size() - 1)].velocity_max_rad_s;
-    limits.speed_rad_s.push_back(config.motion.speed_fraction * std::min(joints[i].velocity_bound_rad_s, rated));
-    limits.acceleration_rad_s2.push_back(config.motion.acceleration_max_rad_s2);
-  }
-  return limits;
-}
-
-namespace {
-
 // The configured trajectory is checked as a client's would be at `qarmctl start`.
 void check_configured_trajectory(MapReader& top, const DaemonConfig& c) {
   const std::string beyond = trajectory_beyond_limits(c, c.run.trajectory);
@@ -763,8 +475,10 @@ DaemonConfig load_daemon_config(const std::string& path) {
       read_hil(backend, s.robot, c.hil);
     }
     check_robot_ratings(s.robot);
+    check_robot_describes_a_qarm(s.robot);
     check_hardware_velocity_bounds(s);
     check_hardware_envelope_start(s);
+    check_hardware_envelope_floor(s);
     // The arm's state comes from the device; the loop reads it before any torque.
     s.initial.set_zero(n);
   }

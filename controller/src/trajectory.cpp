@@ -25,18 +25,7 @@ QuinticSegment hermite(double t0, double d, double p0, double v0, double a0, dou
   return s;
 }
 
-struct Evaluated {
-  double position, velocity, acceleration;
-};
-
-Evaluated evaluate_segment(const QuinticSegment& s, double u) noexcept {
-  const auto& c = s.c;
-  return {c[0] + u * (c[1] + u * (c[2] + u * (c[3] + u * (c[4] + u * c[5])))),
-          c[1] + u * (2.0 * c[2] + u * (3.0 * c[3] + u * (4.0 * c[4] + u * 5.0 * c[5]))),
-          2.0 * c[2] + u * (6.0 * c[3] + u * (12.0 * c[4] + u * 20.0 * c[5]))};
-}
-
-Evaluated evaluate_waypoints(const JointTrajectory& j, double t) noexcept {
+JointSample evaluate_waypoints(const JointTrajectory& j, double t) noexcept {
   const std::vector<QuinticSegment>& segments = j.segments;
   if (segments.empty()) return {j.offset_rad, 0.0, 0.0};
   if (!(t > 0.0)) return {segments.front().c[0], 0.0, 0.0};
@@ -65,6 +54,23 @@ double sampled_peak_speed(const std::vector<QuinticSegment>& segments) {
 
 }  // namespace
 
+JointSample evaluate_segment(const QuinticSegment& s, double u) noexcept {
+  const auto& c = s.c;
+  return {c[0] + u * (c[1] + u * (c[2] + u * (c[3] + u * (c[4] + u * c[5])))),
+          c[1] + u * (2.0 * c[2] + u * (3.0 * c[3] + u * (4.0 * c[4] + u * 5.0 * c[5]))),
+          2.0 * c[2] + u * (6.0 * c[3] + u * (12.0 * c[4] + u * 20.0 * c[5]))};
+}
+
+JointSample evaluate_waypoint_segment(const JointTrajectory& joint, std::size_t k, double t) noexcept {
+  const std::vector<QuinticSegment>& segments = joint.segments;
+  const QuinticSegment& last = segments.back();
+  if (!(t > 0.0)) return {segments.front().c[0], 0.0, 0.0};
+  if (t >= last.t0_s + last.duration_s) return {joint.offset_rad, 0.0, 0.0};
+  // As evaluate_trajectory chooses: the last segment starting at or before t.
+  const QuinticSegment& s = k + 1 < segments.size() && t >= segments[k + 1].t0_s ? segments[k + 1] : segments[k];
+  return evaluate_segment(s, t - s.t0_s);
+}
+
 JointTrajectory JointTrajectory::paper_experiment() {
   JointTrajectory t;
   t.kind = TrajectoryKind::PaperExperiment;
@@ -89,7 +95,7 @@ void evaluate_trajectory(const std::vector<JointTrajectory>& joints, double t_s,
       continue;
     }
     if (j.kind == TrajectoryKind::Waypoints) {
-      const Evaluated e = evaluate_waypoints(j, t_s);
+      const JointSample e = evaluate_waypoints(j, t_s);
       out.position[i] = e.position;
       out.velocity[i] = e.velocity;
       out.acceleration[i] = e.acceleration;

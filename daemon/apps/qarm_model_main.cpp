@@ -8,6 +8,7 @@
 #include "qarm/config/config_error.hpp"
 #include "qarm/config/robot_loader.hpp"
 #include "qarm/controller/dynamics.hpp"
+#include "qarm/daemon/apps/finite_number.hpp"
 #include "qarm/daemon/apps/guarded_main.hpp"
 
 namespace {
@@ -21,11 +22,18 @@ int run(int argc, char** argv) {
   bool rotor = false;
   double payload = 0.0;
   app.add_option("--robot", robot_path, "Robot model file")->required();
-  app.add_option("--q", q, "Joint angles [rad], comma separated, one per joint")->required()->delimiter(',');
-  app.add_option("--dq", dq, "Joint velocities [rad/s], comma separated (default 0)")->delimiter(',');
+  app.add_option("--q", q, "Joint angles [rad], comma separated, one per joint")
+      ->required()
+      ->delimiter(',')
+      ->check(qarm::daemon::finite_number());
+  app.add_option("--dq", dq, "Joint velocities [rad/s], comma separated (default 0)")
+      ->delimiter(',')
+      ->check(qarm::daemon::finite_number());
   app.add_flag("--json", json, "Print JSON");
   app.add_flag("--rotor-inertia", rotor, "Include the reflected rotor inertia in M");
-  app.add_option("--payload", payload, "Payload [kg] at the last frame")->check(CLI::NonNegativeNumber);
+  app.add_option("--payload", payload, "Payload [kg] at the last frame")
+      ->check(qarm::daemon::finite_number())
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
 
   qarm::controller::RobotModel model;

@@ -12,6 +12,7 @@
 #include "qarm/config/config_error.hpp"
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/config/scenario.hpp"
+#include "qarm/daemon/apps/finite_number.hpp"
 #include "qarm/daemon/apps/guarded_main.hpp"
 #include "qarm/daemon/offline/simulation.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
@@ -46,7 +47,9 @@ int run(int argc, char** argv) {
   std::vector<double> initial_q;
   app.add_option("scenario", scenario_path, "Scenario file (config/scenarios/*.yaml)")->required();
   app.add_option("--gains", gains_path, "Gain file to use instead of the scenario's");
-  app.add_option("--initial-q", initial_q, "Initial joint angles [rad] instead of the scenario's")->delimiter(',');
+  app.add_option("--initial-q", initial_q, "Initial joint angles [rad] instead of the scenario's")
+      ->delimiter(',')
+      ->check(qarm::daemon::finite_number());
   app.add_option("--out", out_dir, "Directory for telemetry.csv and summary.json")->required();
   app.add_flag("--quiet", quiet, "Do not print the summary table");
   std::string supervisor = "enforce";

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "qarm/config/config_error.hpp"
+#include "qarm/daemon/apps/finite_number.hpp"
 #include "qarm/daemon/apps/guarded_main.hpp"
 #include "qarm/daemon/offline/sweep.hpp"
 
@@ -57,7 +58,9 @@ int run(int argc, char** argv) {
                  "plant.KEY=from:to:step (repeatable)");
   app.add_option("--gains", gains, "Gain file to try instead of the scenario's (repeatable)");
   app.add_option("--seeds", seeds_text, "Plant seeds, from:to:step or v1,v2");
-  app.add_option("--duration", duration, "Override the scenario's duration [s]")->check(CLI::PositiveNumber);
+  app.add_option("--duration", duration, "Override the scenario's duration [s]")
+      ->check(qarm::daemon::finite_number())
+      ->check(CLI::PositiveNumber);
   app.add_option("--jobs", jobs, "Worker threads (default: all cores)")->check(CLI::PositiveNumber);
   std::string supervisor = "enforce";
   app.add_option("--supervisor", supervisor,

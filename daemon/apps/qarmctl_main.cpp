@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "qarm/daemon/apps/finite_number.hpp"
 #include "qarm/daemon/apps/guarded_main.hpp"
 #include "qarm/daemon/protocol/command_client.hpp"
 #include "qarm/daemon/protocol/command_protocol.hpp"
@@ -150,6 +151,10 @@ void print_result(Kind command, const json& r) {
                 result == "started" ? "started a run: moving" : "moving", number(r["duration_s"], 3).c_str(),
                 r.value("cycle", 0L), r.contains("goal_rad") ? (" to " + r["goal_rad"].dump()).c_str() : "",
                 r.contains("goal_rad") ? " rad" : "");
+  } else if (command == Kind::Recover && result == "recovering") {
+    std::printf("recovering: moving over %s s from cycle %ld%s%s back inside the limits; then the controlled stop\n",
+                number(r["duration_s"], 3).c_str(), r.value("cycle", 0L),
+                r.contains("goal_rad") ? (" to " + r["goal_rad"].dump()).c_str() : "", r.contains("goal_rad") ? " rad" : "");
   } else if (command == Kind::Reload) {
     const double blend = r.value("blend_s", 0.0);
     std::printf("gains %s in use from cycle %ld%s\n", r.value("gains", "").c_str(), r.value("cycle", 0L),
@@ -174,6 +179,7 @@ int run(int argc, char** argv) {
   app.add_option("--socket", socket_path, "qarmd's command socket (or QARMD_SOCKET)")->capture_default_str();
   app.add_flag("--json", as_json, "Print qarmd's answers as JSON lines");
   app.add_option("--timeout", timeout_s, "Seconds to wait for an answer")
+      ->check(qarm::daemon::finite_number())
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.set_version_flag("--version", std::string("qarmctl ") + QARM_VERSION);
@@ -191,6 +197,9 @@ int run(int argc, char** argv) {
   app.add_subcommand("stop", "Slow to rest along the path, hold, then torque off");
   app.add_subcommand("hold", "Slow to rest along the path and hold there, torque on, until start or stop");
   app.add_subcommand("clear-fault", "Recover the hardware and clear a latched fault (torque stays off)");
+  app.add_subcommand("recover",
+                     "A fault with a joint a little outside its limits: move it back inside slowly (every check "
+                     "armed), stop, and clear the fault");
   auto* reload = app.add_subcommand("reload", "Load a gain file (validated first) and blend it in");
   reload->add_option("gains", gains, "A gain file; default: the one in use");
   std::vector<std::string> goal_text;
@@ -201,13 +210,16 @@ int run(int argc, char** argv) {
       ->required()
       ->allow_extra_args();
   move_to->add_option("--duration", move_s, "Seconds the move takes (default: the shortest the limits allow)")
+      ->check(qarm::daemon::finite_number())
       ->check(CLI::Range(1e-3, 3600.0));
   auto* home = app.add_subcommand("home", "Move to motion.home_rad (all 0 by default), then hold there");
   home->add_option("--duration", move_s, "Seconds the move takes (default: the shortest the limits allow)")
+      ->check(qarm::daemon::finite_number())
       ->check(CLI::Range(1e-3, 3600.0));
   app.add_subcommand("stats", "Counters: cycles, overruns, latency, telemetry, clients");
   auto* tail = app.add_subcommand("tail", "Live telemetry at a decimated rate, until Ctrl-C");
   tail->add_option("--rate", rate_hz, "Lines per second (0.1 to 50)")
+      ->check(qarm::daemon::finite_number())
       ->check(CLI::Range(0.1, 50.0))
       ->capture_default_str();
   tail->add_option("--count", count, "Stop after this many lines (0: until Ctrl-C)")->check(CLI::NonNegativeNumber);

@@ -17,6 +17,7 @@
 
 #include "qarm/config/config_error.hpp"
 #include "qarm/config/daemon_config.hpp"
+#include "qarm/daemon/apps/finite_number.hpp"
 #include "qarm/daemon/apps/guarded_main.hpp"
 #include "qarm/daemon/backends/backend.hpp"
 #include "qarm/daemon/backends/hardware_check.hpp"
@@ -139,6 +140,7 @@ int run(int argc, char** argv) {
   bool check_hardware_only = false;
   app.add_option("--config", config_path, "Daemon configuration file")->capture_default_str();
   app.add_option("--duration", duration, "Run for S seconds, then stop (0: until SIGTERM/SIGINT)")
+      ->check(finite_number())
       ->check(CLI::NonNegativeNumber);
   app.add_option("--clock", clock_name, "real (wall time, 500 Hz) or virtual (as fast as it computes)")
       ->check(CLI::IsMember({"real", "virtual"}));

@@ -174,8 +174,8 @@ TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) 
   std::vector<controller::JointTrajectory> t = hw.run.trajectory;
   t[0].kind = controller::TrajectoryKind::Sinusoid;
   t[0].amplitude_rad = 4.0;  // the 4 rad sinusoid on Q1, at 0.42 rad/s
-  t[0].period_s = 60.0;
-  EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 1 at t = 7.8"), std::string::npos)
+  t[0].period_s = 60.0;  // past Q1's goal range (2.863 rad: the limit less both margins) at 7.618 s
+  EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 1 at t = 7.618"), std::string::npos)
       << config::trajectory_beyond_limits(hw, t);
   t[0] = hw.run.trajectory[0];
   t[3].kind = controller::TrajectoryKind::Sinusoid;
@@ -190,8 +190,9 @@ TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) 
   EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 4 at t = 0.02"), std::string::npos)
       << config::trajectory_beyond_limits(hw, t);
   EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("acceleration"), std::string::npos);
-  // A ramp of 1 urad/s under a 0.1 rad sinusoid leaves Q1's limit (2.917 rad with the margin)
-  // between 2.82e6 s and 3.02e6 s: found there, not missed between far-apart samples.
+  // A ramp of 1 urad/s under a 0.1 rad sinusoid leaves Q1's goal range (2.863 rad: the limit
+  // less safety.position_margin_rad and the goal margin) between 2.763e6 s and 2.963e6 s: found
+  // there, not missed between far-apart samples.
   t[3] = hw.run.trajectory[3];
   t[0].kind = controller::TrajectoryKind::PaperExperiment;
   t[0].amplitude_rad = 0.1;
@@ -201,8 +202,8 @@ TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) 
   const std::string ramp = config::trajectory_beyond_limits(hw, t);
   ASSERT_EQ(ramp.rfind("joint 1 at t = ", 0), 0u) << ramp;
   const double when = std::stod(ramp.substr(std::string("joint 1 at t = ").size()));
-  EXPECT_GE(when, 2.817e6) << ramp;
-  EXPECT_LE(when, 3.018e6) << ramp;
+  EXPECT_GE(when, 2.763e6) << ramp;
+  EXPECT_LE(when, 2.964e6) << ramp;
   const std::string text = replaced(shipped_daemon_text(), "{type: sinusoid, amplitude_rad: 0.5, period_s: 7.5}",
                                     "{type: sinusoid, amplitude_rad: 3.0, period_s: 60.0}");
   try {
@@ -496,7 +497,8 @@ TEST(DaemonConfig, MotionKeepsTheRatedAccelerationOnTheArmAndHomeInsideTheLimits
   const std::string far = replaced(sim_text, "\ncommands:", "\nmotion: {home_rad: [0, 1.6, 0, 0]}\n\ncommands:");
   const std::string far_path = write_file("qarmd_far.yaml", far);
   expect_config_error([&] { (void)load_daemon_config(far_path); },
-                      {far_path, "motion.home_rad", "joint 2 must lie inside", line_of(far, "motion:")});
+                      {far_path, "motion.home_rad", "joint 2 must lie in [-1.475, 1.475] rad: its limits less the goal margin",
+                       line_of(far, "motion:")});
 }
 
 TEST(DaemonConfig, AReloadKeepsTheLawAndThePerformance) {

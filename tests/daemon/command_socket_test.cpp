@@ -297,7 +297,7 @@ TEST(CommandSocket, StartIsRefusedWithTheReason) {
   EXPECT_NE(r["error"].get<std::string>().find("joint 1: the initial error 2.9 rad needs T_p ="), std::string::npos)
       << r.dump();
   // Probe 6 of docs/security.md: a 4 rad sinusoid on Q1 is refused before any motion, with the
-  // first time and joint it would leave the limits at.
+  // first time and joint it would leave its goal range at (2.958 rad: the limit less 9 mrad).
   const std::string wide = test::write_file("wide.yaml", R"(trajectory:
   - {type: sinusoid, amplitude_rad: 4.0, period_s: 60.0}
   - {type: constant, value_rad: 0.3}
@@ -306,7 +306,7 @@ TEST(CommandSocket, StartIsRefusedWithTheReason) {
 )");
   r = s.ask({{"cmd", "start"}, {"trajectory", wide}});
   EXPECT_FALSE(r.value("ok", true));
-  EXPECT_NE(r["error"].get<std::string>().find("joint 1 at t = 7.981 s"), std::string::npos) << r.dump();
+  EXPECT_NE(r["error"].get<std::string>().find("joint 1 at t = 7.949 s"), std::string::npos) << r.dump();
   const std::string short_file = test::write_file("short.yaml", "trajectory:\n  - {type: constant, value_rad: 0.0}\n");
   r = s.ask({{"cmd", "start"}, {"trajectory", short_file}});
   EXPECT_FALSE(r.value("ok", true));

@@ -11,6 +11,7 @@ std::string_view to_string(LoopCommand::Kind kind) noexcept {
     case LoopCommand::Kind::ClearFault: return "clear-fault";
     case LoopCommand::Kind::Reload: return "reload";
     case LoopCommand::Kind::Move: return "move";
+    case LoopCommand::Kind::Recover: return "recover";
   }
   return "unknown";
 }

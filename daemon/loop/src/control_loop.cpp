@@ -19,10 +19,10 @@ bool never_tolerated(hal::HalStatus status) noexcept {
 StreamReference::Limits stream_limits(const config::DaemonConfig& config) {
   StreamReference::Limits l;
   const controller::MoveLimits move = config::move_limits(config);
-  const double margin = config.safety.position_margin_rad;
   for (std::size_t i = 0; i < l.speed.size() && i < config.run.robot.limits.size(); ++i) {
-    l.position_min[i] = config.run.robot.limits[i].position_min_rad + margin;
-    l.position_max[i] = config.run.robot.limits[i].position_max_rad - margin;
+    const config::PositionRange range = config::goal_range(config, i);
+    l.position_min[i] = range.min_rad;
+    l.position_max[i] = range.max_rad;
     l.speed[i] = move.speed_rad_s[i];
   }
   l.acceleration = config.motion.acceleration_max_rad_s2;
@@ -171,7 +171,6 @@ bool ControlLoop::start_up() noexcept {
 ControlLoop::CycleResult ControlLoop::cycle(const CycleTimer::Wake& wake) noexcept {
   const long index = wake.index;
   progress_.store(index + 1, std::memory_order_relaxed);
-  if (!have_command_ && commands_ != nullptr) have_command_ = commands_->pop(command_);
   const double t = run_time(index);
   if (!handle_requests(index, t)) return CycleResult::Stop;
   ++cycles_run_;
@@ -271,7 +270,7 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   }
   consecutive_hal_errors_ = 0;
   // Commands take effect here, between the reading and the law: at a cycle boundary.
-  if (have_command_) handle_command(index, t);
+  handle_commands(index, t);
 
   evaluate_reference(index, t);
   Finding finding = supervise(supervisor_.check_reading(t, state_, reference_), index, t);
@@ -341,7 +340,7 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
     }
     hardware_.write(zero_torque_);
   }
-  if (have_command_) handle_command(index, t_s);
+  handle_commands(index, t_s);
   // A start in this cycle moved the run's origin to the next one.
   publish_status(index, std::max(0.0, run_time(index)));
   return CycleResult::Ok;
@@ -368,7 +367,12 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
     double rate_dot = 0.0;
     if (reference_timing_.time(t_s, rate, rate_dot) >= trajectory_end_s_) {
       reference_timing_.change_rate(t_s, 0.0, 0.0);
-      transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::MotionComplete));
+      // A recovery ends inside the limits with the controlled stop; any other motion holds.
+      if (recovering_) {
+        begin_stop(index, t_s, Reason::RecoveryComplete);
+      } else {
+        transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::MotionComplete));
+      }
     }
   }
   const auto& stop_config = config_.safety.stop;
@@ -481,6 +485,7 @@ bool ControlLoop::remove_torque() noexcept {
 }
 
 void ControlLoop::torque_off(long index, double t_s, SupervisorState to, Reason cause) noexcept {
+  end_recovery();
   if (!remove_torque()) {
     // The device did not take the torque-off command: that is a fault, not a clean stop.
     enter_fault(index, t_s, Finding::of(Reason::TorqueOffUnconfirmed));
@@ -490,6 +495,7 @@ void ControlLoop::torque_off(long index, double t_s, SupervisorState to, Reason 
 }
 
 void ControlLoop::enter_fault(long index, double t_s, const Finding& finding) noexcept {
+  end_recovery();
   if (!remove_torque()) {
     telemetry_.push(
         LoopEvent{LoopEvent::Kind::HalError, index, t_s, state(), state(), Finding::of(Reason::TorqueOffUnconfirmed)});

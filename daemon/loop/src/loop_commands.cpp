@@ -9,6 +9,24 @@
 
 namespace qarm::daemon {
 
+void ControlLoop::handle_commands(long index, double t_s) noexcept {
+  // Every command waiting is taken in this cycle, in order: a stop or hold handed over just
+  // behind another command acts in the same cycle as it. The command thread hands over one
+  // command at a time besides stops and holds, so at most one start is planned in a cycle.
+  for (std::size_t k = 0; k < CommandChannel::kCommandCapacity; ++k) {
+    if (!have_command_) have_command_ = commands_ != nullptr && commands_->pop(command_);
+    if (!have_command_) return;
+    const long origin = run_origin_;
+    handle_command(index, t_s);
+    if (run_origin_ != origin) t_s = 0.0;  // a run started: what follows acts at its time 0
+  }
+}
+
+void ControlLoop::end_recovery() noexcept {
+  recovering_ = false;
+  supervisor_.end_recovery();
+}
+
 void ControlLoop::handle_command(long index, double t_s) noexcept {
   const SupervisorState s = state();
   switch (command_.kind) {
@@ -61,6 +79,7 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
     case LoopCommand::Kind::ClearFault: clear_fault(index, t_s); break;
     case LoopCommand::Kind::Reload: reload(index, t_s); break;
     case LoopCommand::Kind::Move: move(index, t_s); break;
+    case LoopCommand::Kind::Recover: recover(index, t_s); break;
   }
 }
 
@@ -73,7 +92,7 @@ void ControlLoop::acknowledge(long index, double t_s, bool accepted, const Findi
   published_state_ = SupervisorState::Initialising;  // publish a status this cycle
 }
 
-void ControlLoop::start_run(long index, double t_s) noexcept {
+void ControlLoop::start_run(long index, double t_s, Reason cause, Reason result) noexcept {
   const Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   // The envelope's start is planned from the state just read; a start it cannot carry is
@@ -90,7 +109,8 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
     enter_fault(index, t_s, finding_of(enabled));
     return;
   }
-  const bool transient = command_.kind == LoopCommand::Kind::Move || command_.stream;
+  const bool transient =
+      command_.kind == LoopCommand::Kind::Move || command_.kind == LoopCommand::Kind::Recover || command_.stream;
   if (command_.trajectory) {
     follow(std::move(command_.trajectory), transient);
   } else {
@@ -110,8 +130,8 @@ void ControlLoop::start_run(long index, double t_s) noexcept {
   reference_timing_.reset();
   run_origin_ = index + 1;  // the next cycle is the run's t = 0
   ++runs_;
-  transition(index, 0.0, SupervisorState::Running, Finding::of(Reason::StartCommand));
-  acknowledge(index, 0.0, true, Finding::of(Reason::Started));
+  transition(index, 0.0, SupervisorState::Running, Finding::of(cause));
+  acknowledge(index, 0.0, true, Finding::of(result));
 }
 
 void ControlLoop::move(long index, double t_s) noexcept {
@@ -131,6 +151,7 @@ void ControlLoop::move(long index, double t_s) noexcept {
   if (!reference_at_rest(&reference_scratch_, refusal)) return acknowledge(index, t_s, false, refusal);
   follow(std::move(command_.trajectory), true);
   reference_timing_.restart(t_s);
+  recovering_ = false;  // a move from a recovery's hold ends at its goal, holding, as every move
   transition(index, t_s, SupervisorState::Running, Finding::of(Reason::MoveCommand));
   acknowledge(index, t_s, true, Finding::of(Reason::Moving));
 }
@@ -208,12 +229,42 @@ void ControlLoop::clear_fault(long index, double t_s) noexcept {
   if (!command_.recovered) return acknowledge(index, t_s, false, Finding::of(Reason::RecoveryFailed));
   const hal::HalStatus status = hardware_.read(state_);
   if (status != hal::HalStatus::Ok) return acknowledge(index, t_s, false, finding_of(status));
+  latch_ready(index, t_s);
+}
+
+void ControlLoop::latch_ready(long index, double t_s) noexcept {
   const Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   consecutive_hal_errors_ = 0;
   ++faults_cleared_;
   transition(index, t_s, SupervisorState::Ready, Finding::of(Reason::FaultCleared));
   acknowledge(index, t_s, true, Finding::of(Reason::Cleared));
+}
+
+void ControlLoop::recover(long index, double t_s) noexcept {
+  const bool fault = state() == SupervisorState::Fault;
+  hardware_parked_ = false;
+  if (!fault) return acknowledge(index, t_s, false, Finding::of(Reason::NoFault));
+  if (!command_.recovered || !command_.trajectory) {
+    return acknowledge(index, t_s, false, Finding::of(Reason::RecoveryFailed));
+  }
+  const hal::HalStatus status = hardware_.read(state_);
+  if (status != hal::HalStatus::Ok) return acknowledge(index, t_s, false, finding_of(status));
+  const Finding outside = supervisor_.begin_recovery(state_, config_.safety.recover_max_rad);
+  if (!outside.ok()) return acknowledge(index, t_s, false, outside);
+  // Back inside already (it may have been moved by hand): as a clear-fault.
+  if (!supervisor_.recovering()) return latch_ready(index, t_s);
+  // From the fault straight into the recovery's run: every check armed, the joints outside
+  // allowed no further out than they are, then the controlled stop once they are back.
+  const long runs = runs_;
+  start_run(index, t_s, Reason::RecoverCommand, Reason::Recovering);
+  if (runs_ == runs) {
+    supervisor_.end_recovery();
+    return;
+  }
+  consecutive_hal_errors_ = 0;
+  ++faults_cleared_;
+  recovering_ = true;
 }
 
 void ControlLoop::reload(long index, double t_s) noexcept {

@@ -121,8 +121,12 @@ StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexce
     if (std::abs(implied) > a_max || (has_a && !(std::abs(s.ddq[i]) <= a_max))) {
       return refuse(StreamVerdict::Acceleration);
     }
-    // Coasting one timeout and then braking at the limit must stay inside the limits.
-    const double rest = s.q[i] + v[i] * limits_.timeout_s + v[i] * std::abs(v[i]) / (2.0 * limits_.acceleration);
+    // Coasting one timeout (and the cycle in which the silence is seen) and then braking at
+    // the limit must stay inside the limits. They are the goal range, the joint's limits less
+    // the goal margin: the arm, which follows the reference inside its envelope, stops inside
+    // its limits too.
+    const double coast = limits_.timeout_s + limits_.period_s;
+    const double rest = s.q[i] + v[i] * coast + v[i] * std::abs(v[i]) / (2.0 * limits_.acceleration);
     if (rest < limits_.position_min[i] || rest > limits_.position_max[i]) return refuse(StreamVerdict::CannotStop);
   }
   for (std::size_t i = 0; i < s.q.size(); ++i) {

@@ -22,7 +22,8 @@ Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::Rob
     : safety_(safety), performance_(performance), period_s_(period_s), n_(robot.joint_count()) {
   for (controller::JointVector* v : {&position_min_, &position_max_, &velocity_limit_, &start_velocity_limit_,
                                      &torque_instantaneous_, &torque_continuous_, &current_instantaneous_a_,
-                                     &previous_position_, &frozen_motion_, &overload_s_, &current_overload_s_}) {
+                                     &previous_position_, &frozen_motion_, &overload_s_, &current_overload_s_,
+                                     &recovery_min_, &recovery_max_}) {
     v->setZero(n_);
   }
   for (int i = 0; i < n_; ++i) {
@@ -43,6 +44,26 @@ Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::Rob
 
 double Supervisor::hard_velocity_limit(int joint) const noexcept { return velocity_limit_[joint]; }
 
+Finding Supervisor::begin_recovery(const controller::JointState& state, double max_outside_rad) noexcept {
+  bool outside = false;
+  for (int i = 0; i < n_; ++i) {
+    const double q = state.position[i];
+    if (!std::isfinite(q)) return Finding::of(Reason::NonFiniteState, i, q, 0.0);
+    const double out = q < position_min_[i] ? position_min_[i] - q : (q > position_max_[i] ? q - position_max_[i] : 0.0);
+    if (out > max_outside_rad) {
+      return Finding::of(Reason::RecoverTooFar, i, q, q < position_min_[i] ? position_min_[i] : position_max_[i]);
+    }
+    outside = outside || out > 0.0;
+  }
+  const double slack = safety_.overshoot_margin_rad;
+  for (int i = 0; i < n_; ++i) {
+    recovery_min_[i] = std::min(position_min_[i], state.position[i] - slack);
+    recovery_max_[i] = std::max(position_max_[i], state.position[i] + slack);
+  }
+  recovering_ = outside;
+  return Finding::pass();
+}
+
 Finding Supervisor::check_start(const controller::JointState& state) noexcept {
   // The per-cycle checks start from this reading whatever it is: a loop that only observes the
   // findings goes on after a bad one, and must not judge the next against a stale position.
@@ -55,8 +76,8 @@ Finding Supervisor::check_start(const controller::JointState& state) noexcept {
     const double q = state.position[i];
     const double dq = state.velocity[i];
     if (!std::isfinite(q) || !std::isfinite(dq)) return Finding::of(Reason::NonFiniteState, i, q, 0.0);
-    if (q < position_min_[i]) return Finding::of(Reason::PositionLimit, i, q, position_min_[i]);
-    if (q > position_max_[i]) return Finding::of(Reason::PositionLimit, i, q, position_max_[i]);
+    if (q < lower(i)) return Finding::of(Reason::PositionLimit, i, q, lower(i));
+    if (q > upper(i)) return Finding::of(Reason::PositionLimit, i, q, upper(i));
     if (!(std::abs(dq) < start_velocity_limit_[i])) {
       return Finding::of(Reason::StartVelocity, i, dq, start_velocity_limit_[i]);
     }
@@ -80,8 +101,8 @@ Finding Supervisor::check_reading(double t_s, const controller::JointState& stat
       verdict = Finding::of(Reason::NonFiniteState, i, q, 0.0);
     } else if (step > safety_.encoder_jump_rad) {
       verdict = Finding::of(Reason::EncoderJump, i, step, safety_.encoder_jump_rad);
-    } else if (q < position_min_[i] || q > position_max_[i]) {
-      verdict = Finding::of(Reason::PositionLimit, i, q, q < position_min_[i] ? position_min_[i] : position_max_[i]);
+    } else if (q < lower(i) || q > upper(i)) {
+      verdict = Finding::of(Reason::PositionLimit, i, q, q < lower(i) ? lower(i) : upper(i));
     } else if (!(std::abs(dq) < velocity_limit_[i])) {
       verdict = Finding::of(Reason::VelocityLimit, i, dq, velocity_limit_[i]);
     } else if (std::abs(frozen_motion_[i]) >= safety_.frozen_sensor_motion_rad) {
@@ -90,6 +111,16 @@ Finding Supervisor::check_reading(double t_s, const controller::JointState& stat
       const double lambda = performance_.envelope(i, t_s);
       const double error = std::abs(reference.position[i] - q);
       if (!(error < lambda)) verdict = Finding::of(Reason::EnvelopeExit, i, error, lambda);
+    }
+  }
+  if (recovering_) {
+    // A joint coming back inside its limits: its outer bound follows it in, never out.
+    const double slack = safety_.overshoot_margin_rad;
+    for (int i = 0; i < n_; ++i) {
+      const double q = state.position[i];
+      if (!std::isfinite(q)) continue;
+      recovery_min_[i] = std::max(recovery_min_[i], q - slack);
+      recovery_max_[i] = std::min(recovery_max_[i], q + slack);
     }
   }
   previous_position_ = state.position;

@@ -14,7 +14,7 @@ struct Command {
   bool goal_required = false;
 };
 
-constexpr std::array<Command, 10> kCommands{{
+constexpr std::array<Command, 11> kCommands{{
     {"status", Request::Kind::Status, {}},
     {"start", Request::Kind::Start, {"trajectory", "stream"}},
     {"stop", Request::Kind::Stop, {}},
@@ -25,6 +25,7 @@ constexpr std::array<Command, 10> kCommands{{
     {"tail", Request::Kind::Tail, {"rate_hz"}},
     {"move-to", Request::Kind::MoveTo, {"q_rad", "duration_s"}, true},
     {"home", Request::Kind::Home, {"duration_s"}},
+    {"recover", Request::Kind::Recover, {}},
 }};
 
 bool takes(const Command& c, std::string_view key) noexcept {

@@ -22,9 +22,19 @@ bool ClientConnection::receive(std::size_t max_pending, std::int64_t now_ns) {
     }
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) return true;
     if (n < 0 && errno == EINTR) continue;
-    close(false);  // gone (0), or an error; a job it started still runs, its answer is dropped
+    if (n == 0 || errno == ECONNRESET) {
+      // The end of its input: what it sent before is still whole requests to carry out.
+      input_ended = true;
+      return true;
+    }
+    close(false);  // an error; a job it started still runs, its answer is dropped
     return false;
   }
+}
+
+bool ClientConnection::done() const noexcept {
+  if (busy || in.find('\n') != std::string::npos) return false;
+  return output_ended || (input_ended && !tail);
 }
 
 std::optional<std::string> ClientConnection::take_line(std::int64_t now_ns) {
@@ -38,7 +48,7 @@ std::optional<std::string> ClientConnection::take_line(std::int64_t now_ns) {
 }
 
 bool ClientConnection::send(const std::string& line) {
-  if (closed) return true;
+  if (closed || output_ended) return true;
   if (out.size() + line.size() > kMaxOutputBytes) return false;
   out += line;
   flush();
@@ -54,8 +64,10 @@ void ClientConnection::flush() {
     }
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) return;
     if (n < 0 && errno == EINTR) continue;
-    close(false);  // EPIPE, ECONNRESET: gone
-    return;
+    // EPIPE, ECONNRESET: it reads no more. Requests it sent before are still carried out.
+    out.clear();
+    output_ended = true;
+    break;
   }
   if (closing && out.empty()) close(false);
 }

@@ -20,8 +20,10 @@ struct ClientConnection {
   ClientConnection(const ClientConnection&) = delete;
   ClientConnection& operator=(const ClientConnection&) = delete;
 
-  /// Reads what has arrived, up to `max_pending` bytes waiting; false when the peer is gone
-  /// (the connection is closed then).
+  /// Reads what has arrived, up to `max_pending` bytes waiting. At the end of the peer's
+  /// input (a close, or a half-close with shutdown(SHUT_WR)) `input_ended` is set and the
+  /// connection stays open: every whole request received before is still carried out and
+  /// answered. False when the connection failed (it is closed then).
   bool receive(std::size_t max_pending, std::int64_t now_ns);
   /// The next whole line without its newline (and a trailing CR), if one has arrived;
   /// `now_ns` restarts the request timer for what follows it.
@@ -29,9 +31,14 @@ struct ClientConnection {
   /// Queues `line` and sends what it can; false, queueing nothing, when the client already owes
   /// kMaxOutputBytes.
   bool send(const std::string& line);
-  /// Sends what it can without blocking; closes the connection when the peer is gone, or once
-  /// everything is sent if it is closing.
+  /// Sends what it can without blocking; once the peer reads no more (EPIPE), what it is owed
+  /// is dropped and `output_ended` set. Closes the connection once everything is sent if it is
+  /// closing.
   void flush();
+  /// Nothing more will come from the peer or go to it that is not already here: its input
+  /// ended (or it reads no more), no request of it waits for the loop and no whole request is
+  /// left unread. A tail keeps a half-closed connection open while its peer reads.
+  [[nodiscard]] bool done() const noexcept;
   /// Closes the connection; with `last_try`, one more non-blocking send of what is queued.
   void close(bool last_try) noexcept;
 
@@ -41,6 +48,8 @@ struct ClientConnection {
   bool busy = false;     ///< a request waits for the loop
   bool closing = false;  ///< close once `out` is sent
   bool closed = false;
+  bool input_ended = false;   ///< the peer sends no more
+  bool output_ended = false;  ///< the peer reads no more
   bool tail = false;
   double tail_rate_hz = 10.0;
   std::int64_t next_tail_ns = 0;

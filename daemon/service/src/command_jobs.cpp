@@ -21,7 +21,8 @@ namespace qarm::daemon {
 namespace {
 
 constexpr std::int64_t kLoopAnswerTimeoutNs = 2'000'000'000;
-constexpr double kShortestMoveS = 0.1;  ///< a move of nothing, or a tiny one, still takes this
+constexpr double kShortestMoveS = 0.1;     ///< a move of nothing, or a tiny one, still takes this
+constexpr double kShortestRecoveryS = 0.5;  ///< and a recovery this
 // A move asked for while the reference still slows to rest after a hold is planned again from
 // where it has got to, every 20 ms, for as long as the slowest stop could take.
 constexpr std::int64_t kMoveRetryNs = 20'000'000;
@@ -44,6 +45,19 @@ std::string angles(const std::vector<double>& q) {
   return out + "]";
 }
 
+bool is_urgent(Request::Kind kind) { return kind == Request::Kind::Stop || kind == Request::Kind::Hold; }
+
+bool is_motion(Request::Kind kind) {
+  return kind == Request::Kind::Start || kind == Request::Kind::MoveTo || kind == Request::Kind::Home;
+}
+
+/// The joints' positions as the loop last saw them, one per joint.
+std::vector<double> positions(const LoopStatus& status, std::size_t n, bool reference) {
+  std::vector<double> q(n, 0.0);
+  for (std::size_t i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) q[i] = reference ? status.q_ref[i] : status.q[i];
+  return q;
+}
+
 }  // namespace
 
 // NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
@@ -52,8 +66,11 @@ struct CommandJobs::Job {
   Request request;
   LoopCommand command;  ///< what goes to the loop; it keeps its objects until handed over
   std::uint64_t command_id = 0;
-  std::string detail;  ///< clear-fault: why the recovery failed
-  std::string path;    ///< the file a start or reload loaded
+  std::string detail;     ///< clear-fault, recover: why the recovery failed
+  std::string path;       ///< the file a start or reload loaded
+  std::string gain_file;  ///< a reload: the gain file to read, chosen when it was started
+  std::string refusal;    ///< why it was refused while it was prepared; empty: it was not
+  Request::Kind superseded_by = Request::Kind::Status;  ///< a stop or hold that ended it (Status: none)
   std::int64_t deadline_ns = 0;
   std::vector<double> from_rad, goal_rad;  ///< a move's ends
   double move_s = 0.0;                     ///< and its duration
@@ -62,7 +79,8 @@ struct CommandJobs::Job {
 };
 
 CommandJobs::CommandJobs(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
-                         hal::JointHardware& hardware, spdlog::logger& log, Reply reply, LatestStatus status)
+                         hal::JointHardware& hardware, spdlog::logger& log, Reply reply, LatestStatus status,
+                         PrepareRunFile prepare_run_file)
     : config_(config),
       loop_(loop),
       channel_(channel),
@@ -70,28 +88,29 @@ CommandJobs::CommandJobs(const config::DaemonConfig& config, ControlLoop& loop, 
       log_(log),
       reply_(std::move(reply)),
       status_(std::move(status)),
+      prepare_run_file_(std::move(prepare_run_file)),
       files_{config.run.controller.source_file, config.source_file, {}} {}
 
-CommandJobs::~CommandJobs() = default;
+CommandJobs::~CommandJobs() {
+  // The loader's work writes into loading_: it is stopped (and joined) first.
+  loader_.cancel();
+}
 
 void CommandJobs::add(std::uint64_t client, const Request& request) {
   auto job = std::make_unique<Job>();
   job->client = client;
   job->request = request;
-  // A stop or hold waits behind no file another client asked to be loaded.
-  const bool urgent = request.kind == Request::Kind::Stop || request.kind == Request::Kind::Hold;
-  if (urgent) {
-    const auto after = std::find_if(queued_.begin(), queued_.end(), [](const std::unique_ptr<Job>& j) {
-      return j->request.kind != Request::Kind::Stop && j->request.kind != Request::Kind::Hold;
-    });
-    queued_.insert(after, std::move(job));
-  } else {
-    queued_.push_back(std::move(job));
-  }
+  if (is_urgent(request.kind)) return hand_over_urgent(std::move(job));
+  queued_.push_back(std::move(job));
 }
 
 void CommandJobs::reply(const Job& job, const std::string& line) {
   if (job.client != 0) reply_(job.client, line);  // SIGHUP: the log has it
+}
+
+void CommandJobs::refuse(const Job& job, const std::string& why) {
+  log_.error("{}{}", escape_for_log(why), job.client == 0 ? " (SIGHUP)" : "");
+  reply(job, error_line(why, job.request.id));
 }
 
 config::ClientFile CommandJobs::read_client_file(const std::string& path) const {
@@ -100,108 +119,206 @@ config::ClientFile CommandJobs::read_client_file(const std::string& path) const 
 }
 
 void CommandJobs::turn(std::int64_t now_ns) {
-  if (in_flight_ && (now_ns > in_flight_->deadline_ns || loop_.finished())) {
-    const bool ended = loop_.finished();
-    reply(*in_flight_, error_line(ended ? "the control loop has ended" : "the control loop did not answer within 2 s",
-                                  in_flight_->request.id));
+  const bool ended = loop_.finished();
+  const std::string unanswered = ended ? "the control loop has ended" : "the control loop did not answer within 2 s";
+  if (in_flight_ && (now_ns > in_flight_->deadline_ns || ended)) {
+    reply(*in_flight_, error_line(unanswered, in_flight_->request.id));
     in_flight_.reset();
   }
-  if (!in_flight_) start_next();
+  std::erase_if(urgent_, [&](const std::unique_ptr<Job>& job) {
+    if (now_ns <= job->deadline_ns && !ended) return false;
+    reply(*job, error_line(unanswered, job->request.id));
+    return true;
+  });
+  start_next();
 }
 
 void CommandJobs::abandon() {
   // A reply lets its client's next request in, which may queue another job: drain until none.
+  const auto shutting_down = [this](const Job& job) { reply(job, error_line("qarmd is shutting down", job.request.id)); };
   if (in_flight_) {
     const std::unique_ptr<Job> job = std::move(in_flight_);
-    reply(*job, error_line("qarmd is shutting down", job->request.id));
+    shutting_down(*job);
+  }
+  for (const auto& job : urgent_) shutting_down(*job);
+  urgent_.clear();
+  if (loading_) {
+    // The loader still writes into it: it is answered now and freed after the loader stops.
+    loader_.cancel();
+    shutting_down(*loading_);
+    loading_->client = 0;
   }
   while (!queued_.empty()) {
     const std::unique_ptr<Job> job = std::move(queued_.front());
     queued_.pop_front();
-    reply(*job, error_line("qarmd is shutting down", job->request.id));
+    shutting_down(*job);
   }
 }
 
-void CommandJobs::start_next() {
-  while (!queued_.empty() && !in_flight_) {
-    if (queued_.front()->not_before_ns > monotonic_now_ns()) return;
-    std::unique_ptr<Job> job = std::move(queued_.front());
-    queued_.pop_front();
-    LoopCommand& command = job->command;
-    try {
-      switch (job->request.kind) {
-        case Request::Kind::Start:
-          command.kind = LoopCommand::Kind::Start;
-          if (job->request.stream) {
-            command.stream = true;
-            command.trajectory = plan_stream_start(*job);
-          } else if (!job->request.path.empty()) {
-            const config::ClientFile file = read_client_file(job->request.path);
-            job->path = file.path;
-            // A waypoint CSV the file names is read under the same rules as the file itself.
-            const auto read = [this](const std::string& csv) { return read_client_file(csv).text; };
-            command.trajectory = std::make_unique<Trajectory>(
-                config::load_trajectory_text(file.path, file.text, config_.run.robot.joint_count(), read));
-            // Checked whole before any motion: the arm has no brakes, and a reference that
-            // leaves the limits would run until the position limit cut the torque.
-            const std::string beyond = config::trajectory_beyond_limits(config_, *command.trajectory);
-            if (!beyond.empty()) {
-              throw config::ConfigError(file.path, 0, 0, "trajectory",
-                                        "leaves the joint limits, c_2 or the rated speed or acceleration: " + beyond,
-                                        "");
-            }
-          }
-          break;
-        case Request::Kind::MoveTo:
-        case Request::Kind::Home:
-          command.kind = LoopCommand::Kind::Move;
-          command.trajectory = plan_move(*job);
-          break;
-        case Request::Kind::Stop: command.kind = LoopCommand::Kind::Stop; break;
-        case Request::Kind::Hold: command.kind = LoopCommand::Kind::Hold; break;
-        case Request::Kind::ClearFault: command.kind = LoopCommand::Kind::ParkHardware; break;
-        case Request::Kind::Reload: {
-          // The configured gain file is the configuration's own; any other was named by a client,
-          // and is read (again, on a reload without a file or SIGHUP) under a client's rules.
-          const std::string& named = job->request.path.empty() ? files_.gains : job->request.path;
-          config::ControllerConfig gains;
-          if (job->request.path.empty() && named == config_.run.controller.source_file) {
-            job->path = named;
-            gains = config::load_reload_gains(config_, named);
-          } else {
-            const config::ClientFile file = read_client_file(named);
-            job->path = file.path;
-            gains = config::load_reload_gains_text(config_, file.path, file.text);
-          }
-          command.kind = LoopCommand::Kind::Reload;
-          command.law = loop_.make_law(gains);
-          command.blend_s = config_.commands.reload_blend_s;
-          break;
-        }
-        default: break;
-      }
-    } catch (const std::exception& e) {
-      // A client may have named any file: what it is told, and what the log keeps, is the
-      // key path, line, column and rule, never a byte of the file.
-      const auto* config_error = dynamic_cast<const config::ConfigError*>(&e);
-      const std::string why = config_error != nullptr ? config_error->redacted() : std::string(e.what());
-      const bool reload = job->request.kind == Request::Kind::Reload;
-      const std::string message = reload ? "reload rejected, the running gains stay: " + why
-                                         : std::string(to_string(job->request.kind)) + " refused: " + why;
-      log_.error("{}{}", escape_for_log(message), job->client == 0 ? " (SIGHUP)" : "");
-      reply(*job, error_line(message, job->request.id));
-      continue;
-    }
-    command.id = job->command_id = next_command_id_++;
-    // Refused, the command keeps its objects, and the job frees them.
-    if (loop_.finished() || !channel_.push(command)) {
-      reply(*job, error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
-                             job->request.id));
-      continue;
-    }
-    job->deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
-    in_flight_ = std::move(job);
+void CommandJobs::supersede_motion(Request::Kind by) {
+  const std::string why = "superseded by a " + std::string(to_string(by)) + " that came while it waited its turn";
+  std::erase_if(queued_, [&](const std::unique_ptr<Job>& job) {
+    if (!is_motion(job->request.kind)) return false;
+    refuse(*job, std::string(to_string(job->request.kind)) + " refused: " + why);
+    return true;
+  });
+  if (loading_ && is_motion(loading_->request.kind)) {
+    loading_->superseded_by = by;
+    loader_.cancel();
   }
+}
+
+void CommandJobs::hand_over_urgent(std::unique_ptr<Job> job) {
+  supersede_motion(job->request.kind);
+  LoopCommand& command = job->command;
+  command.kind = job->request.kind == Request::Kind::Stop ? LoopCommand::Kind::Stop : LoopCommand::Kind::Hold;
+  command.id = job->command_id = next_command_id_++;
+  if (loop_.finished() || !channel_.push(command)) {
+    reply(*job, error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
+                           job->request.id));
+    return;
+  }
+  job->deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
+  urgent_.push_back(std::move(job));
+}
+
+void CommandJobs::start_next() {
+  while (!in_flight_) {
+    std::unique_ptr<Job> job;
+    if (loading_) {
+      if (!loader_.collect()) return;  // still loading: the loader wakes the thread when done
+      job = std::move(loading_);
+    } else {
+      if (queued_.empty() || queued_.front()->not_before_ns > monotonic_now_ns()) return;
+      job = std::move(queued_.front());
+      queued_.pop_front();
+      const bool reads_a_file = (job->request.kind == Request::Kind::Start && !job->request.path.empty() &&
+                                 !job->request.stream) ||
+                                job->request.kind == Request::Kind::Reload;
+      if (reads_a_file) {
+        // The configured gain file for SIGHUP (as qarmd.yaml names it), the one in use for a
+        // reload without a file, or the one named; chosen here, where files_ lives.
+        job->gain_file = job->client == 0 ? config_.run.controller.source_file
+                         : job->request.path.empty() ? files_.gains
+                                                     : job->request.path;
+        loading_ = std::move(job);
+        Job& loading = *loading_;
+        loader_.run([this, &loading](const std::stop_token& stop) { prepare(loading, stop); });
+        return;  // back to the sockets while it loads
+      }
+      prepare(*job, {});
+    }
+    if (job->superseded_by != Request::Kind::Status) {
+      refuse(*job, std::string(to_string(job->request.kind)) + " refused: superseded by a " +
+                       std::string(to_string(job->superseded_by)) + " that came while its file loaded");
+      continue;
+    }
+    if (!job->refusal.empty()) {
+      refuse(*job, job->refusal);
+      continue;
+    }
+    hand_over(std::move(job));
+  }
+}
+
+void CommandJobs::prepare(Job& job, const std::stop_token& stop) const {
+  LoopCommand& command = job.command;
+  try {
+    switch (job.request.kind) {
+      case Request::Kind::Start:
+        command.kind = LoopCommand::Kind::Start;
+        if (job.request.stream) {
+          command.stream = true;
+          command.trajectory = plan_stream_start(job);
+        } else if (!job.request.path.empty()) {
+          prepare_file(job, stop);
+        }
+        break;
+      case Request::Kind::MoveTo:
+      case Request::Kind::Home:
+        command.kind = LoopCommand::Kind::Move;
+        command.trajectory = plan_move(job);
+        break;
+      case Request::Kind::ClearFault: command.kind = LoopCommand::Kind::ParkHardware; break;
+      case Request::Kind::Recover:
+        check_recoverable();
+        command.kind = LoopCommand::Kind::ParkHardware;
+        break;
+      case Request::Kind::Reload: prepare_file(job, stop); break;
+      default: break;
+    }
+  } catch (const config::LoadCancelled&) {
+    job.refusal = std::string(to_string(job.request.kind)) + " refused: its load was cancelled";
+  } catch (const std::exception& e) {
+    // A client may have named any file: what it is told, and what the log keeps, is the
+    // key path, line, column and rule, never a byte of the file.
+    const auto* config_error = dynamic_cast<const config::ConfigError*>(&e);
+    const std::string why = config_error != nullptr ? config_error->redacted() : std::string(e.what());
+    job.refusal = job.request.kind == Request::Kind::Reload ? "reload rejected, the running gains stay: " + why
+                                                            : std::string(to_string(job.request.kind)) +
+                                                                  " refused: " + why;
+  }
+}
+
+void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
+  LoopCommand& command = job.command;
+  if (job.request.kind == Request::Kind::Reload) {
+    // The configured gain file is the configuration's own; any other was named by a client, and
+    // is read under a client's rules.
+    config::ControllerConfig gains;
+    if (job.gain_file == config_.run.controller.source_file) {
+      job.path = job.gain_file;
+      gains = config::load_reload_gains(config_, job.gain_file);
+    } else {
+      const config::ClientFile file = read_client_file(job.gain_file);
+      job.path = file.path;
+      gains = config::load_reload_gains_text(config_, file.path, file.text);
+    }
+    command.kind = LoopCommand::Kind::Reload;
+    command.law = loop_.make_law(gains);
+    command.blend_s = config_.commands.reload_blend_s;
+    return;
+  }
+  const config::ClientFile file = read_client_file(job.request.path);
+  job.path = file.path;
+  // A waypoint CSV the file names is read under the same rules as the file itself.
+  const auto read = [this](const std::string& csv) { return read_client_file(csv).text; };
+  command.trajectory = std::make_unique<Trajectory>(
+      config::load_trajectory_text(file.path, file.text, config_.run.robot.joint_count(), read));
+  // Checked whole before any motion: the arm has no brakes, and a reference that leaves the
+  // limits would run until the position limit cut the torque.
+  const std::string beyond =
+      config::trajectory_beyond_limits(config_, *command.trajectory, config::TrajectoryCheck::Whole, stop);
+  if (!beyond.empty()) {
+    throw config::ConfigError(file.path, 0, 0, "trajectory",
+                              "leaves the goal range, c_2 or the rated speed or acceleration: " + beyond, "");
+  }
+}
+
+long CommandJobs::next_run() const {
+  const LoopStatus* status = status_();
+  return std::max(runs_seen_, status != nullptr ? status->runs : 0L) + 1;
+}
+
+void CommandJobs::hand_over(std::unique_ptr<Job> job) {
+  LoopCommand& command = job->command;
+  // A run whose telemetry cannot be recorded does not start: its file is made before the torque.
+  if ((command.kind == LoopCommand::Kind::Start || command.kind == LoopCommand::Kind::Move) && prepare_run_file_) {
+    const std::string why = prepare_run_file_(next_run());
+    if (!why.empty()) {
+      refuse(*job, std::string(to_string(job->request.kind)) + " refused before any torque: " + why);
+      return;
+    }
+  }
+  command.id = job->command_id = next_command_id_++;
+  // Refused, the command keeps its objects, and the job frees them.
+  if (loop_.finished() || !channel_.push(command)) {
+    reply(*job, error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
+                           job->request.id));
+    return;
+  }
+  job->deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
+  in_flight_ = std::move(job);
 }
 
 std::unique_ptr<Trajectory> CommandJobs::plan_stream_start(Job& job) const {
@@ -216,10 +333,7 @@ std::unique_ptr<Trajectory> CommandJobs::plan_stream_start(Job& job) const {
   // From ready the run holds where the arm stands until the first setpoint (from holding the
   // loop streams from where the reference holds, and lets this go).
   const auto n = static_cast<std::size_t>(config_.run.robot.joint_count());
-  job.from_rad.assign(n, 0.0);
-  for (std::size_t i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) {
-    job.from_rad[i] = status->state == SupervisorState::Holding ? status->q_ref[i] : status->q[i];
-  }
+  job.from_rad = positions(*status, n, status->state == SupervisorState::Holding);
   auto trajectory = std::make_unique<Trajectory>(n);
   for (std::size_t i = 0; i < n; ++i) (*trajectory)[i].offset_rad = job.from_rad[i];
   return trajectory;
@@ -237,14 +351,11 @@ std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
     throw std::runtime_error("needs " + std::to_string(n) + " joint angles, one per joint; got " +
                              std::to_string(goal.size()));
   }
-  const double margin = config_.safety.position_margin_rad;
   for (std::size_t i = 0; i < n; ++i) {
-    const double lo = s.robot.limits[i].position_min_rad + margin;
-    const double hi = s.robot.limits[i].position_max_rad - margin;
-    if (!(goal[i] >= lo && goal[i] <= hi)) {
-      throw std::runtime_error("joint " + std::to_string(i + 1) + ": " + general(goal[i]) + " rad lies outside [" +
-                               fixed(lo) + ", " + fixed(hi) +
-                               "] rad, its position limits less safety.position_margin_rad");
+    const config::PositionRange range = config::goal_range(config_, i);
+    if (!(goal[i] >= range.min_rad && goal[i] <= range.max_rad)) {
+      throw std::runtime_error("joint " + std::to_string(i + 1) + ": " + general(goal[i]) + " rad lies outside " +
+                               config::goal_range_text(config_, i));
     }
   }
   const LoopStatus* status = status_();
@@ -255,11 +366,7 @@ std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
   }
   if (status->state == SupervisorState::Fault) throw std::runtime_error(std::string(explanation(Reason::FaultLatched)));
   // Holding, the move begins where the reference holds; torque off, where the arm stands.
-  const bool holding = status->state == SupervisorState::Holding;
-  job.from_rad.assign(n, 0.0);
-  for (std::size_t i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) {
-    job.from_rad[i] = holding ? status->q_ref[i] : status->q[i];
-  }
+  job.from_rad = positions(*status, n, status->state == SupervisorState::Holding);
   job.goal_rad = goal;
   const controller::MoveLimits limits = config::move_limits(config_);
   const controller::MoveDuration shortest = controller::shortest_move(job.from_rad, goal, limits);
@@ -275,33 +382,123 @@ std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
   if (duration <= 0.0) duration = std::max(kShortestMoveS, std::ceil(shortest.duration_s * 1000.0) / 1000.0);
   job.move_s = duration;
   auto trajectory = std::make_unique<Trajectory>(controller::joint_move(job.from_rad, goal, duration));
-  // Built inside the limits; checked as every trajectory is (a start inside the position
-  // margin shows here).
-  const std::string beyond = config::trajectory_beyond_limits(config_, *trajectory);
+  // A minimum-jerk move runs straight from where it starts (inside the supervisor's limits, or
+  // the arm would have faulted) to a goal inside the goal range: its speed and acceleration are
+  // what remain to check.
+  const std::string beyond = config::trajectory_beyond_limits(config_, *trajectory, config::TrajectoryCheck::Motion);
   if (!beyond.empty()) throw std::runtime_error("the move leaves the limits: " + beyond);
   return trajectory;
 }
 
+void CommandJobs::check_recoverable() const {
+  const LoopStatus* status = status_();
+  if (status == nullptr) throw std::runtime_error("qarmd has not read the arm yet; try again");
+  if (status->state != SupervisorState::Fault) throw std::runtime_error(std::string(explanation(Reason::NoFault)));
+  const auto n = static_cast<std::size_t>(config_.run.robot.joint_count());
+  bool outside = false;
+  for (std::size_t i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) {
+    const auto& l = config_.run.robot.limits[i];
+    const double lo = l.position_min_rad + config_.safety.position_margin_rad;
+    const double hi = l.position_max_rad - config_.safety.position_margin_rad;
+    const double q = status->q[i];
+    const double out = q < lo ? lo - q : (q > hi ? q - hi : 0.0);
+    if (out > config_.safety.recover_max_rad) {
+      throw std::runtime_error(
+          describe(Finding::of(Reason::RecoverTooFar, static_cast<int>(i), q, q < lo ? lo : hi)) + " (" +
+          general(config_.safety.recover_max_rad) + " rad)");
+    }
+    outside = outside || out > 0.0;
+  }
+  if (!outside) {
+    throw std::runtime_error("no joint is outside its limits (each within [min + safety.position_margin_rad, max - "
+                             "safety.position_margin_rad]): qarmctl clear-fault");
+  }
+}
+
+std::unique_ptr<Trajectory> CommandJobs::plan_recovery(Job& job) const {
+  check_recoverable();
+  const LoopStatus& status = *status_();
+  const auto n = static_cast<std::size_t>(config_.run.robot.joint_count());
+  job.from_rad = positions(status, n, false);
+  job.goal_rad = job.from_rad;
+  controller::MoveLimits limits;
+  for (std::size_t i = 0; i < n; ++i) {
+    const config::PositionRange range = config::goal_range(config_, i);
+    job.goal_rad[i] = std::clamp(job.from_rad[i], range.min_rad, range.max_rad);
+    limits.speed_rad_s.push_back(config_.safety.recover_speed_rad_s);
+    limits.acceleration_rad_s2.push_back(config_.motion.acceleration_max_rad_s2);
+  }
+  // Only the joints outside their goal range move; the others hold where they stand.
+  const controller::MoveDuration shortest = controller::shortest_move(job.from_rad, job.goal_rad, limits);
+  job.move_s = std::max(kShortestRecoveryS, std::ceil(shortest.duration_s * 1000.0) / 1000.0);
+  auto trajectory = std::make_unique<Trajectory>(controller::joint_move(job.from_rad, job.goal_rad, job.move_s));
+  const std::string beyond = config::trajectory_beyond_limits(config_, *trajectory, config::TrajectoryCheck::Motion);
+  if (!beyond.empty()) throw std::runtime_error("the recovery leaves the limits: " + beyond);
+  return trajectory;
+}
+
+void CommandJobs::after_park(Job& job) {
+  // The loop leaves the hardware alone now: recover it here, off the loop.
+  job.detail = hardware_.recover();
+  const bool recover = job.request.kind == Request::Kind::Recover;
+  job.command = LoopCommand{};
+  job.command.kind = recover ? LoopCommand::Kind::Recover : LoopCommand::Kind::ClearFault;
+  job.command.recovered = job.detail.empty();
+  if (recover && job.detail.empty()) {
+    try {
+      job.command.trajectory = plan_recovery(job);
+      const std::string why = prepare_run_file_ ? prepare_run_file_(next_run()) : std::string();
+      if (!why.empty()) throw std::runtime_error(why);
+    } catch (const std::exception& e) {
+      // The hardware goes back to the loop all the same, and the fault stays latched.
+      job.refusal = "recover refused: " + std::string(e.what());
+      job.command.kind = LoopCommand::Kind::ClearFault;
+      job.command.recovered = false;
+      job.command.trajectory.reset();
+    }
+  }
+  job.command.id = job.command_id = next_command_id_++;
+  job.deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
+  if (!channel_.push(job.command)) {
+    reply(job, error_line("the loop's command queue is full", job.request.id));
+    in_flight_.reset();
+  }
+}
+
 void CommandJobs::answer(const CommandAck& ack) {
+  runs_seen_ = std::max(runs_seen_, ack.run);
+  const auto urgent = std::find_if(urgent_.begin(), urgent_.end(),
+                                   [&](const std::unique_ptr<Job>& job) { return job->command_id == ack.id; });
+  if (urgent != urgent_.end()) {
+    const Job& job = **urgent;
+    const std::string name(to_string(job.request.kind));
+    if (ack.accepted) {
+      log_.info("{}: {} at cycle {}", name, to_string(ack.result.reason), ack.cycle);
+      reply(job, reply_line({{"result", std::string(to_string(ack.result.reason))}, {"cycle", ack.cycle}, {"t", ack.t_s}},
+                            job.request.id));
+    } else {
+      const std::string message = name + " refused: " + describe(ack.result);
+      log_.warn("{}", escape_for_log(message));
+      reply(job, error_line(message, job.request.id, to_string(ack.result.reason)));
+    }
+    urgent_.erase(urgent);
+    return;
+  }
   if (!in_flight_ || ack.id != in_flight_->command_id) return;  // answered by timeout already
   Job& job = *in_flight_;
+  if (!job.refusal.empty()) {
+    // A recover that could not be planned once the hardware was parked: it is the loop's again.
+    refuse(job, job.refusal);
+    in_flight_.reset();
+    return;
+  }
   if (ack.kind == LoopCommand::Kind::ParkHardware) {
     if (!ack.accepted) {
-      reply(job, error_line("clear-fault: no fault is latched", job.request.id));
+      reply(job, error_line(std::string(to_string(job.request.kind)) + ": no fault is latched", job.request.id));
       in_flight_.reset();
       return;
     }
-    // The loop leaves the hardware alone now: recover it here, off the loop.
-    job.detail = hardware_.recover();
-    job.command = LoopCommand{};
-    job.command.kind = LoopCommand::Kind::ClearFault;
-    job.command.id = job.command_id = next_command_id_++;
-    job.command.recovered = job.detail.empty();
-    job.deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
-    if (!channel_.push(job.command)) {
-      reply(job, error_line("the loop's command queue is full", job.request.id));
-      in_flight_.reset();
-    }
+    after_park(job);
     return;
   }
   const std::string name(to_string(job.request.kind));
@@ -348,7 +545,8 @@ void CommandJobs::answer(const CommandAck& ack) {
     files_.following.clear();
     body["trajectory"] = files_.trajectory;
   }
-  if (ack.kind == LoopCommand::Kind::Move) {
+  const bool moved = ack.kind == LoopCommand::Kind::Move || (ack.kind == LoopCommand::Kind::Recover && result == Reason::Recovering);
+  if (moved) {
     body["from_rad"] = job.from_rad;
     body["goal_rad"] = job.goal_rad;
     body["duration_s"] = job.move_s;
@@ -356,7 +554,10 @@ void CommandJobs::answer(const CommandAck& ack) {
                        fixed(job.move_s) + " s)";
     body["trajectory"] = files_.following;
   }
-  if ((ack.kind == LoopCommand::Kind::Start || ack.kind == LoopCommand::Kind::Move) && result == Reason::Started) {
+  const bool new_run = (ack.kind == LoopCommand::Kind::Start || ack.kind == LoopCommand::Kind::Move ||
+                        ack.kind == LoopCommand::Kind::Recover) &&
+                       (result == Reason::Started || result == Reason::Recovering);
+  if (new_run) {
     body["telemetry"] = (std::filesystem::path(config_.telemetry.directory) /
                          telemetry_file_name(ack.run, config_.loop.mode == config::DaemonMode::Service))
                             .string();

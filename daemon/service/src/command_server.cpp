@@ -26,24 +26,27 @@ constexpr int kPollMs = 10;
 
 CommandServer::CommandServer(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
                              TelemetryChannel& telemetry, hal::JointHardware& hardware,
-                             std::shared_ptr<spdlog::logger> logger, const StreamChannel* stream)
+                             std::shared_ptr<spdlog::logger> logger, const StreamChannel* stream,
+                             CommandJobs::PrepareRunFile prepare_run_file)
     : config_(config),
       loop_(loop),
       channel_(channel),
       telemetry_(telemetry),
       stream_(stream),
       logger_(std::move(logger)),
+      refusals_log_(logger_),
       listener_(config.commands.socket_path, config.commands.socket_group),
       jobs_(
           config, loop, channel, hardware, *logger_,
           [this](std::uint64_t client, const std::string& line) { reply_to(client, line); },
-          [this]() -> const LoopStatus* { return have_status_ ? &status_ : nullptr; }) {}
+          [this]() -> const LoopStatus* { return have_status_ ? &status_ : nullptr; }, std::move(prepare_run_file)) {}
 
 CommandServer::~CommandServer() { stop(); }
 
 void CommandServer::start() {
   wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (wake_fd_ < 0) throw CommandSocketError(std::string("command thread: eventfd: ") + std::strerror(errno));
+  jobs_.set_wake_fd(wake_fd_);
   listener_.open(*logger_);
   thread_ = std::thread([this] { run(); });
 }
@@ -58,6 +61,7 @@ void CommandServer::stop() {
   clients_.clear();  // each closes its connection
   listener_.close();
   if (wake_fd_ >= 0) {
+    jobs_.set_wake_fd(-1);
     ::close(wake_fd_);
     wake_fd_ = -1;
   }
@@ -97,8 +101,13 @@ void CommandServer::serve_once(int timeout_ms) {
   fds.push_back({wake_fd_, POLLIN, 0});
   if (listener_.fd() >= 0) fds.push_back({listener_.fd(), POLLIN, 0});
   const std::size_t first_client = fds.size();
+  std::vector<ClientConnection*> polled;
   for (const auto& c : clients_) {
-    fds.push_back({c->fd, static_cast<short>(POLLIN | (c->out.empty() ? 0 : POLLOUT)), 0});
+    // A client whose input has ended is polled only while it is owed replies.
+    const short events = static_cast<short>((c->input_ended ? 0 : POLLIN) | (c->out.empty() ? 0 : POLLOUT));
+    if (events == 0 || c->output_ended) continue;
+    fds.push_back({c->fd, events, 0});
+    polled.push_back(c.get());
   }
   const int ready = ::poll(fds.data(), fds.size(), timeout_ms);
   if (ready > 0) {
@@ -108,10 +117,10 @@ void CommandServer::serve_once(int timeout_ms) {
     }
     if (listener_.fd() >= 0 && (fds[1].revents & POLLIN) != 0) accept_clients();
     for (std::size_t i = first_client; i < fds.size(); ++i) {
-      ClientConnection& c = *clients_[i - first_client];
+      ClientConnection& c = *polled[i - first_client];
       if (c.closed) continue;
-      if ((fds[i].revents & (POLLIN | POLLHUP | POLLERR)) != 0) read_client(c);
-      if (!c.closed && (fds[i].revents & POLLOUT) != 0) c.flush();
+      if (!c.input_ended && (fds[i].revents & (POLLIN | POLLHUP | POLLERR)) != 0) read_client(c);
+      if (!c.closed && (fds[i].revents & (POLLOUT | POLLHUP | POLLERR)) != 0) c.flush();
     }
   }
   if (reload_requested_.exchange(false, std::memory_order_acq_rel)) {
@@ -127,6 +136,14 @@ void CommandServer::serve_once(int timeout_ms) {
   jobs_.turn(now);
   emit_tails(now);
   expire_clients(now);
+  for (auto& c : clients_) {
+    // Everything it sent has been carried out and answered: close once the answers are out.
+    if (!c->closed && c->done()) {
+      c->closing = true;
+      if (c->output_ended) c->close(false);
+      c->flush();
+    }
+  }
   std::erase_if(clients_, [](const std::unique_ptr<ClientConnection>& c) { return c->closed; });
 }
 
@@ -142,7 +159,7 @@ void CommandServer::accept_clients() {
       const std::string line = error_line(why);
       [[maybe_unused]] const auto n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
       ::close(fd);
-      log_refusal(why);
+      refusals_log_.log("command socket: connection refused: " + escape_for_log(why), monotonic_now_ns());
       continue;
     }
     ++counters_.accepted;
@@ -174,23 +191,6 @@ std::string CommandServer::make_room(bool privileged) {
   oldest->out += error_line("connection closed to make room for root or qarmd's own user");
   close_client(*oldest, "made room for root or qarmd's user");
   return {};
-}
-
-void CommandServer::log_refusal(const std::string& why) {
-  // At most one line a second, however fast refusals come: a client cannot flood the log.
-  const std::int64_t now = monotonic_now_ns();
-  if (now - last_refusal_log_ns_ < 1'000'000'000) {
-    ++refusals_unlogged_;
-    return;
-  }
-  if (refusals_unlogged_ > 0) {
-    logger_->warn("command socket: connection refused: {} ({} more refused since the last such line)",
-                  escape_for_log(why), refusals_unlogged_);
-  } else {
-    logger_->warn("command socket: connection refused: {}", escape_for_log(why));
-  }
-  refusals_unlogged_ = 0;
-  last_refusal_log_ns_ = now;
 }
 
 void CommandServer::read_client(ClientConnection& c) {

@@ -15,6 +15,7 @@
 #include "client_connection.hpp"
 #include "command_jobs.hpp"
 #include "command_listener.hpp"
+#include "log_text.hpp"
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
 #include "qarm/daemon/loop/telemetry_channel.hpp"
@@ -38,7 +39,7 @@ class CommandServer {
   /// outlive the server.
   CommandServer(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
                 TelemetryChannel& telemetry, hal::JointHardware& hardware, std::shared_ptr<spdlog::logger> logger,
-                const StreamChannel* stream = nullptr);
+                const StreamChannel* stream = nullptr, CommandJobs::PrepareRunFile prepare_run_file = {});
   ~CommandServer();
   CommandServer(const CommandServer&) = delete;
   CommandServer& operator=(const CommandServer&) = delete;
@@ -61,7 +62,6 @@ class CommandServer {
   /// Empty when a peer (`privileged`: root or qarmd's user) may have a slot now, having made
   /// one if need be; else why not.
   std::string make_room(bool privileged);
-  void log_refusal(const std::string& why);
   void read_client(ClientConnection& client);
   void handle_lines(ClientConnection& client);
   void handle_request(ClientConnection& client, const Request& request);
@@ -79,6 +79,7 @@ class CommandServer {
   TelemetryChannel& telemetry_;
   const StreamChannel* stream_;
   std::shared_ptr<spdlog::logger> logger_;
+  RateLimitedLog refusals_log_;  ///< connections refused: at most a line a second
   CommandListener listener_;
   CommandJobs jobs_;
   int wake_fd_ = -1;
@@ -91,8 +92,6 @@ class CommandServer {
   LoopStatus status_;
   bool have_status_ = false;
   CommandServerCounters counters_;
-  std::int64_t last_refusal_log_ns_ = -2'000'000'000;
-  long refusals_unlogged_ = 0;
 };
 
 }  // namespace qarm::daemon

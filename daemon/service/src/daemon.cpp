@@ -48,7 +48,8 @@ struct Daemon::Impl {
         stream_channel_(config.commands.stream_socket_path.empty() ? nullptr : std::make_unique<StreamChannel>()),
         loop_(config, hardware, clock, channel_, truth, &commands_,
               LoopOptions{SupervisorMode::Enforce, stream_channel_.get()}),
-        server_(config, loop_, commands_, channel_, hardware, options_.logger, stream_channel_.get()) {
+        server_(config, loop_, commands_, channel_, hardware, options_.logger, stream_channel_.get(),
+                [this](long run) { return writer_.prepare_run_file(run); }) {
     if (stream_channel_) stream_server_ = std::make_unique<StreamServer>(config, *stream_channel_, options_.logger);
   }
   ~Impl();

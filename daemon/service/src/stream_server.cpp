@@ -11,6 +11,8 @@
 #include <cerrno>
 #include <cstring>
 
+#include "log_text.hpp"
+#include "qarm/daemon/loop/loop_clock.hpp"
 #include "qarm/daemon/service/command_socket.hpp"
 #include "qarm/stream/stream_layout.hpp"
 
@@ -21,6 +23,9 @@ namespace {
 // not make a system call to wake it); without one, only for a connection or the stop.
 constexpr int kClientPollMs = 1;
 constexpr int kIdlePollMs = 100;
+// A client's connection and its end are logged; a client that connects again and again gets
+// ten lines, then one a second.
+constexpr int kClientLogBurst = 10;
 
 StreamSetpoint to_setpoint(const stream::Setpoint& s) {
   StreamSetpoint out;
@@ -69,6 +74,8 @@ StreamServer::StreamServer(const config::DaemonConfig& config, StreamChannel& ch
                            std::shared_ptr<spdlog::logger> logger)
     : channel_(channel),
       logger_(std::move(logger)),
+      refusals_log_(logger_),
+      clients_log_(logger_, RateLimitedLog::Level::Info, kClientLogBurst),
       listener_(config.commands.stream_socket_path, config.commands.socket_group, SOCK_SEQPACKET,
                 "commands.stream_socket") {}
 
@@ -120,15 +127,16 @@ void StreamServer::accept_clients() {
     bool privileged = false;
     const int fd = listener_.accept(why, privileged);
     if (fd < 0) return;
+    // However fast connections are refused, at most a line a second says so.
     if (!why.empty()) {
       channel_.counters.clients_refused.fetch_add(1, std::memory_order_relaxed);
-      logger_->warn("setpoint stream: {}", why);
+      refusals_log_.log("setpoint stream: connection refused: " + escape_for_log(why), monotonic_now_ns());
       ::close(fd);
       continue;
     }
     if (client_ >= 0 && !(privileged && !client_privileged_)) {
       channel_.counters.clients_refused.fetch_add(1, std::memory_order_relaxed);
-      logger_->warn("setpoint stream: a second client refused (one at a time)");
+      refusals_log_.log("setpoint stream: connection refused: a second client (one at a time)", monotonic_now_ns());
       ::close(fd);
       continue;
     }
@@ -140,7 +148,7 @@ void StreamServer::accept_clients() {
     client_ = fd;
     client_privileged_ = privileged;
     channel_.counters.clients.fetch_add(1, std::memory_order_relaxed);
-    logger_->info("setpoint stream: a client connected");
+    clients_log_.log("setpoint stream: a client connected", monotonic_now_ns());
   }
 }
 
@@ -185,7 +193,7 @@ void StreamServer::send_states() {
 
 void StreamServer::close_client(const char* why) {
   if (client_ < 0) return;
-  logger_->info("setpoint stream: client closed: {}", why);
+  clients_log_.log(std::string("setpoint stream: client closed: ") + why, monotonic_now_ns());
   ::close(client_);
   client_ = -1;
   client_privileged_ = false;

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "command_listener.hpp"
+#include "log_text.hpp"
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/loop/stream_channel.hpp"
 
@@ -42,6 +43,8 @@ class StreamServer {
 
   StreamChannel& channel_;
   std::shared_ptr<spdlog::logger> logger_;
+  RateLimitedLog refusals_log_;  ///< refused connections: a line a second at most
+  RateLimitedLog clients_log_;   ///< connections and their ends
   CommandListener listener_;
   int client_ = -1;
   bool client_privileged_ = false;

@@ -44,17 +44,37 @@ TelemetryWriter::TelemetryWriter(TelemetryChannel& channel, std::string director
   }
 }
 
+std::string TelemetryWriter::prepare_run_file(long run) {
+  if (!file_per_run_) return {};
+  const std::lock_guard lock(prepared_mutex_);
+  if (prepared_ && prepared_run_ == run) return {};
+  try {
+    const auto path = std::filesystem::path(directory_) / telemetry_file_name(run, true);
+    prepared_ = std::make_unique<CsvTelemetryWriter>(path.string(), channel_.joint_count());
+    prepared_run_ = run;
+    return {};
+  } catch (const std::exception& e) {
+    prepared_.reset();
+    return e.what();
+  }
+}
+
 bool TelemetryWriter::open_run_file(long run) noexcept {
   try {
     if (csv_) csv_->close();
     csv_.reset();
     file_run_ = run;
     const auto path = std::filesystem::path(directory_) / telemetry_file_name(run, true);
-    csv_ = std::make_unique<CsvTelemetryWriter>(path.string(), channel_.joint_count());
+    {
+      const std::lock_guard lock(prepared_mutex_);
+      if (prepared_ && prepared_run_ == run) csv_ = std::move(prepared_);
+    }
+    if (!csv_) csv_ = std::make_unique<CsvTelemetryWriter>(path.string(), channel_.joint_count());
     logger_->info("run {}: telemetry in {}", run, path.string());
     return true;
   } catch (const std::exception& e) {
     if (error_.empty()) error_ = e.what();
+    logger_->error("run {}: no telemetry: {}", run, e.what());
     return false;
   }
 }
@@ -75,6 +95,13 @@ void TelemetryWriter::run() noexcept {
     if (csv_) csv_->close();
   } catch (const std::exception& e) {
     error_ = e.what();
+  }
+  const std::lock_guard lock(prepared_mutex_);
+  if (prepared_) {
+    // Made ready for a run that never started: nothing but its header.
+    prepared_.reset();
+    std::error_code ignored;
+    std::filesystem::remove(std::filesystem::path(directory_) / telemetry_file_name(prepared_run_, true), ignored);
   }
 }
 

@@ -3,6 +3,7 @@
 // events to the log, and on a terminal a one-line live status. Not real-time.
 
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include "qarm/daemon/loop/latency_histogram.hpp"
@@ -36,6 +37,13 @@ class TelemetryWriter {
   /// file. The thread body; never throws (a write failure is kept in error()).
   void run() noexcept;
 
+  /// From the command thread, before a command that may start run `run` reaches the loop
+  /// (`file_per_run` only): the run's file is created now, and taken up when its first sample
+  /// arrives, so that a run whose telemetry cannot be recorded is refused before any torque.
+  /// Empty when it is ready (or none is needed), else why it cannot be created. A file made
+  /// ready for a run that never came is removed at the end.
+  std::string prepare_run_file(long run);
+
   [[nodiscard]] long samples_written() const noexcept { return written_; }
 
   /// Empty, or why the file is incomplete.
@@ -54,6 +62,9 @@ class TelemetryWriter {
   bool file_per_run_;
   std::unique_ptr<CsvTelemetryWriter> csv_;
   long file_run_ = 0;
+  std::mutex prepared_mutex_;  ///< the writer thread and the command thread share prepared_
+  std::unique_ptr<CsvTelemetryWriter> prepared_;
+  long prepared_run_ = 0;
 
   std::shared_ptr<spdlog::logger> logger_;
   bool live_status_;

@@ -112,13 +112,20 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::StreamTimeout, "stream_timeout",
                 "no setpoint for commands.stream_timeout_s: the reference slows to rest and holds"},
     ReasonEntry{Reason::FaultCleared, "fault_cleared", "qarmctl clear-fault"},
+    ReasonEntry{Reason::RecoverTooFar, "recover_too_far",
+                "{joint} is at {value} rad, further outside its limit {limit} rad than safety.recover_max_rad: "
+                "move it back inside by hand with the torque off, then qarmctl clear-fault"},
+    ReasonEntry{Reason::Recovering, "recovering",
+                "the arm moves back inside its limits at safety.recover_speed_rad_s, then stops"},
+    ReasonEntry{Reason::RecoverCommand, "recover_command", "qarmctl recover"},
+    ReasonEntry{Reason::RecoveryComplete, "recovery_complete", "the arm is back inside its limits"},
 };
 
 constexpr bool in_enum_order() {
   for (std::size_t i = 0; i < kReasons.size(); ++i) {
     if (static_cast<std::size_t>(kReasons[i].reason) != i) return false;
   }
-  return static_cast<std::size_t>(Reason::FaultCleared) + 1 == kReasons.size();
+  return static_cast<std::size_t>(Reason::RecoveryComplete) + 1 == kReasons.size();
 }
 static_assert(in_enum_order(), "kReasons lists every reason once, in the enum's order");
 

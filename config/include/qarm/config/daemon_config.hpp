@@ -5,6 +5,8 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <stdexcept>
+#include <stop_token>
 #include <string>
 #include <vector>
 
@@ -87,6 +89,7 @@ struct StopConfig {
 struct SafetyConfig {
   double velocity_limit_factor = 1.2;       ///< hard limit = factor * c2 (factor * the robot's speed where c2 = inf)
   double position_margin_rad = 0.0;         ///< the position limits, shrunk by this
+  double overshoot_margin_rad = 0.004;      ///< goals stay lambda_inf + this inside those limits
   double torque_overload_s = 0.1;           ///< |tau| above the continuous rating longer than this: fault
   bool envelope_fault = true;               ///< |e| >= lambda after T_p: fault
   double encoder_jump_rad = 0.05;           ///< a position step larger than this in one cycle: fault
@@ -94,6 +97,8 @@ struct SafetyConfig {
   int hal_error_cycles = 1;                 ///< this many failed reads in a row: fault
   double motor_temperature_max_c = 50.0;    ///< a motor hotter than this (where the device reports it): fault
   double current_overload_s = 0.1;          ///< |i| above the instantaneous rating longer than this: fault
+  double recover_max_rad = 0.05;            ///< qarmctl recover brings a joint back from at most this far out
+  double recover_speed_rad_s = 0.05;        ///< and at most this fast
   StopConfig stop;
 };
 
@@ -192,13 +197,39 @@ using TrajectoryFileReader = std::function<std::string(const std::string& path)>
 std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
                                                               int joint_count, const TrajectoryFileReader& read);
 
-/// Where `trajectory` first leaves what `config` allows: a joint's position limits (less
-/// safety.position_margin_rad), c_2, motion.acceleration_max_rad_s2, and on a real device the
-/// QArm's rated speed; "joint J at t = T s: ..." (waypoints: "joint J in segment K (waypoints K
-/// to K+1, ...) at t = T s: ...") or empty. Over one period of each sinusoid, or the run's
-/// duration, or until a ramp has left the limits; waypoints segment by segment.
+/// Where a goal may lie for one joint [rad].
+struct PositionRange {
+  double min_rad = 0.0, max_rad = 0.0;
+};
+/// How far inside its position limits (less safety.position_margin_rad) every goal, waypoint
+/// and setpoint of joint `joint` (0-based) stays [rad]: the tracking error the envelope allows
+/// after T_p (lambda_inf_rad) plus safety.overshoot_margin_rad, so that an arm that follows a
+/// reference at the edge of this range within its envelope stays inside its limits.
+double goal_margin_rad(const DaemonConfig& config, std::size_t joint);
+/// The joint's position limits less safety.position_margin_rad and the goal margin.
+PositionRange goal_range(const DaemonConfig& config, std::size_t joint);
+/// That range and where it comes from, for a refusal: "[-1.5, 1.2] rad: its limits less ...".
+std::string goal_range_text(const DaemonConfig& config, std::size_t joint);
+
+/// Thrown by a check or a load that was asked to give up (its std::stop_token).
+class LoadCancelled : public std::runtime_error {
+ public:
+  LoadCancelled();
+};
+
+/// What trajectory_beyond_limits checks: everything, or (a move, whose ends were checked and
+/// between which it runs straight) the speed and acceleration only.
+enum class TrajectoryCheck : std::uint8_t { Whole, Motion };
+
+/// Where `trajectory` first leaves what `config` allows: a joint's goal range (goal_range),
+/// c_2, motion.acceleration_max_rad_s2, and on a real device the QArm's rated speed; "joint J
+/// at t = T s: ..." (waypoints: "joint J in segment K (waypoints K to K+1, ...) at t = T s:
+/// ...") or empty. Over one period of each sinusoid, or the run's duration, or until a ramp has
+/// left the limits; waypoints segment by segment. Throws LoadCancelled once `stop` is requested.
 std::string trajectory_beyond_limits(const DaemonConfig& config,
-                                     const std::vector<controller::JointTrajectory>& trajectory);
+                                     const std::vector<controller::JointTrajectory>& trajectory,
+                                     TrajectoryCheck check = TrajectoryCheck::Whole,
+                                     const std::stop_token& stop = {});
 
 /// The limits a move keeps under `config`: per joint, motion.speed_fraction x min(c_2, the
 /// QArm's rated speed), and motion.acceleration_max_rad_s2.

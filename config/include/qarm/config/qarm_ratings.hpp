@@ -28,6 +28,34 @@ inline constexpr std::array<JointRating, 4> kQarmRatings{{
     {-160 * kDegree, 160 * kDegree, std::numbers::pi / 2, std::numbers::pi / 3, 4.1, 1.0, 2.3, 0.6},    // Q4 wrist
 }};
 inline constexpr double kQarmMotorTemperatureMaxC = 50.0;
+inline constexpr double kQarmPayloadMaxKg = 0.35;  ///< continuous rating [UM]
+inline constexpr int kQarmEncoderCountsPerRev = 4096;
+inline constexpr double kQarmGravityM_S2 = 9.80665;  ///< Quanser's value, along -z of the base frame
+
+/// One joint's model as Quanser publishes it (config/robots/qarm.yaml, its sources named
+/// there): DH row, link mass, centre of mass and inertia in the DH tip frame, friction,
+/// actuator. A real arm's robot file stays within stated tolerances of these (hardware_rules.cpp).
+struct JointModelValues {
+  double dh_a_m, dh_alpha_rad, dh_d_m, theta_offset_rad;
+  double mass_kg;
+  std::array<double, 3> com_m;
+  std::array<double, 3> inertia_kg_m2;
+  double viscous_nm_s_per_rad, coulomb_nm;
+  double torque_per_current_nm_per_a, reflected_rotor_inertia_kg_m2;
+  double armature_resistance_ohm, back_emf_v_s_per_rad;
+};
+
+inline constexpr double kQarmBeta = 0.141897054604164;  ///< atan(L3 / L2) [rad]
+inline constexpr std::array<JointModelValues, 4> kQarmPublishedModel{{
+    {0.0, -std::numbers::pi / 2, 0.14, 0.0, 0.7906, {0.0, 0.0399, 0.0003}, {1.556e-3, 1.489e-3, 9.624e-4}, 0.2119,
+     0.0838, 2.409, 0.28, 2.727, 3.820},
+    {0.35355339059327373, 0.0, 0.0, -(std::numbers::pi / 2 - kQarmBeta), 0.4591, {-0.1071, -0.0154, -0.0001},
+     {1.922e-4, 9.541e-3, 9.610e-3}, 0.0457, 0.6701, 2.409, 0.56, 1.364, 3.820},
+    {0.0, -std::numbers::pi / 2, 0.0, -kQarmBeta, 0.269, {0.0094, 0.0020, 0.1561}, {2.069e-3, 1.976e-3, 2.679e-4},
+     0.001, 0.6156, 2.409, 0.14, 2.727, 3.820},
+    {0.0, 0.0, 0.40, 0.0, 0.257, {-0.0116, 0.0, -0.0998}, {1.120e-3, 9.994e-4, 6.528e-4}, 0.008, 0.0275, 1.783, 0.0,
+     5.217, 2.491},
+}};
 
 /// The ceilings of the safety settings on the real arm, beyond the ratings above.
 inline constexpr double kHardwareEncoderJumpMaxRad = 0.1;          ///< 32 cycles at the rated speed
@@ -35,5 +63,8 @@ inline constexpr double kHardwareFrozenSensorMotionMaxRad = 0.02;  ///< 16 encod
 inline constexpr int kHardwareHalErrorCyclesMax = 5;               ///< 10 ms of stale readings at 500 Hz
 inline constexpr int kHardwareOverrunsConsecutiveMax = 10;
 inline constexpr int kHardwareOverrunsInWindowMax = 100;  ///< and at most a fifth of window_cycles
+/// The narrowest final envelope and the smallest overshoot margin on the real arm, in encoder
+/// counts: the error is measured to half a count, and the servo's overshoot is at least a count.
+inline constexpr int kHardwareEnvelopeMinCounts = 2;
 
 }  // namespace qarm::config

@@ -56,6 +56,19 @@ constexpr std::string_view to_string(TrajectoryKind kind) noexcept { return name
 /// real-time safe.
 void evaluate_trajectory(const std::vector<JointTrajectory>& joints, double t_s, ReferenceSample& out) noexcept;
 
+/// One joint's reference at one time: position [rad], velocity [rad/s], acceleration [rad/s^2].
+struct JointSample {
+  double position = 0.0, velocity = 0.0, acceleration = 0.0;
+};
+
+/// Segment `s` at `u` [s] after its start; real-time safe.
+JointSample evaluate_segment(const QuinticSegment& s, double u) noexcept;
+
+/// A waypoint joint at `t` [s] within its segment `k` (t0 <= t <= t0 + duration), exactly as
+/// evaluate_trajectory gives it (at a segment's end the next one's start; past the last, at
+/// rest there), without searching the segments; real-time safe.
+JointSample evaluate_waypoint_segment(const JointTrajectory& joint, std::size_t k, double t) noexcept;
+
 /// An upper bound of |xdot_d(t)| over all t [rad/s] (exact for the analytic kinds; for
 /// waypoints the largest of 256 samples a segment, raised by 0.1 %); real-time safe.
 double peak_velocity(const JointTrajectory& joint) noexcept;

@@ -35,13 +35,14 @@ struct LoopCommand {
     ClearFault,    ///< fault: take the hardware back, read and check it; ready if it passes
     Reload,        ///< a new law with the same performance, blended in over blend_s
     Move,          ///< ready: a new run on `trajectory`; holding: `trajectory` from where it holds
+    Recover,       ///< fault, a joint a little outside its limits: `trajectory` back inside, then stop
   };
   Kind kind = Kind::Start;
   std::uint64_t id = 0;
   std::unique_ptr<Trajectory> trajectory;            ///< Start: the new run's, none: the current one; Move
   std::unique_ptr<controller::JointController> law;  ///< Reload
   double blend_s = 0.0;                              ///< Reload
-  bool recovered = true;                             ///< ClearFault: false when recovery failed
+  bool recovered = true;                             ///< ClearFault, Recover: false when recovery failed
   bool stream = false;                               ///< Start: the reference comes from the stream
 };
 

@@ -171,9 +171,13 @@ class ControlLoop {
   }
 
   // Commands (loop_commands.cpp).
+  /// Every command waiting, in order (at most the channel's capacity).
+  void handle_commands(long index, double t_s) noexcept;
   void handle_command(long index, double t_s) noexcept;
   void acknowledge(long index, double t_s, bool accepted, const Finding& result) noexcept;
-  void start_run(long index, double t_s) noexcept;
+  /// From ready (or, recovering, from the fault): a new run on the command's trajectory, or
+  /// the last one started, with `cause` as the state change's and `result` as the answer's.
+  void start_run(long index, double t_s, Reason cause = Reason::StartCommand, Reason result = Reason::Started) noexcept;
   /// Move: from ready a new run; from holding the new trajectory, if it starts where the
   /// reference holds, at rest.
   void move(long index, double t_s) noexcept;
@@ -192,6 +196,12 @@ class ControlLoop {
   /// is pushed. Real-time safe.
   bool plan_start(const Trajectory& trajectory, long index, double t_s) noexcept;
   void clear_fault(long index, double t_s) noexcept;
+  /// The reading just taken passes the start's checks: the fault is cleared, the state ready.
+  void latch_ready(long index, double t_s) noexcept;
+  /// Recover: the joints outside their limits (a little) brought back at a low speed, then the
+  /// controlled stop; see Supervisor::begin_recovery.
+  void recover(long index, double t_s) noexcept;
+  void end_recovery() noexcept;
   void reload(long index, double t_s) noexcept;
   void retire(std::unique_ptr<controller::JointController> law) noexcept;
   void retire(std::unique_ptr<Trajectory> trajectory) noexcept;
@@ -250,6 +260,7 @@ class ControlLoop {
   long reloads_ = 0;
   long hal_errors_ = 0;
   bool hardware_parked_ = false;
+  bool recovering_ = false;  ///< the run is a recover's: it ends with the controlled stop
   bool have_command_ = false;
   LoopCommand command_;
   LoopStatus status_;

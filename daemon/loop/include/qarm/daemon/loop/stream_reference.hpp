@@ -20,7 +20,7 @@ namespace qarm::daemon {
 class StreamReference {
  public:
   struct Limits {
-    StreamJoints position_min{}, position_max{};  ///< less the margin [rad]
+    StreamJoints position_min{}, position_max{};  ///< the goal range (config::goal_range) [rad]
     StreamJoints speed{};                         ///< [rad/s]
     double acceleration = 1.0;                    ///< [rad/s^2]
     double period_s = 0.002;

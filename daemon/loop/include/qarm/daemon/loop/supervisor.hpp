@@ -3,6 +3,7 @@
 // the law runs, and every command before it is written. Each check returns a Finding (None:
 // passed); the loop acts on it within the same cycle.
 
+#include <algorithm>
 #include <cstdint>
 #include <string_view>
 
@@ -60,6 +61,16 @@ class Supervisor {
   /// The run's planned envelope start (T_p, h_u) for the envelope check; real-time safe.
   void use_envelope_start(const controller::PerformanceSpec& run) noexcept { performance_.take_envelope_start(run); }
 
+  /// For `qarmctl recover`: a joint outside its position limits by at most `max_outside_rad`
+  /// may be out while it comes back. Its outer bound starts safety.overshoot_margin_rad beyond
+  /// where it stands and only ever moves inward, with it: every other check stays armed, and
+  /// no joint may go further out. A RecoverTooFar finding for a joint further out (nothing
+  /// changes then). recovering() says whether any joint was out. Real-time safe.
+  Finding begin_recovery(const controller::JointState& state, double max_outside_rad) noexcept;
+  /// Back to the plain limits; real-time safe.
+  void end_recovery() noexcept { recovering_ = false; }
+  [[nodiscard]] bool recovering() const noexcept { return recovering_; }
+
  private:
   config::SafetyConfig safety_;
   controller::PerformanceSpec performance_;
@@ -70,6 +81,15 @@ class Supervisor {
   controller::JointVector current_instantaneous_a_;
   controller::JointVector previous_position_, frozen_motion_, overload_s_, current_overload_s_;
   bool first_reading_ = true;  ///< the first cycle may return the start-up frame itself
+  bool recovering_ = false;
+  controller::JointVector recovery_min_, recovery_max_;  ///< the outer bounds while recovering
+
+  [[nodiscard]] double lower(int i) const noexcept {
+    return recovering_ ? std::min(position_min_[i], recovery_min_[i]) : position_min_[i];
+  }
+  [[nodiscard]] double upper(int i) const noexcept {
+    return recovering_ ? std::max(position_max_[i], recovery_max_[i]) : position_max_[i];
+  }
 };
 
 }  // namespace qarm::daemon

@@ -22,7 +22,7 @@ inline constexpr double kMaxTailRateHz = 50.0;
 
 // NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
 struct Request {
-  enum class Kind { Status, Start, Stop, Hold, ClearFault, Reload, Stats, Tail, MoveTo, Home };
+  enum class Kind { Status, Start, Stop, Hold, ClearFault, Reload, Stats, Tail, MoveTo, Home, Recover };
   Kind kind = Kind::Status;
   nlohmann::json id;             ///< echoed in the reply when given
   std::string path;              ///< start: trajectory file; reload: gain file; empty: the configured one

@@ -88,6 +88,11 @@ enum class Reason : std::uint8_t {
   StreamStart,
   StreamTimeout,
   FaultCleared,
+  // Recovery from a position limit (qarmctl recover).
+  RecoverTooFar,
+  Recovering,
+  RecoverCommand,
+  RecoveryComplete,
 };
 
 /// The machine name: `position_limit`, `hal_timeout`, ...; real-time safe.
