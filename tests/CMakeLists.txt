@@ -96,8 +96,10 @@ qarm_add_test_executable(qarmd_tests
           daemon/install_test.cpp daemon/command_socket_test.cpp daemon/fault_matrix_test.cpp
           daemon/latency_histogram_test.cpp daemon/cycle_timer_test.cpp daemon/command_channel_test.cpp
           daemon/reason_test.cpp daemon/command_protocol_test.cpp daemon/sandbox_test.cpp daemon/stream_test.cpp
+          daemon/command_surface_test.cpp
   LIBS qarm::daemon)
-target_include_directories(qarmd_tests PRIVATE fake_hil)
+# The service's private parts with tests of their own (the file loader, the log's escaping).
+target_include_directories(qarmd_tests PRIVATE fake_hil ${PROJECT_SOURCE_DIR}/daemon/service/src)
 target_compile_definitions(qarmd_tests PRIVATE QARM_FAKE_HIL_LIBRARY="$<TARGET_FILE:qarm_fake_hil>")
 add_dependencies(qarmd_tests qarm_fake_hil)
 add_dependencies(qarmd_tests qarmd qarmctl qarm-sandbox-exec qarm-stream-circle-example)

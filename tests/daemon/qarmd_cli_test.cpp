@@ -19,7 +19,9 @@
 #include <vector>
 
 #include "cli_support.hpp"
+#include "command_client.hpp"
 #include "test_paths.hpp"
+#include "waypoint_files.hpp"
 #include "wait_until.hpp"
 
 namespace {
@@ -215,6 +217,48 @@ TEST(QarmdCli, TheSimulatedArmPausesOverAStallAndTheRunEndsWell) {
   EXPECT_EQ(s["overruns"]["missed_periods"], 0);
   EXPECT_EQ(s["cycles"], 1500) << "2 s of run and 1 s of stop, every period of it run";
   EXPECT_NE(read(log).find("paused the simulated arm"), std::string::npos) << read(log);
+}
+
+// Probe 8c of docs/security.md: SIGTERM while operators' files load (three of 20,000 waypoints
+// each, in service mode) used to take 6.8 s to end qarmd: the command thread finished every
+// load first. The load under way is cancelled, the rest answered "shutting down": qarmd exits
+// within a second.
+TEST(QarmdCli, SigtermWhileFilesLoadExitsWithinASecond) {
+  std::string text = replaced(shipped_config(), "mode: run ", "mode: service ");
+  text = replaced(text, "commands:                         # qarmctl",
+                  "commands:\n  allowed_directories: [" + qarm::test::scratch_directory().string() + "]  # qarmctl");
+  const std::string config = qarm::test::write_file("qarmd.yaml", text);
+  const std::string big = qarm::test::waypoint_file("big", 20000);
+  const auto out = qarm::test::scratch_directory() / "out";
+  const std::string log = (qarm::test::scratch_directory() / "log.txt").string();
+  const std::string socket = (qarm::test::scratch_directory() / "qarmd.sock").string();
+  const pid_t pid = spawn({"--config", config, "--clock", "virtual", "--telemetry", out.string()}, log);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_for_log(pid, log, "commands on " + socket)) << read(log);
+  qarm::daemon::Request start;
+  start.kind = qarm::daemon::Request::Kind::Start;
+  start.path = big;
+  std::vector<std::unique_ptr<qarm::daemon::CommandClient>> loaders;
+  for (int k = 0; k < 3; ++k) {
+    loaders.push_back(std::make_unique<qarm::daemon::CommandClient>(socket, 30.0));
+    ASSERT_TRUE(loaders.back()->send(qarm::daemon::request_line(start)));
+  }
+  // Read and loading: the stats say three requests came before this one.
+  ASSERT_TRUE(qarm::test::wait_until(
+      [&] {
+        const nlohmann::json stats = qarm::test::request(socket, {{"cmd", "stats"}});
+        return stats.value("ok", false) && stats["stats"]["clients"].value("requests", 0L) >= 4;
+      },
+      qarm::test::kEventTimeoutS, std::chrono::milliseconds(2)));
+  const auto t0 = std::chrono::steady_clock::now();
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid), 0) << read(log);
+  const double exit_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(exit_s, 1.0) << read(log);
+  for (const auto& loader : loaders) {
+    const nlohmann::json reply = nlohmann::json::parse(loader->read_line().value_or("{}"));
+    EXPECT_FALSE(reply.value("ok", true)) << reply.dump();
+  }
 }
 
 TEST(QarmdCli, ASecondSignalTakesTheTorqueOffAtOnce) {

@@ -400,6 +400,16 @@ struct StreamService {
     if (auto later = client.latest()) newest = later;
     return newest;
   }
+  /// The next state the client has, if any: after a cycle, the stream thread passes its state on
+  /// within a millisecond.
+  std::optional<stream::State> client_state(stream::Client& client) {
+    std::optional<stream::State> next = client.receive(0);
+    if (!next) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      next = client.receive(0);
+    }
+    return next;
+  }
   /// The newest state the client has, after the stream thread has passed the last cycle's on.
   std::optional<stream::State> newest(stream::Client& client, std::uint64_t cycle_at_least) {
     std::optional<stream::State> last;
@@ -631,6 +641,57 @@ TEST(StreamSocket, AVanishedClientLeavesTheArmHeld) {
   const json again = s.ask({{"cmd", "start"}, {"stream", true}});
   EXPECT_TRUE(again.value("ok", false)) << again.dump();
   EXPECT_EQ(again.value("result", std::string()), "streaming");
+}
+
+// Probe 9c of docs/security.md: a stream driving Q3 at 0.78 rad/s toward its upper limit
+// (1.309 rad) had every setpoint taken up to a predicted stop of 1.30805 rad; the reference then
+// coasted a period longer than the check assumed and reached 1.30923 rad, the arm 1.31002 rad:
+// position_limit. Setpoints, and where each would come to rest, now stay in the goal range (the
+// limit less lambda_inf and the overshoot margin); the arm stops inside its limit and holds.
+TEST(StreamSocket, AStreamDrivingAJointToItsLimitStopsTheArmInsideIt) {
+  StreamService s(stream_config());
+  stream::Client client = start_streaming(s);
+  ASSERT_TRUE(client.connected());
+  const std::optional<stream::State> first = s.step_and_read(client);
+  ASSERT_TRUE(first);
+  const stream::Joints centre = first->q_ref;
+  const double limit = s.config.run.robot.limits[2].position_max_rad;
+  const double top = config::goal_range(s.config, 2).max_rad;
+  double max_ref = -1e9, max_q = -1e9;
+  bool faulted = false;
+  const auto scan = [&] {
+    while (auto st = s.client_state(client)) {
+      max_ref = std::max(max_ref, st->q_ref[2]);
+      max_q = std::max(max_q, st->q[2]);
+      faulted = faulted || st->state == 5;
+    }
+  };
+  // Up to 0.78 rad/s at 1 rad/s^2, then on at that speed until 0.05 rad past the limit.
+  double q = centre[2], v = 0.0;
+  for (int k = 1; q < limit + 0.05; ++k) {
+    v = std::min(0.78, v + 1.0 * 0.002);
+    q += v * 0.002;
+    stream::Setpoint sp;
+    sp.sequence = static_cast<std::uint64_t>(k);
+    sp.t_s = k * 0.002;
+    sp.q = centre;
+    sp.q[2] = q;
+    s.send_and_step(client, sp);
+    scan();
+  }
+  for (int k = 0; k < 500; ++k) {  // 1 s more: slowed to rest and held
+    s.hardware.step();
+    scan();
+  }
+  EXPECT_GT(s.verdicts(StreamVerdict::CannotStop), 0) << "the setpoints that could not stop were refused";
+  EXPECT_FALSE(faulted);
+  EXPECT_LE(max_ref, top + 1e-9) << "the reference stayed in the goal range";
+  EXPECT_LT(max_q, limit) << "the arm stayed inside its limit";
+  s.hardware.release();
+  const json held = test::wait_for_status(s.config.commands.socket_path, [](const json& x) {
+    return x.value("state", std::string()) == "holding" && x.value("stream", std::string()) == "held";
+  });
+  EXPECT_TRUE(held["fault"].is_null()) << held.dump();
 }
 
 // A client that floods while the loop is between cycles: the queue to the loop holds what it

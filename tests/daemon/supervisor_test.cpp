@@ -56,6 +56,39 @@ TEST_F(SupervisorChecks, RefusesPositionsPastTheLimits) {
   EXPECT_NEAR(v.limit, 1.3089969389957472, 1e-12);
 }
 
+// qarmctl recover: a joint a little outside may come back, never go further out. Its outer bound
+// starts safety.overshoot_margin_rad (4 mrad) beyond where it stands and follows it in.
+TEST_F(SupervisorChecks, ARecoveringJointMayComeBackInsideButNeverGoFurtherOut) {
+  const double limit = 1.3089969389957472;
+  controller::JointState s = state_;
+  s.position[2] = limit + 0.02;
+  EXPECT_EQ(supervisor_.check_start(s).reason, Reason::PositionLimit) << "outside, without a recovery";
+  s.position[2] = limit + 0.06;
+  const Finding far = supervisor_.begin_recovery(s, 0.05);
+  EXPECT_EQ(far.reason, Reason::RecoverTooFar);
+  EXPECT_EQ(far.joint, 2);
+  EXPECT_FALSE(supervisor_.recovering());
+  s.position[2] = limit + 0.02;
+  ASSERT_TRUE(supervisor_.begin_recovery(s, 0.05).ok());
+  EXPECT_TRUE(supervisor_.recovering());
+  ASSERT_TRUE(supervisor_.check_start(s).ok());
+  s.position[2] = limit + 0.023;  // within 4 mrad further out: noise, the law's first cycles
+  EXPECT_TRUE(supervisor_.check_reading(0.002, s, reference_).ok());
+  for (double q = limit + 0.02; q >= limit + 0.005; q -= 0.001) {
+    s.position[2] = q;
+    ASSERT_TRUE(supervisor_.check_reading(0.004, s, reference_).ok()) << q;
+  }
+  // It came in to limit + 0.005: limit + 0.010 is further out than its bound now.
+  s.position[2] = limit + 0.010;
+  const Finding out = supervisor_.check_reading(0.006, s, reference_);
+  EXPECT_EQ(out.reason, Reason::PositionLimit);
+  EXPECT_NEAR(out.limit, limit + 0.005 + 0.004, 1e-9);
+  // Back inside, the plain limit again; a joint that never was outside was held to it all along.
+  supervisor_.end_recovery();
+  s.position[2] = limit + 0.001;
+  EXPECT_EQ(supervisor_.check_start(s).reason, Reason::PositionLimit);
+}
+
 TEST_F(SupervisorChecks, RefusesVelocitiesAtTheHardLimit) {
   EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(1), 3.0);        // 1.2 c2
   EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(0), 1.2 * 1.5);  // 1.2 c2 on Q1 too

@@ -44,6 +44,8 @@ void CommandClient::close() noexcept {
   connected_ = false;
 }
 
+bool CommandClient::finish_sending() noexcept { return fd_ >= 0 && ::shutdown(fd_, SHUT_WR) == 0; }
+
 void CommandClient::set_timeout(double timeout_s) {
   timeval tv{};
   tv.tv_sec = static_cast<time_t>(timeout_s);

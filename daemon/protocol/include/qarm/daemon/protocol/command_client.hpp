@@ -44,6 +44,9 @@ class CommandClient {
   nlohmann::json request(const Request& request);
   /// The same for any JSON object (tests send what no client would).
   nlohmann::json request(const nlohmann::json& body);
+  /// Sends no more (shutdown(SHUT_WR)): qarmd still carries out and answers every request sent
+  /// before, then closes the connection.
+  bool finish_sending() noexcept;
   void close() noexcept;
 
  private:
