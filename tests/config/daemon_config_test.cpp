@@ -167,6 +167,84 @@ TEST(DaemonConfig, ARealDeviceCannotExceedTheArmsRatingsOrDropASafetyCheck) {
   EXPECT_NO_THROW((void)load_daemon_config(write_file("qarmd.yaml", sim)));
 }
 
+// Probe 6f of docs/security.md: a hardware configuration's robot file must describe a QArm. Link
+// masses, viscous friction and DH lengths at 1e308, gravity flipped or ten times, the motor's
+// resistance and back-EMF (which set the PWM duty) at 1e6 were all accepted by --check-config.
+// Each value is held to a stated tolerance of the published one; the simulated arm is not.
+TEST(DaemonConfig, ARealDevicesRobotFileMustDescribeAQarm) {
+  const std::string robot_text = read_text(source_path("config/robots/qarm.yaml"));
+  const std::string hw_text = read_text(source_path("config/qarmd_hw.yaml"));
+  const std::string sim_text = read_text(source_path("config/qarmd.yaml"));
+  const auto with_robot = [&](const std::string& daemon_text, const std::string& robot, const std::string& gains) {
+    const std::string robot_path = write_file("robot.yaml", robot);
+    std::string text = replaced(daemon_text, "robot: robots/qarm.yaml", "robot: " + robot_path);
+    text = replaced(text, "gains: gains/" + gains, "gains: " + source_path("config/gains/" + gains));
+    return write_file("qarmd.yaml", text);
+  };
+  const std::string robot_file = test::scratch_directory().string() + "/robot.yaml";
+  for (const auto& [from, to, key, rule] : {
+           std::tuple{"mass_kg: 0.4591", "mass_kg: 1e308", "joints[1].link.mass_kg",
+                      "within 25 % of the QArm's published 0.4591 kg for joint 2"},
+           std::tuple{"com_m: [-0.1071, -0.0154, -0.0001]", "com_m: [-0.1071, -0.0154, 0.5]", "joints[1].link.com_m[2]",
+                      "within 0.02 m"},
+           std::tuple{"inertia_kg_m2: [2.069e-3, 1.976e-3, 2.679e-4]", "inertia_kg_m2: [2.069e-3, 1.976e-3, 1.0e-3]",
+                      "joints[2].link.inertia_kg_m2[2]", "within a factor of 2"},
+           std::tuple{"viscous_nm_s_per_rad: 0.0457", "viscous_nm_s_per_rad: 1e308",
+                      "joints[1].friction.viscous_nm_s_per_rad", "at most 3 x"},
+           std::tuple{"coulomb_nm: 0.6156", "coulomb_nm: 50", "joints[2].friction.coulomb_nm", "at most 3 x"},
+           std::tuple{"a_m: 0.35355339059327373", "a_m: 1e308", "joints[1].dh.a_m", "within 0.002 m"},
+           std::tuple{"d_m: 0.40", "d_m: 0.45", "joints[3].dh.d_m", "within 0.002 m"},
+           std::tuple{"gravity_m_s2: [0.0, 0.0, -9.80665]", "gravity_m_s2: [0.0, 0.0, 9.80665]", "gravity_m_s2",
+                      "must point down the base frame's -z"},
+           std::tuple{"gravity_m_s2: [0.0, 0.0, -9.80665]", "gravity_m_s2: [0.0, 0.0, -98.0665]", "gravity_m_s2",
+                      "9.76 to 9.84 m/s^2"},
+           std::tuple{"armature_resistance_ohm: 1.364", "armature_resistance_ohm: 1e6",
+                      "joints[1].actuator.armature_resistance_ohm", "within 30 %"},
+           std::tuple{"back_emf_v_s_per_rad: 2.491", "back_emf_v_s_per_rad: 1e6", "joints[3].actuator.back_emf_v_s_per_rad",
+                      "within 30 %"},
+           std::tuple{"reflected_rotor_inertia_kg_m2: 0.56", "reflected_rotor_inertia_kg_m2: 5.6",
+                      "joints[1].actuator.reflected_rotor_inertia_kg_m2", "at most 2 x"},
+           std::tuple{"torque_per_current_nm_per_a: 1.783", "torque_per_current_nm_per_a: 17.83",
+                      "joints[3].actuator.torque_per_current_nm_per_a", "at most 1.6 x"},
+           std::tuple{"payload_max_kg: 0.35", "payload_max_kg: 3.5", "payload_max_kg", "rated 0.35 kg"},
+       }) {
+    SCOPED_TRACE(to);
+    const std::string robot = replaced(robot_text, from, to);
+    expect_config_error([&] { (void)load_daemon_config(with_robot(hw_text, robot, "qarm_hw.yaml")); },
+                        {robot_file, key, rule, line_of(robot, to)});
+    EXPECT_NO_THROW((void)load_daemon_config(with_robot(sim_text, robot, "qarm_sim_500hz.yaml")))
+        << "the simulated arm may be any arm";
+  }
+  // A lab's own identification within the tolerances is taken: 20 % heavier links, twice the
+  // friction, Quanser's Simulink torque constant for the shoulder.
+  std::string identified = replaced(robot_text, "mass_kg: 0.4591", "mass_kg: 0.55");
+  identified = replaced(identified, "coulomb_nm: 0.6701", "coulomb_nm: 1.34");
+  identified = replaced(identified, "torque_per_current_nm_per_a: 2.409       # 21.2 N m / 8.8 A",
+                        "torque_per_current_nm_per_a: 3.61        # 21.2 N m / 8.8 A");
+  EXPECT_NO_THROW((void)load_daemon_config(with_robot(hw_text, identified, "qarm_hw.yaml")));
+}
+
+// An envelope narrower than the encoders can resolve cannot be held: lambda_inf_rad at least
+// 2 counts (3.07 mrad) on usb and hil (it was accepted at 2.5e-7 rad on the hil gains).
+TEST(DaemonConfig, ARealDevicesFinalEnvelopeIsAtLeastTwoEncoderCounts) {
+  const std::string gains_text = read_text(source_path("config/gains/qarm_hw.yaml"));
+  const std::string narrow = replaced(gains_text, "lambda_inf_rad: 0.05", "lambda_inf_rad: 2.5e-7");
+  const std::string gains_path = write_file("gains.yaml", narrow);
+  std::string text = read_text(source_path("config/qarmd_hw.yaml"));
+  text = replaced(text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
+  text = replaced(text, "gains: gains/qarm_hw.yaml", "gains: " + gains_path);
+  expect_config_error([&] { (void)load_daemon_config(write_file("qarmd.yaml", text)); },
+                      {gains_path, "performance.lambda_inf_rad[0]", "at least 2 encoder counts (0.003067961576 rad)",
+                       line_of(narrow, "lambda_inf_rad: 2.5e-7")});
+  std::string margin = read_text(source_path("config/qarmd_hw.yaml"));
+  margin = replaced(margin, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
+  margin = replaced(margin, "gains: gains/qarm_hw.yaml", "gains: " + source_path("config/gains/qarm_hw.yaml"));
+  margin = replaced(margin, "position_margin_rad: 0.05", "position_margin_rad: 0.05\n  overshoot_margin_rad: 0.001");
+  expect_config_error([&] { (void)load_daemon_config(write_file("qarmd.yaml", margin)); },
+                      {test::scratch_directory().string() + "/qarmd.yaml", "safety.overshoot_margin_rad",
+                       "at least 2 encoder counts", line_of(margin, "overshoot_margin_rad: 0.001")});
+}
+
 // Probe 6: the configured trajectory is checked at load as `start FILE` checks a client's.
 TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) {
   const config::DaemonConfig hw = load_daemon_config(source_path("config/qarmd_hw.yaml"));

@@ -463,6 +463,21 @@ TEST(QarmctlCli, MovesHomesAndStartsAStreamFromTheCommandLine) {
     EXPECT_NE(o.status, 0) << bad;
     EXPECT_EQ(o.output.find("moving"), std::string::npos) << bad << ": " << o.output;
   }
+  // A NaN passes every comparison a range makes: `--duration nan` was dropped and the shortest
+  // move made. Every number on the command line must be finite.
+  for (const char* bad : {"move-to 0.1,0.2,0.3,0.4 --duration nan", "move-to 0.1,0.2,0.3,0.4 --duration inf",
+                          "home --duration nan", "--timeout nan status", "tail --rate nan --count 1"}) {
+    o = qarmctl(socket, bad);
+    EXPECT_NE(o.status, 0) << bad;
+    EXPECT_NE(o.output.find("must be a finite number"), std::string::npos) << bad << ": " << o.output;
+    EXPECT_EQ(o.output.find("moving"), std::string::npos) << bad << ": " << o.output;
+  }
+  o = qarmctl(socket, "recover");
+  EXPECT_EQ(o.status, 1) << o.output;
+  EXPECT_NE(o.output.find("recover refused: no fault is latched"), std::string::npos) << o.output;
+  o = run(kQarmd + " --config " + config + " --duration nan --check-config");
+  EXPECT_NE(o.status, 0);
+  EXPECT_NE(o.output.find("must be a finite number"), std::string::npos) << o.output;
   o = qarmctl(socket, "move-to 3.1,0,0,0");
   EXPECT_EQ(o.status, 1) << o.output;
   EXPECT_NE(o.output.find("joint 1: 3.1 rad lies outside"), std::string::npos) << o.output;
