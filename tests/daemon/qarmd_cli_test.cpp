@@ -195,6 +195,45 @@ TEST(QarmdCli, EveryDefaultFatalSignalIsAControlledStop) {
   }
 }
 
+// Probe 11b of docs/security.md: glibc's reserved signal 32 (SIGCANCEL) cannot be blocked or
+// taken by qarmd, and SIGKILL by nobody: either ended qarmd without a summary. summary.json is
+// written as the run goes (every 0.5 s, from a snapshot the loop makes every 0.25 s): such a kill
+// loses at most the last 0.75 s of it, and the next qarmd keeps it as summary.unfinished.json.
+TEST(QarmdCli, AKillNoHandlerSeesLosesAtMostTheLastSecondOfTheSummary) {
+  for (const int sig : {32, SIGKILL}) {
+    SCOPED_TRACE(sig);
+    const std::string config = qarm::test::write_file("qarmd.yaml", shipped_config());
+    const auto out = qarm::test::scratch_directory() / ("out-" + std::to_string(sig));
+    const std::string log = (qarm::test::scratch_directory() / ("log-" + std::to_string(sig))).string();
+    const pid_t pid = qarm::test::spawn_with_default_signals(
+        kQarmd, {"--config", config, "--duration", "0", "--telemetry", out.string()}, log);
+    ASSERT_GT(pid, 0);
+    ASSERT_TRUE(wait_for_lines(pid, (out / "telemetry.csv").string(), 1500)) << read(log);
+    kill(pid, sig);
+    EXPECT_EQ(wait_exit(pid), -1) << "ended by the signal, as nothing could take it";
+    const long rows = count_lines((out / "telemetry.csv").string()) - 1;
+    const nlohmann::json s = nlohmann::json::parse(read((out / "summary.json").string()), nullptr, false);
+    ASSERT_TRUE(s.is_object()) << "a whole summary.json: " << read((out / "summary.json").string());
+    EXPECT_TRUE(s.value("in_progress", false)) << s.dump(2);
+    EXPECT_EQ(s.value("state", ""), "running");
+    EXPECT_GT(s["joints"][1].value("peak_abs_velocity", 0.0), 0.0) << "the run's figures so far";
+    const long cycles = s.value("cycles", 0L);
+    EXPECT_GE(cycles, 1000);
+    EXPECT_LE(rows - cycles, 500) << "the summary is at most a second (500 cycles) behind the telemetry";
+    // The next qarmd in the same directory keeps it, and says so.
+    const std::string log2 = log + "-next";
+    const pid_t next = spawn({"--config", config, "--clock", "virtual", "--duration", "0.2", "--telemetry", out.string()},
+                             log2);
+    ASSERT_GT(next, 0);
+    EXPECT_EQ(wait_exit(next), 0) << read(log2);
+    EXPECT_NE(read(log2).find("ended without its final summary"), std::string::npos) << read(log2);
+    const nlohmann::json kept = nlohmann::json::parse(read((out / "summary.unfinished.json").string()), nullptr, false);
+    ASSERT_TRUE(kept.is_object());
+    EXPECT_EQ(kept.value("cycles", 0L), cycles);
+    EXPECT_FALSE(nlohmann::json::parse(read((out / "summary.json").string())).contains("in_progress"));
+  }
+}
+
 // The README's first command on a machine that stalls: config/qarmd.yaml on the real clock,
 // stopped for 200 ms mid-run (SIGSTOP), runs to its end. The simulated arm and its reference
 // pause with qarmd (once an encoder_jump fault: the plant had run open-loop for the stall).

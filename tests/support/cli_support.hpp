@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -80,6 +82,40 @@ inline pid_t spawn_process(const std::string& program, const std::vector<std::st
   if (posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), envp.data()) != 0) pid = -1;
   posix_spawn_file_actions_destroy(&actions);
   return pid;
+}
+
+/// Starts `program` with `args` as a service manager would (fork, then exec with every signal at
+/// its default disposition and none blocked, stdout and stderr to `log`). posix_spawn leaves
+/// glibc's reserved signal 32 ignored in the child, so a test of what that signal does needs
+/// this. Returns the pid, -1 on failure.
+inline pid_t spawn_with_default_signals(const std::string& program, const std::vector<std::string>& args,
+                                        const std::string& log) {
+  std::vector<std::string> arg_storage = {program};
+  arg_storage.insert(arg_storage.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : arg_storage) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  // The child of a threaded process: async-signal-safe calls only, until exec. The kernel's
+  // sigaction is used, since glibc's refuses its reserved signals.
+  const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);  // NOLINT(cppcoreguidelines-pro-type-vararg)
+  if (fd < 0) ::_exit(127);
+  ::dup2(fd, 1);
+  ::dup2(fd, 2);
+  struct KernelSigaction {
+    void (*handler)(int);
+    unsigned long flags;
+    void (*restorer)();
+    unsigned long mask;
+  } const default_action{SIG_DFL, 0, nullptr, 0};
+  for (long sig = 1; sig <= 64; ++sig) {
+    if (sig != SIGKILL && sig != SIGSTOP) ::syscall(SYS_rt_sigaction, sig, &default_action, nullptr, sizeof(unsigned long));
+  }
+  const unsigned long none = 0;
+  ::syscall(SYS_rt_sigprocmask, SIG_SETMASK, &none, nullptr, sizeof none);
+  ::execve(program.c_str(), argv.data(), environ);
+  ::_exit(127);
 }
 
 /// Waits for `pid` to exit; its exit status, or -1 when a signal ended it. A process still

@@ -54,6 +54,7 @@ ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware&
       timer_(clock, config.loop.period_ns(), config.loop.overruns, timing_),
       run_performance_(config.run.controller.ppc.performance),
       period_s_(config.run.control_period_s),
+      snapshot_cycles_(std::max(1L, std::lround(kSnapshotPeriodS / config.run.control_period_s))),
       duration_cycles_(config.loop.duration_s > 0.0 ? std::lround(config.loop.duration_s / config.run.control_period_s)
                                                     : 0) {
   const int n = config.run.robot.joint_count();
@@ -79,12 +80,35 @@ void ControlLoop::run() noexcept {
     timer_.start();
     for (;;) {
       const CycleTimer::Wake wake = timer_.wait();
-      if (ends_after(cycle(wake))) break;
+      const CycleResult result = cycle(wake);
+      if (options_.snapshots != nullptr && wake.index % snapshot_cycles_ == 0) {
+        snapshot(options_.snapshots->back());
+        options_.snapshots->publish();
+      }
+      if (ends_after(result)) break;
       if (!judge_lateness(wake)) break;
     }
   }
   telemetry_.close();
   finished_.store(true, std::memory_order_release);
+}
+
+void ControlLoop::snapshot(RunSnapshot& out) const noexcept {
+  out.cycles = cycles_run_;
+  out.state = state();
+  out.runs = runs_;
+  out.faults_cleared = faults_cleared_;
+  out.reloads = reloads_;
+  out.joint_count = statistics_.joints_into(out.joints.data(), static_cast<int>(out.joints.size()));
+  out.fault = fault_;
+  out.timing = timing_;
+  out.transition_count = transition_count_;
+  out.transitions = transitions_;
+  out.preset_time_s = run_performance_.preset_time_s;
+  for (std::size_t i = 0; i < out.h_u.size(); ++i) {
+    out.h_u[i] = i < run_performance_.joints.size() ? run_performance_.joints[i].h_u : 0.0;
+  }
+  out.start_refused = start_refused_;
 }
 
 std::unique_ptr<controller::JointController> ControlLoop::make_law(const config::ControllerConfig& law) {

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 #include <sys/utsname.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -10,6 +11,7 @@
 
 #include "command_server.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
+#include "qarm/daemon/loop/latest_value.hpp"
 #include "qarm/daemon/loop/telemetry_channel.hpp"
 #include "qarm/daemon/telemetry/output_file.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
@@ -18,6 +20,10 @@
 
 namespace qarm::daemon {
 namespace {
+
+// summary.json is rewritten this often from the loop's latest snapshot (published every
+// ControlLoop::kSnapshotPeriodS): a kill no handler sees loses at most 0.75 s of it.
+constexpr std::int64_t kProgressSummaryPeriodNs = 500'000'000;
 
 std::string join_lines(const std::vector<std::string>& lines) {
   std::string out;
@@ -46,11 +52,13 @@ struct Daemon::Impl {
         writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service,
                 options_.logger, options_.live_status, &hardware),
         stream_channel_(config.commands.stream_socket_path.empty() ? nullptr : std::make_unique<StreamChannel>()),
+        snapshots_(std::make_unique<LatestValue<RunSnapshot>>()),
         loop_(config, hardware, clock, channel_, truth, &commands_,
-              LoopOptions{SupervisorMode::Enforce, stream_channel_.get()}),
+              LoopOptions{SupervisorMode::Enforce, stream_channel_.get(), snapshots_.get()}),
         server_(config, loop_, commands_, channel_, hardware, options_.logger, stream_channel_.get(),
                 [this](long run) { return writer_.prepare_run_file(run); }) {
     if (stream_channel_) stream_server_ = std::make_unique<StreamServer>(config, *stream_channel_, options_.logger);
+    writer_.every(kProgressSummaryPeriodNs, [this] { write_progress_summary(); });
   }
   ~Impl();
   Impl(const Impl&) = delete;
@@ -59,7 +67,17 @@ struct Daemon::Impl {
   void start();
   DaemonResult join();
   void log_realtime_report() const;
-  nlohmann::json summary(double wall_seconds) const;
+  /// summary.json's text from `snapshot`; `final` once the loop has ended.
+  nlohmann::json summary(const RunSnapshot& snapshot, double wall_seconds, bool final) const;
+  /// On the writer's thread, every kProgressSummaryPeriodNs: summary.json from the loop's latest
+  /// snapshot, so a kill no handler sees loses at most the last 0.75 s of it.
+  void write_progress_summary() noexcept;
+  /// A summary.json still in progress was left by a qarmd that ended without writing its last
+  /// (SIGKILL, signal 32, a power cut): it is kept as summary.unfinished.json, and said.
+  void keep_an_unfinished_summary() const;
+  [[nodiscard]] std::string summary_path() const {
+    return (std::filesystem::path(options_.telemetry_directory) / "summary.json").string();
+  }
 
   const config::DaemonConfig& config_;
   LoopClock& clock_;
@@ -68,10 +86,15 @@ struct Daemon::Impl {
   TelemetryWriter writer_;
   CommandChannel commands_;
   std::unique_ptr<StreamChannel> stream_channel_;  ///< with commands.stream_socket
+  std::unique_ptr<LatestValue<RunSnapshot>> snapshots_;  ///< the loop's, to the writer's thread
   ControlLoop loop_;
   CommandServer server_;
   std::unique_ptr<StreamServer> stream_server_;
   RealtimeReport realtime_;
+  std::string kernel_;  ///< uname's version
+  bool kernel_preempt_rt_ = false;
+  std::atomic<bool> started_{false};  ///< realtime_ and the kernel are known: progress may be written
+  bool progress_error_logged_ = false;
   bool refused_ = false;
   std::thread loop_thread_;
   std::thread writer_thread_;
@@ -113,6 +136,7 @@ Daemon::Impl::~Impl() {
 
 void Daemon::Impl::start() {
   start_ns_ = monotonic_now_ns();
+  keep_an_unfinished_summary();
   const bool real = clock_.is_real();
   if (real) lock_and_prefault_memory(options_.prefault_heap_bytes, realtime_);
   writer_thread_ = std::thread([this] { writer_.run(); });
@@ -133,6 +157,8 @@ void Daemon::Impl::start() {
     loop_.run();
   });
   set_up_done.wait();
+  kernel_preempt_rt_ = kernel_is_preempt_rt(kernel_);
+  started_.store(true, std::memory_order_release);
   log_realtime_report();
   if (!refused_) server_.start();
   if (!refused_ && stream_server_) stream_server_->start();
@@ -175,7 +201,9 @@ DaemonResult Daemon::Impl::join() {
   result.cycles = loop_.cycles();
   result.samples_written = writer_.samples_written();
   result.samples_dropped = channel_.dropped();
-  result.summary = summary(wall);
+  const auto last = std::make_unique<RunSnapshot>();
+  loop_.snapshot(*last);
+  result.summary = summary(*last, wall, true);
   if (refused_) {
     result.exit_code = kExitRealtimeRefused;
     result.error = "real-time set-up refused: " + join_lines(realtime_.problems);
@@ -187,10 +215,9 @@ DaemonResult Daemon::Impl::join() {
       result.error = "start refused before any torque: " + describe(loop_.start_refused());
     }
   }
-  const auto path = std::filesystem::path(options_.telemetry_directory) / "summary.json";
   std::string summary_error;
   try {
-    write_output_file(path.string(), result.summary.dump(2) + "\n");
+    replace_output_file(summary_path(), result.summary.dump(2) + "\n");
   } catch (const std::exception& e) {
     summary_error = e.what();
   }
@@ -203,20 +230,52 @@ DaemonResult Daemon::Impl::join() {
   return result;
 }
 
-nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
-  const long cycles = loop_.cycles();
-  nlohmann::json out = summary_json(loop_.statistics().joints(), loop_.fault(), cycles, channel_.pushed(),
+void Daemon::Impl::keep_an_unfinished_summary() const {
+  const std::filesystem::path path = summary_path();
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(std::filesystem::symlink_status(path, error))) return;
+  std::ifstream in(path);
+  const nlohmann::json last = nlohmann::json::parse(in, nullptr, false);
+  if (last.is_discarded() || !last.is_object() || !last.value("in_progress", false)) return;
+  const std::filesystem::path kept = path.parent_path() / "summary.unfinished.json";
+  std::filesystem::rename(path, kept, error);
+  if (error) return;
+  options_.logger->warn("the last qarmd here ended without its final summary (killed, or the power went) after {} "
+                        "cycles in state {}: its summary as it went is kept in {}",
+                        last.value("cycles", 0L), last.value("state", std::string("?")), kept.string());
+}
+
+void Daemon::Impl::write_progress_summary() noexcept {
+  if (!started_.load(std::memory_order_acquire) || !snapshots_->take()) return;
+  try {
+    const double wall = static_cast<double>(monotonic_now_ns() - start_ns_) * 1e-9;
+    replace_output_file(summary_path(), summary(snapshots_->front(), wall, false).dump(2) + "\n");
+  } catch (const std::exception& e) {
+    // Said once; the final summary, written at the end, reports its own failure.
+    if (!progress_error_logged_) options_.logger->error("summary.json as the run goes: {}", e.what());
+    progress_error_logged_ = true;
+  }
+}
+
+nlohmann::json Daemon::Impl::summary(const RunSnapshot& snap, double wall_seconds, bool final) const {
+  const long cycles = snap.cycles;
+  const std::vector<JointStatistics> joints(snap.joints.begin(), snap.joints.begin() + snap.joint_count);
+  nlohmann::json out = summary_json(joints, snap.fault, cycles, channel_.pushed(),
                                     static_cast<double>(cycles) * config_.run.control_period_s, wall_seconds);
-  out["state"] = to_string(loop_.state());
+  // Written as the run goes, summary.json says so; the final one (the loop has ended) does not.
+  if (!final) out["in_progress"] = true;
+  out["state"] = to_string(snap.state);
   // In loop.mode service a fault can be cleared: `fault` is then the latest one, no longer latched.
-  out["fault_latched"] = loop_.state() == SupervisorState::Fault;
+  out["fault_latched"] = snap.state == SupervisorState::Fault;
   out["mode"] = config::to_string(config_.loop.mode);
-  out["runs"] = loop_.runs();
-  out["faults_cleared"] = loop_.faults_cleared();
-  out["reloads"] = loop_.reloads();
-  out["envelope_start"] = envelope_start_json(loop_.run_performance(), loop_.start_refused());
-  const LoopTiming& t = loop_.timing();
-  std::string kernel;
+  out["runs"] = snap.runs;
+  out["faults_cleared"] = snap.faults_cleared;
+  out["reloads"] = snap.reloads;
+  controller::PerformanceSpec run = config_.run.controller.ppc.performance;
+  run.preset_time_s = snap.preset_time_s;
+  for (std::size_t i = 0; i < run.joints.size() && i < snap.h_u.size(); ++i) run.joints[i].h_u = snap.h_u[i];
+  out["envelope_start"] = envelope_start_json(run, snap.start_refused);
+  const LoopTiming& t = snap.timing;
   out["timing_us"] = {{"wake_latency", histogram_json(t.wake_latency)},
                       {"compute", histogram_json(t.compute)},
                       {"hal_io", histogram_json(t.hal_io)}};
@@ -236,8 +295,8 @@ nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
                       {"samples_dropped", channel_.dropped()},
                       {"events_dropped", channel_.events_dropped()}};
   nlohmann::json transitions = nlohmann::json::array();
-  for (int i = 0; i < std::min(loop_.transition_count(), ControlLoop::kRecordedTransitions); ++i) {
-    const Transition& tr = loop_.transitions()[static_cast<std::size_t>(i)];
+  for (int i = 0; i < std::min(snap.transition_count, RunSnapshot::kRecordedTransitions); ++i) {
+    const Transition& tr = snap.transitions[static_cast<std::size_t>(i)];
     transitions.push_back({{"cycle", tr.cycle},
                            {"time", tr.t_s},
                            {"from", to_string(tr.from)},
@@ -254,8 +313,8 @@ nlohmann::json Daemon::Impl::summary(double wall_seconds) const {
                      {"memory_locked", realtime_.memory_locked},
                      {"policy", config::to_string(config_.loop.realtime)},
                      {"problems", realtime_.problems},
-                     {"kernel_preempt_rt", kernel_is_preempt_rt(kernel)},
-                     {"kernel", kernel}};
+                     {"kernel_preempt_rt", kernel_preempt_rt_},
+                     {"kernel", kernel_}};
   return out;
 }
 

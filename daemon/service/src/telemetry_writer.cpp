@@ -87,6 +87,10 @@ void TelemetryWriter::run() noexcept {
     const bool closed = channel_.closed();
     const bool busy = drain();
     if (live_status_ && monotonic_now_ns() >= next_status_ns_) show_status(false);
+    if (hook_ && monotonic_now_ns() >= next_hook_ns_) {
+      hook_();
+      next_hook_ns_ = monotonic_now_ns() + hook_period_ns_;
+    }
     if (closed && !busy) break;
     if (!busy) std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }

@@ -2,6 +2,7 @@
 // The consumer side of the loop's queues, on a thread of its own: samples to telemetry.csv,
 // events to the log, and on a terminal a one-line live status. Not real-time.
 
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -36,6 +37,12 @@ class TelemetryWriter {
   /// Drains both queues until the channel is closed and empty, then flushes and closes the
   /// file. The thread body; never throws (a write failure is kept in error()).
   void run() noexcept;
+  /// `hook` is called on the writer's thread every `period_ns` while it runs (qarmd writes
+  /// summary.json as the run goes there). Before run().
+  void every(std::int64_t period_ns, std::function<void()> hook) {
+    hook_period_ns_ = period_ns;
+    hook_ = std::move(hook);
+  }
 
   /// From the command thread, before a command that may start run `run` reaches the loop
   /// (`file_per_run` only): the run's file is created now, and taken up when its first sample
@@ -78,6 +85,9 @@ class TelemetryWriter {
   double last_t_s_ = 0.0;
   SupervisorState last_state_ = SupervisorState::Initialising;
   std::int64_t next_status_ns_ = 0;
+  std::function<void()> hook_;
+  std::int64_t hook_period_ns_ = 0;
+  std::int64_t next_hook_ns_ = 0;
 };
 
 }  // namespace qarm::daemon

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 
@@ -37,6 +38,16 @@ void write_output_file(const std::string& path, const std::string& text) {
     done += static_cast<std::size_t>(n);
   }
   if (::close(fd) != 0) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+}
+
+void replace_output_file(const std::string& path, const std::string& text) {
+  const std::string part = path + ".part";
+  write_output_file(part, text);
+  if (::rename(part.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(part.c_str());
+    throw std::runtime_error("cannot replace " + path + ": " + std::strerror(err));
+  }
 }
 
 }  // namespace qarm::daemon

@@ -70,15 +70,22 @@ void RunStatistics::reset() noexcept {
 }
 
 std::vector<JointStatistics> RunStatistics::joints() const {
-  std::vector<JointStatistics> out = joints_;
-  for (JointStatistics& j : out) j.samples_after_tp = samples_after_tp_;
-  if (samples_after_tp_ == 0) return out;
+  std::vector<JointStatistics> out(joints_.size());
+  joints_into(out.data(), static_cast<int>(out.size()));
+  return out;
+}
+
+int RunStatistics::joints_into(JointStatistics* out, int capacity) const noexcept {
+  const auto n = std::min(joints_.size(), static_cast<std::size_t>(std::max(capacity, 0)));
   const auto count = static_cast<double>(samples_after_tp_);
-  for (std::size_t i = 0; i < out.size(); ++i) {
+  for (std::size_t i = 0; i < n; ++i) {
+    out[i] = joints_[i];
+    out[i].samples_after_tp = samples_after_tp_;
+    if (samples_after_tp_ == 0) continue;
     out[i].mean_abs_uncertainty_error = uncertainty_error_sum_[i] / count;
     out[i].rms_error_after_tp = std::sqrt(squared_error_sum_[i] / count);
   }
-  return out;
+  return static_cast<int>(n);
 }
 
 }  // namespace qarm::daemon

@@ -25,6 +25,7 @@
 #include "qarm/daemon/loop/ground_truth.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
 #include "qarm/daemon/loop/reference_timing.hpp"
+#include "qarm/daemon/loop/run_snapshot.hpp"
 #include "qarm/daemon/loop/stream_channel.hpp"
 #include "qarm/daemon/loop/stream_reference.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
@@ -34,15 +35,6 @@
 #include "qarm/hal/timed_hardware.hpp"
 
 namespace qarm::daemon {
-
-/// A state change, kept for the run summary (the loop records at most kRecordedTransitions).
-struct Transition {
-  long cycle = 0;
-  double t_s = 0.0;
-  SupervisorState from = SupervisorState::Initialising;
-  SupervisorState to = SupervisorState::Initialising;
-  Reason cause = Reason::None;
-};
 
 /// How the loop acts on the supervisor's findings. qarmd always enforces them; the offline
 /// tools may only observe them, to run a law exactly as published (the paper's reproduction)
@@ -66,13 +58,18 @@ struct LoopOptions {
   SupervisorMode supervisor = SupervisorMode::Enforce;
   /// The setpoint stream's channel (commands.stream_socket), or null for none; must outlive the loop.
   StreamChannel* stream = nullptr;
+  /// Where the loop publishes what the run summary says, every ControlLoop::kSnapshotPeriodS of
+  /// loop time (qarmd writes summary.json from it as the run goes), or null for nowhere; must
+  /// outlive the loop.
+  LatestValue<RunSnapshot>* snapshots = nullptr;
 };
 
 class ControlLoop {
  public:
-  static constexpr int kRecordedTransitions = 16;
+  static constexpr int kRecordedTransitions = RunSnapshot::kRecordedTransitions;
   static constexpr int kStatusDecimation = 10;      ///< a LoopStatus every this many cycles
   static constexpr int kTimingRefreshCycles = 250;  ///< percentiles in LoopStatus refreshed this often
+  static constexpr double kSnapshotPeriodS = 0.25;  ///< a RunSnapshot this often, when asked for
   /// How far a move from holding may start from the held reference [rad].
   static constexpr double kMoveStartToleranceRad = 1e-6;
 
@@ -127,6 +124,9 @@ class ControlLoop {
   [[nodiscard]] std::unique_ptr<controller::JointController> make_law(const config::ControllerConfig& law);
   /// The law in use; after run() has returned, or from the loop thread.
   [[nodiscard]] const controller::JointController& law() const noexcept { return *law_; }
+  /// What the run summary says now, into `out`; after run() has returned, or from the loop
+  /// thread. Real-time safe.
+  void snapshot(RunSnapshot& out) const noexcept;
 
  private:
   /// What one cycle came to: go on, a fault latched in it, or the end of run().
@@ -249,6 +249,7 @@ class ControlLoop {
   long last_observed_cycle_ = -1;
 
   double period_s_;
+  long snapshot_cycles_;  ///< a RunSnapshot is published every this many cycles (kSnapshotPeriodS)
   long duration_cycles_;  ///< 0: unlimited
   long cycles_run_ = 0;
   int consecutive_hal_errors_ = 0;

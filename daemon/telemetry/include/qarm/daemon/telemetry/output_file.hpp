@@ -16,4 +16,10 @@ int create_output_file(const std::string& path);
 /// `text` into a new file at `path` (create_output_file); throws std::runtime_error.
 void write_output_file(const std::string& path, const std::string& text);
 
+/// `text` into `path` at once: written whole into `path`.part (create_output_file), then
+/// renamed over `path`, so a reader (or a kill) finds the old file or the new one, never half of
+/// one; whatever stood at `path`, a link included, is replaced, not followed. Throws
+/// std::runtime_error.
+void replace_output_file(const std::string& path, const std::string& text);
+
 }  // namespace qarm::daemon

@@ -42,6 +42,9 @@ class RunStatistics {
   [[nodiscard]] long samples() const noexcept { return samples_; }
   /// Per-joint figures so far (means and RMS divided out).
   [[nodiscard]] std::vector<JointStatistics> joints() const;
+  /// The same into `out` (at most `capacity` joints), without allocating: the number of joints
+  /// written. Real-time safe.
+  int joints_into(JointStatistics* out, int capacity) const noexcept;
 
  private:
   controller::PerformanceSpec performance_;
