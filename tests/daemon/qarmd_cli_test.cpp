@@ -535,7 +535,10 @@ TEST(QarmctlCli, MovesHomesAndStartsAStreamFromTheCommandLine) {
 
 // The installed examples, run as the docs say, against qarmd on the real clock: each streams its
 // circle to the end while qarmd follows, and prints the worst error. The timeout is 2 s here, so
-// a stall of a loaded machine is not taken for a client gone.
+// a stall of a loaded machine is not taken for a client gone. On a loaded machine a client sends
+// in bursts and the loop takes the newest of each: what is asserted is what qarmd did with every
+// setpoint (taken, superseded, or refused for a reason, each counted), never how many got
+// through in the time, and that the arm ends held without a fault (docs/testing.md).
 TEST(StreamExamples, ThePythonAndTheCppExampleStreamACircleIntoQarmd) {
   const std::string config = qarm::test::write_file(
       "qarmd.yaml", replaced(shipped_config(), "stream_timeout_s: 0.1", "stream_timeout_s: 2.0"));
@@ -550,26 +553,36 @@ TEST(StreamExamples, ThePythonAndTheCppExampleStreamACircleIntoQarmd) {
                              qarm::test::source_path("daemon/protocol/examples/stream_circle.py") + " --socket " +
                              stream + " --seconds 2.5";
   const std::string cpp = qarm::test::binary_path("daemon/protocol/qarm-stream-circle-example") + " " + stream + " 2.5";
-  long accepted = 0;
+  long received = 0;
   for (const std::string& example : {python, cpp}) {
     Outcome o = qarmctl(socket, "start --stream");
     ASSERT_EQ(o.status, 0) << o.output;
     o = run(example);
-    EXPECT_EQ(o.status, 0) << example << "\n" << o.output;
+    EXPECT_EQ(o.status, 0) << example << "\n" << o.output << read(log);
     EXPECT_NE(o.output.find("worst |e| [rad]: "), std::string::npos) << o.output;
-    o = qarmctl(socket, "--json stats");
-    const nlohmann::json stats = nlohmann::json::parse(o.output)["stats"]["stream"];
-    EXPECT_GT(stats["setpoints"]["accepted"].get<long>(), accepted + 1000) << stats.dump();
-    accepted = stats["setpoints"]["accepted"].get<long>();
-    const nlohmann::json latency = stats["latency_us"];
-    EXPECT_GT(latency["count"].get<long>(), 1000) << "each setpoint's send to the cycle that took it";
-    EXPECT_GT(latency["p50"].get<double>(), 0.0);
-    EXPECT_LE(latency["p99"].get<double>(), latency["max"].get<double>());
-    EXPECT_EQ(qarmctl(socket, "hold").status, 0);
+    EXPECT_EQ(qarmctl(socket, "hold").status, 0) << read(log);
     EXPECT_TRUE(qarm::test::wait_until([&] {
       return qarmctl(socket, "status").output.find("qarmd: holding") != std::string::npos;
-    })) << "the stream ended at rest, then held";
+    })) << "the stream ended at rest, then held\n" << read(log);
+    o = qarmctl(socket, "--json stats");
+    const nlohmann::json stats = nlohmann::json::parse(o.output)["stats"]["stream"];
+    // 2.5 s at 500 Hz: each of the 1250 setpoints sent was received, and taken, superseded by a
+    // newer one, dropped from a full queue or refused, each counted once.
+    const long now_received = stats["setpoints_received"].get<long>();
+    EXPECT_EQ(now_received - received, 1250) << stats.dump();
+    received = now_received;
+    long judged = stats["setpoints_dropped"].get<long>();
+    for (const auto& [verdict, count] : stats["setpoints"].items()) judged += count.get<long>();
+    EXPECT_EQ(judged, received) << stats.dump();
+    EXPECT_GT(stats["setpoints"]["accepted"].get<long>(), 0) << stats.dump();
+    for (const char* never : {"non_finite", "stale", "too_fast", "outside_limits", "velocity", "cannot_stop"}) {
+      EXPECT_EQ(stats["setpoints"][never].get<long>(), 0) << never << " " << stats.dump();
+    }
+    const nlohmann::json latency = stats["latency_us"];
+    EXPECT_LE(latency["p99"].get<double>(), latency["max"].get<double>());
   }
+  const nlohmann::json status = nlohmann::json::parse(qarmctl(socket, "--json status").output)["status"];
+  EXPECT_TRUE(status["fault"].is_null()) << status.dump() << read(log);
   kill(pid, SIGTERM);
   EXPECT_EQ(wait_exit(pid), 0) << read(log);
 }

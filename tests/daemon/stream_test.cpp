@@ -270,6 +270,29 @@ TEST(StreamReference, SetpointsThatArriveWithJitterAreTakenForAsLongAsTheStreamL
   EXPECT_EQ(stream.rejected(), 0u);
 }
 
+// A loaded client sends in bursts, and the loop takes the newest of each burst (the rest are
+// superseded): consecutive setpoints it takes lie 1 to 12 of the client's periods apart. A smooth
+// motion near the acceleration limit is taken whole: the velocities, averages over intervals of
+// unequal length, are differenced over the distance between the intervals' middles. Differenced
+// over the second interval alone, a short one after a long one looked like up to 6.5 times the
+// acceleration, and the loaded examples lost setpoints to `acceleration` refusals.
+TEST(StreamReference, SetpointsTakenFromBurstsAreNotRefusedForAnAccelerationThatIsNotThere) {
+  StreamReference stream(limits());
+  stream.begin(at_rest(0.0), 0.0);
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> gap(1, 12);
+  std::uint64_t k = 0;
+  double t = 0.0;
+  for (int taken = 0; taken < 1500; ++taken) {
+    k += taken == 0 ? 1 : static_cast<std::uint64_t>(gap(rng));  // the first one period after rest
+    t = 0.002 * static_cast<double>(k);
+    // From rest: at most 0.45 rad/s and 0.81 rad/s^2 (the limits are 0.5 and 1).
+    const double q = 0.45 / 1.8 * (1.0 - std::cos(1.8 * t));
+    ASSERT_EQ(stream.offer(setpoint(k, t, q), t), StreamVerdict::Accepted) << "at " << t << " s";
+  }
+  EXPECT_EQ(stream.rejected(), 0u);
+}
+
 // Silence for the timeout: each joint slows to rest at the acceleration limit, where
 // v^2 / 2a from where it was, and stays there.
 TEST(StreamReference, ASilentStreamSlowsToRestAtTheAccelerationLimitAndHolds) {

@@ -24,6 +24,7 @@ void StreamReference::begin(const controller::ReferenceSample& from, double t_s)
   }
   t0_ = t_s;
   last_taken_s_ = t_s;
+  last_dt_ = limits_.period_s;
   have_setpoint_ = false;
   last_sequence_ = 0;
   last_t_s_ = 0.0;
@@ -115,8 +116,10 @@ StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexce
       return refuse(StreamVerdict::Velocity);
     }
     // The velocity's change is held to the limit whatever acceleration is given, and so is a
-    // given one.
-    const double implied = (v[i] - last_v_[i]) / dt;
+    // given one. The two velocities are averages over their own intervals, whose middles lie
+    // half of both apart: a loop that takes one setpoint after a long gap and the next after a
+    // short one (a client sending in bursts) does not see an acceleration that is not there.
+    const double implied = (v[i] - last_v_[i]) / (0.5 * (last_dt_ + dt));
     const double a_max = limits_.acceleration * (1.0 + 1e-9);
     if (std::abs(implied) > a_max || (has_a && !(std::abs(s.ddq[i]) <= a_max))) {
       return refuse(StreamVerdict::Acceleration);
@@ -137,6 +140,7 @@ StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexce
   }
   t0_ = t_s;
   last_taken_s_ = t_s;
+  last_dt_ = dt;
   have_setpoint_ = true;
   last_sequence_ = s.sequence;
   last_t_s_ = s.t_s;

@@ -54,6 +54,7 @@ class StreamReference {
   std::array<Joint, kStreamJoints> anchor_{};
   double t0_ = 0.0;            ///< run time of the anchor (the last setpoint taken, or the slowing's start)
   double last_taken_s_ = 0.0;  ///< run time the last setpoint was taken
+  double last_dt_ = 0.0;       ///< the interval its velocity was taken over [s]
   bool have_setpoint_ = false;
   std::uint64_t last_sequence_ = 0;
   double last_t_s_ = 0.0;        ///< the last setpoint's own time
