@@ -26,6 +26,7 @@
 #include "file_loader.hpp"
 #include "log_text.hpp"
 #include "qarm/daemon/protocol/command_protocol.hpp"
+#include "qarm/stream/stream_client.hpp"
 #include "service_fixture.hpp"
 #include "test_paths.hpp"
 #include "waypoint_files.hpp"
@@ -173,6 +174,66 @@ TEST(CommandSurface, GoalsStayTheGoalMarginInsideEachLimit) {
   EXPECT_TRUE(later["fault"].is_null()) << later.dump();
   EXPECT_LT(later["joints"][2].value("q", 9.0), limit);
   EXPECT_NEAR(later["joints"][2].value("q", 9.0), range.max_rad, 0.003);
+}
+
+// Probe 9a, waypoints: a file whose last point is Q3's upper limit is refused before any motion,
+// naming the joint, the segment and the goal range; the same file ending at the range's edge runs.
+TEST(CommandSurface, AWaypointFileToALimitIsRefusedWithTheJointAndTheMargin) {
+  Service s(service_config());
+  s.status([](const json& x) { return x.value("cycle", 0L) > 10; });
+  const auto file = [&](const std::string& name, double q3) {
+    return test::write_file(name, "trajectory:\n  type: waypoints\n  points:\n"
+                                  "    - {t_s: 0.0, q_rad: [0.0, 0.3, 0.3, 0.0]}\n"
+                                  "    - {t_s: 3.0, q_rad: [0.0, 0.3, " +
+                                      std::to_string(q3) + ", 0.0]}\n");
+  };
+  const json refused = s.ask({{"cmd", "start"}, {"trajectory", file("to_limit.yaml", 1.308997)}});
+  EXPECT_FALSE(refused.value("ok", true)) << refused.dump();
+  EXPECT_NE(refused.value("error", "").find("joint 3 in segment 1 (waypoints 1 to 2, t = 0.000 to 3.000 s)"),
+            std::string::npos)
+      << refused.dump();
+  EXPECT_NE(refused.value("error", "").find("leaves [-1.649, 1.3] rad: its limits less the goal margin of 0.009 rad"),
+            std::string::npos)
+      << refused.dump();
+  EXPECT_EQ(s.status([](const json&) { return true; }).value("runs", 0L), 0) << "no torque";
+  const json started = s.ask({{"cmd", "start"}, {"trajectory", file("to_edge.yaml", 1.2999)}});
+  EXPECT_TRUE(started.value("ok", false)) << started.dump();
+}
+
+// Probe 12b: 3,000 connections to the stream socket while a client streams gave 3,002 log lines.
+// Refused connections are logged a line a second at most, with the count of the rest.
+TEST(CommandSurface, AFloodOfStreamConnectionsLogsALineASecond) {
+  auto text = std::make_shared<std::ostringstream>();
+  auto logger = std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::ostream_sink_mt>(*text));
+  logger->set_pattern("%v");
+  config::DaemonConfig c = service_config();
+  c.commands.stream_socket_path = (test::scratch_directory() / "stream.sock").string();
+  long refused = 0;
+  {
+    Service s(c, logger);
+    s.status([](const json& x) { return x.value("cycle", 0L) > 10; });
+    stream::Client first(c.commands.stream_socket_path);
+    ASSERT_TRUE(first.connected()) << first.error();
+    ASSERT_TRUE(test::wait_until([&] { return s.daemon.stream_counters()->clients.load() == 1; }, test::kEventTimeoutS,
+                                 std::chrono::milliseconds(1)));
+    const auto t0 = Clock::now();
+    for (int k = 0; k < 3000; ++k) stream::Client second(c.commands.stream_socket_path);
+    const double took_s = seconds_since(t0);
+    ASSERT_TRUE(test::wait_until([&] { return s.daemon.stream_counters()->clients_refused.load() == 3000; },
+                                 test::kEventTimeoutS, std::chrono::milliseconds(1)));
+    refused = s.daemon.stream_counters()->clients_refused.load();
+    s.finish();
+    logger->flush();
+    const std::string log = text->str();
+    long lines = 0;
+    for (std::size_t at = log.find("setpoint stream: connection refused"); at != std::string::npos;
+         at = log.find("setpoint stream: connection refused", at + 1)) {
+      ++lines;
+    }
+    EXPECT_GE(lines, 1);
+    EXPECT_LE(lines, 2 + static_cast<long>(took_s + 1.0)) << "3000 refusals in " << took_s << " s:\n" << log;
+  }
+  EXPECT_EQ(refused, 3000);
 }
 
 /// The shipped simulated arm with joint `joint` starting `outside` rad beyond its upper limit.
