@@ -30,8 +30,8 @@ double encoder_count_rad(const controller::RobotModel& robot, std::size_t i) {
 }
 
 /// Fails at the robot file's `path` (YAML keys and indices from the top) with `rule`.
-[[noreturn]] void fail_robot_value(const controller::RobotModel& robot, const std::vector<std::string>& path,
-                                   int index, const std::string& key, const std::string& rule) {
+[[noreturn]] void fail_robot_value(const controller::RobotModel& robot, const std::vector<std::string>& path, int index,
+                                   const std::string& key, const std::string& rule) {
   YAML::Node node = load_yaml_file(robot.source_file);
   for (const std::string& part : path) {
     node = !part.empty() && part.front() == '#' ? node[std::stoul(part.substr(1))] : node[part];
@@ -131,9 +131,9 @@ void check_robot_ratings(const controller::RobotModel& robot) {
 // a thousand times too high.
 void check_robot_describes_a_qarm(const controller::RobotModel& robot) {
   const std::string suffix = " on a real device (usb, hil): the robot file must describe a QArm";
-  const double g = std::sqrt(robot.gravity_m_s2[0] * robot.gravity_m_s2[0] +
-                             robot.gravity_m_s2[1] * robot.gravity_m_s2[1] +
-                             robot.gravity_m_s2[2] * robot.gravity_m_s2[2]);
+  const double g =
+      std::sqrt(robot.gravity_m_s2[0] * robot.gravity_m_s2[0] + robot.gravity_m_s2[1] * robot.gravity_m_s2[1] +
+                robot.gravity_m_s2[2] * robot.gravity_m_s2[2]);
   // Gravity on the Earth's surface lies between 9.76 and 9.84 m/s^2; the arm stands on a level
   // base (within 5 degrees), z0 up.
   if (!(g >= 9.76 && g <= 9.84) || !(-robot.gravity_m_s2[2] >= g * std::cos(5.0 * kDegree))) {
@@ -187,24 +187,22 @@ void check_robot_describes_a_qarm(const controller::RobotModel& robot) {
     for (int c = 0; c < 3; ++c) {
       const auto k = static_cast<std::size_t>(c);
       if (!near(l.com_m[k], p.com_m[k], 0.02)) {
-        fail_robot_value(robot, {"joints", joint, "link", "com_m"}, c,
-                         where + "link.com_m[" + std::to_string(c) + "]",
+        fail_robot_value(robot, {"joints", joint, "link", "com_m"}, c, where + "link.com_m[" + std::to_string(c) + "]",
                          "must be within 0.02 m of " + published(p.com_m[k], "m") + of_joint + suffix);
       }
       if (!within_factor(l.inertia_diag_kg_m2[k], p.inertia_kg_m2[k], 0.5, 2.0)) {
-        fail_robot_value(robot, {"joints", joint, "link", "inertia_kg_m2"}, c,
-                         where + "link.inertia_kg_m2[" + std::to_string(c) + "]",
-                         "must be within a factor of 2 of " + published(p.inertia_kg_m2[k], "kg m^2") + of_joint +
-                             suffix);
+        fail_robot_value(
+            robot, {"joints", joint, "link", "inertia_kg_m2"}, c,
+            where + "link.inertia_kg_m2[" + std::to_string(c) + "]",
+            "must be within a factor of 2 of " + published(p.inertia_kg_m2[k], "kg m^2") + of_joint + suffix);
       }
     }
     // Friction varies with the arm and its temperature: from none to 3 times Quanser's
     // identification, plus a little for joints Quanser found almost frictionless.
     if (!(f.viscous_nm_s_per_rad <= 3.0 * p.viscous_nm_s_per_rad + 0.05)) {
-      fail_robot_value(robot, {"joints", joint, "friction", "viscous_nm_s_per_rad"}, -1,
-                       where + "friction.viscous_nm_s_per_rad",
-                       "must be at most 3 x " + published(p.viscous_nm_s_per_rad, "N m s/rad") + " + 0.05" +
-                           of_joint + suffix);
+      fail_robot_value(
+          robot, {"joints", joint, "friction", "viscous_nm_s_per_rad"}, -1, where + "friction.viscous_nm_s_per_rad",
+          "must be at most 3 x " + published(p.viscous_nm_s_per_rad, "N m s/rad") + " + 0.05" + of_joint + suffix);
     }
     if (!(f.coulomb_nm <= 3.0 * p.coulomb_nm + 0.2)) {
       fail_robot_value(robot, {"joints", joint, "friction", "coulomb_nm"}, -1, where + "friction.coulomb_nm",
@@ -215,10 +213,10 @@ void check_robot_describes_a_qarm(const controller::RobotModel& robot) {
     // inertia up to twice the published one, the encoder exact, the PWM drive's motor model
     // within 30 % (or 0: not given, which refuses the PWM drive).
     if (!(a.torque_per_current_nm_per_a <= 1.6 * p.torque_per_current_nm_per_a)) {
-      fail_robot_value(robot, {"joints", joint, "actuator", "torque_per_current_nm_per_a"}, -1,
-                       where + "actuator.torque_per_current_nm_per_a",
-                       "must be at most 1.6 x " + published(p.torque_per_current_nm_per_a, "N m/A") + of_joint +
-                           suffix);
+      fail_robot_value(
+          robot, {"joints", joint, "actuator", "torque_per_current_nm_per_a"}, -1,
+          where + "actuator.torque_per_current_nm_per_a",
+          "must be at most 1.6 x " + published(p.torque_per_current_nm_per_a, "N m/A") + of_joint + suffix);
     }
     if (!(a.reflected_rotor_inertia_kg_m2 <= 2.0 * p.reflected_rotor_inertia_kg_m2 + 0.02)) {
       fail_robot_value(robot, {"joints", joint, "actuator", "reflected_rotor_inertia_kg_m2"}, -1,
@@ -238,8 +236,7 @@ void check_robot_describes_a_qarm(const controller::RobotModel& robot) {
       if (values.first != 0.0 && !within_factor(values.first, values.second, 0.7, 1.3)) {
         const std::string k = key;
         fail_robot_value(robot, {"joints", joint, "actuator", k}, -1, where + "actuator." + k,
-                         "must be 0 (not given) or within 30 % of " + published(values.second, "") + of_joint +
-                             suffix);
+                         "must be 0 (not given) or within 30 % of " + published(values.second, "") + of_joint + suffix);
       }
     }
   }

@@ -179,8 +179,8 @@ std::string goal_range_text(const DaemonConfig& config, std::size_t joint) {
 }
 
 std::string trajectory_beyond_limits(const DaemonConfig& config,
-                                     const std::vector<controller::JointTrajectory>& trajectory,
-                                     TrajectoryCheck check, const std::stop_token& stop) {
+                                     const std::vector<controller::JointTrajectory>& trajectory, TrajectoryCheck check,
+                                     const std::stop_token& stop) {
   const Scenario& s = config.run;
   const bool real = config.backend != Backend::Simulated;
   const double end = config.loop.duration_s > 0.0 ? config.loop.duration_s : kInfinity;
@@ -190,9 +190,9 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
     throw_if_cancelled(stop);
     const controller::JointTrajectory& j = trajectory[i];
     const JointRating& rating = kQarmRatings[std::min(i, kQarmRatings.size() - 1)];
-    const double c2 =
-        i < s.controller.ppc.performance.joints.size() ? s.controller.ppc.performance.joints[i].velocity_bound_rad_s
-                                                       : kInfinity;
+    const double c2 = i < s.controller.ppc.performance.joints.size()
+                          ? s.controller.ppc.performance.joints[i].velocity_bound_rad_s
+                          : kInfinity;
     const PositionRange range = goal_range(config, i);
     JointBounds bounds;
     bounds.lo = range.min_rad;

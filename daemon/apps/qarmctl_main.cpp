@@ -154,7 +154,8 @@ void print_result(Kind command, const json& r) {
   } else if (command == Kind::Recover && result == "recovering") {
     std::printf("recovering: moving over %s s from cycle %ld%s%s back inside the limits; then the controlled stop\n",
                 number(r["duration_s"], 3).c_str(), r.value("cycle", 0L),
-                r.contains("goal_rad") ? (" to " + r["goal_rad"].dump()).c_str() : "", r.contains("goal_rad") ? " rad" : "");
+                r.contains("goal_rad") ? (" to " + r["goal_rad"].dump()).c_str() : "",
+                r.contains("goal_rad") ? " rad" : "");
   } else if (command == Kind::Reload) {
     const double blend = r.value("blend_s", 0.0);
     std::printf("gains %s in use from cycle %ld%s\n", r.value("gains", "").c_str(), r.value("cycle", 0L),

@@ -200,8 +200,8 @@ TEST(DaemonConfig, ARealDevicesRobotFileMustDescribeAQarm) {
                       "9.76 to 9.84 m/s^2"},
            std::tuple{"armature_resistance_ohm: 1.364", "armature_resistance_ohm: 1e6",
                       "joints[1].actuator.armature_resistance_ohm", "within 30 %"},
-           std::tuple{"back_emf_v_s_per_rad: 2.491", "back_emf_v_s_per_rad: 1e6", "joints[3].actuator.back_emf_v_s_per_rad",
-                      "within 30 %"},
+           std::tuple{"back_emf_v_s_per_rad: 2.491", "back_emf_v_s_per_rad: 1e6",
+                      "joints[3].actuator.back_emf_v_s_per_rad", "within 30 %"},
            std::tuple{"reflected_rotor_inertia_kg_m2: 0.56", "reflected_rotor_inertia_kg_m2: 5.6",
                       "joints[1].actuator.reflected_rotor_inertia_kg_m2", "at most 2 x"},
            std::tuple{"torque_per_current_nm_per_a: 1.783", "torque_per_current_nm_per_a: 17.83",
@@ -252,7 +252,7 @@ TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) 
   std::vector<controller::JointTrajectory> t = hw.run.trajectory;
   t[0].kind = controller::TrajectoryKind::Sinusoid;
   t[0].amplitude_rad = 4.0;  // the 4 rad sinusoid on Q1, at 0.42 rad/s
-  t[0].period_s = 60.0;  // past Q1's goal range (2.863 rad: the limit less both margins) at 7.618 s
+  t[0].period_s = 60.0;      // past Q1's goal range (2.863 rad: the limit less both margins) at 7.618 s
   EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 1 at t = 7.618"), std::string::npos)
       << config::trajectory_beyond_limits(hw, t);
   t[0] = hw.run.trajectory[0];
@@ -574,9 +574,10 @@ TEST(DaemonConfig, MotionKeepsTheRatedAccelerationOnTheArmAndHomeInsideTheLimits
   const std::string sim_text = shipped_daemon_text();
   const std::string far = replaced(sim_text, "\ncommands:", "\nmotion: {home_rad: [0, 1.6, 0, 0]}\n\ncommands:");
   const std::string far_path = write_file("qarmd_far.yaml", far);
-  expect_config_error([&] { (void)load_daemon_config(far_path); },
-                      {far_path, "motion.home_rad", "joint 2 must lie in [-1.475, 1.475] rad: its limits less the goal margin",
-                       line_of(far, "motion:")});
+  expect_config_error(
+      [&] { (void)load_daemon_config(far_path); },
+      {far_path, "motion.home_rad", "joint 2 must lie in [-1.475, 1.475] rad: its limits less the goal margin",
+       line_of(far, "motion:")});
 }
 
 TEST(DaemonConfig, AReloadKeepsTheLawAndThePerformance) {

@@ -26,8 +26,8 @@
 #include "cli_support.hpp"
 #include "command_client.hpp"
 #include "daemon_test_support.hpp"
-#include "service_fixture.hpp"
 #include "qarm/daemon/protocol/command_protocol.hpp"
+#include "service_fixture.hpp"
 #include "test_paths.hpp"
 
 namespace qarm::daemon {

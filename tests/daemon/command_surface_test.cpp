@@ -46,8 +46,7 @@ class RequestsRead {
   explicit RequestsRead(const Service& s) : s_(s), base_(now()) {}
   /// Waits until `more` requests from others have been read since it was made.
   bool wait_for(long more) {
-    return test::wait_until([&] { return now() >= base_ + more; }, test::kEventTimeoutS,
-                            std::chrono::milliseconds(5));
+    return test::wait_until([&] { return now() >= base_ + more; }, test::kEventTimeoutS, std::chrono::milliseconds(5));
   }
 
  private:
@@ -161,8 +160,9 @@ TEST(CommandSurface, GoalsStayTheGoalMarginInsideEachLimit) {
   EXPECT_NEAR(limit - range.max_rad, 0.005 + 0.004, 1e-12) << "lambda_inf 0.005 rad and the 0.004 rad default";
   const json at_limit = s.ask({{"cmd", "move-to"}, {"q_rad", {0.0, 0.3, limit, 0.0}}});
   EXPECT_FALSE(at_limit.value("ok", true)) << at_limit.dump();
-  EXPECT_NE(at_limit.value("error", "").find("joint 3: 1.309 rad lies outside [-1.649, 1.3] rad: its limits less the "
-                                             "goal margin of 0.009 rad"),
+  EXPECT_NE(at_limit.value("error", "")
+                .find("joint 3: 1.309 rad lies outside [-1.649, 1.3] rad: its limits less the "
+                      "goal margin of 0.009 rad"),
             std::string::npos)
       << at_limit.dump();
   const json at_edge = s.ask({{"cmd", "move-to"}, {"q_rad", {0.0, 0.3, range.max_rad, 0.0}}});
@@ -182,10 +182,11 @@ TEST(CommandSurface, AWaypointFileToALimitIsRefusedWithTheJointAndTheMargin) {
   Service s(service_config());
   s.status([](const json& x) { return x.value("cycle", 0L) > 10; });
   const auto file = [&](const std::string& name, double q3) {
-    return test::write_file(name, "trajectory:\n  type: waypoints\n  points:\n"
-                                  "    - {t_s: 0.0, q_rad: [0.0, 0.3, 0.3, 0.0]}\n"
-                                  "    - {t_s: 3.0, q_rad: [0.0, 0.3, " +
-                                      std::to_string(q3) + ", 0.0]}\n");
+    return test::write_file(name,
+                            "trajectory:\n  type: waypoints\n  points:\n"
+                            "    - {t_s: 0.0, q_rad: [0.0, 0.3, 0.3, 0.0]}\n"
+                            "    - {t_s: 3.0, q_rad: [0.0, 0.3, " +
+                                std::to_string(q3) + ", 0.0]}\n");
   };
   const json refused = s.ask({{"cmd", "start"}, {"trajectory", file("to_limit.yaml", 1.308997)}});
   EXPECT_FALSE(refused.value("ok", true)) << refused.dump();
@@ -296,8 +297,9 @@ TEST(CommandSurface, RecoverRefusesAJointTooFarOutANonFaultAndAnArmInside) {
     s.status([](const json& x) { return x.value("state", "") == "fault"; });
     const json r = s.ask({{"cmd", "recover"}});
     EXPECT_FALSE(r.value("ok", true));
-    EXPECT_NE(r.value("error", "").find("joint 2 is at 1.563 rad, further outside its limit 1.484 rad than "
-                                        "safety.recover_max_rad"),
+    EXPECT_NE(r.value("error", "")
+                  .find("joint 2 is at 1.563 rad, further outside its limit 1.484 rad than "
+                        "safety.recover_max_rad"),
               std::string::npos)
         << r.dump();
     EXPECT_EQ(s.status([](const json&) { return true; }).value("state", ""), "fault");

@@ -21,8 +21,8 @@
 #include "cli_support.hpp"
 #include "command_client.hpp"
 #include "test_paths.hpp"
-#include "waypoint_files.hpp"
 #include "wait_until.hpp"
+#include "waypoint_files.hpp"
 
 namespace {
 
@@ -222,8 +222,8 @@ TEST(QarmdCli, AKillNoHandlerSeesLosesAtMostTheLastSecondOfTheSummary) {
     EXPECT_LE(rows - cycles, 500) << "the summary is at most a second (500 cycles) behind the telemetry";
     // The next qarmd in the same directory keeps it, and says so.
     const std::string log2 = log + "-next";
-    const pid_t next = spawn({"--config", config, "--clock", "virtual", "--duration", "0.2", "--telemetry", out.string()},
-                             log2);
+    const pid_t next =
+        spawn({"--config", config, "--clock", "virtual", "--duration", "0.2", "--telemetry", out.string()}, log2);
     ASSERT_GT(next, 0);
     EXPECT_EQ(wait_exit(next), 0) << read(log2);
     EXPECT_NE(read(log2).find("ended without its final summary"), std::string::npos) << read(log2);
@@ -563,7 +563,8 @@ TEST(StreamExamples, ThePythonAndTheCppExampleStreamACircleIntoQarmd) {
     EXPECT_EQ(qarmctl(socket, "hold").status, 0) << read(log);
     EXPECT_TRUE(qarm::test::wait_until([&] {
       return qarmctl(socket, "status").output.find("qarmd: holding") != std::string::npos;
-    })) << "the stream ended at rest, then held\n" << read(log);
+    })) << "the stream ended at rest, then held\n"
+        << read(log);
     o = qarmctl(socket, "--json stats");
     const nlohmann::json stats = nlohmann::json::parse(o.output)["stats"]["stream"];
     // 2.5 s at 500 Hz: each of the 1250 setpoints sent was received, and taken, superseded by a

@@ -423,16 +423,6 @@ struct StreamService {
     if (auto later = client.latest()) newest = later;
     return newest;
   }
-  /// The next state the client has, if any: after a cycle, the stream thread passes its state on
-  /// within a millisecond.
-  std::optional<stream::State> client_state(stream::Client& client) {
-    std::optional<stream::State> next = client.receive(0);
-    if (!next) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-      next = client.receive(0);
-    }
-    return next;
-  }
   /// The newest state the client has, after the stream thread has passed the last cycle's on.
   std::optional<stream::State> newest(stream::Client& client, std::uint64_t cycle_at_least) {
     std::optional<stream::State> last;
@@ -682,16 +672,19 @@ TEST(StreamSocket, AStreamDrivingAJointToItsLimitStopsTheArmInsideIt) {
   const double top = config::goal_range(s.config, 2).max_rad;
   double max_ref = -1e9, max_q = -1e9;
   bool faulted = false;
+  std::uint64_t last_cycle = 0;
   const auto scan = [&] {
-    while (auto st = s.client_state(client)) {
+    while (auto st = client.receive(0)) {
       max_ref = std::max(max_ref, st->q_ref[2]);
       max_q = std::max(max_q, st->q[2]);
       faulted = faulted || st->state == 5;
+      last_cycle = std::max(last_cycle, st->cycle);
     }
   };
   // Up to 0.78 rad/s at 1 rad/s^2, then on at that speed until 0.05 rad past the limit.
   double q = centre[2], v = 0.0;
-  for (int k = 1; q < limit + 0.05; ++k) {
+  std::uint64_t steps = 0;
+  for (int k = 1; q < limit + 0.05; ++k, ++steps) {
     v = std::min(0.78, v + 1.0 * 0.002);
     q += v * 0.002;
     stream::Setpoint sp;
@@ -702,10 +695,16 @@ TEST(StreamSocket, AStreamDrivingAJointToItsLimitStopsTheArmInsideIt) {
     s.send_and_step(client, sp);
     scan();
   }
-  for (int k = 0; k < 500; ++k) {  // 1 s more: slowed to rest and held
+  for (int k = 0; k < 500; ++k, ++steps) {  // 1 s more: slowed to rest and held
     s.hardware.step();
     scan();
   }
+  // The states of the last cycles may still be on their way from the stream thread.
+  const std::uint64_t through = first->cycle + steps;
+  spin_until([&] {
+    scan();
+    return last_cycle >= through;
+  });
   EXPECT_GT(s.verdicts(StreamVerdict::CannotStop), 0) << "the setpoints that could not stop were refused";
   EXPECT_FALSE(faulted);
   EXPECT_LE(max_ref, top + 1e-9) << "the reference stayed in the goal range";

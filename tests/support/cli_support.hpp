@@ -110,7 +110,8 @@ inline pid_t spawn_with_default_signals(const std::string& program, const std::v
     unsigned long mask;
   } const default_action{SIG_DFL, 0, nullptr, 0};
   for (long sig = 1; sig <= 64; ++sig) {
-    if (sig != SIGKILL && sig != SIGSTOP) ::syscall(SYS_rt_sigaction, sig, &default_action, nullptr, sizeof(unsigned long));
+    if (sig != SIGKILL && sig != SIGSTOP)
+      ::syscall(SYS_rt_sigaction, sig, &default_action, nullptr, sizeof(unsigned long));
   }
   const unsigned long none = 0;
   ::syscall(SYS_rt_sigprocmask, SIG_SETMASK, &none, nullptr, sizeof none);

@@ -20,10 +20,10 @@ std::string_view to_string(SupervisorState state) noexcept {
 Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::RobotModel& robot,
                        const controller::PerformanceSpec& performance, double period_s)
     : safety_(safety), performance_(performance), period_s_(period_s), n_(robot.joint_count()) {
-  for (controller::JointVector* v : {&position_min_, &position_max_, &velocity_limit_, &start_velocity_limit_,
-                                     &torque_instantaneous_, &torque_continuous_, &current_instantaneous_a_,
-                                     &previous_position_, &frozen_motion_, &overload_s_, &current_overload_s_,
-                                     &recovery_min_, &recovery_max_}) {
+  for (controller::JointVector* v :
+       {&position_min_, &position_max_, &velocity_limit_, &start_velocity_limit_, &torque_instantaneous_,
+        &torque_continuous_, &current_instantaneous_a_, &previous_position_, &frozen_motion_, &overload_s_,
+        &current_overload_s_, &recovery_min_, &recovery_max_}) {
     v->setZero(n_);
   }
   for (int i = 0; i < n_; ++i) {
@@ -49,7 +49,8 @@ Finding Supervisor::begin_recovery(const controller::JointState& state, double m
   for (int i = 0; i < n_; ++i) {
     const double q = state.position[i];
     if (!std::isfinite(q)) return Finding::of(Reason::NonFiniteState, i, q, 0.0);
-    const double out = q < position_min_[i] ? position_min_[i] - q : (q > position_max_[i] ? q - position_max_[i] : 0.0);
+    const double out =
+        q < position_min_[i] ? position_min_[i] - q : (q > position_max_[i] ? q - position_max_[i] : 0.0);
     if (out > max_outside_rad) {
       return Finding::of(Reason::RecoverTooFar, i, q, q < position_min_[i] ? position_min_[i] : position_max_[i]);
     }

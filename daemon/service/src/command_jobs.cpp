@@ -21,7 +21,7 @@ namespace qarm::daemon {
 namespace {
 
 constexpr std::int64_t kLoopAnswerTimeoutNs = 2'000'000'000;
-constexpr double kShortestMoveS = 0.1;     ///< a move of nothing, or a tiny one, still takes this
+constexpr double kShortestMoveS = 0.1;      ///< a move of nothing, or a tiny one, still takes this
 constexpr double kShortestRecoveryS = 0.5;  ///< and a recovery this
 // A move asked for while the reference still slows to rest after a hold is planned again from
 // where it has got to, every 20 ms, for as long as the slowest stop could take.
@@ -66,10 +66,10 @@ struct CommandJobs::Job {
   Request request;
   LoopCommand command;  ///< what goes to the loop; it keeps its objects until handed over
   std::uint64_t command_id = 0;
-  std::string detail;     ///< clear-fault, recover: why the recovery failed
-  std::string path;       ///< the file a start or reload loaded
-  std::string gain_file;  ///< a reload: the gain file to read, chosen when it was started
-  std::string refusal;    ///< why it was refused while it was prepared; empty: it was not
+  std::string detail;                                   ///< clear-fault, recover: why the recovery failed
+  std::string path;                                     ///< the file a start or reload loaded
+  std::string gain_file;                                ///< a reload: the gain file to read, chosen when it was started
+  std::string refusal;                                  ///< why it was refused while it was prepared; empty: it was not
   Request::Kind superseded_by = Request::Kind::Status;  ///< a stop or hold that ended it (Status: none)
   std::int64_t deadline_ns = 0;
   std::vector<double> from_rad, goal_rad;  ///< a move's ends
@@ -135,7 +135,9 @@ void CommandJobs::turn(std::int64_t now_ns) {
 
 void CommandJobs::abandon() {
   // A reply lets its client's next request in, which may queue another job: drain until none.
-  const auto shutting_down = [this](const Job& job) { reply(job, error_line("qarmd is shutting down", job.request.id)); };
+  const auto shutting_down = [this](const Job& job) {
+    reply(job, error_line("qarmd is shutting down", job.request.id));
+  };
   if (in_flight_) {
     const std::unique_ptr<Job> job = std::move(in_flight_);
     shutting_down(*job);
@@ -170,16 +172,20 @@ void CommandJobs::supersede_motion(Request::Kind by) {
 
 void CommandJobs::hand_over_urgent(std::unique_ptr<Job> job) {
   supersede_motion(job->request.kind);
-  LoopCommand& command = job->command;
-  command.kind = job->request.kind == Request::Kind::Stop ? LoopCommand::Kind::Stop : LoopCommand::Kind::Hold;
-  command.id = job->command_id = next_command_id_++;
-  if (loop_.finished() || !channel_.push(command)) {
-    reply(*job, error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
-                           job->request.id));
-    return;
+  job->command.kind = job->request.kind == Request::Kind::Stop ? LoopCommand::Kind::Stop : LoopCommand::Kind::Hold;
+  if (push_to_loop(*job)) urgent_.push_back(std::move(job));
+}
+
+bool CommandJobs::push_to_loop(Job& job) {
+  job.command.id = job.command_id = next_command_id_++;
+  // Refused, the command keeps its objects, and the job frees them.
+  if (loop_.finished() || !channel_.push(job.command)) {
+    reply(job, error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
+                          job.request.id));
+    return false;
   }
-  job->deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
-  urgent_.push_back(std::move(job));
+  job.deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
+  return true;
 }
 
 void CommandJobs::start_next() {
@@ -192,13 +198,13 @@ void CommandJobs::start_next() {
       if (queued_.empty() || queued_.front()->not_before_ns > monotonic_now_ns()) return;
       job = std::move(queued_.front());
       queued_.pop_front();
-      const bool reads_a_file = (job->request.kind == Request::Kind::Start && !job->request.path.empty() &&
-                                 !job->request.stream) ||
-                                job->request.kind == Request::Kind::Reload;
+      const bool reads_a_file =
+          (job->request.kind == Request::Kind::Start && !job->request.path.empty() && !job->request.stream) ||
+          job->request.kind == Request::Kind::Reload;
       if (reads_a_file) {
         // The configured gain file for SIGHUP (as qarmd.yaml names it), the one in use for a
         // reload without a file, or the one named; chosen here, where files_ lives.
-        job->gain_file = job->client == 0 ? config_.run.controller.source_file
+        job->gain_file = job->client == 0            ? config_.run.controller.source_file
                          : job->request.path.empty() ? files_.gains
                                                      : job->request.path;
         loading_ = std::move(job);
@@ -254,9 +260,9 @@ void CommandJobs::prepare(Job& job, const std::stop_token& stop) const {
     // key path, line, column and rule, never a byte of the file.
     const auto* config_error = dynamic_cast<const config::ConfigError*>(&e);
     const std::string why = config_error != nullptr ? config_error->redacted() : std::string(e.what());
-    job.refusal = job.request.kind == Request::Kind::Reload ? "reload rejected, the running gains stay: " + why
-                                                            : std::string(to_string(job.request.kind)) +
-                                                                  " refused: " + why;
+    job.refusal = job.request.kind == Request::Kind::Reload
+                      ? "reload rejected, the running gains stay: " + why
+                      : std::string(to_string(job.request.kind)) + " refused: " + why;
   }
 }
 
@@ -310,15 +316,7 @@ void CommandJobs::hand_over(std::unique_ptr<Job> job) {
       return;
     }
   }
-  command.id = job->command_id = next_command_id_++;
-  // Refused, the command keeps its objects, and the job frees them.
-  if (loop_.finished() || !channel_.push(command)) {
-    reply(*job, error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
-                           job->request.id));
-    return;
-  }
-  job->deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
-  in_flight_ = std::move(job);
+  if (push_to_loop(*job)) in_flight_ = std::move(job);
 }
 
 std::unique_ptr<Trajectory> CommandJobs::plan_stream_start(Job& job) const {
@@ -403,15 +401,15 @@ void CommandJobs::check_recoverable() const {
     const double q = status->q[i];
     const double out = q < lo ? lo - q : (q > hi ? q - hi : 0.0);
     if (out > config_.safety.recover_max_rad) {
-      throw std::runtime_error(
-          describe(Finding::of(Reason::RecoverTooFar, static_cast<int>(i), q, q < lo ? lo : hi)) + " (" +
-          general(config_.safety.recover_max_rad) + " rad)");
+      throw std::runtime_error(describe(Finding::of(Reason::RecoverTooFar, static_cast<int>(i), q, q < lo ? lo : hi)) +
+                               " (" + general(config_.safety.recover_max_rad) + " rad)");
     }
     outside = outside || out > 0.0;
   }
   if (!outside) {
-    throw std::runtime_error("no joint is outside its limits (each within [min + safety.position_margin_rad, max - "
-                             "safety.position_margin_rad]): qarmctl clear-fault");
+    throw std::runtime_error(
+        "no joint is outside its limits (each within [min + safety.position_margin_rad, max - "
+        "safety.position_margin_rad]): qarmctl clear-fault");
   }
 }
 
@@ -457,12 +455,7 @@ void CommandJobs::after_park(Job& job) {
       job.command.trajectory.reset();
     }
   }
-  job.command.id = job.command_id = next_command_id_++;
-  job.deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
-  if (!channel_.push(job.command)) {
-    reply(job, error_line("the loop's command queue is full", job.request.id));
-    in_flight_.reset();
-  }
+  if (!push_to_loop(job)) in_flight_.reset();
 }
 
 void CommandJobs::answer(const CommandAck& ack) {
@@ -474,8 +467,9 @@ void CommandJobs::answer(const CommandAck& ack) {
     const std::string name(to_string(job.request.kind));
     if (ack.accepted) {
       log_.info("{}: {} at cycle {}", name, to_string(ack.result.reason), ack.cycle);
-      reply(job, reply_line({{"result", std::string(to_string(ack.result.reason))}, {"cycle", ack.cycle}, {"t", ack.t_s}},
-                            job.request.id));
+      reply(job,
+            reply_line({{"result", std::string(to_string(ack.result.reason))}, {"cycle", ack.cycle}, {"t", ack.t_s}},
+                       job.request.id));
     } else {
       const std::string message = name + " refused: " + describe(ack.result);
       log_.warn("{}", escape_for_log(message));
@@ -545,7 +539,8 @@ void CommandJobs::answer(const CommandAck& ack) {
     files_.following.clear();
     body["trajectory"] = files_.trajectory;
   }
-  const bool moved = ack.kind == LoopCommand::Kind::Move || (ack.kind == LoopCommand::Kind::Recover && result == Reason::Recovering);
+  const bool moved =
+      ack.kind == LoopCommand::Kind::Move || (ack.kind == LoopCommand::Kind::Recover && result == Reason::Recovering);
   if (moved) {
     body["from_rad"] = job.from_rad;
     body["goal_rad"] = job.goal_rad;

@@ -85,6 +85,9 @@ class CommandJobs {
   void prepare_file(Job& job, const std::stop_token& stop) const;
   /// Pushes `job`'s command to the loop; it is then in flight, or refused.
   void hand_over(std::unique_ptr<Job> job);
+  /// Gives `job`'s command its id and pushes it, with the deadline for the loop's answer; false,
+  /// the client told why, when the loop has ended or its queue is full.
+  bool push_to_loop(Job& job);
   /// A stop or hold from `job`, to the loop at once; every start, move and home waiting for its
   /// turn or loading is superseded by it.
   void hand_over_urgent(std::unique_ptr<Job> job);
@@ -117,10 +120,10 @@ class CommandJobs {
   LatestStatus status_;
   PrepareRunFile prepare_run_file_;
   std::deque<std::unique_ptr<Job>> queued_;
-  std::unique_ptr<Job> in_flight_;                ///< the one job handed over in turn
-  std::vector<std::unique_ptr<Job>> urgent_;      ///< stops and holds handed over at once
-  std::unique_ptr<Job> loading_;                  ///< the job whose file the loader reads
-  FileLoader loader_;                             ///< after loading_: stopped before it goes
+  std::unique_ptr<Job> in_flight_;            ///< the one job handed over in turn
+  std::vector<std::unique_ptr<Job>> urgent_;  ///< stops and holds handed over at once
+  std::unique_ptr<Job> loading_;              ///< the job whose file the loader reads
+  FileLoader loader_;                         ///< after loading_: stopped before it goes
   std::uint64_t next_command_id_ = 1;
   long runs_seen_ = 0;  ///< the most runs the loop has said it started
   RunFiles files_;

@@ -85,7 +85,7 @@ struct Daemon::Impl {
   TelemetryChannel channel_;
   TelemetryWriter writer_;
   CommandChannel commands_;
-  std::unique_ptr<StreamChannel> stream_channel_;  ///< with commands.stream_socket
+  std::unique_ptr<StreamChannel> stream_channel_;        ///< with commands.stream_socket
   std::unique_ptr<LatestValue<RunSnapshot>> snapshots_;  ///< the loop's, to the writer's thread
   ControlLoop loop_;
   CommandServer server_;
@@ -240,9 +240,10 @@ void Daemon::Impl::keep_an_unfinished_summary() const {
   const std::filesystem::path kept = path.parent_path() / "summary.unfinished.json";
   std::filesystem::rename(path, kept, error);
   if (error) return;
-  options_.logger->warn("the last qarmd here ended without its final summary (killed, or the power went) after {} "
-                        "cycles in state {}: its summary as it went is kept in {}",
-                        last.value("cycles", 0L), last.value("state", std::string("?")), kept.string());
+  options_.logger->warn(
+      "the last qarmd here ended without its final summary (killed, or the power went) after {} "
+      "cycles in state {}: its summary as it went is kept in {}",
+      last.value("cycles", 0L), last.value("state", std::string("?")), kept.string());
 }
 
 void Daemon::Impl::write_progress_summary() noexcept {

@@ -228,8 +228,7 @@ enum class TrajectoryCheck : std::uint8_t { Whole, Motion };
 /// left the limits; waypoints segment by segment. Throws LoadCancelled once `stop` is requested.
 std::string trajectory_beyond_limits(const DaemonConfig& config,
                                      const std::vector<controller::JointTrajectory>& trajectory,
-                                     TrajectoryCheck check = TrajectoryCheck::Whole,
-                                     const std::stop_token& stop = {});
+                                     TrajectoryCheck check = TrajectoryCheck::Whole, const std::stop_token& stop = {});
 
 /// The limits a move keeps under `config`: per joint, motion.speed_fraction x min(c_2, the
 /// QArm's rated speed), and motion.acceleration_max_rad_s2.

@@ -19,9 +19,8 @@ class LatestValue {
   /// Hands the writer's slot over as the latest value, and takes the one it replaces to fill
   /// next. Writer only; real-time safe.
   void publish() noexcept {
-    back_ = static_cast<std::uint8_t>(middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh),
-                                                       std::memory_order_acq_rel) &
-                                      kIndex);
+    back_ = static_cast<std::uint8_t>(
+        middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel) & kIndex);
   }
   /// Takes the latest value published, if one came since the last take(): then front() is it.
   /// Reader only.

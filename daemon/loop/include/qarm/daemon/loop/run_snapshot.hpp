@@ -35,13 +35,13 @@ struct RunSnapshot {
   long reloads = 0;
   int joint_count = 0;
   std::array<JointStatistics, controller::kMaxJoints> joints{};  ///< the last run's figures
-  std::optional<FaultRecord> fault;                                ///< the latest fault
+  std::optional<FaultRecord> fault;                              ///< the latest fault
   LoopTiming timing;
   int transition_count = 0;  ///< all of them; the first kRecordedTransitions are kept
   std::array<Transition, kRecordedTransitions> transitions{};
-  double preset_time_s = 0.0;                           ///< the last run's planned T_p
-  std::array<double, controller::kMaxJoints> h_u{};     ///< and h_u
-  Finding start_refused;                                ///< why the last start was refused, if it was
+  double preset_time_s = 0.0;                        ///< the last run's planned T_p
+  std::array<double, controller::kMaxJoints> h_u{};  ///< and h_u
+  Finding start_refused;                             ///< why the last start was refused, if it was
 };
 
 }  // namespace qarm::daemon
