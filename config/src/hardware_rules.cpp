@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "key_table.hpp"
 #include "qarm/config/qarm_ratings.hpp"
@@ -40,9 +41,17 @@ double encoder_count_rad(const controller::RobotModel& robot, std::size_t i) {
   fail_at(robot.source_file, node, key, rule, describe_value(node));
 }
 
-/// "within a factor F of the published V" / "within +-T of the published V", for a rule.
+/// `parts` one after the other, in one string.
+template <class... Parts>
+std::string cat(const Parts&... parts) {
+  std::string out;
+  ((out += parts), ...);
+  return out;
+}
+
+/// "the QArm's published V unit", for a rule.
 std::string published(double value, const std::string& unit) {
-  return "the QArm's published " + keys::number_text(value) + (unit.empty() ? "" : " " + unit);
+  return cat("the QArm's published ", keys::number_text(value), unit.empty() ? "" : " ", unit);
 }
 
 }  // namespace
@@ -131,113 +140,94 @@ void check_robot_ratings(const controller::RobotModel& robot) {
 // a thousand times too high.
 void check_robot_describes_a_qarm(const controller::RobotModel& robot) {
   const std::string suffix = " on a real device (usb, hil): the robot file must describe a QArm";
-  const double g =
-      std::sqrt(robot.gravity_m_s2[0] * robot.gravity_m_s2[0] + robot.gravity_m_s2[1] * robot.gravity_m_s2[1] +
-                robot.gravity_m_s2[2] * robot.gravity_m_s2[2]);
+  const auto& gravity = robot.gravity_m_s2;
+  const double g = std::sqrt(gravity[0] * gravity[0] + gravity[1] * gravity[1] + gravity[2] * gravity[2]);
   // Gravity on the Earth's surface lies between 9.76 and 9.84 m/s^2; the arm stands on a level
   // base (within 5 degrees), z0 up.
-  if (!(g >= 9.76 && g <= 9.84) || !(-robot.gravity_m_s2[2] >= g * std::cos(5.0 * kDegree))) {
+  if (!(g >= 9.76 && g <= 9.84) || !(-gravity[2] >= g * std::cos(5.0 * kDegree))) {
     fail_robot_value(robot, {"gravity_m_s2"}, -1, "gravity_m_s2",
-                     "must point down the base frame's -z (within 5 degrees) with a magnitude of 9.76 to 9.84 m/s^2 "
-                     "(Quanser uses 9.80665)" +
-                         suffix);
+                     cat("must point down the base frame's -z (within 5 degrees) with a magnitude of 9.76 to 9.84 "
+                         "m/s^2 (Quanser uses 9.80665)",
+                         suffix));
   }
   if (!(robot.payload_max_kg <= kQarmPayloadMaxKg)) {
     fail_robot_value(robot, {"payload_max_kg"}, -1, "payload_max_kg",
-                     "must be at most the QArm's rated 0.35 kg" + suffix);
+                     cat("must be at most the QArm's rated 0.35 kg", suffix));
   }
+  const auto near = [](double v, double published_value, double tolerance) {
+    return std::abs(v - published_value) <= tolerance;
+  };
+  const auto within_factor = [](double v, double published_value, double low, double high) {
+    return v >= low * published_value && v <= high * published_value;
+  };
   for (std::size_t i = 0; i < kQarmPublishedModel.size(); ++i) {
     const JointModelValues& p = kQarmPublishedModel[i];
     const controller::LinkModel& l = robot.links[i];
     const controller::JointFriction& f = robot.friction[i];
     const controller::JointActuator& a = robot.actuators[i];
-    const std::string joint = "#" + std::to_string(i);
-    const std::string where = "joints[" + std::to_string(i) + "].";
-    const std::string of_joint = " for joint " + std::to_string(i + 1);
-    const auto near = [&](double v, double published_value, double tolerance) {
-      return std::abs(v - published_value) <= tolerance;
+    // One row a value: where it is, whether it keeps its tolerance, and the rule that says which.
+    struct Check {
+      const char* section;
+      const char* key;
+      int index;  ///< in a list of three; -1: a number
+      bool kept;
+      const char* allowed;
+      double published_value;
+      const char* unit;
+      const char* beyond = "";  ///< after the published value in the rule
     };
-    const auto within_factor = [&](double v, double published_value, double low, double high) {
-      return v >= low * published_value && v <= high * published_value;
+    std::vector<Check> checks{
+        // The kinematics are the arm's build: its lengths to 2 mm, its twists exact, the
+        // encoder zero to 0.01 rad.
+        {"dh", "a_m", -1, near(l.dh_a_m, p.dh_a_m, 0.002), "within 0.002 m of", p.dh_a_m, "m"},
+        {"dh", "d_m", -1, near(l.dh_d_m, p.dh_d_m, 0.002), "within 0.002 m of", p.dh_d_m, "m"},
+        {"dh", "alpha_rad", -1, near(l.dh_alpha_rad, p.dh_alpha_rad, 1e-6), "within 1e-06 rad of", p.dh_alpha_rad,
+         "rad"},
+        {"dh", "theta_offset_rad", -1, near(l.theta_offset_rad, p.theta_offset_rad, 0.01), "within 0.01 rad of",
+         p.theta_offset_rad, "rad"},
+        // The links: mass within 25 %, centre of mass within 20 mm, each principal inertia
+        // within a factor of 2: a lab's identification, not another arm.
+        {"link", "mass_kg", -1, within_factor(l.mass_kg, p.mass_kg, 0.75, 1.25), "within 25 % of", p.mass_kg, "kg"},
+        // Friction varies with the arm and its temperature: from none to 3 times Quanser's
+        // identification, plus a little for joints Quanser found almost frictionless.
+        {"friction", "viscous_nm_s_per_rad", -1, f.viscous_nm_s_per_rad <= 3.0 * p.viscous_nm_s_per_rad + 0.05,
+         "at most 3 x", p.viscous_nm_s_per_rad, "N m s/rad", " + 0.05"},
+        {"friction", "coulomb_nm", -1, f.coulomb_nm <= 3.0 * p.coulomb_nm + 0.2, "at most 3 x", p.coulomb_nm, "N m",
+         " + 0.2"},
+        // The actuator: the torque constant up to 1.6 x (Quanser's Simulink model gives the
+        // shoulder 1.5 x the manual's; its floor is check_robot_ratings' current rule), the
+        // rotor inertia up to twice the published one, the encoder exact, the PWM drive's motor
+        // model within 30 % (or 0: not given, which refuses the PWM drive).
+        {"actuator", "torque_per_current_nm_per_a", -1,
+         a.torque_per_current_nm_per_a <= 1.6 * p.torque_per_current_nm_per_a, "at most 1.6 x",
+         p.torque_per_current_nm_per_a, "N m/A"},
+        {"actuator", "reflected_rotor_inertia_kg_m2", -1,
+         a.reflected_rotor_inertia_kg_m2 <= 2.0 * p.reflected_rotor_inertia_kg_m2 + 0.02, "at most 2 x",
+         p.reflected_rotor_inertia_kg_m2, "kg m^2", " + 0.02"},
+        {"actuator", "encoder_counts_per_rev", -1, a.encoder_counts_per_rev == kQarmEncoderCountsPerRev, "exactly",
+         kQarmEncoderCountsPerRev, ""},
+        {"actuator", "armature_resistance_ohm", -1,
+         a.armature_resistance_ohm == 0.0 ||
+             within_factor(a.armature_resistance_ohm, p.armature_resistance_ohm, 0.7, 1.3),
+         "0 (not given) or within 30 % of", p.armature_resistance_ohm, "ohm"},
+        {"actuator", "back_emf_v_s_per_rad", -1,
+         a.back_emf_v_s_per_rad == 0.0 || within_factor(a.back_emf_v_s_per_rad, p.back_emf_v_s_per_rad, 0.7, 1.3),
+         "0 (not given) or within 30 % of", p.back_emf_v_s_per_rad, "V s/rad"},
     };
-    // The kinematics are the arm's build: its lengths to 2 mm, its twists exact, the encoder
-    // zero to 0.01 rad.
-    const std::array<std::pair<const char*, std::pair<double, double>>, 4> dh{{
-        {"a_m", {l.dh_a_m, p.dh_a_m}},
-        {"d_m", {l.dh_d_m, p.dh_d_m}},
-        {"alpha_rad", {l.dh_alpha_rad, p.dh_alpha_rad}},
-        {"theta_offset_rad", {l.theta_offset_rad, p.theta_offset_rad}},
-    }};
-    for (const auto& [key, values] : dh) {
-      const std::string k = key;
-      const double tolerance = k == "alpha_rad" ? 1e-6 : k == "theta_offset_rad" ? 0.01 : 0.002;
-      const std::string unit = k.ends_with("_m") ? "m" : "rad";
-      if (!near(values.first, values.second, tolerance)) {
-        fail_robot_value(robot, {"joints", joint, "dh", k}, -1, where + "dh." + k,
-                         "must be within " + keys::number_text(tolerance) + " " + unit + " of " +
-                             published(values.second, unit) + of_joint + suffix);
-      }
-    }
-    // The links: mass within 25 %, centre of mass within 20 mm, each principal inertia within a
-    // factor of 2: a lab's identification, not another arm.
-    if (!within_factor(l.mass_kg, p.mass_kg, 0.75, 1.25)) {
-      fail_robot_value(robot, {"joints", joint, "link", "mass_kg"}, -1, where + "link.mass_kg",
-                       "must be within 25 % of " + published(p.mass_kg, "kg") + of_joint + suffix);
-    }
     for (int c = 0; c < 3; ++c) {
       const auto k = static_cast<std::size_t>(c);
-      if (!near(l.com_m[k], p.com_m[k], 0.02)) {
-        fail_robot_value(robot, {"joints", joint, "link", "com_m"}, c, where + "link.com_m[" + std::to_string(c) + "]",
-                         "must be within 0.02 m of " + published(p.com_m[k], "m") + of_joint + suffix);
-      }
-      if (!within_factor(l.inertia_diag_kg_m2[k], p.inertia_kg_m2[k], 0.5, 2.0)) {
-        fail_robot_value(
-            robot, {"joints", joint, "link", "inertia_kg_m2"}, c,
-            where + "link.inertia_kg_m2[" + std::to_string(c) + "]",
-            "must be within a factor of 2 of " + published(p.inertia_kg_m2[k], "kg m^2") + of_joint + suffix);
-      }
+      checks.push_back({"link", "com_m", c, near(l.com_m[k], p.com_m[k], 0.02), "within 0.02 m of", p.com_m[k], "m"});
+      checks.push_back({"link", "inertia_kg_m2", c,
+                        within_factor(l.inertia_diag_kg_m2[k], p.inertia_kg_m2[k], 0.5, 2.0), "within a factor of 2 of",
+                        p.inertia_kg_m2[k], "kg m^2"});
     }
-    // Friction varies with the arm and its temperature: from none to 3 times Quanser's
-    // identification, plus a little for joints Quanser found almost frictionless.
-    if (!(f.viscous_nm_s_per_rad <= 3.0 * p.viscous_nm_s_per_rad + 0.05)) {
-      fail_robot_value(
-          robot, {"joints", joint, "friction", "viscous_nm_s_per_rad"}, -1, where + "friction.viscous_nm_s_per_rad",
-          "must be at most 3 x " + published(p.viscous_nm_s_per_rad, "N m s/rad") + " + 0.05" + of_joint + suffix);
-    }
-    if (!(f.coulomb_nm <= 3.0 * p.coulomb_nm + 0.2)) {
-      fail_robot_value(robot, {"joints", joint, "friction", "coulomb_nm"}, -1, where + "friction.coulomb_nm",
-                       "must be at most 3 x " + published(p.coulomb_nm, "N m") + " + 0.2" + of_joint + suffix);
-    }
-    // The actuator: the torque constant up to 1.6 x (Quanser's Simulink model gives the shoulder
-    // 1.5 x the manual's; its floor is the current rule of check_robot_ratings), the rotor
-    // inertia up to twice the published one, the encoder exact, the PWM drive's motor model
-    // within 30 % (or 0: not given, which refuses the PWM drive).
-    if (!(a.torque_per_current_nm_per_a <= 1.6 * p.torque_per_current_nm_per_a)) {
-      fail_robot_value(
-          robot, {"joints", joint, "actuator", "torque_per_current_nm_per_a"}, -1,
-          where + "actuator.torque_per_current_nm_per_a",
-          "must be at most 1.6 x " + published(p.torque_per_current_nm_per_a, "N m/A") + of_joint + suffix);
-    }
-    if (!(a.reflected_rotor_inertia_kg_m2 <= 2.0 * p.reflected_rotor_inertia_kg_m2 + 0.02)) {
-      fail_robot_value(robot, {"joints", joint, "actuator", "reflected_rotor_inertia_kg_m2"}, -1,
-                       where + "actuator.reflected_rotor_inertia_kg_m2",
-                       "must be at most 2 x " + published(p.reflected_rotor_inertia_kg_m2, "kg m^2") + " + 0.02" +
-                           of_joint + suffix);
-    }
-    if (a.encoder_counts_per_rev != kQarmEncoderCountsPerRev) {
-      fail_robot_value(robot, {"joints", joint, "actuator", "encoder_counts_per_rev"}, -1,
-                       where + "actuator.encoder_counts_per_rev", "must be the QArm's 4096" + of_joint + suffix);
-    }
-    const std::array<std::pair<const char*, std::pair<double, double>>, 2> motor{{
-        {"armature_resistance_ohm", {a.armature_resistance_ohm, p.armature_resistance_ohm}},
-        {"back_emf_v_s_per_rad", {a.back_emf_v_s_per_rad, p.back_emf_v_s_per_rad}},
-    }};
-    for (const auto& [key, values] : motor) {
-      if (values.first != 0.0 && !within_factor(values.first, values.second, 0.7, 1.3)) {
-        const std::string k = key;
-        fail_robot_value(robot, {"joints", joint, "actuator", k}, -1, where + "actuator." + k,
-                         "must be 0 (not given) or within 30 % of " + published(values.second, "") + of_joint + suffix);
-      }
+    for (const Check& check : checks) {
+      if (check.kept) continue;
+      const std::string index = check.index >= 0 ? cat("[", std::to_string(check.index), "]") : std::string();
+      fail_robot_value(robot, {"joints", "#" + std::to_string(i), check.section, check.key}, check.index,
+                       cat("joints[", std::to_string(i), "].", check.section, ".", check.key, index),
+                       cat("must be ", check.allowed, " ", published(check.published_value, check.unit), check.beyond,
+                           " for joint ", std::to_string(i + 1), suffix));
     }
   }
 }

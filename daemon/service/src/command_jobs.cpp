@@ -401,8 +401,7 @@ void CommandJobs::check_recoverable() const {
     const double q = status->q[i];
     const double out = q < lo ? lo - q : (q > hi ? q - hi : 0.0);
     if (out > config_.safety.recover_max_rad) {
-      throw std::runtime_error(describe(Finding::of(Reason::RecoverTooFar, static_cast<int>(i), q, q < lo ? lo : hi)) +
-                               " (" + general(config_.safety.recover_max_rad) + " rad)");
+      throw std::runtime_error(describe(Finding::of(Reason::RecoverTooFar, static_cast<int>(i), q, q < lo ? lo : hi)));
     }
     outside = outside || out > 0.0;
   }
