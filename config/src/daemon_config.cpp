@@ -368,10 +368,11 @@ void document_daemon_keys(std::vector<DocumentedKey>& out) {
 namespace {
 
 std::vector<controller::JointTrajectory> read_trajectory_file(const YAML::Node& root, const std::string& path,
-                                                              int joint_count, const FileReader& read) {
+                                                              int joint_count, const FileReader& read,
+                                                              const std::stop_token& stop = {}) {
   MapReader top(root, path, "");
   top.text_or("name", "");
-  auto trajectory = read_trajectory(top, joint_count, read);
+  auto trajectory = read_trajectory(top, joint_count, read, stop);
   top.finish();
   return trajectory;
 }
@@ -383,8 +384,9 @@ std::vector<controller::JointTrajectory> load_trajectory_file(const std::string&
 }
 
 std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
-                                                              int joint_count, const TrajectoryFileReader& read) {
-  return read_trajectory_file(parse_yaml_text(text, path), path, joint_count, read);
+                                                              int joint_count, const TrajectoryFileReader& read,
+                                                              const std::stop_token& stop) {
+  return read_trajectory_file(parse_yaml_text(text, path), path, joint_count, read, stop);
 }
 
 ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string& path) {

@@ -176,10 +176,11 @@ controller::JointTrajectory read_joint_trajectory(MapReader& j) {
 
 }  // namespace
 
-std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joint_count, const FileReader& read) {
+std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joint_count, const FileReader& read,
+                                                         const std::stop_token& stop) {
   if (top.has("trajectory") && top.node()["trajectory"].IsMap()) {
     MapReader waypoints = top.map("trajectory");
-    return read_waypoints(waypoints, joint_count, read);
+    return read_waypoints(waypoints, joint_count, read, stop);
   }
   std::vector<controller::JointTrajectory> out;
   for (MapReader& j :

@@ -3,6 +3,7 @@
 // the map that holds it. Every reader throws ConfigError at the offending key.
 
 #include <functional>
+#include <stop_token>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -29,11 +30,14 @@ inline constexpr double kMinWaypointGapS = 1e-3;
 inline constexpr double kMaxWaypointTimeS = 86400.0;
 
 /// `trajectory:`: exactly one entry per joint, or a map of `type: waypoints` (read_waypoints).
-std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joint_count, const FileReader& read);
+/// Throws LoadCancelled once `stop` is requested (a file a client named, loading).
+std::vector<controller::JointTrajectory> read_trajectory(MapReader& top, int joint_count, const FileReader& read,
+                                                         const std::stop_token& stop = {});
 /// `trajectory: {type: waypoints, points: [{t_s, q_rad}, ...]}` or `{type: waypoints, csv: FILE}`
 /// (FILE relative to this file: `t_s,q1_rad,...` per line, a header line and # comments allowed):
 /// from t_s = 0, each at least 1 ms after the one before, at most kMaxWaypoints.
-std::vector<controller::JointTrajectory> read_waypoints(MapReader& trajectory, int joint_count, const FileReader& read);
+std::vector<controller::JointTrajectory> read_waypoints(MapReader& trajectory, int joint_count, const FileReader& read,
+                                                        const std::stop_token& stop = {});
 /// `velocity_estimator:` (optional, default: the velocity channel).
 controller::VelocityEstimatorOptions read_velocity_estimator(MapReader& top, double control_period_s);
 /// `controller_model:` (optional): what the law's nominal model includes.

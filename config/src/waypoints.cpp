@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "qarm/config/config_error.hpp"
+#include "qarm/config/daemon_config.hpp"
 #include "qarm/controller/trajectory.hpp"
 #include "scenario_sections.hpp"
 
@@ -43,7 +44,7 @@ bool parse_number(std::string_view cell, double& out) {
   return ec == std::errc() && ptr == end;
 }
 
-Waypoints read_csv(const std::string& path, const std::string& text, std::size_t joints) {
+Waypoints read_csv(const std::string& path, const std::string& text, std::size_t joints, const std::stop_token& stop) {
   Waypoints w;
   const auto fail = [&](int line, std::size_t column, const std::string& rule) {
     throw ConfigError(path, line, static_cast<int>(column) + 1, column_name(column), rule, "");
@@ -57,6 +58,7 @@ Waypoints read_csv(const std::string& path, const std::string& text, std::size_t
     const std::string_view line(text.data() + at, end - at);
     at = end + 1;
     ++line_number;
+    if (line_number % 1024 == 0 && stop.stop_requested()) throw LoadCancelled();
     if (line.find_first_not_of(" \t\r") == std::string_view::npos || line.front() == '#') continue;
     std::vector<std::string_view> cells;
     for (std::size_t from = 0;;) {
@@ -96,8 +98,8 @@ Waypoints read_csv(const std::string& path, const std::string& text, std::size_t
 
 }  // namespace
 
-std::vector<controller::JointTrajectory> read_waypoints(MapReader& trajectory, int joint_count,
-                                                        const FileReader& read) {
+std::vector<controller::JointTrajectory> read_waypoints(MapReader& trajectory, int joint_count, const FileReader& read,
+                                                        const std::stop_token& stop) {
   const auto n = static_cast<std::size_t>(joint_count);
   trajectory.choice("type", {"waypoints"});
   const bool points = trajectory.has("points");
@@ -105,6 +107,7 @@ std::vector<controller::JointTrajectory> read_waypoints(MapReader& trajectory, i
   Waypoints w;
   if (points) {
     for (MapReader& p : trajectory.map_sequence("points", 2, kMaxWaypoints)) {
+      if (w.times.size() % 1024 == 0 && stop.stop_requested()) throw LoadCancelled();
       const double t = p.number("t_s", non_negative());
       const std::string broken = time_rule_broken(t, w.times.empty() ? nullptr : &w.times.back());
       if (!broken.empty()) p.fail("t_s", broken);
@@ -114,10 +117,12 @@ std::vector<controller::JointTrajectory> read_waypoints(MapReader& trajectory, i
     }
   } else {
     const std::string csv = resolve(trajectory.file(), trajectory.text("csv"));
-    w = read_csv(csv, read(csv), n);
+    w = read_csv(csv, read(csv), n, stop);
   }
   trajectory.finish();
-  return controller::waypoint_trajectory(w.times, w.points);
+  auto joints = controller::waypoint_trajectory(w.times, w.points, stop);
+  if (stop.stop_requested()) throw LoadCancelled();
+  return joints;
 }
 
 }  // namespace qarm::config

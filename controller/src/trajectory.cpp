@@ -40,10 +40,12 @@ JointSample evaluate_waypoints(const JointTrajectory& j, double t) noexcept {
   return evaluate_segment(s, t - s.t0_s);
 }
 
-double sampled_peak_speed(const std::vector<QuinticSegment>& segments) {
+double sampled_peak_speed(const std::vector<QuinticSegment>& segments, const std::stop_token& stop) {
   constexpr int kSamples = 256;
   double peak = 0.0;
-  for (const QuinticSegment& s : segments) {
+  for (std::size_t j = 0; j < segments.size(); ++j) {
+    if (j % 1024 == 0 && stop.stop_requested()) return peak;
+    const QuinticSegment& s = segments[j];
     for (int k = 0; k <= kSamples; ++k) {
       const double u = s.duration_s * static_cast<double>(k) / kSamples;
       peak = std::max(peak, std::abs(evaluate_segment(s, u).velocity));
@@ -131,7 +133,8 @@ double trajectory_end(const std::vector<JointTrajectory>& joints) noexcept {
 }
 
 std::vector<JointTrajectory> waypoint_trajectory(const std::vector<double>& times_s,
-                                                 const std::vector<std::vector<double>>& points) {
+                                                 const std::vector<std::vector<double>>& points,
+                                                 const std::stop_token& stop) {
   const std::size_t m = times_s.size();
   if (m < 2 || points.size() != m) throw std::invalid_argument("waypoints: at least 2 points, one per time");
   const std::size_t n = points.front().size();
@@ -142,6 +145,7 @@ std::vector<JointTrajectory> waypoint_trajectory(const std::vector<double>& time
   std::vector<JointTrajectory> out(n);
   std::vector<double> v(m), a(m);
   for (std::size_t i = 0; i < n; ++i) {
+    if (stop.stop_requested()) return out;
     const auto slope = [&](std::size_t k) { return (points[k + 1][i] - points[k][i]) / (times_s[k + 1] - times_s[k]); };
     v.front() = v.back() = 0.0;
     for (std::size_t k = 1; k + 1 < m; ++k) {
@@ -165,7 +169,7 @@ std::vector<JointTrajectory> waypoint_trajectory(const std::vector<double>& time
       j.segments.push_back(hermite(times_s[k], times_s[k + 1] - times_s[k], points[k][i], v[k], a[k], points[k + 1][i],
                                    v[k + 1], a[k + 1]));
     }
-    j.peak_speed_rad_s = sampled_peak_speed(j.segments);
+    j.peak_speed_rad_s = sampled_peak_speed(j.segments, stop);
   }
   return out;
 }

@@ -290,7 +290,7 @@ void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
   // A waypoint CSV the file names is read under the same rules as the file itself.
   const auto read = [this](const std::string& csv) { return read_client_file(csv).text; };
   command.trajectory = std::make_unique<Trajectory>(
-      config::load_trajectory_text(file.path, file.text, config_.run.robot.joint_count(), read));
+      config::load_trajectory_text(file.path, file.text, config_.run.robot.joint_count(), read, stop));
   // Checked whole before any motion: the arm has no brakes, and a reference that leaves the
   // limits would run until the position limit cut the torque.
   const std::string beyond =

@@ -193,9 +193,10 @@ std::vector<controller::JointTrajectory> load_trajectory_file(const std::string&
 /// Reads a file a trajectory file names (its waypoints' CSV), given its resolved path.
 using TrajectoryFileReader = std::function<std::string(const std::string& path)>;
 /// The same from text already read from `path` (a file a client named); a CSV it names is read
-/// through `read`, under the same rules.
+/// through `read`, under the same rules. Throws LoadCancelled once `stop` is requested.
 std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
-                                                              int joint_count, const TrajectoryFileReader& read);
+                                                              int joint_count, const TrajectoryFileReader& read,
+                                                              const std::stop_token& stop = {});
 
 /// Where a goal may lie for one joint [rad].
 struct PositionRange {

@@ -5,6 +5,7 @@
 // two-point case.
 
 #include <array>
+#include <stop_token>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -83,9 +84,11 @@ double trajectory_end(const std::vector<JointTrajectory>& joints) noexcept;
 /// velocity is 0 where the joint turns (the slopes on either side differ in sign or one is 0),
 /// else Fritsch and Butland's weighted harmonic mean of the two slopes (as PCHIP's); the
 /// acceleration there is the central difference of the neighbouring points' velocities. Throws
-/// std::invalid_argument on fewer than 2 points, unequal rows or times not increasing.
+/// std::invalid_argument on fewer than 2 points, unequal rows or times not increasing. Once `stop`
+/// is requested (a load given up) it returns early, with no use: the caller checks `stop`.
 std::vector<JointTrajectory> waypoint_trajectory(const std::vector<double>& times_s,
-                                                 const std::vector<std::vector<double>>& points);
+                                                 const std::vector<std::vector<double>>& points,
+                                                 const std::stop_token& stop = {});
 
 /// The limits a joint-space move keeps, per joint.
 struct MoveLimits {
