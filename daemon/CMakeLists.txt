@@ -1,5 +1,5 @@
 # daemon/: one library a subfolder, dependencies pointing one way (docs/daemon.md, Layout):
-#   telemetry <- loop <- backends <- offline
+#   telemetry <- loop <- setup (with config) <- backends <- offline
 #   protocol <- service (with loop and telemetry)
 #   apps: the five executables, each linking only what it runs.
 find_package(Threads REQUIRED)
@@ -20,6 +20,7 @@ endfunction()
 
 add_subdirectory(telemetry)
 add_subdirectory(loop)
+add_subdirectory(setup)
 add_subdirectory(backends)
 add_subdirectory(offline)
 add_subdirectory(protocol)
@@ -29,5 +30,5 @@ add_subdirectory(apps)
 # Everything above, for the tests and benchmarks.
 add_library(qarm_daemon INTERFACE)
 add_library(qarm::daemon ALIAS qarm_daemon)
-target_link_libraries(qarm_daemon INTERFACE qarm::telemetry qarm::loop qarm::backends qarm::offline qarm::protocol
-                                            qarm::service qarm::apps)
+target_link_libraries(qarm_daemon INTERFACE qarm::telemetry qarm::loop qarm::setup qarm::backends qarm::offline
+                                            qarm::protocol qarm::service qarm::apps)

@@ -82,6 +82,7 @@ qarm_add_test_executable(config_tests
 qarm_add_test_executable(daemon_tests
   SOURCES daemon/closed_loop_test.cpp daemon/telemetry_test.cpp daemon/qarm_sim_cli_test.cpp
           daemon/sweep_test.cpp daemon/grid_test.cpp daemon/guarded_main_test.cpp daemon/layering_test.cpp
+          daemon/loop_setup_test.cpp
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
 # Runs a command under the seccomp part of a unit's sandbox, without systemd (daemon/sandbox_test.cpp).

@@ -24,12 +24,8 @@ const KeyTable<LoopConfig> kLoopKeys{
     choice("mode", &LoopConfig::mode, kDaemonModeNames,
            "`run`: the trajectory starts at launch, the process ends with the run; `service`: torque off until "
            "`qarmctl start`, runs and faults come and go until SIGTERM (docs/commands.md)"),
-    number("rate_hz", &LoopConfig::rate_hz, in_range(10.0, 10000.0), "number, Hz",
-           "control rate; the period is 1 / rate"),
     choice("clock", &LoopConfig::clock, kClockNames,
            "wall time on CLOCK_MONOTONIC, or a virtual clock that jumps to each deadline"),
-    number("duration_s", &LoopConfig::duration_s, non_negative(), "number, s",
-           "run length (each run's, in `service`); 0 runs until SIGTERM / SIGINT or `qarmctl stop`"),
     integer("priority", &LoopConfig::priority, in_range(1, 99), "integer", "SCHED_FIFO priority of the loop thread"),
     integer("cpu", &LoopConfig::cpu, in_range(-1, 1023), "integer", "CPU the loop thread is pinned to; -1 none"),
     choice("realtime", &LoopConfig::realtime, kRealtimePolicyNames,
@@ -47,9 +43,32 @@ const KeyTable<OverrunPolicy> kOverrunKeys{
            "pauses the simulated arm's time (simulated backend only; docs/daemon.md)"),
 };
 
-const KeyTable<TelemetryConfig> kTelemetryKeys{
-    integer("decimation", &TelemetryConfig::decimation, in_range(1, 1000000), "integer",
+// The period, the run's length and the telemetry's decimation have one home each, the run's
+// (Scenario), which these keys of `loop:` and `telemetry:` fill: the period in whole nanoseconds.
+Key<Scenario> rate_key() {
+  const Rule rule = in_range(10.0, 10000.0);
+  return {"rate_hz",
+          "number, Hz",
+          rule.terse(),
+          "control rate; the period is 1 / rate, in whole nanoseconds",
+          [rule](MapReader& m, Scenario& s) {
+            s.period_ns = std::llround(1e9 / m.number_or("rate_hz", 1e9 / static_cast<double>(s.period_ns), rule));
+          },
+          [](const Scenario& s) { return number_text(1e9 / static_cast<double>(s.period_ns)); }};
+}
+
+const KeyTable<Scenario> kLoopRunKeys{
+    rate_key(),
+    number("duration_s", &Scenario::duration_s, non_negative(), "number, s",
+           "run length (each run's, in `service`); 0 runs until SIGTERM / SIGINT or `qarmctl stop`"),
+};
+
+const KeyTable<Scenario> kTelemetryRunKeys{
+    integer("decimation", &Scenario::telemetry_decimation, in_range(1, 1000000), "integer",
             "every k-th cycle is written (the fault cycle always)"),
+};
+
+const KeyTable<TelemetryConfig> kTelemetryKeys{
     integer("queue_capacity", &TelemetryConfig::queue_capacity, in_range(16, 1048576), "integer",
             "samples the loop may be ahead of the writer before it drops (and counts)"),
 };
@@ -249,9 +268,11 @@ void read_hil(MapReader& backend, const controller::RobotModel& robot, HilBacken
   m.finish();
 }
 
-void read_loop(MapReader& top, LoopConfig& loop) {
+void read_loop(MapReader& top, DaemonConfig& c) {
+  LoopConfig& loop = c.loop;
   MapReader l = top.map_or_empty("loop");
   read_keys(l, kLoopKeys, loop);
+  read_keys(l, kLoopRunKeys, c.run);
   MapReader o = l.map_or_empty("overruns");
   read_keys(o, kOverrunKeys, loop.overruns);
   if (loop.overruns.max_in_window > loop.overruns.window_cycles) {
@@ -261,10 +282,12 @@ void read_loop(MapReader& top, LoopConfig& loop) {
   l.finish();
 }
 
-void read_telemetry(MapReader& top, TelemetryConfig& t) {
+void read_telemetry(MapReader& top, DaemonConfig& c) {
+  TelemetryConfig& t = c.telemetry;
   MapReader m = top.map("telemetry");
   t.directory = m.text("directory");
   read_keys(m, kTelemetryKeys, t);
+  read_keys(m, kTelemetryRunKeys, c.run);
   m.finish();
 }
 
@@ -348,7 +371,9 @@ void document_daemon_keys(std::vector<DocumentedKey>& out) {
   out.push_back({"telemetry.directory", "path", "required", "",
                  "where `telemetry.csv` (in `service`: `telemetry-0001.csv` ... one per run) and `summary.json` go"});
   document_keys(kLoopKeys, "loop.", out);
+  document_keys(kLoopRunKeys, "loop.", out);
   document_keys(kOverrunKeys, "loop.overruns.", out);
+  document_keys(kTelemetryRunKeys, "telemetry.", out);
   document_keys(kTelemetryKeys, "telemetry.", out);
   document_keys(kSafetyKeys, "safety.", out);
   document_keys(kStopKeys, "safety.stop.", out);
@@ -396,7 +421,6 @@ ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string
 ControllerConfig load_reload_gains_text(const DaemonConfig& config, const std::string& path, const std::string& text) {
   ControllerConfig next = load_gains_text(path, text, config.run.robot.joint_count());
   attach_robot_data(next, config.run.robot);
-  next.ppc.control_period_s = config.run.control_period_s;
   const YAML::Node root = parse_yaml_text(text, path);
   if (next.law != config.run.controller.law) {
     fail_at(path, root["controller"], "controller",
@@ -414,8 +438,6 @@ ControllerConfig load_reload_gains_text(const DaemonConfig& config, const std::s
   }
   return next;
 }
-
-std::int64_t LoopConfig::period_ns() const { return std::llround(1e9 / rate_hz); }
 
 std::string clock_rule_broken(const DaemonConfig& config) {
   if (config.backend != Backend::Simulated && config.loop.clock == ClockKind::Virtual) {
@@ -447,13 +469,10 @@ DaemonConfig load_daemon_config(const std::string& path) {
   s.controller = load_gains(referenced_file(top, "gains"), n);
   attach_robot_data(s.controller, s.robot);
 
-  read_loop(top, c.loop);
-  s.control_period_s = 1.0 / c.loop.rate_hz;
-  s.duration_s = c.loop.duration_s;
-  s.controller.ppc.control_period_s = s.control_period_s;
+  read_loop(top, c);
   read_controller_model(top, s.controller_model);
   s.trajectory = read_trajectory(top, n, read_config_file);
-  s.velocity_estimator = read_velocity_estimator(top, s.control_period_s);
+  s.velocity_estimator = read_velocity_estimator(top, s.period_s());
 
   MapReader backend = top.map("backend");
   c.backend = backend.choice("kind", kBackendNames, std::nullopt);
@@ -487,8 +506,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
   backend.finish();
   if (const std::string broken = clock_rule_broken(c); !broken.empty()) top.fail("loop", broken);
 
-  read_telemetry(top, c.telemetry);
-  s.telemetry_decimation = c.telemetry.decimation;
+  read_telemetry(top, c);
   read_safety(top, c.safety);
   read_commands(top, c.commands);
   read_motion(top, c);

@@ -220,7 +220,7 @@ void read_controller_model(MapReader& top, controller::DynamicsOptions& model_op
   model.finish();
 }
 
-long Scenario::cycles() const { return std::lround(duration_s / control_period_s); }
+long Scenario::cycles() const { return std::lround(duration_s / period_s()); }
 
 Scenario load_scenario(const std::string& path) {
   MapReader top(load_yaml_file(path), path, "");
@@ -235,10 +235,9 @@ Scenario load_scenario(const std::string& path) {
 
   s.duration_s = top.number("duration_s", positive());
   MapReader control = top.map_or_empty("control");
-  s.control_period_s = control.number_or("period_s", 0.002, in_range(1e-5, 0.1));
-  if (s.control_period_s > s.duration_s) control.fail("period_s", "must not exceed duration_s");
+  s.period_ns = std::llround(control.number_or("period_s", 0.002, in_range(1e-5, 0.1)) * 1e9);
+  if (s.period_s() > s.duration_s) control.fail("period_s", "must not exceed duration_s");
   control.finish();
-  s.controller.ppc.control_period_s = s.control_period_s;
 
   read_controller_model(top, s.controller_model);
   read_plant(top, s.robot, s.plant);
@@ -246,7 +245,7 @@ Scenario load_scenario(const std::string& path) {
   read_initial_state(top, s, s.initial);
 
   s.trajectory = read_trajectory(top, n, read_config_file);
-  s.velocity_estimator = read_velocity_estimator(top, s.control_period_s);
+  s.velocity_estimator = read_velocity_estimator(top, s.period_s());
 
   MapReader telemetry = top.map_or_empty("telemetry");
   s.telemetry_decimation = static_cast<int>(telemetry.integer_or("decimation", 1, in_range(1, 1000000)));
@@ -257,7 +256,6 @@ Scenario load_scenario(const std::string& path) {
 
 void use_gains(Scenario& scenario, const std::string& path) {
   scenario.controller = load_gains(path, scenario.robot.joint_count());
-  scenario.controller.ppc.control_period_s = scenario.control_period_s;
   attach_robot_data(scenario.controller, scenario.robot);
 }
 

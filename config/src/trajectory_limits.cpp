@@ -183,7 +183,7 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
                                      const std::stop_token& stop) {
   const Scenario& s = config.run;
   const bool real = config.backend != Backend::Simulated;
-  const double end = config.loop.duration_s > 0.0 ? config.loop.duration_s : kInfinity;
+  const double end = config.run.duration_s > 0.0 ? config.run.duration_s : kInfinity;
   double first_t = kInfinity;
   std::string first;
   for (std::size_t i = 0; i < trajectory.size() && i < s.robot.limits.size(); ++i) {

@@ -24,7 +24,7 @@ void print_summary(const qarm::config::Scenario& s, const qarm::daemon::Simulati
       "%s: %.3f s simulated in %.3f s wall (%.1fx real time), %ld cycles of %.4g s, "
       "%ld samples\n",
       s.name.c_str(), r.sim_seconds, r.wall_seconds, r.wall_seconds > 0 ? r.sim_seconds / r.wall_seconds : 0.0,
-      r.cycles, s.control_period_s, r.samples);
+      r.cycles, s.period_s(), r.samples);
   qarm::daemon::print_joint_table(stdout, r.joints);
   qarm::daemon::print_fault(stdout, r.fault);
   if (r.supervisor == qarm::daemon::SupervisorMode::Enforce) {

@@ -14,6 +14,7 @@
 #include "qarm/controller/trajectory.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
 #include "qarm/daemon/loop/telemetry_channel.hpp"
+#include "qarm/daemon/setup/loop_setup.hpp"
 #include "qarm/sim_backend/plant.hpp"
 #include "test_paths.hpp"
 
@@ -90,7 +91,8 @@ BENCHMARK(BM_PlantDynamicsMassCoriolisGravity);
 
 void BM_SupervisorChecks(benchmark::State& bench) {
   const auto& c = shipped();
-  daemon::Supervisor sup(c.safety, c.run.robot, c.run.controller.ppc.performance, 0.002);
+  const daemon::LoopSettings settings = daemon::loop_settings(c);
+  daemon::Supervisor sup(settings.safety, settings.robot, settings.law.performance, settings.period_s());
   controller::JointState s;
   s.position = c.run.initial.position;
   s.velocity.setZero(4);

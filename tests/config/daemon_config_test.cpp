@@ -34,9 +34,9 @@ void expect_daemon_error(const std::string& from, const std::string& to, const s
 TEST(DaemonConfig, LoadsTheShippedConfiguration) {
   const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd.yaml"));
   EXPECT_EQ(c.backend, config::Backend::Simulated);
-  EXPECT_DOUBLE_EQ(c.loop.rate_hz, 500.0);
-  EXPECT_EQ(c.loop.period_ns(), 2'000'000);
-  EXPECT_DOUBLE_EQ(c.run.control_period_s, 0.002);
+  EXPECT_DOUBLE_EQ(c.run.rate_hz(), 500.0);
+  EXPECT_EQ(c.run.period_ns, 2'000'000);
+  EXPECT_DOUBLE_EQ(c.run.period_s(), 0.002);
   EXPECT_DOUBLE_EQ(c.run.controller.ppc.control_period_s, 0.002);
   EXPECT_EQ(c.loop.clock, config::ClockKind::Real);
   EXPECT_EQ(c.loop.priority, 80);
@@ -46,7 +46,7 @@ TEST(DaemonConfig, LoadsTheShippedConfiguration) {
   EXPECT_EQ(c.loop.overruns.max_in_window, 10);
   EXPECT_EQ(c.loop.overruns.window_cycles, 500);
   EXPECT_EQ(c.telemetry.directory, "out/qarmd");
-  EXPECT_EQ(c.telemetry.decimation, 1);
+  EXPECT_EQ(c.run.telemetry_decimation, 1);
   EXPECT_DOUBLE_EQ(c.safety.velocity_limit_factor, 1.2);
   EXPECT_DOUBLE_EQ(c.safety.torque_overload_s, 0.1);
   EXPECT_DOUBLE_EQ(c.safety.stop.decelerate_s, 0.5);
@@ -332,9 +332,9 @@ TEST(DaemonConfig, AppliesDefaultsToOptionalSections) {
                            "backend: {kind: simulated, simulated: {initial_state: {q_rad: [0, 0, 0, 0]}}}\n"
                            "telemetry: {directory: out}\n";
   const config::DaemonConfig c = load_daemon_config(write_file("qarmd.yaml", text));
-  EXPECT_DOUBLE_EQ(c.loop.rate_hz, 500.0);
+  EXPECT_DOUBLE_EQ(c.run.rate_hz(), 500.0);
   EXPECT_EQ(c.loop.clock, config::ClockKind::Real);
-  EXPECT_DOUBLE_EQ(c.loop.duration_s, 0.0);
+  EXPECT_DOUBLE_EQ(c.run.duration_s, 0.0);
   EXPECT_EQ(c.loop.cpu, -1);
   EXPECT_EQ(c.loop.realtime, config::RealtimePolicy::BestEffort);
   EXPECT_EQ(c.telemetry.queue_capacity, 8192);

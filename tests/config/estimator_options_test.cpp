@@ -71,7 +71,7 @@ TEST(ScenarioLoader, LoadsEncoderVelocityScenarioWithATrackingObserver) {
   EXPECT_DOUBLE_EQ(s.velocity_estimator.damping, 1.0);
   EXPECT_DOUBLE_EQ(s.velocity_estimator.filter_cutoff_hz, 0.0);
   EXPECT_DOUBLE_EQ(s.velocity_estimator.period_s, 0.002);
-  EXPECT_DOUBLE_EQ(s.control_period_s, 0.002);
+  EXPECT_EQ(s.period_ns, 2'000'000);
 }
 
 TEST(ScenarioLoader, LeavesShippedScenariosWithoutEstimatorOnTheVelocityChannel) {
@@ -204,7 +204,7 @@ TEST(ScenarioLoader, LoadsScenarioNamingABaselineLaw) {
     SCOPED_TRACE(law);
     const Scenario s = load_scenario(write_file("scenario.yaml", full_scenario(std::string("baseline_") + law)));
     EXPECT_EQ(s.controller.law, law);
-    EXPECT_DOUBLE_EQ(s.controller.ppc.control_period_s, 0.001);
+    EXPECT_EQ(s.period_ns, 1'000'000);
     EXPECT_DOUBLE_EQ(s.controller.ppc.performance.joints[1].velocity_bound_rad_s, 2.5);
   }
 }

@@ -37,7 +37,7 @@ TEST(ScenarioLoader, LoadsEveryShippedScenario) {
       EXPECT_EQ(s.controller.ppc.gains.size(), 4U);
       EXPECT_GT(s.duration_s, 0.0);
       EXPECT_GT(s.cycles(), 0);
-      EXPECT_DOUBLE_EQ(s.controller.ppc.control_period_s, s.control_period_s);
+      EXPECT_GT(s.period_ns, 0);
     } catch (const std::exception& e) {
       ADD_FAILURE() << e.what();
     }
@@ -103,8 +103,7 @@ TEST(ScenarioLoader, ReadsEveryKeyOfAFullScenario) {
   EXPECT_EQ(s.robot.source_file, shipped_robot_path());
   EXPECT_EQ(s.controller.source_file, shipped_gains_path("paper_sim"));
   EXPECT_DOUBLE_EQ(s.duration_s, 2.0);
-  EXPECT_DOUBLE_EQ(s.control_period_s, 0.001);
-  EXPECT_DOUBLE_EQ(s.controller.ppc.control_period_s, 0.001);
+  EXPECT_EQ(s.period_ns, 1'000'000);
   EXPECT_EQ(s.cycles(), 2000);
   EXPECT_TRUE(s.controller_model.include_rotor_inertia);
   EXPECT_DOUBLE_EQ(s.controller_model.payload_kg, 0.1);
@@ -149,7 +148,7 @@ TEST(ScenarioLoader, AppliesDefaultsToOptionalKeys) {
   const Scenario s = load_scenario(write_file("minimal_run.yaml", text));
   EXPECT_EQ(s.name, "minimal_run");  // the file's stem
   EXPECT_EQ(s.description, "");
-  EXPECT_DOUBLE_EQ(s.control_period_s, 0.002);
+  EXPECT_EQ(s.period_ns, 2'000'000);
   EXPECT_EQ(s.cycles(), 500);
   EXPECT_FALSE(s.controller_model.include_rotor_inertia);
   EXPECT_DOUBLE_EQ(s.controller_model.payload_kg, 0.0);

@@ -31,8 +31,8 @@ TEST(ScenarioLoader, RejectsControlPeriodOutOfRange) {
 }
 
 TEST(ScenarioLoader, AcceptsControlPeriodAtTheEndsOfItsRange) {
-  EXPECT_DOUBLE_EQ(load_full_scenario_with("period_s: 0.001", "period_s: 0.00001").control_period_s, 1e-5);
-  EXPECT_DOUBLE_EQ(load_full_scenario_with("period_s: 0.001", "period_s: 0.1").control_period_s, 0.1);
+  EXPECT_DOUBLE_EQ(load_full_scenario_with("period_s: 0.001", "period_s: 0.00001").period_s(), 1e-5);
+  EXPECT_DOUBLE_EQ(load_full_scenario_with("period_s: 0.001", "period_s: 0.1").period_s(), 0.1);
 }
 
 TEST(ScenarioLoader, RejectsControlPeriodLongerThanDuration) {

@@ -15,6 +15,7 @@
 #include "qarm/daemon/backends/simulated_backend.hpp"
 #include "qarm/daemon/loop/control_loop.hpp"
 #include "qarm/daemon/offline/simulation.hpp"
+#include "qarm/daemon/setup/loop_setup.hpp"
 #include "qarm/stream/stream_client.hpp"
 #include "test_paths.hpp"
 
@@ -23,7 +24,7 @@ namespace {
 
 config::Scenario s2_at_500hz() {
   config::Scenario s = config::load_scenario(test::source_path("config/scenarios/paper_sim_s2.yaml"));
-  s.control_period_s = 0.002;
+  s.period_ns = 2'000'000;
   s.controller.ppc.control_period_s = 0.002;
   s.plant.substeps = 10;
   return s;
@@ -42,12 +43,13 @@ class DiscardingSink final : public TelemetrySink {
 /// the end. `faults` says whether the run is to end on a fault.
 long allocations_during_run(config::Scenario scenario, long cycles, bool faults = false,
                             SupervisorMode mode = SupervisorMode::Enforce) {
-  scenario.duration_s = static_cast<double>(cycles) * scenario.control_period_s;
+  scenario.duration_s = static_cast<double>(cycles) * scenario.period_s();
   const config::DaemonConfig c = offline_config(scenario);
   VirtualClock clock;
   SimulatedBackend backend(c.run, clock);
   DiscardingSink sink;
-  ControlLoop loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{mode});
+  const std::unique_ptr<ControlLoop> made = make_loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{mode});
+  ControlLoop& loop = *made;
   test::start_counting_allocations_on_this_thread();
   loop.run();
   const long count = test::stop_counting_allocations_on_this_thread();
@@ -144,7 +146,8 @@ TEST(Allocation, ARefusedStartDoesNotAllocate) {
   VirtualClock clock;
   SimulatedBackend backend(c.run, clock);
   DiscardingSink sink;
-  ControlLoop loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{});
+  const std::unique_ptr<ControlLoop> made = make_loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{});
+  ControlLoop& loop = *made;
   test::start_counting_allocations_on_this_thread();
   loop.run();
   EXPECT_EQ(test::stop_counting_allocations_on_this_thread(), 0);

@@ -37,7 +37,7 @@ TEST(ClosedLoop, SampledAt500HzThePaperGainsHitTheVelocityBarrierInS1AndReportIt
   // barrier in S1. The law must say so, with zero torque, never emit inf or NaN. The
   // supervisor only observes, so what ends the run is the law's own report.
   config::Scenario s = scenario("paper_sim_s1");
-  s.control_period_s = 0.002;
+  s.period_ns = 2'000'000;
   s.controller.ppc.control_period_s = 0.002;
   s.plant.substeps = 10;
   s.telemetry_decimation = 1;
@@ -62,7 +62,7 @@ TEST(ClosedLoop, RunsAreDeterministicForASeed) {
   // S2 sampled at 500 Hz with every sensor and actuator effect on, noise included.
   config::Scenario s = scenario("paper_sim_s2");
   s.duration_s = 2.0;
-  s.control_period_s = 0.002;
+  s.period_ns = 2'000'000;
   s.controller.ppc.control_period_s = 0.002;
   s.plant.substeps = 10;
   s.plant.friction = true;

@@ -13,7 +13,7 @@ constexpr std::int64_t kPeriod = 2'000'000;
 struct Timed {
   VirtualClock clock;
   LoopTiming timing;
-  CycleTimer timer{clock, kPeriod, config::OverrunPolicy{3, 4, 100}, timing};
+  CycleTimer timer{clock, kPeriod, OverrunPolicy{3, 4, 100}, timing};
   /// One cycle that takes `work_ns`, judged as with the torque on.
   CycleTimer::Lateness cycle(std::int64_t work_ns, CycleTimer::Wake& wake, bool judge = true) {
     wake = timer.wait();
@@ -76,7 +76,7 @@ TEST(CycleTimer, APausingClockTakesStallsOutOfTheSimulatedArmsTime) {
   VirtualClock inner;
   PausingClock clock(inner);
   LoopTiming timing;
-  CycleTimer timer{clock, kPeriod, config::OverrunPolicy{3, 4, 100, config::OverrunAction::Count}, timing};
+  CycleTimer timer{clock, kPeriod, OverrunPolicy{3, 4, 100, OverrunAction::Count}, timing};
   timer.start();
   CycleTimer::Wake wake = timer.wait();
   timer.advance(clock.now_ns());

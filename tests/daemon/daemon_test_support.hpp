@@ -27,7 +27,6 @@ namespace qarm::test {
 inline config::DaemonConfig daemon_config(double duration_s, bool immediate_stop = true) {
   config::DaemonConfig c = config::load_daemon_config(source_path("config/qarmd.yaml"));
   c.loop.clock = config::ClockKind::Virtual;
-  c.loop.duration_s = duration_s;
   c.run.duration_s = duration_s;
   c.telemetry.directory = (scratch_directory() / "telemetry").string();
   c.commands.socket_path.clear();                         // tests that talk to qarmd give it a socket of their own

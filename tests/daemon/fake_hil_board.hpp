@@ -49,7 +49,6 @@ inline config::DaemonConfig hil_daemon_config(double duration_s, config::HilDriv
   c.loop.clock = config::ClockKind::Virtual;
   c.loop.realtime = config::RealtimePolicy::BestEffort;
   c.loop.cpu = -1;
-  c.loop.duration_s = duration_s;
   c.run.duration_s = duration_s;
   c.telemetry.directory = (scratch_directory() / "telemetry").string();
   c.commands.socket_path.clear();

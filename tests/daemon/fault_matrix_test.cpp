@@ -128,7 +128,7 @@ void measure(const DaemonResult& r, const config::DaemonConfig& c, const Recorde
   row.injected = injected;
   row.state = std::string(to_string(r.state));
   row.reason = r.fault ? std::string(to_string(r.fault->finding.reason)) : std::string();
-  row.detected = r.fault ? std::lround(r.fault->t_s / c.run.control_period_s) : -1;
+  row.detected = r.fault ? std::lround(r.fault->t_s / c.run.period_s()) : -1;
   row.torque_after = r.fault ? rec.peak_from(row.detected) : 0.0;
   check_telemetry(c.telemetry.directory + "/telemetry.csv", r.cycles, row);
 }

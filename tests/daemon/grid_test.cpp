@@ -76,7 +76,7 @@ class FineReproduction : public ::testing::TestWithParam<const char*> {};
 TEST_P(FineReproduction, PaperScenarioStaysInsideTheEnvelopeAfterTp) {
   const config::Scenario s =
       config::load_scenario(test::source_path(std::string("config/scenarios/") + GetParam() + ".yaml"));
-  ASSERT_DOUBLE_EQ(s.control_period_s, 0.0002);
+  ASSERT_EQ(s.period_ns, 200'000);
   const SimulationResult r = run_simulation(s);
   ASSERT_FALSE(r.fault.has_value()) << to_string(r.fault->finding.reason);
   for (std::size_t i = 0; i < r.joints.size(); ++i) {

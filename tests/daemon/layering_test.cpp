@@ -48,7 +48,14 @@ void expect_none_includes(const std::string& folder, const std::vector<std::stri
 TEST(Layering, TheLoopHasNoJsonSocketsLoggingFilesOrLocks) {
   expect_none_includes("daemon/loop", {"<nlohmann/", "<spdlog/", "<sys/socket.h>", "<fstream>", "<iostream>", "<mutex>",
                                        "<condition_variable>", "<filesystem>", "\"qarm/daemon/service/",
-                                       "\"qarm/daemon/offline/", "\"qarm/daemon/backends/"});
+                                       "\"qarm/daemon/offline/", "\"qarm/daemon/backends/", "\"qarm/daemon/setup/"});
+}
+
+// The loop owns its settings (loop_settings.hpp) and never sees the file format: daemon/setup
+// fills them from config's validated structs, the one place that reads both.
+TEST(Layering, TheLoopNeverSeesTheConfigurationSchema) {
+  expect_none_includes("daemon/loop", {"\"qarm/config/", "<yaml-cpp/"});
+  expect_none_includes("daemon/setup", {"\"qarm/daemon/service/", "\"qarm/daemon/offline/", "\"qarm/daemon/backends/"});
 }
 
 TEST(Layering, LibrariesIncludeOnlyWhatLiesBelowThem) {

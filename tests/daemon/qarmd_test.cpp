@@ -288,7 +288,7 @@ TEST_P(InjectedFaults, EndLatchedWithTorqueOffAndCompleteTelemetry) {
   EXPECT_EQ(r.exit_code, kExitFault);
   EXPECT_EQ(r.state, SupervisorState::Fault);
   EXPECT_EQ(to_string(r.fault->finding.reason), f.reason);
-  const long detected = std::lround(r.fault->t_s / c.run.control_period_s);
+  const long detected = std::lround(r.fault->t_s / c.run.period_s());
   EXPECT_GE(detected, f.from_cycle);
   EXPECT_LE(detected, f.from_cycle + f.max_detection_cycles);
   if (f.joint >= 0) {
@@ -330,7 +330,7 @@ TEST(Qarmd, NeverToleratesADeviceFault) {
   test::InjectedRun run = test::run_with_fault(c, clock, InjectedFault::DeviceFault, 1000, -1, 0.0);
   ASSERT_TRUE(run.result.fault);
   EXPECT_EQ(run.result.fault->finding.reason, Reason::HalDeviceFault);
-  EXPECT_NEAR(run.result.fault->t_s, 1000 * c.run.control_period_s, 1e-9);
+  EXPECT_NEAR(run.result.fault->t_s, 1000 * c.run.period_s(), 1e-9);
   EXPECT_FALSE(run.hardware->enabled());
 }
 
@@ -343,7 +343,7 @@ TEST(Qarmd, ToleratesFailedReadsUpToTheConfiguredCountThenFaults) {
   FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault);
   EXPECT_EQ(r.fault->finding.reason, Reason::HalTimeout);
-  EXPECT_NEAR(r.fault->t_s, 1002 * c.run.control_period_s, 1e-9);
+  EXPECT_NEAR(r.fault->t_s, 1002 * c.run.period_s(), 1e-9);
   EXPECT_LT(injector->last_nonzero_write_cycle(), 1000);  // a stale reading runs no law
   EXPECT_EQ(test::telemetry_rows(c).size(), 1003u);
 }

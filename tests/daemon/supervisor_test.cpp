@@ -7,6 +7,7 @@
 
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/daemon/setup/loop_setup.hpp"
 #include "qarm/hal/joint_hardware.hpp"
 #include "test_paths.hpp"
 
@@ -17,7 +18,8 @@ class SupervisorChecks : public ::testing::Test {
  protected:
   SupervisorChecks()
       : config_(config::load_daemon_config(test::source_path("config/qarmd.yaml"))),
-        supervisor_(config_.safety, config_.run.robot, config_.run.controller.ppc.performance, 0.002) {
+        settings_(loop_settings(config_)),
+        supervisor_(settings_.safety, settings_.robot, settings_.law.performance, settings_.period_s()) {
     state_.position.setZero(4);
     state_.velocity.setZero(4);
     reference_.position.setZero(4);
@@ -28,6 +30,7 @@ class SupervisorChecks : public ::testing::Test {
   }
 
   config::DaemonConfig config_;
+  LoopSettings settings_;
   Supervisor supervisor_;
   controller::JointState state_;
   controller::ReferenceSample reference_;
@@ -94,7 +97,7 @@ TEST_F(SupervisorChecks, RefusesVelocitiesAtTheHardLimit) {
   EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(0), 1.2 * 1.5);  // 1.2 c2 on Q1 too
   controller::PerformanceSpec unbounded = config_.run.controller.ppc.performance;
   unbounded.joints[0].velocity_bound_rad_s = INFINITY;
-  const Supervisor without_c2(config_.safety, config_.run.robot, unbounded, 0.002);
+  const Supervisor without_c2(settings_.safety, settings_.robot, unbounded, 0.002);
   EXPECT_DOUBLE_EQ(without_c2.hard_velocity_limit(0), 1.2 * M_PI / 2);  // c2 = inf: the rated speed
   state_.velocity[1] = 2.99;
   state_.position[1] = 0.006;

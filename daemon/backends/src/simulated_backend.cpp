@@ -8,8 +8,8 @@ SimulatedBackend::SimulatedBackend(const config::Scenario& run, LoopClock& clock
     : plant_(run.robot, run.plant, run.initial),
       hardware_(plant_),
       clock_(clock),
-      period_s_(run.control_period_s),
-      period_ns_(std::llround(run.control_period_s * 1e9)) {}
+      period_s_(run.period_s()),
+      period_ns_(run.period_ns) {}
 
 hal::HalStatus SimulatedBackend::read(controller::JointState& state) noexcept {
   const std::int64_t now = clock_.now_ns();

@@ -4,8 +4,6 @@
 #include <cmath>
 
 #include "findings.hpp"
-#include "qarm/config/daemon_config.hpp"
-#include "qarm/config/gains_loader.hpp"
 
 namespace qarm::daemon {
 namespace {
@@ -16,59 +14,45 @@ bool never_tolerated(hal::HalStatus status) noexcept {
   return status == hal::HalStatus::DeviceFault || status == hal::HalStatus::Disconnected;
 }
 
-StreamReference::Limits stream_limits(const config::DaemonConfig& config) {
-  StreamReference::Limits l;
-  const controller::MoveLimits move = config::move_limits(config);
-  for (std::size_t i = 0; i < l.speed.size() && i < config.run.robot.limits.size(); ++i) {
-    const config::PositionRange range = config::goal_range(config, i);
-    l.position_min[i] = range.min_rad;
-    l.position_max[i] = range.max_rad;
-    l.speed[i] = move.speed_rad_s[i];
-  }
-  l.acceleration = config.motion.acceleration_max_rad_s2;
-  l.period_s = config.run.control_period_s;
-  l.timeout_s = config.commands.stream_timeout_s;
-  return l;
-}
-
 }  // namespace
 
-ControlLoop::ControlLoop(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock,
-                         TelemetrySink& telemetry, GroundTruth* truth, CommandChannel* commands, LoopOptions options)
-    : config_(config),
+ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::RigidBodyDynamics> nominal,
+                         std::unique_ptr<controller::JointController> law, hal::JointHardware& hardware,
+                         LoopClock& clock, TelemetrySink& telemetry, GroundTruth* truth, CommandChannel* commands,
+                         LoopOptions options)
+    : settings_(std::move(settings)),
       options_(options),
       hardware_(hardware),
       clock_(clock),
       telemetry_(telemetry),
       truth_(truth),
       commands_(commands),
-      service_(config.loop.mode == config::DaemonMode::Service),
-      nominal_(config.run.robot, config.run.controller_model),
-      law_(config::make_controller(config.run.controller, nominal_)),
-      trajectory_(&config.run.trajectory),
-      trajectory_end_s_(controller::trajectory_end(config.run.trajectory)),
-      stream_(stream_limits(config)),
-      estimator_(config.run.velocity_estimator, config.run.robot.joint_count()),
-      supervisor_(config.safety, config.run.robot, config.run.controller.ppc.performance, config.run.control_period_s),
-      statistics_(config.run.controller.ppc.performance, instantaneous_torque_limits(config.run.robot)),
-      timer_(clock, config.loop.period_ns(), config.loop.overruns, timing_),
-      run_performance_(config.run.controller.ppc.performance),
-      period_s_(config.run.control_period_s),
-      snapshot_cycles_(std::max(1L, std::lround(kSnapshotPeriodS / config.run.control_period_s))),
-      duration_cycles_(config.loop.duration_s > 0.0 ? std::lround(config.loop.duration_s / config.run.control_period_s)
-                                                    : 0) {
-  const int n = config.run.robot.joint_count();
+      service_(settings_.service),
+      nominal_(std::move(nominal)),
+      law_(std::move(law)),
+      trajectory_(&settings_.trajectory),
+      trajectory_end_s_(controller::trajectory_end(settings_.trajectory)),
+      stream_(settings_.stream),
+      estimator_(settings_.velocity_estimator, settings_.robot.joint_count()),
+      supervisor_(settings_.safety, settings_.robot, settings_.law.performance, settings_.period_s()),
+      statistics_(settings_.law.performance, instantaneous_torque_limits(settings_.robot)),
+      timer_(clock, settings_.period_ns, settings_.overruns, timing_),
+      run_performance_(settings_.law.performance),
+      period_s_(settings_.period_s()),
+      snapshot_cycles_(std::max(1L, std::lround(kSnapshotPeriodS / period_s_))),
+      duration_cycles_(settings_.duration_s > 0.0 ? std::lround(settings_.duration_s / period_s_) : 0) {
+  const int n = settings_.robot.joint_count();
   state_.set_zero(n);
   actuators_.current_a.setZero(n);
   actuators_.temperature_c.setZero(n);
   reference_.set_zero(n);
   reference_scratch_.set_zero(n);
   for (controller::JointVector* v : {&torque_, &zero_torque_, &checked_torque_, &blend_torque_}) v->setZero(n);
-  record_.sample.prepare(config.run.controller.ppc.performance);
+  record_.sample.prepare(settings_.law.performance);
   status_.joint_count = n;
   for (int i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) {
     status_.dq_bound[static_cast<std::size_t>(i)] =
-        config.run.controller.ppc.performance.joints[static_cast<std::size_t>(i)].velocity_bound_rad_s;
+        settings_.law.performance.joints[static_cast<std::size_t>(i)].velocity_bound_rad_s;
   }
 }
 
@@ -109,10 +93,6 @@ void ControlLoop::snapshot(RunSnapshot& out) const noexcept {
     out.h_u[i] = i < run_performance_.joints.size() ? run_performance_.joints[i].h_u : 0.0;
   }
   out.start_refused = start_refused_;
-}
-
-std::unique_ptr<controller::JointController> ControlLoop::make_law(const config::ControllerConfig& law) {
-  return config::make_controller(law, nominal_);
 }
 
 bool ControlLoop::ends_after(CycleResult result) const noexcept {
@@ -279,10 +259,10 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   if (status != hal::HalStatus::Ok) {
     ++hal_errors_;
     telemetry_.push(LoopEvent{LoopEvent::Kind::HalError, index, t, state(), state(), finding_of(status)});
-    if (never_tolerated(status) || ++consecutive_hal_errors_ >= config_.safety.hal_error_cycles) {
+    if (never_tolerated(status) || ++consecutive_hal_errors_ >= settings_.safety.hal_error_cycles) {
       enter_fault(index, t,
                   Finding::of(reason_of(status), -1, static_cast<double>(consecutive_hal_errors_),
-                              static_cast<double>(config_.safety.hal_error_cycles)));
+                              static_cast<double>(settings_.safety.hal_error_cycles)));
       record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, true);
       publish_status(index, t);
       return CycleResult::Fault;
@@ -304,7 +284,7 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   if (finding.ok()) {
     estimator_.update(state_);
     // An estimated velocity (no velocity channel) is held to the hard limit too.
-    if (config_.run.velocity_estimator.kind != controller::VelocityEstimatorKind::Channel) {
+    if (settings_.velocity_estimator.kind != controller::VelocityEstimatorKind::Channel) {
       finding = supervise(supervisor_.check_velocity(state_), index, t);
     }
   }
@@ -356,7 +336,7 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
     if (status != hal::HalStatus::Ok) {
       ++hal_errors_;
       if (state() == SupervisorState::Ready &&
-          (never_tolerated(status) || ++consecutive_hal_errors_ >= config_.safety.hal_error_cycles)) {
+          (never_tolerated(status) || ++consecutive_hal_errors_ >= settings_.safety.hal_error_cycles)) {
         enter_fault(index, t_s, finding_of(status));
       }
     } else {
@@ -399,7 +379,7 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
       }
     }
   }
-  const auto& stop_config = config_.safety.stop;
+  const auto& stop_config = settings_.safety.stop;
   // A stream slows at the acceleration limit, which may take longer: the torque stays on until
   // it is at rest.
   if (state() == SupervisorState::Stopping &&
@@ -412,7 +392,7 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
 }
 
 void ControlLoop::begin_stop(long index, double t_s, Reason cause) noexcept {
-  const auto& stop = config_.safety.stop;
+  const auto& stop = settings_.safety.stop;
   // A stream still moving slows to rest first, however short the configured stop.
   if (stop.decelerate_s <= 0.0 && stop.hold_s <= 0.0 && (!streaming_ || stream_.mode() == StreamMode::Held)) {
     torque_off(index, t_s, SupervisorState::Ready, cause);
@@ -498,7 +478,7 @@ void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latenc
   timing_.wake_latency.add(record_.wake_latency_ns);
   timing_.hal_io.add(record_.hal_io_ns);
   timing_.compute.add(record_.compute_ns);
-  if (final || (index - run_origin_) % config_.telemetry.decimation == 0) telemetry_.push(record_);
+  if (final || (index - run_origin_) % settings_.telemetry_decimation == 0) telemetry_.push(record_);
 }
 
 bool ControlLoop::remove_torque() noexcept {

@@ -4,7 +4,7 @@
 
 namespace qarm::daemon {
 
-CycleTimer::CycleTimer(LoopClock& clock, std::int64_t period_ns, const config::OverrunPolicy& policy,
+CycleTimer::CycleTimer(LoopClock& clock, std::int64_t period_ns, const OverrunPolicy& policy,
                        LoopTiming& timing) noexcept
     : clock_(clock), period_ns_(period_ns), policy_(policy), timing_(timing) {}
 
@@ -70,7 +70,7 @@ CycleTimer::Lateness CycleTimer::account(const Wake& wake, std::int64_t end_ns, 
   timing_.max_consecutive_overruns = std::max(timing_.max_consecutive_overruns, consecutive_);
   out.overran = true;
   out.late_s = static_cast<double>(end_ns - wake.deadline_ns) * 1e-9;
-  if (!judge || policy_.action == config::OverrunAction::Count) return out;
+  if (!judge || policy_.action == OverrunAction::Count) return out;
 
   window_[static_cast<std::size_t>(window_head_)] = wake.index;
   window_head_ = (window_head_ + 1) % policy_.max_in_window;

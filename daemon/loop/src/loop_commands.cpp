@@ -36,7 +36,7 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
       } else if (s == SupervisorState::Holding && !command_.trajectory && streaming_) {
         acknowledge(index, t_s, false, Finding::of(Reason::StreamEnded));
       } else if (s == SupervisorState::Holding && !command_.trajectory) {
-        reference_timing_.change_rate(t_s, 1.0, config_.safety.stop.decelerate_s);
+        reference_timing_.change_rate(t_s, 1.0, settings_.safety.stop.decelerate_s);
         transition(index, t_s, SupervisorState::Running, Finding::of(Reason::Resume));
         acknowledge(index, t_s, true, Finding::of(Reason::Resumed));
       } else if (s == SupervisorState::Ready) {
@@ -61,7 +61,7 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
       break;
     case LoopCommand::Kind::Hold:
       if (s == SupervisorState::Running) {
-        reference_timing_.change_rate(t_s, 0.0, config_.safety.stop.decelerate_s);
+        reference_timing_.change_rate(t_s, 0.0, settings_.safety.stop.decelerate_s);
         if (streaming_) stream_.slow_to_rest(t_s);
         transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::HoldCommand));
         acknowledge(index, t_s, true, Finding::of(Reason::Holding));
@@ -99,7 +99,7 @@ void ControlLoop::start_run(long index, double t_s, Reason cause, Reason result)
   // refused before any torque (docs/control.md, "Any start").
   // Without a trajectory a start runs the last one started from a file, or the configured one,
   // never a move or a stream's hold from an earlier run.
-  const Trajectory& base = started_trajectory_ ? *started_trajectory_ : config_.run.trajectory;
+  const Trajectory& base = started_trajectory_ ? *started_trajectory_ : settings_.trajectory;
   if (!plan_start(command_.trajectory ? *command_.trajectory : base, index, t_s)) {
     return acknowledge(index, t_s, false, start_refused_);
   }
@@ -195,16 +195,16 @@ void ControlLoop::follow(std::unique_ptr<Trajectory> trajectory, bool transient)
 void ControlLoop::follow_base() noexcept {
   streaming_ = false;
   retire(std::move(transient_trajectory_));
-  trajectory_ = started_trajectory_ ? started_trajectory_.get() : &config_.run.trajectory;
+  trajectory_ = started_trajectory_ ? started_trajectory_.get() : &settings_.trajectory;
   trajectory_end_s_ = controller::trajectory_end(*trajectory_);
 }
 
 bool ControlLoop::plan_start(const Trajectory& trajectory, long index, double t_s) noexcept {
-  const controller::PerformanceSpec& configured = config_.run.controller.ppc.performance;
+  const controller::PerformanceSpec& configured = settings_.law.performance;
   controller::evaluate_trajectory(trajectory, 0.0, reference_);
   start_refused_ = Finding::pass();
-  if (!controller::measure_start(nominal_, config_.run.controller.ppc, config_.run.robot, trajectory, state_.position,
-                                 reference_, start_joints_.data())) {
+  if (!controller::measure_start(*nominal_, settings_.law, settings_.robot, trajectory, state_.position, reference_,
+                                 start_joints_.data())) {
     start_refused_ = Finding::of(Reason::DynamicsFailure);
   } else {
     const controller::StartPlan plan = controller::plan_envelope_start(
@@ -250,7 +250,7 @@ void ControlLoop::recover(long index, double t_s) noexcept {
   }
   const hal::HalStatus status = hardware_.read(state_);
   if (status != hal::HalStatus::Ok) return acknowledge(index, t_s, false, finding_of(status));
-  const Finding outside = supervisor_.begin_recovery(state_, config_.safety.recover_max_rad);
+  const Finding outside = supervisor_.begin_recovery(state_, settings_.safety.recover_max_rad);
   if (!outside.ok()) return acknowledge(index, t_s, false, outside);
   // Back inside already (it may have been moved by hand): as a clear-fault.
   if (!supervisor_.recovering()) return latch_ready(index, t_s);

@@ -17,7 +17,7 @@ std::string_view to_string(SupervisorState state) noexcept {
   return "unknown";
 }
 
-Supervisor::Supervisor(const config::SafetyConfig& safety, const controller::RobotModel& robot,
+Supervisor::Supervisor(const SafetySettings& safety, const controller::RobotModel& robot,
                        const controller::PerformanceSpec& performance, double period_s)
     : safety_(safety), performance_(performance), period_s_(period_s), n_(robot.joint_count()) {
   for (controller::JointVector* v :

@@ -6,6 +6,7 @@
 
 #include "qarm/daemon/backends/simulated_backend.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
+#include "qarm/daemon/setup/loop_setup.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
 
 namespace qarm::daemon {
@@ -39,9 +40,6 @@ config::DaemonConfig offline_config(const config::Scenario& scenario) {
   c.run = scenario;
   c.loop.mode = config::DaemonMode::Run;
   c.loop.clock = config::ClockKind::Virtual;
-  c.loop.rate_hz = 1.0 / scenario.control_period_s;
-  c.loop.duration_s = scenario.duration_s;
-  c.telemetry.decimation = scenario.telemetry_decimation;
   c.safety.stop = {0.0, 0.0};
   return c;
 }
@@ -53,7 +51,9 @@ SimulationResult run_simulation(const config::Scenario& scenario, const Simulati
   SimulatedBackend backend(config.run, clock);
   hal::JointHardware& hardware = options.hardware ? options.hardware(backend) : backend;
   RunRecorder recorder(options.telemetry);
-  ControlLoop loop(config, hardware, clock, recorder, &backend, nullptr, LoopOptions{options.supervisor});
+  const std::unique_ptr<ControlLoop> made =
+      make_loop(config, hardware, clock, recorder, &backend, nullptr, LoopOptions{options.supervisor});
+  ControlLoop& loop = *made;
   loop.run();
 
   SimulationResult result;
@@ -61,7 +61,7 @@ SimulationResult run_simulation(const config::Scenario& scenario, const Simulati
   result.fault = loop.fault();
   result.cycles = loop.cycles();
   result.samples = recorder.samples();
-  result.sim_seconds = static_cast<double>(result.cycles) * scenario.control_period_s;
+  result.sim_seconds = static_cast<double>(result.cycles) * scenario.period_s();
   result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   result.supervisor = options.supervisor;
   result.observed = loop.observed();

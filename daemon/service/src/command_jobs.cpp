@@ -14,6 +14,7 @@
 #include "qarm/config/config_error.hpp"
 #include "qarm/daemon/loop/control_loop.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
+#include "qarm/daemon/setup/loop_setup.hpp"
 #include "qarm/hal/joint_hardware.hpp"
 #include "telemetry_writer.hpp"
 
@@ -281,7 +282,7 @@ void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
       gains = config::load_reload_gains_text(config_, file.path, file.text);
     }
     command.kind = LoopCommand::Kind::Reload;
-    command.law = loop_.make_law(gains);
+    command.law = make_law(gains, loop_.settings(), loop_.nominal());
     command.blend_s = config_.commands.reload_blend_s;
     return;
   }

@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/daemon/setup/loop_setup.hpp"
 
 namespace qarm::daemon {
 namespace {
@@ -97,7 +98,8 @@ nlohmann::json joints_json(const config::DaemonConfig& c, const Supervisor& supe
 
 nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
   const auto& s = c.run;
-  const Supervisor supervisor(c.safety, s.robot, s.controller.ppc.performance, s.control_period_s);
+  const LoopSettings settings = loop_settings(c);
+  const Supervisor supervisor(settings.safety, settings.robot, settings.law.performance, settings.period_s());
   const auto& p = s.controller.ppc;
   nlohmann::json law = {{"law", s.controller.law},
                         {"file", absolute(s.controller.source_file)},
@@ -119,10 +121,10 @@ nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
       {"backend", backend_json(c)},
       {"loop",
        {{"mode", config::to_string(c.loop.mode)},
-        {"rate_hz", c.loop.rate_hz},
-        {"period_ns", c.loop.period_ns()},
+        {"rate_hz", s.rate_hz()},
+        {"period_ns", s.period_ns},
         {"clock", config::to_string(c.loop.clock)},
-        {"duration_s", c.loop.duration_s},
+        {"duration_s", s.duration_s},
         {"priority", c.loop.priority},
         {"cpu", c.loop.cpu},
         {"realtime", config::to_string(c.loop.realtime)},
@@ -133,7 +135,7 @@ nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
           {"action", config::to_string(c.loop.overruns.action)}}}}},
       {"telemetry",
        {{"directory", absolute(c.telemetry.directory)},
-        {"decimation", c.telemetry.decimation},
+        {"decimation", s.telemetry_decimation},
         {"queue_capacity", c.telemetry.queue_capacity}}},
       {"safety",
        {{"velocity_limit_factor", c.safety.velocity_limit_factor},

@@ -13,6 +13,7 @@
 #include "qarm/daemon/loop/command_channel.hpp"
 #include "qarm/daemon/loop/latest_value.hpp"
 #include "qarm/daemon/loop/telemetry_channel.hpp"
+#include "qarm/daemon/setup/loop_setup.hpp"
 #include "qarm/daemon/telemetry/output_file.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
 #include "stream_server.hpp"
@@ -44,6 +45,9 @@ nlohmann::json histogram_json(const LatencyHistogram& h) {
 struct Daemon::Impl {
   Impl(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
        DaemonOptions options)
+      : Impl(config, hardware, clock, truth, std::move(options), loop_parts(config)) {}
+  Impl(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
+       DaemonOptions options, LoopParts parts)
       : config_(config),
         clock_(clock),
         options_(std::move(options)),
@@ -53,8 +57,8 @@ struct Daemon::Impl {
                 options_.logger, options_.live_status, &hardware),
         stream_channel_(config.commands.stream_socket_path.empty() ? nullptr : std::make_unique<StreamChannel>()),
         snapshots_(std::make_unique<LatestValue<RunSnapshot>>()),
-        loop_(config, hardware, clock, channel_, truth, &commands_,
-              LoopOptions{SupervisorMode::Enforce, stream_channel_.get(), snapshots_.get()}),
+        loop_(std::move(parts.settings), std::move(parts.nominal), std::move(parts.law), hardware, clock, channel_,
+              truth, &commands_, LoopOptions{SupervisorMode::Enforce, stream_channel_.get(), snapshots_.get()}),
         server_(config, loop_, commands_, channel_, hardware, options_.logger, stream_channel_.get(),
                 [this](long run) { return writer_.prepare_run_file(run); }) {
     if (stream_channel_) stream_server_ = std::make_unique<StreamServer>(config, *stream_channel_, options_.logger);
@@ -262,7 +266,7 @@ nlohmann::json Daemon::Impl::summary(const RunSnapshot& snap, double wall_second
   const long cycles = snap.cycles;
   const std::vector<JointStatistics> joints(snap.joints.begin(), snap.joints.begin() + snap.joint_count);
   nlohmann::json out = summary_json(joints, snap.fault, cycles, channel_.pushed(),
-                                    static_cast<double>(cycles) * config_.run.control_period_s, wall_seconds);
+                                    static_cast<double>(cycles) * config_.run.period_s(), wall_seconds);
   // Written as the run goes, summary.json says so; the final one (the loop has ended) does not.
   if (!final) out["in_progress"] = true;
   out["state"] = to_string(snap.state);
@@ -306,7 +310,7 @@ nlohmann::json Daemon::Impl::summary(const RunSnapshot& snap, double wall_second
   }
   out["transitions"] = transitions;
   out["realtime"] = {{"clock", clock_.is_real() ? "real" : "virtual"},
-                     {"rate_hz", config_.loop.rate_hz},
+                     {"rate_hz", config_.run.rate_hz()},
                      {"sched_fifo", realtime_.sched_fifo},
                      {"priority", config_.loop.priority},
                      {"cpu", config_.loop.cpu},

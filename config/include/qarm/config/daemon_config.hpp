@@ -58,22 +58,20 @@ struct OverrunPolicy {
   OverrunAction action = OverrunAction::Fault;
 };
 
+/// The loop's mode, clock and real-time set-up. Its period and each run's duration are the run's
+/// (Scenario::period_ns, duration_s), filled from this section's rate_hz and duration_s.
 struct LoopConfig {
   DaemonMode mode = DaemonMode::Run;
-  double rate_hz = 500.0;
   ClockKind clock = ClockKind::Real;
-  double duration_s = 0.0;  ///< 0: run until SIGTERM/SIGINT
-  int priority = 80;        ///< SCHED_FIFO priority, 1..99
-  int cpu = -1;             ///< CPU the loop thread is pinned to; -1: any
+  int priority = 80;  ///< SCHED_FIFO priority, 1..99
+  int cpu = -1;       ///< CPU the loop thread is pinned to; -1: any
   RealtimePolicy realtime = RealtimePolicy::BestEffort;
   OverrunPolicy overruns;
-
-  [[nodiscard]] std::int64_t period_ns() const;
 };
 
+/// Where telemetry goes. Its decimation is the run's (Scenario::telemetry_decimation).
 struct TelemetryConfig {
   std::string directory;      ///< telemetry.csv and summary.json go here
-  int decimation = 1;         ///< every k-th cycle is written
   int queue_capacity = 8192;  ///< samples the loop may be ahead of the writer
 };
 
@@ -167,7 +165,7 @@ struct DaemonConfig {
   std::string source_file;
   Backend backend = Backend::Simulated;
   /// Robot, gains, trajectory, estimator, and for the simulated backend its plant and initial
-  /// state; duration_s and control_period_s follow `loop`.
+  /// state; its period_ns, duration_s and telemetry_decimation come from `loop` and `telemetry`.
   Scenario run;
   UsbBackendConfig usb;  ///< backend: usb only
   HilBackendConfig hil;  ///< backend: hil only

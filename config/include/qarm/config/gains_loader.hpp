@@ -14,7 +14,8 @@ struct ControllerConfig {
   std::string source_file;
   std::string law = "adaptive_ppc";  ///< adaptive_ppc, pd_gravity, computed_torque, classic_ppc
   /// ppc.performance is every law's (the run statistics use it); the rest of ppc is the
-  /// adaptive PPC's. control_period_s is set by whoever runs the loop.
+  /// adaptive PPC's. control_period_s is the loop's, given when the law is built
+  /// (daemon/setup's make_law).
   controller::PpcParameters ppc;
   controller::PdGravityGains pd_gravity;
   controller::ComputedTorqueGains computed_torque;

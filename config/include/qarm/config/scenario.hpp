@@ -1,6 +1,7 @@
 #pragma once
 // A closed-loop run on the simulated plant: robot, gains, plant, initial state, trajectory.
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -21,7 +22,9 @@ struct Scenario {
   ControllerConfig controller;
   controller::DynamicsOptions controller_model;  ///< what the law's nominal model includes
   double duration_s = 0.0;
-  double control_period_s = 0.002;
+  /// The control period: its one home, in whole nanoseconds. Whoever needs it in seconds takes
+  /// period_s(); the loop's settings, the law and the estimator are given it from here.
+  std::int64_t period_ns = 2'000'000;
   sim::PlantOptions plant;
   controller::JointState initial;
   std::vector<controller::JointTrajectory> trajectory;
@@ -30,6 +33,10 @@ struct Scenario {
 
   /// Number of control periods the run lasts.
   [[nodiscard]] long cycles() const;
+  /// The control period [s].
+  [[nodiscard]] double period_s() const noexcept { return static_cast<double>(period_ns) / 1e9; }
+  /// The control rate [Hz].
+  [[nodiscard]] double rate_hz() const noexcept { return 1e9 / static_cast<double>(period_ns); }
 };
 
 /// Loads a scenario and the robot and gain files it names (paths relative to the scenario

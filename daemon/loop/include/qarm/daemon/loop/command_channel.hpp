@@ -18,13 +18,12 @@
 
 #include "qarm/controller/joint_controller.hpp"
 #include "qarm/controller/trajectory.hpp"
+#include "qarm/daemon/loop/loop_settings.hpp"
 #include "qarm/daemon/loop/stream_channel.hpp"
-#include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/daemon/loop/supervisor_state.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 
 namespace qarm::daemon {
-
-using Trajectory = std::vector<controller::JointTrajectory>;
 
 struct LoopCommand {
   enum class Kind : std::uint8_t {

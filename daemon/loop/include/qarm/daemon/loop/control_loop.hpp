@@ -14,7 +14,6 @@
 #include <optional>
 #include <vector>
 
-#include "qarm/config/daemon_config.hpp"
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/enum_names.hpp"
 #include "qarm/controller/envelope_start.hpp"
@@ -24,6 +23,7 @@
 #include "qarm/daemon/loop/cycle_timer.hpp"
 #include "qarm/daemon/loop/ground_truth.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
+#include "qarm/daemon/loop/loop_settings.hpp"
 #include "qarm/daemon/loop/reference_timing.hpp"
 #include "qarm/daemon/loop/run_snapshot.hpp"
 #include "qarm/daemon/loop/stream_channel.hpp"
@@ -73,9 +73,11 @@ class ControlLoop {
   /// How far a move from holding may start from the held reference [rad].
   static constexpr double kMoveStartToleranceRad = 1e-6;
 
-  /// Builds the law, estimator and supervisor for `config`; throws on a bad model. `hardware`,
-  /// `clock`, `telemetry`, `truth` and `commands` (both may be null) must outlive the loop.
-  ControlLoop(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock,
+  /// A loop on `settings` that runs `law` on `nominal`, the model every law of its runs is built
+  /// on (it keeps both). `hardware`, `clock`, `telemetry`, `truth` and `commands` (both may be
+  /// null) must outlive the loop. daemon/setup's loop_parts() makes the first three.
+  ControlLoop(LoopSettings settings, std::unique_ptr<controller::RigidBodyDynamics> nominal,
+              std::unique_ptr<controller::JointController> law, hal::JointHardware& hardware, LoopClock& clock,
               TelemetrySink& telemetry, GroundTruth* truth, CommandChannel* commands = nullptr,
               LoopOptions options = {});
   ~ControlLoop();
@@ -107,21 +109,20 @@ class ControlLoop {
   [[nodiscard]] const std::array<Transition, kRecordedTransitions>& transitions() const noexcept {
     return transitions_;
   }
-  /// The torque written last [N m] (zero after the torque went off).
-  [[nodiscard]] const controller::JointVector& last_torque() const noexcept { return torque_; }
   [[nodiscard]] long runs() const noexcept { return runs_; }
   [[nodiscard]] long faults_cleared() const noexcept { return faults_cleared_; }
   [[nodiscard]] long reloads() const noexcept { return reloads_; }
-  [[nodiscard]] SupervisorMode supervisor_mode() const noexcept { return options_.supervisor; }
   [[nodiscard]] const ObservedFindings& observed() const noexcept { return observed_; }
   /// Why the last start was refused before any torque (the envelope could not carry its
   /// error, docs/control.md); ok() if it was not.
   [[nodiscard]] const Finding& start_refused() const noexcept { return start_refused_; }
   /// The envelope the last accepted run started with (T_p and h_u as planned).
   [[nodiscard]] const controller::PerformanceSpec& run_performance() const noexcept { return run_performance_; }
-  /// From any thread: a law of `law` on the loop's nominal model, for a reload. Building one
-  /// reads only the model's joint count, never its state. Throws std::invalid_argument.
-  [[nodiscard]] std::unique_ptr<controller::JointController> make_law(const config::ControllerConfig& law);
+  /// From any thread: the nominal model the loop's laws run on, to build a reload's law on
+  /// (building one reads only the model's joint count, never its state).
+  [[nodiscard]] controller::RigidBodyDynamics& nominal() noexcept { return *nominal_; }
+  /// From any thread: the settings the loop runs on (they never change).
+  [[nodiscard]] const LoopSettings& settings() const noexcept { return settings_; }
   /// The law in use; after run() has returned, or from the loop thread.
   [[nodiscard]] const controller::JointController& law() const noexcept { return *law_; }
   /// What the run summary says now, into `out`; after run() has returned, or from the loop
@@ -206,7 +207,7 @@ class ControlLoop {
   void retire(std::unique_ptr<controller::JointController> law) noexcept;
   void retire(std::unique_ptr<Trajectory> trajectory) noexcept;
 
-  const config::DaemonConfig& config_;
+  const LoopSettings settings_;
   LoopOptions options_;
   hal::TimedHardware hardware_;
   LoopClock& clock_;
@@ -214,7 +215,7 @@ class ControlLoop {
   GroundTruth* truth_;
   CommandChannel* commands_;
   bool service_;
-  controller::RigidBodyDynamics nominal_;
+  std::unique_ptr<controller::RigidBodyDynamics> nominal_;
   std::unique_ptr<controller::JointController> law_;
   std::unique_ptr<controller::JointController> blend_from_;  ///< the law a reload replaces, while blending
   double blend_start_s_ = 0.0;
@@ -222,7 +223,7 @@ class ControlLoop {
   controller::JointVector blend_torque_;
   std::unique_ptr<Trajectory> started_trajectory_;    ///< the trajectory a start FILE handed over, if any
   std::unique_ptr<Trajectory> transient_trajectory_;  ///< a move's, or a stream's hold, while followed
-  const Trajectory* trajectory_;                      ///< config.run.trajectory, or one of the two above
+  const Trajectory* trajectory_;                      ///< settings_.trajectory, or one of the two above
   double trajectory_end_s_;  ///< reference time at which trajectory_ has come to rest for good, or infinity
   StreamReference stream_;
   bool streaming_ = false;  ///< the reference is the stream's (from a start --stream until another start or move)

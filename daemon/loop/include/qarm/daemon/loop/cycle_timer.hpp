@@ -8,9 +8,9 @@
 #include <array>
 #include <cstdint>
 
-#include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/loop/latency_histogram.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
+#include "qarm/daemon/loop/loop_settings.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 
 namespace qarm::daemon {
@@ -47,8 +47,7 @@ class CycleTimer {
   };
 
   /// `clock` and `timing` (which gets the overrun counts) must outlive the timer.
-  CycleTimer(LoopClock& clock, std::int64_t period_ns, const config::OverrunPolicy& policy,
-             LoopTiming& timing) noexcept;
+  CycleTimer(LoopClock& clock, std::int64_t period_ns, const OverrunPolicy& policy, LoopTiming& timing) noexcept;
 
   /// The grid starts now: the first deadline is the current time.
   void start() noexcept;
@@ -66,7 +65,7 @@ class CycleTimer {
  private:
   LoopClock& clock_;
   std::int64_t period_ns_;
-  config::OverrunPolicy policy_;
+  OverrunPolicy policy_;
   LoopTiming& timing_;
   std::int64_t origin_ns_ = 0;
   std::int64_t deadline_ns_ = 0;

@@ -10,7 +10,7 @@
 #include "qarm/controller/types.hpp"
 #include "qarm/daemon/loop/cycle_timer.hpp"
 #include "qarm/daemon/loop/latest_value.hpp"
-#include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/daemon/loop/supervisor_state.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 #include "qarm/daemon/telemetry/run_statistics.hpp"
 #include "qarm/daemon/telemetry/sample.hpp"

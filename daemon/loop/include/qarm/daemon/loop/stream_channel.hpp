@@ -11,7 +11,7 @@
 #include <boost/lockfree/spsc_queue.hpp>
 
 #include "qarm/controller/enum_names.hpp"
-#include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/daemon/loop/supervisor_state.hpp"
 
 namespace qarm::daemon {
 

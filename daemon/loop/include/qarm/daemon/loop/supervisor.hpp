@@ -7,31 +7,21 @@
 #include <cstdint>
 #include <string_view>
 
-#include "qarm/config/daemon_config.hpp"
 #include "qarm/controller/ppc_controller.hpp"
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/controller/types.hpp"
+#include "qarm/daemon/loop/loop_settings.hpp"
+#include "qarm/daemon/loop/supervisor_state.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 #include "qarm/hal/joint_hardware.hpp"
 
 namespace qarm::daemon {
 
-enum class SupervisorState : std::uint8_t {
-  Initialising,  ///< configuration loaded, hardware opened, no torque
-  Ready,         ///< state read and checked, torque off
-  Running,       ///< the law drives the arm
-  Stopping,      ///< the reference slows to rest along its path and is held, the law still on
-  Holding,       ///< the reference slowed to rest along its path and held until told otherwise
-  Fault,         ///< latched, torque off
-};
-
-std::string_view to_string(SupervisorState state) noexcept;
-
 class Supervisor {
  public:
   /// Limits from the robot file, the law's performance specification and the daemon's
   /// safety section; `period_s` is the control period.
-  Supervisor(const config::SafetyConfig& safety, const controller::RobotModel& robot,
+  Supervisor(const SafetySettings& safety, const controller::RobotModel& robot,
              const controller::PerformanceSpec& performance, double period_s);
 
   /// The first reading, before any torque: finite, inside the position limits, below c2
@@ -72,7 +62,7 @@ class Supervisor {
   [[nodiscard]] bool recovering() const noexcept { return recovering_; }
 
  private:
-  config::SafetyConfig safety_;
+  SafetySettings safety_;
   controller::PerformanceSpec performance_;
   double period_s_;
   int n_;

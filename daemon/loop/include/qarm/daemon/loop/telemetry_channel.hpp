@@ -7,7 +7,7 @@
 
 #include <boost/lockfree/spsc_queue.hpp>
 
-#include "qarm/daemon/loop/supervisor.hpp"
+#include "qarm/daemon/loop/supervisor_state.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 #include "qarm/daemon/telemetry/sample.hpp"
 

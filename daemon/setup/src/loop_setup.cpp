@@ -1,0 +1,88 @@
+#include "qarm/daemon/setup/loop_setup.hpp"
+
+namespace qarm::daemon {
+namespace {
+
+SafetySettings safety_settings(const config::SafetyConfig& s) {
+  SafetySettings out;
+  out.velocity_limit_factor = s.velocity_limit_factor;
+  out.position_margin_rad = s.position_margin_rad;
+  out.overshoot_margin_rad = s.overshoot_margin_rad;
+  out.torque_overload_s = s.torque_overload_s;
+  out.envelope_fault = s.envelope_fault;
+  out.encoder_jump_rad = s.encoder_jump_rad;
+  out.frozen_sensor_motion_rad = s.frozen_sensor_motion_rad;
+  out.hal_error_cycles = s.hal_error_cycles;
+  out.motor_temperature_max_c = s.motor_temperature_max_c;
+  out.current_overload_s = s.current_overload_s;
+  out.recover_max_rad = s.recover_max_rad;
+  out.stop = {s.stop.decelerate_s, s.stop.hold_s};
+  return out;
+}
+
+OverrunPolicy overrun_policy(const config::OverrunPolicy& p) {
+  return {p.max_consecutive, p.max_in_window, p.window_cycles,
+          p.action == config::OverrunAction::Count ? OverrunAction::Count : OverrunAction::Fault};
+}
+
+// The stream's setpoints stay in each joint's goal range, at the moves' speeds and the
+// trajectories' acceleration limit (docs/streaming.md).
+StreamReference::Limits stream_limits(const config::DaemonConfig& config, double period_s) {
+  StreamReference::Limits l;
+  const controller::MoveLimits move = config::move_limits(config);
+  for (std::size_t i = 0; i < l.speed.size() && i < config.run.robot.limits.size(); ++i) {
+    const config::PositionRange range = config::goal_range(config, i);
+    l.position_min[i] = range.min_rad;
+    l.position_max[i] = range.max_rad;
+    l.speed[i] = move.speed_rad_s[i];
+  }
+  l.acceleration = config.motion.acceleration_max_rad_s2;
+  l.period_s = period_s;
+  l.timeout_s = config.commands.stream_timeout_s;
+  return l;
+}
+
+}  // namespace
+
+LoopSettings loop_settings(const config::DaemonConfig& config) {
+  const config::Scenario& run = config.run;
+  LoopSettings s;
+  s.period_ns = run.period_ns;
+  s.service = config.loop.mode == config::DaemonMode::Service;
+  s.duration_s = run.duration_s;
+  s.telemetry_decimation = run.telemetry_decimation;
+  s.overruns = overrun_policy(config.loop.overruns);
+  s.safety = safety_settings(config.safety);
+  s.stream = stream_limits(config, s.period_s());
+  s.robot = run.robot;
+  s.law = run.controller.ppc;
+  s.law.control_period_s = s.period_s();
+  s.trajectory = run.trajectory;
+  s.velocity_estimator = run.velocity_estimator;
+  s.velocity_estimator.period_s = s.period_s();
+  return s;
+}
+
+std::unique_ptr<controller::JointController> make_law(config::ControllerConfig law, const LoopSettings& settings,
+                                                      controller::RigidBodyDynamics& nominal) {
+  law.ppc.control_period_s = settings.period_s();
+  return config::make_controller(law, nominal);
+}
+
+LoopParts loop_parts(const config::DaemonConfig& config) {
+  LoopParts parts;
+  parts.settings = loop_settings(config);
+  parts.nominal = std::make_unique<controller::RigidBodyDynamics>(config.run.robot, config.run.controller_model);
+  parts.law = make_law(config.run.controller, parts.settings, *parts.nominal);
+  return parts;
+}
+
+std::unique_ptr<ControlLoop> make_loop(const config::DaemonConfig& config, hal::JointHardware& hardware,
+                                       LoopClock& clock, TelemetrySink& telemetry, GroundTruth* truth,
+                                       CommandChannel* commands, LoopOptions options) {
+  LoopParts parts = loop_parts(config);
+  return std::make_unique<ControlLoop>(std::move(parts.settings), std::move(parts.nominal), std::move(parts.law),
+                                       hardware, clock, telemetry, truth, commands, options);
+}
+
+}  // namespace qarm::daemon
