@@ -73,7 +73,7 @@ install(FILES config/qarmd_hil.yaml DESTINATION /etc/qarmd)  # a stock QArm: cop
 install(DIRECTORY config/robots config/gains config/trajectories DESTINATION /etc/qarmd)
 # The setpoint stream's clients (docs/streaming.md): the header-only C++ client, the Python
 # module (standard library only) and an example in each.
-install(DIRECTORY daemon/protocol/include/qarm/stream DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/qarm)
+install(DIRECTORY daemon/stream/include/qarm/stream DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/qarm)
 install(FILES daemon/protocol/python/qarm_stream.py DESTINATION lib/python3/dist-packages)
 install(FILES daemon/protocol/examples/stream_circle.cpp DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
 install(PROGRAMS daemon/protocol/examples/stream_circle.py DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)

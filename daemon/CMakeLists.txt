@@ -18,6 +18,7 @@ function(qarm_daemon_library name)
   qarm_set_warnings(qarm_${name})
 endfunction()
 
+add_subdirectory(stream)
 add_subdirectory(telemetry)
 add_subdirectory(loop)
 add_subdirectory(setup)

@@ -5,5 +5,5 @@ qarm_daemon_library(protocol
 # The setpoint stream's C++ example, built against the installable header alone, so a change
 # that breaks a user's program breaks the build (it is installed as source).
 add_executable(qarm-stream-circle-example examples/stream_circle.cpp)
-target_include_directories(qarm-stream-circle-example PRIVATE include)
+target_link_libraries(qarm-stream-circle-example PRIVATE qarm::stream)
 qarm_set_warnings(qarm-stream-circle-example)

@@ -151,8 +151,8 @@ controller::ReferenceSample at_rest(double q) {
   return r;
 }
 
-StreamSetpoint setpoint(std::uint64_t sequence, double t_s, double q) {
-  StreamSetpoint s;
+stream::Setpoint setpoint(std::uint64_t sequence, double t_s, double q) {
+  stream::Setpoint s;
   s.sequence = sequence;
   s.t_s = t_s;
   s.q.fill(q);
@@ -170,16 +170,16 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
   EXPECT_EQ(stream.offer(setpoint(1, 10.002, 0.2), 0.002), StreamVerdict::Stale);     // same sequence
   EXPECT_EQ(stream.offer(setpoint(2, 10.0, 0.2), 0.002), StreamVerdict::Stale);       // same time
   EXPECT_EQ(stream.offer(setpoint(2, 10.0005, 0.2), 0.002), StreamVerdict::TooFast);  // 0.5 ms on
-  StreamSetpoint nan = setpoint(2, 10.002, 0.2);
+  stream::Setpoint nan = setpoint(2, 10.002, 0.2);
   nan.q[2] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(stream.offer(nan, 0.002), StreamVerdict::NonFinite);
-  StreamSetpoint nan_velocity = setpoint(2, 10.002, 0.2);
+  stream::Setpoint nan_velocity = setpoint(2, 10.002, 0.2);
   nan_velocity.flags = 1;  // a velocity given, one of it NaN: every comparison with it would pass
   nan_velocity.dq[1] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(stream.offer(nan_velocity, 0.002), StreamVerdict::NonFinite);
   EXPECT_EQ(stream.offer(setpoint(2, 10.002, 1.5), 0.002), StreamVerdict::OutsideLimits);
   EXPECT_EQ(stream.offer(setpoint(2, 10.002, 0.21), 0.002), StreamVerdict::Jump);  // 10 mrad in a period
-  StreamSetpoint quick = setpoint(2, 10.002, 0.2);
+  stream::Setpoint quick = setpoint(2, 10.002, 0.2);
   quick.flags = 1;  // a velocity given, above the 0.5 rad/s limit
   quick.dq.fill(0.6);
   EXPECT_EQ(stream.offer(quick, 0.002), StreamVerdict::Velocity);
@@ -188,7 +188,7 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
   EXPECT_EQ(stream.offer(quick, 0.002), StreamVerdict::Acceleration);
   // The client's clock may not stretch a jump: 0.1 rad 1000 s later by its clock is 0.002 s by the loop's.
   EXPECT_EQ(stream.offer(setpoint(2, 1010.0, 0.3), 0.002), StreamVerdict::Jump);
-  StreamSetpoint given = setpoint(2, 10.002, 0.2);
+  stream::Setpoint given = setpoint(2, 10.002, 0.2);
   given.flags = 2;  // an acceleration given
   given.ddq.fill(3.0);
   EXPECT_EQ(stream.offer(given, 0.002), StreamVerdict::Acceleration);
@@ -202,7 +202,7 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
   StreamReference edge(limits());
   edge.begin(at_rest(0.95), 0.0);
   EXPECT_EQ(edge.offer(setpoint(1, 0.0, 0.95), 0.0), StreamVerdict::Accepted);
-  StreamSetpoint fast = setpoint(2, 0.002, 0.95);
+  stream::Setpoint fast = setpoint(2, 0.002, 0.95);
   fast.flags = 1;  // a velocity given
   fast.dq.fill(0.0018);
   EXPECT_EQ(edge.offer(fast, 0.002), StreamVerdict::Accepted);
@@ -216,7 +216,7 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
     t += 0.002;
     v += 0.9 * 0.002;
     q += v * 0.002;
-    StreamSetpoint next = setpoint(k++, t, q);
+    stream::Setpoint next = setpoint(k++, t, q);
     next.flags = 1;
     next.dq.fill(v);
     verdict = edge.offer(next, t);
@@ -241,7 +241,7 @@ TEST(StreamReference, NeitherAFastClockNorAGivenVelocityMakesAMotionLookSlower) 
     controller::ReferenceSample r = at_rest(0.0);
     for (std::uint64_t k = 0; k < 500; ++k) {
       const double t = 0.002 * static_cast<double>(k);
-      StreamSetpoint s = setpoint(k + 1, c.clock_step * static_cast<double>(k), 0.0015 * static_cast<double>(k));
+      stream::Setpoint s = setpoint(k + 1, c.clock_step * static_cast<double>(k), 0.0015 * static_cast<double>(k));
       if (c.velocity_given) s.flags = 1;  // dq all 0
       stream.offer(s, t);
       stream.evaluate(t, r);
@@ -249,7 +249,7 @@ TEST(StreamReference, NeitherAFastClockNorAGivenVelocityMakesAMotionLookSlower) 
     }
     // Refused from the second or third on, until the silence slowed it to rest.
     EXPECT_LE(stream.sequence(), 2u) << c.what;
-    EXPECT_EQ(stream.mode(), StreamMode::Held) << c.what;
+    EXPECT_EQ(stream.mode(), stream::StreamMode::Held) << c.what;
   }
 }
 
@@ -300,7 +300,7 @@ TEST(StreamReference, ASilentStreamSlowsToRestAtTheAccelerationLimitAndHolds) {
   stream.begin(at_rest(0.0), 0.0);
   controller::ReferenceSample r = at_rest(0.0);
   EXPECT_FALSE(stream.evaluate(5.0, r)) << "before its first setpoint a stream waits, at rest";
-  EXPECT_EQ(stream.mode(), StreamMode::Following);
+  EXPECT_EQ(stream.mode(), stream::StreamMode::Following);
   // 0.4 rad/s, reached at 1 rad/s^2.
   double t = 0.0;
   double v = 0.0;
@@ -310,7 +310,7 @@ TEST(StreamReference, ASilentStreamSlowsToRestAtTheAccelerationLimitAndHolds) {
     v = std::min(0.4, v + 0.002);
     q += v * 0.002;
     t += 0.002;
-    StreamSetpoint s = setpoint(k, t, q);
+    stream::Setpoint s = setpoint(k, t, q);
     s.flags = 1;
     s.dq.fill(v);
     ASSERT_EQ(stream.offer(s, t), StreamVerdict::Accepted) << k;
@@ -319,13 +319,13 @@ TEST(StreamReference, ASilentStreamSlowsToRestAtTheAccelerationLimitAndHolds) {
   EXPECT_FALSE(stream.evaluate(last + 0.05, r));
   EXPECT_NEAR(r.position[1], q + 0.4 * 0.05, 1e-12) << "between setpoints it moves on with the last velocity";
   EXPECT_TRUE(stream.evaluate(last + 0.1021, r));
-  EXPECT_EQ(stream.mode(), StreamMode::Slowing);
+  EXPECT_EQ(stream.mode(), stream::StreamMode::Slowing);
   const double from = q + 0.4 * 0.1021;
   EXPECT_FALSE(stream.evaluate(last + 0.1021 + 0.2, r));
   EXPECT_NEAR(r.velocity[0], 0.4 - 0.2, 1e-12);
   EXPECT_NEAR(r.acceleration[0], -1.0, 1e-12);
   stream.evaluate(last + 2.0, r);
-  EXPECT_EQ(stream.mode(), StreamMode::Held);
+  EXPECT_EQ(stream.mode(), stream::StreamMode::Held);
   EXPECT_NEAR(r.position[3], from + 0.4 * 0.4 / 2.0, 1e-12);
   EXPECT_EQ(r.velocity[3], 0.0);
   EXPECT_EQ(stream.offer(setpoint(k, last + 2.0, r.position[0]), last + 2.0), StreamVerdict::NotStreaming);

@@ -195,7 +195,7 @@ void ControlLoop::take_setpoints(double t_s) noexcept {
   // One setpoint a cycle, the newest: a client that sends faster, or in bursts, cannot move the
   // reference further in a cycle than one setpoint may. At most the queue's capacity is taken.
   // A pop that finds the queue empty leaves `newest` as it was: the last one popped.
-  StreamSetpoint newest;
+  stream::Setpoint newest;
   bool have = false;
   for (std::size_t k = 0; k < StreamChannel::kSetpointCapacity && channel->pop(newest); ++k) {
     if (have) channel->count(StreamVerdict::Superseded);
@@ -229,13 +229,13 @@ void ControlLoop::evaluate_reference(long index, double t_s) noexcept {
 void ControlLoop::publish_stream(long index, double t_s) noexcept {
   StreamChannel* channel = options_.stream;
   if (channel == nullptr || !channel->subscribed.load(std::memory_order_relaxed)) return;
-  StreamSample& out = stream_sample_;
+  stream::State& out = stream_state_;
   const bool active = torque_on();
-  out.state = state();
+  out.state = stream_state_number(state());
   out.cycle = static_cast<std::uint64_t>(index);
   out.sequence = stream_.sequence();
   out.t_s = t_s;
-  out.mode = streaming_ ? stream_.mode() : StreamMode::Off;
+  out.mode = streaming_ ? stream_.mode() : stream::StreamMode::Off;
   out.rejected = stream_.rejected();
   const TelemetrySample& sample = record_.sample;
   for (std::size_t i = 0; i < out.q.size(); ++i) {
@@ -384,7 +384,7 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
   // it is at rest.
   if (state() == SupervisorState::Stopping &&
       t_s >= stop_start_s_ + stop_config.decelerate_s + stop_config.hold_s - 1e-9 &&
-      (!streaming_ || stream_.mode() == StreamMode::Held)) {
+      (!streaming_ || stream_.mode() == stream::StreamMode::Held)) {
     torque_off(index, t_s, SupervisorState::Ready, Reason::StopComplete);
   }
   if (state() == SupervisorState::Ready || state() == SupervisorState::Fault) return !ends_in(state());
@@ -394,7 +394,7 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
 void ControlLoop::begin_stop(long index, double t_s, Reason cause) noexcept {
   const auto& stop = settings_.safety.stop;
   // A stream still moving slows to rest first, however short the configured stop.
-  if (stop.decelerate_s <= 0.0 && stop.hold_s <= 0.0 && (!streaming_ || stream_.mode() == StreamMode::Held)) {
+  if (stop.decelerate_s <= 0.0 && stop.hold_s <= 0.0 && (!streaming_ || stream_.mode() == stream::StreamMode::Held)) {
     torque_off(index, t_s, SupervisorState::Ready, cause);
     return;
   }
@@ -454,7 +454,7 @@ void ControlLoop::publish_status(long index, double t_s) noexcept {
     summarise(timing_.hal_io, st.hal_io);
     summarise(stream_latency_, st.stream_latency);
   }
-  st.stream = streaming_ ? stream_.mode() : StreamMode::Off;
+  st.stream = streaming_ ? stream_.mode() : stream::StreamMode::Off;
   commands_->push(st);
 }
 

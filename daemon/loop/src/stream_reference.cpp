@@ -15,7 +15,7 @@ constexpr double kClockCreditRate = 0.05;
 }  // namespace
 
 void StreamReference::begin(const controller::ReferenceSample& from, double t_s) noexcept {
-  mode_ = StreamMode::Following;
+  mode_ = stream::StreamMode::Following;
   for (std::size_t i = 0; i < anchor_.size(); ++i) {
     const auto k = static_cast<Eigen::Index>(i);
     anchor_[i] = Joint{k < from.position.size() ? from.position[k] : 0.0, 0.0, 0.0};
@@ -35,13 +35,13 @@ void StreamReference::begin(const controller::ReferenceSample& from, double t_s)
 void StreamReference::at(double t_s, std::size_t i, double& q, double& v, double& a) const noexcept {
   const Joint& j = anchor_[i];
   const double dt = std::max(0.0, t_s - t0_);
-  if (mode_ == StreamMode::Following) {
+  if (mode_ == stream::StreamMode::Following) {
     q = j.q + j.v * dt;
     v = j.v;
     a = j.a;
     return;
   }
-  if (mode_ == StreamMode::Off) {
+  if (mode_ == stream::StreamMode::Off) {
     q = j.q;
     v = a = 0.0;
     return;
@@ -56,24 +56,24 @@ void StreamReference::at(double t_s, std::size_t i, double& q, double& v, double
 }
 
 void StreamReference::slow_to_rest(double t_s) noexcept {
-  if (mode_ != StreamMode::Following) return;
+  if (mode_ != stream::StreamMode::Following) return;
   for (std::size_t i = 0; i < anchor_.size(); ++i) {
     double q = 0.0, v = 0.0, a = 0.0;
     at(t_s, i, q, v, a);
     anchor_[i] = Joint{q, v, 0.0};
   }
   t0_ = t_s;
-  mode_ = StreamMode::Slowing;
+  mode_ = stream::StreamMode::Slowing;
 }
 
-StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexcept {
-  if (mode_ != StreamMode::Following) return StreamVerdict::NotStreaming;
+StreamVerdict StreamReference::offer(const stream::Setpoint& s, double t_s) noexcept {
+  if (mode_ != stream::StreamMode::Following) return StreamVerdict::NotStreaming;
   const auto refuse = [&](StreamVerdict v) {
     ++rejected_;
     return v;
   };
-  const bool has_v = (s.flags & 1U) != 0;
-  const bool has_a = (s.flags & 2U) != 0;
+  const bool has_v = (s.flags & stream::kHasVelocity) != 0;
+  const bool has_a = (s.flags & stream::kHasAcceleration) != 0;
   bool finite = std::isfinite(s.t_s);
   for (std::size_t i = 0; i < s.q.size(); ++i) {
     finite =
@@ -98,7 +98,7 @@ StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexce
     dt = std::min(dt, loop_dt + credit);
     credit -= std::max(0.0, dt - loop_dt);
   }
-  StreamJoints v{};
+  stream::Joints v{};
   for (std::size_t i = 0; i < s.q.size(); ++i) {
     if (s.q[i] < limits_.position_min[i] || s.q[i] > limits_.position_max[i]) {
       return refuse(StreamVerdict::OutsideLimits);
@@ -151,7 +151,7 @@ StreamVerdict StreamReference::offer(const StreamSetpoint& s, double t_s) noexce
 bool StreamReference::evaluate(double t_s, controller::ReferenceSample& out) noexcept {
   bool timed_out = false;
   // Before its first setpoint a stream holds where it began, at rest, for as long as it takes.
-  if (mode_ == StreamMode::Following && have_setpoint_ && t_s - last_taken_s_ > limits_.timeout_s) {
+  if (mode_ == stream::StreamMode::Following && have_setpoint_ && t_s - last_taken_s_ > limits_.timeout_s) {
     slow_to_rest(t_s);
     timed_out = true;
   }
@@ -167,7 +167,7 @@ bool StreamReference::evaluate(double t_s, controller::ReferenceSample& out) noe
       out.acceleration[k] = a;
     }
   }
-  if (mode_ == StreamMode::Slowing && !moving) mode_ = StreamMode::Held;
+  if (mode_ == stream::StreamMode::Slowing && !moving) mode_ = stream::StreamMode::Held;
   return timed_out;
 }
 

@@ -6,12 +6,12 @@
 namespace qarm::daemon {
 namespace {
 
-const char* stream_mode_name(StreamMode mode) {
+const char* stream_mode_name(stream::StreamMode mode) {
   switch (mode) {
-    case StreamMode::Off: return "off";
-    case StreamMode::Following: return "following";
-    case StreamMode::Slowing: return "slowing";
-    case StreamMode::Held: return "held";
+    case stream::StreamMode::Off: return "off";
+    case stream::StreamMode::Following: return "following";
+    case stream::StreamMode::Slowing: return "slowing";
+    case stream::StreamMode::Held: return "held";
   }
   return "off";
 }

@@ -27,47 +27,6 @@ constexpr int kIdlePollMs = 100;
 // ten lines, then one a second.
 constexpr int kClientLogBurst = 10;
 
-StreamSetpoint to_setpoint(const stream::Setpoint& s) {
-  StreamSetpoint out;
-  out.flags = s.flags;
-  out.sequence = s.sequence;
-  out.t_s = s.t_s;
-  out.sent_ns = s.sent_ns;
-  out.q = s.q;
-  out.dq = s.dq;
-  out.ddq = s.ddq;
-  return out;
-}
-
-std::uint32_t state_number(SupervisorState s) {
-  switch (s) {
-    case SupervisorState::Initialising: return 0;
-    case SupervisorState::Ready: return 1;
-    case SupervisorState::Running: return 2;
-    case SupervisorState::Holding: return 3;
-    case SupervisorState::Stopping: return 4;
-    case SupervisorState::Fault: return 5;
-  }
-  return 0;
-}
-
-stream::State to_state(const StreamSample& s) {
-  stream::State out;
-  out.state = state_number(s.state);
-  out.cycle = s.cycle;
-  out.sequence = s.sequence;
-  out.t_s = s.t_s;
-  out.mode = static_cast<stream::StreamMode>(s.mode);
-  out.rejected = s.rejected;
-  out.q = s.q;
-  out.dq = s.dq;
-  out.q_ref = s.q_ref;
-  out.e = s.e;
-  out.bound = s.bound;
-  out.tau = s.tau;
-  return out;
-}
-
 }  // namespace
 
 StreamServer::StreamServer(const config::DaemonConfig& config, StreamChannel& channel,
@@ -141,7 +100,7 @@ void StreamServer::accept_clients() {
       continue;
     }
     if (client_ >= 0) close_client("root or qarmd's user took the slot");
-    StreamSample stale;
+    stream::State stale;
     while (channel_.pop(stale)) {
     }
     channel_.subscribed.store(true, std::memory_order_relaxed);
@@ -171,15 +130,15 @@ void StreamServer::read_client() {
       channel_.counters.malformed.fetch_add(1, std::memory_order_relaxed);
       continue;
     }
-    channel_.push(to_setpoint(*s));
+    channel_.push(*s);
   }
 }
 
 void StreamServer::send_states() {
-  StreamSample sample;
-  while (channel_.pop(sample)) {
+  stream::State state;
+  while (channel_.pop(state)) {
     if (client_ < 0) continue;
-    const auto bytes = stream::encode(to_state(sample));
+    const auto bytes = stream::encode(state);
     const ssize_t n = ::send(client_, bytes.data(), bytes.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
     if (n == static_cast<ssize_t>(bytes.size())) {
       channel_.counters.states_sent.fetch_add(1, std::memory_order_relaxed);

@@ -66,7 +66,7 @@ struct TimingSummary {
 
 /// What the loop looks like, published every few cycles and at every change. Fixed size.
 struct LoopStatus {
-  static constexpr int kMaxJoints = 8;
+  static constexpr int kMaxJoints = controller::kMaxJoints;
   using Joints = std::array<double, kMaxJoints>;
 
   long cycle = 0;            ///< cycles since the loop started
@@ -91,7 +91,7 @@ struct LoopStatus {
   bool hardware_parked = false;
   TimingSummary wake_latency, compute, hal_io;
   TimingSummary stream_latency;  ///< a setpoint's send to the cycle that took it
-  StreamMode stream = StreamMode::Off;
+  stream::StreamMode stream = stream::StreamMode::Off;
 };
 
 class CommandChannel {

@@ -228,7 +228,7 @@ class ControlLoop {
   StreamReference stream_;
   bool streaming_ = false;  ///< the reference is the stream's (from a start --stream until another start or move)
   LatencyHistogram stream_latency_;  ///< a setpoint's send to the cycle that takes it
-  StreamSample stream_sample_;
+  stream::State stream_state_;       ///< the cycle's state, for the stream's subscriber
   ReferenceTiming reference_timing_;
   controller::VelocityEstimator estimator_;
   Supervisor supervisor_;

@@ -1,8 +1,9 @@
 #pragma once
 // The setpoint stream between the stream thread and the loop (docs/streaming.md): setpoints one
 // way and the loop's state every cycle the other, through lock-free single-producer/single-
-// consumer queues of fixed-size entries; the loop's verdicts on the setpoints as relaxed
-// atomic counters. Neither side ever waits: a full queue drops and counts.
+// consumer queues of fixed-size entries, each of the wire layout's own type (stream_layout.hpp);
+// the loop's verdicts on the setpoints as relaxed atomic counters. Neither side ever waits: a
+// full queue drops and counts.
 
 #include <array>
 #include <atomic>
@@ -11,35 +12,27 @@
 #include <boost/lockfree/spsc_queue.hpp>
 
 #include "qarm/controller/enum_names.hpp"
+#include "qarm/controller/types.hpp"
 #include "qarm/daemon/loop/supervisor_state.hpp"
+#include "qarm/stream/stream_layout.hpp"
 
 namespace qarm::daemon {
 
-inline constexpr int kStreamJoints = 4;
-using StreamJoints = std::array<double, kStreamJoints>;
+static_assert(stream::kJoints <= controller::kMaxJoints, "the stream's joints fit the loop's vectors");
 
-/// A setpoint as the stream thread decoded it (stream_layout.hpp's fields).
-struct StreamSetpoint {
-  std::uint32_t flags = 0;  ///< bit 0: dq given, bit 1: ddq given
-  std::uint64_t sequence = 0;
-  double t_s = 0.0;
-  std::uint64_t sent_ns = 0;
-  StreamJoints q{}, dq{}, ddq{};
-};
-
-/// What a stream is doing (stream_layout.hpp's StreamMode).
-enum class StreamMode : std::uint32_t { Off = 0, Following = 1, Slowing = 2, Held = 3 };
-
-/// The loop at one cycle, for the stream's subscriber.
-struct StreamSample {
-  SupervisorState state = SupervisorState::Initialising;
-  std::uint64_t cycle = 0;
-  std::uint64_t sequence = 0;
-  double t_s = 0.0;
-  StreamMode mode = StreamMode::Off;
-  std::uint32_t rejected = 0;
-  StreamJoints q{}, dq{}, q_ref{}, e{}, bound{}, tau{};
-};
+/// The state a stream::State carries for `state`: the layout's own numbering (0 initialising,
+/// 1 ready, 2 running, 3 holding, 4 stopping, 5 fault); real-time safe.
+constexpr std::uint32_t stream_state_number(SupervisorState state) noexcept {
+  switch (state) {
+    case SupervisorState::Initialising: return 0;
+    case SupervisorState::Ready: return 1;
+    case SupervisorState::Running: return 2;
+    case SupervisorState::Holding: return 3;
+    case SupervisorState::Stopping: return 4;
+    case SupervisorState::Fault: return 5;
+  }
+  return 0;
+}
 
 /// Why the loop did not take a setpoint.
 enum class StreamVerdict : std::uint8_t {
@@ -90,7 +83,7 @@ class StreamChannel {
   static constexpr std::size_t kSetpointCapacity = 64;
 
   // Stream thread -> loop.
-  bool push(const StreamSetpoint& s) noexcept {
+  bool push(const stream::Setpoint& s) noexcept {
     if (setpoints_.push(s)) {
       counters.setpoints_received.fetch_add(1, std::memory_order_release);
       return true;
@@ -98,12 +91,12 @@ class StreamChannel {
     counters.setpoints_dropped.fetch_add(1, std::memory_order_relaxed);
     return false;
   }
-  bool pop(StreamSetpoint& s) noexcept { return setpoints_.pop(s); }
+  bool pop(stream::Setpoint& s) noexcept { return setpoints_.pop(s); }
   // Loop -> stream thread.
-  void push(const StreamSample& s) noexcept {
+  void push(const stream::State& s) noexcept {
     if (!states_.push(s)) counters.states_dropped.fetch_add(1, std::memory_order_relaxed);
   }
-  bool pop(StreamSample& s) noexcept { return states_.pop(s); }
+  bool pop(stream::State& s) noexcept { return states_.pop(s); }
   /// Counts one verdict; loop only, real-time safe.
   void count(StreamVerdict v) noexcept {
     counters.verdicts[static_cast<std::size_t>(v)].fetch_add(1, std::memory_order_relaxed);
@@ -115,8 +108,8 @@ class StreamChannel {
   std::atomic<bool> subscribed{false};
 
  private:
-  boost::lockfree::spsc_queue<StreamSetpoint, boost::lockfree::capacity<kSetpointCapacity>> setpoints_;
-  boost::lockfree::spsc_queue<StreamSample, boost::lockfree::capacity<256>> states_;
+  boost::lockfree::spsc_queue<stream::Setpoint, boost::lockfree::capacity<kSetpointCapacity>> setpoints_;
+  boost::lockfree::spsc_queue<stream::State, boost::lockfree::capacity<256>> states_;
 };
 
 }  // namespace qarm::daemon

@@ -20,9 +20,9 @@ namespace qarm::daemon {
 class StreamReference {
  public:
   struct Limits {
-    StreamJoints position_min{}, position_max{};  ///< the goal range (config::goal_range) [rad]
-    StreamJoints speed{};                         ///< [rad/s]
-    double acceleration = 1.0;                    ///< [rad/s^2]
+    stream::Joints position_min{}, position_max{};  ///< the goal range (config::goal_range) [rad]
+    stream::Joints speed{};                         ///< [rad/s]
+    double acceleration = 1.0;                      ///< [rad/s^2]
     double period_s = 0.002;
     double timeout_s = 0.1;
   };
@@ -34,12 +34,12 @@ class StreamReference {
   /// Following: slow to rest from where the reference is at `t_s`.
   void slow_to_rest(double t_s) noexcept;
   /// Offers a setpoint at run time `t_s`; taken only when Accepted.
-  StreamVerdict offer(const StreamSetpoint& s, double t_s) noexcept;
-  /// The reference at `t_s` into `out` (sized for kStreamJoints). True when the stream went
+  StreamVerdict offer(const stream::Setpoint& s, double t_s) noexcept;
+  /// The reference at `t_s` into `out` (sized for stream::kJoints). True when the stream went
   /// silent for the timeout at this call and began slowing to rest.
   bool evaluate(double t_s, controller::ReferenceSample& out) noexcept;
 
-  [[nodiscard]] StreamMode mode() const noexcept { return mode_; }
+  [[nodiscard]] stream::StreamMode mode() const noexcept { return mode_; }
   [[nodiscard]] std::uint64_t sequence() const noexcept { return last_sequence_; }
   [[nodiscard]] std::uint32_t rejected() const noexcept { return rejected_; }
 
@@ -50,8 +50,8 @@ class StreamReference {
   void at(double t_s, std::size_t i, double& q, double& v, double& a) const noexcept;
 
   Limits limits_;
-  StreamMode mode_ = StreamMode::Off;
-  std::array<Joint, kStreamJoints> anchor_{};
+  stream::StreamMode mode_ = stream::StreamMode::Off;
+  std::array<Joint, stream::kJoints> anchor_{};
   double t0_ = 0.0;            ///< run time of the anchor (the last setpoint taken, or the slowing's start)
   double last_taken_s_ = 0.0;  ///< run time the last setpoint was taken
   double last_dt_ = 0.0;       ///< the interval its velocity was taken over [s]
@@ -59,7 +59,7 @@ class StreamReference {
   std::uint64_t last_sequence_ = 0;
   double last_t_s_ = 0.0;        ///< the last setpoint's own time
   double clock_credit_s_ = 0.0;  ///< how far the client's clock may still run ahead of the loop's [s]
-  StreamJoints last_q_{}, last_v_{};
+  stream::Joints last_q_{}, last_v_{};
   std::uint32_t rejected_ = 0;
 };
 
