@@ -25,7 +25,7 @@ function(qarm_add_test_executable name)
 endfunction()
 
 add_library(qarm_test_support STATIC support/test_paths.cpp)
-target_include_directories(qarm_test_support PUBLIC support)
+target_include_directories(qarm_test_support PUBLIC support daemon)
 # On the file, not the target: a macro the precompiled header was made with must be defined
 # wherever it is used.
 set_source_files_properties(support/test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
@@ -82,7 +82,7 @@ qarm_add_test_executable(config_tests
 qarm_add_test_executable(daemon_tests
   SOURCES daemon/closed_loop_test.cpp daemon/telemetry_test.cpp daemon/qarm_sim_cli_test.cpp
           daemon/sweep_test.cpp daemon/grid_test.cpp daemon/guarded_main_test.cpp daemon/layering_test.cpp
-          daemon/loop_setup_test.cpp
+          daemon/loop_setup_test.cpp daemon/loop/loop_parts_test.cpp
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
 # Runs a command under the seccomp part of a unit's sandbox, without systemd (daemon/sandbox_test.cpp).

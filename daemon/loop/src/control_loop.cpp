@@ -30,9 +30,9 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       service_(settings_.service),
       nominal_(std::move(nominal)),
       law_(std::move(law)),
-      trajectory_(&settings_.trajectory),
-      trajectory_end_s_(controller::trajectory_end(settings_.trajectory)),
-      stream_(settings_.stream),
+      source_(settings_.trajectory, settings_.stream, commands),
+      blend_(settings_.robot.joint_count(), commands),
+      planner_(settings_, *nominal_),
       estimator_(settings_.velocity_estimator, settings_.robot.joint_count()),
       supervisor_(settings_.safety, settings_.robot, settings_.law.performance, settings_.period_s()),
       statistics_(settings_.law.performance, instantaneous_torque_limits(settings_.robot)),
@@ -40,20 +40,18 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       run_performance_(settings_.law.performance),
       period_s_(settings_.period_s()),
       snapshot_cycles_(std::max(1L, std::lround(kSnapshotPeriodS / period_s_))),
-      duration_cycles_(settings_.duration_s > 0.0 ? std::lround(settings_.duration_s / period_s_) : 0) {
+      duration_cycles_(settings_.duration_s > 0.0 ? std::lround(settings_.duration_s / period_s_) : 0),
+      status_(commands, options.stream, period_s_, settings_.law.performance,
+              StatusSources{state_, record_.sample, torque_, reference_, run_performance_, fault_, counters_, timing_,
+                            stream_latency_}) {
   const int n = settings_.robot.joint_count();
   state_.set_zero(n);
   actuators_.current_a.setZero(n);
   actuators_.temperature_c.setZero(n);
   reference_.set_zero(n);
   reference_scratch_.set_zero(n);
-  for (controller::JointVector* v : {&torque_, &zero_torque_, &checked_torque_, &blend_torque_}) v->setZero(n);
+  for (controller::JointVector* v : {&torque_, &zero_torque_, &checked_torque_}) v->setZero(n);
   record_.sample.prepare(settings_.law.performance);
-  status_.joint_count = n;
-  for (int i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) {
-    status_.dq_bound[static_cast<std::size_t>(i)] =
-        settings_.law.performance.joints[static_cast<std::size_t>(i)].velocity_bound_rad_s;
-  }
 }
 
 // The laws and trajectories still held are freed here, on the thread that owns the loop.
@@ -80,9 +78,9 @@ void ControlLoop::run() noexcept {
 void ControlLoop::snapshot(RunSnapshot& out) const noexcept {
   out.cycles = cycles_run_;
   out.state = state();
-  out.runs = runs_;
-  out.faults_cleared = faults_cleared_;
-  out.reloads = reloads_;
+  out.runs = counters_.runs;
+  out.faults_cleared = counters_.faults_cleared;
+  out.reloads = counters_.reloads;
   out.joint_count = statistics_.joints_into(out.joints.data(), static_cast<int>(out.joints.size()));
   out.fault = fault_;
   out.timing = timing_;
@@ -161,13 +159,13 @@ bool ControlLoop::start_up() noexcept {
   law_->reset(state_);
   transition(0, 0.0, SupervisorState::Ready, Finding::of(Reason::StateReadAndChecked));
   if (service_) return true;  // torque on with the first start command
-  if (!plan_start(*trajectory_, 0, 0.0)) return false;
+  if (!plan_start(source_.trajectory(), 0, 0.0)) return false;
   const hal::HalStatus enabled = hardware_.enable();
   if (enabled != hal::HalStatus::Ok) {
     enter_fault(0, 0.0, finding_of(enabled));
     return false;
   }
-  runs_ = 1;
+  counters_.runs = 1;
   transition(0, 0.0, SupervisorState::Running, Finding::of(Reason::Start));
   return true;
 }
@@ -181,11 +179,11 @@ ControlLoop::CycleResult ControlLoop::cycle(const CycleTimer::Wake& wake) noexce
   if (!torque_on()) {
     take_setpoints(t);
     const CycleResult result = idle_cycle(index, t);
-    publish_stream(index, std::max(0.0, run_time(index)));
+    status_.publish_stream(cycle_status(index, std::max(0.0, run_time(index))), source_.stream());
     return result;
   }
   const CycleResult result = active_cycle(index, t, wake.wake_ns - wake.deadline_ns);
-  publish_stream(index, t);
+  status_.publish_stream(cycle_status(index, t), source_.stream());
   return result;
 }
 
@@ -202,7 +200,8 @@ void ControlLoop::take_setpoints(double t_s) noexcept {
     have = true;
   }
   if (!have) return;
-  const StreamVerdict verdict = streaming_ && torque_on() ? stream_.offer(newest, t_s) : StreamVerdict::NotStreaming;
+  const StreamVerdict verdict =
+      source_.streaming() && torque_on() ? source_.stream().offer(newest, t_s) : StreamVerdict::NotStreaming;
   channel->count(verdict);
   if (verdict != StreamVerdict::Accepted || newest.sent_ns == 0) return;
   const auto now = static_cast<std::uint64_t>(monotonic_now_ns());
@@ -212,43 +211,28 @@ void ControlLoop::take_setpoints(double t_s) noexcept {
 }
 
 void ControlLoop::evaluate_reference(long index, double t_s) noexcept {
-  if (!streaming_) {
-    take_setpoints(t_s);  // counted as not streaming, so none waits for a later stream
-    reference_timing_.evaluate(*trajectory_, t_s, reference_);
-    return;
-  }
+  // Setpoints are taken (or, with no stream, counted as not streaming, so none waits for a
+  // later stream) before the reference is evaluated.
   take_setpoints(t_s);
-  if (stream_.evaluate(t_s, reference_)) {
-    if (options_.stream != nullptr) options_.stream->counters.timeouts.fetch_add(1, std::memory_order_relaxed);
-    if (state() == SupervisorState::Running) {
-      transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::StreamTimeout));
-    }
+  if (!source_.evaluate(t_s, reference_)) return;
+  if (options_.stream != nullptr) options_.stream->counters.timeouts.fetch_add(1, std::memory_order_relaxed);
+  if (state() == SupervisorState::Running) {
+    transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::StreamTimeout));
   }
 }
 
-void ControlLoop::publish_stream(long index, double t_s) noexcept {
-  StreamChannel* channel = options_.stream;
-  if (channel == nullptr || !channel->subscribed.load(std::memory_order_relaxed)) return;
-  stream::State& out = stream_state_;
-  const bool active = torque_on();
-  out.state = stream_state_number(state());
-  out.cycle = static_cast<std::uint64_t>(index);
-  out.sequence = stream_.sequence();
-  out.t_s = t_s;
-  out.mode = streaming_ ? stream_.mode() : stream::StreamMode::Off;
-  out.rejected = stream_.rejected();
-  const TelemetrySample& sample = record_.sample;
-  for (std::size_t i = 0; i < out.q.size(); ++i) {
-    const auto k = static_cast<Eigen::Index>(i);
-    const bool have = k < state_.position.size();
-    out.q[i] = have ? state_.position[k] : 0.0;
-    out.dq[i] = have ? state_.velocity[k] : 0.0;
-    out.q_ref[i] = have && active ? reference_.position[k] : 0.0;
-    out.e[i] = have && active ? sample.e[k] : 0.0;
-    out.bound[i] = have && active ? sample.bound[k] : 0.0;
-    out.tau[i] = have && active ? torque_[k] : 0.0;
-  }
-  channel->push(out);
+CycleStatus ControlLoop::cycle_status(long index, double t_s) const noexcept {
+  CycleStatus c;
+  c.index = index;
+  c.t_s = t_s;
+  c.reference_s = source_.reference_time(t_s);
+  c.state = state();
+  c.torque_on = torque_on();
+  c.dhat = &law_->lumped_uncertainty_estimate();
+  c.blending = blend_.active();
+  c.hardware_parked = hardware_parked_;
+  c.stream = source_.stream_mode();
+  return c;
 }
 
 // Read, check the reading, run the law, check the command, write, record.
@@ -257,19 +241,19 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   hal::HalStatus status = hardware_.read(state_);
   std::int64_t io_ns = hardware_.last_read_ns();
   if (status != hal::HalStatus::Ok) {
-    ++hal_errors_;
+    ++counters_.hal_errors;
     telemetry_.push(LoopEvent{LoopEvent::Kind::HalError, index, t, state(), state(), finding_of(status)});
     if (never_tolerated(status) || ++consecutive_hal_errors_ >= settings_.safety.hal_error_cycles) {
       enter_fault(index, t,
                   Finding::of(reason_of(status), -1, static_cast<double>(consecutive_hal_errors_),
                               static_cast<double>(settings_.safety.hal_error_cycles)));
       record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, true);
-      publish_status(index, t);
+      status_.publish(cycle_status(index, t));
       return CycleResult::Fault;
     }
     // Within the tolerance the device holds the last torque; a stale reading runs no law.
     record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, false);
-    publish_status(index, t);
+    status_.publish(cycle_status(index, t));
     return CycleResult::Ok;
   }
   consecutive_hal_errors_ = 0;
@@ -307,23 +291,12 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   }
   if (!finding.ok()) enter_fault(index, t, finding);
   record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, !finding.ok());
-  publish_status(index, t);
+  status_.publish(cycle_status(index, t));
   return finding.ok() ? CycleResult::Ok : CycleResult::Fault;
 }
 
 controller::StepResult ControlLoop::step_law(double t_s) noexcept {
-  const controller::StepResult result = law_->step(t_s, state_, reference_, torque_);
-  if (!blend_from_) return result;
-  // A reload's blend: the torque moves linearly from the old law's to the new one's.
-  const controller::StepResult old_result = blend_from_->step(t_s, state_, reference_, blend_torque_);
-  const double w = std::clamp((t_s - blend_start_s_ + period_s_) / blend_duration_s_, 0.0, 1.0);
-  if (result.is_ok() && old_result.is_ok() && w < 1.0) {
-    torque_ = w * torque_ + (1.0 - w) * blend_torque_;
-    law_->torque_applied(torque_);
-    blend_from_->torque_applied(torque_);
-  }
-  if (!result.is_ok() || !old_result.is_ok() || w >= 1.0) retire(std::move(blend_from_));
-  return result;
+  return blend_.step(*law_, t_s, period_s_, state_, reference_, torque_);
 }
 
 ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcept {
@@ -334,7 +307,7 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
   if (!hardware_parked_) {
     const hal::HalStatus status = hardware_.read(state_);
     if (status != hal::HalStatus::Ok) {
-      ++hal_errors_;
+      ++counters_.hal_errors;
       if (state() == SupervisorState::Ready &&
           (never_tolerated(status) || ++consecutive_hal_errors_ >= settings_.safety.hal_error_cycles)) {
         enter_fault(index, t_s, finding_of(status));
@@ -346,7 +319,7 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
   }
   handle_commands(index, t_s);
   // A start in this cycle moved the run's origin to the next one.
-  publish_status(index, std::max(0.0, run_time(index)));
+  status_.publish(cycle_status(index, std::max(0.0, run_time(index))));
   return CycleResult::Ok;
 }
 
@@ -365,18 +338,14 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
   } else if ((state() == SupervisorState::Running || state() == SupervisorState::Holding) && duration_cycles_ > 0 &&
              index - run_origin_ >= duration_cycles_) {
     begin_stop(index, t_s, Reason::DurationReached);
-  } else if (state() == SupervisorState::Running && !streaming_ && std::isfinite(trajectory_end_s_)) {
+  } else if (state() == SupervisorState::Running && source_.trajectory_ended(t_s)) {
     // A trajectory that ends (waypoints, a move) holds where it came to rest.
-    double rate = 1.0;
-    double rate_dot = 0.0;
-    if (reference_timing_.time(t_s, rate, rate_dot) >= trajectory_end_s_) {
-      reference_timing_.change_rate(t_s, 0.0, 0.0);
-      // A recovery ends inside the limits with the controlled stop; any other motion holds.
-      if (recovering_) {
-        begin_stop(index, t_s, Reason::RecoveryComplete);
-      } else {
-        transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::MotionComplete));
-      }
+    source_.timing().change_rate(t_s, 0.0, 0.0);
+    // A recovery ends inside the limits with the controlled stop; any other motion holds.
+    if (recovering_) {
+      begin_stop(index, t_s, Reason::RecoveryComplete);
+    } else {
+      transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::MotionComplete));
     }
   }
   const auto& stop_config = settings_.safety.stop;
@@ -384,7 +353,7 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
   // it is at rest.
   if (state() == SupervisorState::Stopping &&
       t_s >= stop_start_s_ + stop_config.decelerate_s + stop_config.hold_s - 1e-9 &&
-      (!streaming_ || stream_.mode() == stream::StreamMode::Held)) {
+      (!source_.streaming() || source_.stream_mode() == stream::StreamMode::Held)) {
     torque_off(index, t_s, SupervisorState::Ready, Reason::StopComplete);
   }
   if (state() == SupervisorState::Ready || state() == SupervisorState::Fault) return !ends_in(state());
@@ -394,68 +363,14 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
 void ControlLoop::begin_stop(long index, double t_s, Reason cause) noexcept {
   const auto& stop = settings_.safety.stop;
   // A stream still moving slows to rest first, however short the configured stop.
-  if (stop.decelerate_s <= 0.0 && stop.hold_s <= 0.0 && (!streaming_ || stream_.mode() == stream::StreamMode::Held)) {
+  if (stop.decelerate_s <= 0.0 && stop.hold_s <= 0.0 &&
+      (!source_.streaming() || source_.stream_mode() == stream::StreamMode::Held)) {
     torque_off(index, t_s, SupervisorState::Ready, cause);
     return;
   }
   stop_start_s_ = t_s;
-  reference_timing_.change_rate(t_s, 0.0, stop.decelerate_s);
-  if (streaming_) stream_.slow_to_rest(t_s);
+  source_.slow_to_rest(t_s, stop.decelerate_s);
   transition(index, t_s, SupervisorState::Stopping, Finding::of(cause));
-}
-
-void ControlLoop::publish_status(long index, double t_s) noexcept {
-  if (commands_ == nullptr) return;
-  const SupervisorState s = state();
-  if (index % kStatusDecimation != 0 && s == published_state_) return;
-  published_state_ = s;
-  LoopStatus& st = status_;
-  const bool active = torque_on();
-  st.cycle = index;
-  st.uptime_s = static_cast<double>(index) * period_s_;
-  st.t_s = active ? t_s : st.t_s;
-  double rate = 1.0;
-  double rate_dot = 0.0;
-  st.reference_s = active ? reference_timing_.time(t_s, rate, rate_dot) : st.reference_s;
-  st.state = s;
-  st.runs = runs_;
-  const TelemetrySample& sample = record_.sample;
-  for (int i = 0; i < st.joint_count && i < LoopStatus::kMaxJoints; ++i) {
-    const auto k = static_cast<std::size_t>(i);
-    st.q[k] = state_.position[i];
-    st.dq[k] = state_.velocity[i];
-    st.q_ref[k] = active ? sample.xd[i] : 0.0;
-    st.e[k] = active ? sample.e[i] : 0.0;
-    st.bound[k] = active ? sample.bound[i] : 0.0;
-    st.envelope[k] = active ? run_performance_.envelope(i, t_s) : 0.0;
-    st.tau[k] = active ? torque_[i] : 0.0;
-    st.dhat[k] = law_->lumped_uncertainty_estimate()[i];
-  }
-  st.has_fault = fault_.has_value();
-  if (fault_) {
-    st.fault_t_s = fault_->t_s;
-    st.fault_joint = fault_->finding.joint;
-    st.fault_reason = fault_->finding.reason;
-  }
-  st.faults = faults_;
-  st.faults_cleared = faults_cleared_;
-  st.overruns = timing_.overruns;
-  st.missed_periods = timing_.missed_periods;
-  st.hal_errors = hal_errors_;
-  st.reloads = reloads_;
-  st.blending = blend_from_ != nullptr;
-  st.hardware_parked = hardware_parked_;
-  if (index % kTimingRefreshCycles == 0) {
-    const auto summarise = [](const LatencyHistogram& h, TimingSummary& out) {
-      out = TimingSummary{h.quantile(0.5), h.quantile(0.99), h.quantile(0.999), h.max(), h.count()};
-    };
-    summarise(timing_.wake_latency, st.wake_latency);
-    summarise(timing_.compute, st.compute);
-    summarise(timing_.hal_io, st.hal_io);
-    summarise(stream_latency_, st.stream_latency);
-  }
-  st.stream = streaming_ ? stream_.mode() : stream::StreamMode::Off;
-  commands_->push(st);
 }
 
 void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns,
@@ -470,7 +385,7 @@ void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latenc
   }
   statistics_.add(s);
   record_.cycle = index;
-  record_.run = runs_;
+  record_.run = counters_.runs;
   record_.state = state();
   record_.wake_latency_ns = wake_latency_ns;
   record_.hal_io_ns = io_ns;
@@ -507,9 +422,9 @@ void ControlLoop::enter_fault(long index, double t_s, const Finding& finding) no
   if (state() != SupervisorState::Fault) {
     // The latest fault is the one latched; a second finding in the same cycle adds nothing.
     fault_ = FaultRecord{t_s, finding};
-    ++faults_;
+    ++counters_.faults;
   }
-  retire(std::move(blend_from_));
+  blend_.end();
   transition(index, t_s, SupervisorState::Fault, finding);
 }
 

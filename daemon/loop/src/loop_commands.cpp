@@ -33,10 +33,10 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
     case LoopCommand::Kind::Start:
       if (s == SupervisorState::Holding && command_.stream) {
         start_stream(index, t_s);
-      } else if (s == SupervisorState::Holding && !command_.trajectory && streaming_) {
+      } else if (s == SupervisorState::Holding && !command_.trajectory && source_.streaming()) {
         acknowledge(index, t_s, false, Finding::of(Reason::StreamEnded));
       } else if (s == SupervisorState::Holding && !command_.trajectory) {
-        reference_timing_.change_rate(t_s, 1.0, settings_.safety.stop.decelerate_s);
+        source_.timing().change_rate(t_s, 1.0, settings_.safety.stop.decelerate_s);
         transition(index, t_s, SupervisorState::Running, Finding::of(Reason::Resume));
         acknowledge(index, t_s, true, Finding::of(Reason::Resumed));
       } else if (s == SupervisorState::Ready) {
@@ -61,8 +61,7 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
       break;
     case LoopCommand::Kind::Hold:
       if (s == SupervisorState::Running) {
-        reference_timing_.change_rate(t_s, 0.0, settings_.safety.stop.decelerate_s);
-        if (streaming_) stream_.slow_to_rest(t_s);
+        source_.slow_to_rest(t_s, settings_.safety.stop.decelerate_s);
         transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::HoldCommand));
         acknowledge(index, t_s, true, Finding::of(Reason::Holding));
       } else {
@@ -87,9 +86,9 @@ void ControlLoop::acknowledge(long index, double t_s, bool accepted, const Findi
   // Whatever the command carried and was not put to use goes back to be freed.
   retire(std::move(command_.trajectory));
   retire(std::move(command_.law));
-  commands_->push(CommandAck{command_.id, command_.kind, accepted, result, index, t_s, runs_});
+  commands_->push(CommandAck{command_.id, command_.kind, accepted, result, index, t_s, counters_.runs});
   have_command_ = false;
-  published_state_ = SupervisorState::Initialising;  // publish a status this cycle
+  status_.publish_next();  // the status the answer leads to goes out this cycle
 }
 
 void ControlLoop::start_run(long index, double t_s, Reason cause, Reason result) noexcept {
@@ -99,8 +98,7 @@ void ControlLoop::start_run(long index, double t_s, Reason cause, Reason result)
   // refused before any torque (docs/control.md, "Any start").
   // Without a trajectory a start runs the last one started from a file, or the configured one,
   // never a move or a stream's hold from an earlier run.
-  const Trajectory& base = started_trajectory_ ? *started_trajectory_ : settings_.trajectory;
-  if (!plan_start(command_.trajectory ? *command_.trajectory : base, index, t_s)) {
+  if (!plan_start(command_.trajectory ? *command_.trajectory : source_.base(), index, t_s)) {
     return acknowledge(index, t_s, false, start_refused_);
   }
   const hal::HalStatus enabled = hardware_.enable();
@@ -112,24 +110,23 @@ void ControlLoop::start_run(long index, double t_s, Reason cause, Reason result)
   const bool transient =
       command_.kind == LoopCommand::Kind::Move || command_.kind == LoopCommand::Kind::Recover || command_.stream;
   if (command_.trajectory) {
-    follow(std::move(command_.trajectory), transient);
+    source_.follow(std::move(command_.trajectory), transient);
   } else {
-    follow_base();
+    source_.follow_base();
   }
   // A stream starts from the trajectory's start (where the arm stands), at rest; what a client
   // sent before is not part of it.
   if (command_.stream) {
     take_setpoints(0.0);
-    streaming_ = true;
-    stream_.begin(reference_, 0.0);
+    source_.begin_stream(reference_, 0.0);
   }
   estimator_.reset(state_.position);
   estimator_.update(state_);
   law_->reset(state_);
   statistics_.reset();
-  reference_timing_.reset();
+  source_.timing().reset();
   run_origin_ = index + 1;  // the next cycle is the run's t = 0
-  ++runs_;
+  ++counters_.runs;
   transition(index, 0.0, SupervisorState::Running, Finding::of(cause));
   acknowledge(index, 0.0, true, Finding::of(result));
 }
@@ -149,8 +146,8 @@ void ControlLoop::move(long index, double t_s) noexcept {
   controller::evaluate_trajectory(*command_.trajectory, 0.0, reference_scratch_);
   Finding refusal;
   if (!reference_at_rest(&reference_scratch_, refusal)) return acknowledge(index, t_s, false, refusal);
-  follow(std::move(command_.trajectory), true);
-  reference_timing_.restart(t_s);
+  source_.follow(std::move(command_.trajectory), true);
+  source_.timing().restart(t_s);
   recovering_ = false;  // a move from a recovery's hold ends at its goal, holding, as every move
   transition(index, t_s, SupervisorState::Running, Finding::of(Reason::MoveCommand));
   acknowledge(index, t_s, true, Finding::of(Reason::Moving));
@@ -172,47 +169,14 @@ void ControlLoop::start_stream(long index, double t_s) noexcept {
   if (!reference_at_rest(nullptr, refusal)) return acknowledge(index, t_s, false, refusal);
   retire(std::move(command_.trajectory));  // planned for a start from ready; holding needs none
   take_setpoints(t_s);                     // what a client sent before is not part of this stream
-  streaming_ = true;
-  stream_.begin(reference_, t_s);
+  source_.begin_stream(reference_, t_s);
   transition(index, t_s, SupervisorState::Running, Finding::of(Reason::StreamStart));
   acknowledge(index, t_s, true, Finding::of(Reason::Streaming));
 }
 
-void ControlLoop::follow(std::unique_ptr<Trajectory> trajectory, bool transient) noexcept {
-  streaming_ = false;
-  retire(std::move(transient_trajectory_));
-  if (transient) {
-    transient_trajectory_ = std::move(trajectory);
-    trajectory_ = transient_trajectory_.get();
-  } else {
-    retire(std::move(started_trajectory_));
-    started_trajectory_ = std::move(trajectory);
-    trajectory_ = started_trajectory_.get();
-  }
-  trajectory_end_s_ = controller::trajectory_end(*trajectory_);
-}
-
-void ControlLoop::follow_base() noexcept {
-  streaming_ = false;
-  retire(std::move(transient_trajectory_));
-  trajectory_ = started_trajectory_ ? started_trajectory_.get() : &settings_.trajectory;
-  trajectory_end_s_ = controller::trajectory_end(*trajectory_);
-}
-
 bool ControlLoop::plan_start(const Trajectory& trajectory, long index, double t_s) noexcept {
-  const controller::PerformanceSpec& configured = settings_.law.performance;
-  controller::evaluate_trajectory(trajectory, 0.0, reference_);
-  start_refused_ = Finding::pass();
-  if (!controller::measure_start(*nominal_, settings_.law, settings_.robot, trajectory, state_.position, reference_,
-                                 start_joints_.data())) {
-    start_refused_ = Finding::of(Reason::DynamicsFailure);
-  } else {
-    const controller::StartPlan plan = controller::plan_envelope_start(
-        configured, start_joints_.data(), static_cast<int>(state_.position.size()), run_performance_);
-    if (!plan.accepted()) start_refused_ = Finding::of(reason_of(plan.verdict), plan.joint, plan.error, plan.needed);
-  }
+  start_refused_ = planner_.plan(trajectory, state_.position, reference_, run_performance_);
   if (!start_refused_.ok()) {
-    run_performance_.take_envelope_start(configured);
     telemetry_.push(LoopEvent{LoopEvent::Kind::StartRefused, index, t_s, state(), state(), start_refused_});
     return false;
   }
@@ -236,7 +200,7 @@ void ControlLoop::latch_ready(long index, double t_s) noexcept {
   const Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   consecutive_hal_errors_ = 0;
-  ++faults_cleared_;
+  ++counters_.faults_cleared;
   transition(index, t_s, SupervisorState::Ready, Finding::of(Reason::FaultCleared));
   acknowledge(index, t_s, true, Finding::of(Reason::Cleared));
 }
@@ -256,19 +220,19 @@ void ControlLoop::recover(long index, double t_s) noexcept {
   if (!supervisor_.recovering()) return latch_ready(index, t_s);
   // From the fault straight into the recovery's run: every check armed, the joints outside
   // allowed no further out than they are, then the controlled stop once they are back.
-  const long runs = runs_;
+  const long runs = counters_.runs;
   start_run(index, t_s, Reason::RecoverCommand, Reason::Recovering);
-  if (runs_ == runs) {
+  if (counters_.runs == runs) {
     supervisor_.end_recovery();
     return;
   }
   consecutive_hal_errors_ = 0;
-  ++faults_cleared_;
+  ++counters_.faults_cleared;
   recovering_ = true;
 }
 
 void ControlLoop::reload(long index, double t_s) noexcept {
-  if (!command_.law || blend_from_) {
+  if (!command_.law || blend_.active()) {
     return acknowledge(index, t_s, false, Finding::of(command_.law ? Reason::BlendInProgress : Reason::NoLaw));
   }
   // d_hat and the law's memory of the last step carry over; the envelope's time runs on, from
@@ -277,14 +241,12 @@ void ControlLoop::reload(long index, double t_s) noexcept {
   command_.law->use_envelope_start(run_performance_);
   const bool blend = torque_on() && command_.blend_s > 0.0;
   if (blend) {
-    blend_from_ = std::move(law_);
-    blend_start_s_ = t_s;
-    blend_duration_s_ = command_.blend_s;
+    blend_.begin(std::move(law_), t_s, command_.blend_s);
   } else {
     retire(std::move(law_));
   }
   law_ = std::move(command_.law);
-  ++reloads_;
+  ++counters_.reloads;
   acknowledge(index, t_s, true, Finding::of(blend ? Reason::Blending : Reason::Swapped));
 }
 

@@ -16,16 +16,18 @@
 
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/enum_names.hpp"
-#include "qarm/controller/envelope_start.hpp"
 #include "qarm/controller/joint_controller.hpp"
 #include "qarm/controller/velocity_estimator.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
 #include "qarm/daemon/loop/cycle_timer.hpp"
 #include "qarm/daemon/loop/ground_truth.hpp"
+#include "qarm/daemon/loop/law_blend.hpp"
 #include "qarm/daemon/loop/loop_clock.hpp"
+#include "qarm/daemon/loop/loop_reference.hpp"
 #include "qarm/daemon/loop/loop_settings.hpp"
-#include "qarm/daemon/loop/reference_timing.hpp"
 #include "qarm/daemon/loop/run_snapshot.hpp"
+#include "qarm/daemon/loop/start_planner.hpp"
+#include "qarm/daemon/loop/status_publisher.hpp"
 #include "qarm/daemon/loop/stream_channel.hpp"
 #include "qarm/daemon/loop/stream_reference.hpp"
 #include "qarm/daemon/loop/supervisor.hpp"
@@ -67,8 +69,7 @@ struct LoopOptions {
 class ControlLoop {
  public:
   static constexpr int kRecordedTransitions = RunSnapshot::kRecordedTransitions;
-  static constexpr int kStatusDecimation = 10;      ///< a LoopStatus every this many cycles
-  static constexpr int kTimingRefreshCycles = 250;  ///< percentiles in LoopStatus refreshed this often
+  static constexpr int kStatusDecimation = StatusPublisher::kStatusDecimation;
   static constexpr double kSnapshotPeriodS = 0.25;  ///< a RunSnapshot this often, when asked for
   /// How far a move from holding may start from the held reference [rad].
   static constexpr double kMoveStartToleranceRad = 1e-6;
@@ -109,9 +110,9 @@ class ControlLoop {
   [[nodiscard]] const std::array<Transition, kRecordedTransitions>& transitions() const noexcept {
     return transitions_;
   }
-  [[nodiscard]] long runs() const noexcept { return runs_; }
-  [[nodiscard]] long faults_cleared() const noexcept { return faults_cleared_; }
-  [[nodiscard]] long reloads() const noexcept { return reloads_; }
+  [[nodiscard]] long runs() const noexcept { return counters_.runs; }
+  [[nodiscard]] long faults_cleared() const noexcept { return counters_.faults_cleared; }
+  [[nodiscard]] long reloads() const noexcept { return counters_.reloads; }
   [[nodiscard]] const ObservedFindings& observed() const noexcept { return observed_; }
   /// Why the last start was refused before any torque (the envelope could not carry its
   /// error, docs/control.md); ok() if it was not.
@@ -150,11 +151,11 @@ class ControlLoop {
   /// Takes what the stream sent since the last cycle: checked into the stream's reference when
   /// one follows, else counted as not streaming.
   void take_setpoints(double t_s) noexcept;
-  /// The cycle's state to the stream's subscriber.
-  void publish_stream(long index, double t_s) noexcept;
   /// The reference at run time `t_s`: the stream's, or the trajectory's; a stream gone silent
   /// while running holds.
   void evaluate_reference(long index, double t_s) noexcept;
+  /// What the status publisher needs of this cycle.
+  [[nodiscard]] CycleStatus cycle_status(long index, double t_s) const noexcept;
 
   // Requests, stops and faults (control_loop.cpp).
   bool handle_requests(long index, double t_s) noexcept;
@@ -184,11 +185,6 @@ class ControlLoop {
   void move(long index, double t_s) noexcept;
   /// Start --stream while holding: the stream follows from where the reference holds, at rest.
   void start_stream(long index, double t_s) noexcept;
-  /// `trajectory` becomes the one the loop follows (the one it replaces is handed back):
-  /// `transient` for a move or a stream's hold, which a later plain start does not repeat.
-  void follow(std::unique_ptr<Trajectory> trajectory, bool transient) noexcept;
-  /// The last trajectory started from a file, or the configured one.
-  void follow_base() noexcept;
   /// Whether the reference is at rest now (a move or a stream may begin from it), and if not,
   /// the finding that refuses `why` (the joint and how far it is from `start`, if given).
   [[nodiscard]] bool reference_at_rest(const controller::ReferenceSample* start, Finding& refusal) const noexcept;
@@ -207,6 +203,9 @@ class ControlLoop {
   void retire(std::unique_ptr<controller::JointController> law) noexcept;
   void retire(std::unique_ptr<Trajectory> trajectory) noexcept;
 
+  // The loop's parts, each with one job: where the reference comes from, a reload's blend,
+  // each run's envelope start, what the other threads are told.
+
   const LoopSettings settings_;
   LoopOptions options_;
   hal::TimedHardware hardware_;
@@ -217,19 +216,10 @@ class ControlLoop {
   bool service_;
   std::unique_ptr<controller::RigidBodyDynamics> nominal_;
   std::unique_ptr<controller::JointController> law_;
-  std::unique_ptr<controller::JointController> blend_from_;  ///< the law a reload replaces, while blending
-  double blend_start_s_ = 0.0;
-  double blend_duration_s_ = 0.0;
-  controller::JointVector blend_torque_;
-  std::unique_ptr<Trajectory> started_trajectory_;    ///< the trajectory a start FILE handed over, if any
-  std::unique_ptr<Trajectory> transient_trajectory_;  ///< a move's, or a stream's hold, while followed
-  const Trajectory* trajectory_;                      ///< settings_.trajectory, or one of the two above
-  double trajectory_end_s_;  ///< reference time at which trajectory_ has come to rest for good, or infinity
-  StreamReference stream_;
-  bool streaming_ = false;  ///< the reference is the stream's (from a start --stream until another start or move)
+  LoopReference source_;  ///< where the reference comes from: a trajectory on its own time, or the stream
+  LawBlend blend_;
+  StartPlanner planner_;
   LatencyHistogram stream_latency_;  ///< a setpoint's send to the cycle that takes it
-  stream::State stream_state_;       ///< the cycle's state, for the stream's subscriber
-  ReferenceTiming reference_timing_;
   controller::VelocityEstimator estimator_;
   Supervisor supervisor_;
   RunStatistics statistics_;
@@ -245,7 +235,6 @@ class ControlLoop {
   std::optional<FaultRecord> fault_;
   ObservedFindings observed_;
   controller::PerformanceSpec run_performance_;  ///< the configured one, with the run's h_u and T_p
-  std::array<controller::StartJoint, controller::kMaxJoints> start_joints_{};
   Finding start_refused_;
   long last_observed_cycle_ = -1;
 
@@ -256,17 +245,12 @@ class ControlLoop {
   int consecutive_hal_errors_ = 0;
   double stop_start_s_ = 0.0;
   long run_origin_ = 0;  ///< the loop cycle at which the current run's time is 0
-  long runs_ = 0;
-  long faults_ = 0;
-  long faults_cleared_ = 0;
-  long reloads_ = 0;
-  long hal_errors_ = 0;
+  LoopCounters counters_;
   bool hardware_parked_ = false;
   bool recovering_ = false;  ///< the run is a recover's: it ends with the controlled stop
   bool have_command_ = false;
   LoopCommand command_;
-  LoopStatus status_;
-  SupervisorState published_state_ = SupervisorState::Initialising;
+  StatusPublisher status_;  ///< reads the members above: declared after them
 
   std::array<Transition, kRecordedTransitions> transitions_{};
   int transition_count_ = 0;
