@@ -272,7 +272,7 @@ void read_loop(MapReader& top, DaemonConfig& c) {
   LoopConfig& loop = c.loop;
   MapReader l = top.map_or_empty("loop");
   read_keys(l, kLoopKeys, loop);
-  read_keys(l, kLoopRunKeys, c.run);
+  read_keys(l, kLoopRunKeys, c.scenario);
   MapReader o = l.map_or_empty("overruns");
   read_keys(o, kOverrunKeys, loop.overruns);
   if (loop.overruns.max_in_window > loop.overruns.window_cycles) {
@@ -287,7 +287,7 @@ void read_telemetry(MapReader& top, DaemonConfig& c) {
   MapReader m = top.map("telemetry");
   t.directory = m.text("directory");
   read_keys(m, kTelemetryKeys, t);
-  read_keys(m, kTelemetryRunKeys, c.run);
+  read_keys(m, kTelemetryRunKeys, c.scenario);
   m.finish();
 }
 
@@ -327,7 +327,7 @@ void read_commands(MapReader& top, CommandConfig& c) {
 void read_motion(MapReader& top, DaemonConfig& c) {
   MapReader m = top.map_or_empty("motion");
   read_keys(m, kMotionKeys, c.motion);
-  const controller::RobotModel& robot = c.run.robot;
+  const controller::RobotModel& robot = c.scenario.robot;
   const auto n = static_cast<std::size_t>(robot.joint_count());
   c.motion.home_rad = m.numbers_or_zero("home_rad", n, finite());
   for (std::size_t i = 0; i < n; ++i) {
@@ -336,7 +336,7 @@ void read_motion(MapReader& top, DaemonConfig& c) {
       m.fail("home_rad", "joint " + std::to_string(i + 1) + " must lie in " + goal_range_text(c, i));
     }
   }
-  if (c.backend != Backend::Simulated && c.motion.acceleration_max_rad_s2 > kQarmRatings[0].acceleration_max_rad_s2) {
+  if (c.backend != BackendKind::Simulated && c.motion.acceleration_max_rad_s2 > kQarmRatings[0].acceleration_max_rad_s2) {
     m.fail("acceleration_max_rad_s2", "must be at most the QArm's rated pi/3 rad/s^2 on a real device (usb, hil)");
   }
   m.finish();
@@ -419,15 +419,15 @@ ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string
 }
 
 ControllerConfig load_reload_gains_text(const DaemonConfig& config, const std::string& path, const std::string& text) {
-  ControllerConfig next = load_gains_text(path, text, config.run.robot.joint_count());
-  attach_robot_data(next, config.run.robot);
+  ControllerConfig next = load_gains_text(path, text, config.scenario.robot.joint_count());
+  attach_robot_data(next, config.scenario.robot);
   const YAML::Node root = parse_yaml_text(text, path);
-  if (next.law != config.run.controller.law) {
+  if (next.law != config.scenario.controller.law) {
     fail_at(path, root["controller"], "controller",
-            "must stay " + config.run.controller.law + " in a reload (a different law needs a restart)", next.law);
+            "must stay " + config.scenario.controller.law + " in a reload (a different law needs a restart)", next.law);
   }
   std::size_t joint = 0;
-  const std::string key = performance_difference(config.run.controller.ppc.performance, next.ppc.performance, joint);
+  const std::string key = performance_difference(config.scenario.controller.ppc.performance, next.ppc.performance, joint);
   if (!key.empty()) {
     const YAML::Node node = root["performance"][key];
     fail_at(path, node, "performance." + key,
@@ -440,7 +440,7 @@ ControllerConfig load_reload_gains_text(const DaemonConfig& config, const std::s
 }
 
 std::string clock_rule_broken(const DaemonConfig& config) {
-  if (config.backend != Backend::Simulated && config.loop.clock == ClockKind::Virtual) {
+  if (config.backend != BackendKind::Simulated && config.loop.clock == ClockKind::Virtual) {
     return "clock: virtual is for the simulated backend only; a real device (usb, hil) needs clock: real";
   }
   return {};
@@ -450,7 +450,7 @@ namespace {
 
 // The configured trajectory is checked as a client's would be at `qarmctl start`.
 void check_configured_trajectory(MapReader& top, const DaemonConfig& c) {
-  const std::string beyond = trajectory_beyond_limits(c, c.run.trajectory);
+  const std::string beyond = trajectory_beyond_limits(c, c.scenario.trajectory);
   if (!beyond.empty())
     top.fail("trajectory", "must stay inside the joint limits, c_2 and rated speed and acceleration: " + beyond);
 }
@@ -461,7 +461,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
   MapReader top(load_yaml_file(path), path, "");
   DaemonConfig c;
   c.source_file = path;
-  Scenario& s = c.run;
+  Scenario& s = c.scenario;
   s.source_file = path;
   s.name = top.text_or("name", "qarmd");
   s.robot = load_robot_model(referenced_file(top, "robot"));
@@ -476,7 +476,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
 
   MapReader backend = top.map("backend");
   c.backend = backend.choice("kind", kBackendNames, std::nullopt);
-  if (c.backend == Backend::Simulated) {
+  if (c.backend == BackendKind::Simulated) {
     if (backend.has("usb")) backend.fail("usb", "applies only to kind: usb");
     if (backend.has("hil")) backend.fail("hil", "applies only to kind: hil");
     MapReader simulated = backend.map("simulated");
@@ -486,7 +486,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
     simulated.finish();
   } else {
     if (backend.has("simulated")) backend.fail("simulated", "applies only to kind: simulated");
-    if (c.backend == Backend::Usb) {
+    if (c.backend == BackendKind::Usb) {
       if (backend.has("hil")) backend.fail("hil", "applies only to kind: hil");
       MapReader usb = backend.map_or_empty("usb");
       read_keys(usb, kUsbKeys, c.usb);
@@ -510,7 +510,7 @@ DaemonConfig load_daemon_config(const std::string& path) {
   read_safety(top, c.safety);
   read_commands(top, c.commands);
   read_motion(top, c);
-  if (c.backend != Backend::Simulated) check_hardware_safety(top, c);
+  if (c.backend != BackendKind::Simulated) check_hardware_safety(top, c);
   check_configured_trajectory(top, c);
   top.finish();
   return c;

@@ -258,7 +258,7 @@ void check_hardware_safety(const MapReader& top, const DaemonConfig& c) {
   };
   const SafetyConfig& s = c.safety;
   if (!s.envelope_fault) fail("envelope_fault", "must be true on a real device (usb, hil)");
-  const auto& joints = c.run.controller.ppc.performance.joints;
+  const auto& joints = c.scenario.controller.ppc.performance.joints;
   for (std::size_t i = 0; i < joints.size() && i < kQarmRatings.size(); ++i) {
     if (s.velocity_limit_factor * joints[i].velocity_bound_rad_s > kQarmRatings[i].velocity_max_rad_s + 1e-9) {
       fail("velocity_limit_factor", "must keep the hard limit, factor x c_2, at most the QArm's rated " +

@@ -18,7 +18,8 @@ namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
-std::string g4(double v) {
+/// `v` to four significant digits, as the refusals print it.
+std::string four_digits(double v) {
   std::array<char, 32> text{};
   std::snprintf(text.data(), text.size(), "%.4g", v);
   return text.data();
@@ -154,13 +155,13 @@ FirstBreach periodic_breach(const controller::JointTrajectory& j, const JointBou
 LoadCancelled::LoadCancelled() : std::runtime_error("the load was cancelled") {}
 
 double goal_margin_rad(const DaemonConfig& config, std::size_t joint) {
-  const auto& joints = config.run.controller.ppc.performance.joints;
+  const auto& joints = config.scenario.controller.ppc.performance.joints;
   const double lambda_inf = joint < joints.size() ? joints[joint].envelope.lambda_inf : 0.0;
   return lambda_inf + config.safety.overshoot_margin_rad;
 }
 
 PositionRange goal_range(const DaemonConfig& config, std::size_t joint) {
-  const controller::JointLimits& l = config.run.robot.limits.at(joint);
+  const controller::JointLimits& l = config.scenario.robot.limits.at(joint);
   const double margin = config.safety.position_margin_rad + goal_margin_rad(config, joint);
   return {l.position_min_rad + margin, l.position_max_rad - margin};
 }
@@ -168,11 +169,11 @@ PositionRange goal_range(const DaemonConfig& config, std::size_t joint) {
 std::string goal_range_text(const DaemonConfig& config, std::size_t joint) {
   const PositionRange r = goal_range(config, joint);
   std::string text = "[";
-  text += g4(r.min_rad);
+  text += four_digits(r.min_rad);
   text += ", ";
-  text += g4(r.max_rad);
+  text += four_digits(r.max_rad);
   text += "] rad: its limits less the goal margin of ";
-  text += g4(goal_margin_rad(config, joint));
+  text += four_digits(goal_margin_rad(config, joint));
   text += " rad (lambda_inf_rad + safety.overshoot_margin_rad)";
   if (config.safety.position_margin_rad > 0.0) text += " and safety.position_margin_rad";
   return text;
@@ -181,9 +182,9 @@ std::string goal_range_text(const DaemonConfig& config, std::size_t joint) {
 std::string trajectory_beyond_limits(const DaemonConfig& config,
                                      const std::vector<controller::JointTrajectory>& trajectory, TrajectoryCheck check,
                                      const std::stop_token& stop) {
-  const Scenario& s = config.run;
-  const bool real = config.backend != Backend::Simulated;
-  const double end = config.run.duration_s > 0.0 ? config.run.duration_s : kInfinity;
+  const Scenario& s = config.scenario;
+  const bool real = config.backend != BackendKind::Simulated;
+  const double end = config.scenario.duration_s > 0.0 ? config.scenario.duration_s : kInfinity;
   double first_t = kInfinity;
   std::string first;
   for (std::size_t i = 0; i < trajectory.size() && i < s.robot.limits.size(); ++i) {
@@ -217,12 +218,12 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
     evaluate_trajectory(std::vector<controller::JointTrajectory>{j}, t, x);
     std::string what;
     if (t == breach.position) {
-      what = "its position " + g4(x.position[0]) + " rad leaves " + goal_range_text(config, i);
+      what = "its position " + four_digits(x.position[0]) + " rad leaves " + goal_range_text(config, i);
     } else if (t == breach.speed) {
-      what = "its velocity " + g4(std::abs(x.velocity[0])) + " rad/s reaches " +
-             (bounds.speed < c2 ? "the QArm's rated speed " : "c_2, ") + g4(bounds.speed) + " rad/s";
+      what = "its velocity " + four_digits(std::abs(x.velocity[0])) + " rad/s reaches " +
+             (bounds.speed < c2 ? "the QArm's rated speed " : "c_2, ") + four_digits(bounds.speed) + " rad/s";
     } else {
-      what = "its acceleration " + g4(std::abs(x.acceleration[0])) + " rad/s^2 exceeds " + g4(bounds.accel) +
+      what = "its acceleration " + four_digits(std::abs(x.acceleration[0])) + " rad/s^2 exceeds " + four_digits(bounds.accel) +
              " rad/s^2 (motion.acceleration_max_rad_s2" + (real ? ", at most the QArm's rated pi/3)" : ")");
     }
     std::array<char, 128> where{};
@@ -240,7 +241,7 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
 
 controller::MoveLimits move_limits(const DaemonConfig& config) {
   controller::MoveLimits limits;
-  const auto& joints = config.run.controller.ppc.performance.joints;
+  const auto& joints = config.scenario.controller.ppc.performance.joints;
   for (std::size_t i = 0; i < joints.size(); ++i) {
     const double rated = kQarmRatings[std::min(i, kQarmRatings.size() - 1)].velocity_max_rad_s;
     limits.speed_rad_s.push_back(config.motion.speed_fraction * std::min(joints[i].velocity_bound_rad_s, rated));

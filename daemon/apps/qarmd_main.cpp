@@ -39,9 +39,9 @@ void print_histogram_row(const char* name, const LatencyHistogram& h) {
 
 void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon, const DaemonResult& r) {
   const auto& loop = daemon.loop();
-  const double sim_s = static_cast<double>(r.cycles) * config.run.period_s();
+  const double sim_s = static_cast<double>(r.cycles) * config.scenario.period_s();
   std::printf("qarmd: %ld cycles (%.3f s at %.0f Hz, %s clock), final state %.*s\n", r.cycles, sim_s,
-              config.run.rate_hz(), std::string(qarm::config::to_string(config.loop.clock)).c_str(),
+              config.scenario.rate_hz(), std::string(qarm::config::to_string(config.loop.clock)).c_str(),
               static_cast<int>(to_string(r.state).size()), to_string(r.state).data());
   std::printf("telemetry: %ld samples written, %ld dropped, in %s\n", r.samples_written, r.samples_dropped,
               config.telemetry.directory.c_str());
@@ -164,7 +164,7 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "qarmd: configuration error: %s\n", e.what());
     return kExitConfigError;
   }
-  if (duration) config.run.duration_s = *duration;
+  if (duration) config.scenario.duration_s = *duration;
   if (!clock_name.empty()) {
     config.loop.clock = *qarm::controller::value_in(qarm::config::kClockNames, clock_name);
   }
@@ -198,7 +198,7 @@ int run(int argc, char** argv) {
   // (docs/daemon.md, "Over a stall"); a real device never does.
   PausingClock simulated_arm_clock(real_clock);
   const bool real = config.loop.clock == qarm::config::ClockKind::Real;
-  const bool pausing = real && config.backend == qarm::config::Backend::Simulated &&
+  const bool pausing = real && config.backend == qarm::config::BackendKind::Simulated &&
                        config.loop.overruns.action == qarm::config::OverrunAction::Count;
   LoopClock& clock = pausing ? static_cast<LoopClock&>(simulated_arm_clock)
                      : real  ? static_cast<LoopClock&>(real_clock)
@@ -232,9 +232,9 @@ int run(int argc, char** argv) {
     options.live_status = !journal && isatty(STDOUT_FILENO) == 1;
     options.logger = logger;
     logger->info(
-        "{}: {} on the {} at {:.0f} Hz, {}", config_path, config.run.controller.law, backend->description(),
-        config.run.rate_hz(),
-        config.run.duration_s > 0 ? fmt::format("for {:.3f} s", config.run.duration_s) : std::string("until stopped"));
+        "{}: {} on the {} at {:.0f} Hz, {}", config_path, config.scenario.controller.law, backend->description(),
+        config.scenario.rate_hz(),
+        config.scenario.duration_s > 0 ? fmt::format("for {:.3f} s", config.scenario.duration_s) : std::string("until stopped"));
     Daemon daemon(config, backend->hardware(), clock, backend->truth(), options);
     daemon.start();
     ServiceNotifier notifier;

@@ -37,10 +37,10 @@ void state_at(double t, const controller::ReferenceSample& ref, controller::Join
 
 void BM_ControllerStepWithDynamics(benchmark::State& bench) {
   const auto& c = shipped();
-  controller::RigidBodyDynamics nominal(c.run.robot, c.run.controller_model);
-  auto law = config::make_controller(c.run.controller, nominal);
+  controller::RigidBodyDynamics nominal(c.scenario.robot, c.scenario.controller_model);
+  auto law = config::make_controller(c.scenario.controller, nominal);
   controller::JointState s;
-  s.position = c.run.initial.position;
+  s.position = c.scenario.initial.position;
   s.velocity.setZero(4);
   controller::ReferenceSample ref;
   controller::JointVector tau = controller::JointVector::Zero(4);
@@ -48,7 +48,7 @@ void BM_ControllerStepWithDynamics(benchmark::State& bench) {
   long k = 0;
   for (auto _ : bench) {
     const double t = 2.0 + static_cast<double>(k++ % 25000) * 0.002;  // after T_p, over 50 s
-    controller::evaluate_trajectory(c.run.trajectory, t, ref);
+    controller::evaluate_trajectory(c.scenario.trajectory, t, ref);
     state_at(t, ref, s);
     benchmark::DoNotOptimize(law->step(t, s, ref, tau));
     benchmark::ClobberMemory();
@@ -58,8 +58,8 @@ BENCHMARK(BM_ControllerStepWithDynamics);
 
 void BM_DynamicsMassCoriolisGravity(benchmark::State& bench) {
   const auto& c = shipped();
-  controller::RigidBodyDynamics dyn(c.run.robot, c.run.controller_model);
-  controller::JointVector q = c.run.initial.position;
+  controller::RigidBodyDynamics dyn(c.scenario.robot, c.scenario.controller_model);
+  controller::JointVector q = c.scenario.initial.position;
   controller::JointVector dq = controller::JointVector::Constant(4, 0.3);
   controller::JointMatrix m;
   controller::JointVector cdq, g;
@@ -76,8 +76,8 @@ BENCHMARK(BM_DynamicsMassCoriolisGravity);
 // The same three by the plant's recursive Newton-Euler passes, with its rotor inertia.
 void BM_PlantDynamicsMassCoriolisGravity(benchmark::State& bench) {
   const auto& c = shipped();
-  controller::ChainDynamics dyn(c.run.robot, c.run.plant.true_model);
-  controller::JointVector q = c.run.initial.position;
+  controller::ChainDynamics dyn(c.scenario.robot, c.scenario.plant.true_model);
+  controller::JointVector q = c.scenario.initial.position;
   controller::JointVector dq = controller::JointVector::Constant(4, 0.3);
   controller::JointMatrix m;
   controller::JointVector cdq, g;
@@ -94,7 +94,7 @@ void BM_SupervisorChecks(benchmark::State& bench) {
   const daemon::LoopSettings settings = daemon::loop_settings(c);
   daemon::Supervisor sup(settings.safety, settings.robot, settings.law.performance, settings.period_s());
   controller::JointState s;
-  s.position = c.run.initial.position;
+  s.position = c.scenario.initial.position;
   s.velocity.setZero(4);
   controller::ReferenceSample ref;
   controller::JointVector tau = controller::JointVector::Constant(4, 1.0);
@@ -102,7 +102,7 @@ void BM_SupervisorChecks(benchmark::State& bench) {
   long k = 0;
   for (auto _ : bench) {
     const double t = 2.0 + static_cast<double>(k++ % 25000) * 0.002;
-    controller::evaluate_trajectory(c.run.trajectory, t, ref);
+    controller::evaluate_trajectory(c.scenario.trajectory, t, ref);
     state_at(t, ref, s);
     benchmark::DoNotOptimize(sup.check_reading(t, s, ref));
     benchmark::DoNotOptimize(sup.check_command(tau));
@@ -114,7 +114,7 @@ BENCHMARK(BM_SupervisorChecks);
 // so the arm swings under gravity and friction).
 void BM_PlantPeriod(benchmark::State& bench) {
   const auto& c = shipped();
-  sim::SimulatedPlant plant(c.run.robot, c.run.plant, c.run.initial);
+  sim::SimulatedPlant plant(c.scenario.robot, c.scenario.plant, c.scenario.initial);
   const controller::JointVector tau = controller::JointVector::Zero(4);
   for (auto _ : bench) {
     if (!plant.advance(tau, 0.002)) {

@@ -33,11 +33,11 @@ void expect_daemon_error(const std::string& from, const std::string& to, const s
 
 TEST(DaemonConfig, LoadsTheShippedConfiguration) {
   const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd.yaml"));
-  EXPECT_EQ(c.backend, config::Backend::Simulated);
-  EXPECT_DOUBLE_EQ(c.run.rate_hz(), 500.0);
-  EXPECT_EQ(c.run.period_ns, 2'000'000);
-  EXPECT_DOUBLE_EQ(c.run.period_s(), 0.002);
-  EXPECT_DOUBLE_EQ(c.run.controller.ppc.control_period_s, 0.002);
+  EXPECT_EQ(c.backend, config::BackendKind::Simulated);
+  EXPECT_DOUBLE_EQ(c.scenario.rate_hz(), 500.0);
+  EXPECT_EQ(c.scenario.period_ns, 2'000'000);
+  EXPECT_DOUBLE_EQ(c.scenario.period_s(), 0.002);
+  EXPECT_DOUBLE_EQ(c.scenario.controller.ppc.control_period_s, 0.002);
   EXPECT_EQ(c.loop.clock, config::ClockKind::Real);
   EXPECT_EQ(c.loop.priority, 80);
   EXPECT_EQ(c.loop.cpu, 1);
@@ -46,26 +46,26 @@ TEST(DaemonConfig, LoadsTheShippedConfiguration) {
   EXPECT_EQ(c.loop.overruns.max_in_window, 10);
   EXPECT_EQ(c.loop.overruns.window_cycles, 500);
   EXPECT_EQ(c.telemetry.directory, "out/qarmd");
-  EXPECT_EQ(c.run.telemetry_decimation, 1);
+  EXPECT_EQ(c.scenario.telemetry_decimation, 1);
   EXPECT_DOUBLE_EQ(c.safety.velocity_limit_factor, 1.2);
   EXPECT_DOUBLE_EQ(c.safety.torque_overload_s, 0.1);
   EXPECT_DOUBLE_EQ(c.safety.stop.decelerate_s, 0.5);
   EXPECT_DOUBLE_EQ(c.safety.stop.hold_s, 0.5);
-  ASSERT_EQ(c.run.trajectory.size(), 4u);
-  EXPECT_DOUBLE_EQ(c.run.initial.position[1], 0.3);
-  EXPECT_TRUE(c.run.plant.friction);
-  EXPECT_DOUBLE_EQ(c.run.plant.delta_gravity, 0.3);
-  EXPECT_EQ(c.run.controller.law, "adaptive_ppc");
+  ASSERT_EQ(c.scenario.trajectory.size(), 4u);
+  EXPECT_DOUBLE_EQ(c.scenario.initial.position[1], 0.3);
+  EXPECT_TRUE(c.scenario.plant.friction);
+  EXPECT_DOUBLE_EQ(c.scenario.plant.delta_gravity, 0.3);
+  EXPECT_EQ(c.scenario.controller.law, "adaptive_ppc");
 }
 
 TEST(DaemonConfig, LoadsTheRobotPcConfiguration) {
   const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd_hw.yaml"));
-  EXPECT_EQ(c.backend, config::Backend::Usb);
+  EXPECT_EQ(c.backend, config::BackendKind::Usb);
   EXPECT_EQ(c.loop.realtime, config::RealtimePolicy::Required);
   EXPECT_EQ(c.loop.clock, config::ClockKind::Real);
   EXPECT_EQ(c.usb.vendor_id, 0x1209);
-  EXPECT_TRUE(c.run.controller_model.include_rotor_inertia);
-  EXPECT_DOUBLE_EQ(c.run.controller.ppc.performance.joints[1].velocity_bound_rad_s, 1.0);
+  EXPECT_TRUE(c.scenario.controller_model.include_rotor_inertia);
+  EXPECT_DOUBLE_EQ(c.scenario.controller.ppc.performance.joints[1].velocity_bound_rad_s, 1.0);
   EXPECT_EQ(c.safety.hal_error_cycles, 3);
 }
 
@@ -93,7 +93,7 @@ TEST(DaemonConfig, RefusesARealDeviceWithAnUnboundedOrTooFastJoint) {
   // Every shipped configuration for a real device passes.
   for (const char* daemon_file : {"config/qarmd_hw.yaml", "config/qarmd_hil.yaml"}) {
     const config::DaemonConfig c = load_daemon_config(source_path(daemon_file));
-    for (const auto& j : c.run.controller.ppc.performance.joints) EXPECT_LE(j.velocity_bound_rad_s, 1.5708);
+    for (const auto& j : c.scenario.controller.ppc.performance.joints) EXPECT_LE(j.velocity_bound_rad_s, 1.5708);
   }
 }
 
@@ -110,9 +110,9 @@ TEST(DaemonConfig, RefusesARealDeviceWhoseEnvelopeStartIsNotPlanned) {
                        line_of(gains_text, "envelope_start: fixed")});
   // The shipped ones plan it, within the default bounds.
   const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd_hw.yaml"));
-  EXPECT_EQ(c.run.controller.ppc.performance.start_rule, controller::EnvelopeStartRule::Planned);
-  EXPECT_DOUBLE_EQ(c.run.controller.ppc.performance.h_u_max, 100.0);
-  EXPECT_DOUBLE_EQ(c.run.controller.ppc.performance.preset_time_max_s, 30.0);
+  EXPECT_EQ(c.scenario.controller.ppc.performance.start_rule, controller::EnvelopeStartRule::Planned);
+  EXPECT_DOUBLE_EQ(c.scenario.controller.ppc.performance.h_u_max, 100.0);
+  EXPECT_DOUBLE_EQ(c.scenario.controller.ppc.performance.preset_time_max_s, 30.0);
 }
 
 // Probe 6 of docs/security.md: on a real device no file raises the QArm's ratings or switches
@@ -248,14 +248,14 @@ TEST(DaemonConfig, ARealDevicesFinalEnvelopeIsAtLeastTwoEncoderCounts) {
 // Probe 6: the configured trajectory is checked at load as `start FILE` checks a client's.
 TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) {
   const config::DaemonConfig hw = load_daemon_config(source_path("config/qarmd_hw.yaml"));
-  EXPECT_EQ(config::trajectory_beyond_limits(hw, hw.run.trajectory), "");
-  std::vector<controller::JointTrajectory> t = hw.run.trajectory;
+  EXPECT_EQ(config::trajectory_beyond_limits(hw, hw.scenario.trajectory), "");
+  std::vector<controller::JointTrajectory> t = hw.scenario.trajectory;
   t[0].kind = controller::TrajectoryKind::Sinusoid;
   t[0].amplitude_rad = 4.0;  // the 4 rad sinusoid on Q1, at 0.42 rad/s
   t[0].period_s = 60.0;      // past Q1's goal range (2.863 rad: the limit less both margins) at 7.618 s
   EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 1 at t = 7.618"), std::string::npos)
       << config::trajectory_beyond_limits(hw, t);
-  t[0] = hw.run.trajectory[0];
+  t[0] = hw.scenario.trajectory[0];
   t[3].kind = controller::TrajectoryKind::Sinusoid;
   t[3].amplitude_rad = 0.5;
   t[3].period_s = 2.0;  // 1.57 rad/s: c_2 = 1 on the arm
@@ -271,7 +271,7 @@ TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) 
   // A ramp of 1 urad/s under a 0.1 rad sinusoid leaves Q1's goal range (2.863 rad: the limit
   // less safety.position_margin_rad and the goal margin) between 2.763e6 s and 2.963e6 s: found
   // there, not missed between far-apart samples.
-  t[3] = hw.run.trajectory[3];
+  t[3] = hw.scenario.trajectory[3];
   t[0].kind = controller::TrajectoryKind::PaperExperiment;
   t[0].amplitude_rad = 0.1;
   t[0].period_s = 10.0;
@@ -312,15 +312,15 @@ TEST(DaemonConfig, PlannedEnvelopeBoundsHaveTheirRules) {
 TEST(DaemonConfig, DescribesTheSameRunAsTheScenarioItMirrors) {
   const config::DaemonConfig c = load_daemon_config(source_path("config/qarmd.yaml"));
   const config::Scenario s = config::load_scenario(source_path("config/scenarios/qarm_sim_500hz.yaml"));
-  EXPECT_EQ(c.run.initial.position, s.initial.position);
-  EXPECT_EQ(c.run.plant.substeps, s.plant.substeps);
-  EXPECT_EQ(c.run.plant.encoder_quantisation, s.plant.encoder_quantisation);
-  EXPECT_EQ(c.run.plant.torque_saturation, s.plant.torque_saturation);
-  EXPECT_EQ(c.run.controller.source_file, s.controller.source_file);
+  EXPECT_EQ(c.scenario.initial.position, s.initial.position);
+  EXPECT_EQ(c.scenario.plant.substeps, s.plant.substeps);
+  EXPECT_EQ(c.scenario.plant.encoder_quantisation, s.plant.encoder_quantisation);
+  EXPECT_EQ(c.scenario.plant.torque_saturation, s.plant.torque_saturation);
+  EXPECT_EQ(c.scenario.controller.source_file, s.controller.source_file);
   for (std::size_t i = 0; i < 4; ++i) {
-    EXPECT_EQ(c.run.trajectory[i].kind, s.trajectory[i].kind);
-    EXPECT_EQ(c.run.trajectory[i].amplitude_rad, s.trajectory[i].amplitude_rad);
-    EXPECT_EQ(c.run.trajectory[i].period_s, s.trajectory[i].period_s);
+    EXPECT_EQ(c.scenario.trajectory[i].kind, s.trajectory[i].kind);
+    EXPECT_EQ(c.scenario.trajectory[i].amplitude_rad, s.trajectory[i].amplitude_rad);
+    EXPECT_EQ(c.scenario.trajectory[i].period_s, s.trajectory[i].period_s);
   }
 }
 
@@ -332,15 +332,15 @@ TEST(DaemonConfig, AppliesDefaultsToOptionalSections) {
                            "backend: {kind: simulated, simulated: {initial_state: {q_rad: [0, 0, 0, 0]}}}\n"
                            "telemetry: {directory: out}\n";
   const config::DaemonConfig c = load_daemon_config(write_file("qarmd.yaml", text));
-  EXPECT_DOUBLE_EQ(c.run.rate_hz(), 500.0);
+  EXPECT_DOUBLE_EQ(c.scenario.rate_hz(), 500.0);
   EXPECT_EQ(c.loop.clock, config::ClockKind::Real);
-  EXPECT_DOUBLE_EQ(c.run.duration_s, 0.0);
+  EXPECT_DOUBLE_EQ(c.scenario.duration_s, 0.0);
   EXPECT_EQ(c.loop.cpu, -1);
   EXPECT_EQ(c.loop.realtime, config::RealtimePolicy::BestEffort);
   EXPECT_EQ(c.telemetry.queue_capacity, 8192);
   EXPECT_TRUE(c.safety.envelope_fault);
   EXPECT_EQ(c.safety.hal_error_cycles, 1);
-  EXPECT_FALSE(c.run.plant.friction);
+  EXPECT_FALSE(c.scenario.plant.friction);
 }
 
 TEST(DaemonConfig, RejectsLoopValuesOutOfRange) {
@@ -403,7 +403,7 @@ TEST(DaemonConfig, ReadsTheUsbBackend) {
   const config::DaemonConfig c = load_daemon_config(
       write_file("qarmd.yaml",
                  usb_text("  usb: {vendor_id: 0x1209, product_id: 0x0002, serial: QARM-7, transfer_timeout_ms: 2}")));
-  EXPECT_EQ(c.backend, config::Backend::Usb);
+  EXPECT_EQ(c.backend, config::BackendKind::Usb);
   EXPECT_EQ(c.usb.vendor_id, 0x1209);
   EXPECT_EQ(c.usb.product_id, 2);
   EXPECT_EQ(c.usb.serial, "QARM-7");
@@ -563,7 +563,7 @@ TEST(DaemonConfig, MotionKeepsTheRatedAccelerationOnTheArmAndHomeInsideTheLimits
   const controller::MoveLimits limits = config::move_limits(sim);
   EXPECT_DOUBLE_EQ(
       limits.speed_rad_s[1],
-      0.5 * std::min(sim.run.controller.ppc.performance.joints[1].velocity_bound_rad_s, std::numbers::pi / 2));
+      0.5 * std::min(sim.scenario.controller.ppc.performance.joints[1].velocity_bound_rad_s, std::numbers::pi / 2));
   std::string hw_text = read_text(source_path("config/qarmd_hw.yaml"));
   hw_text = replaced(hw_text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
   hw_text = replaced(hw_text, "gains: gains/qarm_hw.yaml", "gains: " + source_path("config/gains/qarm_hw.yaml"));

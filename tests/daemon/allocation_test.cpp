@@ -46,7 +46,7 @@ long allocations_during_run(config::Scenario scenario, long cycles, bool faults 
   scenario.duration_s = static_cast<double>(cycles) * scenario.period_s();
   const config::DaemonConfig c = offline_config(scenario);
   VirtualClock clock;
-  SimulatedBackend backend(c.run, clock);
+  SimulatedBackend backend(c.scenario, clock);
   DiscardingSink sink;
   const std::unique_ptr<ControlLoop> made = make_loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{mode});
   ControlLoop& loop = *made;
@@ -144,7 +144,7 @@ TEST(Allocation, ARefusedStartDoesNotAllocate) {
   s.duration_s = 1.0;
   const config::DaemonConfig c = offline_config(s);
   VirtualClock clock;
-  SimulatedBackend backend(c.run, clock);
+  SimulatedBackend backend(c.scenario, clock);
   DiscardingSink sink;
   const std::unique_ptr<ControlLoop> made = make_loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{});
   ControlLoop& loop = *made;
@@ -199,7 +199,7 @@ class CountingHardware final : public hal::JointHardware {
 // counts the loop thread's allocations from its 20th read; constructed once it has run 30 cycles.
 struct CountedService {
   explicit CountedService(const config::DaemonConfig& c)
-      : backend(c.run, clock), hardware(backend, 20), daemon(c, hardware, clock, &backend, test::quiet_options(c)) {
+      : backend(c.scenario, clock), hardware(backend, 20), daemon(c, hardware, clock, &backend, test::quiet_options(c)) {
     daemon.start();
     test::wait_for_status(c.commands.socket_path, [](const nlohmann::json& x) { return x.value("cycle", 0L) > 30; });
   }
@@ -266,7 +266,7 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateOnTheRealClockEither) {
   c.loop.overruns = test::kCountOverrunsOnly;
   c.loop.cpu = -1;
   MonotonicClock clock;
-  SimulatedBackend backend(c.run, clock);
+  SimulatedBackend backend(c.scenario, clock);
   CountingHardware counter(backend, 50, 650);
   Daemon d(c, counter, clock, &backend, test::quiet_options(c));
   d.start();

@@ -377,7 +377,7 @@ TEST(CommandSocket, APlainStartAfterAMoveRunsTheConfiguredTrajectory) {
   const json running = s.status([](const json& x) { return state_of(x) == "running" && x.value("t", 0.0) > 0.5; });
   EXPECT_EQ(running["trajectory"], s.config.source_file);
   controller::ReferenceSample r;
-  controller::evaluate_trajectory(s.config.run.trajectory, running["reference_time"].get<double>(), r);
+  controller::evaluate_trajectory(s.config.scenario.trajectory, running["reference_time"].get<double>(), r);
   EXPECT_NEAR(running["joints"][1]["q_ref"].get<double>(), r.position[1], 0.02);
 }
 
@@ -604,7 +604,7 @@ TEST(CommandSocket, AnInvalidReloadKeepsTheRunningGains) {
   const json st = s.status([](const json& x) { return x.value("t", 0.0) > 0.5; });
   EXPECT_EQ(state_of(st), "running");
   EXPECT_EQ(st["reloads"], 0);
-  EXPECT_EQ(st["gains"], s.config.run.controller.source_file);
+  EXPECT_EQ(st["gains"], s.config.scenario.controller.source_file);
 }
 
 struct ReloadRun {
@@ -1008,7 +1008,7 @@ TEST(CommandSocket, ASecondQarmdOnTheSameSocketIsRefused) {
   Service first(service_config());
   config::DaemonConfig c = service_config();
   VirtualClock clock;
-  SimulatedBackend backend(c.run, clock);
+  SimulatedBackend backend(c.scenario, clock);
   Daemon second(c, backend, clock, &backend, test::quiet_options(c));
   try {
     second.start();

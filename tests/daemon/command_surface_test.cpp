@@ -155,7 +155,7 @@ TEST(CommandSurface, GoalsStayTheGoalMarginInsideEachLimit) {
   c.safety.stop = {0.2, 0.1};
   Service s(c);
   s.status([](const json& x) { return x.value("cycle", 0L) > 10; });
-  const double limit = c.run.robot.limits[2].position_max_rad;
+  const double limit = c.scenario.robot.limits[2].position_max_rad;
   const config::PositionRange range = config::goal_range(c, 2);
   EXPECT_NEAR(limit - range.max_rad, 0.005 + 0.004, 1e-12) << "lambda_inf 0.005 rad and the 0.004 rad default";
   const json at_limit = s.ask({{"cmd", "move-to"}, {"q_rad", {0.0, 0.3, limit, 0.0}}});
@@ -240,7 +240,7 @@ TEST(CommandSurface, AFloodOfStreamConnectionsLogsALineASecond) {
 /// The shipped simulated arm with joint `joint` starting `outside` rad beyond its upper limit.
 config::DaemonConfig outside_config(int joint, double outside) {
   config::DaemonConfig c = service_config();
-  c.run.initial.position[joint] = c.run.robot.limits[static_cast<std::size_t>(joint)].position_max_rad + outside;
+  c.scenario.initial.position[joint] = c.scenario.robot.limits[static_cast<std::size_t>(joint)].position_max_rad + outside;
   return c;
 }
 
@@ -356,7 +356,7 @@ TEST(CommandSurface, ARunWhoseTelemetryCannotBeCreatedIsRefusedBeforeTorque) {
 TEST(CommandSurface, SighupReloadsTheConfiguredGainFile) {
   Service s(service_config());
   s.status([](const json& x) { return x.value("cycle", 0L) > 10; });
-  const std::string configured = s.config.run.controller.source_file;
+  const std::string configured = s.config.scenario.controller.source_file;
   const std::string other = test::write_file("other_gains.yaml", test::read_whole_file(configured));
   const json reloaded = s.ask({{"cmd", "reload"}, {"gains", other}});
   ASSERT_TRUE(reloaded.value("ok", false)) << reloaded.dump();

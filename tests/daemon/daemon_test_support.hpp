@@ -27,7 +27,7 @@ namespace qarm::test {
 inline config::DaemonConfig daemon_config(double duration_s, bool immediate_stop = true) {
   config::DaemonConfig c = config::load_daemon_config(source_path("config/qarmd.yaml"));
   c.loop.clock = config::ClockKind::Virtual;
-  c.run.duration_s = duration_s;
+  c.scenario.duration_s = duration_s;
   c.telemetry.directory = (scratch_directory() / "telemetry").string();
   c.commands.socket_path.clear();                         // tests that talk to qarmd give it a socket of their own
   c.commands.stream_socket_path.clear();                  // and a stream socket
@@ -92,7 +92,7 @@ class LateClock final : public daemon::VirtualClock {
 /// while it runs.
 struct RunningDaemon {
   explicit RunningDaemon(const config::DaemonConfig& c)
-      : backend(c.run, clock), daemon(c, backend, clock, &backend, quiet_options(c)) {
+      : backend(c.scenario, clock), daemon(c, backend, clock, &backend, quiet_options(c)) {
     daemon.start();
   }
   daemon::VirtualClock clock;
@@ -104,7 +104,7 @@ struct RunningDaemon {
 /// (it gets the plant's backend and returns what the loop talks to).
 inline daemon::DaemonResult run_daemon(const config::DaemonConfig& c, daemon::LoopClock& clock,
                                        const std::function<hal::JointHardware&(daemon::SimulatedBackend&)>& wrap = {}) {
-  daemon::SimulatedBackend backend(c.run, clock);
+  daemon::SimulatedBackend backend(c.scenario, clock);
   hal::JointHardware& hardware = wrap ? wrap(backend) : backend;
   daemon::Daemon d(c, hardware, clock, &backend, quiet_options(c));
   d.start();

@@ -49,7 +49,7 @@ inline config::DaemonConfig hil_daemon_config(double duration_s, config::HilDriv
   c.loop.clock = config::ClockKind::Virtual;
   c.loop.realtime = config::RealtimePolicy::BestEffort;
   c.loop.cpu = -1;
-  c.run.duration_s = duration_s;
+  c.scenario.duration_s = duration_s;
   c.telemetry.directory = (scratch_directory() / "telemetry").string();
   c.commands.socket_path.clear();
   c.commands.stream_socket_path.clear();
@@ -64,7 +64,7 @@ struct FakeHilBoard {
       : library(kFakeHilLibrary) {
     if (control.reset != nullptr) control.reset();
     set_fake_hil_environment(q, faults);
-    driver = std::make_unique<hal::HilDriver>(library, c.run.robot, daemon::hil_driver_options(c.hil));
+    driver = std::make_unique<hal::HilDriver>(library, c.scenario.robot, daemon::hil_driver_options(c.hil));
     driver->connect();
   }
   const fake_hil::FakeHilApi& control = fake_hil::fake_hil();  ///< the fake's own functions

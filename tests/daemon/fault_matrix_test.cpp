@@ -128,7 +128,7 @@ void measure(const DaemonResult& r, const config::DaemonConfig& c, const Recorde
   row.injected = injected;
   row.state = std::string(to_string(r.state));
   row.reason = r.fault ? std::string(to_string(r.fault->finding.reason)) : std::string();
-  row.detected = r.fault ? std::lround(r.fault->t_s / c.run.period_s()) : -1;
+  row.detected = r.fault ? std::lround(r.fault->t_s / c.scenario.period_s()) : -1;
   row.torque_after = r.fault ? rec.peak_from(row.detected) : 0.0;
   check_telemetry(c.telemetry.directory + "/telemetry.csv", r.cycles, row);
 }
@@ -161,10 +161,10 @@ Row usb_row(const char* name, const std::function<void(sim::QflexDeviceEmulator&
   config::DaemonConfig c = matrix_config(4.0);
   c.safety.hal_error_cycles = 3;
   VirtualClock clock;
-  sim::SimulatedPlant plant(c.run.robot, c.run.plant, c.run.initial);
-  sim::QflexDeviceEmulator device(plant, c.run.robot);
+  sim::SimulatedPlant plant(c.scenario.robot, c.scenario.plant, c.scenario.initial);
+  sim::QflexDeviceEmulator device(plant, c.scenario.robot);
   sim::InProcessTransport transport(device, [&clock] { return clock.now_ns() / 1000; });
-  hal::QflexDriver driver(transport, c.run.robot);
+  hal::QflexDriver driver(transport, c.scenario.robot);
   driver.connect();
   Recorder recorder(
       driver, kInjectAt, [&] { inject(device); }, swallow_writes);
@@ -227,7 +227,7 @@ Row bad_reload_row() {
   config::DaemonConfig c = matrix_config(8.0);
   c.commands.socket_path = (test::scratch_directory() / "qarmd.sock").string();
   VirtualClock clock;
-  SimulatedBackend backend(c.run, clock);
+  SimulatedBackend backend(c.scenario, clock);
   Recorder recorder(backend, kInjectAt, nullptr);
   Daemon d(c, recorder, clock, &backend, test::quiet_options(c));
   d.start();

@@ -11,7 +11,7 @@ namespace {
 
 TEST(LoopSetup, TheLawTheEstimatorAndTheStreamRunAtTheLoopsOnePeriod) {
   config::DaemonConfig c = test::daemon_config(1.0);
-  c.run.period_ns = 1'000'000;  // 1 kHz, as `loop.rate_hz: 1000` says
+  c.scenario.period_ns = 1'000'000;  // 1 kHz, as `loop.rate_hz: 1000` says
   c.commands.stream_timeout_s = 0.25;
   const LoopParts parts = loop_parts(c);
   const LoopSettings& s = parts.settings;
@@ -22,7 +22,7 @@ TEST(LoopSetup, TheLawTheEstimatorAndTheStreamRunAtTheLoopsOnePeriod) {
   EXPECT_DOUBLE_EQ(s.stream.period_s, 0.001);
   EXPECT_DOUBLE_EQ(s.stream.timeout_s, 0.25);
   EXPECT_DOUBLE_EQ(s.duration_s, 1.0);
-  EXPECT_EQ(s.telemetry_decimation, c.run.telemetry_decimation);
+  EXPECT_EQ(s.telemetry_decimation, c.scenario.telemetry_decimation);
   ASSERT_TRUE(parts.law);
   ASSERT_TRUE(parts.nominal);
   // The stream is held to the goal ranges, and the supervisor to the limits less the margin.

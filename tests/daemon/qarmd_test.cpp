@@ -237,7 +237,7 @@ TEST(Qarmd, ASlewedVelocityDemandKeepsTheWristInsideItsBoundBehindTheServosLag) 
 // before the torque was ever on; summary.json is still written.
 TEST(Qarmd, ARefusedStartExitsSixBeforeAnyTorque) {
   config::DaemonConfig c = test::daemon_config(5.0);
-  c.run.initial.position[0] = 2.9;  // Q1 2.9 rad from its reference: the 500 Hz envelope needs T_p of minutes
+  c.scenario.initial.position[0] = 2.9;  // Q1 2.9 rad from its reference: the 500 Hz envelope needs T_p of minutes
   VirtualClock clock;
   const DaemonResult r = test::run_daemon(c, clock);
   EXPECT_EQ(r.exit_code, kExitStartRefused);
@@ -255,8 +255,8 @@ TEST(Qarmd, TheSupervisorLetsEveryGridCornerRun) {
     for (const double q3 : {-0.5, 0.5}) {
       SCOPED_TRACE(testing::Message() << "q2 = " << q2 << ", q3 = " << q3);
       config::DaemonConfig c = test::daemon_config(20.0);
-      c.run.initial.position[1] = q2;
-      c.run.initial.position[2] = q3;
+      c.scenario.initial.position[1] = q2;
+      c.scenario.initial.position[2] = q3;
       VirtualClock clock;
       const DaemonResult r = test::run_daemon(c, clock);
       EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
@@ -288,7 +288,7 @@ TEST_P(InjectedFaults, EndLatchedWithTorqueOffAndCompleteTelemetry) {
   EXPECT_EQ(r.exit_code, kExitFault);
   EXPECT_EQ(r.state, SupervisorState::Fault);
   EXPECT_EQ(to_string(r.fault->finding.reason), f.reason);
-  const long detected = std::lround(r.fault->t_s / c.run.period_s());
+  const long detected = std::lround(r.fault->t_s / c.scenario.period_s());
   EXPECT_GE(detected, f.from_cycle);
   EXPECT_LE(detected, f.from_cycle + f.max_detection_cycles);
   if (f.joint >= 0) {
@@ -330,7 +330,7 @@ TEST(Qarmd, NeverToleratesADeviceFault) {
   test::InjectedRun run = test::run_with_fault(c, clock, InjectedFault::DeviceFault, 1000, -1, 0.0);
   ASSERT_TRUE(run.result.fault);
   EXPECT_EQ(run.result.fault->finding.reason, Reason::HalDeviceFault);
-  EXPECT_NEAR(run.result.fault->t_s, 1000 * c.run.period_s(), 1e-9);
+  EXPECT_NEAR(run.result.fault->t_s, 1000 * c.scenario.period_s(), 1e-9);
   EXPECT_FALSE(run.hardware->enabled());
 }
 
@@ -343,7 +343,7 @@ TEST(Qarmd, ToleratesFailedReadsUpToTheConfiguredCountThenFaults) {
   FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault);
   EXPECT_EQ(r.fault->finding.reason, Reason::HalTimeout);
-  EXPECT_NEAR(r.fault->t_s, 1002 * c.run.period_s(), 1e-9);
+  EXPECT_NEAR(r.fault->t_s, 1002 * c.scenario.period_s(), 1e-9);
   EXPECT_LT(injector->last_nonzero_write_cycle(), 1000);  // a stale reading runs no law
   EXPECT_EQ(test::telemetry_rows(c).size(), 1003u);
 }
@@ -548,13 +548,13 @@ namespace {
 // The loop driving the USB driver, which talks the protocol to the device emulator.
 TEST(QarmdUsb, TenSecondsOfS2ThroughTheDriverAndTheDeviceEmulator) {
   config::DaemonConfig c = test::daemon_config(10.0);
-  c.run.initial.position[1] = 0.1;  // S2
-  c.run.initial.position[2] = 0.1;
+  c.scenario.initial.position[1] = 0.1;  // S2
+  c.scenario.initial.position[2] = 0.1;
   VirtualClock clock;
-  sim::SimulatedPlant plant(c.run.robot, c.run.plant, c.run.initial);
-  sim::QflexDeviceEmulator device(plant, c.run.robot);
+  sim::SimulatedPlant plant(c.scenario.robot, c.scenario.plant, c.scenario.initial);
+  sim::QflexDeviceEmulator device(plant, c.scenario.robot);
   sim::InProcessTransport transport(device, [&clock] { return clock.now_ns() / 1000; });
-  hal::QflexDriver driver(transport, c.run.robot);
+  hal::QflexDriver driver(transport, c.scenario.robot);
   driver.connect();
   Daemon d(c, driver, clock, nullptr, test::quiet_options(c));
   d.start();

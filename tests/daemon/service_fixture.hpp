@@ -75,7 +75,7 @@ class SwitchableHardware final : public hal::JointHardware {
 struct Service {
   explicit Service(config::DaemonConfig c, std::shared_ptr<spdlog::logger> logger = nullptr)
       : config(std::move(c)),
-        backend(config.run, clock),
+        backend(config.scenario, clock),
         hardware(backend),
         daemon(config, hardware, clock, &backend, options(config, std::move(logger))) {
     daemon.start();

@@ -390,7 +390,7 @@ config::DaemonConfig stream_config() {
 struct StreamService {
   explicit StreamService(config::DaemonConfig c)
       : config(std::move(c)),
-        backend(config.run, clock),
+        backend(config.scenario, clock),
         hardware(backend),
         daemon(config, hardware, clock, &backend, test::quiet_options(config)) {
     daemon.start();
@@ -668,7 +668,7 @@ TEST(StreamSocket, AStreamDrivingAJointToItsLimitStopsTheArmInsideIt) {
   const std::optional<stream::State> first = s.step_and_read(client);
   ASSERT_TRUE(first);
   const stream::Joints centre = first->q_ref;
-  const double limit = s.config.run.robot.limits[2].position_max_rad;
+  const double limit = s.config.scenario.robot.limits[2].position_max_rad;
   const double top = config::goal_range(s.config, 2).max_rad;
   double max_ref = -1e9, max_q = -1e9;
   bool faulted = false;
@@ -767,7 +767,7 @@ TEST(StreamSocket, TheLargestStepASetpointMayMakeStaysInsideTheEnvelope) {
   };
   // Until every joint's envelope is within 2 % of its narrowest, lambda_inf (T_p is planned from
   // the start, so the time that takes is not known beforehand).
-  const auto& joints = s.config.run.controller.ppc.performance.joints;
+  const auto& joints = s.config.scenario.controller.ppc.performance.joints;
   bool narrow = false;
   while (!narrow && k < 20000) {
     hold_for(50);

@@ -95,7 +95,7 @@ TEST_F(SupervisorChecks, ARecoveringJointMayComeBackInsideButNeverGoFurtherOut) 
 TEST_F(SupervisorChecks, RefusesVelocitiesAtTheHardLimit) {
   EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(1), 3.0);        // 1.2 c2
   EXPECT_DOUBLE_EQ(supervisor_.hard_velocity_limit(0), 1.2 * 1.5);  // 1.2 c2 on Q1 too
-  controller::PerformanceSpec unbounded = config_.run.controller.ppc.performance;
+  controller::PerformanceSpec unbounded = config_.scenario.controller.ppc.performance;
   unbounded.joints[0].velocity_bound_rad_s = INFINITY;
   const Supervisor without_c2(settings_.safety, settings_.robot, unbounded, 0.002);
   EXPECT_DOUBLE_EQ(without_c2.hard_velocity_limit(0), 1.2 * M_PI / 2);  // c2 = inf: the rated speed

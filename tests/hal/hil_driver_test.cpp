@@ -86,14 +86,14 @@ TEST_F(HilDriverTest, ReadsEveryChannelAtTheStartPose) {
 
 TEST_F(HilDriverTest, ThePwmDriveFollowsTheMotorModel) {
   const FakeHilBoard board(config_);
-  const auto& a = config_.run.robot.actuators[0];
+  const auto& a = config_.scenario.robot.actuators[0];
   // 1 A at rest: R i / 12 V; moving at 1 rad/s adds k_e / 12 V.
   const double torque = a.torque_per_current_nm_per_a;
   EXPECT_NEAR(board.driver->drive_value(0, torque, 0.0), a.armature_resistance_ohm / 12.0, 1e-12);
   EXPECT_NEAR(board.driver->drive_value(0, torque, 1.0), (a.armature_resistance_ohm + a.back_emf_v_s_per_rad) / 12.0,
               1e-12);
   // Clamped at the instantaneous rating, then at full duty.
-  const double rated = config_.run.robot.limits[0].torque_instantaneous_nm;
+  const double rated = config_.scenario.robot.limits[0].torque_instantaneous_nm;
   EXPECT_NEAR(board.driver->drive_value(0, 100.0, 0.0), board.driver->drive_value(0, rated, 0.0), 1e-12);
   EXPECT_EQ(board.driver->drive_value(0, rated, 5.0), 1.0);
   EXPECT_EQ(board.driver->drive_value(0, -rated, -5.0), -1.0);
@@ -102,7 +102,7 @@ TEST_F(HilDriverTest, ThePwmDriveFollowsTheMotorModel) {
 TEST_F(HilDriverTest, TheCurrentDriveIsTorqueOverTheTorqueConstant) {
   config_ = hil_daemon_config(1.0, config::HilDrive::Current);
   const FakeHilBoard board(config_);
-  const double kt = config_.run.robot.actuators[3].torque_per_current_nm_per_a;
+  const double kt = config_.scenario.robot.actuators[3].torque_per_current_nm_per_a;
   EXPECT_NEAR(board.driver->drive_value(3, 0.5, 2.0), 0.5 / kt, 1e-12);
 }
 
@@ -193,7 +193,7 @@ TEST_F(HilDriverTest, ABoardThatIsNotThereCannotConnect) {
   set_fake_hil_environment("0,0,0,0");
   const hal::HilLibrary library(kFakeHilLibrary);
   hal::HilDriverOptions o = daemon::hil_driver_options(config_.hil);
-  hal::HilDriver driver(library, config_.run.robot, o);
+  hal::HilDriver driver(library, config_.scenario.robot, o);
   try {
     driver.connect();
     FAIL() << "connected to board 7";
@@ -205,9 +205,9 @@ TEST_F(HilDriverTest, ABoardThatIsNotThereCannotConnect) {
 
 TEST(HilDriverModel, PwmDriveNeedsAMotorModelOnEveryJoint) {
   config::DaemonConfig c = hil_daemon_config(1.0);
-  c.run.robot.actuators[2].back_emf_v_s_per_rad = 0.0;
+  c.scenario.robot.actuators[2].back_emf_v_s_per_rad = 0.0;
   const hal::HilLibrary library(kFakeHilLibrary);
-  EXPECT_THROW(hal::HilDriver(library, c.run.robot, daemon::hil_driver_options(c.hil)), std::invalid_argument);
+  EXPECT_THROW(hal::HilDriver(library, c.scenario.robot, daemon::hil_driver_options(c.hil)), std::invalid_argument);
 }
 
 }  // namespace

@@ -207,8 +207,8 @@ class UsbThroughUmockdev : public ::testing::Test {
  protected:
   UsbThroughUmockdev()
       : config_(daemon_config(10.0)),
-        plant_(config_.run.robot, config_.run.plant, s2(config_)),
-        player_(plant_, config_.run.robot, [this] { return clock_.now_ns() / 1000; }),
+        plant_(config_.scenario.robot, config_.scenario.plant, s2(config_)),
+        player_(plant_, config_.scenario.robot, [this] { return clock_.now_ns() / 1000; }),
         testbed_(umockdev_testbed_new()) {
     umockdev_testbed_attach_ioctl(testbed_, "/dev/bus/usb/001/002", player_.handler(), nullptr);
     const std::string device =
@@ -234,9 +234,9 @@ class UsbThroughUmockdev : public ::testing::Test {
   }
 
   static const controller::JointState& s2(config::DaemonConfig& c) {
-    c.run.initial.position[1] = 0.1;
-    c.run.initial.position[2] = 0.1;
-    return c.run.initial;
+    c.scenario.initial.position[1] = 0.1;
+    c.scenario.initial.position[2] = 0.1;
+    return c.scenario.initial;
   }
 
   config::DaemonConfig config_;
@@ -250,7 +250,7 @@ TEST_F(UsbThroughUmockdev, LibusbEnumeratesClaimsAndShakesHands) {
   ASSERT_TRUE(umockdev_in_mock_environment()) << "run under umockdev-wrapper";
   hal::LibusbTransport transport({});
   ASSERT_TRUE(transport.open()) << transport.last_error();
-  hal::QflexDriver driver(transport, config_.run.robot, options());
+  hal::QflexDriver driver(transport, config_.scenario.robot, options());
   driver.connect();
   EXPECT_EQ(std::string(driver.device().serial.data()), "QARM-EMU-0001");
   controller::JointState s;
@@ -263,7 +263,7 @@ TEST_F(UsbThroughUmockdev, LibusbEnumeratesClaimsAndShakesHands) {
 TEST_F(UsbThroughUmockdev, TimeoutStallAndUnplugMapToDriverFaults) {
   hal::LibusbTransport transport({});
   ASSERT_TRUE(transport.open()) << transport.last_error();
-  hal::QflexDriver driver(transport, config_.run.robot, options());
+  hal::QflexDriver driver(transport, config_.scenario.robot, options());
   driver.connect();
   controller::JointState s;
   s.set_zero(4);
@@ -288,7 +288,7 @@ TEST_F(UsbThroughUmockdev, TimeoutStallAndUnplugMapToDriverFaults) {
 TEST_F(UsbThroughUmockdev, CheckHardwareReadsTheDeviceWithTheTorqueOff) {
   hal::LibusbTransport transport({});
   ASSERT_TRUE(transport.open()) << transport.last_error();
-  hal::QflexDriver driver(transport, config_.run.robot, options());
+  hal::QflexDriver driver(transport, config_.scenario.robot, options());
   driver.connect();
   const daemon::HardwareCheck check = daemon::check_hardware(driver, "USB device 1209:0001", config_, 5, 0.0);
   EXPECT_TRUE(check.device_ok) << check.report;
@@ -306,7 +306,7 @@ TEST_F(UsbThroughUmockdev, CheckHardwareReadsTheDeviceWithTheTorqueOff) {
 TEST_F(UsbThroughUmockdev, QarmdRunsTenSecondsOfS2ThroughLibusb) {
   hal::LibusbTransport transport({});
   ASSERT_TRUE(transport.open()) << transport.last_error();
-  hal::QflexDriver driver(transport, config_.run.robot, options());
+  hal::QflexDriver driver(transport, config_.scenario.robot, options());
   driver.connect();
   daemon::Daemon d(config_, driver, clock_, nullptr, quiet_options(config_));
   d.start();

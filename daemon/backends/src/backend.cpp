@@ -27,7 +27,7 @@ class UsbBackend final : public Backend {
   explicit UsbBackend(const config::DaemonConfig& config)
       : name_(device_name(config.usb)),
         transport_(selector(config.usb)),
-        driver_(transport_, config.run.robot, driver_options(config.usb)) {
+        driver_(transport_, config.scenario.robot, driver_options(config.usb)) {
     try {
       driver_.connect();
     } catch (const std::runtime_error& e) {
@@ -68,7 +68,7 @@ class UsbBackend final : public Backend {
 class HilBackend final : public Backend {
  public:
   explicit HilBackend(const config::DaemonConfig& config)
-      : library_(load(config.hil)), driver_(*library_, config.run.robot, hil_driver_options(config.hil)) {
+      : library_(load(config.hil)), driver_(*library_, config.scenario.robot, hil_driver_options(config.hil)) {
     try {
       driver_.connect();
     } catch (const std::runtime_error& e) {
@@ -112,9 +112,9 @@ hal::HilDriverOptions hil_driver_options(const config::HilBackendConfig& hil) {
 
 std::unique_ptr<Backend> make_backend(const config::DaemonConfig& config, LoopClock& clock) {
   switch (config.backend) {
-    case config::Backend::Simulated: return std::make_unique<SimulatedPlantBackend>(config.run, clock);
-    case config::Backend::Usb: return std::make_unique<UsbBackend>(config);
-    case config::Backend::Hil: return std::make_unique<HilBackend>(config);
+    case config::BackendKind::Simulated: return std::make_unique<SimulatedPlantBackend>(config.scenario, clock);
+    case config::BackendKind::Usb: return std::make_unique<UsbBackend>(config);
+    case config::BackendKind::Hil: return std::make_unique<HilBackend>(config);
   }
   throw HardwareUnavailable("backend.kind: unknown");
 }

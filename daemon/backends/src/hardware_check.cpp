@@ -28,7 +28,7 @@ __attribute__((format(printf, 1, 2))) std::string format(const char* fmt, ...) {
 HardwareCheck check_hardware(hal::JointHardware& hardware, const std::string& name, const config::DaemonConfig& config,
                              int reads, double interval_s) {
   HardwareCheck check;
-  const auto& robot = config.run.robot;
+  const auto& robot = config.scenario.robot;
   const int n = robot.joint_count();
   check.report = "device: " + name + "\n";
   if (const std::string who = hardware.identity(); !who.empty()) check.report += "identity: " + who + "\n";

@@ -36,8 +36,8 @@ class RunRecorder final : public TelemetrySink {
 config::DaemonConfig offline_config(const config::Scenario& scenario) {
   config::DaemonConfig c;
   c.source_file = scenario.source_file;
-  c.backend = config::Backend::Simulated;
-  c.run = scenario;
+  c.backend = config::BackendKind::Simulated;
+  c.scenario = scenario;
   c.loop.mode = config::DaemonMode::Run;
   c.loop.clock = config::ClockKind::Virtual;
   c.safety.stop = {0.0, 0.0};
@@ -48,7 +48,7 @@ SimulationResult run_simulation(const config::Scenario& scenario, const Simulati
   const auto start = std::chrono::steady_clock::now();
   const config::DaemonConfig config = offline_config(scenario);
   VirtualClock clock;
-  SimulatedBackend backend(config.run, clock);
+  SimulatedBackend backend(config.scenario, clock);
   hal::JointHardware& hardware = options.hardware ? options.hardware(backend) : backend;
   RunRecorder recorder(options.telemetry);
   const std::unique_ptr<ControlLoop> made =

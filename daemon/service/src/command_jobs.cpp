@@ -90,7 +90,7 @@ CommandJobs::CommandJobs(const config::DaemonConfig& config, ControlLoop& loop, 
       reply_(std::move(reply)),
       status_(std::move(status)),
       prepare_run_file_(std::move(prepare_run_file)),
-      files_{config.run.controller.source_file, config.source_file, {}} {}
+      files_{config.scenario.controller.source_file, config.source_file, {}} {}
 
 CommandJobs::~CommandJobs() {
   // The loader's work writes into loading_: it is stopped (and joined) first.
@@ -205,7 +205,7 @@ void CommandJobs::start_next() {
       if (reads_a_file) {
         // The configured gain file for SIGHUP (as qarmd.yaml names it), the one in use for a
         // reload without a file, or the one named; chosen here, where files_ lives.
-        job->gain_file = job->client == 0            ? config_.run.controller.source_file
+        job->gain_file = job->client == 0            ? config_.scenario.controller.source_file
                          : job->request.path.empty() ? files_.gains
                                                      : job->request.path;
         loading_ = std::move(job);
@@ -273,7 +273,7 @@ void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
     // The configured gain file is the configuration's own; any other was named by a client, and
     // is read under a client's rules.
     config::ControllerConfig gains;
-    if (job.gain_file == config_.run.controller.source_file) {
+    if (job.gain_file == config_.scenario.controller.source_file) {
       job.path = job.gain_file;
       gains = config::load_reload_gains(config_, job.gain_file);
     } else {
@@ -291,7 +291,7 @@ void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
   // A waypoint CSV the file names is read under the same rules as the file itself.
   const auto read = [this](const std::string& csv) { return read_client_file(csv).text; };
   command.trajectory = std::make_unique<Trajectory>(
-      config::load_trajectory_text(file.path, file.text, config_.run.robot.joint_count(), read, stop));
+      config::load_trajectory_text(file.path, file.text, config_.scenario.robot.joint_count(), read, stop));
   // Checked whole before any motion: the arm has no brakes, and a reference that leaves the
   // limits would run until the position limit cut the torque.
   const std::string beyond =
@@ -331,7 +331,7 @@ std::unique_ptr<Trajectory> CommandJobs::plan_stream_start(Job& job) const {
   }
   // From ready the run holds where the arm stands until the first setpoint (from holding the
   // loop streams from where the reference holds, and lets this go).
-  const auto n = static_cast<std::size_t>(config_.run.robot.joint_count());
+  const auto n = static_cast<std::size_t>(config_.scenario.robot.joint_count());
   job.from_rad = positions(*status, n, status->state == SupervisorState::Holding);
   auto trajectory = std::make_unique<Trajectory>(n);
   for (std::size_t i = 0; i < n; ++i) (*trajectory)[i].offset_rad = job.from_rad[i];
@@ -339,7 +339,7 @@ std::unique_ptr<Trajectory> CommandJobs::plan_stream_start(Job& job) const {
 }
 
 std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
-  const config::Scenario& s = config_.run;
+  const config::Scenario& s = config_.scenario;
   const auto n = static_cast<std::size_t>(s.robot.joint_count());
   const bool home = job.request.kind == Request::Kind::Home;
   // A configuration built in code, not loaded, may leave home empty: all 0, as the loader's default.
@@ -393,10 +393,10 @@ void CommandJobs::check_recoverable() const {
   const LoopStatus* status = status_();
   if (status == nullptr) throw std::runtime_error("qarmd has not read the arm yet; try again");
   if (status->state != SupervisorState::Fault) throw std::runtime_error(std::string(explanation(Reason::NoFault)));
-  const auto n = static_cast<std::size_t>(config_.run.robot.joint_count());
+  const auto n = static_cast<std::size_t>(config_.scenario.robot.joint_count());
   bool outside = false;
   for (std::size_t i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) {
-    const auto& l = config_.run.robot.limits[i];
+    const auto& l = config_.scenario.robot.limits[i];
     const double lo = l.position_min_rad + config_.safety.position_margin_rad;
     const double hi = l.position_max_rad - config_.safety.position_margin_rad;
     const double q = status->q[i];
@@ -416,7 +416,7 @@ void CommandJobs::check_recoverable() const {
 std::unique_ptr<Trajectory> CommandJobs::plan_recovery(Job& job) const {
   check_recoverable();
   const LoopStatus& status = *status_();
-  const auto n = static_cast<std::size_t>(config_.run.robot.joint_count());
+  const auto n = static_cast<std::size_t>(config_.scenario.robot.joint_count());
   job.from_rad = positions(status, n, false);
   job.goal_rad = job.from_rad;
   controller::MoveLimits limits;

@@ -13,7 +13,7 @@ nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : 
 std::string absolute(const std::string& path) { return std::filesystem::absolute(path).lexically_normal().string(); }
 
 nlohmann::json backend_json(const config::DaemonConfig& c) {
-  if (c.backend == config::Backend::Usb) {
+  if (c.backend == config::BackendKind::Usb) {
     return {{"kind", config::to_string(c.backend)},
             {"usb",
              {{"vendor_id", c.usb.vendor_id},
@@ -22,7 +22,7 @@ nlohmann::json backend_json(const config::DaemonConfig& c) {
               {"transfer_timeout_ms", c.usb.transfer_timeout_ms},
               {"handshake_timeout_ms", c.usb.handshake_timeout_ms}}}};
   }
-  if (c.backend == config::Backend::Hil) {
+  if (c.backend == config::BackendKind::Hil) {
     const auto& h = c.hil;
     return {{"kind", config::to_string(c.backend)},
             {"hil",
@@ -40,7 +40,7 @@ nlohmann::json backend_json(const config::DaemonConfig& c) {
               {"drive_channels", h.drive_channels()},
               {"position_command_channels", h.position_command_channels}}}};
   }
-  const auto& plant = c.run.plant;
+  const auto& plant = c.scenario.plant;
   return {{"kind", config::to_string(c.backend)},
           {"plant",
            {{"substeps", plant.substeps},
@@ -56,7 +56,7 @@ nlohmann::json backend_json(const config::DaemonConfig& c) {
 
 nlohmann::json joints_json(const config::DaemonConfig& c, const Supervisor& supervisor) {
   nlohmann::json list = nlohmann::json::array();
-  const auto& s = c.run;
+  const auto& s = c.scenario;
   for (int i = 0; i < s.robot.joint_count(); ++i) {
     const auto k = static_cast<std::size_t>(i);
     const auto& lim = s.robot.limits[k];
@@ -83,7 +83,7 @@ nlohmann::json joints_json(const config::DaemonConfig& c, const Supervisor& supe
           {"offset_rad", traj.offset_rad},
           {"slope_rad_s", traj.slope_rad_s}}},
         {"initial_q_rad",
-         c.backend == config::Backend::Simulated ? nlohmann::json(s.initial.position[i]) : nlohmann::json()},
+         c.backend == config::BackendKind::Simulated ? nlohmann::json(s.initial.position[i]) : nlohmann::json()},
     };
     if (s.controller.law == "adaptive_ppc") {
       const auto& g = s.controller.ppc.gains[k];
@@ -97,7 +97,7 @@ nlohmann::json joints_json(const config::DaemonConfig& c, const Supervisor& supe
 }  // namespace
 
 nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
-  const auto& s = c.run;
+  const auto& s = c.scenario;
   const LoopSettings settings = loop_settings(c);
   const Supervisor supervisor(settings.safety, settings.robot, settings.law.performance, settings.period_s());
   const auto& p = s.controller.ppc;

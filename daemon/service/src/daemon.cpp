@@ -52,7 +52,7 @@ struct Daemon::Impl {
         clock_(clock),
         options_(std::move(options)),
         // The virtual clock has no deadline to miss: its telemetry waits for room, never drops.
-        channel_(config.telemetry.queue_capacity, config.run.robot.joint_count(), !clock.is_real()),
+        channel_(config.telemetry.queue_capacity, config.scenario.robot.joint_count(), !clock.is_real()),
         writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service,
                 options_.logger, options_.live_status, &hardware),
         stream_channel_(config.commands.stream_socket_path.empty() ? nullptr : std::make_unique<StreamChannel>()),
@@ -266,7 +266,7 @@ nlohmann::json Daemon::Impl::summary(const RunSnapshot& snap, double wall_second
   const long cycles = snap.cycles;
   const std::vector<JointStatistics> joints(snap.joints.begin(), snap.joints.begin() + snap.joint_count);
   nlohmann::json out = summary_json(joints, snap.fault, cycles, channel_.pushed(),
-                                    static_cast<double>(cycles) * config_.run.period_s(), wall_seconds);
+                                    static_cast<double>(cycles) * config_.scenario.period_s(), wall_seconds);
   // Written as the run goes, summary.json says so; the final one (the loop has ended) does not.
   if (!final) out["in_progress"] = true;
   out["state"] = to_string(snap.state);
@@ -276,7 +276,7 @@ nlohmann::json Daemon::Impl::summary(const RunSnapshot& snap, double wall_second
   out["runs"] = snap.runs;
   out["faults_cleared"] = snap.faults_cleared;
   out["reloads"] = snap.reloads;
-  controller::PerformanceSpec run = config_.run.controller.ppc.performance;
+  controller::PerformanceSpec run = config_.scenario.controller.ppc.performance;
   run.preset_time_s = snap.preset_time_s;
   for (std::size_t i = 0; i < run.joints.size() && i < snap.h_u.size(); ++i) run.joints[i].h_u = snap.h_u[i];
   out["envelope_start"] = envelope_start_json(run, snap.start_refused);
@@ -310,7 +310,7 @@ nlohmann::json Daemon::Impl::summary(const RunSnapshot& snap, double wall_second
   }
   out["transitions"] = transitions;
   out["realtime"] = {{"clock", clock_.is_real() ? "real" : "virtual"},
-                     {"rate_hz", config_.run.rate_hz()},
+                     {"rate_hz", config_.scenario.rate_hz()},
                      {"sched_fifo", realtime_.sched_fifo},
                      {"priority", config_.loop.priority},
                      {"cpu", config_.loop.cpu},

@@ -65,7 +65,7 @@ nlohmann::json status_json(const LoopStatus& s, SupervisorState state, const con
   return {{"state", std::string(to_string(state))},
           {"mode", config::to_string(config.loop.mode)},
           {"cycle", s.cycle},
-          {"period_s", config.run.period_s()},
+          {"period_s", config.scenario.period_s()},
           {"uptime", s.uptime_s},
           {"t", s.t_s},
           {"reference_time", s.reference_s},

@@ -30,7 +30,7 @@ OverrunPolicy overrun_policy(const config::OverrunPolicy& p) {
 StreamReference::Limits stream_limits(const config::DaemonConfig& config, double period_s) {
   StreamReference::Limits l;
   const controller::MoveLimits move = config::move_limits(config);
-  for (std::size_t i = 0; i < l.speed.size() && i < config.run.robot.limits.size(); ++i) {
+  for (std::size_t i = 0; i < l.speed.size() && i < config.scenario.robot.limits.size(); ++i) {
     const config::PositionRange range = config::goal_range(config, i);
     l.position_min[i] = range.min_rad;
     l.position_max[i] = range.max_rad;
@@ -45,7 +45,7 @@ StreamReference::Limits stream_limits(const config::DaemonConfig& config, double
 }  // namespace
 
 LoopSettings loop_settings(const config::DaemonConfig& config) {
-  const config::Scenario& run = config.run;
+  const config::Scenario& run = config.scenario;
   LoopSettings s;
   s.period_ns = run.period_ns;
   s.service = config.loop.mode == config::DaemonMode::Service;
@@ -72,8 +72,8 @@ std::unique_ptr<controller::JointController> make_law(config::ControllerConfig l
 LoopParts loop_parts(const config::DaemonConfig& config) {
   LoopParts parts;
   parts.settings = loop_settings(config);
-  parts.nominal = std::make_unique<controller::RigidBodyDynamics>(config.run.robot, config.run.controller_model);
-  parts.law = make_law(config.run.controller, parts.settings, *parts.nominal);
+  parts.nominal = std::make_unique<controller::RigidBodyDynamics>(config.scenario.robot, config.scenario.controller_model);
+  parts.law = make_law(config.scenario.controller, parts.settings, *parts.nominal);
   return parts;
 }
 

@@ -15,7 +15,7 @@
 
 namespace qarm::config {
 
-enum class Backend : std::uint8_t { Simulated, Usb, Hil };
+enum class BackendKind : std::uint8_t { Simulated, Usb, Hil };
 /// How the hil backend drives the joints: PWM duty through the motor model, or current.
 enum class HilDrive : std::uint8_t { Pwm, Current };
 enum class ClockKind : std::uint8_t { Real, Virtual };
@@ -27,8 +27,8 @@ enum class RealtimePolicy : std::uint8_t { Required, BestEffort };
 enum class DaemonMode : std::uint8_t { Run, Service };
 
 /// The names qarmd.yaml uses.
-inline constexpr controller::EnumNames<Backend, 3> kBackendNames{
-    {{Backend::Simulated, "simulated"}, {Backend::Usb, "usb"}, {Backend::Hil, "hil"}}};
+inline constexpr controller::EnumNames<BackendKind, 3> kBackendNames{
+    {{BackendKind::Simulated, "simulated"}, {BackendKind::Usb, "usb"}, {BackendKind::Hil, "hil"}}};
 inline constexpr controller::EnumNames<HilDrive, 2> kHilDriveNames{
     {{HilDrive::Pwm, "pwm"}, {HilDrive::Current, "current"}}};
 inline constexpr controller::EnumNames<ClockKind, 2> kClockNames{
@@ -37,7 +37,7 @@ inline constexpr controller::EnumNames<RealtimePolicy, 2> kRealtimePolicyNames{
     {{RealtimePolicy::Required, "required"}, {RealtimePolicy::BestEffort, "best_effort"}}};
 inline constexpr controller::EnumNames<DaemonMode, 2> kDaemonModeNames{
     {{DaemonMode::Run, "run"}, {DaemonMode::Service, "service"}}};
-constexpr std::string_view to_string(Backend v) noexcept { return controller::name_in(kBackendNames, v); }
+constexpr std::string_view to_string(BackendKind v) noexcept { return controller::name_in(kBackendNames, v); }
 constexpr std::string_view to_string(HilDrive v) noexcept { return controller::name_in(kHilDriveNames, v); }
 constexpr std::string_view to_string(ClockKind v) noexcept { return controller::name_in(kClockNames, v); }
 constexpr std::string_view to_string(RealtimePolicy v) noexcept { return controller::name_in(kRealtimePolicyNames, v); }
@@ -163,10 +163,10 @@ struct HilBackendConfig {
 
 struct DaemonConfig {
   std::string source_file;
-  Backend backend = Backend::Simulated;
+  BackendKind backend = BackendKind::Simulated;
   /// Robot, gains, trajectory, estimator, and for the simulated backend its plant and initial
   /// state; its period_ns, duration_s and telemetry_decimation come from `loop` and `telemetry`.
-  Scenario run;
+  Scenario scenario;
   UsbBackendConfig usb;  ///< backend: usb only
   HilBackendConfig hil;  ///< backend: hil only
   LoopConfig loop;

@@ -32,7 +32,6 @@ class SimulatedBackend final : public hal::JointHardware, public GroundTruth {
   [[nodiscard]] sim::SimulatedPlant& plant() noexcept { return plant_; }
   /// Control periods the plant has been integrated over.
   [[nodiscard]] std::int64_t periods() const noexcept { return periods_; }
-  [[nodiscard]] bool integration_failed() const noexcept { return integration_failed_; }
 
  private:
   sim::SimulatedPlant plant_;

@@ -23,7 +23,6 @@ class ServiceNotifier {
   /// half the watchdog interval has passed at `now_ns`; a stuck loop gets no ping.
   void tick(long progress, std::int64_t now_ns);
 
-  [[nodiscard]] bool watchdog_enabled() const { return watchdog_usec_ > 0; }
   [[nodiscard]] long pings() const { return pings_; }
 
  private:
