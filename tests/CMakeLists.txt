@@ -25,7 +25,7 @@ function(qarm_add_test_executable name)
 endfunction()
 
 add_library(qarm_test_support STATIC support/test_paths.cpp)
-target_include_directories(qarm_test_support PUBLIC support daemon)
+target_include_directories(qarm_test_support PUBLIC support daemon/support)
 # On the file, not the target: a macro the precompiled header was made with must be defined
 # wherever it is used.
 set_source_files_properties(support/test_paths.cpp PROPERTIES COMPILE_DEFINITIONS
@@ -68,9 +68,9 @@ if(NOT QARM_SANITIZE)
 endif()
 # The hil backend on the fake board: its driver, qarmd's loop through it, --check-hardware.
 qarm_add_test_executable(hil_tests
-  SOURCES hal/hil_driver_test.cpp daemon/hil_daemon_test.cpp
+  SOURCES hal/hil_driver_test.cpp daemon/backends/hil_daemon_test.cpp
   LIBS qarm::daemon ${CMAKE_DL_LIBS})
-target_include_directories(hil_tests PRIVATE fake_hil daemon)
+target_include_directories(hil_tests PRIVATE fake_hil)
 target_compile_definitions(hil_tests PRIVATE QARM_FAKE_HIL_LIBRARY="$<TARGET_FILE:qarm_fake_hil>")
 add_dependencies(hil_tests qarm_fake_hil qarmd)
 qarm_add_test_executable(config_tests
@@ -80,12 +80,12 @@ qarm_add_test_executable(config_tests
           config/configuration_docs_test.cpp config/client_file_test.cpp
   LIBS qarm::config)
 qarm_add_test_executable(daemon_tests
-  SOURCES daemon/closed_loop_test.cpp daemon/telemetry_test.cpp daemon/qarm_sim_cli_test.cpp
-          daemon/sweep_test.cpp daemon/grid_test.cpp daemon/guarded_main_test.cpp daemon/layering_test.cpp
-          daemon/loop_setup_test.cpp daemon/loop/loop_parts_test.cpp
+  SOURCES daemon/offline/closed_loop_test.cpp daemon/offline/qarm_sim_cli_test.cpp daemon/offline/sweep_test.cpp
+          daemon/offline/grid_test.cpp daemon/telemetry/telemetry_test.cpp daemon/apps/guarded_main_test.cpp
+          daemon/layering_test.cpp daemon/setup/loop_setup_test.cpp daemon/loop/loop_parts_test.cpp
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
-# Runs a command under the seccomp part of a unit's sandbox, without systemd (daemon/sandbox_test.cpp).
+# Runs a command under the seccomp part of a unit's sandbox, without systemd (daemon/service/sandbox_test.cpp).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SECCOMP REQUIRED IMPORTED_TARGET libseccomp)
 add_executable(qarm-sandbox-exec support/sandbox_exec.cpp)
@@ -93,11 +93,13 @@ target_link_libraries(qarm-sandbox-exec PRIVATE PkgConfig::SECCOMP)
 qarm_set_warnings(qarm-sandbox-exec)
 
 qarm_add_test_executable(qarmd_tests
-  SOURCES daemon/qarmd_test.cpp daemon/qarmd_cli_test.cpp daemon/supervisor_test.cpp daemon/systemd_test.cpp
-          daemon/install_test.cpp daemon/command_socket_test.cpp daemon/fault_matrix_test.cpp
-          daemon/latency_histogram_test.cpp daemon/cycle_timer_test.cpp daemon/command_channel_test.cpp
-          daemon/reason_test.cpp daemon/command_protocol_test.cpp daemon/sandbox_test.cpp daemon/stream_test.cpp
-          daemon/command_surface_test.cpp
+  SOURCES daemon/loop/supervisor_test.cpp daemon/loop/latency_histogram_test.cpp daemon/loop/cycle_timer_test.cpp
+          daemon/loop/command_channel_test.cpp daemon/protocol/command_protocol_test.cpp
+          daemon/telemetry/reason_test.cpp daemon/service/qarmd_test.cpp daemon/service/systemd_test.cpp
+          daemon/service/command_socket_test.cpp daemon/service/motion_commands_test.cpp
+          daemon/service/command_surface_test.cpp daemon/service/fault_matrix_test.cpp
+          daemon/service/sandbox_test.cpp daemon/service/stream_test.cpp daemon/apps/qarmd_cli_test.cpp
+          daemon/apps/install_test.cpp daemon/apps/live_plot_test.cpp
   LIBS qarm::daemon)
 # The service's private parts with tests of their own (the file loader, the log's escaping).
 target_include_directories(qarmd_tests PRIVATE fake_hil ${PROJECT_SOURCE_DIR}/daemon/service/src)
@@ -109,7 +111,7 @@ add_dependencies(qarmd_tests qarmd qarmctl qarm-sandbox-exec qarm-stream-circle-
 # interpose malloc themselves, so under them the count is not taken.
 if(NOT QARM_SANITIZE)
   qarm_add_test_executable(allocation_tests
-    SOURCES support/allocation_counter.cpp daemon/allocation_test.cpp
+    SOURCES support/allocation_counter.cpp daemon/loop/allocation_test.cpp
     LIBS qarm::daemon)
   target_include_directories(allocation_tests PRIVATE fake_hil)
   target_compile_definitions(allocation_tests PRIVATE QARM_FAKE_HIL_LIBRARY="$<TARGET_FILE:qarm_fake_hil>")
@@ -131,7 +133,6 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
 find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)  # called by run_under_umockdev.sh
 add_executable(usb_umockdev_tests hal/usb_umockdev_test.cpp)
-target_include_directories(usb_umockdev_tests PRIVATE daemon)
 target_link_libraries(usb_umockdev_tests PRIVATE qarm::daemon qarm_test_support PkgConfig::UMOCKDEV
                       GTest::gtest GTest::gtest_main)
 qarm_set_warnings(usb_umockdev_tests)

@@ -28,7 +28,7 @@ TEST(ClientFile, TrailingSlashesTheDirectoryItselfAndNeighbouringNamesAreHandled
   test::write_file("gains/a.yaml", "x: 1\n");
   test::write_file("gains/sub/b.yaml", "y: 2\n");
   test::write_file("gains2/c.yaml", "z: 3\n");
-  for (const std::string allowed : {dir.string(), dir.string() + "/", dir.string() + "//"}) {
+  for (const std::string& allowed : {dir.string(), dir.string() + "/", dir.string() + "//"}) {
     SCOPED_TRACE(allowed);
     EXPECT_EQ(read_client_file((dir / "a.yaml").string(), "/", {allowed}).text, "x: 1\n");
     EXPECT_EQ(read_client_file((dir / "sub/b.yaml").string(), "/", {allowed}).text, "y: 2\n");

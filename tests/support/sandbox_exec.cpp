@@ -1,7 +1,7 @@
 // qarm-sandbox-exec UNIT_FILE -- COMMAND ARGS...
 //
 // Runs COMMAND under the seccomp part of a systemd unit's sandbox, set up as systemd's
-// exec_child() sets it up, without systemd as PID 1 (tests/daemon/sandbox_test.cpp):
+// exec_child() sets it up, without systemd as PID 1 (tests/daemon/service/sandbox_test.cpp):
 //   RestrictAddressFamilies=  socket() of a family not allowed fails with EAFNOSUPPORT; socketpair()
 //                             too, which systemd leaves alone (stricter than systemd, never looser)
 //   SystemCallFilter=         an allow-list (with @default, as systemd adds it) or a deny-list; @group

@@ -1,13 +1,17 @@
 #pragma once
 // qarmd in-process in loop.mode service on the simulated plant and the virtual clock, with its
-// command socket, for the tests that talk to it (command_socket_test.cpp, command_surface_test.cpp).
+// command socket, for the tests that talk to it (tests/daemon/service/), and what they read of its
+// status and telemetry.
 
 #include <atomic>
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -15,6 +19,32 @@
 #include "daemon_test_support.hpp"
 
 namespace qarm::daemon {
+
+/// The state a status reply names.
+inline std::string state_of(const nlohmann::json& status) { return status.value("state", std::string()); }
+
+/// The rows of a telemetry CSV after its header, as numbers.
+inline std::vector<std::vector<double>> csv_rows(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::vector<double>> rows;
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::stringstream cells(line);
+    std::string cell;
+    while (std::getline(cells, cell, ',')) row.push_back(std::stod(cell));
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+/// Column of joint j (0-based) for one of xd, q, e, bound, dq, dq_bound, tau, dhat, d (0..8).
+inline std::size_t column(int joint, int field) {
+  return 1 + static_cast<std::size_t>(joint) * 9 + static_cast<std::size_t>(field);
+}
+inline constexpr int kTau = 6;
+inline constexpr int kDhat = 7;
 
 /// A client idle this long is closed: long enough that a test's own connection is never closed
 /// under it while the machine is busy; the test of silent clients sets a short one.
