@@ -10,6 +10,7 @@
 
 #include "hardware_rules.hpp"
 #include "key_table.hpp"
+#include "parsed_file.hpp"
 #include "qarm/config/qarm_ratings.hpp"
 #include "qarm/config/robot_loader.hpp"
 #include "scenario_sections.hpp"
@@ -419,17 +420,17 @@ ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string
 }
 
 ControllerConfig load_reload_gains_text(const DaemonConfig& config, const std::string& path, const std::string& text) {
-  ControllerConfig next = load_gains_text(path, text, config.scenario.robot.joint_count());
+  const ParsedFile file{path, parse_yaml_text(text, path)};
+  ControllerConfig next = read_gains(file, config.scenario.robot.joint_count());
   attach_robot_data(next, config.scenario.robot);
-  const YAML::Node root = parse_yaml_text(text, path);
   if (next.law != config.scenario.controller.law) {
-    fail_at(path, root["controller"], "controller",
+    fail_at(path, node_at(file.root, {"controller"}), "controller",
             "must stay " + config.scenario.controller.law + " in a reload (a different law needs a restart)", next.law);
   }
   std::size_t joint = 0;
   const std::string key = performance_difference(config.scenario.controller.ppc.performance, next.ppc.performance, joint);
   if (!key.empty()) {
-    const YAML::Node node = root["performance"][key];
+    const YAML::Node node = node_at(file.root, {"performance", key});
     fail_at(path, node, "performance." + key,
             "must equal the running value in a reload" +
                 (joint > 0 ? " (joint " + std::to_string(joint) + " differs)" : std::string()) +
@@ -450,9 +451,9 @@ namespace {
 
 // The configured trajectory is checked as a client's would be at `qarmctl start`.
 void check_configured_trajectory(MapReader& top, const DaemonConfig& c) {
-  const std::string beyond = trajectory_beyond_limits(c, c.scenario.trajectory);
-  if (!beyond.empty())
-    top.fail("trajectory", "must stay inside the joint limits, c_2 and rated speed and acceleration: " + beyond);
+  if (const auto v = trajectory_violation(c, c.scenario.trajectory)) {
+    top.fail("trajectory", "must stay inside the joint limits, c_2 and rated speed and acceleration: " + v->text);
+  }
 }
 
 }  // namespace
@@ -464,9 +465,11 @@ DaemonConfig load_daemon_config(const std::string& path) {
   Scenario& s = c.scenario;
   s.source_file = path;
   s.name = top.text_or("name", "qarmd");
-  s.robot = load_robot_model(referenced_file(top, "robot"));
+  const ParsedFile robot_file = parse_file(referenced_file(top, "robot"));
+  s.robot = read_robot_model(robot_file);
   const int n = s.robot.joint_count();
-  s.controller = load_gains(referenced_file(top, "gains"), n);
+  const ParsedFile gains_file = parse_file(referenced_file(top, "gains"));
+  s.controller = read_gains(gains_file, n);
   attach_robot_data(s.controller, s.robot);
 
   read_loop(top, c);
@@ -495,11 +498,11 @@ DaemonConfig load_daemon_config(const std::string& path) {
       if (backend.has("usb")) backend.fail("usb", "applies only to kind: usb");
       read_hil(backend, s.robot, c.hil);
     }
-    check_robot_ratings(s.robot);
-    check_robot_describes_a_qarm(s.robot);
-    check_hardware_velocity_bounds(s);
-    check_hardware_envelope_start(s);
-    check_hardware_envelope_floor(s);
+    check_robot_ratings(s.robot, robot_file);
+    check_robot_describes_a_qarm(s.robot, robot_file);
+    check_hardware_velocity_bounds(s, gains_file);
+    check_hardware_envelope_start(s, gains_file);
+    check_hardware_envelope_floor(s, gains_file);
     // The arm's state comes from the device; the loop reads it before any torque.
     s.initial.set_zero(n);
   }

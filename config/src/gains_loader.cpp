@@ -4,6 +4,7 @@
 #include <string>
 
 #include "key_table.hpp"
+#include "parsed_file.hpp"
 #include "yaml_reader.hpp"
 
 namespace qarm::config {
@@ -170,6 +171,10 @@ ControllerConfig read_gains(const YAML::Node& root, const std::string& path, int
 }
 
 }  // namespace
+
+ControllerConfig read_gains(const ParsedFile& file, int joint_count) {
+  return read_gains(file.root, file.path, joint_count);
+}
 
 ControllerConfig load_gains(const std::string& path, int joint_count) {
   return read_gains(load_yaml_file(path), path, joint_count);

@@ -13,10 +13,10 @@ namespace qarm::config {
 namespace {
 
 /// Fails at `key` of the robot file's joint `i` with `rule`.
-[[noreturn]] void fail_robot_limit(const controller::RobotModel& robot, std::size_t i, const std::string& section,
+[[noreturn]] void fail_robot_limit(const ParsedFile& file, std::size_t i, const std::string& section,
                                    const std::string& key, const std::string& rule) {
-  const YAML::Node node = load_yaml_file(robot.source_file)["joints"][i][section][key];
-  fail_at(robot.source_file, node, "joints[" + std::to_string(i) + "]." + section + "." + key, rule,
+  const YAML::Node node = node_at(file.root, {"joints", "#" + std::to_string(i), section, key});
+  fail_at(file.path, node, "joints[" + std::to_string(i) + "]." + section + "." + key, rule,
           describe_value(node));
 }
 
@@ -30,15 +30,12 @@ double encoder_count_rad(const controller::RobotModel& robot, std::size_t i) {
   return 2.0 * std::numbers::pi / robot.actuators[i].encoder_counts_per_rev;
 }
 
-/// Fails at the robot file's `path` (YAML keys and indices from the top) with `rule`.
-[[noreturn]] void fail_robot_value(const controller::RobotModel& robot, const std::vector<std::string>& path, int index,
-                                   const std::string& key, const std::string& rule) {
-  YAML::Node node = load_yaml_file(robot.source_file);
-  for (const std::string& part : path) {
-    node = !part.empty() && part.front() == '#' ? node[std::stoul(part.substr(1))] : node[part];
-  }
-  if (index >= 0 && node.IsSequence()) node = node[static_cast<std::size_t>(index)];
-  fail_at(robot.source_file, node, key, rule, describe_value(node));
+/// Fails at `node` of the robot file, item `index` of it where it is a list, with `rule`.
+[[noreturn]] void fail_robot_value(const ParsedFile& file, const YAML::Node& node, int index, const std::string& key,
+                                   const std::string& rule) {
+  const YAML::Node at = index >= 0 ? node_at(node, {"#" + std::to_string(index)}) : node;
+  const YAML::Node& where = at.IsDefined() ? at : node;
+  fail_at(file.path, where, key, rule, describe_value(where));
 }
 
 /// `parts` one after the other, in one string.
@@ -58,16 +55,16 @@ std::string published(double value, const std::string& unit) {
 
 // On the arm every joint's velocity is bounded (Theorem 1's c_2 is the only bound the law itself
 // keeps), and below what its servo is rated for; the simulation may leave a joint unbounded.
-void check_hardware_velocity_bounds(const Scenario& s) {
+void check_hardware_velocity_bounds(const Scenario& s, const ParsedFile& gains) {
   const auto& joints = s.controller.ppc.performance.joints;
   for (std::size_t i = 0; i < joints.size() && i < s.robot.limits.size(); ++i) {
     const double c2 = joints[i].velocity_bound_rad_s;
     const double rated = s.robot.limits[i].velocity_max_rad_s;
     if (std::isfinite(c2) && c2 <= rated) continue;
-    const std::string& file = s.controller.source_file;
-    const YAML::Node bounds = load_yaml_file(file)["performance"]["velocity_bound_rad_s"];
-    const YAML::Node node = bounds.IsSequence() && i < bounds.size() ? bounds[i] : bounds;
-    fail_at(file, node, "performance.velocity_bound_rad_s[" + std::to_string(i) + "]",
+    const YAML::Node bounds = node_at(gains.root, {"performance", "velocity_bound_rad_s"});
+    const YAML::Node item = node_at(bounds, {"#" + std::to_string(i)});
+    const YAML::Node& node = item.IsDefined() ? item : bounds;
+    fail_at(gains.path, node, "performance.velocity_bound_rad_s[" + std::to_string(i) + "]",
             "must be finite and at most joint " + std::to_string(i + 1) + "'s rated speed of " +
                 keys::number_text(rated) + " rad/s (" + s.robot.source_file +
                 ") on a real device (usb, hil): every joint of the arm is velocity-bounded",
@@ -76,11 +73,10 @@ void check_hardware_velocity_bounds(const Scenario& s) {
 }
 
 /// A real arm starts wherever it was left: its envelope start is planned from the measured state.
-void check_hardware_envelope_start(const Scenario& s) {
+void check_hardware_envelope_start(const Scenario& s, const ParsedFile& gains) {
   if (s.controller.ppc.performance.start_rule == controller::EnvelopeStartRule::Planned) return;
-  const std::string& file = s.controller.source_file;
-  const YAML::Node node = load_yaml_file(file)["performance"]["envelope_start"];
-  fail_at(file, node, "performance.envelope_start",
+  const YAML::Node node = node_at(gains.root, {"performance", "envelope_start"});
+  fail_at(gains.path, node, "performance.envelope_start",
           "must be planned on a real device (usb, hil): the arm may start anywhere inside its limits, and a start "
           "the envelope cannot carry is refused before any torque (docs/control.md)",
           describe_value(node));
@@ -88,10 +84,10 @@ void check_hardware_envelope_start(const Scenario& s) {
 
 // The robot file of a real arm stays inside the QArm's published ratings (qarm_ratings.hpp):
 // whatever it says, no torque, speed or current above them is commanded or allowed.
-void check_robot_ratings(const controller::RobotModel& robot) {
+void check_robot_ratings(const controller::RobotModel& robot, const ParsedFile& file) {
   if (robot.joint_count() != static_cast<int>(kQarmRatings.size())) {
-    const YAML::Node joints = load_yaml_file(robot.source_file)["joints"];
-    fail_at(robot.source_file, joints, "joints", "must list the QArm's 4 joints on a real device (usb, hil)",
+    const YAML::Node joints = node_at(file.root, {"joints"});
+    fail_at(file.path, joints, "joints", "must list the QArm's 4 joints on a real device (usb, hil)",
             describe_value(joints));
   }
   constexpr double kSlack = 1e-9;  // the ratings as the shipped file writes them, in radians
@@ -99,31 +95,31 @@ void check_robot_ratings(const controller::RobotModel& robot) {
     const JointRating& r = kQarmRatings[i];
     const controller::JointLimits& l = robot.limits[i];
     if (l.position_min_rad < r.position_min_rad - kSlack) {
-      fail_robot_limit(robot, i, "limits", "position_min_rad",
+      fail_robot_limit(file, i, "limits", "position_min_rad",
                        "must be at least the QArm's " + keys::number_text(r.position_min_rad) + " rad for joint " +
                            std::to_string(i + 1) + " on a real device (usb, hil)");
     }
     if (l.position_max_rad > r.position_max_rad + kSlack) {
-      fail_robot_limit(robot, i, "limits", "position_max_rad",
+      fail_robot_limit(file, i, "limits", "position_max_rad",
                        "must be at most the QArm's " + keys::number_text(r.position_max_rad) + " rad for joint " +
                            std::to_string(i + 1) + " on a real device (usb, hil)");
     }
     if (l.velocity_max_rad_s > r.velocity_max_rad_s + kSlack) {
-      fail_robot_limit(robot, i, "limits", "velocity_max_rad_s",
+      fail_robot_limit(file, i, "limits", "velocity_max_rad_s",
                        rating_rule("speed", r.velocity_max_rad_s, "rad/s", i));
     }
     if (l.torque_instantaneous_nm > r.torque_instantaneous_nm) {
-      fail_robot_limit(robot, i, "limits", "torque_instantaneous_nm",
+      fail_robot_limit(file, i, "limits", "torque_instantaneous_nm",
                        rating_rule("instantaneous torque", r.torque_instantaneous_nm, "N m", i));
     }
     if (l.torque_continuous_nm > r.torque_continuous_nm) {
-      fail_robot_limit(robot, i, "limits", "torque_continuous_nm",
+      fail_robot_limit(file, i, "limits", "torque_continuous_nm",
                        rating_rule("continuous torque", r.torque_continuous_nm, "N m", i));
     }
     // The current the supervisor allows is torque_instantaneous_nm / k_t: a small k_t would raise it.
     const double kt = robot.actuators[i].torque_per_current_nm_per_a;
     if (l.torque_instantaneous_nm / kt > r.current_instantaneous_a * 1.01) {
-      fail_robot_limit(robot, i, "actuator", "torque_per_current_nm_per_a",
+      fail_robot_limit(file, i, "actuator", "torque_per_current_nm_per_a",
                        "must be at least " + keys::number_text(l.torque_instantaneous_nm / r.current_instantaneous_a) +
                            " N m/A for joint " + std::to_string(i + 1) +
                            ": torque_instantaneous_nm / torque_per_current_nm_per_a is the current allowed, and must "
@@ -138,20 +134,20 @@ void check_robot_ratings(const controller::RobotModel& robot) {
 // arm"). The tolerances leave room for a lab's own identification (masses, friction) and refuse
 // what no QArm is: a link of 1e308 kg, gravity flipped, a motor resistance that sets the PWM duty
 // a thousand times too high.
-void check_robot_describes_a_qarm(const controller::RobotModel& robot) {
+void check_robot_describes_a_qarm(const controller::RobotModel& robot, const ParsedFile& file) {
   const std::string suffix = " on a real device (usb, hil): the robot file must describe a QArm";
   const auto& gravity = robot.gravity_m_s2;
   const double g = std::sqrt(gravity[0] * gravity[0] + gravity[1] * gravity[1] + gravity[2] * gravity[2]);
   // Gravity on the Earth's surface lies between 9.76 and 9.84 m/s^2; the arm stands on a level
   // base (within 5 degrees), z0 up.
   if (!(g >= 9.76 && g <= 9.84) || !(-gravity[2] >= g * std::cos(5.0 * kDegree))) {
-    fail_robot_value(robot, {"gravity_m_s2"}, -1, "gravity_m_s2",
+    fail_robot_value(file, node_at(file.root, {"gravity_m_s2"}), -1, "gravity_m_s2",
                      cat("must point down the base frame's -z (within 5 degrees) with a magnitude of 9.76 to 9.84 "
                          "m/s^2 (Quanser uses 9.80665)",
                          suffix));
   }
   if (!(robot.payload_max_kg <= kQarmPayloadMaxKg)) {
-    fail_robot_value(robot, {"payload_max_kg"}, -1, "payload_max_kg",
+    fail_robot_value(file, node_at(file.root, {"payload_max_kg"}), -1, "payload_max_kg",
                      cat("must be at most the QArm's rated 0.35 kg", suffix));
   }
   const auto near = [](double v, double published_value, double tolerance) {
@@ -224,7 +220,8 @@ void check_robot_describes_a_qarm(const controller::RobotModel& robot) {
     for (const Check& check : checks) {
       if (check.kept) continue;
       const std::string index = check.index >= 0 ? cat("[", std::to_string(check.index), "]") : std::string();
-      fail_robot_value(robot, {"joints", "#" + std::to_string(i), check.section, check.key}, check.index,
+      fail_robot_value(file, node_at(file.root, {"joints", "#" + std::to_string(i), check.section, check.key}),
+                       check.index,
                        cat("joints[", std::to_string(i), "].", check.section, ".", check.key, index),
                        cat("must be ", check.allowed, " ", published(check.published_value, check.unit), check.beyond,
                            " for joint ", std::to_string(i + 1), suffix));
@@ -232,15 +229,15 @@ void check_robot_describes_a_qarm(const controller::RobotModel& robot) {
   }
 }
 
-void check_hardware_envelope_floor(const Scenario& s) {
+void check_hardware_envelope_floor(const Scenario& s, const ParsedFile& gains) {
   const auto& joints = s.controller.ppc.performance.joints;
   for (std::size_t i = 0; i < joints.size() && i < s.robot.actuators.size(); ++i) {
     const double floor = kHardwareEnvelopeMinCounts * encoder_count_rad(s.robot, i);
     if (joints[i].envelope.lambda_inf >= floor) continue;
-    const std::string& file = s.controller.source_file;
-    const YAML::Node values = load_yaml_file(file)["performance"]["lambda_inf_rad"];
-    const YAML::Node node = values.IsSequence() && i < values.size() ? values[i] : values;
-    fail_at(file, node, "performance.lambda_inf_rad[" + std::to_string(i) + "]",
+    const YAML::Node values = node_at(gains.root, {"performance", "lambda_inf_rad"});
+    const YAML::Node item = node_at(values, {"#" + std::to_string(i)});
+    const YAML::Node& node = item.IsDefined() ? item : values;
+    fail_at(gains.path, node, "performance.lambda_inf_rad[" + std::to_string(i) + "]",
             "must be at least " + std::to_string(kHardwareEnvelopeMinCounts) + " encoder counts (" +
                 keys::number_text(floor) + " rad) for joint " + std::to_string(i + 1) +
                 " on a real device (usb, hil): the error is measured to half a count, and an envelope narrower than "

@@ -6,19 +6,20 @@
 // stay checks. Each failure is a ConfigError naming file, line, key and rule.
 
 #include "qarm/config/daemon_config.hpp"
+#include "parsed_file.hpp"
 #include "yaml_reader.hpp"
 
 namespace qarm::config {
 
-/// The robot file: the QArm's 4 joints, inside its ratings, each model value near the
-/// published one.
-void check_robot_ratings(const controller::RobotModel& robot);
-void check_robot_describes_a_qarm(const controller::RobotModel& robot);
-/// The gain file: c_2 finite and within the rated speed, the start planned, lambda_inf at
-/// least kHardwareEnvelopeMinCounts encoder counts.
-void check_hardware_velocity_bounds(const Scenario& s);
-void check_hardware_envelope_start(const Scenario& s);
-void check_hardware_envelope_floor(const Scenario& s);
+/// The robot file (`robot`, read from `file`): the QArm's 4 joints, inside its ratings, each
+/// model value near the published one.
+void check_robot_ratings(const controller::RobotModel& robot, const ParsedFile& file);
+void check_robot_describes_a_qarm(const controller::RobotModel& robot, const ParsedFile& file);
+/// The gain file (`s`'s, read from `gains`): c_2 finite and within the rated speed, the start
+/// planned, lambda_inf at least kHardwareEnvelopeMinCounts encoder counts.
+void check_hardware_velocity_bounds(const Scenario& s, const ParsedFile& gains);
+void check_hardware_envelope_start(const Scenario& s, const ParsedFile& gains);
+void check_hardware_envelope_floor(const Scenario& s, const ParsedFile& gains);
 /// qarmd.yaml's safety and overrun settings (`top` is its top-level map).
 void check_hardware_safety(const MapReader& top, const DaemonConfig& c);
 

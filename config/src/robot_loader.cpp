@@ -1,6 +1,7 @@
 #include "qarm/config/robot_loader.hpp"
 
 #include "qarm/controller/types.hpp"
+#include "parsed_file.hpp"
 #include "yaml_reader.hpp"
 
 namespace qarm::config {
@@ -50,10 +51,12 @@ controller::JointLimits read_limits(MapReader& joint) {
 
 }  // namespace
 
-controller::RobotModel load_robot_model(const std::string& path) {
-  MapReader top(load_yaml_file(path), path, "");
+controller::RobotModel load_robot_model(const std::string& path) { return read_robot_model(parse_file(path)); }
+
+controller::RobotModel read_robot_model(const ParsedFile& file) {
+  MapReader top(file.root, file.path, "");
   controller::RobotModel model;
-  model.source_file = path;
+  model.source_file = file.path;
   model.name = top.text("name");
   model.gravity_m_s2 = top.vector3("gravity_m_s2", finite());
   model.payload_max_kg = top.number_or("payload_max_kg", 0.0, non_negative());

@@ -179,14 +179,14 @@ std::string goal_range_text(const DaemonConfig& config, std::size_t joint) {
   return text;
 }
 
-std::string trajectory_beyond_limits(const DaemonConfig& config,
-                                     const std::vector<controller::JointTrajectory>& trajectory, TrajectoryCheck check,
-                                     const std::stop_token& stop) {
+std::optional<TrajectoryViolation> trajectory_violation(const DaemonConfig& config,
+                                                        const std::vector<controller::JointTrajectory>& trajectory,
+                                                        TrajectoryCheck check, const std::stop_token& stop) {
   const Scenario& s = config.scenario;
   const bool real = config.backend != BackendKind::Simulated;
   const double end = config.scenario.duration_s > 0.0 ? config.scenario.duration_s : kInfinity;
   double first_t = kInfinity;
-  std::string first;
+  std::optional<TrajectoryViolation> first;
   for (std::size_t i = 0; i < trajectory.size() && i < s.robot.limits.size(); ++i) {
     throw_if_cancelled(stop);
     const controller::JointTrajectory& j = trajectory[i];
@@ -216,13 +216,26 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
     first_t = t;
     controller::ReferenceSample x;
     evaluate_trajectory(std::vector<controller::JointTrajectory>{j}, t, x);
+    TrajectoryViolation v;
+    v.joint = static_cast<int>(i) + 1;
+    v.t_s = t;
+    v.segment = breach.segment >= 0 ? breach.segment + 1 : -1;
     std::string what;
     if (t == breach.position) {
+      v.quantity = TrajectoryViolation::Quantity::Position;
+      v.value = x.position[0];
+      v.limit = x.position[0] > bounds.hi ? bounds.hi : bounds.lo;
       what = "its position " + four_digits(x.position[0]) + " rad leaves " + goal_range_text(config, i);
     } else if (t == breach.speed) {
+      v.quantity = TrajectoryViolation::Quantity::Speed;
+      v.value = std::abs(x.velocity[0]);
+      v.limit = bounds.speed;
       what = "its velocity " + four_digits(std::abs(x.velocity[0])) + " rad/s reaches " +
              (bounds.speed < c2 ? "the QArm's rated speed " : "c_2, ") + four_digits(bounds.speed) + " rad/s";
     } else {
+      v.quantity = TrajectoryViolation::Quantity::Acceleration;
+      v.value = std::abs(x.acceleration[0]);
+      v.limit = bounds.accel;
       what = "its acceleration " + four_digits(std::abs(x.acceleration[0])) + " rad/s^2 exceeds " + four_digits(bounds.accel) +
              " rad/s^2 (motion.acceleration_max_rad_s2" + (real ? ", at most the QArm's rated pi/3)" : ")");
     }
@@ -234,7 +247,8 @@ std::string trajectory_beyond_limits(const DaemonConfig& config,
     }
     std::array<char, 32> when{};
     std::snprintf(when.data(), when.size(), "%.3f", t);
-    first = "joint " + std::to_string(i + 1) + where.data() + " at t = " + when.data() + " s: " + what;
+    v.text = "joint " + std::to_string(i + 1) + where.data() + " at t = " + when.data() + " s: " + what;
+    first = std::move(v);
   }
   return first;
 }

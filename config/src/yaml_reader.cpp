@@ -12,6 +12,8 @@
 #include <limits>
 #include <sstream>
 
+#include "parsed_file.hpp"
+
 namespace qarm::config {
 
 std::int64_t monotonic_ns() {
@@ -135,6 +137,25 @@ YAML::Node parse_yaml_text(const std::string& text, const std::string& path) {
 }
 
 YAML::Node load_yaml_file(const std::string& path) { return parse_yaml_text(read_config_file(path), path); }
+
+YAML::Node node_at(const YAML::Node& root, std::initializer_list<std::string_view> keys) {
+  YAML::Node node;
+  node.reset(root);  // reset, never operator=, which would write into the tree
+  for (const std::string_view key : keys) {
+    const YAML::Node& current = node;  // const: a lookup never inserts
+    YAML::Node next;
+    if (!key.empty() && key.front() == '#') {
+      const std::size_t index = std::stoul(std::string(key.substr(1)));
+      if (!current.IsSequence() || index >= current.size()) return YAML::Node(YAML::NodeType::Undefined);
+      next.reset(current[index]);
+    } else {
+      if (!current.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+      next.reset(current[std::string(key)]);
+    }
+    node.reset(next);
+  }
+  return node;
+}
 
 std::string read_config_file(const std::string& path) {
   // Opened without blocking and checked before a byte is read: a FIFO, device or socket named

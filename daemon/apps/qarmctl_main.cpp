@@ -171,29 +171,36 @@ std::string absolute(const std::string& path) {
   return std::filesystem::absolute(path).lexically_normal().string();
 }
 
-int run(int argc, char** argv) {
-  CLI::App app{"qarmctl: command a running qarmd over its socket."};
-  const char* env_socket = std::getenv("QARMD_SOCKET");
-  std::string socket_path = env_socket != nullptr && *env_socket != '\0' ? env_socket : "/run/qarmd/qarmd.sock";
+/// What the command line says.
+struct Options {
+  std::string socket_path;
   bool as_json = false;
   double timeout_s = 5.0;
-  app.add_option("--socket", socket_path, "qarmd's command socket (or QARMD_SOCKET)")->capture_default_str();
-  app.add_flag("--json", as_json, "Print qarmd's answers as JSON lines");
-  app.add_option("--timeout", timeout_s, "Seconds to wait for an answer")
+  std::string trajectory, gains;
+  bool stream = false;
+  double rate_hz = 10.0;
+  long count = 0;
+  std::vector<std::string> goal_text;
+  double move_s = 0.0;
+};
+
+/// qarmctl's options and subcommands, the subcommands named as the protocol's commands.
+void add_options(CLI::App& app, Options& o) {
+  const char* env_socket = std::getenv("QARMD_SOCKET");
+  o.socket_path = env_socket != nullptr && *env_socket != '\0' ? env_socket : "/run/qarmd/qarmd.sock";
+  app.add_option("--socket", o.socket_path, "qarmd's command socket (or QARMD_SOCKET)")->capture_default_str();
+  app.add_flag("--json", o.as_json, "Print qarmd's answers as JSON lines");
+  app.add_option("--timeout", o.timeout_s, "Seconds to wait for an answer")
       ->check(qarm::daemon::finite_number())
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.set_version_flag("--version", std::string("qarmctl ") + QARM_VERSION);
   app.require_subcommand(1);
 
-  std::string trajectory, gains;
-  double rate_hz = 10.0;
-  long count = 0;
   app.add_subcommand("status", "State, run time, per-joint error against the envelope, latency, faults");
   auto* start = app.add_subcommand("start", "Start a run (ready), or resume one (holding)");
-  start->add_option("trajectory", trajectory, "A trajectory file (config/trajectories/); default: the current one");
-  bool stream = false;
-  start->add_flag("--stream", stream,
+  start->add_option("trajectory", o.trajectory, "A trajectory file (config/trajectories/); default: the current one");
+  start->add_flag("--stream", o.stream,
                   "The reference comes from the setpoint stream (commands.stream_socket, docs/streaming.md)");
   app.add_subcommand("stop", "Slow to rest along the path, hold, then torque off");
   app.add_subcommand("hold", "Slow to rest along the path and hold there, torque on, until start or stop");
@@ -202,119 +209,136 @@ int run(int argc, char** argv) {
                      "A fault with a joint a little outside its limits: move it back inside slowly (every check "
                      "armed), stop, and clear the fault");
   auto* reload = app.add_subcommand("reload", "Load a gain file (validated first) and blend it in");
-  reload->add_option("gains", gains, "A gain file; default: the one in use");
-  std::vector<std::string> goal_text;
-  double move_s = 0.0;
+  reload->add_option("gains", o.gains, "A gain file; default: the one in use");
   auto* move_to = app.add_subcommand(
       "move-to", "Move smoothly to joint angles, from where the arm holds or stands, then hold there");
-  move_to->add_option("q", goal_text, "The goal, one angle per joint [rad]: Q1,Q2,Q3,Q4 or Q1 Q2 Q3 Q4")
+  move_to->add_option("q", o.goal_text, "The goal, one angle per joint [rad]: Q1,Q2,Q3,Q4 or Q1 Q2 Q3 Q4")
       ->required()
       ->allow_extra_args();
-  move_to->add_option("--duration", move_s, "Seconds the move takes (default: the shortest the limits allow)")
-      ->check(qarm::daemon::finite_number())
-      ->check(CLI::Range(1e-3, 3600.0));
   auto* home = app.add_subcommand("home", "Move to motion.home_rad (all 0 by default), then hold there");
-  home->add_option("--duration", move_s, "Seconds the move takes (default: the shortest the limits allow)")
-      ->check(qarm::daemon::finite_number())
-      ->check(CLI::Range(1e-3, 3600.0));
+  for (CLI::App* move : {move_to, home}) {
+    move->add_option("--duration", o.move_s, "Seconds the move takes (default: the shortest the limits allow)")
+        ->check(qarm::daemon::finite_number())
+        ->check(CLI::Range(1e-3, 3600.0));
+  }
   app.add_subcommand("stats", "Counters: cycles, overruns, latency, telemetry, clients");
   auto* tail = app.add_subcommand("tail", "Live telemetry at a decimated rate, until Ctrl-C");
-  tail->add_option("--rate", rate_hz, "Lines per second (0.1 to 50)")
+  tail->add_option("--rate", o.rate_hz, "Lines per second (0.1 to 50)")
       ->check(qarm::daemon::finite_number())
       ->check(CLI::Range(0.1, 50.0))
       ->capture_default_str();
-  tail->add_option("--count", count, "Stop after this many lines (0: until Ctrl-C)")->check(CLI::NonNegativeNumber);
-  CLI11_PARSE(app, argc, argv);
+  tail->add_option("--count", o.count, "Stop after this many lines (0: until Ctrl-C)")->check(CLI::NonNegativeNumber);
+}
 
-  // The subcommands are the protocol's command names.
+/// The request the subcommand `name` and the options make; none (said on stderr) for a goal
+/// that is not finite angles.
+std::optional<qarm::daemon::Request> request_of(const std::string& name, const Options& o) {
   qarm::daemon::Request request;
-  request.kind = qarm::daemon::parse_kind(app.get_subcommands().front()->get_name()).value_or(Kind::Status);
-  if (request.kind == Kind::Start) request.path = absolute(trajectory);
-  if (request.kind == Kind::Start) request.stream = stream;
-  if (request.kind == Kind::Reload) request.path = absolute(gains);
-  if (request.kind == Kind::Tail) request.rate_hz = rate_hz;
-  if (request.kind == Kind::MoveTo || request.kind == Kind::Home) request.duration_s = move_s;
+  request.kind = qarm::daemon::parse_kind(name).value_or(Kind::Status);
+  if (request.kind == Kind::Start) request.path = absolute(o.trajectory);
+  if (request.kind == Kind::Start) request.stream = o.stream;
+  if (request.kind == Kind::Reload) request.path = absolute(o.gains);
+  if (request.kind == Kind::Tail) request.rate_hz = o.rate_hz;
+  if (request.kind == Kind::MoveTo || request.kind == Kind::Home) request.duration_s = o.move_s;
   if (request.kind == Kind::MoveTo) {
     std::string joined;
-    for (const std::string& part : goal_text) joined += (joined.empty() ? "" : ",") + part;
+    for (const std::string& part : o.goal_text) joined += (joined.empty() ? "" : ",") + part;
     const std::optional<std::vector<double>> goal = parse_angles(joined);
     if (!goal) {
       std::fprintf(stderr, "qarmctl: move-to: the goal must be finite angles [rad], e.g. 0,0.3,-0.2,0\n");
-      return kExitUsage;
+      return std::nullopt;
     }
     request.goal_rad = *goal;
   }
+  return request;
+}
+
+using End = qarm::daemon::CommandClient::End;
+
+/// A read that failed: qarmd closed the connection, or did not answer in time.
+int no_answer(const qarm::daemon::CommandClient& client) {
+  const bool closed = client.end() == End::Closed || client.end() == End::Interrupted;
+  std::fprintf(stderr, "qarmctl: %s\n", closed ? "qarmd closed the connection without an answer" : client.error().c_str());
+  return kExitNoDaemon;
+}
+
+/// The lines a tail sends after its answer, until --count or Ctrl-C.
+int follow_tail(qarm::daemon::CommandClient& client, const Options& o) {
+  client.set_timeout(std::max(o.timeout_s, 2.0 / o.rate_hz));
+  for (long n = 0; (o.count == 0 || n < o.count) && interrupted == 0;) {
+    const std::optional<std::string> next = client.read_line(&interrupted);
+    if (!next) {
+      if (client.end() == End::Timeout || client.end() == End::Error) return no_answer(client);
+      break;
+    }
+    ++n;
+    if (o.as_json) {
+      std::printf("%s\n", next->c_str());
+      std::fflush(stdout);
+      continue;
+    }
+    const json sample = json::parse(*next, nullptr, false);
+    if (!sample.is_discarded()) print_tail(sample);
+  }
+  return 0;
+}
+
+/// Sends `request`, reads qarmd's answer and prints it; the exit status.
+int exchange(const qarm::daemon::Request& request, const Options& o) {
+  qarm::daemon::CommandClient client(o.socket_path, o.timeout_s);
+  if (!client.connected()) {
+    std::fprintf(stderr, "qarmctl: %s\n", client.error().c_str());
+    return kExitNoDaemon;
+  }
+  // A refusal may wait to be read with the connection closed behind it: read anyway.
+  const bool sent = client.send(qarm::daemon::request_line(request));
+  const std::string send_error = sent ? std::string() : client.error();
+  const std::optional<std::string> line = client.read_line(&interrupted);
+  if (!line && !sent) {
+    std::fprintf(stderr, "qarmctl: %s\n", send_error.c_str());
+    return kExitNoDaemon;
+  }
+  if (!line) return no_answer(client);
+  const json reply = json::parse(*line, nullptr, false);
+  if (reply.is_discarded() || !reply.is_object()) {
+    std::fprintf(stderr, "qarmctl: qarmd sent something that is not JSON: %s\n", line->c_str());
+    return kExitNoDaemon;
+  }
+  if (o.as_json) std::printf("%s\n", line->c_str());
+  if (!reply.value("ok", false)) {
+    if (!o.as_json) std::fprintf(stderr, "qarmctl: %s\n", reply.value("error", std::string("refused")).c_str());
+    return start_refused_by_envelope(reply) ? kExitStartRefused : kExitRefused;
+  }
+  if (request.kind == Kind::Tail) return follow_tail(client, o);
+  if (o.as_json) return 0;
+  if (request.kind == Kind::Status) {
+    print_status(reply["status"]);
+  } else if (request.kind == Kind::Stats) {
+    print_stats(reply["stats"]);
+  } else {
+    print_result(request.kind, reply);
+  }
+  return 0;
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"qarmctl: command a running qarmd over its socket."};
+  Options options;
+  add_options(app, options);
+  CLI11_PARSE(app, argc, argv);
+  const std::optional<qarm::daemon::Request> request = request_of(app.get_subcommands().front()->get_name(), options);
+  if (!request) return kExitUsage;
 
   struct sigaction action {};
   action.sa_handler = [](int) { interrupted = 1; };
   sigaction(SIGINT, &action, nullptr);  // no SA_RESTART: a blocked read returns
   sigaction(SIGTERM, &action, nullptr);
-
-  using End = qarm::daemon::CommandClient::End;
-  qarm::daemon::CommandClient client(socket_path, timeout_s);
-  // A read that failed: qarmd closed the connection, or did not answer in time.
-  const auto no_answer = [&] {
-    const bool closed = client.end() == End::Closed || client.end() == End::Interrupted;
-    std::fprintf(stderr, "qarmctl: %s\n",
-                 closed ? "qarmd closed the connection without an answer" : client.error().c_str());
-    return kExitNoDaemon;
-  };
   try {
-    if (!client.connected()) {
-      std::fprintf(stderr, "qarmctl: %s\n", client.error().c_str());
-      return kExitNoDaemon;
-    }
-    // A refusal may wait to be read with the connection closed behind it: read anyway.
-    const bool sent = client.send(qarm::daemon::request_line(request));
-    const std::string send_error = sent ? std::string() : client.error();
-    const std::optional<std::string> line = client.read_line(&interrupted);
-    if (!line && !sent) {
-      std::fprintf(stderr, "qarmctl: %s\n", send_error.c_str());
-      return kExitNoDaemon;
-    }
-    if (!line) return no_answer();
-    const json reply = json::parse(*line, nullptr, false);
-    if (reply.is_discarded() || !reply.is_object()) {
-      std::fprintf(stderr, "qarmctl: qarmd sent something that is not JSON: %s\n", line->c_str());
-      return kExitNoDaemon;
-    }
-    if (as_json) std::printf("%s\n", line->c_str());
-    if (!reply.value("ok", false)) {
-      if (!as_json) std::fprintf(stderr, "qarmctl: %s\n", reply.value("error", std::string("refused")).c_str());
-      return start_refused_by_envelope(reply) ? kExitStartRefused : kExitRefused;
-    }
-    if (request.kind == Kind::Tail) {
-      client.set_timeout(std::max(timeout_s, 2.0 / rate_hz));
-      for (long n = 0; (count == 0 || n < count) && interrupted == 0;) {
-        const std::optional<std::string> next = client.read_line(&interrupted);
-        if (!next) {
-          if (client.end() == End::Timeout || client.end() == End::Error) return no_answer();
-          break;
-        }
-        ++n;
-        if (as_json) {
-          std::printf("%s\n", next->c_str());
-          std::fflush(stdout);
-          continue;
-        }
-        const json sample = json::parse(*next, nullptr, false);
-        if (!sample.is_discarded()) print_tail(sample);
-      }
-      return 0;
-    }
-    if (as_json) return 0;
-    if (request.kind == Kind::Status) {
-      print_status(reply["status"]);
-    } else if (request.kind == Kind::Stats) {
-      print_stats(reply["stats"]);
-    } else {
-      print_result(request.kind, reply);
-    }
+    return exchange(*request, options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qarmctl: %s\n", e.what());
     return kExitNoDaemon;
   }
-  return 0;
 }
 
 }  // namespace

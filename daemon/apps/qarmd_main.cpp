@@ -128,95 +128,115 @@ int check_configured_hardware(const qarm::config::DaemonConfig& config) {
   return check.readings_ok ? kExitOk : kExitFault;
 }
 
-int run(int argc, char** argv) {
-  CLI::App app{"qarmd: real-time adaptive prescribed performance control of the Quanser QArm."};
+/// What the command line says; each option set overrides the configuration file.
+struct CliOptions {
   std::string config_path = "config/qarmd.yaml";
   std::optional<double> duration;
   std::string clock_name;
   std::string mode_name;
   std::string telemetry_dir;
   std::optional<std::string> socket_path;
+  std::optional<std::string> stream_socket_path;
   bool check_only = false;
   bool check_hardware_only = false;
-  app.add_option("--config", config_path, "Daemon configuration file")->capture_default_str();
-  app.add_option("--duration", duration, "Run for S seconds, then stop (0: until SIGTERM/SIGINT)")
+};
+
+void add_options(CLI::App& app, CliOptions& o) {
+  app.add_option("--config", o.config_path, "Daemon configuration file")->capture_default_str();
+  app.add_option("--duration", o.duration, "Run for S seconds, then stop (0: until SIGTERM/SIGINT)")
       ->check(finite_number())
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--clock", clock_name, "real (wall time, 500 Hz) or virtual (as fast as it computes)")
+  app.add_option("--clock", o.clock_name, "real (wall time, 500 Hz) or virtual (as fast as it computes)")
       ->check(CLI::IsMember({"real", "virtual"}));
-  app.add_option("--mode", mode_name, "run (start at launch, end with the run) or service (wait for qarmctl)")
+  app.add_option("--mode", o.mode_name, "run (start at launch, end with the run) or service (wait for qarmctl)")
       ->check(CLI::IsMember({"run", "service"}));
-  app.add_option("--socket", socket_path, "The command socket (an empty string: none)");
-  std::optional<std::string> stream_socket_path;
-  app.add_option("--stream-socket", stream_socket_path, "The setpoint stream's socket (an empty string: none)");
-  app.add_option("--telemetry", telemetry_dir, "Directory for telemetry.csv and summary.json");
-  app.add_flag("--check-config", check_only, "Validate every file, print the resolved configuration, exit");
-  app.add_flag("--check-hardware", check_hardware_only,
+  app.add_option("--socket", o.socket_path, "The command socket (an empty string: none)");
+  app.add_option("--stream-socket", o.stream_socket_path, "The setpoint stream's socket (an empty string: none)");
+  app.add_option("--telemetry", o.telemetry_dir, "Directory for telemetry.csv and summary.json");
+  app.add_flag("--check-config", o.check_only, "Validate every file, print the resolved configuration, exit");
+  app.add_flag("--check-hardware", o.check_hardware_only,
                "Open the configured device, read it a few times with the torque never enabled, print each joint's "
                "position, speed, current and temperature against the robot file's limits, exit (0: all inside)");
   app.set_version_flag("--version", std::string("qarmd ") + QARM_VERSION);
-  CLI11_PARSE(app, argc, argv);
+}
 
-  qarm::config::DaemonConfig config;
+/// The configuration file with the command line's overrides, into `config`; an exit status
+/// (said on stderr) when it is not valid.
+std::optional<int> configure(const CliOptions& o, qarm::config::DaemonConfig& config) {
   try {
-    config = qarm::config::load_daemon_config(config_path);
+    config = qarm::config::load_daemon_config(o.config_path);
   } catch (const qarm::config::ConfigError& e) {
     std::fprintf(stderr, "qarmd: configuration error: %s\n", e.what());
     return kExitConfigError;
   }
-  if (duration) config.scenario.duration_s = *duration;
-  if (!clock_name.empty()) {
-    config.loop.clock = *qarm::controller::value_in(qarm::config::kClockNames, clock_name);
+  if (o.duration) config.scenario.duration_s = *o.duration;
+  if (!o.clock_name.empty()) config.loop.clock = *qarm::controller::value_in(qarm::config::kClockNames, o.clock_name);
+  if (!o.telemetry_dir.empty()) config.telemetry.directory = o.telemetry_dir;
+  if (!o.mode_name.empty()) {
+    config.loop.mode = *qarm::controller::value_in(qarm::config::kDaemonModeNames, o.mode_name);
   }
-  if (!telemetry_dir.empty()) config.telemetry.directory = telemetry_dir;
-  if (!mode_name.empty()) {
-    config.loop.mode = *qarm::controller::value_in(qarm::config::kDaemonModeNames, mode_name);
-  }
-  if (socket_path) config.commands.socket_path = *socket_path;
-  if (stream_socket_path) config.commands.stream_socket_path = *stream_socket_path;
+  if (o.socket_path) config.commands.socket_path = *o.socket_path;
+  if (o.stream_socket_path) config.commands.stream_socket_path = *o.stream_socket_path;
   if (const std::string broken = qarm::config::clock_rule_broken(config); !broken.empty()) {
     std::fprintf(stderr, "qarmd: %s\n", broken.c_str());
     return kExitConfigError;
   }
-  if (check_only) {
-    std::cout << resolved_config_json(config).dump(2) << "\n";
-    std::fprintf(stderr, "qarmd: %s and every file it names are valid\n", config_path.c_str());
-    return kExitOk;
+  return std::nullopt;
+}
+
+/// The clocks a run may take, and the one it takes: the simulated arm whose overruns are only
+/// counted pauses over a stall, with its reference (docs/daemon.md, "Over a stall"); a real
+/// device never does.
+class Clocks {
+ public:
+  explicit Clocks(const qarm::config::DaemonConfig& config)
+      : real_(config.loop.clock == qarm::config::ClockKind::Real),
+        pausing_(real_ && config.backend == qarm::config::BackendKind::Simulated &&
+                 config.loop.overruns.action == qarm::config::OverrunAction::Count),
+        simulated_arm_(real_clock_) {}
+
+  LoopClock& chosen() {
+    if (pausing_) return simulated_arm_;
+    if (real_) return real_clock_;
+    return virtual_clock_;
   }
 
-  if (check_hardware_only) return check_configured_hardware(config);
-
-  const sigset_t signals = stop_signals();
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // before any thread, the logger's included
-  std::signal(SIGPIPE, SIG_IGN);                  // a closed pipe is a write error, not an exit
-  const bool journal = journal_requested();
-  auto logger = make_logger(journal);
-
-  MonotonicClock real_clock;
-  VirtualClock virtual_clock;
-  // The simulated arm whose overruns are only counted pauses over a stall, with its reference
-  // (docs/daemon.md, "Over a stall"); a real device never does.
-  PausingClock simulated_arm_clock(real_clock);
-  const bool real = config.loop.clock == qarm::config::ClockKind::Real;
-  const bool pausing = real && config.backend == qarm::config::BackendKind::Simulated &&
-                       config.loop.overruns.action == qarm::config::OverrunAction::Count;
-  LoopClock& clock = pausing ? static_cast<LoopClock&>(simulated_arm_clock)
-                     : real  ? static_cast<LoopClock&>(real_clock)
-                             : static_cast<LoopClock&>(virtual_clock);
-  if (std::string kernel; real && !kernel_is_preempt_rt(kernel)) {
-    if (pausing) {
-      logger->warn(
-          "the kernel is not PREEMPT_RT ({}): deadlines will be missed under load. On this simulated arm they are "
-          "counted and reported (loop.overruns.action: count) and a stall pauses the simulated run; on the robot PC "
-          "every hardware configuration faults on them, so run a PREEMPT_RT kernel there (docs/performance.md)",
-          kernel);
-    } else {
-      logger->warn(
-          "the kernel is not PREEMPT_RT ({}): deadlines may be missed under load, and past "
-          "loop.overruns each is a fault (docs/performance.md)",
-          kernel);
+  /// On the real clock without PREEMPT_RT: what that means for this run.
+  void warn_without_preempt_rt(spdlog::logger& log) const {
+    if (std::string kernel; real_ && !kernel_is_preempt_rt(kernel)) {
+      if (pausing_) {
+        log.warn(
+            "the kernel is not PREEMPT_RT ({}): deadlines will be missed under load. On this simulated arm they are "
+            "counted and reported (loop.overruns.action: count) and a stall pauses the simulated run; on the robot "
+            "PC every hardware configuration faults on them, so run a PREEMPT_RT kernel there (docs/performance.md)",
+            kernel);
+      } else {
+        log.warn(
+            "the kernel is not PREEMPT_RT ({}): deadlines may be missed under load, and past "
+            "loop.overruns each is a fault (docs/performance.md)",
+            kernel);
+      }
     }
   }
+
+ private:
+  bool real_;
+  bool pausing_;
+  MonotonicClock real_clock_;
+  VirtualClock virtual_clock_;
+  PausingClock simulated_arm_;
+};
+
+/// The daemon on the configured backend until it ends; its exit status. Every error becomes
+/// an exit status here, logged and said on stderr.
+int serve(const qarm::config::DaemonConfig& config, const std::string& config_path, LoopClock& clock,
+          const std::shared_ptr<spdlog::logger>& logger, bool journal, const sigset_t& signals) {
+  const auto fail = [&](const std::string& what, const char* prefix, int status) {
+    logger->error("{}", what);
+    spdlog::shutdown();
+    std::fprintf(stderr, "qarmd: %s%s\n", prefix, what.c_str());
+    return status;
+  };
   DaemonResult result;
   try {
     std::unique_ptr<Backend> backend;
@@ -231,10 +251,10 @@ int run(int argc, char** argv) {
     options.telemetry_directory = config.telemetry.directory;
     options.live_status = !journal && isatty(STDOUT_FILENO) == 1;
     options.logger = logger;
-    logger->info(
-        "{}: {} on the {} at {:.0f} Hz, {}", config_path, config.scenario.controller.law, backend->description(),
-        config.scenario.rate_hz(),
-        config.scenario.duration_s > 0 ? fmt::format("for {:.3f} s", config.scenario.duration_s) : std::string("until stopped"));
+    logger->info("{}: {} on the {} at {:.0f} Hz, {}", config_path, config.scenario.controller.law,
+                 backend->description(), config.scenario.rate_hz(),
+                 config.scenario.duration_s > 0 ? fmt::format("for {:.3f} s", config.scenario.duration_s)
+                                                : std::string("until stopped"));
     Daemon daemon(config, backend->hardware(), clock, backend->truth(), options);
     daemon.start();
     ServiceNotifier notifier;
@@ -244,24 +264,40 @@ int run(int argc, char** argv) {
     spdlog::shutdown();
     print_report(config, daemon, result);
   } catch (const CommandSocketError& e) {
-    logger->error("{}", e.what());
-    spdlog::shutdown();
-    std::fprintf(stderr, "qarmd: %s\n", e.what());
-    return kExitConfigError;
+    return fail(e.what(), "", kExitConfigError);
   } catch (const std::invalid_argument& e) {
     // The files were valid one by one, but the dynamics or the law refused what they make.
-    logger->error("{}", e.what());
-    spdlog::shutdown();
-    std::fprintf(stderr, "qarmd: configuration error: %s\n", e.what());
-    return kExitConfigError;
+    return fail(e.what(), "configuration error: ", kExitConfigError);
   } catch (const std::exception& e) {
-    logger->error("{}", e.what());
-    spdlog::shutdown();
-    std::fprintf(stderr, "qarmd: %s\n", e.what());
-    return kExitOutputError;
+    return fail(e.what(), "", kExitOutputError);
   }
   if (!result.error.empty()) std::fprintf(stderr, "qarmd: %s\n", result.error.c_str());
   return result.exit_code;
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"qarmd: real-time adaptive prescribed performance control of the Quanser QArm."};
+  CliOptions o;
+  add_options(app, o);
+  CLI11_PARSE(app, argc, argv);
+
+  qarm::config::DaemonConfig config;
+  if (const std::optional<int> refused = configure(o, config)) return *refused;
+  if (o.check_only) {
+    std::cout << resolved_config_json(config).dump(2) << "\n";
+    std::fprintf(stderr, "qarmd: %s and every file it names are valid\n", o.config_path.c_str());
+    return kExitOk;
+  }
+  if (o.check_hardware_only) return check_configured_hardware(config);
+
+  const sigset_t signals = stop_signals();
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // before any thread, the logger's included
+  std::signal(SIGPIPE, SIG_IGN);                  // a closed pipe is a write error, not an exit
+  const bool journal = journal_requested();
+  auto logger = make_logger(journal);
+  Clocks clocks(config);
+  clocks.warn_without_preempt_rt(*logger);
+  return serve(config, o.config_path, clocks.chosen(), logger, journal, signals);
 }
 
 }  // namespace

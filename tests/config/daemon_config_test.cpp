@@ -3,9 +3,9 @@
 
 #include <gtest/gtest.h>
 
-#include <tuple>
-
+#include <numbers>
 #include <string>
+#include <tuple>
 
 #include "config_test_support.hpp"
 #include "qarm/config/daemon_config.hpp"
@@ -248,26 +248,42 @@ TEST(DaemonConfig, ARealDevicesFinalEnvelopeIsAtLeastTwoEncoderCounts) {
 // Probe 6: the configured trajectory is checked at load as `start FILE` checks a client's.
 TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) {
   const config::DaemonConfig hw = load_daemon_config(source_path("config/qarmd_hw.yaml"));
-  EXPECT_EQ(config::trajectory_beyond_limits(hw, hw.scenario.trajectory), "");
+  using Quantity = config::TrajectoryViolation::Quantity;
+  EXPECT_FALSE(config::trajectory_violation(hw, hw.scenario.trajectory));
   std::vector<controller::JointTrajectory> t = hw.scenario.trajectory;
   t[0].kind = controller::TrajectoryKind::Sinusoid;
   t[0].amplitude_rad = 4.0;  // the 4 rad sinusoid on Q1, at 0.42 rad/s
   t[0].period_s = 60.0;      // past Q1's goal range (2.863 rad: the limit less both margins) at 7.618 s
-  EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 1 at t = 7.618"), std::string::npos)
-      << config::trajectory_beyond_limits(hw, t);
+  auto v = config::trajectory_violation(hw, t);
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->joint, 1);
+  EXPECT_EQ(v->quantity, Quantity::Position);
+  EXPECT_NEAR(v->t_s, 7.618, 1e-3) << v->text;
+  EXPECT_DOUBLE_EQ(v->limit, config::goal_range(hw, 0).max_rad);
+  EXPECT_EQ(v->segment, -1);
+  EXPECT_NE(v->text.find("joint 1 at t = 7.618"), std::string::npos) << v->text;
   t[0] = hw.scenario.trajectory[0];
   t[3].kind = controller::TrajectoryKind::Sinusoid;
   t[3].amplitude_rad = 0.5;
   t[3].period_s = 2.0;  // 1.57 rad/s: c_2 = 1 on the arm
-  EXPECT_NE(
-      config::trajectory_beyond_limits(hw, t).find("joint 4 at t = 0.000 s: its velocity 1.571 rad/s reaches c_2"),
-      std::string::npos)
-      << config::trajectory_beyond_limits(hw, t);
+  v = config::trajectory_violation(hw, t);
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->joint, 4);
+  EXPECT_EQ(v->quantity, Quantity::Speed);
+  EXPECT_NEAR(v->value, 0.5 * std::numbers::pi, 1e-9);
+  EXPECT_DOUBLE_EQ(v->limit, 1.0);
+  EXPECT_NE(v->text.find("joint 4 at t = 0.000 s: its velocity 1.571 rad/s reaches c_2"), std::string::npos) << v->text;
   t[3].amplitude_rad = 0.02;
   t[3].period_s = 0.5;  // 0.25 rad/s, and 3.2 rad/s^2 at its peak: past pi/3 from t = 0.027 s
-  EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("joint 4 at t = 0.02"), std::string::npos)
-      << config::trajectory_beyond_limits(hw, t);
-  EXPECT_NE(config::trajectory_beyond_limits(hw, t).find("acceleration"), std::string::npos);
+  v = config::trajectory_violation(hw, t);
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->joint, 4);
+  EXPECT_EQ(v->quantity, Quantity::Acceleration);
+  EXPECT_GE(v->t_s, 0.02);
+  EXPECT_LT(v->t_s, 0.03);
+  EXPECT_GT(v->value, v->limit);
+  EXPECT_NEAR(v->limit, std::numbers::pi / 3, 1e-9);
+  EXPECT_NE(v->text.find("acceleration"), std::string::npos) << v->text;
   // A ramp of 1 urad/s under a 0.1 rad sinusoid leaves Q1's goal range (2.863 rad: the limit
   // less safety.position_margin_rad and the goal margin) between 2.763e6 s and 2.963e6 s: found
   // there, not missed between far-apart samples.
@@ -277,11 +293,12 @@ TEST(DaemonConfig, ATrajectoryBeyondTheLimitsIsRefusedWithTheFirstTimeAndJoint) 
   t[0].period_s = 10.0;
   t[0].offset_rad = 0.0;
   t[0].slope_rad_s = 1e-6;
-  const std::string ramp = config::trajectory_beyond_limits(hw, t);
-  ASSERT_EQ(ramp.rfind("joint 1 at t = ", 0), 0u) << ramp;
-  const double when = std::stod(ramp.substr(std::string("joint 1 at t = ").size()));
-  EXPECT_GE(when, 2.763e6) << ramp;
-  EXPECT_LE(when, 2.964e6) << ramp;
+  const auto ramp = config::trajectory_violation(hw, t);
+  ASSERT_TRUE(ramp);
+  EXPECT_EQ(ramp->joint, 1);
+  EXPECT_EQ(ramp->text.rfind("joint 1 at t = ", 0), 0u) << ramp->text;
+  EXPECT_GE(ramp->t_s, 2.763e6) << ramp->text;
+  EXPECT_LE(ramp->t_s, 2.964e6) << ramp->text;
   const std::string text = replaced(shipped_daemon_text(), "{type: sinusoid, amplitude_rad: 0.5, period_s: 7.5}",
                                     "{type: sinusoid, amplitude_rad: 3.0, period_s: 60.0}");
   try {
@@ -503,8 +520,8 @@ TEST(DaemonConfig, ReadsWaypointsFromTheFileOrACsvAndNamesTheBadLine) {
     const auto t = config::load_trajectory_file(source_path(std::string("config/trajectories/") + shipped), 4);
     ASSERT_EQ(t.size(), 4u);
     EXPECT_EQ(t[1].kind, controller::TrajectoryKind::Waypoints);
-    EXPECT_EQ(config::trajectory_beyond_limits(sim, t), "") << shipped;
-    EXPECT_EQ(config::trajectory_beyond_limits(hw, t), "") << shipped;
+    EXPECT_FALSE(config::trajectory_violation(sim, t)) << shipped;
+    EXPECT_FALSE(config::trajectory_violation(hw, t)) << shipped;
   }
   const auto circle = config::load_trajectory_file(source_path("config/trajectories/circle.yaml"), 4);
   EXPECT_DOUBLE_EQ(controller::trajectory_end(circle), 9.5);
@@ -552,8 +569,12 @@ TEST(DaemonConfig, ReadsWaypointsFromTheFileOrACsvAndNamesTheBadLine) {
   // Q2 over 0.8 rad in 0.5 s: past c_2 and the acceleration limit in the second segment.
   write_file("wp.csv", "0,0,0,0,0\n2,0,0.1,0,0\n2.5,0,0.9,0,0\n5,0,0.9,0,0\n");
   const auto fast = config::load_trajectory_file(with_csv, 4);
-  const std::string beyond = config::trajectory_beyond_limits(sim, fast);
-  EXPECT_EQ(beyond.rfind("joint 2 in segment 2 (waypoints 2 to 3, t = 2.000 to 2.500 s) at t = 2.", 0), 0u) << beyond;
+  const auto beyond = config::trajectory_violation(sim, fast);
+  ASSERT_TRUE(beyond);
+  EXPECT_EQ(beyond->joint, 2);
+  EXPECT_EQ(beyond->segment, 2);
+  EXPECT_EQ(beyond->text.rfind("joint 2 in segment 2 (waypoints 2 to 3, t = 2.000 to 2.500 s) at t = 2.", 0), 0u)
+      << beyond->text;
 }
 
 // motion: the QArm's rated acceleration on the arm, and a home inside the limits.

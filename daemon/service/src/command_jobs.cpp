@@ -294,11 +294,10 @@ void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
       config::load_trajectory_text(file.path, file.text, config_.scenario.robot.joint_count(), read, stop));
   // Checked whole before any motion: the arm has no brakes, and a reference that leaves the
   // limits would run until the position limit cut the torque.
-  const std::string beyond =
-      config::trajectory_beyond_limits(config_, *command.trajectory, config::TrajectoryCheck::Whole, stop);
-  if (!beyond.empty()) {
+  const auto beyond = config::trajectory_violation(config_, *command.trajectory, config::TrajectoryCheck::Whole, stop);
+  if (beyond) {
     throw config::ConfigError(file.path, 0, 0, "trajectory",
-                              "leaves the goal range, c_2 or the rated speed or acceleration: " + beyond, "");
+                              "leaves the goal range, c_2 or the rated speed or acceleration: " + beyond->text, "");
   }
 }
 
@@ -384,8 +383,8 @@ std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
   // A minimum-jerk move runs straight from where it starts (inside the supervisor's limits, or
   // the arm would have faulted) to a goal inside the goal range: its speed and acceleration are
   // what remain to check.
-  const std::string beyond = config::trajectory_beyond_limits(config_, *trajectory, config::TrajectoryCheck::Motion);
-  if (!beyond.empty()) throw std::runtime_error("the move leaves the limits: " + beyond);
+  const auto beyond = config::trajectory_violation(config_, *trajectory, config::TrajectoryCheck::Motion);
+  if (beyond) throw std::runtime_error("the move leaves the limits: " + beyond->text);
   return trajectory;
 }
 
@@ -430,8 +429,8 @@ std::unique_ptr<Trajectory> CommandJobs::plan_recovery(Job& job) const {
   const controller::MoveDuration shortest = controller::shortest_move(job.from_rad, job.goal_rad, limits);
   job.move_s = std::max(kShortestRecoveryS, std::ceil(shortest.duration_s * 1000.0) / 1000.0);
   auto trajectory = std::make_unique<Trajectory>(controller::joint_move(job.from_rad, job.goal_rad, job.move_s));
-  const std::string beyond = config::trajectory_beyond_limits(config_, *trajectory, config::TrajectoryCheck::Motion);
-  if (!beyond.empty()) throw std::runtime_error("the recovery leaves the limits: " + beyond);
+  const auto beyond = config::trajectory_violation(config_, *trajectory, config::TrajectoryCheck::Motion);
+  if (beyond) throw std::runtime_error("the recovery leaves the limits: " + beyond->text);
   return trajectory;
 }
 
@@ -458,64 +457,42 @@ void CommandJobs::after_park(Job& job) {
   if (!push_to_loop(job)) in_flight_.reset();
 }
 
-void CommandJobs::answer(const CommandAck& ack) {
-  runs_seen_ = std::max(runs_seen_, ack.run);
+bool CommandJobs::answer_urgent(const CommandAck& ack) {
   const auto urgent = std::find_if(urgent_.begin(), urgent_.end(),
                                    [&](const std::unique_ptr<Job>& job) { return job->command_id == ack.id; });
-  if (urgent != urgent_.end()) {
-    const Job& job = **urgent;
-    const std::string name(to_string(job.request.kind));
-    if (ack.accepted) {
-      log_.info("{}: {} at cycle {}", name, to_string(ack.result.reason), ack.cycle);
-      reply(job,
-            reply_line({{"result", std::string(to_string(ack.result.reason))}, {"cycle", ack.cycle}, {"t", ack.t_s}},
-                       job.request.id));
-    } else {
-      const std::string message = name + " refused: " + describe(ack.result);
-      log_.warn("{}", escape_for_log(message));
-      reply(job, error_line(message, job.request.id, to_string(ack.result.reason)));
-    }
-    urgent_.erase(urgent);
-    return;
-  }
-  if (!in_flight_ || ack.id != in_flight_->command_id) return;  // answered by timeout already
-  Job& job = *in_flight_;
-  if (!job.refusal.empty()) {
-    // A recover that could not be planned once the hardware was parked: it is the loop's again.
-    refuse(job, job.refusal);
-    in_flight_.reset();
-    return;
-  }
-  if (ack.kind == LoopCommand::Kind::ParkHardware) {
-    if (!ack.accepted) {
-      reply(job, error_line(std::string(to_string(job.request.kind)) + ": no fault is latched", job.request.id));
-      in_flight_.reset();
-      return;
-    }
-    after_park(job);
-    return;
-  }
+  if (urgent == urgent_.end()) return false;
+  const Job& job = **urgent;
   const std::string name(to_string(job.request.kind));
-  if (!ack.accepted && ack.result.reason == Reason::MoveNotFromHold) {
-    const std::int64_t now = monotonic_now_ns();
-    if (job.retry_until_ns == 0) {
-      job.retry_until_ns =
-          now + static_cast<std::int64_t>(config_.safety.stop.decelerate_s * 1e9) + kLoopAnswerTimeoutNs;
-    }
-    if (now < job.retry_until_ns) {
-      job.not_before_ns = now + kMoveRetryNs;
-      job.command = LoopCommand{};
-      queued_.push_front(std::move(in_flight_));
-      return;
-    }
-  }
-  if (!ack.accepted) {
-    const std::string message = name + " refused: " + describe(ack.result, job.detail);
-    log_.warn("{}{}", escape_for_log(message), job.client == 0 ? " (SIGHUP)" : "");
+  if (ack.accepted) {
+    log_.info("{}: {} at cycle {}", name, to_string(ack.result.reason), ack.cycle);
+    reply(job,
+          reply_line({{"result", std::string(to_string(ack.result.reason))}, {"cycle", ack.cycle}, {"t", ack.t_s}},
+                     job.request.id));
+  } else {
+    const std::string message = name + " refused: " + describe(ack.result);
+    log_.warn("{}", escape_for_log(message));
     reply(job, error_line(message, job.request.id, to_string(ack.result.reason)));
-    in_flight_.reset();
-    return;
   }
+  urgent_.erase(urgent);
+  return true;
+}
+
+bool CommandJobs::retry_later(const CommandAck& ack) {
+  if (ack.accepted || ack.result.reason != Reason::MoveNotFromHold) return false;
+  Job& job = *in_flight_;
+  const std::int64_t now = monotonic_now_ns();
+  if (job.retry_until_ns == 0) {
+    job.retry_until_ns = now + static_cast<std::int64_t>(config_.safety.stop.decelerate_s * 1e9) + kLoopAnswerTimeoutNs;
+  }
+  if (now >= job.retry_until_ns) return false;
+  job.not_before_ns = now + kMoveRetryNs;
+  job.command = LoopCommand{};
+  queued_.push_front(std::move(in_flight_));
+  return true;
+}
+
+nlohmann::json CommandJobs::accepted_reply(const Job& job, const CommandAck& ack) {
+  const std::string name(to_string(job.request.kind));
   const Reason result = ack.result.reason;
   nlohmann::json body{{"result", std::string(to_string(result))}, {"cycle", ack.cycle}, {"t", ack.t_s}};
   if (ack.kind == LoopCommand::Kind::Reload) {
@@ -558,7 +535,37 @@ void CommandJobs::answer(const CommandAck& ack) {
                             .string();
   }
   if (ack.kind != LoopCommand::Kind::Reload) log_.info("{}: {} at cycle {}", name, to_string(result), ack.cycle);
-  reply(job, reply_line(std::move(body), job.request.id));
+  return body;
+}
+
+void CommandJobs::answer(const CommandAck& ack) {
+  runs_seen_ = std::max(runs_seen_, ack.run);
+  if (answer_urgent(ack)) return;
+  if (!in_flight_ || ack.id != in_flight_->command_id) return;  // answered by timeout already
+  Job& job = *in_flight_;
+  if (!job.refusal.empty()) {
+    // A recover that could not be planned once the hardware was parked: it is the loop's again.
+    refuse(job, job.refusal);
+    in_flight_.reset();
+    return;
+  }
+  if (ack.kind == LoopCommand::Kind::ParkHardware) {
+    if (!ack.accepted) {
+      reply(job, error_line(std::string(to_string(job.request.kind)) + ": no fault is latched", job.request.id));
+      in_flight_.reset();
+      return;
+    }
+    after_park(job);
+    return;
+  }
+  if (retry_later(ack)) return;
+  if (!ack.accepted) {
+    const std::string message = std::string(to_string(job.request.kind)) + " refused: " + describe(ack.result, job.detail);
+    log_.warn("{}{}", escape_for_log(message), job.client == 0 ? " (SIGHUP)" : "");
+    reply(job, error_line(message, job.request.id, to_string(ack.result.reason)));
+  } else {
+    reply(job, reply_line(accepted_reply(job, ack), job.request.id));
+  }
   in_flight_.reset();
 }
 

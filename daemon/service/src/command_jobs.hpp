@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "file_loader.hpp"
 #include "qarm/config/client_file.hpp"
 #include "qarm/config/daemon_config.hpp"
@@ -109,6 +111,12 @@ class CommandJobs {
   [[nodiscard]] std::unique_ptr<Trajectory> plan_recovery(Job& job) const;
   /// The second step of a clear-fault or recover, once the loop has parked the hardware.
   void after_park(Job& job);
+  /// An answer to a stop or a hold, which wait in urgent_; false for any other.
+  bool answer_urgent(const CommandAck& ack);
+  /// A move refused while the arm still slows to its hold goes back to the queue, for a while.
+  bool retry_later(const CommandAck& ack);
+  /// The reply to an accepted command, with what it now runs or uses noted in files_.
+  nlohmann::json accepted_reply(const Job& job, const CommandAck& ack);
   [[nodiscard]] long next_run() const;
 
   const config::DaemonConfig& config_;

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <stdexcept>
 #include <stop_token>
 #include <string>
@@ -216,18 +217,33 @@ class LoadCancelled : public std::runtime_error {
   LoadCancelled();
 };
 
-/// What trajectory_beyond_limits checks: everything, or (a move, whose ends were checked and
+/// What trajectory_violation checks: everything, or (a move, whose ends were checked and
 /// between which it runs straight) the speed and acceleration only.
 enum class TrajectoryCheck : std::uint8_t { Whole, Motion };
 
-/// Where `trajectory` first leaves what `config` allows: a joint's goal range (goal_range),
-/// c_2, motion.acceleration_max_rad_s2, and on a real device the QArm's rated speed; "joint J
-/// at t = T s: ..." (waypoints: "joint J in segment K (waypoints K to K+1, ...) at t = T s:
-/// ...") or empty. Over one period of each sinusoid, or the run's duration, or until a ramp has
-/// left the limits; waypoints segment by segment. Throws LoadCancelled once `stop` is requested.
-std::string trajectory_beyond_limits(const DaemonConfig& config,
-                                     const std::vector<controller::JointTrajectory>& trajectory,
-                                     TrajectoryCheck check = TrajectoryCheck::Whole, const std::stop_token& stop = {});
+/// Where a trajectory first leaves what the configuration allows.
+struct TrajectoryViolation {
+  enum class Quantity : std::uint8_t { Position, Speed, Acceleration };
+  int joint = 0;  ///< 1-based
+  double t_s = 0.0;
+  Quantity quantity = Quantity::Position;
+  double value = 0.0;  ///< the position there, or the magnitude of its speed or acceleration
+  double limit = 0.0;  ///< the bound it crosses: the side of the goal range, c_2 or the rated speed, the acceleration
+  int segment = -1;    ///< waypoints: the 1-based segment it is in; -1 for any other kind
+  /// "joint J at t = T s: its ... " (waypoints: "joint J in segment K (waypoints K to K+1, t = A
+  /// to B s) at t = T s: ..."), with the key that sets the bound.
+  std::string text;
+};
+
+/// The first place `trajectory` leaves what `config` allows: a joint's goal range
+/// (goal_range), c_2, motion.acceleration_max_rad_s2, and on a real device the QArm's rated
+/// speed; none when it keeps them all. Over one period of each sinusoid, or the run's duration,
+/// or until a ramp has left the limits; waypoints segment by segment. Throws LoadCancelled once
+/// `stop` is requested.
+std::optional<TrajectoryViolation> trajectory_violation(const DaemonConfig& config,
+                                                        const std::vector<controller::JointTrajectory>& trajectory,
+                                                        TrajectoryCheck check = TrajectoryCheck::Whole,
+                                                        const std::stop_token& stop = {});
 
 /// The limits a move keeps under `config`: per joint, motion.speed_fraction x min(c_2, the
 /// QArm's rated speed), and motion.acceleration_max_rad_s2.
