@@ -32,7 +32,7 @@ if(QARM_SANITIZE STREQUAL "thread")
 elseif(QARM_SANITIZE)
   # UBSan's checks but four whose instrumentation of every access nearly doubles the compile
   # and which are caught otherwise: null (a null access is ASan's SEGV report), object-size
-  # (ASan's bounds), alignment and vptr (kept in scripts/fuzz.sh's full -fsanitize=undefined on
+  # (ASan's bounds), alignment and vptr (kept in scripts/test/fuzz.sh's full -fsanitize=undefined on
   # the parsers, where hostile bytes arrive).
   add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null,object-size,vptr
                       -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

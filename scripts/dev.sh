@@ -61,7 +61,7 @@ case "${1:-run}" in
     build
     timed "test suite" ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
     # each libFuzzer target (frame decoder, command parser, YAML loaders), a short run
-    timed "fuzzers (build and 20 s each)" "$root/scripts/fuzz.sh" 20
+    timed "fuzzers (build and 20 s each)" "$root/scripts/test/fuzz.sh" 20
     ;;
   lint)
     install_missing_packages

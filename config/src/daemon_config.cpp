@@ -337,7 +337,8 @@ void read_motion(MapReader& top, DaemonConfig& c) {
       m.fail("home_rad", "joint " + std::to_string(i + 1) + " must lie in " + goal_range_text(c, i));
     }
   }
-  if (c.backend != BackendKind::Simulated && c.motion.acceleration_max_rad_s2 > kQarmRatings[0].acceleration_max_rad_s2) {
+  if (c.backend != BackendKind::Simulated &&
+      c.motion.acceleration_max_rad_s2 > kQarmRatings[0].acceleration_max_rad_s2) {
     m.fail("acceleration_max_rad_s2", "must be at most the QArm's rated pi/3 rad/s^2 on a real device (usb, hil)");
   }
   m.finish();
@@ -428,7 +429,8 @@ ControllerConfig load_reload_gains_text(const DaemonConfig& config, const std::s
             "must stay " + config.scenario.controller.law + " in a reload (a different law needs a restart)", next.law);
   }
   std::size_t joint = 0;
-  const std::string key = performance_difference(config.scenario.controller.ppc.performance, next.ppc.performance, joint);
+  const std::string key =
+      performance_difference(config.scenario.controller.ppc.performance, next.ppc.performance, joint);
   if (!key.empty()) {
     const YAML::Node node = node_at(file.root, {"performance", key});
     fail_at(path, node, "performance." + key,

@@ -16,8 +16,7 @@ namespace {
 [[noreturn]] void fail_robot_limit(const ParsedFile& file, std::size_t i, const std::string& section,
                                    const std::string& key, const std::string& rule) {
   const YAML::Node node = node_at(file.root, {"joints", "#" + std::to_string(i), section, key});
-  fail_at(file.path, node, "joints[" + std::to_string(i) + "]." + section + "." + key, rule,
-          describe_value(node));
+  fail_at(file.path, node, "joints[" + std::to_string(i) + "]." + section + "." + key, rule, describe_value(node));
 }
 
 std::string rating_rule(const char* what, double rating, const char* unit, std::size_t joint) {
@@ -105,8 +104,7 @@ void check_robot_ratings(const controller::RobotModel& robot, const ParsedFile& 
                            std::to_string(i + 1) + " on a real device (usb, hil)");
     }
     if (l.velocity_max_rad_s > r.velocity_max_rad_s + kSlack) {
-      fail_robot_limit(file, i, "limits", "velocity_max_rad_s",
-                       rating_rule("speed", r.velocity_max_rad_s, "rad/s", i));
+      fail_robot_limit(file, i, "limits", "velocity_max_rad_s", rating_rule("speed", r.velocity_max_rad_s, "rad/s", i));
     }
     if (l.torque_instantaneous_nm > r.torque_instantaneous_nm) {
       fail_robot_limit(file, i, "limits", "torque_instantaneous_nm",
@@ -129,6 +127,76 @@ void check_robot_ratings(const controller::RobotModel& robot, const ParsedFile& 
   }
 }
 
+namespace {
+
+/// One row a value: where it is, whether it keeps its tolerance, and the rule that says which.
+struct ModelCheck {
+  const char* section;
+  const char* key;
+  int index;  ///< in a list of three; -1: a number
+  bool kept;
+  const char* allowed;
+  double published_value;
+  const char* unit;
+  const char* beyond = "";  ///< after the published value in the rule
+};
+
+bool near(double v, double published_value, double tolerance) { return std::abs(v - published_value) <= tolerance; }
+bool within_factor(double v, double published_value, double low, double high) {
+  return v >= low * published_value && v <= high * published_value;
+}
+
+/// A joint's model values (its link, friction and actuator) against the published ones `p`.
+std::vector<ModelCheck> model_checks(const JointModelValues& p, const controller::LinkModel& l,
+                                     const controller::JointFriction& f, const controller::JointActuator& a) {
+  std::vector<ModelCheck> checks{
+      // The kinematics are the arm's build: its lengths to 2 mm, its twists exact, the
+      // encoder zero to 0.01 rad.
+      {"dh", "a_m", -1, near(l.dh_a_m, p.dh_a_m, 0.002), "within 0.002 m of", p.dh_a_m, "m"},
+      {"dh", "d_m", -1, near(l.dh_d_m, p.dh_d_m, 0.002), "within 0.002 m of", p.dh_d_m, "m"},
+      {"dh", "alpha_rad", -1, near(l.dh_alpha_rad, p.dh_alpha_rad, 1e-6), "within 1e-06 rad of", p.dh_alpha_rad, "rad"},
+      {"dh", "theta_offset_rad", -1, near(l.theta_offset_rad, p.theta_offset_rad, 0.01), "within 0.01 rad of",
+       p.theta_offset_rad, "rad"},
+      // The links: mass within 25 %, centre of mass within 20 mm, each principal inertia
+      // within a factor of 2: a lab's identification, not another arm.
+      {"link", "mass_kg", -1, within_factor(l.mass_kg, p.mass_kg, 0.75, 1.25), "within 25 % of", p.mass_kg, "kg"},
+      // Friction varies with the arm and its temperature: from none to 3 times Quanser's
+      // identification, plus a little for joints Quanser found almost frictionless.
+      {"friction", "viscous_nm_s_per_rad", -1, f.viscous_nm_s_per_rad <= 3.0 * p.viscous_nm_s_per_rad + 0.05,
+       "at most 3 x", p.viscous_nm_s_per_rad, "N m s/rad", " + 0.05"},
+      {"friction", "coulomb_nm", -1, f.coulomb_nm <= 3.0 * p.coulomb_nm + 0.2, "at most 3 x", p.coulomb_nm, "N m",
+       " + 0.2"},
+      // The actuator: the torque constant up to 1.6 x (Quanser's Simulink model gives the
+      // shoulder 1.5 x the manual's; its floor is check_robot_ratings' current rule), the
+      // rotor inertia up to twice the published one, the encoder exact, the PWM drive's motor
+      // model within 30 % (or 0: not given, which refuses the PWM drive).
+      {"actuator", "torque_per_current_nm_per_a", -1,
+       a.torque_per_current_nm_per_a <= 1.6 * p.torque_per_current_nm_per_a, "at most 1.6 x",
+       p.torque_per_current_nm_per_a, "N m/A"},
+      {"actuator", "reflected_rotor_inertia_kg_m2", -1,
+       a.reflected_rotor_inertia_kg_m2 <= 2.0 * p.reflected_rotor_inertia_kg_m2 + 0.02, "at most 2 x",
+       p.reflected_rotor_inertia_kg_m2, "kg m^2", " + 0.02"},
+      {"actuator", "encoder_counts_per_rev", -1, a.encoder_counts_per_rev == kQarmEncoderCountsPerRev, "exactly",
+       kQarmEncoderCountsPerRev, ""},
+      {"actuator", "armature_resistance_ohm", -1,
+       a.armature_resistance_ohm == 0.0 ||
+           within_factor(a.armature_resistance_ohm, p.armature_resistance_ohm, 0.7, 1.3),
+       "0 (not given) or within 30 % of", p.armature_resistance_ohm, "ohm"},
+      {"actuator", "back_emf_v_s_per_rad", -1,
+       a.back_emf_v_s_per_rad == 0.0 || within_factor(a.back_emf_v_s_per_rad, p.back_emf_v_s_per_rad, 0.7, 1.3),
+       "0 (not given) or within 30 % of", p.back_emf_v_s_per_rad, "V s/rad"},
+  };
+  for (int c = 0; c < 3; ++c) {
+    const auto k = static_cast<std::size_t>(c);
+    checks.push_back({"link", "com_m", c, near(l.com_m[k], p.com_m[k], 0.02), "within 0.02 m of", p.com_m[k], "m"});
+    checks.push_back({"link", "inertia_kg_m2", c, within_factor(l.inertia_diag_kg_m2[k], p.inertia_kg_m2[k], 0.5, 2.0),
+                      "within a factor of 2 of", p.inertia_kg_m2[k], "kg m^2"});
+  }
+  return checks;
+}
+
+}  // namespace
+
 // A real arm's robot file describes a QArm: every value the law, the supervisor or the PWM drive
 // uses lies near what Quanser publishes for it (docs/hardware.md, "The robot file on a real
 // arm"). The tolerances leave room for a lab's own identification (masses, friction) and refuse
@@ -150,79 +218,14 @@ void check_robot_describes_a_qarm(const controller::RobotModel& robot, const Par
     fail_robot_value(file, node_at(file.root, {"payload_max_kg"}), -1, "payload_max_kg",
                      cat("must be at most the QArm's rated 0.35 kg", suffix));
   }
-  const auto near = [](double v, double published_value, double tolerance) {
-    return std::abs(v - published_value) <= tolerance;
-  };
-  const auto within_factor = [](double v, double published_value, double low, double high) {
-    return v >= low * published_value && v <= high * published_value;
-  };
   for (std::size_t i = 0; i < kQarmPublishedModel.size(); ++i) {
-    const JointModelValues& p = kQarmPublishedModel[i];
-    const controller::LinkModel& l = robot.links[i];
-    const controller::JointFriction& f = robot.friction[i];
-    const controller::JointActuator& a = robot.actuators[i];
-    // One row a value: where it is, whether it keeps its tolerance, and the rule that says which.
-    struct Check {
-      const char* section;
-      const char* key;
-      int index;  ///< in a list of three; -1: a number
-      bool kept;
-      const char* allowed;
-      double published_value;
-      const char* unit;
-      const char* beyond = "";  ///< after the published value in the rule
-    };
-    std::vector<Check> checks{
-        // The kinematics are the arm's build: its lengths to 2 mm, its twists exact, the
-        // encoder zero to 0.01 rad.
-        {"dh", "a_m", -1, near(l.dh_a_m, p.dh_a_m, 0.002), "within 0.002 m of", p.dh_a_m, "m"},
-        {"dh", "d_m", -1, near(l.dh_d_m, p.dh_d_m, 0.002), "within 0.002 m of", p.dh_d_m, "m"},
-        {"dh", "alpha_rad", -1, near(l.dh_alpha_rad, p.dh_alpha_rad, 1e-6), "within 1e-06 rad of", p.dh_alpha_rad,
-         "rad"},
-        {"dh", "theta_offset_rad", -1, near(l.theta_offset_rad, p.theta_offset_rad, 0.01), "within 0.01 rad of",
-         p.theta_offset_rad, "rad"},
-        // The links: mass within 25 %, centre of mass within 20 mm, each principal inertia
-        // within a factor of 2: a lab's identification, not another arm.
-        {"link", "mass_kg", -1, within_factor(l.mass_kg, p.mass_kg, 0.75, 1.25), "within 25 % of", p.mass_kg, "kg"},
-        // Friction varies with the arm and its temperature: from none to 3 times Quanser's
-        // identification, plus a little for joints Quanser found almost frictionless.
-        {"friction", "viscous_nm_s_per_rad", -1, f.viscous_nm_s_per_rad <= 3.0 * p.viscous_nm_s_per_rad + 0.05,
-         "at most 3 x", p.viscous_nm_s_per_rad, "N m s/rad", " + 0.05"},
-        {"friction", "coulomb_nm", -1, f.coulomb_nm <= 3.0 * p.coulomb_nm + 0.2, "at most 3 x", p.coulomb_nm, "N m",
-         " + 0.2"},
-        // The actuator: the torque constant up to 1.6 x (Quanser's Simulink model gives the
-        // shoulder 1.5 x the manual's; its floor is check_robot_ratings' current rule), the
-        // rotor inertia up to twice the published one, the encoder exact, the PWM drive's motor
-        // model within 30 % (or 0: not given, which refuses the PWM drive).
-        {"actuator", "torque_per_current_nm_per_a", -1,
-         a.torque_per_current_nm_per_a <= 1.6 * p.torque_per_current_nm_per_a, "at most 1.6 x",
-         p.torque_per_current_nm_per_a, "N m/A"},
-        {"actuator", "reflected_rotor_inertia_kg_m2", -1,
-         a.reflected_rotor_inertia_kg_m2 <= 2.0 * p.reflected_rotor_inertia_kg_m2 + 0.02, "at most 2 x",
-         p.reflected_rotor_inertia_kg_m2, "kg m^2", " + 0.02"},
-        {"actuator", "encoder_counts_per_rev", -1, a.encoder_counts_per_rev == kQarmEncoderCountsPerRev, "exactly",
-         kQarmEncoderCountsPerRev, ""},
-        {"actuator", "armature_resistance_ohm", -1,
-         a.armature_resistance_ohm == 0.0 ||
-             within_factor(a.armature_resistance_ohm, p.armature_resistance_ohm, 0.7, 1.3),
-         "0 (not given) or within 30 % of", p.armature_resistance_ohm, "ohm"},
-        {"actuator", "back_emf_v_s_per_rad", -1,
-         a.back_emf_v_s_per_rad == 0.0 || within_factor(a.back_emf_v_s_per_rad, p.back_emf_v_s_per_rad, 0.7, 1.3),
-         "0 (not given) or within 30 % of", p.back_emf_v_s_per_rad, "V s/rad"},
-    };
-    for (int c = 0; c < 3; ++c) {
-      const auto k = static_cast<std::size_t>(c);
-      checks.push_back({"link", "com_m", c, near(l.com_m[k], p.com_m[k], 0.02), "within 0.02 m of", p.com_m[k], "m"});
-      checks.push_back({"link", "inertia_kg_m2", c,
-                        within_factor(l.inertia_diag_kg_m2[k], p.inertia_kg_m2[k], 0.5, 2.0), "within a factor of 2 of",
-                        p.inertia_kg_m2[k], "kg m^2"});
-    }
-    for (const Check& check : checks) {
+    const std::vector<ModelCheck> checks =
+        model_checks(kQarmPublishedModel[i], robot.links[i], robot.friction[i], robot.actuators[i]);
+    for (const ModelCheck& check : checks) {
       if (check.kept) continue;
       const std::string index = check.index >= 0 ? cat("[", std::to_string(check.index), "]") : std::string();
       fail_robot_value(file, node_at(file.root, {"joints", "#" + std::to_string(i), check.section, check.key}),
-                       check.index,
-                       cat("joints[", std::to_string(i), "].", check.section, ".", check.key, index),
+                       check.index, cat("joints[", std::to_string(i), "].", check.section, ".", check.key, index),
                        cat("must be ", check.allowed, " ", published(check.published_value, check.unit), check.beyond,
                            " for joint ", std::to_string(i + 1), suffix));
     }

@@ -5,8 +5,8 @@
 // a planned envelope start no narrower than the encoders can measure, and safety settings that
 // stay checks. Each failure is a ConfigError naming file, line, key and rule.
 
-#include "qarm/config/daemon_config.hpp"
 #include "parsed_file.hpp"
+#include "qarm/config/daemon_config.hpp"
 #include "yaml_reader.hpp"
 
 namespace qarm::config {

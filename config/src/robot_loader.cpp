@@ -1,7 +1,7 @@
 #include "qarm/config/robot_loader.hpp"
 
-#include "qarm/controller/types.hpp"
 #include "parsed_file.hpp"
+#include "qarm/controller/types.hpp"
 #include "yaml_reader.hpp"
 
 namespace qarm::config {

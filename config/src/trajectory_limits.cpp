@@ -236,8 +236,9 @@ std::optional<TrajectoryViolation> trajectory_violation(const DaemonConfig& conf
       v.quantity = TrajectoryViolation::Quantity::Acceleration;
       v.value = std::abs(x.acceleration[0]);
       v.limit = bounds.accel;
-      what = "its acceleration " + four_digits(std::abs(x.acceleration[0])) + " rad/s^2 exceeds " + four_digits(bounds.accel) +
-             " rad/s^2 (motion.acceleration_max_rad_s2" + (real ? ", at most the QArm's rated pi/3)" : ")");
+      what = "its acceleration " + four_digits(std::abs(x.acceleration[0])) + " rad/s^2 exceeds " +
+             four_digits(bounds.accel) + " rad/s^2 (motion.acceleration_max_rad_s2" +
+             (real ? ", at most the QArm's rated pi/3)" : ")");
     }
     std::array<char, 128> where{};
     if (breach.segment >= 0) {

@@ -258,7 +258,8 @@ using End = qarm::daemon::CommandClient::End;
 /// A read that failed: qarmd closed the connection, or did not answer in time.
 int no_answer(const qarm::daemon::CommandClient& client) {
   const bool closed = client.end() == End::Closed || client.end() == End::Interrupted;
-  std::fprintf(stderr, "qarmctl: %s\n", closed ? "qarmd closed the connection without an answer" : client.error().c_str());
+  std::fprintf(stderr, "qarmctl: %s\n",
+               closed ? "qarmd closed the connection without an answer" : client.error().c_str());
   return kExitNoDaemon;
 }
 

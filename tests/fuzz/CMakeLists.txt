@@ -1,4 +1,4 @@
-# libFuzzer targets; configure with clang and -DQARM_FUZZ=ON (scripts/fuzz.sh does).
+# libFuzzer targets; configure with clang and -DQARM_FUZZ=ON (scripts/test/fuzz.sh does).
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "QARM_FUZZ needs clang (libFuzzer): CXX=clang++")
 endif()
@@ -15,7 +15,7 @@ target_link_libraries(qarm_command_request_fuzz PRIVATE nlohmann_json::nlohmann_
 target_compile_options(qarm_command_request_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -gline-tables-only -O1)
 target_link_options(qarm_command_request_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
 
-# The YAML loaders, on the config library as it is built for the fuzz tree (scripts/fuzz.sh
+# The YAML loaders, on the config library as it is built for the fuzz tree (scripts/test/fuzz.sh
 # builds it with -fsanitize=fuzzer-no-link,address,undefined so its code is covered too).
 add_executable(qarm_config_loader_fuzz config_loader_fuzz.cpp)
 target_link_libraries(qarm_config_loader_fuzz PRIVATE qarm::config)

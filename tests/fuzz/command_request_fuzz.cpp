@@ -2,7 +2,7 @@
 // Nothing may crash or trip the sanitizers; a refusal always says why; whatever parses names a
 // known command and keeps its argument's rules; every reply line built from it is one line of
 // valid JSON; and the line a client writes for it (request_line) reads back as the same request.
-//   scripts/fuzz.sh 60 command_request
+//   scripts/test/fuzz.sh 60 command_request
 
 #include <cstddef>
 #include <cstdint>

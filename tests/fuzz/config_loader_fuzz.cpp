@@ -2,7 +2,7 @@
 // file, a scenario or qarmd.yaml (the first byte picks which; the shipped robot and gain files
 // lie beside it, so references resolve). A loader either returns or throws ConfigError naming
 // the input file; nothing else may escape, crash or trip the sanitizers.
-//   scripts/fuzz.sh 60 config_loader
+//   scripts/test/fuzz.sh 60 config_loader
 
 #include <unistd.h>
 

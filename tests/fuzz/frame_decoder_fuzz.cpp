@@ -1,7 +1,7 @@
 // libFuzzer target for the USB frame decoder: any bytes, every decoder, every joint count.
 // Whatever decodes must encode back to the very same bytes; nothing may crash, overrun or
 // trip the sanitizers.
-//   scripts/fuzz.sh 60      # build with clang and run for 60 s on the kept corpus
+//   scripts/test/fuzz.sh 60      # build with clang and run for 60 s on the kept corpus
 
 #include <cstddef>
 #include <cstdint>

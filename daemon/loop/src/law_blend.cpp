@@ -16,8 +16,7 @@ void LawBlend::begin(std::unique_ptr<controller::JointController> old_law, doubl
 }
 
 controller::StepResult LawBlend::step(controller::JointController& law, double t_s, double period_s,
-                                      const controller::JointState& state,
-                                      const controller::ReferenceSample& reference,
+                                      const controller::JointState& state, const controller::ReferenceSample& reference,
                                       controller::JointVector& torque) noexcept {
   const controller::StepResult result = law.step(t_s, state, reference, torque);
   if (!old_) return result;

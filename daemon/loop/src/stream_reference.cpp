@@ -8,6 +8,17 @@ namespace {
 
 double sign(double v) noexcept { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
 
+/// Every number `s` carries is finite (its velocities and accelerations where it has them).
+bool finite(const stream::Setpoint& s) noexcept {
+  const bool has_v = (s.flags & stream::kHasVelocity) != 0;
+  const bool has_a = (s.flags & stream::kHasAcceleration) != 0;
+  bool ok = std::isfinite(s.t_s);
+  for (std::size_t i = 0; i < s.q.size(); ++i) {
+    ok = ok && std::isfinite(s.q[i]) && (!has_v || std::isfinite(s.dq[i])) && (!has_a || std::isfinite(s.ddq[i]));
+  }
+  return ok;
+}
+
 // What the client's clock may gain on the loop's comes back at this fraction of the loop's time
 // (and whenever the client's clock falls behind again), up to one timeout.
 constexpr double kClockCreditRate = 0.05;
@@ -66,20 +77,51 @@ void StreamReference::slow_to_rest(double t_s) noexcept {
   mode_ = stream::StreamMode::Slowing;
 }
 
+StreamVerdict StreamReference::check_joint(const stream::Setpoint& s, std::size_t i, double t_s, double dt,
+                                           double& v) const noexcept {
+  const bool has_v = (s.flags & stream::kHasVelocity) != 0;
+  const bool has_a = (s.flags & stream::kHasAcceleration) != 0;
+  if (s.q[i] < limits_.position_min[i] || s.q[i] > limits_.position_max[i]) {
+    return StreamVerdict::OutsideLimits;
+  }
+  // Wherever the client's numbers say it goes, the reference never steps more than two
+  // periods' motion at the speed limit from where it is now.
+  double q_now = 0.0, v_now = 0.0, a_now = 0.0;
+  at(t_s, i, q_now, v_now, a_now);
+  if (std::abs(s.q[i] - q_now) > 2.0 * limits_.speed[i] * limits_.period_s) return StreamVerdict::Jump;
+  // The positions' own velocity is held to the limit whatever velocity is given, and so is a
+  // given one.
+  const double moved = (s.q[i] - last_q_[i]) / dt;
+  v = has_v ? s.dq[i] : moved;
+  if (std::abs(v) > limits_.speed[i] || std::abs(moved) > limits_.speed[i]) {
+    return StreamVerdict::Velocity;
+  }
+  // The velocity's change is held to the limit whatever acceleration is given, and so is a
+  // given one. The two velocities are averages over their own intervals, whose middles lie
+  // half of both apart: a loop that takes one setpoint after a long gap and the next after a
+  // short one (a client sending in bursts) does not see an acceleration that is not there.
+  const double implied = (v - last_v_[i]) / (0.5 * (last_dt_ + dt));
+  const double a_max = limits_.acceleration * (1.0 + 1e-9);
+  if (std::abs(implied) > a_max || (has_a && !(std::abs(s.ddq[i]) <= a_max))) {
+    return StreamVerdict::Acceleration;
+  }
+  // Coasting one timeout (and the cycle in which the silence is seen) and then braking at
+  // the limit must stay inside the limits. They are the goal range, the joint's limits less
+  // the goal margin: the arm, which follows the reference inside its envelope, stops inside
+  // its limits too.
+  const double coast = limits_.timeout_s + limits_.period_s;
+  const double rest = s.q[i] + v * coast + v * std::abs(v) / (2.0 * limits_.acceleration);
+  if (rest < limits_.position_min[i] || rest > limits_.position_max[i]) return StreamVerdict::CannotStop;
+  return StreamVerdict::Accepted;
+}
+
 StreamVerdict StreamReference::offer(const stream::Setpoint& s, double t_s) noexcept {
   if (mode_ != stream::StreamMode::Following) return StreamVerdict::NotStreaming;
   const auto refuse = [&](StreamVerdict v) {
     ++rejected_;
     return v;
   };
-  const bool has_v = (s.flags & stream::kHasVelocity) != 0;
-  const bool has_a = (s.flags & stream::kHasAcceleration) != 0;
-  bool finite = std::isfinite(s.t_s);
-  for (std::size_t i = 0; i < s.q.size(); ++i) {
-    finite =
-        finite && std::isfinite(s.q[i]) && (!has_v || std::isfinite(s.dq[i])) && (!has_a || std::isfinite(s.ddq[i]));
-  }
-  if (!finite) return refuse(StreamVerdict::NonFinite);
+  if (!finite(s)) return refuse(StreamVerdict::NonFinite);
   // The first setpoint is measured from the reference at rest one period before.
   double dt = limits_.period_s;
   double credit = clock_credit_s_;
@@ -100,37 +142,8 @@ StreamVerdict StreamReference::offer(const stream::Setpoint& s, double t_s) noex
   }
   stream::Joints v{};
   for (std::size_t i = 0; i < s.q.size(); ++i) {
-    if (s.q[i] < limits_.position_min[i] || s.q[i] > limits_.position_max[i]) {
-      return refuse(StreamVerdict::OutsideLimits);
-    }
-    // Wherever the client's numbers say it goes, the reference never steps more than two
-    // periods' motion at the speed limit from where it is now.
-    double q_now = 0.0, v_now = 0.0, a_now = 0.0;
-    at(t_s, i, q_now, v_now, a_now);
-    if (std::abs(s.q[i] - q_now) > 2.0 * limits_.speed[i] * limits_.period_s) return refuse(StreamVerdict::Jump);
-    // The positions' own velocity is held to the limit whatever velocity is given, and so is a
-    // given one.
-    const double moved = (s.q[i] - last_q_[i]) / dt;
-    v[i] = has_v ? s.dq[i] : moved;
-    if (std::abs(v[i]) > limits_.speed[i] || std::abs(moved) > limits_.speed[i]) {
-      return refuse(StreamVerdict::Velocity);
-    }
-    // The velocity's change is held to the limit whatever acceleration is given, and so is a
-    // given one. The two velocities are averages over their own intervals, whose middles lie
-    // half of both apart: a loop that takes one setpoint after a long gap and the next after a
-    // short one (a client sending in bursts) does not see an acceleration that is not there.
-    const double implied = (v[i] - last_v_[i]) / (0.5 * (last_dt_ + dt));
-    const double a_max = limits_.acceleration * (1.0 + 1e-9);
-    if (std::abs(implied) > a_max || (has_a && !(std::abs(s.ddq[i]) <= a_max))) {
-      return refuse(StreamVerdict::Acceleration);
-    }
-    // Coasting one timeout (and the cycle in which the silence is seen) and then braking at
-    // the limit must stay inside the limits. They are the goal range, the joint's limits less
-    // the goal margin: the arm, which follows the reference inside its envelope, stops inside
-    // its limits too.
-    const double coast = limits_.timeout_s + limits_.period_s;
-    const double rest = s.q[i] + v[i] * coast + v[i] * std::abs(v[i]) / (2.0 * limits_.acceleration);
-    if (rest < limits_.position_min[i] || rest > limits_.position_max[i]) return refuse(StreamVerdict::CannotStop);
+    const StreamVerdict verdict = check_joint(s, i, t_s, dt, v[i]);
+    if (verdict != StreamVerdict::Accepted) return refuse(verdict);
   }
   for (std::size_t i = 0; i < s.q.size(); ++i) {
     // Between setpoints the reference moves on at constant velocity: its acceleration is 0.

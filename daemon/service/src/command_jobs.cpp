@@ -465,9 +465,8 @@ bool CommandJobs::answer_urgent(const CommandAck& ack) {
   const std::string name(to_string(job.request.kind));
   if (ack.accepted) {
     log_.info("{}: {} at cycle {}", name, to_string(ack.result.reason), ack.cycle);
-    reply(job,
-          reply_line({{"result", std::string(to_string(ack.result.reason))}, {"cycle", ack.cycle}, {"t", ack.t_s}},
-                     job.request.id));
+    reply(job, reply_line({{"result", std::string(to_string(ack.result.reason))}, {"cycle", ack.cycle}, {"t", ack.t_s}},
+                          job.request.id));
   } else {
     const std::string message = name + " refused: " + describe(ack.result);
     log_.warn("{}", escape_for_log(message));
@@ -560,7 +559,8 @@ void CommandJobs::answer(const CommandAck& ack) {
   }
   if (retry_later(ack)) return;
   if (!ack.accepted) {
-    const std::string message = std::string(to_string(job.request.kind)) + " refused: " + describe(ack.result, job.detail);
+    const std::string message =
+        std::string(to_string(job.request.kind)) + " refused: " + describe(ack.result, job.detail);
     log_.warn("{}{}", escape_for_log(message), job.client == 0 ? " (SIGHUP)" : "");
     reply(job, error_line(message, job.request.id, to_string(ack.result.reason)));
   } else {

@@ -72,7 +72,8 @@ std::unique_ptr<controller::JointController> make_law(config::ControllerConfig l
 LoopParts loop_parts(const config::DaemonConfig& config) {
   LoopParts parts;
   parts.settings = loop_settings(config);
-  parts.nominal = std::make_unique<controller::RigidBodyDynamics>(config.scenario.robot, config.scenario.controller_model);
+  parts.nominal =
+      std::make_unique<controller::RigidBodyDynamics>(config.scenario.robot, config.scenario.controller_model);
   parts.law = make_law(config.scenario.controller, parts.settings, *parts.nominal);
   return parts;
 }

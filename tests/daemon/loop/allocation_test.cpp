@@ -199,7 +199,9 @@ class CountingHardware final : public hal::JointHardware {
 // counts the loop thread's allocations from its 20th read; constructed once it has run 30 cycles.
 struct CountedService {
   explicit CountedService(const config::DaemonConfig& c)
-      : backend(c.scenario, clock), hardware(backend, 20), daemon(c, hardware, clock, &backend, test::quiet_options(c)) {
+      : backend(c.scenario, clock),
+        hardware(backend, 20),
+        daemon(c, hardware, clock, &backend, test::quiet_options(c)) {
     daemon.start();
     test::wait_for_status(c.commands.socket_path, [](const nlohmann::json& x) { return x.value("cycle", 0L) > 30; });
   }

@@ -240,7 +240,8 @@ TEST(CommandSurface, AFloodOfStreamConnectionsLogsALineASecond) {
 /// The shipped simulated arm with joint `joint` starting `outside` rad beyond its upper limit.
 config::DaemonConfig outside_config(int joint, double outside) {
   config::DaemonConfig c = service_config();
-  c.scenario.initial.position[joint] = c.scenario.robot.limits[static_cast<std::size_t>(joint)].position_max_rad + outside;
+  c.scenario.initial.position[joint] =
+      c.scenario.robot.limits[static_cast<std::size_t>(joint)].position_max_rad + outside;
   return c;
 }
 

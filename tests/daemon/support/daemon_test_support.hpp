@@ -36,7 +36,7 @@ inline config::DaemonConfig daemon_config(double duration_s, bool immediate_stop
   return c;
 }
 
-/// The widest overrun policy the configuration allows (as `scripts/soak.py --overruns count`
+/// The widest overrun policy the configuration allows (as `scripts/measure/soak.py --overruns count`
 /// sets it): late cycles are counted, and only a stall of 100000 periods would be a fault.
 inline constexpr config::OverrunPolicy kCountOverrunsOnly{100000, 1024, 1024};
 

@@ -19,7 +19,8 @@ class LoopReference {
  public:
   /// `configured` (the run's trajectory when no file or move names another) must outlive it;
   /// `retire_to` (may be null) takes back the trajectories it no longer holds.
-  LoopReference(const Trajectory& configured, const StreamReference::Limits& stream, CommandChannel* retire_to) noexcept;
+  LoopReference(const Trajectory& configured, const StreamReference::Limits& stream,
+                CommandChannel* retire_to) noexcept;
 
   /// `trajectory` followed from now on; `transient` for a move's or a stream's hold, which a
   /// later plain start does not repeat. The one it replaces goes back.

@@ -48,6 +48,9 @@ class StreamReference {
     double q = 0.0, v = 0.0, a = 0.0;  ///< at t0: position, velocity, the acceleration reported
   };
   void at(double t_s, std::size_t i, double& q, double& v, double& a) const noexcept;
+  /// Joint `i` of setpoint `s`, taken at run time `t_s` over `dt` since the last one: its
+  /// limits, jump, velocity (into `v`), acceleration and stopping distance.
+  StreamVerdict check_joint(const stream::Setpoint& s, std::size_t i, double t_s, double dt, double& v) const noexcept;
 
   Limits limits_;
   stream::StreamMode mode_ = stream::StreamMode::Off;

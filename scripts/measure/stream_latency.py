@@ -6,8 +6,8 @@ stream with `qarmctl start --stream`, streams the example circle at 500 Hz for -
 daemon/protocol/examples/stream_circle.py, and prints qarmd's own figures from `qarmctl stats`:
 the latency percentiles, every setpoint's verdict, and the worst tracking error.
 
-    scripts/stream_latency.py               # 20 s
-    scripts/stream_latency.py --seconds 60
+    scripts/measure/stream_latency.py               # 20 s
+    scripts/measure/stream_latency.py --seconds 60
 """
 
 import argparse
@@ -20,8 +20,12 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-QARMD = ROOT / "build/release/daemon/qarmd"
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import qarm_scripts  # noqa: E402
+
+ROOT = qarm_scripts.ROOT
+QARMD = qarm_scripts.QARMD
 QARMCTL = ROOT / "build/release/daemon/qarmctl"
 EXAMPLE = ROOT / "daemon/protocol/examples/stream_circle.py"
 

@@ -6,9 +6,9 @@
 #   config_loader    the YAML loaders of config/ (robot, gains, trajectory, scenario, qarmd.yaml)
 # New inputs go to a scratch directory; `--keep` merges the interesting ones into the kept
 # corpus. A crash leaves its input in build/fuzz/ and a non-zero exit status.
-#   scripts/fuzz.sh [SECONDS] [TARGET|all] [--keep]
+#   scripts/test/fuzz.sh [SECONDS] [TARGET|all] [--keep]
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 seconds=${1:-30}
 which=${2:-all}
 keep=${3:-}

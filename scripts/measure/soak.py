@@ -10,9 +10,9 @@ dropped, the fault if any. Writes out/soak/results.json and docs/figures/soak.pn
 latency over the run), prints a Markdown table for docs/reliability.md, and exits 1 if a run
 faulted, dropped telemetry, or grew its RSS by more than --rss-growth-kib after warm-up.
 
-    scripts/soak.py                   # 10 min each, idle and stress-ng
-    scripts/soak.py --minutes 2 --loads none
-    scripts/soak.py --overruns count  # the whole run on a machine that misses deadlines
+    scripts/measure/soak.py                   # 10 min each, idle and stress-ng
+    scripts/measure/soak.py --minutes 2 --loads none
+    scripts/measure/soak.py --overruns count  # the whole run on a machine that misses deadlines
 
 --overruns policy (the default) keeps config/qarmd.yaml's overrun limits with the robot's action (fault), so a machine that
 cannot hold the 2 ms period ends the run with the overrun fault, as on the robot. --overruns
@@ -28,25 +28,23 @@ import argparse
 import json
 import os
 import platform
-import shutil
 import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-QARMD = ROOT / "build/release/daemon/qarmd"
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import qarm_scripts  # noqa: E402
+
+ROOT = qarm_scripts.ROOT
+QARMD = qarm_scripts.QARMD
 STRESS = ["stress-ng", "--cpu", "2", "--io", "1", "--vm", "1", "--vm-bytes", "128M", "--quiet"]
 
 
 def ensure_stress_ng():
-    if shutil.which("stress-ng"):
-        return
-    sudo = [] if os.geteuid() == 0 else ["sudo"]
-    subprocess.run(sudo + ["apt-get", "update"], check=True)
-    subprocess.run(sudo + ["apt-get", "install", "-y", "--no-install-recommends", "stress-ng"], check=True,
-                   env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
+    qarm_scripts.ensure_packages([("stress-ng", "stress-ng")])
 
 
 def rss_kib(pid):
@@ -90,7 +88,7 @@ def soak_config(out, overruns):
                      ("\nrobot: robots/", f"\nrobot: {ROOT}/config/robots/"),
                      ("\ngains: gains/", f"\ngains: {ROOT}/config/gains/")):
         if old not in text:
-            sys.exit(f"config/qarmd.yaml no longer has '{old.strip()}': update scripts/soak.py")
+            sys.exit(f"config/qarmd.yaml no longer has '{old.strip()}': update scripts/measure/soak.py")
         text = text.replace(old, new)
     path = out / "qarmd-soak.yaml"
     path.write_text(text)

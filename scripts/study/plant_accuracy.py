@@ -4,7 +4,7 @@ qarm-sim at their shipped plant.substeps and at a reference count (10, the plant
 default), with the encoder's quantisation off so that the telemetry shows the true angles, and
 prints the largest difference of each joint's q, dq and tau over the run.
 
-Usage: scripts/plant_accuracy.py [--build build/release] [--duration 20] [--reference 10]
+Usage: scripts/study/plant_accuracy.py [--build build/release] [--duration 20] [--reference 10]
 """
 import argparse
 import csv
@@ -13,7 +13,13 @@ import re
 import subprocess
 import tempfile
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import qarm_scripts  # noqa: E402
+
+ROOT = qarm_scripts.ROOT
 SCENARIOS = ["qarm_sim_500hz", "qarm_hw"]
 
 

@@ -3,7 +3,7 @@
 (0.2 ms) and sampled at 500 Hz, and prints one table row per run from qarm-sim's summary. The
 law as it is: qarmd's supervisor only observes (--supervisor observe).
 
-Usage: scripts/alphadot_comparison.py [--build build/release] [--duration 60]
+Usage: scripts/study/alphadot_comparison.py [--build build/release] [--duration 60]
 """
 import argparse
 import json
@@ -11,7 +11,13 @@ import pathlib
 import subprocess
 import tempfile
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import qarm_scripts  # noqa: E402
+
+ROOT = qarm_scripts.ROOT
 METHODS = ["consistent_prediction", "model_prediction", "backward_difference"]
 STEPS = {"0.2 ms": ("period_s: 0.0002", "substeps: 1 "), "2 ms": ("period_s: 0.002", "substeps: 10 ")}
 
@@ -33,7 +39,7 @@ def variant(tmp, scenario, method, step, duration):
 
 
 def fmt(value):
-    return "-" if value is None else f"{value:.4f}"
+    return qarm_scripts.fmt(value, 4)
 
 
 def main():

@@ -5,7 +5,7 @@ config/scenarios/qarm_sim_500hz.yaml for 16 s (one period of Q3's reference and 
 Prints a markdown table. The laws as they are: qarmd's supervisor only observes
 (--supervisor observe).
 
-Usage: scripts/ablation.py [--build build/release] [--duration 16]
+Usage: scripts/study/ablation.py [--build build/release] [--duration 16]
 """
 import argparse
 import collections
@@ -15,7 +15,13 @@ import re
 import subprocess
 import tempfile
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import qarm_scripts  # noqa: E402
+
+ROOT = qarm_scripts.ROOT
 SHIPPED = (ROOT / "config/gains/qarm_sim_500hz.yaml").read_text()
 
 VARIANTS = [

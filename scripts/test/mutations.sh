@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Plants each of the known wrong laws in the source, rebuilds the controller tests (Release,
 # build/release) and checks that at least one test fails; restores the source afterwards.
-# Usage: scripts/mutations.sh   (after ./scripts/dev.sh build)
+# Usage: scripts/test/mutations.sh   (after ./scripts/dev.sh build)
 set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
+root="$(cd "$(dirname "$0")/../.." && pwd)"
 build="$root/build/release"
 law="$root/controller/src/ppc_controller.cpp"
 saved="$(mktemp)"

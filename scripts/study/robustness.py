@@ -5,7 +5,7 @@ for each configuration, over starts that move all four joints, most of them near
 limits. Each run is qarm-sweep with the supervisor enforced, as qarmd runs; a start the envelope
 cannot carry is refused before any torque and counted apart.
 
-Usage: scripts/robustness.py [--build build/release] [--jobs N] [--duration S] [--reuse]
+Usage: scripts/study/robustness.py [--build build/release] [--jobs N] [--duration S] [--reuse]
 Takes about 10 minutes on two cores (about 2600 runs of 20 s, most refused at once or ended by a fault).
 """
 import argparse
@@ -15,7 +15,12 @@ import pathlib
 import subprocess
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import qarm_scripts  # noqa: E402
+
+ROOT = qarm_scripts.ROOT
 OUT = ROOT / "out" / "robustness"
 FIGURES = ROOT / "docs" / "figures"
 
@@ -113,18 +118,14 @@ def gains_file(gains):
 def sweep(args, scenario, gains, options, starts, out):
     if args.reuse and (out / "summary.json").exists():
         return
-    cmd = [args.build / "daemon/qarm-sweep", ROOT / scenario, "--out", out, "--duration", str(args.duration), *starts]
+    extra = ["--duration", str(args.duration), *starts]
     if args.jobs:
-        cmd += ["--jobs", str(args.jobs)]
+        extra += ["--jobs", str(args.jobs)]
     if gains:
-        cmd += ["--gains", gains_file(gains)]
+        extra += ["--gains", gains_file(gains)]
     for o in options:
-        cmd += ["--grid", "plant." + o]
-    print("+", " ".join(str(c) for c in cmd), file=sys.stderr, flush=True)
-    # qarm-sweep exits 1 when a run did not pass; that is a result here, not an error.
-    subprocess.run([str(c) for c in cmd], check=False, stdout=subprocess.DEVNULL)
-    if not (out / "summary.json").exists():
-        sys.exit(f"qarm-sweep wrote no summary in {out}")
+        extra += ["--grid", "plant." + o]
+    qarm_scripts.sweep(args.build, ROOT / scenario, out, *extra)
 
 
 def tally(out):

@@ -7,7 +7,7 @@ import struct
 import zlib
 from pathlib import Path
 
-OUT = Path(__file__).resolve().parent.parent / "tests/fuzz/corpus/frame_decoder"
+OUT = Path(__file__).resolve().parents[2] / "tests/fuzz/corpus/frame_decoder"
 
 
 def frame(kind, seq, payload):

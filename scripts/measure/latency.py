@@ -6,8 +6,8 @@ simulated plant in real time, idle and under stress-ng load, one after the other
 wake-up latency distributions and their ratio, writes out/latency/results.json and the figure
 docs/figures/latency.png.
 
-    scripts/latency.py                 # 30 s each, idle and stress
-    scripts/latency.py --seconds 120 --loads idle
+    scripts/measure/latency.py                 # 30 s each, idle and stress
+    scripts/measure/latency.py --seconds 120 --loads idle
 
 Needs root (or LimitRTPRIO) for SCHED_FIFO; installs rt-tests and stress-ng if missing.
 """
@@ -16,24 +16,21 @@ import argparse
 import json
 import os
 import platform
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-QARMD = ROOT / "build/release/daemon/qarmd"
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import qarm_scripts  # noqa: E402
+
+ROOT = qarm_scripts.ROOT
+QARMD = qarm_scripts.QARMD
 POINTS = [("p50", 0.50), ("p90", 0.90), ("p99", 0.99), ("p99_9", 0.999), ("p99_99", 0.9999)]
 
 
 def ensure_tools():
-    missing = [pkg for tool, pkg in (("cyclictest", "rt-tests"), ("stress-ng", "stress-ng")) if shutil.which(tool) is None]
-    if not missing:
-        return
-    sudo = [] if os.geteuid() == 0 else ["sudo"]
-    subprocess.run(sudo + ["apt-get", "update"], check=True)
-    subprocess.run(sudo + ["apt-get", "install", "-y", "--no-install-recommends"] + missing, check=True,
-                   env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
+    qarm_scripts.ensure_packages([("cyclictest", "rt-tests"), ("stress-ng", "stress-ng")])
 
 
 def qarmd_settings(config):
