@@ -25,14 +25,14 @@ int run(int argc, char** argv) {
   app.add_option("--q", q, "Joint angles [rad], comma separated, one per joint")
       ->required()
       ->delimiter(',')
-      ->check(qarm::daemon::finite_number());
+      ->check(qarm::daemon::apps::finite_number());
   app.add_option("--dq", dq, "Joint velocities [rad/s], comma separated (default 0)")
       ->delimiter(',')
-      ->check(qarm::daemon::finite_number());
+      ->check(qarm::daemon::apps::finite_number());
   app.add_flag("--json", json, "Print JSON");
   app.add_flag("--rotor-inertia", rotor, "Include the reflected rotor inertia in M");
   app.add_option("--payload", payload, "Payload [kg] at the last frame")
-      ->check(qarm::daemon::finite_number())
+      ->check(qarm::daemon::apps::finite_number())
       ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
 
@@ -93,5 +93,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return qarm::daemon::guarded_main("qarm-model", 1, [&] { return run(argc, argv); });
+  return qarm::daemon::apps::guarded_main("qarm-model", 1, [&] { return run(argc, argv); });
 }

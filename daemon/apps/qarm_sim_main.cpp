@@ -19,22 +19,22 @@
 
 namespace {
 
-void print_summary(const qarm::config::Scenario& s, const qarm::daemon::SimulationResult& r) {
+void print_summary(const qarm::config::Scenario& s, const qarm::daemon::offline::SimulationResult& r) {
   std::printf(
       "%s: %.3f s simulated in %.3f s wall (%.1fx real time), %ld cycles of %.4g s, "
       "%ld samples\n",
       s.name.c_str(), r.sim_seconds, r.wall_seconds, r.wall_seconds > 0 ? r.sim_seconds / r.wall_seconds : 0.0,
       r.cycles, s.period_s(), r.samples);
-  qarm::daemon::print_joint_table(stdout, r.joints);
-  qarm::daemon::print_fault(stdout, r.fault);
-  if (r.supervisor == qarm::daemon::SupervisorMode::Enforce) {
+  qarm::daemon::telemetry::print_joint_table(stdout, r.joints);
+  qarm::daemon::telemetry::print_fault(stdout, r.fault);
+  if (r.supervisor == qarm::daemon::loop::SupervisorMode::Enforce) {
     std::printf("supervisor: enforced, as in qarmd\n");
   } else if (r.observed.count == 0) {
     std::printf("supervisor: observed only; it found nothing\n");
   } else {
-    const qarm::daemon::Finding& f = r.observed.first;
+    const qarm::daemon::telemetry::Finding& f = r.observed.first;
     std::printf("supervisor: observed only; it would have stopped the run at t = %.3f s: %s (%ld cycles found)\n",
-                r.observed.first_t_s, qarm::daemon::describe(f).c_str(), r.observed.count);
+                r.observed.first_t_s, qarm::daemon::telemetry::describe(f).c_str(), r.observed.count);
   }
 }
 
@@ -49,7 +49,7 @@ int run(int argc, char** argv) {
   app.add_option("--gains", gains_path, "Gain file to use instead of the scenario's");
   app.add_option("--initial-q", initial_q, "Initial joint angles [rad] instead of the scenario's")
       ->delimiter(',')
-      ->check(qarm::daemon::finite_number());
+      ->check(qarm::daemon::apps::finite_number());
   app.add_option("--out", out_dir, "Directory for telemetry.csv and summary.json")->required();
   app.add_flag("--quiet", quiet, "Do not print the summary table");
   std::string supervisor = "enforce";
@@ -83,22 +83,22 @@ int run(int argc, char** argv) {
   }
   try {
     std::filesystem::create_directories(out_dir);
-    qarm::daemon::CsvTelemetryWriter csv((std::filesystem::path(out_dir) / "telemetry.csv").string(),
-                                         scenario.robot.joint_count());
-    qarm::daemon::SimulationOptions options;
-    options.supervisor = *qarm::controller::value_in(qarm::daemon::kSupervisorModeNames, supervisor);
+    qarm::daemon::telemetry::CsvTelemetryWriter csv((std::filesystem::path(out_dir) / "telemetry.csv").string(),
+                                                    scenario.robot.joint_count());
+    qarm::daemon::offline::SimulationOptions options;
+    options.supervisor = *qarm::controller::value_in(qarm::daemon::loop::kSupervisorModeNames, supervisor);
     options.telemetry = &csv;
-    const qarm::daemon::SimulationResult result = qarm::daemon::run_simulation(scenario, options);
+    const qarm::daemon::offline::SimulationResult result = qarm::daemon::offline::run_simulation(scenario, options);
     csv.close();
-    nlohmann::json summary = qarm::daemon::summary_json(result.joints, result.fault, result.cycles, result.samples,
-                                                        result.sim_seconds, result.wall_seconds);
-    summary["supervisor"] = qarm::daemon::supervisor_json(result);
+    nlohmann::json summary = qarm::daemon::telemetry::summary_json(
+        result.joints, result.fault, result.cycles, result.samples, result.sim_seconds, result.wall_seconds);
+    summary["supervisor"] = qarm::daemon::offline::supervisor_json(result);
     summary["envelope_start"] = result.envelope_start;
     const auto summary_path = std::filesystem::path(out_dir) / "summary.json";
     std::ofstream(summary_path) << summary.dump(2) << "\n";
     if (!result.start_refused.ok()) {
       std::fprintf(stderr, "qarm-sim: start refused before any torque: %s\n",
-                   qarm::daemon::describe(result.start_refused).c_str());
+                   qarm::daemon::telemetry::describe(result.start_refused).c_str());
       return 6;  // as qarmd (docs/daemon.md)
     }
     if (!quiet) print_summary(scenario, result);
@@ -112,5 +112,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return qarm::daemon::guarded_main("qarm-sim", 3, [&] { return run(argc, argv); });
+  return qarm::daemon::apps::guarded_main("qarm-sim", 3, [&] { return run(argc, argv); });
 }

@@ -23,13 +23,13 @@ namespace {
 
 // "q2=-0.5:0.5:0.1" -> joint 1 (0-based) and its values; "plant.payload_kg=0:0.35:0.175" ->
 // that plant key and its values (checked by the scenario's rules when the grid is expanded).
-qarm::daemon::SweepAxis parse_axis(const std::string& text) {
+qarm::daemon::offline::SweepAxis parse_axis(const std::string& text) {
   const auto eq = text.find('=');
   constexpr std::string_view plant = "plant.";
-  qarm::daemon::SweepAxis axis;
+  qarm::daemon::offline::SweepAxis axis;
   if (eq != std::string::npos && text.rfind(plant, 0) == 0 && eq > plant.size()) {
     axis.plant_key = text.substr(plant.size(), eq - plant.size());
-    axis.values = qarm::daemon::parse_values(text.substr(eq + 1));
+    axis.values = qarm::daemon::offline::parse_values(text.substr(eq + 1));
     return axis;
   }
   if (eq == std::string::npos || eq < 2 || text[0] != 'q') {
@@ -40,7 +40,7 @@ qarm::daemon::SweepAxis parse_axis(const std::string& text) {
   } catch (const std::exception&) {
     throw std::invalid_argument("--grid '" + text + "': '" + text.substr(1, eq - 1) + "' is not a joint number");
   }
-  axis.values = qarm::daemon::parse_values(text.substr(eq + 1));
+  axis.values = qarm::daemon::offline::parse_values(text.substr(eq + 1));
   return axis;
 }
 
@@ -65,7 +65,7 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--gains", o.gains, "Gain file to try instead of the scenario's (repeatable)");
   app.add_option("--seeds", o.seeds_text, "Plant seeds, from:to:step or v1,v2");
   app.add_option("--duration", o.duration, "Override the scenario's duration [s]")
-      ->check(qarm::daemon::finite_number())
+      ->check(qarm::daemon::apps::finite_number())
       ->check(CLI::PositiveNumber);
   app.add_option("--jobs", o.jobs, "Worker threads (default: all cores)")->check(CLI::PositiveNumber);
   app.add_option("--supervisor", o.supervisor,
@@ -75,14 +75,14 @@ void add_options(CLI::App& app, Options& o) {
 }
 
 /// The sweep the options describe; throws ConfigError or std::invalid_argument.
-qarm::daemon::SweepSpec sweep_spec(const Options& o) {
-  qarm::daemon::SweepSpec spec;
+qarm::daemon::offline::SweepSpec sweep_spec(const Options& o) {
+  qarm::daemon::offline::SweepSpec spec;
   spec.base = qarm::config::load_scenario(o.scenario_path);
   if (o.duration > 0.0) spec.base.duration_s = o.duration;
   for (const auto& g : o.grid) spec.axes.push_back(parse_axis(g));
   spec.gain_files = o.gains;
   if (!o.seeds_text.empty()) {
-    for (double s : qarm::daemon::parse_values(o.seeds_text)) {
+    for (double s : qarm::daemon::offline::parse_values(o.seeds_text)) {
       if (s < 0 || s != std::floor(s)) throw std::invalid_argument("--seeds must be whole numbers >= 0");
       spec.seeds.push_back(static_cast<std::uint64_t>(s));
     }
@@ -114,13 +114,14 @@ class Progress {
 };
 
 /// runs.csv and summary.json under `out_dir`, and the one-line result; the summary.
-nlohmann::json write_results(const std::string& out_dir, const qarm::daemon::SweepSpec& spec,
-                             const std::vector<qarm::daemon::SweepRun>& runs, double wall, int jobs) {
+nlohmann::json write_results(const std::string& out_dir, const qarm::daemon::offline::SweepSpec& spec,
+                             const std::vector<qarm::daemon::offline::SweepRun>& runs, double wall, int jobs) {
   std::filesystem::create_directories(out_dir);
   std::ofstream csv(std::filesystem::path(out_dir) / "runs.csv");
-  csv << qarm::daemon::sweep_csv_header(spec.base.robot.joint_count(), qarm::daemon::plant_axis_keys(spec));
-  for (const auto& r : runs) csv << qarm::daemon::sweep_csv_row(r);
-  const nlohmann::json summary = qarm::daemon::sweep_summary(runs, wall);
+  csv << qarm::daemon::offline::sweep_csv_header(spec.base.robot.joint_count(),
+                                                 qarm::daemon::offline::plant_axis_keys(spec));
+  for (const auto& r : runs) csv << qarm::daemon::offline::sweep_csv_row(r);
+  const nlohmann::json summary = qarm::daemon::offline::sweep_summary(runs, wall);
   std::ofstream(std::filesystem::path(out_dir) / "summary.json") << summary.dump(2) << "\n";
   if (!csv) throw std::runtime_error("could not write " + out_dir + "/runs.csv");
   std::printf(
@@ -138,12 +139,12 @@ int run(int argc, char** argv) {
   add_options(app, o);
   CLI11_PARSE(app, argc, argv);
 
-  qarm::daemon::SweepSpec spec;
+  qarm::daemon::offline::SweepSpec spec;
   std::vector<qarm::config::Scenario> scenarios;
-  std::vector<qarm::daemon::SweepRun> runs;
+  std::vector<qarm::daemon::offline::SweepRun> runs;
   try {
     spec = sweep_spec(o);
-    runs = qarm::daemon::expand_sweep(spec, scenarios);
+    runs = qarm::daemon::offline::expand_sweep(spec, scenarios);
   } catch (const qarm::config::ConfigError& e) {
     std::fprintf(stderr, "qarm-sweep: configuration error: %s\n", e.what());
     return 2;
@@ -153,8 +154,8 @@ int run(int argc, char** argv) {
   }
   try {
     const Progress progress;
-    const auto mode = *qarm::controller::value_in(qarm::daemon::kSupervisorModeNames, o.supervisor);
-    qarm::daemon::run_expanded(runs, scenarios, mode, o.jobs, std::cref(progress));
+    const auto mode = *qarm::controller::value_in(qarm::daemon::loop::kSupervisorModeNames, o.supervisor);
+    qarm::daemon::offline::run_expanded(runs, scenarios, mode, o.jobs, std::cref(progress));
     const nlohmann::json summary = write_results(o.out_dir, spec, runs, progress.seconds(), o.jobs);
     return summary["passed"].get<long>() == summary["runs"].get<long>() ? 0 : 1;
   } catch (const std::exception& e) {
@@ -166,5 +167,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return qarm::daemon::guarded_main("qarm-sweep", 3, [&] { return run(argc, argv); });
+  return qarm::daemon::apps::guarded_main("qarm-sweep", 3, [&] { return run(argc, argv); });
 }

@@ -136,7 +136,7 @@ void print_tail(const json& t) {
   std::fflush(stdout);
 }
 
-using Kind = qarm::daemon::Request::Kind;
+using Kind = qarm::daemon::protocol::Request::Kind;
 
 void print_result(Kind command, const json& r) {
   const std::string result = r.value("result", "");
@@ -161,8 +161,8 @@ void print_result(Kind command, const json& r) {
     std::printf("gains %s in use from cycle %ld%s\n", r.value("gains", "").c_str(), r.value("cycle", 0L),
                 blend > 0.0 ? (", torque blended over " + number(r["blend_s"], 3) + " s").c_str() : "");
   } else {
-    std::printf("%s: %s at cycle %ld\n", std::string(qarm::daemon::to_string(command)).c_str(), result.c_str(),
-                r.value("cycle", 0L));
+    std::printf("%s: %s at cycle %ld\n", std::string(qarm::daemon::protocol::to_string(command)).c_str(),
+                result.c_str(), r.value("cycle", 0L));
   }
 }
 
@@ -191,7 +191,7 @@ void add_options(CLI::App& app, Options& o) {
   app.add_option("--socket", o.socket_path, "qarmd's command socket (or QARMD_SOCKET)")->capture_default_str();
   app.add_flag("--json", o.as_json, "Print qarmd's answers as JSON lines");
   app.add_option("--timeout", o.timeout_s, "Seconds to wait for an answer")
-      ->check(qarm::daemon::finite_number())
+      ->check(qarm::daemon::apps::finite_number())
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.set_version_flag("--version", std::string("qarmctl ") + QARM_VERSION);
@@ -218,13 +218,13 @@ void add_options(CLI::App& app, Options& o) {
   auto* home = app.add_subcommand("home", "Move to motion.home_rad (all 0 by default), then hold there");
   for (CLI::App* move : {move_to, home}) {
     move->add_option("--duration", o.move_s, "Seconds the move takes (default: the shortest the limits allow)")
-        ->check(qarm::daemon::finite_number())
+        ->check(qarm::daemon::apps::finite_number())
         ->check(CLI::Range(1e-3, 3600.0));
   }
   app.add_subcommand("stats", "Counters: cycles, overruns, latency, telemetry, clients");
   auto* tail = app.add_subcommand("tail", "Live telemetry at a decimated rate, until Ctrl-C");
   tail->add_option("--rate", o.rate_hz, "Lines per second (0.1 to 50)")
-      ->check(qarm::daemon::finite_number())
+      ->check(qarm::daemon::apps::finite_number())
       ->check(CLI::Range(0.1, 50.0))
       ->capture_default_str();
   tail->add_option("--count", o.count, "Stop after this many lines (0: until Ctrl-C)")->check(CLI::NonNegativeNumber);
@@ -232,9 +232,9 @@ void add_options(CLI::App& app, Options& o) {
 
 /// The request the subcommand `name` and the options make; none (said on stderr) for a goal
 /// that is not finite angles.
-std::optional<qarm::daemon::Request> request_of(const std::string& name, const Options& o) {
-  qarm::daemon::Request request;
-  request.kind = qarm::daemon::parse_kind(name).value_or(Kind::Status);
+std::optional<qarm::daemon::protocol::Request> request_of(const std::string& name, const Options& o) {
+  qarm::daemon::protocol::Request request;
+  request.kind = qarm::daemon::protocol::parse_kind(name).value_or(Kind::Status);
   if (request.kind == Kind::Start) request.path = absolute(o.trajectory);
   if (request.kind == Kind::Start) request.stream = o.stream;
   if (request.kind == Kind::Reload) request.path = absolute(o.gains);
@@ -253,10 +253,10 @@ std::optional<qarm::daemon::Request> request_of(const std::string& name, const O
   return request;
 }
 
-using End = qarm::daemon::CommandClient::End;
+using End = qarm::daemon::protocol::CommandClient::End;
 
 /// A read that failed: qarmd closed the connection, or did not answer in time.
-int no_answer(const qarm::daemon::CommandClient& client) {
+int no_answer(const qarm::daemon::protocol::CommandClient& client) {
   const bool closed = client.end() == End::Closed || client.end() == End::Interrupted;
   std::fprintf(stderr, "qarmctl: %s\n",
                closed ? "qarmd closed the connection without an answer" : client.error().c_str());
@@ -264,7 +264,7 @@ int no_answer(const qarm::daemon::CommandClient& client) {
 }
 
 /// The lines a tail sends after its answer, until --count or Ctrl-C.
-int follow_tail(qarm::daemon::CommandClient& client, const Options& o) {
+int follow_tail(qarm::daemon::protocol::CommandClient& client, const Options& o) {
   client.set_timeout(std::max(o.timeout_s, 2.0 / o.rate_hz));
   for (long n = 0; (o.count == 0 || n < o.count) && interrupted == 0;) {
     const std::optional<std::string> next = client.read_line(&interrupted);
@@ -285,14 +285,14 @@ int follow_tail(qarm::daemon::CommandClient& client, const Options& o) {
 }
 
 /// Sends `request`, reads qarmd's answer and prints it; the exit status.
-int exchange(const qarm::daemon::Request& request, const Options& o) {
-  qarm::daemon::CommandClient client(o.socket_path, o.timeout_s);
+int exchange(const qarm::daemon::protocol::Request& request, const Options& o) {
+  qarm::daemon::protocol::CommandClient client(o.socket_path, o.timeout_s);
   if (!client.connected()) {
     std::fprintf(stderr, "qarmctl: %s\n", client.error().c_str());
     return kExitNoDaemon;
   }
   // A refusal may wait to be read with the connection closed behind it: read anyway.
-  const bool sent = client.send(qarm::daemon::request_line(request));
+  const bool sent = client.send(qarm::daemon::protocol::request_line(request));
   const std::string send_error = sent ? std::string() : client.error();
   const std::optional<std::string> line = client.read_line(&interrupted);
   if (!line && !sent) {
@@ -327,7 +327,8 @@ int run(int argc, char** argv) {
   Options options;
   add_options(app, options);
   CLI11_PARSE(app, argc, argv);
-  const std::optional<qarm::daemon::Request> request = request_of(app.get_subcommands().front()->get_name(), options);
+  const std::optional<qarm::daemon::protocol::Request> request =
+      request_of(app.get_subcommands().front()->get_name(), options);
   if (!request) return kExitUsage;
 
   struct sigaction action {};
@@ -345,5 +346,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return qarm::daemon::guarded_main("qarmctl", kExitNoDaemon, [&] { return run(argc, argv); });
+  return qarm::daemon::apps::guarded_main("qarmctl", kExitNoDaemon, [&] { return run(argc, argv); });
 }

@@ -27,17 +27,17 @@
 #include "qarm/daemon/service/service_notifier.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
 
+namespace qarm::daemon::apps {
 namespace {
 
-using namespace qarm::daemon;
-
-void print_histogram_row(const char* name, const LatencyHistogram& h) {
+void print_histogram_row(const char* name, const loop::LatencyHistogram& h) {
   const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
   std::printf("%-13s %9.1f %9.1f %9.1f %9.1f\n", name, us(h.quantile(0.5)), us(h.quantile(0.99)), us(h.quantile(0.999)),
               us(h.max()));
 }
 
-void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon, const DaemonResult& r) {
+void print_report(const qarm::config::DaemonConfig& config, const service::Daemon& daemon,
+                  const service::DaemonResult& r) {
   const auto& loop = daemon.loop();
   const double sim_s = static_cast<double>(r.cycles) * config.scenario.period_s();
   std::printf("qarmd: %ld cycles (%.3f s at %.0f Hz, %s clock), final state %.*s\n", r.cycles, sim_s,
@@ -45,8 +45,8 @@ void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon
               static_cast<int>(to_string(r.state).size()), to_string(r.state).data());
   std::printf("telemetry: %ld samples written, %ld dropped, in %s\n", r.samples_written, r.samples_dropped,
               config.telemetry.directory.c_str());
-  print_joint_table(stdout, loop.statistics().joints());
-  const LoopTiming& t = loop.timing();
+  telemetry::print_joint_table(stdout, loop.statistics().joints());
+  const loop::LoopTiming& t = loop.timing();
   std::printf("timing [us]        p50       p99     p99.9       max\n");
   print_histogram_row("wake latency", t.wake_latency);
   print_histogram_row("compute", t.compute);
@@ -58,8 +58,8 @@ void print_report(const qarm::config::DaemonConfig& config, const Daemon& daemon
                 static_cast<double>(t.absorbed_ns) * 1e-6);
   }
   std::printf("\n");
-  if (r.fault && r.state != SupervisorState::Fault) std::printf("(cleared) ");
-  qarm::daemon::print_fault(stdout, r.fault);
+  if (r.fault && r.state != loop::SupervisorState::Fault) std::printf("(cleared) ");
+  qarm::daemon::telemetry::print_fault(stdout, r.fault);
   if (loop.runs() > 1 || loop.reloads() > 0) {
     std::printf("runs: %ld, reloads: %ld, faults cleared: %ld (the figures above are the last run's)\n", loop.runs(),
                 loop.reloads(), loop.faults_cleared());
@@ -81,7 +81,8 @@ sigset_t stop_signals() {
   return set;
 }
 
-void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log, ServiceNotifier& notifier) {
+void wait_for_end(service::Daemon& daemon, const sigset_t& signals, spdlog::logger& log,
+                  service::ServiceNotifier& notifier) {
   int received = 0;
   bool ready = false;
   const timespec poll{0, 20'000'000};
@@ -92,7 +93,7 @@ void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log, 
       notifier.ready(std::string(to_string(daemon.state())));
       ready = true;
     }
-    if (ready) notifier.tick(daemon.loop().progress(), monotonic_now_ns());
+    if (ready) notifier.tick(daemon.loop().progress(), loop::monotonic_now_ns());
     siginfo_t info{};
     const int sig = sigtimedwait(&signals, &info, &poll);
     if (sig <= 0) continue;
@@ -114,18 +115,18 @@ void wait_for_end(Daemon& daemon, const sigset_t& signals, spdlog::logger& log, 
 }
 
 int check_configured_hardware(const qarm::config::DaemonConfig& config) {
-  MonotonicClock clock;  // the simulated plant's time does not move: nothing is run
-  std::unique_ptr<Backend> backend;
+  loop::MonotonicClock clock;  // the simulated plant's time does not move: nothing is run
+  std::unique_ptr<backends::Backend> backend;
   try {
-    backend = make_backend(config, clock);
-  } catch (const HardwareUnavailable& e) {
+    backend = backends::make_backend(config, clock);
+  } catch (const backends::HardwareUnavailable& e) {
     std::fprintf(stderr, "qarmd: %s\n", e.what());
-    return kExitHardwareUnavailable;
+    return service::kExitHardwareUnavailable;
   }
-  const HardwareCheck check = check_hardware(backend->hardware(), backend->description(), config);
+  const backends::HardwareCheck check = backends::check_hardware(backend->hardware(), backend->description(), config);
   std::fputs(check.report.c_str(), stdout);
-  if (!check.device_ok) return kExitHardwareUnavailable;
-  return check.readings_ok ? kExitOk : kExitFault;
+  if (!check.device_ok) return service::kExitHardwareUnavailable;
+  return check.readings_ok ? service::kExitOk : service::kExitFault;
 }
 
 /// What the command line says; each option set overrides the configuration file.
@@ -167,7 +168,7 @@ std::optional<int> configure(const CliOptions& o, qarm::config::DaemonConfig& co
     config = qarm::config::load_daemon_config(o.config_path);
   } catch (const qarm::config::ConfigError& e) {
     std::fprintf(stderr, "qarmd: configuration error: %s\n", e.what());
-    return kExitConfigError;
+    return service::kExitConfigError;
   }
   if (o.duration) config.scenario.duration_s = *o.duration;
   if (!o.clock_name.empty()) config.loop.clock = *qarm::controller::value_in(qarm::config::kClockNames, o.clock_name);
@@ -179,7 +180,7 @@ std::optional<int> configure(const CliOptions& o, qarm::config::DaemonConfig& co
   if (o.stream_socket_path) config.commands.stream_socket_path = *o.stream_socket_path;
   if (const std::string broken = qarm::config::clock_rule_broken(config); !broken.empty()) {
     std::fprintf(stderr, "qarmd: %s\n", broken.c_str());
-    return kExitConfigError;
+    return service::kExitConfigError;
   }
   return std::nullopt;
 }
@@ -195,7 +196,7 @@ class Clocks {
                  config.loop.overruns.action == qarm::config::OverrunAction::Count),
         simulated_arm_(real_clock_) {}
 
-  LoopClock& chosen() {
+  loop::LoopClock& chosen() {
     if (pausing_) return simulated_arm_;
     if (real_) return real_clock_;
     return virtual_clock_;
@@ -203,7 +204,7 @@ class Clocks {
 
   /// On the real clock without PREEMPT_RT: what that means for this run.
   void warn_without_preempt_rt(spdlog::logger& log) const {
-    if (std::string kernel; real_ && !kernel_is_preempt_rt(kernel)) {
+    if (std::string kernel; real_ && !service::kernel_is_preempt_rt(kernel)) {
       if (pausing_) {
         log.warn(
             "the kernel is not PREEMPT_RT ({}): deadlines will be missed under load. On this simulated arm they are "
@@ -222,14 +223,14 @@ class Clocks {
  private:
   bool real_;
   bool pausing_;
-  MonotonicClock real_clock_;
-  VirtualClock virtual_clock_;
-  PausingClock simulated_arm_;
+  loop::MonotonicClock real_clock_;
+  loop::VirtualClock virtual_clock_;
+  loop::PausingClock simulated_arm_;
 };
 
 /// The daemon on the configured backend until it ends; its exit status. Every error becomes
 /// an exit status here, logged and said on stderr.
-int serve(const qarm::config::DaemonConfig& config, const std::string& config_path, LoopClock& clock,
+int serve(const qarm::config::DaemonConfig& config, const std::string& config_path, loop::LoopClock& clock,
           const std::shared_ptr<spdlog::logger>& logger, bool journal, const sigset_t& signals) {
   const auto fail = [&](const std::string& what, const char* prefix, int status) {
     logger->error("{}", what);
@@ -237,17 +238,17 @@ int serve(const qarm::config::DaemonConfig& config, const std::string& config_pa
     std::fprintf(stderr, "qarmd: %s%s\n", prefix, what.c_str());
     return status;
   };
-  DaemonResult result;
+  service::DaemonResult result;
   try {
-    std::unique_ptr<Backend> backend;
+    std::unique_ptr<backends::Backend> backend;
     try {
-      backend = make_backend(config, clock);
-    } catch (const HardwareUnavailable& e) {
+      backend = backends::make_backend(config, clock);
+    } catch (const backends::HardwareUnavailable& e) {
       logger->error("{}", e.what());
       spdlog::shutdown();
-      return kExitHardwareUnavailable;
+      return service::kExitHardwareUnavailable;
     }
-    DaemonOptions options;
+    service::DaemonOptions options;
     options.telemetry_directory = config.telemetry.directory;
     options.live_status = !journal && isatty(STDOUT_FILENO) == 1;
     options.logger = logger;
@@ -255,21 +256,21 @@ int serve(const qarm::config::DaemonConfig& config, const std::string& config_pa
                  backend->description(), config.scenario.rate_hz(),
                  config.scenario.duration_s > 0 ? fmt::format("for {:.3f} s", config.scenario.duration_s)
                                                 : std::string("until stopped"));
-    Daemon daemon(config, backend->hardware(), clock, backend->truth(), options);
+    service::Daemon daemon(config, backend->hardware(), clock, backend->truth(), options);
     daemon.start();
-    ServiceNotifier notifier;
+    service::ServiceNotifier notifier;
     wait_for_end(daemon, signals, *logger, notifier);
     result = daemon.join();
     logger->flush();
     spdlog::shutdown();
     print_report(config, daemon, result);
-  } catch (const CommandSocketError& e) {
-    return fail(e.what(), "", kExitConfigError);
+  } catch (const service::CommandSocketError& e) {
+    return fail(e.what(), "", service::kExitConfigError);
   } catch (const std::invalid_argument& e) {
     // The files were valid one by one, but the dynamics or the law refused what they make.
-    return fail(e.what(), "configuration error: ", kExitConfigError);
+    return fail(e.what(), "configuration error: ", service::kExitConfigError);
   } catch (const std::exception& e) {
-    return fail(e.what(), "", kExitOutputError);
+    return fail(e.what(), "", service::kExitOutputError);
   }
   if (!result.error.empty()) std::fprintf(stderr, "qarmd: %s\n", result.error.c_str());
   return result.exit_code;
@@ -284,24 +285,26 @@ int run(int argc, char** argv) {
   qarm::config::DaemonConfig config;
   if (const std::optional<int> refused = configure(o, config)) return *refused;
   if (o.check_only) {
-    std::cout << resolved_config_json(config).dump(2) << "\n";
+    std::cout << service::resolved_config_json(config).dump(2) << "\n";
     std::fprintf(stderr, "qarmd: %s and every file it names are valid\n", o.config_path.c_str());
-    return kExitOk;
+    return service::kExitOk;
   }
   if (o.check_hardware_only) return check_configured_hardware(config);
 
   const sigset_t signals = stop_signals();
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // before any thread, the logger's included
   std::signal(SIGPIPE, SIG_IGN);                  // a closed pipe is a write error, not an exit
-  const bool journal = journal_requested();
-  auto logger = make_logger(journal);
+  const bool journal = service::journal_requested();
+  auto logger = service::make_logger(journal);
   Clocks clocks(config);
   clocks.warn_without_preempt_rt(*logger);
   return serve(config, o.config_path, clocks.chosen(), logger, journal, signals);
 }
 
 }  // namespace
+}  // namespace qarm::daemon::apps
 
 int main(int argc, char** argv) {
-  return qarm::daemon::guarded_main("qarmd", kExitOutputError, [&] { return run(argc, argv); });
+  return qarm::daemon::apps::guarded_main("qarmd", qarm::daemon::service::kExitOutputError,
+                                          [&] { return qarm::daemon::apps::run(argc, argv); });
 }

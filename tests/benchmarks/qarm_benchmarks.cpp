@@ -91,8 +91,8 @@ BENCHMARK(BM_PlantDynamicsMassCoriolisGravity);
 
 void BM_SupervisorChecks(benchmark::State& bench) {
   const auto& c = shipped();
-  const daemon::LoopSettings settings = daemon::loop_settings(c);
-  daemon::Supervisor sup(settings.safety, settings.robot, settings.law.performance, settings.period_s());
+  const daemon::loop::LoopSettings settings = daemon::setup::loop_settings(c);
+  daemon::loop::Supervisor sup(settings.safety, settings.robot, settings.law.performance, settings.period_s());
   controller::JointState s;
   s.position = c.scenario.initial.position;
   s.velocity.setZero(4);
@@ -128,8 +128,8 @@ BENCHMARK(BM_PlantPeriod);
 // One sample into the SPSC queue; emptied, untimed, before it fills.
 void BM_TelemetryPush(benchmark::State& bench) {
   constexpr int kCapacity = 4096;
-  daemon::TelemetryChannel channel(kCapacity, 4, false);
-  daemon::TelemetryRecord record, out;
+  daemon::loop::TelemetryChannel channel(kCapacity, 4, false);
+  daemon::loop::TelemetryRecord record, out;
   record.sample.resize(4);
   out.sample.resize(4);
   int queued = 0;

@@ -67,6 +67,31 @@ TEST(Layering, LibrariesIncludeOnlyWhatLiesBelowThem) {
   expect_none_includes("daemon/offline", {"\"qarm/daemon/service/"});
 }
 
+// One folder, one namespace: daemon/LIB/ declares qarm::daemon::LIB and no other of the daemon's
+// (daemon/stream/, the installable stream header, keeps qarm::stream).
+TEST(Layering, EachLibraryIsANamespaceOfItsOwn) {
+  const std::regex declared(R"(^namespace (qarm::daemon[\w:]*) \{)");
+  int libraries = 0;
+  for (const auto& dir : fs::directory_iterator(qarm::test::source_path("daemon"))) {
+    const std::string lib = dir.path().filename().string();
+    if (!dir.is_directory() || lib == "stream") continue;
+    ++libraries;
+    int declarations = 0;
+    for (const fs::path& f : sources("daemon/" + lib)) {
+      std::istringstream lines(text_of(f));
+      std::string line;
+      for (int n = 1; std::getline(lines, line); ++n) {
+        std::smatch m;
+        if (!std::regex_search(line, m, declared)) continue;
+        ++declarations;
+        EXPECT_EQ(m[1].str(), "qarm::daemon::" + lib) << f.string() << ":" << n;
+      }
+    }
+    EXPECT_GT(declarations, 0) << "daemon/" << lib;
+  }
+  EXPECT_EQ(libraries, 8) << "apps, backends, loop, offline, protocol, service, setup, telemetry";
+}
+
 TEST(Layering, NoRawOwningNewOrDeleteInTheDaemon) {
   // On the code alone: comments and string literals may say the words.
   const std::regex comment("//.*"), literal(R"("([^"\\]|\\.)*")");

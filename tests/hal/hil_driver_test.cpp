@@ -192,7 +192,7 @@ TEST_F(HilDriverTest, ABoardThatIsNotThereCannotConnect) {
   fake_hil::fake_hil().reset();
   set_fake_hil_environment("0,0,0,0");
   const hal::HilLibrary library(kFakeHilLibrary);
-  hal::HilDriverOptions o = daemon::hil_driver_options(config_.hil);
+  hal::HilDriverOptions o = daemon::backends::hil_driver_options(config_.hil);
   hal::HilDriver driver(library, config_.scenario.robot, o);
   try {
     driver.connect();
@@ -207,7 +207,8 @@ TEST(HilDriverModel, PwmDriveNeedsAMotorModelOnEveryJoint) {
   config::DaemonConfig c = hil_daemon_config(1.0);
   c.scenario.robot.actuators[2].back_emf_v_s_per_rad = 0.0;
   const hal::HilLibrary library(kFakeHilLibrary);
-  EXPECT_THROW(hal::HilDriver(library, c.scenario.robot, daemon::hil_driver_options(c.hil)), std::invalid_argument);
+  EXPECT_THROW(hal::HilDriver(library, c.scenario.robot, daemon::backends::hil_driver_options(c.hil)),
+               std::invalid_argument);
 }
 
 }  // namespace

@@ -240,7 +240,7 @@ class UsbThroughUmockdev : public ::testing::Test {
   }
 
   config::DaemonConfig config_;
-  daemon::VirtualClock clock_;
+  daemon::loop::VirtualClock clock_;
   sim::SimulatedPlant plant_;
   UsbfsPlayer player_;
   UMockdevTestbed* testbed_;
@@ -290,7 +290,8 @@ TEST_F(UsbThroughUmockdev, CheckHardwareReadsTheDeviceWithTheTorqueOff) {
   ASSERT_TRUE(transport.open()) << transport.last_error();
   hal::QflexDriver driver(transport, config_.scenario.robot, options());
   driver.connect();
-  const daemon::HardwareCheck check = daemon::check_hardware(driver, "USB device 1209:0001", config_, 5, 0.0);
+  const daemon::backends::HardwareCheck check =
+      daemon::backends::check_hardware(driver, "USB device 1209:0001", config_, 5, 0.0);
   EXPECT_TRUE(check.device_ok) << check.report;
   EXPECT_TRUE(check.readings_ok) << check.report;
   EXPECT_NE(check.report.find("serial QARM-EMU-0001"), std::string::npos) << check.report;
@@ -298,7 +299,8 @@ TEST_F(UsbThroughUmockdev, CheckHardwareReadsTheDeviceWithTheTorqueOff) {
   EXPECT_FALSE(player_.device()->torque_enabled());
   // Unplugged: the check names the failed read.
   player_.device()->set_connected(false);
-  const daemon::HardwareCheck gone = daemon::check_hardware(driver, "USB device 1209:0001", config_, 2, 0.0);
+  const daemon::backends::HardwareCheck gone =
+      daemon::backends::check_hardware(driver, "USB device 1209:0001", config_, 2, 0.0);
   EXPECT_FALSE(gone.device_ok);
   EXPECT_NE(gone.report.find("disconnected"), std::string::npos) << gone.report;
 }
@@ -308,9 +310,9 @@ TEST_F(UsbThroughUmockdev, QarmdRunsTenSecondsOfS2ThroughLibusb) {
   ASSERT_TRUE(transport.open()) << transport.last_error();
   hal::QflexDriver driver(transport, config_.scenario.robot, options());
   driver.connect();
-  daemon::Daemon d(config_, driver, clock_, nullptr, quiet_options(config_));
+  daemon::service::Daemon d(config_, driver, clock_, nullptr, quiet_options(config_));
   d.start();
-  const daemon::DaemonResult r = d.join();
+  const daemon::service::DaemonResult r = d.join();
   EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
   EXPECT_EQ(r.cycles, 5000);
   for (const auto& j : r.summary["joints"]) EXPECT_EQ(j["envelope_violations_after_tp"], 0) << j.dump();

@@ -19,7 +19,7 @@ inline constexpr double kReplyTimeoutS = 5.0;
 
 /// One request on a connection of its own; the reply, or null when there was none.
 inline nlohmann::json request(const std::string& socket, const nlohmann::json& body) {
-  daemon::CommandClient client(socket, kReplyTimeoutS);
+  daemon::protocol::CommandClient client(socket, kReplyTimeoutS);
   if (!client.connected()) return nullptr;
   return client.request(body);
 }

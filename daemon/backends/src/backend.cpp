@@ -8,14 +8,14 @@
 #include "qarm/hal/libusb_transport.hpp"
 #include "qarm/hal/qflex_driver.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::backends {
 namespace {
 
 class SimulatedPlantBackend final : public Backend {
  public:
-  SimulatedPlantBackend(const config::Scenario& run, LoopClock& clock) : plant_(run, clock) {}
+  SimulatedPlantBackend(const config::Scenario& run, loop::LoopClock& clock) : plant_(run, clock) {}
   hal::JointHardware& hardware() noexcept override { return plant_; }
-  GroundTruth* truth() noexcept override { return &plant_; }
+  loop::GroundTruth* truth() noexcept override { return &plant_; }
   [[nodiscard]] std::string description() const override { return "simulated plant"; }
 
  private:
@@ -110,7 +110,7 @@ hal::HilDriverOptions hil_driver_options(const config::HilBackendConfig& hil) {
   return o;
 }
 
-std::unique_ptr<Backend> make_backend(const config::DaemonConfig& config, LoopClock& clock) {
+std::unique_ptr<Backend> make_backend(const config::DaemonConfig& config, loop::LoopClock& clock) {
   switch (config.backend) {
     case config::BackendKind::Simulated: return std::make_unique<SimulatedPlantBackend>(config.scenario, clock);
     case config::BackendKind::Usb: return std::make_unique<UsbBackend>(config);
@@ -119,4 +119,4 @@ std::unique_ptr<Backend> make_backend(const config::DaemonConfig& config, LoopCl
   throw HardwareUnavailable("backend.kind: unknown");
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::backends

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <ctime>
 
-namespace qarm::daemon {
+namespace qarm::daemon::backends {
 namespace {
 
 void sleep_s(double s) {
@@ -96,4 +96,4 @@ HardwareCheck check_hardware(hal::JointHardware& hardware, const std::string& na
   return check;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::backends

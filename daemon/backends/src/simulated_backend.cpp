@@ -2,9 +2,9 @@
 
 #include <cmath>
 
-namespace qarm::daemon {
+namespace qarm::daemon::backends {
 
-SimulatedBackend::SimulatedBackend(const config::Scenario& run, LoopClock& clock)
+SimulatedBackend::SimulatedBackend(const config::Scenario& run, loop::LoopClock& clock)
     : plant_(run.robot, run.plant, run.initial),
       hardware_(plant_),
       clock_(clock),
@@ -36,11 +36,11 @@ hal::HalStatus SimulatedBackend::write(const controller::JointVector& torque) no
   return hardware_.write(torque);
 }
 
-void SimulatedBackend::fill(TelemetrySample& sample) noexcept {
+void SimulatedBackend::fill(telemetry::TelemetrySample& sample) noexcept {
   sample.has_true_state = true;
   sample.q_true = plant_.true_state().position;
   sample.dq_true = plant_.true_state().velocity;
   if (!plant_.lumped_uncertainty(hardware_.held_torque(), sample.d)) sample.d.setConstant(0.0);
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::backends

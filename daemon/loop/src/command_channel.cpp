@@ -1,6 +1,6 @@
 #include "qarm/daemon/loop/command_channel.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 std::string_view to_string(LoopCommand::Kind kind) noexcept {
   switch (kind) {
@@ -100,4 +100,4 @@ void CommandChannel::discard_pending() noexcept {
   }
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -5,7 +5,7 @@
 
 #include "findings.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 /// Device fault bits and a gone device are never tolerated; timeouts and bad frames are, up to
@@ -35,7 +35,7 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       planner_(settings_, *nominal_),
       estimator_(settings_.velocity_estimator, settings_.robot.joint_count()),
       supervisor_(settings_.safety, settings_.robot, settings_.law.performance, settings_.period_s()),
-      statistics_(settings_.law.performance, instantaneous_torque_limits(settings_.robot)),
+      statistics_(settings_.law.performance, telemetry::instantaneous_torque_limits(settings_.robot)),
       timer_(clock, settings_.period_ns, settings_.overruns, timing_),
       run_performance_(settings_.law.performance),
       period_s_(settings_.period_s()),
@@ -104,7 +104,7 @@ bool ControlLoop::judge_lateness(const CycleTimer::Wake& wake) noexcept {
   if (late.overran) {
     const double t = run_time(wake.index);
     telemetry_.push(LoopEvent{LoopEvent::Kind::Overrun, wake.index, t, state(), state(),
-                              Finding::of(Reason::Overrun, -1, late.late_s, period_s_)});
+                              telemetry::Finding::of(telemetry::Reason::Overrun, -1, late.late_s, period_s_)});
     if (!late.policy.ok()) {
       enter_fault(wake.index, t, late.policy);
       if (ends_in(SupervisorState::Fault)) return false;
@@ -126,7 +126,7 @@ bool ControlLoop::ends_in(SupervisorState to) const noexcept {
          (to == SupervisorState::Ready || to == SupervisorState::Fault);
 }
 
-Finding ControlLoop::supervise(const Finding& finding, long index, double t_s) noexcept {
+telemetry::Finding ControlLoop::supervise(const telemetry::Finding& finding, long index, double t_s) noexcept {
   if (finding.ok() || options_.supervisor == SupervisorMode::Enforce) return finding;
   if (observed_.count == 0) {
     observed_.first = finding;
@@ -136,7 +136,7 @@ Finding ControlLoop::supervise(const Finding& finding, long index, double t_s) n
   // Cycles, not findings: a cycle may fail more than one check.
   if (observed_.count == 0 || index != last_observed_cycle_) ++observed_.count;
   last_observed_cycle_ = index;
-  return Finding::pass();
+  return telemetry::Finding::pass();
 }
 
 bool ControlLoop::start_up() noexcept {
@@ -146,7 +146,7 @@ bool ControlLoop::start_up() noexcept {
     enter_fault(0, 0.0, finding_of(status));
     return service_;  // a service stays up, latched, for clear-fault
   }
-  Finding checked = supervise(supervisor_.check_start(state_), 0, 0.0);
+  telemetry::Finding checked = supervise(supervisor_.check_start(state_), 0, 0.0);
   if (checked.ok() && hardware_.read_actuators(actuators_)) {
     checked = supervise(supervisor_.check_actuators(actuators_), 0, 0.0);
   }
@@ -157,7 +157,7 @@ bool ControlLoop::start_up() noexcept {
   estimator_.reset(state_.position);
   estimator_.update(state_);
   law_->reset(state_);
-  transition(0, 0.0, SupervisorState::Ready, Finding::of(Reason::StateReadAndChecked));
+  transition(0, 0.0, SupervisorState::Ready, telemetry::Finding::of(telemetry::Reason::StateReadAndChecked));
   if (service_) return true;  // torque on with the first start command
   if (!plan_start(source_.trajectory(), 0, 0.0)) return false;
   const hal::HalStatus enabled = hardware_.enable();
@@ -166,7 +166,7 @@ bool ControlLoop::start_up() noexcept {
     return false;
   }
   counters_.runs = 1;
-  transition(0, 0.0, SupervisorState::Running, Finding::of(Reason::Start));
+  transition(0, 0.0, SupervisorState::Running, telemetry::Finding::of(telemetry::Reason::Start));
   return true;
 }
 
@@ -217,7 +217,7 @@ void ControlLoop::evaluate_reference(long index, double t_s) noexcept {
   if (!source_.evaluate(t_s, reference_)) return;
   if (options_.stream != nullptr) options_.stream->counters.timeouts.fetch_add(1, std::memory_order_relaxed);
   if (state() == SupervisorState::Running) {
-    transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::StreamTimeout));
+    transition(index, t_s, SupervisorState::Holding, telemetry::Finding::of(telemetry::Reason::StreamTimeout));
   }
 }
 
@@ -245,8 +245,8 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
     telemetry_.push(LoopEvent{LoopEvent::Kind::HalError, index, t, state(), state(), finding_of(status)});
     if (never_tolerated(status) || ++consecutive_hal_errors_ >= settings_.safety.hal_error_cycles) {
       enter_fault(index, t,
-                  Finding::of(reason_of(status), -1, static_cast<double>(consecutive_hal_errors_),
-                              static_cast<double>(settings_.safety.hal_error_cycles)));
+                  telemetry::Finding::of(reason_of(status), -1, static_cast<double>(consecutive_hal_errors_),
+                                         static_cast<double>(settings_.safety.hal_error_cycles)));
       record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, true);
       status_.publish(cycle_status(index, t));
       return CycleResult::Fault;
@@ -261,7 +261,7 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   handle_commands(index, t);
 
   evaluate_reference(index, t);
-  Finding finding = supervise(supervisor_.check_reading(t, state_, reference_), index, t);
+  telemetry::Finding finding = supervise(supervisor_.check_reading(t, state_, reference_), index, t);
   if (finding.ok() && hardware_.read_actuators(actuators_)) {
     finding = supervise(supervisor_.check_actuators(actuators_), index, t);
   }
@@ -326,7 +326,7 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
 bool ControlLoop::handle_requests(long index, double t_s) noexcept {
   if (torque_off_requested_.load(std::memory_order_acquire)) {
     if (torque_on()) {
-      torque_off(index, t_s, SupervisorState::Ready, Reason::TorqueOffRequested);
+      torque_off(index, t_s, SupervisorState::Ready, telemetry::Reason::TorqueOffRequested);
     } else if (!hardware_parked_) {  // parked: off already, and the command thread is recovering it
       remove_torque();
     }
@@ -334,18 +334,18 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
   }
   const bool stop = stop_requested_.load(std::memory_order_acquire);
   if (stop && (state() == SupervisorState::Running || state() == SupervisorState::Holding)) {
-    begin_stop(index, t_s, Reason::StopRequested);
+    begin_stop(index, t_s, telemetry::Reason::StopRequested);
   } else if ((state() == SupervisorState::Running || state() == SupervisorState::Holding) && duration_cycles_ > 0 &&
              index - run_origin_ >= duration_cycles_) {
-    begin_stop(index, t_s, Reason::DurationReached);
+    begin_stop(index, t_s, telemetry::Reason::DurationReached);
   } else if (state() == SupervisorState::Running && source_.trajectory_ended(t_s)) {
     // A trajectory that ends (waypoints, a move) holds where it came to rest.
     source_.timing().change_rate(t_s, 0.0, 0.0);
     // A recovery ends inside the limits with the controlled stop; any other motion holds.
     if (recovering_) {
-      begin_stop(index, t_s, Reason::RecoveryComplete);
+      begin_stop(index, t_s, telemetry::Reason::RecoveryComplete);
     } else {
-      transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::MotionComplete));
+      transition(index, t_s, SupervisorState::Holding, telemetry::Finding::of(telemetry::Reason::MotionComplete));
     }
   }
   const auto& stop_config = settings_.safety.stop;
@@ -354,13 +354,13 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
   if (state() == SupervisorState::Stopping &&
       t_s >= stop_start_s_ + stop_config.decelerate_s + stop_config.hold_s - 1e-9 &&
       (!source_.streaming() || source_.stream_mode() == stream::StreamMode::Held)) {
-    torque_off(index, t_s, SupervisorState::Ready, Reason::StopComplete);
+    torque_off(index, t_s, SupervisorState::Ready, telemetry::Reason::StopComplete);
   }
   if (state() == SupervisorState::Ready || state() == SupervisorState::Fault) return !ends_in(state());
   return true;
 }
 
-void ControlLoop::begin_stop(long index, double t_s, Reason cause) noexcept {
+void ControlLoop::begin_stop(long index, double t_s, telemetry::Reason cause) noexcept {
   const auto& stop = settings_.safety.stop;
   // A stream still moving slows to rest first, however short the configured stop.
   if (stop.decelerate_s <= 0.0 && stop.hold_s <= 0.0 &&
@@ -370,12 +370,12 @@ void ControlLoop::begin_stop(long index, double t_s, Reason cause) noexcept {
   }
   stop_start_s_ = t_s;
   source_.slow_to_rest(t_s, stop.decelerate_s);
-  transition(index, t_s, SupervisorState::Stopping, Finding::of(cause));
+  transition(index, t_s, SupervisorState::Stopping, telemetry::Finding::of(cause));
 }
 
 void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns,
                                 std::int64_t io_ns, bool final) noexcept {
-  TelemetrySample& s = record_.sample;
+  telemetry::TelemetrySample& s = record_.sample;
   s.record(t_s, reference_, state_, torque_, run_performance_);
   if (truth_ != nullptr) {
     truth_->fill(s);
@@ -403,32 +403,32 @@ bool ControlLoop::remove_torque() noexcept {
   return written == hal::HalStatus::Ok || disabled == hal::HalStatus::Ok;
 }
 
-void ControlLoop::torque_off(long index, double t_s, SupervisorState to, Reason cause) noexcept {
+void ControlLoop::torque_off(long index, double t_s, SupervisorState to, telemetry::Reason cause) noexcept {
   end_recovery();
   if (!remove_torque()) {
     // The device did not take the torque-off command: that is a fault, not a clean stop.
-    enter_fault(index, t_s, Finding::of(Reason::TorqueOffUnconfirmed));
+    enter_fault(index, t_s, telemetry::Finding::of(telemetry::Reason::TorqueOffUnconfirmed));
     return;
   }
-  transition(index, t_s, to, Finding::of(cause));
+  transition(index, t_s, to, telemetry::Finding::of(cause));
 }
 
-void ControlLoop::enter_fault(long index, double t_s, const Finding& finding) noexcept {
+void ControlLoop::enter_fault(long index, double t_s, const telemetry::Finding& finding) noexcept {
   end_recovery();
   if (!remove_torque()) {
-    telemetry_.push(
-        LoopEvent{LoopEvent::Kind::HalError, index, t_s, state(), state(), Finding::of(Reason::TorqueOffUnconfirmed)});
+    telemetry_.push(LoopEvent{LoopEvent::Kind::HalError, index, t_s, state(), state(),
+                              telemetry::Finding::of(telemetry::Reason::TorqueOffUnconfirmed)});
   }
   if (state() != SupervisorState::Fault) {
     // The latest fault is the one latched; a second finding in the same cycle adds nothing.
-    fault_ = FaultRecord{t_s, finding};
+    fault_ = telemetry::FaultRecord{t_s, finding};
     ++counters_.faults;
   }
   blend_.end();
   transition(index, t_s, SupervisorState::Fault, finding);
 }
 
-void ControlLoop::transition(long index, double t_s, SupervisorState to, const Finding& cause) noexcept {
+void ControlLoop::transition(long index, double t_s, SupervisorState to, const telemetry::Finding& cause) noexcept {
   const SupervisorState from = state();
   if (transition_count_ < kRecordedTransitions) {
     transitions_[static_cast<std::size_t>(transition_count_)] = Transition{index, t_s, from, to, cause.reason};
@@ -438,4 +438,4 @@ void ControlLoop::transition(long index, double t_s, SupervisorState to, const F
   telemetry_.push(LoopEvent{LoopEvent::Kind::Transition, index, t_s, from, to, cause});
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 CycleTimer::CycleTimer(LoopClock& clock, std::int64_t period_ns, const OverrunPolicy& policy,
                        LoopTiming& timing) noexcept
@@ -76,15 +76,17 @@ CycleTimer::Lateness CycleTimer::account(const Wake& wake, std::int64_t end_ns, 
   window_head_ = (window_head_ + 1) % policy_.max_in_window;
   window_size_ = std::min(window_size_ + 1, policy_.max_in_window);
   if (consecutive_ >= policy_.max_consecutive) {
-    out.policy = Finding::of(Reason::OverrunConsecutive, -1, consecutive_, policy_.max_consecutive);
+    out.policy =
+        telemetry::Finding::of(telemetry::Reason::OverrunConsecutive, -1, consecutive_, policy_.max_consecutive);
   } else if (window_size_ == policy_.max_in_window) {
     // After the write above, the oldest of the last max_in_window overruns sits at head.
     const long oldest = window_[static_cast<std::size_t>(window_head_ % policy_.max_in_window)];
     if (wake.index - oldest < policy_.window_cycles) {
-      out.policy = Finding::of(Reason::OverrunWindow, -1, policy_.max_in_window, policy_.window_cycles);
+      out.policy =
+          telemetry::Finding::of(telemetry::Reason::OverrunWindow, -1, policy_.max_in_window, policy_.window_cycles);
     }
   }
   return out;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -7,51 +7,53 @@
 #include "qarm/daemon/telemetry/reason.hpp"
 #include "qarm/hal/joint_hardware.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
-constexpr Reason reason_of(hal::HalStatus status) noexcept {
+constexpr telemetry::Reason reason_of(hal::HalStatus status) noexcept {
   switch (status) {
-    case hal::HalStatus::Ok: return Reason::None;
-    case hal::HalStatus::Timeout: return Reason::HalTimeout;
-    case hal::HalStatus::Disconnected: return Reason::HalDisconnected;
-    case hal::HalStatus::DeviceFault: return Reason::HalDeviceFault;
-    case hal::HalStatus::BadFrame: return Reason::HalBadFrame;
+    case hal::HalStatus::Ok: return telemetry::Reason::None;
+    case hal::HalStatus::Timeout: return telemetry::Reason::HalTimeout;
+    case hal::HalStatus::Disconnected: return telemetry::Reason::HalDisconnected;
+    case hal::HalStatus::DeviceFault: return telemetry::Reason::HalDeviceFault;
+    case hal::HalStatus::BadFrame: return telemetry::Reason::HalBadFrame;
   }
-  return Reason::HalDeviceFault;
+  return telemetry::Reason::HalDeviceFault;
 }
 
-constexpr Reason reason_of(controller::FaultReason reason) noexcept {
+constexpr telemetry::Reason reason_of(controller::FaultReason reason) noexcept {
   switch (reason) {
-    case controller::FaultReason::None: return Reason::None;
-    case controller::FaultReason::NonFiniteState: return Reason::NonFiniteState;
-    case controller::FaultReason::NonFiniteReference: return Reason::NonFiniteReference;
-    case controller::FaultReason::PositionBarrier: return Reason::PositionBarrier;
-    case controller::FaultReason::VelocityBarrier: return Reason::VelocityBarrier;
-    case controller::FaultReason::SingularPrediction: return Reason::SingularPrediction;
-    case controller::FaultReason::DynamicsFailure: return Reason::DynamicsFailure;
-    case controller::FaultReason::NonFiniteCommand: return Reason::NonFiniteCommand;
+    case controller::FaultReason::None: return telemetry::Reason::None;
+    case controller::FaultReason::NonFiniteState: return telemetry::Reason::NonFiniteState;
+    case controller::FaultReason::NonFiniteReference: return telemetry::Reason::NonFiniteReference;
+    case controller::FaultReason::PositionBarrier: return telemetry::Reason::PositionBarrier;
+    case controller::FaultReason::VelocityBarrier: return telemetry::Reason::VelocityBarrier;
+    case controller::FaultReason::SingularPrediction: return telemetry::Reason::SingularPrediction;
+    case controller::FaultReason::DynamicsFailure: return telemetry::Reason::DynamicsFailure;
+    case controller::FaultReason::NonFiniteCommand: return telemetry::Reason::NonFiniteCommand;
   }
-  return Reason::DynamicsFailure;
+  return telemetry::Reason::DynamicsFailure;
 }
 
-constexpr Reason reason_of(controller::StartVerdict verdict) noexcept {
+constexpr telemetry::Reason reason_of(controller::StartVerdict verdict) noexcept {
   switch (verdict) {
-    case controller::StartVerdict::Accepted: return Reason::None;
-    case controller::StartVerdict::NeedsWiderEnvelope: return Reason::StartNeedsWiderEnvelope;
-    case controller::StartVerdict::NeedsLongerPresetTime: return Reason::StartNeedsLongerPresetTime;
-    case controller::StartVerdict::NoVelocityRoom: return Reason::StartNoVelocityRoom;
-    case controller::StartVerdict::NoAccelerationRoom: return Reason::StartNoAccelerationRoom;
-    case controller::StartVerdict::OutsideEnvelope: return Reason::StartOutsideEnvelope;
+    case controller::StartVerdict::Accepted: return telemetry::Reason::None;
+    case controller::StartVerdict::NeedsWiderEnvelope: return telemetry::Reason::StartNeedsWiderEnvelope;
+    case controller::StartVerdict::NeedsLongerPresetTime: return telemetry::Reason::StartNeedsLongerPresetTime;
+    case controller::StartVerdict::NoVelocityRoom: return telemetry::Reason::StartNoVelocityRoom;
+    case controller::StartVerdict::NoAccelerationRoom: return telemetry::Reason::StartNoAccelerationRoom;
+    case controller::StartVerdict::OutsideEnvelope: return telemetry::Reason::StartOutsideEnvelope;
   }
-  return Reason::StartOutsideEnvelope;
+  return telemetry::Reason::StartOutsideEnvelope;
 }
 
 /// A failed hardware call as a finding (None when it succeeded).
-constexpr Finding finding_of(hal::HalStatus status) noexcept { return Finding::of(reason_of(status)); }
-
-/// A law's step as a finding (None when it succeeded).
-constexpr Finding finding_of(const controller::StepResult& result) noexcept {
-  return Finding::of(reason_of(result.reason), result.joint);
+constexpr telemetry::Finding finding_of(hal::HalStatus status) noexcept {
+  return telemetry::Finding::of(reason_of(status));
 }
 
-}  // namespace qarm::daemon
+/// A law's step as a finding (None when it succeeded).
+constexpr telemetry::Finding finding_of(const controller::StepResult& result) noexcept {
+  return telemetry::Finding::of(reason_of(result.reason), result.joint);
+}
+
+}  // namespace qarm::daemon::loop

@@ -4,7 +4,7 @@
 #include <bit>
 #include <cmath>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 int LatencyHistogram::bucket_of(std::int64_t ns) noexcept {
   if (ns < kSubBuckets) return static_cast<int>(std::max<std::int64_t>(ns, 0));
@@ -56,4 +56,4 @@ std::int64_t LatencyHistogram::quantile(double q) const noexcept {
   return max_;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 LawBlend::LawBlend(int joint_count, CommandChannel* retire_to) noexcept : retire_to_(retire_to) {
   old_torque_.setZero(joint_count);
@@ -36,4 +36,4 @@ void LawBlend::end() noexcept {
   old_.reset();
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

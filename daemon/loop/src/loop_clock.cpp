@@ -3,7 +3,7 @@
 #include <cerrno>
 #include <ctime>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 std::int64_t monotonic_now_ns() noexcept {
   timespec ts{};
@@ -22,4 +22,4 @@ void MonotonicClock::sleep_until(std::int64_t deadline_ns) noexcept {
   }
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

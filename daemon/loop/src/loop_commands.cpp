@@ -7,7 +7,7 @@
 #include "findings.hpp"
 #include "qarm/daemon/loop/control_loop.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 void ControlLoop::handle_commands(long index, double t_s) noexcept {
   // Every command waiting is taken in this cycle, in order: a stop or hold handed over just
@@ -34,45 +34,48 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
       if (s == SupervisorState::Holding && command_.stream) {
         start_stream(index, t_s);
       } else if (s == SupervisorState::Holding && !command_.trajectory && source_.streaming()) {
-        acknowledge(index, t_s, false, Finding::of(Reason::StreamEnded));
+        acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::StreamEnded));
       } else if (s == SupervisorState::Holding && !command_.trajectory) {
         source_.timing().change_rate(t_s, 1.0, settings_.safety.stop.decelerate_s);
-        transition(index, t_s, SupervisorState::Running, Finding::of(Reason::Resume));
-        acknowledge(index, t_s, true, Finding::of(Reason::Resumed));
+        transition(index, t_s, SupervisorState::Running, telemetry::Finding::of(telemetry::Reason::Resume));
+        acknowledge(index, t_s, true, telemetry::Finding::of(telemetry::Reason::Resumed));
       } else if (s == SupervisorState::Ready) {
         start_run(index, t_s);
       } else {
-        const Reason why = s == SupervisorState::Fault     ? Reason::FaultLatched
-                           : s == SupervisorState::Holding ? Reason::HoldingStopFirst
-                                                           : Reason::AlreadyRunning;
-        acknowledge(index, t_s, false, Finding::of(why));
+        const telemetry::Reason why = s == SupervisorState::Fault     ? telemetry::Reason::FaultLatched
+                                      : s == SupervisorState::Holding ? telemetry::Reason::HoldingStopFirst
+                                                                      : telemetry::Reason::AlreadyRunning;
+        acknowledge(index, t_s, false, telemetry::Finding::of(why));
       }
       break;
     case LoopCommand::Kind::Stop:
       if (s == SupervisorState::Running || s == SupervisorState::Holding) {
-        begin_stop(index, t_s, Reason::StopCommand);
-        acknowledge(index, t_s, true, Finding::of(Reason::Stopping));
+        begin_stop(index, t_s, telemetry::Reason::StopCommand);
+        acknowledge(index, t_s, true, telemetry::Finding::of(telemetry::Reason::Stopping));
       } else if (s == SupervisorState::Fault) {
-        acknowledge(index, t_s, false, Finding::of(Reason::FaultLatched));
+        acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::FaultLatched));
       } else {
-        const Reason result = s == SupervisorState::Stopping ? Reason::Stopping : Reason::TorqueAlreadyOff;
-        acknowledge(index, t_s, true, Finding::of(result));
+        const telemetry::Reason result =
+            s == SupervisorState::Stopping ? telemetry::Reason::Stopping : telemetry::Reason::TorqueAlreadyOff;
+        acknowledge(index, t_s, true, telemetry::Finding::of(result));
       }
       break;
     case LoopCommand::Kind::Hold:
       if (s == SupervisorState::Running) {
         source_.slow_to_rest(t_s, settings_.safety.stop.decelerate_s);
-        transition(index, t_s, SupervisorState::Holding, Finding::of(Reason::HoldCommand));
-        acknowledge(index, t_s, true, Finding::of(Reason::Holding));
+        transition(index, t_s, SupervisorState::Holding, telemetry::Finding::of(telemetry::Reason::HoldCommand));
+        acknowledge(index, t_s, true, telemetry::Finding::of(telemetry::Reason::Holding));
       } else {
         const bool holding = s == SupervisorState::Holding;
-        acknowledge(index, t_s, holding, Finding::of(holding ? Reason::Holding : Reason::NotRunning));
+        acknowledge(index, t_s, holding,
+                    telemetry::Finding::of(holding ? telemetry::Reason::Holding : telemetry::Reason::NotRunning));
       }
       break;
     case LoopCommand::Kind::ParkHardware: {
       const bool fault = s == SupervisorState::Fault;
       if (fault) hardware_parked_ = true;
-      acknowledge(index, t_s, fault, Finding::of(fault ? Reason::Parked : Reason::NoFault));
+      acknowledge(index, t_s, fault,
+                  telemetry::Finding::of(fault ? telemetry::Reason::Parked : telemetry::Reason::NoFault));
       break;
     }
     case LoopCommand::Kind::ClearFault: clear_fault(index, t_s); break;
@@ -82,7 +85,7 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
   }
 }
 
-void ControlLoop::acknowledge(long index, double t_s, bool accepted, const Finding& result) noexcept {
+void ControlLoop::acknowledge(long index, double t_s, bool accepted, const telemetry::Finding& result) noexcept {
   // Whatever the command carried and was not put to use goes back to be freed.
   retire(std::move(command_.trajectory));
   retire(std::move(command_.law));
@@ -91,8 +94,8 @@ void ControlLoop::acknowledge(long index, double t_s, bool accepted, const Findi
   status_.publish_next();  // the status the answer leads to goes out this cycle
 }
 
-void ControlLoop::start_run(long index, double t_s, Reason cause, Reason result) noexcept {
-  const Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
+void ControlLoop::start_run(long index, double t_s, telemetry::Reason cause, telemetry::Reason result) noexcept {
+  const telemetry::Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   // The envelope's start is planned from the state just read; a start it cannot carry is
   // refused before any torque (docs/control.md, "Any start").
@@ -127,37 +130,39 @@ void ControlLoop::start_run(long index, double t_s, Reason cause, Reason result)
   source_.timing().reset();
   run_origin_ = index + 1;  // the next cycle is the run's t = 0
   ++counters_.runs;
-  transition(index, 0.0, SupervisorState::Running, Finding::of(cause));
-  acknowledge(index, 0.0, true, Finding::of(result));
+  transition(index, 0.0, SupervisorState::Running, telemetry::Finding::of(cause));
+  acknowledge(index, 0.0, true, telemetry::Finding::of(result));
 }
 
 void ControlLoop::move(long index, double t_s) noexcept {
   const SupervisorState s = state();
-  if (!command_.trajectory) return acknowledge(index, t_s, false, Finding::of(Reason::NoLaw));
+  if (!command_.trajectory) return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::NoLaw));
   if (s == SupervisorState::Ready) return start_run(index, t_s);
   if (s != SupervisorState::Holding) {
-    const Reason why = s == SupervisorState::Fault     ? Reason::FaultLatched
-                       : s == SupervisorState::Running ? Reason::MoveWhileRunning
-                                                       : Reason::AlreadyRunning;
-    return acknowledge(index, t_s, false, Finding::of(why));
+    const telemetry::Reason why = s == SupervisorState::Fault     ? telemetry::Reason::FaultLatched
+                                  : s == SupervisorState::Running ? telemetry::Reason::MoveWhileRunning
+                                                                  : telemetry::Reason::AlreadyRunning;
+    return acknowledge(index, t_s, false, telemetry::Finding::of(why));
   }
   // The move was planned from the held reference the command thread last saw: it takes over
   // only if the reference is still there, at rest, so the reference never jumps.
   controller::evaluate_trajectory(*command_.trajectory, 0.0, reference_scratch_);
-  Finding refusal;
+  telemetry::Finding refusal;
   if (!reference_at_rest(&reference_scratch_, refusal)) return acknowledge(index, t_s, false, refusal);
   source_.follow(std::move(command_.trajectory), true);
   source_.timing().restart(t_s);
   recovering_ = false;  // a move from a recovery's hold ends at its goal, holding, as every move
-  transition(index, t_s, SupervisorState::Running, Finding::of(Reason::MoveCommand));
-  acknowledge(index, t_s, true, Finding::of(Reason::Moving));
+  transition(index, t_s, SupervisorState::Running, telemetry::Finding::of(telemetry::Reason::MoveCommand));
+  acknowledge(index, t_s, true, telemetry::Finding::of(telemetry::Reason::Moving));
 }
 
-bool ControlLoop::reference_at_rest(const controller::ReferenceSample* start, Finding& refusal) const noexcept {
+bool ControlLoop::reference_at_rest(const controller::ReferenceSample* start,
+                                    telemetry::Finding& refusal) const noexcept {
   for (Eigen::Index i = 0; i < reference_.position.size(); ++i) {
     const double off = start != nullptr ? std::abs(start->position[i] - reference_.position[i]) : 0.0;
     if (!(off <= kMoveStartToleranceRad) || reference_.velocity[i] != 0.0) {
-      refusal = Finding::of(Reason::MoveNotFromHold, static_cast<int>(i), off, kMoveStartToleranceRad);
+      refusal =
+          telemetry::Finding::of(telemetry::Reason::MoveNotFromHold, static_cast<int>(i), off, kMoveStartToleranceRad);
       return false;
     }
   }
@@ -165,13 +170,13 @@ bool ControlLoop::reference_at_rest(const controller::ReferenceSample* start, Fi
 }
 
 void ControlLoop::start_stream(long index, double t_s) noexcept {
-  Finding refusal;
+  telemetry::Finding refusal;
   if (!reference_at_rest(nullptr, refusal)) return acknowledge(index, t_s, false, refusal);
   retire(std::move(command_.trajectory));  // planned for a start from ready; holding needs none
   take_setpoints(t_s);                     // what a client sent before is not part of this stream
   source_.begin_stream(reference_, t_s);
-  transition(index, t_s, SupervisorState::Running, Finding::of(Reason::StreamStart));
-  acknowledge(index, t_s, true, Finding::of(Reason::Streaming));
+  transition(index, t_s, SupervisorState::Running, telemetry::Finding::of(telemetry::Reason::StreamStart));
+  acknowledge(index, t_s, true, telemetry::Finding::of(telemetry::Reason::Streaming));
 }
 
 bool ControlLoop::plan_start(const Trajectory& trajectory, long index, double t_s) noexcept {
@@ -189,39 +194,40 @@ bool ControlLoop::plan_start(const Trajectory& trajectory, long index, double t_
 void ControlLoop::clear_fault(long index, double t_s) noexcept {
   const bool fault = state() == SupervisorState::Fault;
   hardware_parked_ = false;  // the command thread is done with it, whatever the outcome
-  if (!fault) return acknowledge(index, t_s, false, Finding::of(Reason::NoFault));
-  if (!command_.recovered) return acknowledge(index, t_s, false, Finding::of(Reason::RecoveryFailed));
+  if (!fault) return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::NoFault));
+  if (!command_.recovered)
+    return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::RecoveryFailed));
   const hal::HalStatus status = hardware_.read(state_);
   if (status != hal::HalStatus::Ok) return acknowledge(index, t_s, false, finding_of(status));
   latch_ready(index, t_s);
 }
 
 void ControlLoop::latch_ready(long index, double t_s) noexcept {
-  const Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
+  const telemetry::Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   consecutive_hal_errors_ = 0;
   ++counters_.faults_cleared;
-  transition(index, t_s, SupervisorState::Ready, Finding::of(Reason::FaultCleared));
-  acknowledge(index, t_s, true, Finding::of(Reason::Cleared));
+  transition(index, t_s, SupervisorState::Ready, telemetry::Finding::of(telemetry::Reason::FaultCleared));
+  acknowledge(index, t_s, true, telemetry::Finding::of(telemetry::Reason::Cleared));
 }
 
 void ControlLoop::recover(long index, double t_s) noexcept {
   const bool fault = state() == SupervisorState::Fault;
   hardware_parked_ = false;
-  if (!fault) return acknowledge(index, t_s, false, Finding::of(Reason::NoFault));
+  if (!fault) return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::NoFault));
   if (!command_.recovered || !command_.trajectory) {
-    return acknowledge(index, t_s, false, Finding::of(Reason::RecoveryFailed));
+    return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::RecoveryFailed));
   }
   const hal::HalStatus status = hardware_.read(state_);
   if (status != hal::HalStatus::Ok) return acknowledge(index, t_s, false, finding_of(status));
-  const Finding outside = supervisor_.begin_recovery(state_, settings_.safety.recover_max_rad);
+  const telemetry::Finding outside = supervisor_.begin_recovery(state_, settings_.safety.recover_max_rad);
   if (!outside.ok()) return acknowledge(index, t_s, false, outside);
   // Back inside already (it may have been moved by hand): as a clear-fault.
   if (!supervisor_.recovering()) return latch_ready(index, t_s);
   // From the fault straight into the recovery's run: every check armed, the joints outside
   // allowed no further out than they are, then the controlled stop once they are back.
   const long runs = counters_.runs;
-  start_run(index, t_s, Reason::RecoverCommand, Reason::Recovering);
+  start_run(index, t_s, telemetry::Reason::RecoverCommand, telemetry::Reason::Recovering);
   if (counters_.runs == runs) {
     supervisor_.end_recovery();
     return;
@@ -233,7 +239,9 @@ void ControlLoop::recover(long index, double t_s) noexcept {
 
 void ControlLoop::reload(long index, double t_s) noexcept {
   if (!command_.law || blend_.active()) {
-    return acknowledge(index, t_s, false, Finding::of(command_.law ? Reason::BlendInProgress : Reason::NoLaw));
+    return acknowledge(
+        index, t_s, false,
+        telemetry::Finding::of(command_.law ? telemetry::Reason::BlendInProgress : telemetry::Reason::NoLaw));
   }
   // d_hat and the law's memory of the last step carry over; the envelope's time runs on, from
   // the start this run planned.
@@ -247,7 +255,8 @@ void ControlLoop::reload(long index, double t_s) noexcept {
   }
   law_ = std::move(command_.law);
   ++counters_.reloads;
-  acknowledge(index, t_s, true, Finding::of(blend ? Reason::Blending : Reason::Swapped));
+  acknowledge(index, t_s, true,
+              telemetry::Finding::of(blend ? telemetry::Reason::Blending : telemetry::Reason::Swapped));
 }
 
 // Objects reach the loop only through the command channel, so there is always one to hand
@@ -260,4 +269,4 @@ void ControlLoop::retire(std::unique_ptr<Trajectory> trajectory) noexcept {
   if (trajectory && commands_ != nullptr) commands_->retire(std::move(trajectory));
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

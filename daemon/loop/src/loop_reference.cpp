@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 LoopReference::LoopReference(const Trajectory& configured, const StreamReference::Limits& stream,
                              CommandChannel* retire_to) noexcept
@@ -65,4 +65,4 @@ double LoopReference::reference_time(double t_s) const noexcept {
   return timing_.time(t_s, rate, rate_dot);
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -10,7 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 std::string errno_text(int error) { return std::strerror(error); }
@@ -78,4 +78,4 @@ void make_this_thread_realtime(int priority, int cpu, std::size_t stack_bytes, R
   touch_stack(stack_bytes);
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

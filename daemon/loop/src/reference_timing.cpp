@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 double ReferenceTiming::time(double t_s, double& rate, double& rate_dot) const noexcept {
   if (!scaling_.active) {
@@ -39,4 +39,4 @@ void ReferenceTiming::evaluate(const std::vector<controller::JointTrajectory>& t
   out.velocity *= rate;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

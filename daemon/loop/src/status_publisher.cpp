@@ -1,6 +1,6 @@
 #include "qarm/daemon/loop/status_publisher.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 StatusPublisher::StatusPublisher(CommandChannel* commands, StreamChannel* stream, double period_s,
                                  const controller::PerformanceSpec& configured, StatusSources sources) noexcept
@@ -25,7 +25,7 @@ void StatusPublisher::publish(const CycleStatus& c) noexcept {
   st.reference_s = active ? c.reference_s : st.reference_s;
   st.state = c.state;
   st.runs = src.counters.runs;
-  const TelemetrySample& sample = src.sample;
+  const telemetry::TelemetrySample& sample = src.sample;
   for (int i = 0; i < st.joint_count && i < LoopStatus::kMaxJoints; ++i) {
     const auto k = static_cast<std::size_t>(i);
     st.q[k] = src.reading.position[i];
@@ -88,4 +88,4 @@ void StatusPublisher::publish_stream(const CycleStatus& c, const StreamReference
   stream_->push(out);
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

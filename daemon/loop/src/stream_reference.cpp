@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 double sign(double v) noexcept { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
@@ -184,4 +184,4 @@ bool StreamReference::evaluate(double t_s, controller::ReferenceSample& out) noe
   return timed_out;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 std::string_view to_string(SupervisorState state) noexcept {
   switch (state) {
@@ -44,15 +44,16 @@ Supervisor::Supervisor(const SafetySettings& safety, const controller::RobotMode
 
 double Supervisor::hard_velocity_limit(int joint) const noexcept { return velocity_limit_[joint]; }
 
-Finding Supervisor::begin_recovery(const controller::JointState& state, double max_outside_rad) noexcept {
+telemetry::Finding Supervisor::begin_recovery(const controller::JointState& state, double max_outside_rad) noexcept {
   bool outside = false;
   for (int i = 0; i < n_; ++i) {
     const double q = state.position[i];
-    if (!std::isfinite(q)) return Finding::of(Reason::NonFiniteState, i, q, 0.0);
+    if (!std::isfinite(q)) return telemetry::Finding::of(telemetry::Reason::NonFiniteState, i, q, 0.0);
     const double out =
         q < position_min_[i] ? position_min_[i] - q : (q > position_max_[i] ? q - position_max_[i] : 0.0);
     if (out > max_outside_rad) {
-      return Finding::of(Reason::RecoverTooFar, i, q, q < position_min_[i] ? position_min_[i] : position_max_[i]);
+      return telemetry::Finding::of(telemetry::Reason::RecoverTooFar, i, q,
+                                    q < position_min_[i] ? position_min_[i] : position_max_[i]);
     }
     outside = outside || out > 0.0;
   }
@@ -62,10 +63,10 @@ Finding Supervisor::begin_recovery(const controller::JointState& state, double m
     recovery_max_[i] = std::max(position_max_[i], state.position[i] + slack);
   }
   recovering_ = outside;
-  return Finding::pass();
+  return telemetry::Finding::pass();
 }
 
-Finding Supervisor::check_start(const controller::JointState& state) noexcept {
+telemetry::Finding Supervisor::check_start(const controller::JointState& state) noexcept {
   // The per-cycle checks start from this reading whatever it is: a loop that only observes the
   // findings goes on after a bad one, and must not judge the next against a stale position.
   previous_position_ = state.position;
@@ -76,20 +77,21 @@ Finding Supervisor::check_start(const controller::JointState& state) noexcept {
   for (int i = 0; i < n_; ++i) {
     const double q = state.position[i];
     const double dq = state.velocity[i];
-    if (!std::isfinite(q) || !std::isfinite(dq)) return Finding::of(Reason::NonFiniteState, i, q, 0.0);
-    if (q < lower(i)) return Finding::of(Reason::PositionLimit, i, q, lower(i));
-    if (q > upper(i)) return Finding::of(Reason::PositionLimit, i, q, upper(i));
+    if (!std::isfinite(q) || !std::isfinite(dq))
+      return telemetry::Finding::of(telemetry::Reason::NonFiniteState, i, q, 0.0);
+    if (q < lower(i)) return telemetry::Finding::of(telemetry::Reason::PositionLimit, i, q, lower(i));
+    if (q > upper(i)) return telemetry::Finding::of(telemetry::Reason::PositionLimit, i, q, upper(i));
     if (!(std::abs(dq) < start_velocity_limit_[i])) {
-      return Finding::of(Reason::StartVelocity, i, dq, start_velocity_limit_[i]);
+      return telemetry::Finding::of(telemetry::Reason::StartVelocity, i, dq, start_velocity_limit_[i]);
     }
   }
-  return Finding::pass();
+  return telemetry::Finding::pass();
 }
 
-Finding Supervisor::check_reading(double t_s, const controller::JointState& state,
-                                  const controller::ReferenceSample& reference) noexcept {
+telemetry::Finding Supervisor::check_reading(double t_s, const controller::JointState& state,
+                                             const controller::ReferenceSample& reference) noexcept {
   const bool after_tp = t_s >= performance_.preset_time_s - 1e-9;
-  Finding verdict = Finding::pass();
+  telemetry::Finding verdict = telemetry::Finding::pass();
   for (int i = 0; i < n_ && verdict.ok(); ++i) {
     const double q = state.position[i];
     const double dq = state.velocity[i];
@@ -99,19 +101,20 @@ Finding Supervisor::check_reading(double t_s, const controller::JointState& stat
     // a joint dithering inside one encoder count implies no net motion.
     frozen_motion_[i] = step == 0.0 && !first_reading_ ? frozen_motion_[i] + dq * period_s_ : 0.0;
     if (!std::isfinite(q) || !std::isfinite(dq)) {
-      verdict = Finding::of(Reason::NonFiniteState, i, q, 0.0);
+      verdict = telemetry::Finding::of(telemetry::Reason::NonFiniteState, i, q, 0.0);
     } else if (step > safety_.encoder_jump_rad) {
-      verdict = Finding::of(Reason::EncoderJump, i, step, safety_.encoder_jump_rad);
+      verdict = telemetry::Finding::of(telemetry::Reason::EncoderJump, i, step, safety_.encoder_jump_rad);
     } else if (q < lower(i) || q > upper(i)) {
-      verdict = Finding::of(Reason::PositionLimit, i, q, q < lower(i) ? lower(i) : upper(i));
+      verdict = telemetry::Finding::of(telemetry::Reason::PositionLimit, i, q, q < lower(i) ? lower(i) : upper(i));
     } else if (!(std::abs(dq) < velocity_limit_[i])) {
-      verdict = Finding::of(Reason::VelocityLimit, i, dq, velocity_limit_[i]);
+      verdict = telemetry::Finding::of(telemetry::Reason::VelocityLimit, i, dq, velocity_limit_[i]);
     } else if (std::abs(frozen_motion_[i]) >= safety_.frozen_sensor_motion_rad) {
-      verdict = Finding::of(Reason::FrozenSensor, i, std::abs(frozen_motion_[i]), safety_.frozen_sensor_motion_rad);
+      verdict = telemetry::Finding::of(telemetry::Reason::FrozenSensor, i, std::abs(frozen_motion_[i]),
+                                       safety_.frozen_sensor_motion_rad);
     } else if (safety_.envelope_fault && after_tp) {
       const double lambda = performance_.envelope(i, t_s);
       const double error = std::abs(reference.position[i] - q);
-      if (!(error < lambda)) verdict = Finding::of(Reason::EnvelopeExit, i, error, lambda);
+      if (!(error < lambda)) verdict = telemetry::Finding::of(telemetry::Reason::EnvelopeExit, i, error, lambda);
     }
   }
   if (recovering_) {
@@ -129,46 +132,49 @@ Finding Supervisor::check_reading(double t_s, const controller::JointState& stat
   return verdict;
 }
 
-Finding Supervisor::check_velocity(const controller::JointState& state) const noexcept {
+telemetry::Finding Supervisor::check_velocity(const controller::JointState& state) const noexcept {
   for (int i = 0; i < n_; ++i) {
     if (!(std::abs(state.velocity[i]) < velocity_limit_[i])) {
-      return Finding::of(Reason::VelocityLimit, i, state.velocity[i], velocity_limit_[i]);
+      return telemetry::Finding::of(telemetry::Reason::VelocityLimit, i, state.velocity[i], velocity_limit_[i]);
     }
   }
-  return Finding::pass();
+  return telemetry::Finding::pass();
 }
 
-Finding Supervisor::check_actuators(const hal::ActuatorReadings& readings) noexcept {
+telemetry::Finding Supervisor::check_actuators(const hal::ActuatorReadings& readings) noexcept {
   for (int i = 0; i < n_; ++i) {
     const double temperature = readings.temperature_c[i];
     const double current = readings.current_a[i];
     if (!std::isfinite(temperature) || !std::isfinite(current)) {
-      return Finding::of(Reason::NonFiniteState, i, current, 0.0);
+      return telemetry::Finding::of(telemetry::Reason::NonFiniteState, i, current, 0.0);
     }
     if (temperature > safety_.motor_temperature_max_c) {
-      return Finding::of(Reason::MotorOverTemperature, i, temperature, safety_.motor_temperature_max_c);
+      return telemetry::Finding::of(telemetry::Reason::MotorOverTemperature, i, temperature,
+                                    safety_.motor_temperature_max_c);
     }
     current_overload_s_[i] = std::abs(current) > current_instantaneous_a_[i] ? current_overload_s_[i] + period_s_ : 0.0;
     if (current_overload_s_[i] > safety_.current_overload_s + 1e-9) {
-      return Finding::of(Reason::CurrentOverload, i, current_overload_s_[i], safety_.current_overload_s);
+      return telemetry::Finding::of(telemetry::Reason::CurrentOverload, i, current_overload_s_[i],
+                                    safety_.current_overload_s);
     }
   }
-  return Finding::pass();
+  return telemetry::Finding::pass();
 }
 
-Finding Supervisor::check_command(controller::JointVector& torque) noexcept {
+telemetry::Finding Supervisor::check_command(controller::JointVector& torque) noexcept {
   for (int i = 0; i < n_; ++i) {
-    if (!std::isfinite(torque[i])) return Finding::of(Reason::NonFiniteCommand, i, torque[i], 0.0);
+    if (!std::isfinite(torque[i]))
+      return telemetry::Finding::of(telemetry::Reason::NonFiniteCommand, i, torque[i], 0.0);
   }
   for (int i = 0; i < n_; ++i) {
     torque[i] = std::clamp(torque[i], -torque_instantaneous_[i], torque_instantaneous_[i]);
     // Above the continuous rating the actuator allows at most torque_overload_s at a time.
     overload_s_[i] = std::abs(torque[i]) > torque_continuous_[i] ? overload_s_[i] + period_s_ : 0.0;
     if (overload_s_[i] > safety_.torque_overload_s + 1e-9) {
-      return Finding::of(Reason::TorqueOverload, i, overload_s_[i], safety_.torque_overload_s);
+      return telemetry::Finding::of(telemetry::Reason::TorqueOverload, i, overload_s_[i], safety_.torque_overload_s);
     }
   }
-  return Finding::pass();
+  return telemetry::Finding::pass();
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

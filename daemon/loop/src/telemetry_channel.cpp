@@ -2,7 +2,7 @@
 
 #include <thread>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 TelemetryChannel::TelemetryChannel(int sample_capacity, int joint_count, bool wait_when_full)
     : samples_(static_cast<std::size_t>(sample_capacity)),
@@ -29,4 +29,4 @@ bool TelemetryChannel::push(const LoopEvent& event) noexcept {
   return true;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -9,25 +9,25 @@
 #include "qarm/daemon/setup/loop_setup.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::offline {
 namespace {
 
 // The loop's records on the loop's own thread: counted, and written to the CSV file if there
 // is one. Offline the clock is virtual, so nothing waits on a deadline.
-class RunRecorder final : public TelemetrySink {
+class RunRecorder final : public loop::TelemetrySink {
  public:
-  explicit RunRecorder(CsvTelemetryWriter* csv) : csv_(csv) {}
-  bool push(const TelemetryRecord& record) noexcept override {
+  explicit RunRecorder(telemetry::CsvTelemetryWriter* csv) : csv_(csv) {}
+  bool push(const loop::TelemetryRecord& record) noexcept override {
     ++samples_;
     if (csv_ != nullptr) csv_->write(record.sample);
     return true;
   }
-  bool push(const LoopEvent& /*event*/) noexcept override { return true; }
+  bool push(const loop::LoopEvent& /*event*/) noexcept override { return true; }
   void close() noexcept override {}
   [[nodiscard]] long samples() const noexcept { return samples_; }
 
  private:
-  CsvTelemetryWriter* csv_;
+  telemetry::CsvTelemetryWriter* csv_;
   long samples_ = 0;
 };
 
@@ -47,13 +47,13 @@ config::DaemonConfig offline_config(const config::Scenario& scenario) {
 SimulationResult run_simulation(const config::Scenario& scenario, const SimulationOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   const config::DaemonConfig config = offline_config(scenario);
-  VirtualClock clock;
-  SimulatedBackend backend(config.scenario, clock);
+  loop::VirtualClock clock;
+  backends::SimulatedBackend backend(config.scenario, clock);
   hal::JointHardware& hardware = options.hardware ? options.hardware(backend) : backend;
   RunRecorder recorder(options.telemetry);
-  const std::unique_ptr<ControlLoop> made =
-      make_loop(config, hardware, clock, recorder, &backend, nullptr, LoopOptions{options.supervisor});
-  ControlLoop& loop = *made;
+  const std::unique_ptr<loop::ControlLoop> made =
+      setup::make_loop(config, hardware, clock, recorder, &backend, nullptr, loop::LoopOptions{options.supervisor});
+  loop::ControlLoop& loop = *made;
   loop.run();
 
   SimulationResult result;
@@ -66,14 +66,14 @@ SimulationResult run_simulation(const config::Scenario& scenario, const Simulati
   result.supervisor = options.supervisor;
   result.observed = loop.observed();
   result.start_refused = loop.start_refused();
-  result.envelope_start = envelope_start_json(loop.run_performance(), loop.start_refused());
+  result.envelope_start = telemetry::envelope_start_json(loop.run_performance(), loop.start_refused());
   return result;
 }
 
 nlohmann::json supervisor_json(const SimulationResult& result) {
   nlohmann::json observed = nullptr;
   if (result.observed.count > 0) {
-    const Finding& f = result.observed.first;
+    const telemetry::Finding& f = result.observed.first;
     observed = {{"cycles", result.observed.count},
                 {"first",
                  {{"time", result.observed.first_t_s},
@@ -83,4 +83,4 @@ nlohmann::json supervisor_json(const SimulationResult& result) {
   return {{"mode", to_string(result.supervisor)}, {"observed", observed}};
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::offline

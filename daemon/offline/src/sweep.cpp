@@ -13,11 +13,11 @@
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/daemon/telemetry/run_summary.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::offline {
 
 bool SweepRun::passed() const {
   if (result.fault || !result.start_refused.ok()) return false;
-  for (const JointStatistics& j : result.joints) {
+  for (const telemetry::JointStatistics& j : result.joints) {
     if (j.envelope_violations_after_tp > 0 || j.velocity_bound_violations > 0 ||
         j.true_envelope_violations_after_tp > 0 || j.true_velocity_bound_violations > 0) {
       return false;
@@ -137,8 +137,8 @@ std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs,
   return runs;
 }
 
-void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, SupervisorMode mode,
-                  int jobs, const std::function<void(long, long, long)>& progress) {
+void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios,
+                  loop::SupervisorMode mode, int jobs, const std::function<void(long, long, long)>& progress) {
   SimulationOptions options;
   options.supervisor = mode;
   std::atomic<long> next{0};
@@ -196,14 +196,14 @@ std::string sweep_csv_row(const SweepRun& run) {
   for (double v : run.plant_values) out << ',' << v;
   out << ',' << (run.passed() ? 1 : 0) << ',';
   if (run.result.fault) {
-    const FaultRecord& f = *run.result.fault;
+    const telemetry::FaultRecord& f = *run.result.fault;
     out << f.t_s << ',' << (f.finding.joint + 1) << ',' << to_string(f.finding.reason);
   } else {
     out << ",,";
   }
   out << ',' << (run.result.start_refused.ok() ? "" : to_string(run.result.start_refused.reason)) << ','
       << run.result.envelope_start.value("preset_time_s", 0.0);
-  for (const JointStatistics& j : run.result.joints) {
+  for (const telemetry::JointStatistics& j : run.result.joints) {
     out << ',' << j.envelope_violations_after_tp << ',' << j.max_error_ratio_after_tp << ',' << j.rms_error_after_tp
         << ',' << j.peak_abs_velocity << ',' << j.velocity_bound_violations << ',' << j.peak_abs_torque;
   }
@@ -219,7 +219,7 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
   for (const SweepRun& r : runs) {
     bool env = false, vel = false;
     for (std::size_t i = 0; i < r.result.joints.size() && i < n; ++i) {
-      const JointStatistics& j = r.result.joints[i];
+      const telemetry::JointStatistics& j = r.result.joints[i];
       env = env || j.envelope_violations_after_tp > 0 || j.true_envelope_violations_after_tp > 0;
       vel = vel || j.velocity_bound_violations > 0 || j.true_velocity_bound_violations > 0;
       worst_ratio[i] = std::max({worst_ratio[i], j.max_error_ratio_after_tp, j.true_max_error_ratio_after_tp});
@@ -236,11 +236,11 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
     } else {
       nlohmann::json f = {{"run", r.index}, {"gains", r.gains}, {"seed", r.seed}, {"initial_q", r.initial_q}};
       if (!r.plant_values.empty()) f["plant_values"] = r.plant_values;
-      f["fault"] = fault_json(r.result.fault);
+      f["fault"] = telemetry::fault_json(r.result.fault);
       if (!r.result.start_refused.ok()) {
         f["start_refused"] = {{"reason", to_string(r.result.start_refused.reason)},
                               {"joint", r.result.start_refused.joint + 1},
-                              {"message", describe(r.result.start_refused)}};
+                              {"message", telemetry::describe(r.result.start_refused)}};
       }
       failures.push_back(f);
     }
@@ -255,10 +255,10 @@ nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seco
   out["worst_peak_abs_velocity"] = worst_velocity;
   out["worst_peak_abs_torque"] = worst_torque;
   out["failures"] = failures;
-  const SupervisorMode mode = runs.empty() ? SupervisorMode::Enforce : runs.front().result.supervisor;
+  const loop::SupervisorMode mode = runs.empty() ? loop::SupervisorMode::Enforce : runs.front().result.supervisor;
   out["supervisor"] = {{"mode", to_string(mode)}, {"runs_it_would_have_stopped", observed}};
   out["wall_seconds"] = wall_seconds;
   return out;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::offline

@@ -9,7 +9,7 @@
 #include <cmath>
 #include <cstring>
 
-namespace qarm::daemon {
+namespace qarm::daemon::protocol {
 
 CommandClient::CommandClient(const std::string& path, double timeout_s) {
   fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -126,4 +126,4 @@ nlohmann::json CommandClient::exchange(const std::string& line) {
   return parsed.is_discarded() ? nlohmann::json() : parsed;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::protocol

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <utility>
 
-namespace qarm::daemon {
+namespace qarm::daemon::protocol {
 namespace {
 
 struct Command {
@@ -176,4 +176,4 @@ std::string reply_line(nlohmann::json body, const nlohmann::json& id) {
   return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::protocol

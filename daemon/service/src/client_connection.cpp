@@ -6,7 +6,7 @@
 #include <array>
 #include <cerrno>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 ClientConnection::~ClientConnection() { close(false); }
 
@@ -86,4 +86,4 @@ void ClientConnection::close(bool last_try) noexcept {
   closed = true;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -8,7 +8,7 @@
 #include <optional>
 #include <string>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 struct ClientConnection {
   /// Unread replies a client may owe before it counts as not reading them [bytes].
@@ -62,4 +62,4 @@ struct ClientConnection {
   std::int64_t request_started_ns = 0;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

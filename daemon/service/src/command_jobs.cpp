@@ -18,7 +18,7 @@
 #include "qarm/hal/joint_hardware.hpp"
 #include "telemetry_writer.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 constexpr std::int64_t kLoopAnswerTimeoutNs = 2'000'000'000;
@@ -46,16 +46,20 @@ std::string angles(const std::vector<double>& q) {
   return out + "]";
 }
 
-bool is_urgent(Request::Kind kind) { return kind == Request::Kind::Stop || kind == Request::Kind::Hold; }
+bool is_urgent(protocol::Request::Kind kind) {
+  return kind == protocol::Request::Kind::Stop || kind == protocol::Request::Kind::Hold;
+}
 
-bool is_motion(Request::Kind kind) {
-  return kind == Request::Kind::Start || kind == Request::Kind::MoveTo || kind == Request::Kind::Home;
+bool is_motion(protocol::Request::Kind kind) {
+  return kind == protocol::Request::Kind::Start || kind == protocol::Request::Kind::MoveTo ||
+         kind == protocol::Request::Kind::Home;
 }
 
 /// The joints' positions as the loop last saw them, one per joint.
-std::vector<double> positions(const LoopStatus& status, std::size_t n, bool reference) {
+std::vector<double> positions(const loop::LoopStatus& status, std::size_t n, bool reference) {
   std::vector<double> q(n, 0.0);
-  for (std::size_t i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) q[i] = reference ? status.q_ref[i] : status.q[i];
+  for (std::size_t i = 0; i < n && i < loop::LoopStatus::kMaxJoints; ++i)
+    q[i] = reference ? status.q_ref[i] : status.q[i];
   return q;
 }
 
@@ -64,14 +68,15 @@ std::vector<double> positions(const LoopStatus& status, std::size_t n, bool refe
 // NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
 struct CommandJobs::Job {
   std::uint64_t client = 0;  ///< 0: SIGHUP
-  Request request;
-  LoopCommand command;  ///< what goes to the loop; it keeps its objects until handed over
+  protocol::Request request;
+  loop::LoopCommand command;  ///< what goes to the loop; it keeps its objects until handed over
   std::uint64_t command_id = 0;
-  std::string detail;                                   ///< clear-fault, recover: why the recovery failed
-  std::string path;                                     ///< the file a start or reload loaded
-  std::string gain_file;                                ///< a reload: the gain file to read, chosen when it was started
-  std::string refusal;                                  ///< why it was refused while it was prepared; empty: it was not
-  Request::Kind superseded_by = Request::Kind::Status;  ///< a stop or hold that ended it (Status: none)
+  std::string detail;     ///< clear-fault, recover: why the recovery failed
+  std::string path;       ///< the file a start or reload loaded
+  std::string gain_file;  ///< a reload: the gain file to read, chosen when it was started
+  std::string refusal;    ///< why it was refused while it was prepared; empty: it was not
+  protocol::Request::Kind superseded_by =
+      protocol::Request::Kind::Status;  ///< a stop or hold that ended it (Status: none)
   std::int64_t deadline_ns = 0;
   std::vector<double> from_rad, goal_rad;  ///< a move's ends
   double move_s = 0.0;                     ///< and its duration
@@ -79,7 +84,7 @@ struct CommandJobs::Job {
   std::int64_t retry_until_ns = 0;         ///< and is planned again until this
 };
 
-CommandJobs::CommandJobs(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
+CommandJobs::CommandJobs(const config::DaemonConfig& config, loop::ControlLoop& loop, loop::CommandChannel& channel,
                          hal::JointHardware& hardware, spdlog::logger& log, Reply reply, LatestStatus status,
                          PrepareRunFile prepare_run_file)
     : config_(config),
@@ -97,7 +102,7 @@ CommandJobs::~CommandJobs() {
   loader_.cancel();
 }
 
-void CommandJobs::add(std::uint64_t client, const Request& request) {
+void CommandJobs::add(std::uint64_t client, const protocol::Request& request) {
   auto job = std::make_unique<Job>();
   job->client = client;
   job->request = request;
@@ -111,7 +116,7 @@ void CommandJobs::reply(const Job& job, const std::string& line) {
 
 void CommandJobs::refuse(const Job& job, const std::string& why) {
   log_.error("{}{}", escape_for_log(why), job.client == 0 ? " (SIGHUP)" : "");
-  reply(job, error_line(why, job.request.id));
+  reply(job, protocol::error_line(why, job.request.id));
 }
 
 config::ClientFile CommandJobs::read_client_file(const std::string& path) const {
@@ -123,12 +128,12 @@ void CommandJobs::turn(std::int64_t now_ns) {
   const bool ended = loop_.finished();
   const std::string unanswered = ended ? "the control loop has ended" : "the control loop did not answer within 2 s";
   if (in_flight_ && (now_ns > in_flight_->deadline_ns || ended)) {
-    reply(*in_flight_, error_line(unanswered, in_flight_->request.id));
+    reply(*in_flight_, protocol::error_line(unanswered, in_flight_->request.id));
     in_flight_.reset();
   }
   std::erase_if(urgent_, [&](const std::unique_ptr<Job>& job) {
     if (now_ns <= job->deadline_ns && !ended) return false;
-    reply(*job, error_line(unanswered, job->request.id));
+    reply(*job, protocol::error_line(unanswered, job->request.id));
     return true;
   });
   start_next();
@@ -137,7 +142,7 @@ void CommandJobs::turn(std::int64_t now_ns) {
 void CommandJobs::abandon() {
   // A reply lets its client's next request in, which may queue another job: drain until none.
   const auto shutting_down = [this](const Job& job) {
-    reply(job, error_line("qarmd is shutting down", job.request.id));
+    reply(job, protocol::error_line("qarmd is shutting down", job.request.id));
   };
   if (in_flight_) {
     const std::unique_ptr<Job> job = std::move(in_flight_);
@@ -158,7 +163,7 @@ void CommandJobs::abandon() {
   }
 }
 
-void CommandJobs::supersede_motion(Request::Kind by) {
+void CommandJobs::supersede_motion(protocol::Request::Kind by) {
   const std::string why = "superseded by a " + std::string(to_string(by)) + " that came while it waited its turn";
   std::erase_if(queued_, [&](const std::unique_ptr<Job>& job) {
     if (!is_motion(job->request.kind)) return false;
@@ -173,7 +178,8 @@ void CommandJobs::supersede_motion(Request::Kind by) {
 
 void CommandJobs::hand_over_urgent(std::unique_ptr<Job> job) {
   supersede_motion(job->request.kind);
-  job->command.kind = job->request.kind == Request::Kind::Stop ? LoopCommand::Kind::Stop : LoopCommand::Kind::Hold;
+  job->command.kind = job->request.kind == protocol::Request::Kind::Stop ? loop::LoopCommand::Kind::Stop
+                                                                         : loop::LoopCommand::Kind::Hold;
   if (push_to_loop(*job)) urgent_.push_back(std::move(job));
 }
 
@@ -181,11 +187,12 @@ bool CommandJobs::push_to_loop(Job& job) {
   job.command.id = job.command_id = next_command_id_++;
   // Refused, the command keeps its objects, and the job frees them.
   if (loop_.finished() || !channel_.push(job.command)) {
-    reply(job, error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
-                          job.request.id));
+    reply(job,
+          protocol::error_line(loop_.finished() ? "the control loop has ended" : "the loop's command queue is full",
+                               job.request.id));
     return false;
   }
-  job.deadline_ns = monotonic_now_ns() + kLoopAnswerTimeoutNs;
+  job.deadline_ns = loop::monotonic_now_ns() + kLoopAnswerTimeoutNs;
   return true;
 }
 
@@ -196,12 +203,12 @@ void CommandJobs::start_next() {
       if (!loader_.collect()) return;  // still loading: the loader wakes the thread when done
       job = std::move(loading_);
     } else {
-      if (queued_.empty() || queued_.front()->not_before_ns > monotonic_now_ns()) return;
+      if (queued_.empty() || queued_.front()->not_before_ns > loop::monotonic_now_ns()) return;
       job = std::move(queued_.front());
       queued_.pop_front();
       const bool reads_a_file =
-          (job->request.kind == Request::Kind::Start && !job->request.path.empty() && !job->request.stream) ||
-          job->request.kind == Request::Kind::Reload;
+          (job->request.kind == protocol::Request::Kind::Start && !job->request.path.empty() && !job->request.stream) ||
+          job->request.kind == protocol::Request::Kind::Reload;
       if (reads_a_file) {
         // The configured gain file for SIGHUP (as qarmd.yaml names it), the one in use for a
         // reload without a file, or the one named; chosen here, where files_ lives.
@@ -215,7 +222,7 @@ void CommandJobs::start_next() {
       }
       prepare(*job, {});
     }
-    if (job->superseded_by != Request::Kind::Status) {
+    if (job->superseded_by != protocol::Request::Kind::Status) {
       refuse(*job, std::string(to_string(job->request.kind)) + " refused: superseded by a " +
                        std::string(to_string(job->superseded_by)) + " that came while its file loaded");
       continue;
@@ -229,11 +236,11 @@ void CommandJobs::start_next() {
 }
 
 void CommandJobs::prepare(Job& job, const std::stop_token& stop) const {
-  LoopCommand& command = job.command;
+  loop::LoopCommand& command = job.command;
   try {
     switch (job.request.kind) {
-      case Request::Kind::Start:
-        command.kind = LoopCommand::Kind::Start;
+      case protocol::Request::Kind::Start:
+        command.kind = loop::LoopCommand::Kind::Start;
         if (job.request.stream) {
           command.stream = true;
           command.trajectory = plan_stream_start(job);
@@ -241,17 +248,17 @@ void CommandJobs::prepare(Job& job, const std::stop_token& stop) const {
           prepare_file(job, stop);
         }
         break;
-      case Request::Kind::MoveTo:
-      case Request::Kind::Home:
-        command.kind = LoopCommand::Kind::Move;
+      case protocol::Request::Kind::MoveTo:
+      case protocol::Request::Kind::Home:
+        command.kind = loop::LoopCommand::Kind::Move;
         command.trajectory = plan_move(job);
         break;
-      case Request::Kind::ClearFault: command.kind = LoopCommand::Kind::ParkHardware; break;
-      case Request::Kind::Recover:
+      case protocol::Request::Kind::ClearFault: command.kind = loop::LoopCommand::Kind::ParkHardware; break;
+      case protocol::Request::Kind::Recover:
         check_recoverable();
-        command.kind = LoopCommand::Kind::ParkHardware;
+        command.kind = loop::LoopCommand::Kind::ParkHardware;
         break;
-      case Request::Kind::Reload: prepare_file(job, stop); break;
+      case protocol::Request::Kind::Reload: prepare_file(job, stop); break;
       default: break;
     }
   } catch (const config::LoadCancelled&) {
@@ -261,15 +268,15 @@ void CommandJobs::prepare(Job& job, const std::stop_token& stop) const {
     // key path, line, column and rule, never a byte of the file.
     const auto* config_error = dynamic_cast<const config::ConfigError*>(&e);
     const std::string why = config_error != nullptr ? config_error->redacted() : std::string(e.what());
-    job.refusal = job.request.kind == Request::Kind::Reload
+    job.refusal = job.request.kind == protocol::Request::Kind::Reload
                       ? "reload rejected, the running gains stay: " + why
                       : std::string(to_string(job.request.kind)) + " refused: " + why;
   }
 }
 
 void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
-  LoopCommand& command = job.command;
-  if (job.request.kind == Request::Kind::Reload) {
+  loop::LoopCommand& command = job.command;
+  if (job.request.kind == protocol::Request::Kind::Reload) {
     // The configured gain file is the configuration's own; any other was named by a client, and
     // is read under a client's rules.
     config::ControllerConfig gains;
@@ -281,8 +288,8 @@ void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
       job.path = file.path;
       gains = config::load_reload_gains_text(config_, file.path, file.text);
     }
-    command.kind = LoopCommand::Kind::Reload;
-    command.law = make_law(gains, loop_.settings(), loop_.nominal());
+    command.kind = loop::LoopCommand::Kind::Reload;
+    command.law = setup::make_law(gains, loop_.settings(), loop_.nominal());
     command.blend_s = config_.commands.reload_blend_s;
     return;
   }
@@ -290,7 +297,7 @@ void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
   job.path = file.path;
   // A waypoint CSV the file names is read under the same rules as the file itself.
   const auto read = [this](const std::string& csv) { return read_client_file(csv).text; };
-  command.trajectory = std::make_unique<Trajectory>(
+  command.trajectory = std::make_unique<loop::Trajectory>(
       config::load_trajectory_text(file.path, file.text, config_.scenario.robot.joint_count(), read, stop));
   // Checked whole before any motion: the arm has no brakes, and a reference that leaves the
   // limits would run until the position limit cut the torque.
@@ -302,14 +309,15 @@ void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
 }
 
 long CommandJobs::next_run() const {
-  const LoopStatus* status = status_();
+  const loop::LoopStatus* status = status_();
   return std::max(runs_seen_, status != nullptr ? status->runs : 0L) + 1;
 }
 
 void CommandJobs::hand_over(std::unique_ptr<Job> job) {
-  LoopCommand& command = job->command;
+  loop::LoopCommand& command = job->command;
   // A run whose telemetry cannot be recorded does not start: its file is made before the torque.
-  if ((command.kind == LoopCommand::Kind::Start || command.kind == LoopCommand::Kind::Move) && prepare_run_file_) {
+  if ((command.kind == loop::LoopCommand::Kind::Start || command.kind == loop::LoopCommand::Kind::Move) &&
+      prepare_run_file_) {
     const std::string why = prepare_run_file_(next_run());
     if (!why.empty()) {
       refuse(*job, std::string(to_string(job->request.kind)) + " refused before any torque: " + why);
@@ -319,28 +327,28 @@ void CommandJobs::hand_over(std::unique_ptr<Job> job) {
   if (push_to_loop(*job)) in_flight_ = std::move(job);
 }
 
-std::unique_ptr<Trajectory> CommandJobs::plan_stream_start(Job& job) const {
+std::unique_ptr<loop::Trajectory> CommandJobs::plan_stream_start(Job& job) const {
   if (config_.commands.stream_socket_path.empty()) {
     throw std::runtime_error("no setpoint stream is configured (commands.stream_socket)");
   }
-  const LoopStatus* status = status_();
+  const loop::LoopStatus* status = status_();
   if (status == nullptr) throw std::runtime_error("qarmd has not read the arm yet; try again");
-  if (status->state == SupervisorState::Running || status->state == SupervisorState::Stopping) {
+  if (status->state == loop::SupervisorState::Running || status->state == loop::SupervisorState::Stopping) {
     throw std::runtime_error("a run is under way: qarmctl hold first, then start --stream from where it holds");
   }
   // From ready the run holds where the arm stands until the first setpoint (from holding the
   // loop streams from where the reference holds, and lets this go).
   const auto n = static_cast<std::size_t>(config_.scenario.robot.joint_count());
-  job.from_rad = positions(*status, n, status->state == SupervisorState::Holding);
-  auto trajectory = std::make_unique<Trajectory>(n);
+  job.from_rad = positions(*status, n, status->state == loop::SupervisorState::Holding);
+  auto trajectory = std::make_unique<loop::Trajectory>(n);
   for (std::size_t i = 0; i < n; ++i) (*trajectory)[i].offset_rad = job.from_rad[i];
   return trajectory;
 }
 
-std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
+std::unique_ptr<loop::Trajectory> CommandJobs::plan_move(Job& job) const {
   const config::Scenario& s = config_.scenario;
   const auto n = static_cast<std::size_t>(s.robot.joint_count());
-  const bool home = job.request.kind == Request::Kind::Home;
+  const bool home = job.request.kind == protocol::Request::Kind::Home;
   // A configuration built in code, not loaded, may leave home empty: all 0, as the loader's default.
   const std::vector<double> home_rad =
       config_.motion.home_rad.empty() ? std::vector<double>(n, 0.0) : config_.motion.home_rad;
@@ -356,15 +364,17 @@ std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
                                config::goal_range_text(config_, i));
     }
   }
-  const LoopStatus* status = status_();
+  const loop::LoopStatus* status = status_();
   if (status == nullptr) throw std::runtime_error("qarmd has not read the arm yet; try again");
-  if (status->state == SupervisorState::Running || status->state == SupervisorState::Stopping) {
-    throw std::runtime_error(std::string(
-        explanation(status->state == SupervisorState::Running ? Reason::MoveWhileRunning : Reason::AlreadyRunning)));
+  if (status->state == loop::SupervisorState::Running || status->state == loop::SupervisorState::Stopping) {
+    throw std::runtime_error(std::string(telemetry::explanation(status->state == loop::SupervisorState::Running
+                                                                    ? telemetry::Reason::MoveWhileRunning
+                                                                    : telemetry::Reason::AlreadyRunning)));
   }
-  if (status->state == SupervisorState::Fault) throw std::runtime_error(std::string(explanation(Reason::FaultLatched)));
+  if (status->state == loop::SupervisorState::Fault)
+    throw std::runtime_error(std::string(telemetry::explanation(telemetry::Reason::FaultLatched)));
   // Holding, the move begins where the reference holds; torque off, where the arm stands.
-  job.from_rad = positions(*status, n, status->state == SupervisorState::Holding);
+  job.from_rad = positions(*status, n, status->state == loop::SupervisorState::Holding);
   job.goal_rad = goal;
   const controller::MoveLimits limits = config::move_limits(config_);
   const controller::MoveDuration shortest = controller::shortest_move(job.from_rad, goal, limits);
@@ -379,7 +389,7 @@ std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
   }
   if (duration <= 0.0) duration = std::max(kShortestMoveS, std::ceil(shortest.duration_s * 1000.0) / 1000.0);
   job.move_s = duration;
-  auto trajectory = std::make_unique<Trajectory>(controller::joint_move(job.from_rad, goal, duration));
+  auto trajectory = std::make_unique<loop::Trajectory>(controller::joint_move(job.from_rad, goal, duration));
   // A minimum-jerk move runs straight from where it starts (inside the supervisor's limits, or
   // the arm would have faulted) to a goal inside the goal range: its speed and acceleration are
   // what remain to check.
@@ -389,19 +399,21 @@ std::unique_ptr<Trajectory> CommandJobs::plan_move(Job& job) const {
 }
 
 void CommandJobs::check_recoverable() const {
-  const LoopStatus* status = status_();
+  const loop::LoopStatus* status = status_();
   if (status == nullptr) throw std::runtime_error("qarmd has not read the arm yet; try again");
-  if (status->state != SupervisorState::Fault) throw std::runtime_error(std::string(explanation(Reason::NoFault)));
+  if (status->state != loop::SupervisorState::Fault)
+    throw std::runtime_error(std::string(telemetry::explanation(telemetry::Reason::NoFault)));
   const auto n = static_cast<std::size_t>(config_.scenario.robot.joint_count());
   bool outside = false;
-  for (std::size_t i = 0; i < n && i < LoopStatus::kMaxJoints; ++i) {
+  for (std::size_t i = 0; i < n && i < loop::LoopStatus::kMaxJoints; ++i) {
     const auto& l = config_.scenario.robot.limits[i];
     const double lo = l.position_min_rad + config_.safety.position_margin_rad;
     const double hi = l.position_max_rad - config_.safety.position_margin_rad;
     const double q = status->q[i];
     const double out = q < lo ? lo - q : (q > hi ? q - hi : 0.0);
     if (out > config_.safety.recover_max_rad) {
-      throw std::runtime_error(describe(Finding::of(Reason::RecoverTooFar, static_cast<int>(i), q, q < lo ? lo : hi)));
+      throw std::runtime_error(telemetry::describe(
+          telemetry::Finding::of(telemetry::Reason::RecoverTooFar, static_cast<int>(i), q, q < lo ? lo : hi)));
     }
     outside = outside || out > 0.0;
   }
@@ -412,9 +424,9 @@ void CommandJobs::check_recoverable() const {
   }
 }
 
-std::unique_ptr<Trajectory> CommandJobs::plan_recovery(Job& job) const {
+std::unique_ptr<loop::Trajectory> CommandJobs::plan_recovery(Job& job) const {
   check_recoverable();
-  const LoopStatus& status = *status_();
+  const loop::LoopStatus& status = *status_();
   const auto n = static_cast<std::size_t>(config_.scenario.robot.joint_count());
   job.from_rad = positions(status, n, false);
   job.goal_rad = job.from_rad;
@@ -428,7 +440,7 @@ std::unique_ptr<Trajectory> CommandJobs::plan_recovery(Job& job) const {
   // Only the joints outside their goal range move; the others hold where they stand.
   const controller::MoveDuration shortest = controller::shortest_move(job.from_rad, job.goal_rad, limits);
   job.move_s = std::max(kShortestRecoveryS, std::ceil(shortest.duration_s * 1000.0) / 1000.0);
-  auto trajectory = std::make_unique<Trajectory>(controller::joint_move(job.from_rad, job.goal_rad, job.move_s));
+  auto trajectory = std::make_unique<loop::Trajectory>(controller::joint_move(job.from_rad, job.goal_rad, job.move_s));
   const auto beyond = config::trajectory_violation(config_, *trajectory, config::TrajectoryCheck::Motion);
   if (beyond) throw std::runtime_error("the recovery leaves the limits: " + beyond->text);
   return trajectory;
@@ -437,9 +449,9 @@ std::unique_ptr<Trajectory> CommandJobs::plan_recovery(Job& job) const {
 void CommandJobs::after_park(Job& job) {
   // The loop leaves the hardware alone now: recover it here, off the loop.
   job.detail = hardware_.recover();
-  const bool recover = job.request.kind == Request::Kind::Recover;
-  job.command = LoopCommand{};
-  job.command.kind = recover ? LoopCommand::Kind::Recover : LoopCommand::Kind::ClearFault;
+  const bool recover = job.request.kind == protocol::Request::Kind::Recover;
+  job.command = loop::LoopCommand{};
+  job.command.kind = recover ? loop::LoopCommand::Kind::Recover : loop::LoopCommand::Kind::ClearFault;
   job.command.recovered = job.detail.empty();
   if (recover && job.detail.empty()) {
     try {
@@ -449,7 +461,7 @@ void CommandJobs::after_park(Job& job) {
     } catch (const std::exception& e) {
       // The hardware goes back to the loop all the same, and the fault stays latched.
       job.refusal = "recover refused: " + std::string(e.what());
-      job.command.kind = LoopCommand::Kind::ClearFault;
+      job.command.kind = loop::LoopCommand::Kind::ClearFault;
       job.command.recovered = false;
       job.command.trajectory.reset();
     }
@@ -457,7 +469,7 @@ void CommandJobs::after_park(Job& job) {
   if (!push_to_loop(job)) in_flight_.reset();
 }
 
-bool CommandJobs::answer_urgent(const CommandAck& ack) {
+bool CommandJobs::answer_urgent(const loop::CommandAck& ack) {
   const auto urgent = std::find_if(urgent_.begin(), urgent_.end(),
                                    [&](const std::unique_ptr<Job>& job) { return job->command_id == ack.id; });
   if (urgent == urgent_.end()) return false;
@@ -465,58 +477,59 @@ bool CommandJobs::answer_urgent(const CommandAck& ack) {
   const std::string name(to_string(job.request.kind));
   if (ack.accepted) {
     log_.info("{}: {} at cycle {}", name, to_string(ack.result.reason), ack.cycle);
-    reply(job, reply_line({{"result", std::string(to_string(ack.result.reason))}, {"cycle", ack.cycle}, {"t", ack.t_s}},
-                          job.request.id));
+    reply(job, protocol::reply_line(
+                   {{"result", std::string(to_string(ack.result.reason))}, {"cycle", ack.cycle}, {"t", ack.t_s}},
+                   job.request.id));
   } else {
-    const std::string message = name + " refused: " + describe(ack.result);
+    const std::string message = name + " refused: " + telemetry::describe(ack.result);
     log_.warn("{}", escape_for_log(message));
-    reply(job, error_line(message, job.request.id, to_string(ack.result.reason)));
+    reply(job, protocol::error_line(message, job.request.id, to_string(ack.result.reason)));
   }
   urgent_.erase(urgent);
   return true;
 }
 
-bool CommandJobs::retry_later(const CommandAck& ack) {
-  if (ack.accepted || ack.result.reason != Reason::MoveNotFromHold) return false;
+bool CommandJobs::retry_later(const loop::CommandAck& ack) {
+  if (ack.accepted || ack.result.reason != telemetry::Reason::MoveNotFromHold) return false;
   Job& job = *in_flight_;
-  const std::int64_t now = monotonic_now_ns();
+  const std::int64_t now = loop::monotonic_now_ns();
   if (job.retry_until_ns == 0) {
     job.retry_until_ns = now + static_cast<std::int64_t>(config_.safety.stop.decelerate_s * 1e9) + kLoopAnswerTimeoutNs;
   }
   if (now >= job.retry_until_ns) return false;
   job.not_before_ns = now + kMoveRetryNs;
-  job.command = LoopCommand{};
+  job.command = loop::LoopCommand{};
   queued_.push_front(std::move(in_flight_));
   return true;
 }
 
-nlohmann::json CommandJobs::accepted_reply(const Job& job, const CommandAck& ack) {
+nlohmann::json CommandJobs::accepted_reply(const Job& job, const loop::CommandAck& ack) {
   const std::string name(to_string(job.request.kind));
-  const Reason result = ack.result.reason;
+  const telemetry::Reason result = ack.result.reason;
   nlohmann::json body{{"result", std::string(to_string(result))}, {"cycle", ack.cycle}, {"t", ack.t_s}};
-  if (ack.kind == LoopCommand::Kind::Reload) {
+  if (ack.kind == loop::LoopCommand::Kind::Reload) {
     files_.gains = job.path;
-    const bool blended = result == Reason::Blending;
+    const bool blended = result == telemetry::Reason::Blending;
     log_.info("reload: {} in use from cycle {} (t = {:.3f} s){}; d_hat and the envelope's time carried over{}",
               escape_for_log(job.path), ack.cycle, ack.t_s,
               blended ? fmt::format(", torque blended over {:.3f} s", config_.commands.reload_blend_s) : "",
               job.client == 0 ? " (SIGHUP)" : "");
     body["gains"] = job.path;
     body["blend_s"] = blended ? config_.commands.reload_blend_s : 0.0;
-  } else if (ack.kind == LoopCommand::Kind::Start && job.request.stream) {
+  } else if (ack.kind == loop::LoopCommand::Kind::Start && job.request.stream) {
     files_.following = "(the setpoint stream on " + config_.commands.stream_socket_path + ")";
     body["trajectory"] = files_.following;
     body["stream_socket"] = config_.commands.stream_socket_path;
-  } else if (ack.kind == LoopCommand::Kind::Start && !job.path.empty()) {
+  } else if (ack.kind == loop::LoopCommand::Kind::Start && !job.path.empty()) {
     files_.trajectory = job.path;
     files_.following.clear();
     body["trajectory"] = job.path;
-  } else if (ack.kind == LoopCommand::Kind::Start && result == Reason::Started) {
+  } else if (ack.kind == loop::LoopCommand::Kind::Start && result == telemetry::Reason::Started) {
     files_.following.clear();
     body["trajectory"] = files_.trajectory;
   }
-  const bool moved =
-      ack.kind == LoopCommand::Kind::Move || (ack.kind == LoopCommand::Kind::Recover && result == Reason::Recovering);
+  const bool moved = ack.kind == loop::LoopCommand::Kind::Move ||
+                     (ack.kind == loop::LoopCommand::Kind::Recover && result == telemetry::Reason::Recovering);
   if (moved) {
     body["from_rad"] = job.from_rad;
     body["goal_rad"] = job.goal_rad;
@@ -525,19 +538,19 @@ nlohmann::json CommandJobs::accepted_reply(const Job& job, const CommandAck& ack
                        fixed(job.move_s) + " s)";
     body["trajectory"] = files_.following;
   }
-  const bool new_run = (ack.kind == LoopCommand::Kind::Start || ack.kind == LoopCommand::Kind::Move ||
-                        ack.kind == LoopCommand::Kind::Recover) &&
-                       (result == Reason::Started || result == Reason::Recovering);
+  const bool new_run = (ack.kind == loop::LoopCommand::Kind::Start || ack.kind == loop::LoopCommand::Kind::Move ||
+                        ack.kind == loop::LoopCommand::Kind::Recover) &&
+                       (result == telemetry::Reason::Started || result == telemetry::Reason::Recovering);
   if (new_run) {
     body["telemetry"] = (std::filesystem::path(config_.telemetry.directory) /
                          telemetry_file_name(ack.run, config_.loop.mode == config::DaemonMode::Service))
                             .string();
   }
-  if (ack.kind != LoopCommand::Kind::Reload) log_.info("{}: {} at cycle {}", name, to_string(result), ack.cycle);
+  if (ack.kind != loop::LoopCommand::Kind::Reload) log_.info("{}: {} at cycle {}", name, to_string(result), ack.cycle);
   return body;
 }
 
-void CommandJobs::answer(const CommandAck& ack) {
+void CommandJobs::answer(const loop::CommandAck& ack) {
   runs_seen_ = std::max(runs_seen_, ack.run);
   if (answer_urgent(ack)) return;
   if (!in_flight_ || ack.id != in_flight_->command_id) return;  // answered by timeout already
@@ -548,9 +561,10 @@ void CommandJobs::answer(const CommandAck& ack) {
     in_flight_.reset();
     return;
   }
-  if (ack.kind == LoopCommand::Kind::ParkHardware) {
+  if (ack.kind == loop::LoopCommand::Kind::ParkHardware) {
     if (!ack.accepted) {
-      reply(job, error_line(std::string(to_string(job.request.kind)) + ": no fault is latched", job.request.id));
+      reply(job,
+            protocol::error_line(std::string(to_string(job.request.kind)) + ": no fault is latched", job.request.id));
       in_flight_.reset();
       return;
     }
@@ -560,13 +574,13 @@ void CommandJobs::answer(const CommandAck& ack) {
   if (retry_later(ack)) return;
   if (!ack.accepted) {
     const std::string message =
-        std::string(to_string(job.request.kind)) + " refused: " + describe(ack.result, job.detail);
+        std::string(to_string(job.request.kind)) + " refused: " + telemetry::describe(ack.result, job.detail);
     log_.warn("{}{}", escape_for_log(message), job.client == 0 ? " (SIGHUP)" : "");
-    reply(job, error_line(message, job.request.id, to_string(ack.result.reason)));
+    reply(job, protocol::error_line(message, job.request.id, to_string(ack.result.reason)));
   } else {
-    reply(job, reply_line(accepted_reply(job, ack), job.request.id));
+    reply(job, protocol::reply_line(accepted_reply(job, ack), job.request.id));
   }
   in_flight_.reset();
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

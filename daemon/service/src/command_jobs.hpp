@@ -23,6 +23,7 @@
 #include "qarm/config/client_file.hpp"
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
+#include "qarm/daemon/loop/control_loop.hpp"
 #include "qarm/daemon/protocol/command_protocol.hpp"
 #include "status_report.hpp"
 
@@ -33,9 +34,7 @@ namespace qarm::hal {
 class JointHardware;
 }
 
-namespace qarm::daemon {
-
-class ControlLoop;
+namespace qarm::daemon::service {
 
 class CommandJobs {
  public:
@@ -43,7 +42,7 @@ class CommandJobs {
   using Reply = std::function<void(std::uint64_t client, const std::string& line)>;
 
   /// The loop's latest status, or null before the first.
-  using LatestStatus = std::function<const LoopStatus*()>;
+  using LatestStatus = std::function<const loop::LoopStatus*()>;
 
   /// Makes ready the telemetry file of run `run` before a command that may start it reaches the
   /// loop; empty when it is ready (or none is needed), else why it cannot be created.
@@ -52,7 +51,7 @@ class CommandJobs {
   /// `hardware` is what clear-fault recovers; all must outlive the jobs. A move starts from
   /// what `status` says. `wake_fd` (an eventfd the command thread polls) is written when a file
   /// has loaded.
-  CommandJobs(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
+  CommandJobs(const config::DaemonConfig& config, loop::ControlLoop& loop, loop::CommandChannel& channel,
               hal::JointHardware& hardware, spdlog::logger& log, Reply reply, LatestStatus status,
               PrepareRunFile prepare_run_file = {});
   ~CommandJobs();
@@ -64,9 +63,9 @@ class CommandJobs {
 
   /// `request` from `client` (0: SIGHUP, whose answer goes to the log only): a stop or a hold
   /// goes to the loop now; anything else waits its turn.
-  void add(std::uint64_t client, const Request& request);
+  void add(std::uint64_t client, const protocol::Request& request);
   /// The loop's answer to a command in flight.
-  void answer(const CommandAck& ack);
+  void answer(const loop::CommandAck& ack);
   /// A loop that ended or did not answer in time gets its job answered for it; a file that has
   /// loaded is handed over; the next job is started. Call on every turn of the command thread.
   void turn(std::int64_t now_ns);
@@ -93,35 +92,35 @@ class CommandJobs {
   /// A stop or hold from `job`, to the loop at once; every start, move and home waiting for its
   /// turn or loading is superseded by it.
   void hand_over_urgent(std::unique_ptr<Job> job);
-  void supersede_motion(Request::Kind by);
+  void supersede_motion(protocol::Request::Kind by);
   void reply(const Job& job, const std::string& line);
   void refuse(const Job& job, const std::string& why);
   [[nodiscard]] config::ClientFile read_client_file(const std::string& path) const;
   /// A move-to or home: the move from where the arm holds (or, torque off, stands) to the goal,
   /// in the shortest time the limits allow or the one asked for. Throws std::runtime_error.
-  [[nodiscard]] std::unique_ptr<Trajectory> plan_move(Job& job) const;
+  [[nodiscard]] std::unique_ptr<loop::Trajectory> plan_move(Job& job) const;
   /// A start --stream: the reference holds where the arm stands (or holds) until the first
   /// setpoint. Throws std::runtime_error.
-  [[nodiscard]] std::unique_ptr<Trajectory> plan_stream_start(Job& job) const;
+  [[nodiscard]] std::unique_ptr<loop::Trajectory> plan_stream_start(Job& job) const;
   /// A recover: which joints are outside their limits, and that none is further out than
   /// safety.recover_max_rad. Throws std::runtime_error.
   void check_recoverable() const;
   /// The recovery move from where the arm stands, each joint outside its limits back into its
   /// goal range at safety.recover_speed_rad_s. Throws std::runtime_error.
-  [[nodiscard]] std::unique_ptr<Trajectory> plan_recovery(Job& job) const;
+  [[nodiscard]] std::unique_ptr<loop::Trajectory> plan_recovery(Job& job) const;
   /// The second step of a clear-fault or recover, once the loop has parked the hardware.
   void after_park(Job& job);
   /// An answer to a stop or a hold, which wait in urgent_; false for any other.
-  bool answer_urgent(const CommandAck& ack);
+  bool answer_urgent(const loop::CommandAck& ack);
   /// A move refused while the arm still slows to its hold goes back to the queue, for a while.
-  bool retry_later(const CommandAck& ack);
+  bool retry_later(const loop::CommandAck& ack);
   /// The reply to an accepted command, with what it now runs or uses noted in files_.
-  nlohmann::json accepted_reply(const Job& job, const CommandAck& ack);
+  nlohmann::json accepted_reply(const Job& job, const loop::CommandAck& ack);
   [[nodiscard]] long next_run() const;
 
   const config::DaemonConfig& config_;
-  ControlLoop& loop_;
-  CommandChannel& channel_;
+  loop::ControlLoop& loop_;
+  loop::CommandChannel& channel_;
   hal::JointHardware& hardware_;
   spdlog::logger& log_;
   Reply reply_;
@@ -137,4 +136,4 @@ class CommandJobs {
   RunFiles files_;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -16,7 +16,7 @@
 
 #include "qarm/daemon/service/command_socket.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 std::string errno_text() { return std::strerror(errno); }
@@ -122,4 +122,4 @@ bool CommandListener::peer_allowed(int fd, std::string& why, bool& privileged) c
   return false;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

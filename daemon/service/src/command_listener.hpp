@@ -13,7 +13,7 @@ namespace spdlog {
 class logger;
 }
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 class CommandListener {
  public:
@@ -49,4 +49,4 @@ class CommandListener {
   int fd_ = -1;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -16,17 +16,17 @@
 #include "qarm/daemon/loop/loop_clock.hpp"
 #include "status_report.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
-constexpr std::size_t kMaxPendingInput = 4 * kMaxRequestBytes;
+constexpr std::size_t kMaxPendingInput = 4 * protocol::kMaxRequestBytes;
 constexpr int kPollMs = 10;
 
 }  // namespace
 
-CommandServer::CommandServer(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
-                             TelemetryChannel& telemetry, hal::JointHardware& hardware,
-                             std::shared_ptr<spdlog::logger> logger, const StreamChannel* stream,
+CommandServer::CommandServer(const config::DaemonConfig& config, loop::ControlLoop& loop, loop::CommandChannel& channel,
+                             loop::TelemetryChannel& telemetry, hal::JointHardware& hardware,
+                             std::shared_ptr<spdlog::logger> logger, const loop::StreamChannel* stream,
                              CommandJobs::PrepareRunFile prepare_run_file)
     : config_(config),
       loop_(loop),
@@ -39,7 +39,8 @@ CommandServer::CommandServer(const config::DaemonConfig& config, ControlLoop& lo
       jobs_(
           config, loop, channel, hardware, *logger_,
           [this](std::uint64_t client, const std::string& line) { reply_to(client, line); },
-          [this]() -> const LoopStatus* { return have_status_ ? &status_ : nullptr; }, std::move(prepare_run_file)) {}
+          [this]() -> const loop::LoopStatus* { return have_status_ ? &status_ : nullptr; },
+          std::move(prepare_run_file)) {}
 
 CommandServer::~CommandServer() { stop(); }
 
@@ -124,15 +125,15 @@ void CommandServer::serve_once(int timeout_ms) {
     }
   }
   if (reload_requested_.exchange(false, std::memory_order_acq_rel)) {
-    Request reload;
-    reload.kind = Request::Kind::Reload;
+    protocol::Request reload;
+    reload.kind = protocol::Request::Kind::Reload;
     jobs_.add(0, reload);
   }
   drain_loop();
   for (auto& c : clients_) {
     if (!c->closed && !c->busy && c->in.find('\n') != std::string::npos) handle_lines(*c);
   }
-  const std::int64_t now = monotonic_now_ns();
+  const std::int64_t now = loop::monotonic_now_ns();
   jobs_.turn(now);
   emit_tails(now);
   expire_clients(now);
@@ -156,14 +157,14 @@ void CommandServer::accept_clients() {
     if (why.empty()) why = make_room(privileged);
     if (!why.empty()) {
       ++counters_.refused;
-      const std::string line = error_line(why);
+      const std::string line = protocol::error_line(why);
       [[maybe_unused]] const auto n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
       ::close(fd);
-      refusals_log_.log("command socket: connection refused: " + escape_for_log(why), monotonic_now_ns());
+      refusals_log_.log("command socket: connection refused: " + escape_for_log(why), loop::monotonic_now_ns());
       continue;
     }
     ++counters_.accepted;
-    clients_.push_back(std::make_unique<ClientConnection>(next_client_id_++, fd, monotonic_now_ns(), privileged));
+    clients_.push_back(std::make_unique<ClientConnection>(next_client_id_++, fd, loop::monotonic_now_ns(), privileged));
   }
 }
 
@@ -188,73 +189,74 @@ std::string CommandServer::make_room(bool privileged) {
     return "too many clients (commands.max_clients), each root's or qarmd's user's or with a request under way";
   }
   ++counters_.evicted;
-  oldest->out += error_line("connection closed to make room for root or qarmd's own user");
+  oldest->out += protocol::error_line("connection closed to make room for root or qarmd's own user");
   close_client(*oldest, "made room for root or qarmd's user");
   return {};
 }
 
 void CommandServer::read_client(ClientConnection& c) {
-  if (!c.receive(kMaxPendingInput, monotonic_now_ns())) return;
+  if (!c.receive(kMaxPendingInput, loop::monotonic_now_ns())) return;
   handle_lines(c);
 }
 
 void CommandServer::handle_lines(ClientConnection& c) {
-  const std::string too_long = "request longer than " + std::to_string(kMaxRequestBytes) + " bytes; connection closed";
+  const std::string too_long =
+      "request longer than " + std::to_string(protocol::kMaxRequestBytes) + " bytes; connection closed";
   while (!c.busy && !c.closing && !c.closed) {
-    std::optional<std::string> line = c.take_line(monotonic_now_ns());
+    std::optional<std::string> line = c.take_line(loop::monotonic_now_ns());
     if (!line) {
-      if (c.in.size() >= kMaxRequestBytes) {
+      if (c.in.size() >= protocol::kMaxRequestBytes) {
         ++counters_.oversized;
-        send(c, error_line(too_long));
+        send(c, protocol::error_line(too_long));
         c.in.clear();
         close_client(c, "oversized request");
       }
       return;
     }
     if (line->empty()) continue;
-    if (line->size() + 1 > kMaxRequestBytes) {
+    if (line->size() + 1 > protocol::kMaxRequestBytes) {
       ++counters_.oversized;
-      send(c, error_line(too_long));
+      send(c, protocol::error_line(too_long));
       close_client(c, "oversized request");
       return;
     }
-    const ParsedRequest parsed = parse_request(*line);
+    const protocol::ParsedRequest parsed = protocol::parse_request(*line);
     if (!parsed.ok) {
       ++counters_.malformed;
-      send(c, error_line(parsed.error, parsed.request.id));
+      send(c, protocol::error_line(parsed.error, parsed.request.id));
       continue;
     }
-    c.last_request_ns = monotonic_now_ns();  // only a request that parses is one
+    c.last_request_ns = loop::monotonic_now_ns();  // only a request that parses is one
     handle_request(c, parsed.request);
   }
 }
 
-void CommandServer::handle_request(ClientConnection& c, const Request& request) {
+void CommandServer::handle_request(ClientConnection& c, const protocol::Request& request) {
   ++counters_.requests;
   switch (request.kind) {
-    case Request::Kind::Status: {
-      const SupervisorState state = have_status_ ? status_.state : loop_.state();
-      send(c, reply_line({{"status", status_json(status_, state, config_, jobs_.files())}}, request.id));
+    case protocol::Request::Kind::Status: {
+      const loop::SupervisorState state = have_status_ ? status_.state : loop_.state();
+      send(c, protocol::reply_line({{"status", status_json(status_, state, config_, jobs_.files())}}, request.id));
       return;
     }
-    case Request::Kind::Stats: {
+    case protocol::Request::Kind::Stats: {
       const SocketFigures socket{counters_, clients_.size(), channel_.dropped(), have_status_, stream_};
-      send(c, reply_line({{"stats", stats_json(status_, socket, telemetry_, config_)}}, request.id));
+      send(c, protocol::reply_line({{"stats", stats_json(status_, socket, telemetry_, config_)}}, request.id));
       return;
     }
-    case Request::Kind::Tail: {
+    case protocol::Request::Kind::Tail: {
       const auto tails = std::count_if(clients_.begin(), clients_.end(),
                                        [&](const auto& o) { return o.get() != &c && !o->closed && o->tail; });
       if (!c.tail && tails >= config_.commands.max_tail_clients) {
-        send(c, error_line("too many tail streams (commands.max_tail_clients = " +
-                               std::to_string(config_.commands.max_tail_clients) + ")",
-                           request.id));
+        send(c, protocol::error_line("too many tail streams (commands.max_tail_clients = " +
+                                         std::to_string(config_.commands.max_tail_clients) + ")",
+                                     request.id));
         return;
       }
       c.tail = true;
       c.tail_rate_hz = request.rate_hz;
-      c.next_tail_ns = monotonic_now_ns();
-      send(c, reply_line({{"tail", {{"rate_hz", request.rate_hz}}}}, request.id));
+      c.next_tail_ns = loop::monotonic_now_ns();
+      send(c, protocol::reply_line({{"tail", {{"rate_hz", request.rate_hz}}}}, request.id));
       return;
     }
     default:
@@ -297,13 +299,13 @@ void CommandServer::reply_to(std::uint64_t client, const std::string& line) {
 }
 
 void CommandServer::drain_loop() {
-  LoopStatus status;
+  loop::LoopStatus status;
   while (channel_.pop(status)) {
     status_ = status;
     have_status_ = true;
   }
   channel_.free_retired();
-  CommandAck ack;
+  loop::CommandAck ack;
   while (channel_.pop(ack)) jobs_.answer(ack);
 }
 
@@ -329,18 +331,18 @@ void CommandServer::expire_clients(std::int64_t now_ns) {
     if (c->request_started_ns > 0 && now_ns - c->request_started_ns >= whole) {
       ++counters_.timed_out;
       c->out +=
-          error_line(fmt::format("a request not whole (no newline) {:g} s after its first byte; connection "
-                                 "closed",
-                                 config_.commands.request_timeout_s));
+          protocol::error_line(fmt::format("a request not whole (no newline) {:g} s after its first byte; connection "
+                                           "closed",
+                                           config_.commands.request_timeout_s));
       close_client(*c, "incomplete request");
       continue;
     }
     if (c->tail || c->request_started_ns > 0 || now_ns - c->last_request_ns < idle) continue;
     ++counters_.timed_out;
-    c->out +=
-        error_line(fmt::format("no request for {:g} s; connection closed", config_.commands.client_idle_timeout_s));
+    c->out += protocol::error_line(
+        fmt::format("no request for {:g} s; connection closed", config_.commands.client_idle_timeout_s));
     close_client(*c, "idle");
   }
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -18,6 +18,7 @@
 #include "log_text.hpp"
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
+#include "qarm/daemon/loop/control_loop.hpp"
 #include "qarm/daemon/loop/telemetry_channel.hpp"
 #include "qarm/daemon/protocol/command_protocol.hpp"
 #include "qarm/daemon/service/command_socket.hpp"
@@ -29,17 +30,15 @@ namespace qarm::hal {
 class JointHardware;
 }
 
-namespace qarm::daemon {
-
-class ControlLoop;
+namespace qarm::daemon::service {
 
 class CommandServer {
  public:
   /// Queues with `loop` through `channel`; `hardware` is what clear-fault recovers. All must
   /// outlive the server.
-  CommandServer(const config::DaemonConfig& config, ControlLoop& loop, CommandChannel& channel,
-                TelemetryChannel& telemetry, hal::JointHardware& hardware, std::shared_ptr<spdlog::logger> logger,
-                const StreamChannel* stream = nullptr, CommandJobs::PrepareRunFile prepare_run_file = {});
+  CommandServer(const config::DaemonConfig& config, loop::ControlLoop& loop, loop::CommandChannel& channel,
+                loop::TelemetryChannel& telemetry, hal::JointHardware& hardware, std::shared_ptr<spdlog::logger> logger,
+                const loop::StreamChannel* stream = nullptr, CommandJobs::PrepareRunFile prepare_run_file = {});
   ~CommandServer();
   CommandServer(const CommandServer&) = delete;
   CommandServer& operator=(const CommandServer&) = delete;
@@ -64,7 +63,7 @@ class CommandServer {
   std::string make_room(bool privileged);
   void read_client(ClientConnection& client);
   void handle_lines(ClientConnection& client);
-  void handle_request(ClientConnection& client, const Request& request);
+  void handle_request(ClientConnection& client, const protocol::Request& request);
   void send(ClientConnection& client, const std::string& line, bool droppable = false);
   void close_client(ClientConnection& client, const char* why);
   void reply_to(std::uint64_t client, const std::string& line);
@@ -74,10 +73,10 @@ class CommandServer {
   [[nodiscard]] ClientConnection* find_client(std::uint64_t id);
 
   const config::DaemonConfig& config_;
-  ControlLoop& loop_;
-  CommandChannel& channel_;
-  TelemetryChannel& telemetry_;
-  const StreamChannel* stream_;
+  loop::ControlLoop& loop_;
+  loop::CommandChannel& channel_;
+  loop::TelemetryChannel& telemetry_;
+  const loop::StreamChannel* stream_;
   std::shared_ptr<spdlog::logger> logger_;
   RateLimitedLog refusals_log_;  ///< connections refused: at most a line a second
   CommandListener listener_;
@@ -89,9 +88,9 @@ class CommandServer {
 
   std::vector<std::unique_ptr<ClientConnection>> clients_;
   std::uint64_t next_client_id_ = 1;
-  LoopStatus status_;
+  loop::LoopStatus status_;
   bool have_status_ = false;
   CommandServerCounters counters_;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -6,7 +6,7 @@
 #include "qarm/daemon/loop/supervisor.hpp"
 #include "qarm/daemon/setup/loop_setup.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
@@ -54,7 +54,7 @@ nlohmann::json backend_json(const config::DaemonConfig& c) {
             {"payload_kg", plant.true_model.payload_kg}}}};
 }
 
-nlohmann::json joints_json(const config::DaemonConfig& c, const Supervisor& supervisor) {
+nlohmann::json joints_json(const config::DaemonConfig& c, const loop::Supervisor& supervisor) {
   nlohmann::json list = nlohmann::json::array();
   const auto& s = c.scenario;
   for (int i = 0; i < s.robot.joint_count(); ++i) {
@@ -98,8 +98,8 @@ nlohmann::json joints_json(const config::DaemonConfig& c, const Supervisor& supe
 
 nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
   const auto& s = c.scenario;
-  const LoopSettings settings = loop_settings(c);
-  const Supervisor supervisor(settings.safety, settings.robot, settings.law.performance, settings.period_s());
+  const loop::LoopSettings settings = setup::loop_settings(c);
+  const loop::Supervisor supervisor(settings.safety, settings.robot, settings.law.performance, settings.period_s());
   const auto& p = s.controller.ppc;
   nlohmann::json law = {{"law", s.controller.law},
                         {"file", absolute(s.controller.source_file)},
@@ -160,4 +160,4 @@ nlohmann::json resolved_config_json(const config::DaemonConfig& c) {
   };
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

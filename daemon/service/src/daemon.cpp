@@ -19,7 +19,7 @@
 #include "stream_server.hpp"
 #include "telemetry_writer.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 // summary.json is rewritten this often from the loop's latest snapshot (published every
@@ -34,7 +34,7 @@ std::string join_lines(const std::vector<std::string>& lines) {
 
 }  // namespace
 
-nlohmann::json histogram_json(const LatencyHistogram& h) {
+nlohmann::json histogram_json(const loop::LatencyHistogram& h) {
   const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
   return {{"p50", us(h.quantile(0.50))},      {"p90", us(h.quantile(0.90))},
           {"p99", us(h.quantile(0.99))},      {"p99_9", us(h.quantile(0.999))},
@@ -43,11 +43,11 @@ nlohmann::json histogram_json(const LatencyHistogram& h) {
 }
 
 struct Daemon::Impl {
-  Impl(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
-       DaemonOptions options)
-      : Impl(config, hardware, clock, truth, std::move(options), loop_parts(config)) {}
-  Impl(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
-       DaemonOptions options, LoopParts parts)
+  Impl(const config::DaemonConfig& config, hal::JointHardware& hardware, loop::LoopClock& clock,
+       loop::GroundTruth* truth, DaemonOptions options)
+      : Impl(config, hardware, clock, truth, std::move(options), setup::loop_parts(config)) {}
+  Impl(const config::DaemonConfig& config, hal::JointHardware& hardware, loop::LoopClock& clock,
+       loop::GroundTruth* truth, DaemonOptions options, setup::LoopParts parts)
       : config_(config),
         clock_(clock),
         options_(std::move(options)),
@@ -55,10 +55,11 @@ struct Daemon::Impl {
         channel_(config.telemetry.queue_capacity, config.scenario.robot.joint_count(), !clock.is_real()),
         writer_(channel_, options_.telemetry_directory, config.loop.mode == config::DaemonMode::Service,
                 options_.logger, options_.live_status, &hardware),
-        stream_channel_(config.commands.stream_socket_path.empty() ? nullptr : std::make_unique<StreamChannel>()),
-        snapshots_(std::make_unique<LatestValue<RunSnapshot>>()),
+        stream_channel_(config.commands.stream_socket_path.empty() ? nullptr : std::make_unique<loop::StreamChannel>()),
+        snapshots_(std::make_unique<loop::LatestValue<loop::RunSnapshot>>()),
         loop_(std::move(parts.settings), std::move(parts.nominal), std::move(parts.law), hardware, clock, channel_,
-              truth, &commands_, LoopOptions{SupervisorMode::Enforce, stream_channel_.get(), snapshots_.get()}),
+              truth, &commands_,
+              loop::LoopOptions{loop::SupervisorMode::Enforce, stream_channel_.get(), snapshots_.get()}),
         server_(config, loop_, commands_, channel_, hardware, options_.logger, stream_channel_.get(),
                 [this](long run) { return writer_.prepare_run_file(run); }) {
     if (stream_channel_) stream_server_ = std::make_unique<StreamServer>(config, *stream_channel_, options_.logger);
@@ -72,7 +73,7 @@ struct Daemon::Impl {
   DaemonResult join();
   void log_realtime_report() const;
   /// summary.json's text from `snapshot`; `final` once the loop has ended.
-  nlohmann::json summary(const RunSnapshot& snapshot, double wall_seconds, bool final) const;
+  nlohmann::json summary(const loop::RunSnapshot& snapshot, double wall_seconds, bool final) const;
   /// On the writer's thread, every kProgressSummaryPeriodNs: summary.json from the loop's latest
   /// snapshot, so a kill no handler sees loses at most the last 0.75 s of it.
   void write_progress_summary() noexcept;
@@ -84,17 +85,17 @@ struct Daemon::Impl {
   }
 
   const config::DaemonConfig& config_;
-  LoopClock& clock_;
+  loop::LoopClock& clock_;
   DaemonOptions options_;
-  TelemetryChannel channel_;
+  loop::TelemetryChannel channel_;
   TelemetryWriter writer_;
-  CommandChannel commands_;
-  std::unique_ptr<StreamChannel> stream_channel_;        ///< with commands.stream_socket
-  std::unique_ptr<LatestValue<RunSnapshot>> snapshots_;  ///< the loop's, to the writer's thread
-  ControlLoop loop_;
+  loop::CommandChannel commands_;
+  std::unique_ptr<loop::StreamChannel> stream_channel_;              ///< with commands.stream_socket
+  std::unique_ptr<loop::LatestValue<loop::RunSnapshot>> snapshots_;  ///< the loop's, to the writer's thread
+  loop::ControlLoop loop_;
   CommandServer server_;
   std::unique_ptr<StreamServer> stream_server_;
-  RealtimeReport realtime_;
+  loop::RealtimeReport realtime_;
   std::string kernel_;  ///< uname's version
   bool kernel_preempt_rt_ = false;
   std::atomic<bool> started_{false};  ///< realtime_ and the kernel are known: progress may be written
@@ -105,8 +106,8 @@ struct Daemon::Impl {
   std::int64_t start_ns_ = 0;
 };
 
-Daemon::Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
-               DaemonOptions options)
+Daemon::Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, loop::LoopClock& clock,
+               loop::GroundTruth* truth, DaemonOptions options)
     : impl_(std::make_unique<Impl>(config, hardware, clock, truth, std::move(options))) {}
 
 Daemon::~Daemon() = default;
@@ -116,14 +117,14 @@ void Daemon::request_stop() noexcept { impl_->loop_.request_stop(); }
 void Daemon::request_reload() noexcept { impl_->server_.request_reload(); }
 void Daemon::request_torque_off() noexcept { impl_->loop_.request_torque_off(); }
 bool Daemon::finished() const noexcept { return impl_->refused_ || impl_->loop_.finished(); }
-SupervisorState Daemon::state() const noexcept { return impl_->loop_.state(); }
+loop::SupervisorState Daemon::state() const noexcept { return impl_->loop_.state(); }
 DaemonResult Daemon::join() { return impl_->join(); }
-const ControlLoop& Daemon::loop() const noexcept { return impl_->loop_; }
+const loop::ControlLoop& Daemon::loop() const noexcept { return impl_->loop_; }
 CommandServerCounters Daemon::command_counters() const { return impl_->server_.counters(); }
-const StreamCounters* Daemon::stream_counters() const noexcept {
+const loop::StreamCounters* Daemon::stream_counters() const noexcept {
   return impl_->stream_channel_ ? &impl_->stream_channel_->counters : nullptr;
 }
-const RealtimeReport& Daemon::realtime() const noexcept { return impl_->realtime_; }
+const loop::RealtimeReport& Daemon::realtime() const noexcept { return impl_->realtime_; }
 
 Daemon::Impl::~Impl() {
   server_.stop();
@@ -139,17 +140,18 @@ Daemon::Impl::~Impl() {
 }
 
 void Daemon::Impl::start() {
-  start_ns_ = monotonic_now_ns();
+  start_ns_ = loop::monotonic_now_ns();
   keep_an_unfinished_summary();
   const bool real = clock_.is_real();
-  if (real) lock_and_prefault_memory(options_.prefault_heap_bytes, realtime_);
+  if (real) loop::lock_and_prefault_memory(options_.prefault_heap_bytes, realtime_);
   writer_thread_ = std::thread([this] { writer_.run(); });
 
   std::promise<void> set_up;
   std::future<void> set_up_done = set_up.get_future();
   loop_thread_ = std::thread([this, real, &set_up] {
     if (real) {
-      make_this_thread_realtime(config_.loop.priority, config_.loop.cpu, options_.prefault_stack_bytes, realtime_);
+      loop::make_this_thread_realtime(config_.loop.priority, config_.loop.cpu, options_.prefault_stack_bytes,
+                                      realtime_);
       refused_ =
           !realtime_.complete(config_.loop.cpu >= 0) && config_.loop.realtime == config::RealtimePolicy::Required;
     }
@@ -197,7 +199,7 @@ DaemonResult Daemon::Impl::join() {
   if (stream_server_) stream_server_->stop();
   commands_.discard_pending();
   if (writer_thread_.joinable()) writer_thread_.join();
-  const double wall = static_cast<double>(monotonic_now_ns() - start_ns_) * 1e-9;
+  const double wall = static_cast<double>(loop::monotonic_now_ns() - start_ns_) * 1e-9;
 
   DaemonResult result;
   result.state = loop_.state();
@@ -205,7 +207,7 @@ DaemonResult Daemon::Impl::join() {
   result.cycles = loop_.cycles();
   result.samples_written = writer_.samples_written();
   result.samples_dropped = channel_.dropped();
-  const auto last = std::make_unique<RunSnapshot>();
+  const auto last = std::make_unique<loop::RunSnapshot>();
   loop_.snapshot(*last);
   result.summary = summary(*last, wall, true);
   if (refused_) {
@@ -213,15 +215,15 @@ DaemonResult Daemon::Impl::join() {
     result.error = "real-time set-up refused: " + join_lines(realtime_.problems);
   } else {
     // A fault cleared with qarmctl clear-fault (loop.mode service) is history, not the outcome.
-    result.exit_code = loop_.state() == SupervisorState::Fault ? kExitFault : kExitOk;
+    result.exit_code = loop_.state() == loop::SupervisorState::Fault ? kExitFault : kExitOk;
     if (config_.loop.mode == config::DaemonMode::Run && !loop_.start_refused().ok()) {
       result.exit_code = kExitStartRefused;
-      result.error = "start refused before any torque: " + describe(loop_.start_refused());
+      result.error = "start refused before any torque: " + telemetry::describe(loop_.start_refused());
     }
   }
   std::string summary_error;
   try {
-    replace_output_file(summary_path(), result.summary.dump(2) + "\n");
+    telemetry::replace_output_file(summary_path(), result.summary.dump(2) + "\n");
   } catch (const std::exception& e) {
     summary_error = e.what();
   }
@@ -253,8 +255,8 @@ void Daemon::Impl::keep_an_unfinished_summary() const {
 void Daemon::Impl::write_progress_summary() noexcept {
   if (!started_.load(std::memory_order_acquire) || !snapshots_->take()) return;
   try {
-    const double wall = static_cast<double>(monotonic_now_ns() - start_ns_) * 1e-9;
-    replace_output_file(summary_path(), summary(snapshots_->front(), wall, false).dump(2) + "\n");
+    const double wall = static_cast<double>(loop::monotonic_now_ns() - start_ns_) * 1e-9;
+    telemetry::replace_output_file(summary_path(), summary(snapshots_->front(), wall, false).dump(2) + "\n");
   } catch (const std::exception& e) {
     // Said once; the final summary, written at the end, reports its own failure.
     if (!progress_error_logged_) options_.logger->error("summary.json as the run goes: {}", e.what());
@@ -262,16 +264,16 @@ void Daemon::Impl::write_progress_summary() noexcept {
   }
 }
 
-nlohmann::json Daemon::Impl::summary(const RunSnapshot& snap, double wall_seconds, bool final) const {
+nlohmann::json Daemon::Impl::summary(const loop::RunSnapshot& snap, double wall_seconds, bool final) const {
   const long cycles = snap.cycles;
-  const std::vector<JointStatistics> joints(snap.joints.begin(), snap.joints.begin() + snap.joint_count);
-  nlohmann::json out = summary_json(joints, snap.fault, cycles, channel_.pushed(),
-                                    static_cast<double>(cycles) * config_.scenario.period_s(), wall_seconds);
+  const std::vector<telemetry::JointStatistics> joints(snap.joints.begin(), snap.joints.begin() + snap.joint_count);
+  nlohmann::json out = telemetry::summary_json(joints, snap.fault, cycles, channel_.pushed(),
+                                               static_cast<double>(cycles) * config_.scenario.period_s(), wall_seconds);
   // Written as the run goes, summary.json says so; the final one (the loop has ended) does not.
   if (!final) out["in_progress"] = true;
   out["state"] = to_string(snap.state);
   // In loop.mode service a fault can be cleared: `fault` is then the latest one, no longer latched.
-  out["fault_latched"] = snap.state == SupervisorState::Fault;
+  out["fault_latched"] = snap.state == loop::SupervisorState::Fault;
   out["mode"] = config::to_string(config_.loop.mode);
   out["runs"] = snap.runs;
   out["faults_cleared"] = snap.faults_cleared;
@@ -279,13 +281,13 @@ nlohmann::json Daemon::Impl::summary(const RunSnapshot& snap, double wall_second
   controller::PerformanceSpec run = config_.scenario.controller.ppc.performance;
   run.preset_time_s = snap.preset_time_s;
   for (std::size_t i = 0; i < run.joints.size() && i < snap.h_u.size(); ++i) run.joints[i].h_u = snap.h_u[i];
-  out["envelope_start"] = envelope_start_json(run, snap.start_refused);
-  const LoopTiming& t = snap.timing;
+  out["envelope_start"] = telemetry::envelope_start_json(run, snap.start_refused);
+  const loop::LoopTiming& t = snap.timing;
   out["timing_us"] = {{"wake_latency", histogram_json(t.wake_latency)},
                       {"compute", histogram_json(t.compute)},
                       {"hal_io", histogram_json(t.hal_io)}};
   nlohmann::json overrun_cycles = nlohmann::json::array();
-  for (long i = 0; i < std::min<long>(t.overruns, LoopTiming::kRecordedOverruns); ++i) {
+  for (long i = 0; i < std::min<long>(t.overruns, loop::LoopTiming::kRecordedOverruns); ++i) {
     overrun_cycles.push_back(t.overrun_cycles[static_cast<std::size_t>(i)]);
   }
   out["overruns"] = {{"count", t.overruns},
@@ -300,8 +302,8 @@ nlohmann::json Daemon::Impl::summary(const RunSnapshot& snap, double wall_second
                       {"samples_dropped", channel_.dropped()},
                       {"events_dropped", channel_.events_dropped()}};
   nlohmann::json transitions = nlohmann::json::array();
-  for (int i = 0; i < std::min(snap.transition_count, RunSnapshot::kRecordedTransitions); ++i) {
-    const Transition& tr = snap.transitions[static_cast<std::size_t>(i)];
+  for (int i = 0; i < std::min(snap.transition_count, loop::RunSnapshot::kRecordedTransitions); ++i) {
+    const loop::Transition& tr = snap.transitions[static_cast<std::size_t>(i)];
     transitions.push_back({{"cycle", tr.cycle},
                            {"time", tr.t_s},
                            {"from", to_string(tr.from)},
@@ -332,4 +334,4 @@ bool kernel_is_preempt_rt(std::string& version) {
   return version.find("PREEMPT_RT") != std::string::npos;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

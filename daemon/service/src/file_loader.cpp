@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 FileLoader::FileLoader(int wake_fd) : wake_fd_(wake_fd) {
   thread_ = std::jthread([this](const std::stop_token& stop) { serve(stop); });
@@ -74,4 +74,4 @@ void FileLoader::serve(const std::stop_token& stop) {
   }
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

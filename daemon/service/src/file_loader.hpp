@@ -11,7 +11,7 @@
 #include <stop_token>
 #include <thread>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 class FileLoader {
  public:
@@ -50,4 +50,4 @@ class FileLoader {
   std::jthread thread_;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -6,7 +6,7 @@
 #include <array>
 #include <cstdio>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 /// \xNN for a byte, \uNNNN for a code point.
@@ -105,4 +105,4 @@ void RateLimitedLog::log(const std::string& text, std::int64_t now_ns) {
   unlogged_ = 0;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

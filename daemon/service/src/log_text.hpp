@@ -16,7 +16,7 @@ namespace spdlog {
 class logger;
 }
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 std::string escape_for_log(std::string_view text);
 
@@ -44,4 +44,4 @@ class RateLimitedLog {
   long unlogged_ = 0;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -7,7 +7,7 @@
 
 #include <cstdlib>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 bool journal_requested() {
   const char* stream = std::getenv("JOURNAL_STREAM");
@@ -31,4 +31,4 @@ std::shared_ptr<spdlog::logger> make_logger(bool journal) {
   return logger;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -4,7 +4,7 @@
 
 #include <string>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 ServiceNotifier::ServiceNotifier()
     : send_([](std::string_view message) { sd_notify(0, std::string(message).c_str()); }) {
@@ -27,4 +27,4 @@ void ServiceNotifier::tick(long progress, std::int64_t now_ns) {
   next_ping_ns_ = now_ns + static_cast<std::int64_t>(watchdog_usec_) * 1000 / 2;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -3,7 +3,7 @@
 #include <array>
 #include <cmath>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 const char* stream_mode_name(stream::StreamMode mode) {
@@ -19,18 +19,18 @@ const char* stream_mode_name(stream::StreamMode mode) {
 // JSON has no infinity: an unbounded value is null.
 nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
-nlohmann::json timing_json(const TimingSummary& t) {
+nlohmann::json timing_json(const loop::TimingSummary& t) {
   const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
   return {{"p50", us(t.p50)}, {"p99", us(t.p99)}, {"p99_9", us(t.p99_9)}, {"max", us(t.max)}, {"count", t.count}};
 }
 
 /// The loop's three timing summaries, for status and stats alike.
-nlohmann::json latency_json(const LoopStatus& s) {
+nlohmann::json latency_json(const loop::LoopStatus& s) {
   return {
       {"wake", timing_json(s.wake_latency)}, {"compute", timing_json(s.compute)}, {"hal_io", timing_json(s.hal_io)}};
 }
 
-nlohmann::json joints_array(const LoopStatus::Joints& values, int n) {
+nlohmann::json joints_array(const loop::LoopStatus::Joints& values, int n) {
   nlohmann::json out = nlohmann::json::array();
   for (int i = 0; i < n; ++i) out.push_back(finite_or_null(values[static_cast<std::size_t>(i)]));
   return out;
@@ -38,7 +38,7 @@ nlohmann::json joints_array(const LoopStatus::Joints& values, int n) {
 
 }  // namespace
 
-nlohmann::json status_json(const LoopStatus& s, SupervisorState state, const config::DaemonConfig& config,
+nlohmann::json status_json(const loop::LoopStatus& s, loop::SupervisorState state, const config::DaemonConfig& config,
                            const RunFiles& files) {
   const int n = s.joint_count;
   nlohmann::json joints = nlohmann::json::array();
@@ -60,7 +60,7 @@ nlohmann::json status_json(const LoopStatus& s, SupervisorState state, const con
     fault = {{"reason", std::string(to_string(s.fault_reason))},
              {"joint", s.fault_joint >= 0 ? nlohmann::json(s.fault_joint + 1) : nlohmann::json()},
              {"time", s.fault_t_s},
-             {"latched", s.state == SupervisorState::Fault}};
+             {"latched", s.state == loop::SupervisorState::Fault}};
   }
   return {{"state", std::string(to_string(state))},
           {"mode", config::to_string(config.loop.mode)},
@@ -85,11 +85,11 @@ nlohmann::json status_json(const LoopStatus& s, SupervisorState state, const con
 
 namespace {
 
-nlohmann::json stream_json(const LoopStatus& s, const StreamChannel* channel) {
+nlohmann::json stream_json(const loop::LoopStatus& s, const loop::StreamChannel* channel) {
   if (channel == nullptr) return nullptr;
-  const StreamCounters& c = channel->counters;
+  const loop::StreamCounters& c = channel->counters;
   nlohmann::json verdicts;
-  for (const auto& [verdict, name] : kStreamVerdictNames) {
+  for (const auto& [verdict, name] : loop::kStreamVerdictNames) {
     verdicts[std::string(name)] = c.verdicts[static_cast<std::size_t>(verdict)].load(std::memory_order_relaxed);
   }
   const auto us = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-3; };
@@ -113,8 +113,8 @@ nlohmann::json stream_json(const LoopStatus& s, const StreamChannel* channel) {
 
 }  // namespace
 
-nlohmann::json stats_json(const LoopStatus& s, const SocketFigures& socket, const TelemetryChannel& telemetry,
-                          const config::DaemonConfig& config) {
+nlohmann::json stats_json(const loop::LoopStatus& s, const SocketFigures& socket,
+                          const loop::TelemetryChannel& telemetry, const config::DaemonConfig& config) {
   const CommandServerCounters& k = socket.counters;
   return {{"cycles", s.cycle + (socket.have_status ? 1 : 0)},
           {"uptime", s.uptime_s},
@@ -146,7 +146,7 @@ nlohmann::json stats_json(const LoopStatus& s, const SocketFigures& socket, cons
           {"stream", stream_json(s, socket.stream)}};
 }
 
-nlohmann::json tail_json(const LoopStatus& s) {
+nlohmann::json tail_json(const loop::LoopStatus& s) {
   const int n = s.joint_count;
   return {{"cycle", s.cycle},
           {"t", s.t_s},
@@ -160,4 +160,4 @@ nlohmann::json tail_json(const LoopStatus& s) {
           {"d_hat", joints_array(s.dhat, n)}};
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -12,7 +12,7 @@
 #include "qarm/daemon/loop/telemetry_channel.hpp"
 #include "qarm/daemon/service/command_socket.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 /// The files the runs use now: the gain file of the last reload, the trajectory of the last start
 /// (a file, or the configured one), and what the reference follows instead of it, if anything (a
@@ -25,8 +25,8 @@ struct RunFiles {
 
 /// `status`: state, run time, per joint the error against the envelope, faults, latency.
 /// `state` is the loop's own when no status has arrived yet (`status` has cycle 0 then).
-nlohmann::json status_json(const LoopStatus& status, SupervisorState state, const config::DaemonConfig& config,
-                           const RunFiles& files);
+nlohmann::json status_json(const loop::LoopStatus& status, loop::SupervisorState state,
+                           const config::DaemonConfig& config, const RunFiles& files);
 
 /// `stats`: the counters of the loop, the telemetry and the socket's clients.
 struct SocketFigures {
@@ -34,12 +34,12 @@ struct SocketFigures {
   std::size_t connected = 0;
   long status_dropped = 0;  ///< statuses and answers the loop could not hand over
   bool have_status = false;
-  const StreamChannel* stream = nullptr;  ///< the setpoint stream's counters, when configured
+  const loop::StreamChannel* stream = nullptr;  ///< the setpoint stream's counters, when configured
 };
-nlohmann::json stats_json(const LoopStatus& status, const SocketFigures& socket, const TelemetryChannel& telemetry,
-                          const config::DaemonConfig& config);
+nlohmann::json stats_json(const loop::LoopStatus& status, const SocketFigures& socket,
+                          const loop::TelemetryChannel& telemetry, const config::DaemonConfig& config);
 
 /// One `tail` line: cycle, time, state and the per-joint figures.
-nlohmann::json tail_json(const LoopStatus& status);
+nlohmann::json tail_json(const loop::LoopStatus& status);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -16,7 +16,7 @@
 #include "qarm/daemon/service/command_socket.hpp"
 #include "qarm/stream/stream_layout.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 // With a client the thread wakes every millisecond to pass the loop's states on (the loop may
@@ -29,7 +29,7 @@ constexpr int kClientLogBurst = 10;
 
 }  // namespace
 
-StreamServer::StreamServer(const config::DaemonConfig& config, StreamChannel& channel,
+StreamServer::StreamServer(const config::DaemonConfig& config, loop::StreamChannel& channel,
                            std::shared_ptr<spdlog::logger> logger)
     : channel_(channel),
       logger_(std::move(logger)),
@@ -89,13 +89,14 @@ void StreamServer::accept_clients() {
     // However fast connections are refused, at most a line a second says so.
     if (!why.empty()) {
       channel_.counters.clients_refused.fetch_add(1, std::memory_order_relaxed);
-      refusals_log_.log("setpoint stream: connection refused: " + escape_for_log(why), monotonic_now_ns());
+      refusals_log_.log("setpoint stream: connection refused: " + escape_for_log(why), loop::monotonic_now_ns());
       ::close(fd);
       continue;
     }
     if (client_ >= 0 && !(privileged && !client_privileged_)) {
       channel_.counters.clients_refused.fetch_add(1, std::memory_order_relaxed);
-      refusals_log_.log("setpoint stream: connection refused: a second client (one at a time)", monotonic_now_ns());
+      refusals_log_.log("setpoint stream: connection refused: a second client (one at a time)",
+                        loop::monotonic_now_ns());
       ::close(fd);
       continue;
     }
@@ -107,7 +108,7 @@ void StreamServer::accept_clients() {
     client_ = fd;
     client_privileged_ = privileged;
     channel_.counters.clients.fetch_add(1, std::memory_order_relaxed);
-    clients_log_.log("setpoint stream: a client connected", monotonic_now_ns());
+    clients_log_.log("setpoint stream: a client connected", loop::monotonic_now_ns());
   }
 }
 
@@ -115,7 +116,7 @@ void StreamServer::read_client() {
   // At most a queue's worth a turn: a flooding client cannot keep the thread from its states,
   // its listener or its stop.
   std::array<std::uint8_t, 512> buffer{};
-  for (std::size_t taken = 0; taken < StreamChannel::kSetpointCapacity; ++taken) {
+  for (std::size_t taken = 0; taken < loop::StreamChannel::kSetpointCapacity; ++taken) {
     const ssize_t n = ::recv(client_, buffer.data(), buffer.size(), MSG_DONTWAIT | MSG_TRUNC);
     if (n == 0) return close_client("it left");
     if (n < 0) {
@@ -152,11 +153,11 @@ void StreamServer::send_states() {
 
 void StreamServer::close_client(const char* why) {
   if (client_ < 0) return;
-  clients_log_.log(std::string("setpoint stream: client closed: ") + why, monotonic_now_ns());
+  clients_log_.log(std::string("setpoint stream: client closed: ") + why, loop::monotonic_now_ns());
   ::close(client_);
   client_ = -1;
   client_privileged_ = false;
   channel_.subscribed.store(false, std::memory_order_relaxed);
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

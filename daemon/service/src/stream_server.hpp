@@ -19,11 +19,12 @@ namespace spdlog {
 class logger;
 }
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 class StreamServer {
  public:
-  StreamServer(const config::DaemonConfig& config, StreamChannel& channel, std::shared_ptr<spdlog::logger> logger);
+  StreamServer(const config::DaemonConfig& config, loop::StreamChannel& channel,
+               std::shared_ptr<spdlog::logger> logger);
   ~StreamServer();
   StreamServer(const StreamServer&) = delete;
   StreamServer& operator=(const StreamServer&) = delete;
@@ -41,7 +42,7 @@ class StreamServer {
   void send_states();
   void close_client(const char* why);
 
-  StreamChannel& channel_;
+  loop::StreamChannel& channel_;
   std::shared_ptr<spdlog::logger> logger_;
   RateLimitedLog refusals_log_;  ///< refused connections: a line a second at most
   RateLimitedLog clients_log_;   ///< connections and their ends
@@ -53,4 +54,4 @@ class StreamServer {
   std::thread thread_;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -14,7 +14,7 @@
 
 #include "qarm/daemon/loop/loop_clock.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 constexpr std::int64_t kStatusPeriodNs = 250'000'000;
@@ -25,7 +25,7 @@ std::string telemetry_file_name(long run, bool file_per_run) {
   return file_per_run ? fmt::format("telemetry-{:04d}.csv", run) : std::string("telemetry.csv");
 }
 
-TelemetryWriter::TelemetryWriter(TelemetryChannel& channel, std::string directory, bool file_per_run,
+TelemetryWriter::TelemetryWriter(loop::TelemetryChannel& channel, std::string directory, bool file_per_run,
                                  std::shared_ptr<spdlog::logger> logger, bool live_status,
                                  const hal::JointHardware* hardware)
     : channel_(channel),
@@ -37,7 +37,7 @@ TelemetryWriter::TelemetryWriter(TelemetryChannel& channel, std::string director
   record_.sample.resize(channel.joint_count());
   std::filesystem::create_directories(directory_);
   if (!file_per_run_) {
-    csv_ = std::make_unique<CsvTelemetryWriter>(
+    csv_ = std::make_unique<telemetry::CsvTelemetryWriter>(
         (std::filesystem::path(directory_) / telemetry_file_name(1, false)).string(), channel.joint_count());
   } else if (::access(directory_.c_str(), W_OK) != 0) {
     throw std::runtime_error("cannot write telemetry into " + directory_ + ": " + std::strerror(errno));
@@ -50,7 +50,7 @@ std::string TelemetryWriter::prepare_run_file(long run) {
   if (prepared_ && prepared_run_ == run) return {};
   try {
     const auto path = std::filesystem::path(directory_) / telemetry_file_name(run, true);
-    prepared_ = std::make_unique<CsvTelemetryWriter>(path.string(), channel_.joint_count());
+    prepared_ = std::make_unique<telemetry::CsvTelemetryWriter>(path.string(), channel_.joint_count());
     prepared_run_ = run;
     return {};
   } catch (const std::exception& e) {
@@ -69,7 +69,7 @@ bool TelemetryWriter::open_run_file(long run) noexcept {
       const std::lock_guard lock(prepared_mutex_);
       if (prepared_ && prepared_run_ == run) csv_ = std::move(prepared_);
     }
-    if (!csv_) csv_ = std::make_unique<CsvTelemetryWriter>(path.string(), channel_.joint_count());
+    if (!csv_) csv_ = std::make_unique<telemetry::CsvTelemetryWriter>(path.string(), channel_.joint_count());
     logger_->info("run {}: telemetry in {}", run, path.string());
     return true;
   } catch (const std::exception& e) {
@@ -86,10 +86,10 @@ void TelemetryWriter::run() noexcept {
     // Read the flag first: whatever was pushed before close() is then seen by drain().
     const bool closed = channel_.closed();
     const bool busy = drain();
-    if (live_status_ && monotonic_now_ns() >= next_status_ns_) show_status(false);
-    if (hook_ && monotonic_now_ns() >= next_hook_ns_) {
+    if (live_status_ && loop::monotonic_now_ns() >= next_status_ns_) show_status(false);
+    if (hook_ && loop::monotonic_now_ns() >= next_hook_ns_) {
       hook_();
-      next_hook_ns_ = monotonic_now_ns() + hook_period_ns_;
+      next_hook_ns_ = loop::monotonic_now_ns() + hook_period_ns_;
     }
     if (closed && !busy) break;
     if (!busy) std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -111,7 +111,7 @@ void TelemetryWriter::run() noexcept {
 
 bool TelemetryWriter::drain() noexcept {
   bool any = false;
-  LoopEvent event;
+  loop::LoopEvent event;
   while (channel_.pop(event)) {
     any = true;
     log_event(event);
@@ -135,14 +135,14 @@ bool TelemetryWriter::drain() noexcept {
 
 namespace {
 
-bool is_hardware_reason(Reason r) {
-  return r == Reason::HalTimeout || r == Reason::HalDisconnected || r == Reason::HalDeviceFault ||
-         r == Reason::HalBadFrame;
+bool is_hardware_reason(telemetry::Reason r) {
+  return r == telemetry::Reason::HalTimeout || r == telemetry::Reason::HalDisconnected ||
+         r == telemetry::Reason::HalDeviceFault || r == telemetry::Reason::HalBadFrame;
 }
 
 }  // namespace
 
-std::string TelemetryWriter::hardware_detail(const Finding& f) const noexcept {
+std::string TelemetryWriter::hardware_detail(const telemetry::Finding& f) const noexcept {
   if (hardware_ == nullptr || !is_hardware_reason(f.reason)) return {};
   try {
     const std::string said = hardware_->describe_last_error();
@@ -152,12 +152,12 @@ std::string TelemetryWriter::hardware_detail(const Finding& f) const noexcept {
   }
 }
 
-void TelemetryWriter::log_event(const LoopEvent& e) noexcept {
+void TelemetryWriter::log_event(const loop::LoopEvent& e) noexcept {
   if (live_status_) std::fputs("\r\033[K", stdout);  // the log line replaces the status line
   switch (e.kind) {
-    case LoopEvent::Kind::Transition: {
-      const Finding& f = e.finding;
-      const auto level = e.to == SupervisorState::Fault ? spdlog::level::err : spdlog::level::info;
+    case loop::LoopEvent::Kind::Transition: {
+      const telemetry::Finding& f = e.finding;
+      const auto level = e.to == loop::SupervisorState::Fault ? spdlog::level::err : spdlog::level::info;
       if (f.joint >= 0) {
         logger_->log(level, "state {} -> {} at t = {:.3f} s (cycle {}): {}, joint {}: {:.6g} against {:.6g}",
                      to_string(e.from), to_string(e.to), e.t_s, e.cycle, to_string(f.reason), f.joint + 1, f.value,
@@ -168,27 +168,27 @@ void TelemetryWriter::log_event(const LoopEvent& e) noexcept {
       }
       break;
     }
-    case LoopEvent::Kind::Overrun:
+    case loop::LoopEvent::Kind::Overrun:
       logger_->warn(
           "overrun at t = {:.3f} s (cycle {}): the cycle ended {:.3f} ms after its deadline "
           "(period {:.3f} ms)",
           e.t_s, e.cycle, e.finding.value * 1e3, e.finding.limit * 1e3);
       break;
-    case LoopEvent::Kind::HalError:
+    case loop::LoopEvent::Kind::HalError:
       logger_->warn("hardware read failed at t = {:.3f} s (cycle {}): {}{}", e.t_s, e.cycle,
                     to_string(e.finding.reason), hardware_detail(e.finding));
       break;
-    case LoopEvent::Kind::Observed:
+    case loop::LoopEvent::Kind::Observed:
       logger_->warn("supervisor, observing only, let pass at t = {:.3f} s (cycle {}): {}", e.t_s, e.cycle,
-                    describe(e.finding));
+                    telemetry::describe(e.finding));
       break;
-    case LoopEvent::Kind::StartRefused:
+    case loop::LoopEvent::Kind::StartRefused:
       logger_->error("start refused before any torque (cycle {}): {}: {}", e.cycle, to_string(e.finding.reason),
-                     describe(e.finding));
+                     telemetry::describe(e.finding));
       break;
   }
   // Give the asynchronous logger time to print before the status line is drawn again.
-  next_status_ns_ = monotonic_now_ns() + kStatusPeriodNs / 2;
+  next_status_ns_ = loop::monotonic_now_ns() + kStatusPeriodNs / 2;
 }
 
 void TelemetryWriter::show_status(bool final) noexcept {
@@ -199,7 +199,7 @@ void TelemetryWriter::show_status(bool final) noexcept {
   if (final) std::fputc('\n', stdout);
   std::fflush(stdout);
   worst_error_ratio_ = 0.0;
-  next_status_ns_ = monotonic_now_ns() + kStatusPeriodNs;
+  next_status_ns_ = loop::monotonic_now_ns() + kStatusPeriodNs;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

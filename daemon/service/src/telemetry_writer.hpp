@@ -16,7 +16,7 @@ namespace spdlog {
 class logger;
 }
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 /// The file a run's samples go to: telemetry.csv, or telemetry-0001.csv ... one per run.
 std::string telemetry_file_name(long run, bool file_per_run);
@@ -27,7 +27,7 @@ class TelemetryWriter {
   /// service) `directory`/telemetry-0001.csv, -0002 ... for each run, opened as the run's
   /// first sample arrives. `hardware`, if given, adds its own words to a hardware fault's log
   /// line (the HIL SDK's message). Throws std::runtime_error naming what cannot be written.
-  TelemetryWriter(TelemetryChannel& channel, std::string directory, bool file_per_run,
+  TelemetryWriter(loop::TelemetryChannel& channel, std::string directory, bool file_per_run,
                   std::shared_ptr<spdlog::logger> logger, bool live_status,
                   const hal::JointHardware* hardware = nullptr);
   ~TelemetryWriter();
@@ -59,35 +59,35 @@ class TelemetryWriter {
  private:
   bool drain() noexcept;
   bool open_run_file(long run) noexcept;
-  void log_event(const LoopEvent& event) noexcept;
+  void log_event(const loop::LoopEvent& event) noexcept;
   /// " (the device's own words)" for a hardware finding, else empty.
-  [[nodiscard]] std::string hardware_detail(const Finding& finding) const noexcept;
+  [[nodiscard]] std::string hardware_detail(const telemetry::Finding& finding) const noexcept;
   void show_status(bool final) noexcept;
 
-  TelemetryChannel& channel_;
+  loop::TelemetryChannel& channel_;
   std::string directory_;
   bool file_per_run_;
-  std::unique_ptr<CsvTelemetryWriter> csv_;
+  std::unique_ptr<telemetry::CsvTelemetryWriter> csv_;
   long file_run_ = 0;
   std::mutex prepared_mutex_;  ///< the writer thread and the command thread share prepared_
-  std::unique_ptr<CsvTelemetryWriter> prepared_;
+  std::unique_ptr<telemetry::CsvTelemetryWriter> prepared_;
   long prepared_run_ = 0;
 
   std::shared_ptr<spdlog::logger> logger_;
   bool live_status_;
   const hal::JointHardware* hardware_;
-  TelemetryRecord record_;
+  loop::TelemetryRecord record_;
   long written_ = 0;
   std::string error_;
   // For the live status line, over what arrived since it was last drawn.
-  LatencyHistogram wake_latency_;
+  loop::LatencyHistogram wake_latency_;
   double worst_error_ratio_ = 0.0;
   double last_t_s_ = 0.0;
-  SupervisorState last_state_ = SupervisorState::Initialising;
+  loop::SupervisorState last_state_ = loop::SupervisorState::Initialising;
   std::int64_t next_status_ns_ = 0;
   std::function<void()> hook_;
   std::int64_t hook_period_ns_ = 0;
   std::int64_t next_hook_ns_ = 0;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -1,10 +1,10 @@
 #include "qarm/daemon/setup/loop_setup.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::setup {
 namespace {
 
-SafetySettings safety_settings(const config::SafetyConfig& s) {
-  SafetySettings out;
+loop::SafetySettings safety_settings(const config::SafetyConfig& s) {
+  loop::SafetySettings out;
   out.velocity_limit_factor = s.velocity_limit_factor;
   out.position_margin_rad = s.position_margin_rad;
   out.overshoot_margin_rad = s.overshoot_margin_rad;
@@ -20,15 +20,15 @@ SafetySettings safety_settings(const config::SafetyConfig& s) {
   return out;
 }
 
-OverrunPolicy overrun_policy(const config::OverrunPolicy& p) {
+loop::OverrunPolicy overrun_policy(const config::OverrunPolicy& p) {
   return {p.max_consecutive, p.max_in_window, p.window_cycles,
-          p.action == config::OverrunAction::Count ? OverrunAction::Count : OverrunAction::Fault};
+          p.action == config::OverrunAction::Count ? loop::OverrunAction::Count : loop::OverrunAction::Fault};
 }
 
 // The stream's setpoints stay in each joint's goal range, at the moves' speeds and the
 // trajectories' acceleration limit (docs/streaming.md).
-StreamReference::Limits stream_limits(const config::DaemonConfig& config, double period_s) {
-  StreamReference::Limits l;
+loop::StreamReference::Limits stream_limits(const config::DaemonConfig& config, double period_s) {
+  loop::StreamReference::Limits l;
   const controller::MoveLimits move = config::move_limits(config);
   for (std::size_t i = 0; i < l.speed.size() && i < config.scenario.robot.limits.size(); ++i) {
     const config::PositionRange range = config::goal_range(config, i);
@@ -44,9 +44,9 @@ StreamReference::Limits stream_limits(const config::DaemonConfig& config, double
 
 }  // namespace
 
-LoopSettings loop_settings(const config::DaemonConfig& config) {
+loop::LoopSettings loop_settings(const config::DaemonConfig& config) {
   const config::Scenario& run = config.scenario;
-  LoopSettings s;
+  loop::LoopSettings s;
   s.period_ns = run.period_ns;
   s.service = config.loop.mode == config::DaemonMode::Service;
   s.duration_s = run.duration_s;
@@ -63,7 +63,7 @@ LoopSettings loop_settings(const config::DaemonConfig& config) {
   return s;
 }
 
-std::unique_ptr<controller::JointController> make_law(config::ControllerConfig law, const LoopSettings& settings,
+std::unique_ptr<controller::JointController> make_law(config::ControllerConfig law, const loop::LoopSettings& settings,
                                                       controller::RigidBodyDynamics& nominal) {
   law.ppc.control_period_s = settings.period_s();
   return config::make_controller(law, nominal);
@@ -78,12 +78,13 @@ LoopParts loop_parts(const config::DaemonConfig& config) {
   return parts;
 }
 
-std::unique_ptr<ControlLoop> make_loop(const config::DaemonConfig& config, hal::JointHardware& hardware,
-                                       LoopClock& clock, TelemetrySink& telemetry, GroundTruth* truth,
-                                       CommandChannel* commands, LoopOptions options) {
+std::unique_ptr<loop::ControlLoop> make_loop(const config::DaemonConfig& config, hal::JointHardware& hardware,
+                                             loop::LoopClock& clock, loop::TelemetrySink& telemetry,
+                                             loop::GroundTruth* truth, loop::CommandChannel* commands,
+                                             loop::LoopOptions options) {
   LoopParts parts = loop_parts(config);
-  return std::make_unique<ControlLoop>(std::move(parts.settings), std::move(parts.nominal), std::move(parts.law),
-                                       hardware, clock, telemetry, truth, commands, options);
+  return std::make_unique<loop::ControlLoop>(std::move(parts.settings), std::move(parts.nominal), std::move(parts.law),
+                                             hardware, clock, telemetry, truth, commands, options);
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::setup

@@ -9,7 +9,7 @@
 
 #include "qarm/daemon/telemetry/output_file.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 CsvTelemetryWriter::CsvTelemetryWriter(const std::string& path, int joint_count)
     : path_(path), joint_count_(joint_count) {
@@ -64,4 +64,4 @@ void CsvTelemetryWriter::close() {
   if (failed || rc != 0) throw std::runtime_error("writing telemetry to " + path_ + " failed");
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

@@ -8,7 +8,7 @@
 #include <cstring>
 #include <stdexcept>
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 int create_output_file(const std::string& path) {
   if (::unlink(path.c_str()) != 0 && errno != ENOENT) {
@@ -50,4 +50,4 @@ void replace_output_file(const std::string& path, const std::string& text) {
   }
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

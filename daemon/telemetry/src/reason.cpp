@@ -3,7 +3,7 @@
 #include <array>
 #include <cstdio>
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 namespace {
 
 struct ReasonEntry {
@@ -173,4 +173,4 @@ std::string describe(const Finding& finding, std::string_view detail) {
   return out;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 std::vector<double> instantaneous_torque_limits(const controller::RobotModel& robot) {
   std::vector<double> out;
@@ -88,4 +88,4 @@ int RunStatistics::joints_into(JointStatistics* out, int capacity) const noexcep
   return static_cast<int>(n);
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

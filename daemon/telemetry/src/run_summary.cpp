@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 void print_fault(std::FILE* out, const std::optional<FaultRecord>& fault) {
   if (!fault) {
@@ -91,4 +91,4 @@ void print_joint_table(std::FILE* out, const std::vector<JointStatistics>& joint
   }
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

@@ -1,6 +1,6 @@
 #include "qarm/daemon/telemetry/sample.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 void TelemetrySample::resize(int n) {
   for (JointVector* v : {&xd, &q, &e, &bound, &dq, &dq_bound, &tau, &dhat, &d, &q_true, &dq_true}) {
@@ -27,4 +27,4 @@ void TelemetrySample::record(double t, const controller::ReferenceSample& refere
   for (int i = 0; i < static_cast<int>(bound.size()); ++i) bound[i] = performance.error_bound(i, t);
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

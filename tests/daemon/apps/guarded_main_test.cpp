@@ -7,7 +7,7 @@
 
 namespace {
 
-using qarm::daemon::guarded_main;
+using qarm::daemon::apps::guarded_main;
 
 TEST(GuardedMain, ReturnsTheBodysStatus) {
   EXPECT_EQ(guarded_main("tool", 9, [] { return 0; }), 0);

@@ -10,14 +10,14 @@
 #include "service_fixture.hpp"
 #include "test_paths.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::apps {
 namespace {
 
 using nlohmann::json;
 
 // scripts/live_plot.py, headless (matplotlib's Agg backend): frames of a run as it goes.
 TEST(LivePlot, TheLivePlotDrawsFramesOfARunHeadless) {
-  Service s(service_config());
+  service::Service s(service::service_config());
   s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
   ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
   const auto frames = test::scratch_directory() / "frames";
@@ -39,4 +39,4 @@ TEST(LivePlot, TheLivePlotDrawsFramesOfARunHeadless) {
   EXPECT_EQ(static_cast<int>(frames_seen.size()), count) << "a frame repeated: the plot stood still";
 }
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::apps

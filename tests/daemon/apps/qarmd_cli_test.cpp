@@ -274,13 +274,13 @@ TEST(QarmdCli, SigtermWhileFilesLoadExitsWithinASecond) {
   const pid_t pid = spawn({"--config", config, "--clock", "virtual", "--telemetry", out.string()}, log);
   ASSERT_GT(pid, 0);
   ASSERT_TRUE(wait_for_log(pid, log, "commands on " + socket)) << read(log);
-  qarm::daemon::Request start;
-  start.kind = qarm::daemon::Request::Kind::Start;
+  qarm::daemon::protocol::Request start;
+  start.kind = qarm::daemon::protocol::Request::Kind::Start;
   start.path = big;
-  std::vector<std::unique_ptr<qarm::daemon::CommandClient>> loaders;
+  std::vector<std::unique_ptr<qarm::daemon::protocol::CommandClient>> loaders;
   for (int k = 0; k < 3; ++k) {
-    loaders.push_back(std::make_unique<qarm::daemon::CommandClient>(socket, 30.0));
-    ASSERT_TRUE(loaders.back()->send(qarm::daemon::request_line(start)));
+    loaders.push_back(std::make_unique<qarm::daemon::protocol::CommandClient>(socket, 30.0));
+    ASSERT_TRUE(loaders.back()->send(qarm::daemon::protocol::request_line(start)));
   }
   // Read and loading: the stats say three requests came before this one.
   ASSERT_TRUE(qarm::test::wait_until(

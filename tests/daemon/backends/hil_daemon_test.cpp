@@ -14,15 +14,15 @@
 namespace qarm::test {
 namespace {
 
-daemon::DaemonResult run_on_fake_board(const config::DaemonConfig& c, FakeHilBoard& board) {
-  daemon::VirtualClock clock;
-  daemon::Daemon d(c, *board.driver, clock, nullptr, quiet_options(c));
+daemon::service::DaemonResult run_on_fake_board(const config::DaemonConfig& c, FakeHilBoard& board) {
+  daemon::loop::VirtualClock clock;
+  daemon::service::Daemon d(c, *board.driver, clock, nullptr, quiet_options(c));
   d.start();
   return d.join();
 }
 
 void expect_tracked_without_fault(const config::DaemonConfig& c, FakeHilBoard& board) {
-  const daemon::DaemonResult r = run_on_fake_board(c, board);
+  const daemon::service::DaemonResult r = run_on_fake_board(c, board);
   EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
   EXPECT_EQ(r.cycles, 5750) << "10 s, then the controlled stop's 0.5 s and 1 s";
   for (const auto& j : r.summary["joints"]) EXPECT_EQ(j["envelope_violations_after_tp"], 0) << j.dump();
@@ -47,9 +47,9 @@ TEST(HilDaemon, TenSecondsOfS2InCurrentMode) {
 TEST(HilDaemon, AnOverheatedMotorIsAFaultWithTheTorqueOff) {
   const config::DaemonConfig c = hil_daemon_config(4.0);
   FakeHilBoard board(c, "0,0.1,0.1,0", "overtemp:1@2");
-  const daemon::DaemonResult r = run_on_fake_board(c, board);
+  const daemon::service::DaemonResult r = run_on_fake_board(c, board);
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->finding.reason, daemon::Reason::MotorOverTemperature);
+  EXPECT_EQ(r.fault->finding.reason, daemon::telemetry::Reason::MotorOverTemperature);
   EXPECT_EQ(r.fault->finding.joint, 1);
   EXPECT_NEAR(r.fault->t_s, 2.0, 0.01);
   EXPECT_EQ(board.control.mode(1), fake_hil::kPositionMode);
@@ -58,7 +58,8 @@ TEST(HilDaemon, AnOverheatedMotorIsAFaultWithTheTorqueOff) {
 TEST(HilDaemon, CheckHardwareReadsEveryJointWithTheTorqueOff) {
   const config::DaemonConfig c = hil_daemon_config(1.0);
   FakeHilBoard board(c, "0.3,0.2,-0.4,1.0");
-  const daemon::HardwareCheck check = daemon::check_hardware(*board.driver, "the fake board", c, 5, 0.0);
+  const daemon::backends::HardwareCheck check =
+      daemon::backends::check_hardware(*board.driver, "the fake board", c, 5, 0.0);
   EXPECT_TRUE(check.device_ok) << check.report;
   EXPECT_TRUE(check.readings_ok) << check.report;
   EXPECT_NE(check.report.find("Q3"), std::string::npos) << check.report;
@@ -71,7 +72,8 @@ TEST(HilDaemon, CheckHardwareReadsEveryJointWithTheTorqueOff) {
 TEST(HilDaemon, CheckHardwareSaysWhichReadingIsOutsideTheLimits) {
   const config::DaemonConfig c = hil_daemon_config(1.0);
   FakeHilBoard board(c, "0,1.55,0,0");  // Q2 beyond +85 deg
-  const daemon::HardwareCheck check = daemon::check_hardware(*board.driver, "the fake board", c, 2, 0.0);
+  const daemon::backends::HardwareCheck check =
+      daemon::backends::check_hardware(*board.driver, "the fake board", c, 2, 0.0);
   EXPECT_TRUE(check.device_ok);
   EXPECT_FALSE(check.readings_ok) << check.report;
   EXPECT_NE(check.report.find("outside [-1.4835, 1.4835] rad"), std::string::npos) << check.report;
@@ -80,7 +82,8 @@ TEST(HilDaemon, CheckHardwareSaysWhichReadingIsOutsideTheLimits) {
 TEST(HilDaemon, CheckHardwareNamesAFailedRead) {
   const config::DaemonConfig c = hil_daemon_config(1.0);
   FakeHilBoard board(c, "0,0.1,0.1,0", "timeout@0.004+1");
-  const daemon::HardwareCheck check = daemon::check_hardware(*board.driver, "the fake board", c, 3, 0.0);
+  const daemon::backends::HardwareCheck check =
+      daemon::backends::check_hardware(*board.driver, "the fake board", c, 3, 0.0);
   EXPECT_FALSE(check.device_ok);
   EXPECT_NE(check.report.find("timeout"), std::string::npos) << check.report;
   EXPECT_NE(check.report.find("QERR_TIMED_OUT"), std::string::npos) << check.report;

@@ -19,7 +19,7 @@
 #include "qarm/stream/stream_client.hpp"
 #include "test_paths.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 config::Scenario s2_at_500hz() {
@@ -44,17 +44,19 @@ class DiscardingSink final : public TelemetrySink {
 long allocations_during_run(config::Scenario scenario, long cycles, bool faults = false,
                             SupervisorMode mode = SupervisorMode::Enforce) {
   scenario.duration_s = static_cast<double>(cycles) * scenario.period_s();
-  const config::DaemonConfig c = offline_config(scenario);
+  const config::DaemonConfig c = offline::offline_config(scenario);
   VirtualClock clock;
-  SimulatedBackend backend(c.scenario, clock);
+  backends::SimulatedBackend backend(c.scenario, clock);
   DiscardingSink sink;
-  const std::unique_ptr<ControlLoop> made = make_loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{mode});
+  const std::unique_ptr<ControlLoop> made =
+      setup::make_loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{mode});
   ControlLoop& loop = *made;
   test::start_counting_allocations_on_this_thread();
   loop.run();
   const long count = test::stop_counting_allocations_on_this_thread();
   EXPECT_EQ(loop.fault().has_value(), faults)
-      << (loop.fault() ? describe(loop.fault()->finding) + " at t = " + std::to_string(loop.fault()->t_s) : "");
+      << (loop.fault() ? telemetry::describe(loop.fault()->finding) + " at t = " + std::to_string(loop.fault()->t_s)
+                       : "");
   if (!faults) {
     EXPECT_EQ(loop.cycles(), cycles) << "the run ended early: the cycles counted are not the ones asked for";
   }
@@ -142,23 +144,23 @@ TEST(Allocation, ARefusedStartDoesNotAllocate) {
   config::Scenario s = s2_at_500hz();
   s.initial.position[2] = 0.7;  // |e| > h_u lambda0 = 0.6 rad: refused before any torque (Remark 2)
   s.duration_s = 1.0;
-  const config::DaemonConfig c = offline_config(s);
+  const config::DaemonConfig c = offline::offline_config(s);
   VirtualClock clock;
-  SimulatedBackend backend(c.scenario, clock);
+  backends::SimulatedBackend backend(c.scenario, clock);
   DiscardingSink sink;
-  const std::unique_ptr<ControlLoop> made = make_loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{});
+  const std::unique_ptr<ControlLoop> made = setup::make_loop(c, backend, clock, sink, &backend, nullptr, LoopOptions{});
   ControlLoop& loop = *made;
   test::start_counting_allocations_on_this_thread();
   loop.run();
   EXPECT_EQ(test::stop_counting_allocations_on_this_thread(), 0);
-  EXPECT_EQ(loop.start_refused().reason, Reason::StartOutsideEnvelope);
+  EXPECT_EQ(loop.start_refused().reason, telemetry::Reason::StartOutsideEnvelope);
   EXPECT_FALSE(loop.fault().has_value());
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 // Passes the plant through and counts the loop thread's allocations from its `first` read to
@@ -206,7 +208,7 @@ struct CountedService {
     test::wait_for_status(c.commands.socket_path, [](const nlohmann::json& x) { return x.value("cycle", 0L) > 30; });
   }
   // Ends the counting at the loop's next read, then qarmd.
-  DaemonResult finish() {
+  service::DaemonResult finish() {
     hardware.stop.store(true);
     EXPECT_TRUE(test::wait_until([&] { return hardware.counted.load() >= 0; })) << "the counting never ended";
     daemon.request_stop();
@@ -214,17 +216,18 @@ struct CountedService {
   }
 
   VirtualClock clock;
-  SimulatedBackend backend;
+  backends::SimulatedBackend backend;
   CountingHardware hardware;
-  Daemon daemon;
+  service::Daemon daemon;
 };
 
 long loop_thread_allocations(config::DaemonConfig c, LoopClock& clock, long first, long last) {
   std::unique_ptr<CountingHardware> counter;
-  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
-    counter = std::make_unique<CountingHardware>(backend, first, last);
-    return *counter;
-  });
+  const service::DaemonResult r =
+      test::run_daemon(c, clock, [&](backends::SimulatedBackend& backend) -> hal::JointHardware& {
+        counter = std::make_unique<CountingHardware>(backend, first, last);
+        return *counter;
+      });
   EXPECT_FALSE(r.fault);
   EXPECT_GT(counter->reads(), last) << "the run ended before the counted cycles did";
   return counter->counted.load();
@@ -268,13 +271,13 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateOnTheRealClockEither) {
   c.loop.overruns = test::kCountOverrunsOnly;
   c.loop.cpu = -1;
   MonotonicClock clock;
-  SimulatedBackend backend(c.scenario, clock);
+  backends::SimulatedBackend backend(c.scenario, clock);
   CountingHardware counter(backend, 50, 650);
-  Daemon d(c, counter, clock, &backend, test::quiet_options(c));
+  service::Daemon d(c, counter, clock, &backend, test::quiet_options(c));
   d.start();
   const bool counted = test::wait_until([&] { return counter.counted.load() >= 0 || d.finished(); });
   d.request_stop();
-  const DaemonResult r = d.join();
+  const service::DaemonResult r = d.join();
   ASSERT_TRUE(counted) << "the loop never ran the 600 counted cycles";
   EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
   EXPECT_EQ(counter.counted.load(), 0);
@@ -287,9 +290,9 @@ TEST(Allocation, NoHeapAllocationInHilCycles) {
   test::FakeHilBoard board(c);
   VirtualClock clock;
   CountingHardware counter(*board.driver, 1000, 4000);
-  Daemon d(c, counter, clock, nullptr, test::quiet_options(c));
+  service::Daemon d(c, counter, clock, nullptr, test::quiet_options(c));
   d.start();
-  const DaemonResult r = d.join();
+  const service::DaemonResult r = d.join();
   EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
   EXPECT_GT(board.control.writes(), 4000) << "the torque was on in the counted cycles";
   EXPECT_EQ(counter.counted.load(), 0);
@@ -347,8 +350,8 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileTakingCommands) {
   test::wait_for_status(socket, [](const json& x) { return x.value("runs", 0) == 4 && x.value("t", 0.0) > 14.2; });
   ok({{"cmd", "stop"}});
   test::wait_for_status(socket, state_is("ready"));
-  const DaemonResult r = service.finish();
-  EXPECT_EQ(r.exit_code, kExitOk);
+  const service::DaemonResult r = service.finish();
+  EXPECT_EQ(r.exit_code, service::kExitOk);
   EXPECT_EQ(service.daemon.loop().reloads(), 1);
   EXPECT_EQ(service.daemon.loop().runs(), 4);
   EXPECT_EQ(hardware.counted.load(), 0);
@@ -399,8 +402,8 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStreaming) {
   EXPECT_EQ(count(StreamVerdict::Superseded), 0);
   // Silent now: slows to rest and holds.
   test::wait_for_status(socket, [](const json& x) { return x.value("stream", std::string()) == "held"; });
-  const DaemonResult r = service.finish();
-  EXPECT_EQ(r.exit_code, kExitOk);
+  const service::DaemonResult r = service.finish();
+  EXPECT_EQ(r.exit_code, service::kExitOk);
   EXPECT_GT(count(StreamVerdict::Accepted), 0);
   EXPECT_GT(count(StreamVerdict::Jump) + count(StreamVerdict::OutsideLimits), 0) << "the jumps refused";
   EXPECT_GE(counters.timeouts.load(), 1);
@@ -409,4 +412,4 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileStreaming) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -10,7 +10,7 @@
 #include <memory>
 #include <vector>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 /// A law that counts how many of its kind are alive, to see each freed exactly once.
@@ -94,4 +94,4 @@ TEST(CommandChannel, WhatIsLeftIsFreedOnceWhenTheChannelGoes) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 constexpr std::int64_t kPeriod = 2'000'000;
@@ -52,7 +52,7 @@ TEST(CycleTimer, AStallSkipsTheMissedPeriodsBeforeTheCycle) {
   EXPECT_EQ(t.timing.missed_periods, 3);
   const CycleTimer::Lateness late = t.timer.account(wake, t.clock.now_ns(), true);
   EXPECT_TRUE(late.overran);
-  EXPECT_EQ(late.policy.reason, Reason::OverrunConsecutive) << "a stall of 3 periods is 3 overruns in a row";
+  EXPECT_EQ(late.policy.reason, telemetry::Reason::OverrunConsecutive) << "a stall of 3 periods is 3 overruns in a row";
   EXPECT_EQ(late.policy.value, 3.0);
 }
 
@@ -111,7 +111,7 @@ TEST(CycleTimer, TheOverrunPolicyTripsOnARunAndOnAWindow) {
     CycleTimer::Wake wake;
     // Each ends just after the next deadline: one overrun each, in a row.
     for (int k = 0; k < 2; ++k) EXPECT_TRUE(t.cycle(kPeriod + 1, wake).policy.ok());
-    EXPECT_EQ(t.cycle(kPeriod + 1, wake).policy.reason, Reason::OverrunConsecutive);
+    EXPECT_EQ(t.cycle(kPeriod + 1, wake).policy.reason, telemetry::Reason::OverrunConsecutive);
   }
   {
     Timed t;
@@ -123,7 +123,7 @@ TEST(CycleTimer, TheOverrunPolicyTripsOnARunAndOnAWindow) {
       t.cycle(0, wake);
     }
     const CycleTimer::Lateness fourth = t.cycle(kPeriod + 1, wake);
-    EXPECT_EQ(fourth.policy.reason, Reason::OverrunWindow);
+    EXPECT_EQ(fourth.policy.reason, telemetry::Reason::OverrunWindow);
     EXPECT_EQ(t.timing.overruns, 4);
     EXPECT_EQ(t.timing.overrun_cycles[0], 0);
   }
@@ -142,4 +142,4 @@ TEST(CycleTimer, LateCyclesWithTheTorqueOffAreCountedNotJudged) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -9,7 +9,7 @@
 #include "qarm/daemon/loop/latency_histogram.hpp"
 #include "randomizer.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 TEST(LatencyHistogram, IsExactBelowSixtyFourNanoseconds) {
@@ -72,4 +72,4 @@ TEST(LatencyHistogram, MergeAddsCounts) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -15,7 +15,7 @@
 #include "qarm/daemon/loop/status_publisher.hpp"
 #include "qarm/daemon/setup/loop_setup.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 /// A law that writes one torque on every joint, or faults from a given time on, and keeps the
@@ -211,7 +211,7 @@ TEST(LoopReference, AStreamThatGoesSilentForItsTimeoutBeginsToSlow) {
 
 TEST(StartPlanner, AStartOnTheReferenceIsAcceptedAndAFarOneWidensTheEnvelopeOrIsRefused) {
   config::DaemonConfig c = test::daemon_config(1.0);
-  LoopParts parts = loop_parts(c);
+  setup::LoopParts parts = setup::loop_parts(c);
   LoopSettings& s = parts.settings;
   ASSERT_EQ(s.law.performance.start_rule, controller::EnvelopeStartRule::Planned);
   StartPlanner planner(s, *parts.nominal);
@@ -228,7 +228,7 @@ TEST(StartPlanner, AStartOnTheReferenceIsAcceptedAndAFarOneWidensTheEnvelopeOrIs
   controller::JointVector far = on_reference;
   far[1] -= 0.6;
   run = configured;
-  const Finding widened = planner.plan(s.trajectory, far, reference, run);
+  const telemetry::Finding widened = planner.plan(s.trajectory, far, reference, run);
   ASSERT_TRUE(widened.ok()) << to_string(widened.reason);
   EXPECT_GT(run.joints[1].h_u, configured.joints[1].h_u) << "the envelope opened to carry 0.6 rad";
   EXPECT_GT(run.joints[1].h_u * configured.joints[1].envelope.lambda0, 0.6);
@@ -238,8 +238,8 @@ TEST(StartPlanner, AStartOnTheReferenceIsAcceptedAndAFarOneWidensTheEnvelopeOrIs
   s.law.performance.preset_time_max_s = configured.preset_time_s;
   run = s.law.performance;
   run.joints[1].h_u = 55.0;
-  const Finding refused = planner.plan(s.trajectory, far, reference, run);
-  EXPECT_EQ(refused.reason, Reason::StartNeedsWiderEnvelope);
+  const telemetry::Finding refused = planner.plan(s.trajectory, far, reference, run);
+  EXPECT_EQ(refused.reason, telemetry::Reason::StartNeedsWiderEnvelope);
   EXPECT_EQ(refused.joint, 1);
   EXPECT_NEAR(refused.value, 0.6, 1e-12) << "the error it would carry";
   EXPECT_DOUBLE_EQ(run.joints[1].h_u, configured.joints[1].h_u) << "refused, the run keeps the configured envelope";
@@ -247,11 +247,11 @@ TEST(StartPlanner, AStartOnTheReferenceIsAcceptedAndAFarOneWidensTheEnvelopeOrIs
 
 struct StatusBench {
   controller::JointState reading;
-  TelemetrySample sample;
+  telemetry::TelemetrySample sample;
   controller::JointVector torque = controller::JointVector::Constant(4, 0.7);
   controller::ReferenceSample reference;
   controller::PerformanceSpec envelope;
-  std::optional<FaultRecord> fault;
+  std::optional<telemetry::FaultRecord> fault;
   LoopCounters counters;
   LoopTiming timing;
   LatencyHistogram stream_latency;
@@ -266,7 +266,7 @@ struct StatusBench {
     sample.e.setConstant(0.05);
     reference.set_zero(4);
     reference.position.setConstant(0.3);
-    envelope = loop_settings(test::daemon_config(1.0)).law.performance;
+    envelope = setup::loop_settings(test::daemon_config(1.0)).law.performance;
     counters.runs = 3;
   }
   StatusPublisher publisher() {
@@ -357,4 +357,4 @@ TEST(StatusPublisher, TheStreamsStateGoesOnlyToASubscriber) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

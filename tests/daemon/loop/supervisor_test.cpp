@@ -11,14 +11,14 @@
 #include "qarm/hal/joint_hardware.hpp"
 #include "test_paths.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 namespace {
 
 class SupervisorChecks : public ::testing::Test {
  protected:
   SupervisorChecks()
       : config_(config::load_daemon_config(test::source_path("config/qarmd.yaml"))),
-        settings_(loop_settings(config_)),
+        settings_(setup::loop_settings(config_)),
         supervisor_(settings_.safety, settings_.robot, settings_.law.performance, settings_.period_s()) {
     state_.position.setZero(4);
     state_.velocity.setZero(4);
@@ -46,7 +46,7 @@ TEST_F(SupervisorChecks, RefusesPositionsPastTheLimits) {
   state_.position[2] = 1.32;  // Q3 max is +75 deg = 1.309 rad
   reference_.position[2] = 1.32;
   // Move there in small steps, so the encoder-jump check does not fire first.
-  Finding v;
+  telemetry::Finding v;
   controller::JointState s = state_;
   for (double q = 0.0; q <= 1.32 && v.ok(); q += 0.01) {
     s.position[2] = q;
@@ -54,7 +54,7 @@ TEST_F(SupervisorChecks, RefusesPositionsPastTheLimits) {
     v = supervisor_.check_reading(0.5, s, reference_);
   }
   EXPECT_FALSE(v.ok());
-  EXPECT_EQ(v.reason, Reason::PositionLimit);
+  EXPECT_EQ(v.reason, telemetry::Reason::PositionLimit);
   EXPECT_EQ(v.joint, 2);
   EXPECT_NEAR(v.limit, 1.3089969389957472, 1e-12);
 }
@@ -65,10 +65,10 @@ TEST_F(SupervisorChecks, ARecoveringJointMayComeBackInsideButNeverGoFurtherOut) 
   const double limit = 1.3089969389957472;
   controller::JointState s = state_;
   s.position[2] = limit + 0.02;
-  EXPECT_EQ(supervisor_.check_start(s).reason, Reason::PositionLimit) << "outside, without a recovery";
+  EXPECT_EQ(supervisor_.check_start(s).reason, telemetry::Reason::PositionLimit) << "outside, without a recovery";
   s.position[2] = limit + 0.06;
-  const Finding far = supervisor_.begin_recovery(s, 0.05);
-  EXPECT_EQ(far.reason, Reason::RecoverTooFar);
+  const telemetry::Finding far = supervisor_.begin_recovery(s, 0.05);
+  EXPECT_EQ(far.reason, telemetry::Reason::RecoverTooFar);
   EXPECT_EQ(far.joint, 2);
   EXPECT_FALSE(supervisor_.recovering());
   s.position[2] = limit + 0.02;
@@ -83,13 +83,13 @@ TEST_F(SupervisorChecks, ARecoveringJointMayComeBackInsideButNeverGoFurtherOut) 
   }
   // It came in to limit + 0.005: limit + 0.010 is further out than its bound now.
   s.position[2] = limit + 0.010;
-  const Finding out = supervisor_.check_reading(0.006, s, reference_);
-  EXPECT_EQ(out.reason, Reason::PositionLimit);
+  const telemetry::Finding out = supervisor_.check_reading(0.006, s, reference_);
+  EXPECT_EQ(out.reason, telemetry::Reason::PositionLimit);
   EXPECT_NEAR(out.limit, limit + 0.005 + 0.004, 1e-9);
   // Back inside, the plain limit again; a joint that never was outside was held to it all along.
   supervisor_.end_recovery();
   s.position[2] = limit + 0.001;
-  EXPECT_EQ(supervisor_.check_start(s).reason, Reason::PositionLimit);
+  EXPECT_EQ(supervisor_.check_start(s).reason, telemetry::Reason::PositionLimit);
 }
 
 TEST_F(SupervisorChecks, RefusesVelocitiesAtTheHardLimit) {
@@ -104,27 +104,27 @@ TEST_F(SupervisorChecks, RefusesVelocitiesAtTheHardLimit) {
   EXPECT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok());
   state_.velocity[1] = -3.0;
   state_.position[1] = 0.0;
-  const Finding v = supervisor_.check_reading(0.5, state_, reference_);
-  EXPECT_EQ(v.reason, Reason::VelocityLimit);
+  const telemetry::Finding v = supervisor_.check_reading(0.5, state_, reference_);
+  EXPECT_EQ(v.reason, telemetry::Reason::VelocityLimit);
   EXPECT_EQ(v.joint, 1);
 }
 
 TEST_F(SupervisorChecks, SeesAnEncoderJump) {
   state_.position[3] = 0.06;
-  const Finding v = supervisor_.check_reading(0.5, state_, reference_);
-  EXPECT_EQ(v.reason, Reason::EncoderJump);
+  const telemetry::Finding v = supervisor_.check_reading(0.5, state_, reference_);
+  EXPECT_EQ(v.reason, telemetry::Reason::EncoderJump);
   EXPECT_EQ(v.joint, 3);
 }
 
 TEST_F(SupervisorChecks, SeesAReadingThatStopsMovingWhileItsVelocitySaysItMoves) {
   state_.velocity[1] = 0.5;  // 1 mrad a cycle, yet the position stays put
-  Finding v;
+  telemetry::Finding v;
   int cycles = 0;
   while (v.ok() && cycles < 100) {
     v = supervisor_.check_reading(0.5, state_, reference_);
     ++cycles;
   }
-  EXPECT_EQ(v.reason, Reason::FrozenSensor);
+  EXPECT_EQ(v.reason, telemetry::Reason::FrozenSensor);
   EXPECT_EQ(cycles, 4);  // the first reading may repeat the start frame; then 3 x 1 mrad
   // Dithering inside one count, with a velocity that changes sign, is not frozen.
   ASSERT_TRUE(supervisor_.check_start(state_).ok());
@@ -141,8 +141,8 @@ TEST_F(SupervisorChecks, SeesAReadingThatStopsMovingWhileItsVelocitySaysItMoves)
 TEST_F(SupervisorChecks, UsesTheEnvelopeAsAFaultDetectorOnlyAfterThePresetTime) {
   reference_.position[1] = 0.05;  // lambda(1 s) = 0.031 rad; before T_p the law's barrier governs
   EXPECT_TRUE(supervisor_.check_reading(0.5, state_, reference_).ok());
-  const Finding v = supervisor_.check_reading(1.0, state_, reference_);
-  EXPECT_EQ(v.reason, Reason::EnvelopeExit);
+  const telemetry::Finding v = supervisor_.check_reading(1.0, state_, reference_);
+  EXPECT_EQ(v.reason, telemetry::Reason::EnvelopeExit);
   EXPECT_EQ(v.joint, 1);
   EXPECT_NEAR(v.value, 0.05, 1e-12);
   EXPECT_NEAR(v.limit, 0.195 * std::exp(-2.0) + 0.005, 1e-12);
@@ -150,9 +150,9 @@ TEST_F(SupervisorChecks, UsesTheEnvelopeAsAFaultDetectorOnlyAfterThePresetTime) 
 
 TEST_F(SupervisorChecks, RefusesNonFiniteReadingsAndCommands) {
   state_.velocity[0] = std::numeric_limits<double>::infinity();
-  EXPECT_EQ(supervisor_.check_reading(0.5, state_, reference_).reason, Reason::NonFiniteState);
+  EXPECT_EQ(supervisor_.check_reading(0.5, state_, reference_).reason, telemetry::Reason::NonFiniteState);
   torque_[2] = std::nan("");
-  EXPECT_EQ(supervisor_.check_command(torque_).reason, Reason::NonFiniteCommand);
+  EXPECT_EQ(supervisor_.check_command(torque_).reason, telemetry::Reason::NonFiniteCommand);
 }
 
 TEST_F(SupervisorChecks, ClampsTorqueToTheInstantaneousRating) {
@@ -176,25 +176,25 @@ TEST_F(SupervisorChecks, AMotorAboveFiftyDegreesIsAFault) {
   a.temperature_c[3] = 50.0;
   EXPECT_TRUE(supervisor_.check_actuators(a).ok()) << "at the limit, not above it";
   a.temperature_c[3] = 50.2;
-  const Finding v = supervisor_.check_actuators(a);
-  EXPECT_EQ(v.reason, Reason::MotorOverTemperature);
+  const telemetry::Finding v = supervisor_.check_actuators(a);
+  EXPECT_EQ(v.reason, telemetry::Reason::MotorOverTemperature);
   EXPECT_EQ(v.joint, 3);
   EXPECT_DOUBLE_EQ(v.limit, 50.0);
   a.temperature_c[3] = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(supervisor_.check_actuators(a).reason, Reason::NonFiniteState);
+  EXPECT_EQ(supervisor_.check_actuators(a).reason, telemetry::Reason::NonFiniteState);
 }
 
 TEST_F(SupervisorChecks, AllowsTheInstantaneousCurrentForATenthOfASecondOnly) {
   // Q2's rating: 21.2 N m / 2.409 N m/A = 8.8 A; a current of either sign above it.
   hal::ActuatorReadings a = quiet_motors();
   int cycles = 0;
-  Finding v;
+  telemetry::Finding v;
   while (v.ok() && cycles < 1000) {
     a.current_a[1] = cycles % 2 == 0 ? 9.0 : -9.0;
     v = supervisor_.check_actuators(a);
     ++cycles;
   }
-  EXPECT_EQ(v.reason, Reason::CurrentOverload);
+  EXPECT_EQ(v.reason, telemetry::Reason::CurrentOverload);
   EXPECT_EQ(v.joint, 1);
   EXPECT_EQ(cycles, 51);  // 50 cycles are 0.1 s: the 51st is beyond it
   // Below the rating resets the allowance; at 8.7 A it never trips.
@@ -206,13 +206,13 @@ TEST_F(SupervisorChecks, AllowsTheInstantaneousCurrentForATenthOfASecondOnly) {
 
 TEST_F(SupervisorChecks, AllowsTheInstantaneousRatingForATenthOfASecondOnly) {
   int cycles = 0;
-  Finding v;
+  telemetry::Finding v;
   while (v.ok() && cycles < 1000) {
     torque_ << 0.0, 10.0, 0.0, 0.0;  // above Q2's continuous 5.3 N m
     v = supervisor_.check_command(torque_);
     ++cycles;
   }
-  EXPECT_EQ(v.reason, Reason::TorqueOverload);
+  EXPECT_EQ(v.reason, telemetry::Reason::TorqueOverload);
   EXPECT_EQ(v.joint, 1);
   EXPECT_EQ(cycles, 51);  // 50 cycles are 0.1 s: the 51st is beyond it
   // A cycle below the continuous rating resets the allowance.
@@ -226,13 +226,13 @@ TEST_F(SupervisorChecks, TheFirstReadingMayRepeatTheStartUpFrame) {
   state_.velocity[1] = 2.0;  // 4 mrad a cycle: two repeats would be frozen
   ASSERT_TRUE(supervisor_.check_start(state_).ok());
   EXPECT_TRUE(supervisor_.check_reading(0.0, state_, reference_).ok());
-  EXPECT_EQ(supervisor_.check_reading(0.002, state_, reference_).reason, Reason::FrozenSensor);
+  EXPECT_EQ(supervisor_.check_reading(0.002, state_, reference_).reason, telemetry::Reason::FrozenSensor);
 }
 
 TEST_F(SupervisorChecks, AtStartRequiresVelocityBelowC2) {
   state_.velocity[2] = 2.5;
-  EXPECT_EQ(supervisor_.check_start(state_).reason, Reason::StartVelocity);
+  EXPECT_EQ(supervisor_.check_start(state_).reason, telemetry::Reason::StartVelocity);
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

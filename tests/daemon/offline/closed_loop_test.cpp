@@ -9,7 +9,7 @@
 #include "test_paths.hpp"
 #include "torque_recorder.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::offline {
 namespace {
 
 config::Scenario scenario(const std::string& name) {
@@ -43,14 +43,14 @@ TEST(ClosedLoop, SampledAt500HzThePaperGainsHitTheVelocityBarrierInS1AndReportIt
   s.telemetry_decimation = 1;
   std::unique_ptr<test::TorqueRecorder> written;
   SimulationOptions options;
-  options.supervisor = SupervisorMode::Observe;
+  options.supervisor = loop::SupervisorMode::Observe;
   options.hardware = [&](hal::JointHardware& backend) -> hal::JointHardware& {
     written = std::make_unique<test::TorqueRecorder>(backend);
     return *written;
   };
   const SimulationResult r = run_simulation(s, options);
   ASSERT_TRUE(r.fault.has_value());
-  EXPECT_EQ(r.fault->finding.reason, Reason::VelocityBarrier);
+  EXPECT_EQ(r.fault->finding.reason, telemetry::Reason::VelocityBarrier);
   EXPECT_EQ(r.fault->finding.joint, 2);
   EXPECT_LT(r.fault->t_s, 0.5);
   EXPECT_EQ(written->non_finite, 0) << "every torque written was finite";
@@ -82,4 +82,4 @@ TEST(ClosedLoop, RunsAreDeterministicForASeed) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::offline

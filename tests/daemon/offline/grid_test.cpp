@@ -12,7 +12,7 @@
 #include "randomizer.hpp"
 #include "test_paths.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::offline {
 namespace {
 
 // `count` points of the grid q2, q3 in {-0.5, ..., 0.5} (all 121 at most), drawn without
@@ -42,7 +42,7 @@ void expect_every_point_holds(const std::string& scenario_file, std::size_t coun
     all.back().index = static_cast<long>(scenarios.size());
     scenarios.push_back(one.front());
   }
-  run_expanded(all, scenarios, SupervisorMode::Enforce,
+  run_expanded(all, scenarios, loop::SupervisorMode::Enforce,
                static_cast<int>(std::max(1U, std::thread::hardware_concurrency())), nullptr);
   for (const SweepRun& r : all) {
     EXPECT_TRUE(r.passed()) << scenario_file << " from q2 = " << r.initial_q[1] << ", q3 = " << r.initial_q[2]
@@ -89,4 +89,4 @@ TEST_P(FineReproduction, PaperScenarioStaysInsideTheEnvelopeAfterTp) {
 INSTANTIATE_TEST_SUITE_P(PaperSimulation, FineReproduction, ::testing::Values("paper_sim_s1", "paper_sim_s3"));
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::offline

@@ -7,7 +7,7 @@
 #include "qarm/config/config_error.hpp"
 #include "test_paths.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::offline {
 namespace {
 
 TEST(Sweep, ParsesRangesInclusiveOfTheEnd) {
@@ -72,7 +72,7 @@ TEST(Sweep, WritesARowPerRunAndCountsFailures) {
   EXPECT_TRUE(runs[0].passed());
   EXPECT_FALSE(runs[1].passed());
   ASSERT_TRUE(runs[1].result.fault.has_value());
-  EXPECT_EQ(runs[1].result.fault->finding.reason, Reason::PositionBarrier);
+  EXPECT_EQ(runs[1].result.fault->finding.reason, telemetry::Reason::PositionBarrier);
   const std::string row = sweep_csv_row(runs[1]);
   EXPECT_NE(row.find(",0,0,3,position_barrier"), std::string::npos) << row;  // not passed, t = 0, Q3
   const std::string header = sweep_csv_header(4);
@@ -111,4 +111,4 @@ TEST(Sweep, TakesPlantOptionsAsAxes) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::offline

@@ -11,7 +11,7 @@
 
 #include "randomizer.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::protocol {
 namespace {
 
 using nlohmann::json;
@@ -131,4 +131,4 @@ TEST(CommandProtocol, CommandNamesAreReadBack) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::protocol

@@ -29,7 +29,7 @@
 #include "service_fixture.hpp"
 #include "test_paths.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 using nlohmann::json;
@@ -99,7 +99,7 @@ TEST(CommandSocket, StartHoldResumeStopAndStartAgain) {
 
   const DaemonResult r = s.finish();
   EXPECT_EQ(r.exit_code, kExitOk);
-  EXPECT_EQ(r.state, SupervisorState::Ready);
+  EXPECT_EQ(r.state, loop::SupervisorState::Ready);
   const auto dir = std::filesystem::path(s.config.telemetry.directory);
   const auto first = csv_rows((dir / "telemetry-0001.csv").string());
   const auto second = csv_rows((dir / "telemetry-0002.csv").string());
@@ -263,7 +263,7 @@ TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
   const json before = s.status([](const json& x) { return x.value("t", 0.0) > 0.2; });
   const std::string path = s.config.commands.socket_path;
   {
-    daemon::CommandClient c(path, test::kReplyTimeoutS);
+    protocol::CommandClient c(path, test::kReplyTimeoutS);
     ASSERT_TRUE(c.send("not json\n"));
     EXPECT_NE(c.read_line().value_or("").find("not JSON"), std::string::npos);
     ASSERT_TRUE(c.send("{\"cmd\": \"fly\", \"id\": 7}\n"));
@@ -278,25 +278,25 @@ TEST(CommandSocket, BadClientsGetAnErrorAndTheLoopRunsOn) {
     EXPECT_EQ(fine["id"], "a");
   }
   {
-    daemon::CommandClient c(path, test::kReplyTimeoutS);
+    protocol::CommandClient c(path, test::kReplyTimeoutS);
     ASSERT_TRUE(c.send(std::string(5000, 'a')));
     EXPECT_NE(c.read_line().value_or("").find("longer than 4096 bytes"), std::string::npos);
     EXPECT_TRUE(c.peer_closed());
   }
   {
-    daemon::CommandClient c(path, test::kReplyTimeoutS);
+    protocol::CommandClient c(path, test::kReplyTimeoutS);
     ASSERT_TRUE(c.send("{\"cmd\":"));
     EXPECT_NE(c.read_line().value_or("").find("not whole (no newline)"), std::string::npos);
     EXPECT_TRUE(c.peer_closed());
   }
   {
-    daemon::CommandClient c(path, test::kReplyTimeoutS);
+    protocol::CommandClient c(path, test::kReplyTimeoutS);
     EXPECT_NE(c.read_line().value_or("").find("no request"), std::string::npos);
     EXPECT_TRUE(c.peer_closed());
   }
   for (int k = 0; k < 20; ++k) {
     // Gone at once: with a tail asked for, a status unread, or a half-sent request.
-    daemon::CommandClient c(path, test::kReplyTimeoutS);
+    protocol::CommandClient c(path, test::kReplyTimeoutS);
     c.send(k % 3 == 0   ? "{\"cmd\":\"tail\",\"rate_hz\":50}\n"
            : k % 3 == 1 ? "{\"cmd\":\"status\"}\n"
                         : "{\"cmd\":\"st");
@@ -318,11 +318,11 @@ TEST(CommandSocket, TooManyClientsAreTurnedAway) {
   config::DaemonConfig c = service_config();
   c.commands.max_clients = 2;
   Service s(c);
-  daemon::CommandClient a(c.commands.socket_path, test::kReplyTimeoutS),
+  protocol::CommandClient a(c.commands.socket_path, test::kReplyTimeoutS),
       b(c.commands.socket_path, test::kReplyTimeoutS);
   ASSERT_TRUE(a.request({{"cmd", "status"}}).value("ok", false));
   ASSERT_TRUE(b.request({{"cmd", "status"}}).value("ok", false));
-  daemon::CommandClient third(c.commands.socket_path, test::kReplyTimeoutS);
+  protocol::CommandClient third(c.commands.socket_path, test::kReplyTimeoutS);
   EXPECT_NE(third.read_line().value_or("").find("too many clients"), std::string::npos);
   a.close();
   const json later = test::wait_for_status(c.commands.socket_path, [](const json&) { return true; });
@@ -337,7 +337,7 @@ TEST(CommandSocket, TricklingClientsAreClosedWithinTheRequestTimeout) {
   c.commands.request_timeout_s = 0.3;
   c.commands.client_idle_timeout_s = 0.6;
   Service s(c);
-  daemon::CommandClient trickle(c.commands.socket_path, test::kReplyTimeoutS),
+  protocol::CommandClient trickle(c.commands.socket_path, test::kReplyTimeoutS),
       blank(c.commands.socket_path, test::kReplyTimeoutS);
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
   bool trickle_open = true, blank_open = true;
@@ -376,10 +376,10 @@ TEST(CommandSocket, GroupMembersCannotLockOutRootFromTheLastSlot) {
     if (::setgroups(0, nullptr) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0) _exit(2);
     char word = 0;
     if (::read(to_child[0], &word, 1) != 1) _exit(3);
-    std::vector<std::unique_ptr<daemon::CommandClient>> held;
+    std::vector<std::unique_ptr<protocol::CommandClient>> held;
     std::string report;
     for (int k = 0; k < 4; ++k) {
-      held.push_back(std::make_unique<daemon::CommandClient>(c.commands.socket_path, test::kReplyTimeoutS));
+      held.push_back(std::make_unique<protocol::CommandClient>(c.commands.socket_path, test::kReplyTimeoutS));
       report += held.back()->request({{"cmd", "status"}}).dump() + "\n";
     }
     [[maybe_unused]] const auto n = ::write(to_parent[1], report.data(), report.size());
@@ -405,15 +405,15 @@ TEST(CommandSocket, GroupMembersCannotLockOutRootFromTheLastSlot) {
     EXPECT_NE(report.find("the last slot is kept for root and qarmd's user"), std::string::npos) << report;
     EXPECT_NE(report.find("\"ok\":true"), std::string::npos) << report;
     // Root takes the last slot, then pushes out the group member idle longest.
-    daemon::CommandClient root_a(c.commands.socket_path, test::kReplyTimeoutS);
+    protocol::CommandClient root_a(c.commands.socket_path, test::kReplyTimeoutS);
     EXPECT_TRUE(root_a.request({{"cmd", "status"}}).value("ok", false));
-    daemon::CommandClient root_b(c.commands.socket_path, test::kReplyTimeoutS);
+    protocol::CommandClient root_b(c.commands.socket_path, test::kReplyTimeoutS);
     EXPECT_TRUE(root_b.request({{"cmd", "stop"}}).contains("ok"));
     EXPECT_EQ(s.daemon.command_counters().evicted, 1);
     [[maybe_unused]] const auto done = ::write(to_child[1], "x", 1);
     // Tail streams: two at once by default, whoever asks.
     root_a.close();
-    daemon::CommandClient t1(c.commands.socket_path, test::kReplyTimeoutS),
+    protocol::CommandClient t1(c.commands.socket_path, test::kReplyTimeoutS),
         t2(c.commands.socket_path, test::kReplyTimeoutS);
     ASSERT_TRUE(t1.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("ok", false));
     ASSERT_TRUE(t2.request({{"cmd", "tail"}, {"rate_hz", 0.1}}).value("ok", false));
@@ -453,7 +453,7 @@ TEST(CommandSocket, AClientStringWithANewlineIsLoggedEscaped) {
 TEST(CommandSocket, TailStreamsTheLoopsStatus) {
   Service s(service_config());
   ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
-  daemon::CommandClient c(s.config.commands.socket_path, test::kReplyTimeoutS);
+  protocol::CommandClient c(s.config.commands.socket_path, test::kReplyTimeoutS);
   const json first = c.request({{"cmd", "tail"}, {"rate_hz", 50}});
   ASSERT_TRUE(first.value("ok", false)) << first.dump();
   long last_cycle = -1;
@@ -464,7 +464,7 @@ TEST(CommandSocket, TailStreamsTheLoopsStatus) {
     EXPECT_GT(line["cycle"].get<long>(), last_cycle);
     last_cycle = line["cycle"].get<long>();
   }
-  daemon::CommandClient bad(s.config.commands.socket_path, test::kReplyTimeoutS);
+  protocol::CommandClient bad(s.config.commands.socket_path, test::kReplyTimeoutS);
   EXPECT_NE(bad.request({{"cmd", "tail"}, {"rate_hz", 500}}).value("error", std::string()).find("between 0.1 and 50"),
             std::string::npos);
 }
@@ -491,7 +491,7 @@ TEST(CommandSocket, OnlyRootAndTheGroupGetIn) {
       ::close(pipe_fds[0]);
       if (::setgroups(supplementary.size(), supplementary.data()) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0)
         _exit(2);
-      daemon::CommandClient client(c.commands.socket_path, test::kReplyTimeoutS);
+      protocol::CommandClient client(c.commands.socket_path, test::kReplyTimeoutS);
       const std::string reply = client.request({{"cmd", "status"}}).dump();
       [[maybe_unused]] const auto n = ::write(pipe_fds[1], reply.data(), reply.size());
       _exit(0);
@@ -522,8 +522,8 @@ TEST(CommandSocket, OnlyRootAndTheGroupGetIn) {
 TEST(CommandSocket, ASecondQarmdOnTheSameSocketIsRefused) {
   Service first(service_config());
   config::DaemonConfig c = service_config();
-  VirtualClock clock;
-  SimulatedBackend backend(c.scenario, clock);
+  loop::VirtualClock clock;
+  backends::SimulatedBackend backend(c.scenario, clock);
   Daemon second(c, backend, clock, &backend, test::quiet_options(c));
   try {
     second.start();
@@ -548,4 +548,4 @@ TEST(CommandSocket, AStaleSocketFileIsReplaced) {
   EXPECT_TRUE(s.ask({{"cmd", "status"}}).value("ok", false));
 }
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -31,7 +31,7 @@
 #include "test_paths.hpp"
 #include "waypoint_files.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 using nlohmann::json;
@@ -61,10 +61,10 @@ class RequestsRead {
 };
 
 std::string start_line(const std::string& trajectory) {
-  Request r;
-  r.kind = Request::Kind::Start;
+  protocol::Request r;
+  r.kind = protocol::Request::Kind::Start;
   r.path = trajectory;
-  return request_line(r);
+  return protocol::request_line(r);
 }
 
 // Probe 8a: seven operators each ask to start a file of 20,000 waypoints (0.87 MB) while the arm
@@ -80,9 +80,9 @@ TEST(CommandSurface, SevenLoadersCannotKeepRootsStopWaiting) {
   ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
   s.status([](const json& x) { return x.value("t", 0.0) > 0.2; });
   RequestsRead read(s);
-  std::vector<std::unique_ptr<CommandClient>> loaders;
+  std::vector<std::unique_ptr<protocol::CommandClient>> loaders;
   for (int k = 0; k < 7; ++k) {
-    loaders.push_back(std::make_unique<CommandClient>(s.config.commands.socket_path, 60.0));
+    loaders.push_back(std::make_unique<protocol::CommandClient>(s.config.commands.socket_path, 60.0));
     ASSERT_TRUE(loaders.back()->send(start_line(big)));
   }
   ASSERT_TRUE(read.wait_for(7)) << "the seven starts were read";
@@ -112,11 +112,11 @@ TEST(CommandSurface, ARequestWholeBeforeTheEndOfItsInputIsCarriedOut) {
   ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
   s.status([](const json& x) { return x.value("t", 0.0) > 0.2; });
   RequestsRead read(s);
-  CommandClient loader(s.config.commands.socket_path, 60.0);
+  protocol::CommandClient loader(s.config.commands.socket_path, 60.0);
   ASSERT_TRUE(loader.send(start_line(big)));
   ASSERT_TRUE(read.wait_for(1));
   {
-    CommandClient c(s.config.commands.socket_path, test::kReplyTimeoutS);
+    protocol::CommandClient c(s.config.commands.socket_path, test::kReplyTimeoutS);
     ASSERT_TRUE(c.send("{\"cmd\":\"stop\",\"id\":\"half\"}\n"));
     ASSERT_TRUE(c.finish_sending());
     const json reply = json::parse(c.read_line().value_or("{}"));
@@ -126,7 +126,7 @@ TEST(CommandSurface, ARequestWholeBeforeTheEndOfItsInputIsCarriedOut) {
   }
   s.status([](const json& x) { return x.value("state", "") == "ready"; });
   {
-    CommandClient c(s.config.commands.socket_path, test::kReplyTimeoutS);
+    protocol::CommandClient c(s.config.commands.socket_path, test::kReplyTimeoutS);
     ASSERT_TRUE(c.send("{\"cmd\":\"status\",\"id\":1}\n{\"cmd\":\"start\",\"id\":2}\n{\"cmd\":\"stats\",\"id\":3}\n"));
     ASSERT_TRUE(c.finish_sending());
     for (int id = 1; id <= 3; ++id) {
@@ -138,7 +138,7 @@ TEST(CommandSurface, ARequestWholeBeforeTheEndOfItsInputIsCarriedOut) {
   }
   s.status([](const json& x) { return x.value("state", "") == "running"; });
   {
-    CommandClient c(s.config.commands.socket_path, test::kReplyTimeoutS);
+    protocol::CommandClient c(s.config.commands.socket_path, test::kReplyTimeoutS);
     ASSERT_TRUE(c.send("{\"cmd\":\"stop\"}\n"));
     c.close();
   }
@@ -449,4 +449,4 @@ TEST(FileLoader, RunsOneWorkAtATimeAndACancelledOneSeesItsStopToken) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -31,7 +31,7 @@
 #include "qarm/sim_backend/qflex_device_emulator.hpp"
 #include "test_paths.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 using nlohmann::json;
@@ -141,10 +141,10 @@ Row plant_row(const char* name, InjectedFault fault, long at, int joint, double 
               long max_detection) {
   Row row{name, "fault", reason, max_detection};
   const config::DaemonConfig c = matrix_config(20.0);
-  VirtualClock clock;
+  loop::VirtualClock clock;
   std::unique_ptr<test::FaultInjectingHardware> injector;
   std::unique_ptr<Recorder> recorder;
-  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
+  const DaemonResult r = test::run_daemon(c, clock, [&](backends::SimulatedBackend& backend) -> hal::JointHardware& {
     injector = std::make_unique<test::FaultInjectingHardware>(backend, fault, at, joint, size);
     recorder = std::make_unique<Recorder>(*injector, at, nullptr);
     return *recorder;
@@ -160,7 +160,7 @@ Row usb_row(const char* name, const std::function<void(sim::QflexDeviceEmulator&
   Row row{name, "fault", reason, max_detection};
   config::DaemonConfig c = matrix_config(4.0);
   c.safety.hal_error_cycles = 3;
-  VirtualClock clock;
+  loop::VirtualClock clock;
   sim::SimulatedPlant plant(c.scenario.robot, c.scenario.plant, c.scenario.initial);
   sim::QflexDeviceEmulator device(plant, c.scenario.robot);
   sim::InProcessTransport transport(device, [&clock] { return clock.now_ns() / 1000; });
@@ -186,7 +186,7 @@ Row hil_row(const char* name, const std::string& fault, const char* reason, long
   Row row{name, "fault", reason, max_detection};
   const config::DaemonConfig c = test::hil_daemon_config(4.0);
   test::FakeHilBoard board(c, "0,0.3,0.3,0");
-  VirtualClock clock;
+  loop::VirtualClock clock;
   Recorder recorder(*board.driver, kInjectAt, [&] {
     if (board.control.inject(fault.c_str()) != 0) row.note = "UNEXPECTED: the fake refused " + fault + "; ";
   });
@@ -209,7 +209,7 @@ Row overrun_row() {
   const config::DaemonConfig c = matrix_config(20.0);
   test::LateClock clock({kInjectAt, kInjectAt + 1, kInjectAt + 2}, 3'000'000);
   std::unique_ptr<Recorder> recorder;
-  const DaemonResult r = test::run_daemon(c, clock, [&](SimulatedBackend& backend) -> hal::JointHardware& {
+  const DaemonResult r = test::run_daemon(c, clock, [&](backends::SimulatedBackend& backend) -> hal::JointHardware& {
     recorder = std::make_unique<Recorder>(backend, kInjectAt, nullptr);
     return *recorder;
   });
@@ -226,8 +226,8 @@ Row bad_reload_row() {
   Row row{"bad gain reload (Bd = 0.5)", "ready", "", 0};
   config::DaemonConfig c = matrix_config(8.0);
   c.commands.socket_path = (test::scratch_directory() / "qarmd.sock").string();
-  VirtualClock clock;
-  SimulatedBackend backend(c.scenario, clock);
+  loop::VirtualClock clock;
+  backends::SimulatedBackend backend(c.scenario, clock);
   Recorder recorder(backend, kInjectAt, nullptr);
   Daemon d(c, recorder, clock, &backend, test::quiet_options(c));
   d.start();
@@ -396,4 +396,4 @@ TEST(FaultMatrix, EveryFaultEndsSafeWithCompleteTelemetry) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

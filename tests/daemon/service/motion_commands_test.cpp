@@ -19,7 +19,7 @@
 #include "service_fixture.hpp"
 #include "test_paths.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 using nlohmann::json;
@@ -379,7 +379,7 @@ TEST(MotionCommands, TorqueOffDuringARecoveryLeavesTheHardwareToIt) {
   client.join();
   EXPECT_TRUE(finished) << "the torque-off request ends the loop";
   EXPECT_EQ(touched, 0) << "the loop called the hardware while the command thread recovered it";
-  EXPECT_EQ(s.finish().state, SupervisorState::Fault);
+  EXPECT_EQ(s.finish().state, loop::SupervisorState::Fault);
 }
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

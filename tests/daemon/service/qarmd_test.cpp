@@ -18,7 +18,7 @@
 #include "qarm/hal/qflex_driver.hpp"
 #include "qarm/sim_backend/in_process_transport.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 using test::FaultInjectingHardware;
@@ -29,7 +29,7 @@ using test::InjectedFault;
 // this catches the two files drifting apart and anything the daemon around the loop changes.
 TEST(Qarmd, SixtySecondsOfS1GiveTheSameSummaryAsQarmSim) {
   const config::DaemonConfig c = test::daemon_config(60.0);
-  VirtualClock clock;
+  loop::VirtualClock clock;
   const DaemonResult r = test::run_daemon(c, clock);
   EXPECT_EQ(r.exit_code, kExitOk) << r.error;
   EXPECT_FALSE(r.fault);
@@ -40,8 +40,9 @@ TEST(Qarmd, SixtySecondsOfS1GiveTheSameSummaryAsQarmSim) {
 
   // qarm-sim on the scenario file that describes the same run.
   const config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_sim_500hz.yaml"));
-  const SimulationResult sim = run_simulation(s);
-  const nlohmann::json expected = summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
+  const offline::SimulationResult sim = offline::run_simulation(s);
+  const nlohmann::json expected =
+      telemetry::summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
   for (const char* key : {"joints", "fault", "cycles", "samples", "sim_seconds"}) {
     EXPECT_EQ(r.summary[key], expected[key]) << key;
   }
@@ -93,8 +94,9 @@ TEST(Qarmd, QarmSimGivesTheFiguresOfTheRunnerItReplaced) {
   gains = test::replace_first(gains, "K2: [50, 150, 150, 50]", "K2: [1, 150, 150, 1]");
   gains = test::replace_first(gains, "h_u: 5.0", "envelope_start: fixed\n  h_u: 5.0");
   config::use_gains(s, test::write_file("qarm_sim_500hz_then.yaml", gains));
-  const SimulationResult sim = run_simulation(s);
-  const nlohmann::json now = summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
+  const offline::SimulationResult sim = offline::run_simulation(s);
+  const nlohmann::json now =
+      telemetry::summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
   std::ifstream in(test::source_path("tests/daemon/golden/qarm_sim_500hz_summary.json"));
   const nlohmann::json before = nlohmann::json::parse(in, nullptr, false);
   ASSERT_TRUE(before.is_object());
@@ -123,20 +125,20 @@ TEST(Qarmd, AnyStartInsideTheLimitsHoldsOrIsRefusedBeforeTorque) {
     s.duration_s = 20.0;
     for (int i = 0; i < 4; ++i) s.initial.position[i] = start.q[static_cast<std::size_t>(i)];
     SCOPED_TRACE(testing::Message() << "q0 = " << s.initial.position.transpose());
-    const SimulationResult r = run_simulation(s);
-    ASSERT_EQ(r.start_refused.ok(), start.accepted) << describe(r.start_refused);
+    const offline::SimulationResult r = offline::run_simulation(s);
+    ASSERT_EQ(r.start_refused.ok(), start.accepted) << telemetry::describe(r.start_refused);
     if (!start.accepted) {
-      EXPECT_EQ(r.start_refused.reason, Reason::StartNoAccelerationRoom);
+      EXPECT_EQ(r.start_refused.reason, telemetry::Reason::StartNoAccelerationRoom);
       EXPECT_EQ(r.start_refused.joint, 1);
       EXPECT_EQ(r.cycles, 0) << "a refused start runs no cycle";
       continue;
     }
-    EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
+    EXPECT_FALSE(r.fault) << telemetry::describe(r.fault->finding) << " at t = " << r.fault->t_s;
     EXPECT_EQ(r.cycles, 10000);
     EXPECT_LT(r.envelope_start["preset_time_s"].get<double>(), 15.0)
         << "T_p must leave time after it to judge the envelope";
     for (std::size_t i = 0; i < r.joints.size(); ++i) {
-      const JointStatistics& j = r.joints[i];
+      const telemetry::JointStatistics& j = r.joints[i];
       EXPECT_GT(j.samples_after_tp, 0) << "joint " << i + 1;
       EXPECT_EQ(j.envelope_violations_after_tp + j.true_envelope_violations_after_tp, 0) << "joint " << i + 1;
       EXPECT_EQ(j.velocity_bound_violations + j.true_velocity_bound_violations, 0) << "joint " << i + 1;
@@ -153,15 +155,15 @@ TEST(Qarmd, ThePaperExperimentGainsHoldOnTheHardwareScenarioOnlyWithTheDemandCap
     config::Scenario s = config::load_scenario(test::source_path("config/scenarios/qarm_hw.yaml"));
     config::use_gains(s, test::source_path(std::string("config/gains/") + gains + ".yaml"));
     s.duration_s = 8.0;
-    const SimulationResult r = run_simulation(s);
-    ASSERT_TRUE(r.start_refused.ok()) << describe(r.start_refused);
+    const offline::SimulationResult r = offline::run_simulation(s);
+    ASSERT_TRUE(r.start_refused.ok()) << telemetry::describe(r.start_refused);
     if (std::string(gains) == "paper_experiment") {
       ASSERT_TRUE(r.fault.has_value());
       EXPECT_LT(r.fault->t_s, 0.05);
       EXPECT_EQ(r.fault->finding.joint, 2);
       continue;
     }
-    EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
+    EXPECT_FALSE(r.fault) << telemetry::describe(r.fault->finding) << " at t = " << r.fault->t_s;
     for (std::size_t i = 1; i < 3; ++i) {
       EXPECT_EQ(r.joints[i].envelope_violations_after_tp, 0);
       EXPECT_LT(r.joints[i].max_error_ratio_after_tp, 0.1);
@@ -184,15 +186,15 @@ TEST(Qarmd, TheWristClosesALargeStartUnderDelayAndExtraFrictionWithTheFrictionAt
     s.controller.ppc.friction_velocity = at;
     s.initial.position = Eigen::Vector4d(2.8, 0.3, 1.2, 2.6);
     s.duration_s = 12.0;
-    const SimulationResult r = run_simulation(s);
-    ASSERT_TRUE(r.start_refused.ok()) << describe(r.start_refused);
+    const offline::SimulationResult r = offline::run_simulation(s);
+    ASSERT_TRUE(r.start_refused.ok()) << telemetry::describe(r.start_refused);
     if (at == controller::FrictionVelocity::Reference) {
       ASSERT_TRUE(r.fault.has_value());
       EXPECT_EQ(r.fault->finding.joint, 3);
       EXPECT_LT(r.fault->t_s, 3.0);
       continue;
     }
-    EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
+    EXPECT_FALSE(r.fault) << telemetry::describe(r.fault->finding) << " at t = " << r.fault->t_s;
     for (const auto& j : r.joints) {
       EXPECT_EQ(j.velocity_bound_violations, 0);
       EXPECT_EQ(j.true_velocity_bound_violations, 0);
@@ -219,13 +221,13 @@ TEST(Qarmd, ASlewedVelocityDemandKeepsTheWristInsideItsBoundBehindTheServosLag) 
     s.controller.ppc.velocity_demand_rate_rad_s2 = rate;
     s.initial.position = Eigen::Vector4d(0.3, 0.4, 0.4, 0.3);
     s.duration_s = 6.0;
-    const SimulationResult r = run_simulation(s);
-    ASSERT_TRUE(r.start_refused.ok()) << describe(r.start_refused);
+    const offline::SimulationResult r = offline::run_simulation(s);
+    ASSERT_TRUE(r.start_refused.ok()) << telemetry::describe(r.start_refused);
     if (rate == 0.0) {
       EXPECT_GT(r.joints[3].peak_abs_velocity, r.joints[3].velocity_bound) << "the step of demand overshoots";
       continue;
     }
-    EXPECT_FALSE(r.fault) << describe(r.fault->finding) << " at t = " << r.fault->t_s;
+    EXPECT_FALSE(r.fault) << telemetry::describe(r.fault->finding) << " at t = " << r.fault->t_s;
     for (const auto& j : r.joints) {
       EXPECT_EQ(j.velocity_bound_violations, 0);
       EXPECT_EQ(j.true_velocity_bound_violations, 0);
@@ -238,13 +240,13 @@ TEST(Qarmd, ASlewedVelocityDemandKeepsTheWristInsideItsBoundBehindTheServosLag) 
 TEST(Qarmd, ARefusedStartExitsSixBeforeAnyTorque) {
   config::DaemonConfig c = test::daemon_config(5.0);
   c.scenario.initial.position[0] = 2.9;  // Q1 2.9 rad from its reference: the 500 Hz envelope needs T_p of minutes
-  VirtualClock clock;
+  loop::VirtualClock clock;
   const DaemonResult r = test::run_daemon(c, clock);
   EXPECT_EQ(r.exit_code, kExitStartRefused);
   EXPECT_NE(r.error.find("joint 1: the initial error 2.9"), std::string::npos) << r.error;
   EXPECT_NE(r.error.find("needs T_p ="), std::string::npos) << r.error;
   EXPECT_FALSE(r.fault);
-  EXPECT_EQ(r.state, SupervisorState::Ready) << "the torque never went on";
+  EXPECT_EQ(r.state, loop::SupervisorState::Ready) << "the torque never went on";
   EXPECT_EQ(r.samples_written, 0);
 }
 
@@ -257,7 +259,7 @@ TEST(Qarmd, TheSupervisorLetsEveryGridCornerRun) {
       config::DaemonConfig c = test::daemon_config(20.0);
       c.scenario.initial.position[1] = q2;
       c.scenario.initial.position[2] = q3;
-      VirtualClock clock;
+      loop::VirtualClock clock;
       const DaemonResult r = test::run_daemon(c, clock);
       EXPECT_FALSE(r.fault) << r.summary["fault"].dump();
       EXPECT_EQ(r.cycles, 10000);
@@ -280,13 +282,13 @@ class InjectedFaults : public ::testing::TestWithParam<FaultCase> {};
 TEST_P(InjectedFaults, EndLatchedWithTorqueOffAndCompleteTelemetry) {
   const FaultCase& f = GetParam();
   const config::DaemonConfig c = test::daemon_config(20.0);
-  VirtualClock clock;
+  loop::VirtualClock clock;
   test::InjectedRun run = test::run_with_fault(c, clock, f.fault, f.from_cycle, f.joint, f.size);
   const DaemonResult& r = run.result;
   FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault) << f.name;
   EXPECT_EQ(r.exit_code, kExitFault);
-  EXPECT_EQ(r.state, SupervisorState::Fault);
+  EXPECT_EQ(r.state, loop::SupervisorState::Fault);
   EXPECT_EQ(to_string(r.fault->finding.reason), f.reason);
   const long detected = std::lround(r.fault->t_s / c.scenario.period_s());
   EXPECT_GE(detected, f.from_cycle);
@@ -326,10 +328,10 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(Qarmd, NeverToleratesADeviceFault) {
   config::DaemonConfig c = test::daemon_config(20.0);
   c.safety.hal_error_cycles = 3;  // for timeouts and bad frames, not for a device fault
-  VirtualClock clock;
+  loop::VirtualClock clock;
   test::InjectedRun run = test::run_with_fault(c, clock, InjectedFault::DeviceFault, 1000, -1, 0.0);
   ASSERT_TRUE(run.result.fault);
-  EXPECT_EQ(run.result.fault->finding.reason, Reason::HalDeviceFault);
+  EXPECT_EQ(run.result.fault->finding.reason, telemetry::Reason::HalDeviceFault);
   EXPECT_NEAR(run.result.fault->t_s, 1000 * c.scenario.period_s(), 1e-9);
   EXPECT_FALSE(run.hardware->enabled());
 }
@@ -337,12 +339,12 @@ TEST(Qarmd, NeverToleratesADeviceFault) {
 TEST(Qarmd, ToleratesFailedReadsUpToTheConfiguredCountThenFaults) {
   config::DaemonConfig c = test::daemon_config(20.0);
   c.safety.hal_error_cycles = 3;
-  VirtualClock clock;
+  loop::VirtualClock clock;
   test::InjectedRun run = test::run_with_fault(c, clock, InjectedFault::ReadTimeout, 1000, -1, 0.0);
   const DaemonResult& r = run.result;
   FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->finding.reason, Reason::HalTimeout);
+  EXPECT_EQ(r.fault->finding.reason, telemetry::Reason::HalTimeout);
   EXPECT_NEAR(r.fault->t_s, 1002 * c.scenario.period_s(), 1e-9);
   EXPECT_LT(injector->last_nonzero_write_cycle(), 1000);  // a stale reading runs no law
   EXPECT_EQ(test::telemetry_rows(c).size(), 1003u);
@@ -360,13 +362,13 @@ class StartUp : public ::testing::TestWithParam<StartUpCase> {};
 TEST_P(StartUp, ABadFirstReadingNeverEnablesTorque) {
   const StartUpCase& f = GetParam();
   const config::DaemonConfig c = test::daemon_config(5.0);
-  VirtualClock clock;
+  loop::VirtualClock clock;
   test::InjectedRun run = test::run_with_fault(c, clock, f.fault, -1, 1, f.size);
   const DaemonResult& r = run.result;
   FaultInjectingHardware* injector = run.hardware.get();
   ASSERT_TRUE(r.fault);
   EXPECT_EQ(to_string(r.fault->finding.reason), f.reason);
-  EXPECT_EQ(r.state, SupervisorState::Fault);
+  EXPECT_EQ(r.state, loop::SupervisorState::Fault);
   EXPECT_EQ(r.cycles, 0);
   EXPECT_EQ(injector->enable_calls(), 0);
   EXPECT_EQ(injector->last_nonzero_write_cycle(), -1);
@@ -405,10 +407,10 @@ TEST(Overruns, ConsecutiveOverrunsStopTheArm) {
   LateClock clock({1000, 1001, 1002}, 3'000'000);
   const DaemonResult r = test::run_daemon(c, clock);
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->finding.reason, Reason::OverrunConsecutive);
+  EXPECT_EQ(r.fault->finding.reason, telemetry::Reason::OverrunConsecutive);
   EXPECT_EQ(r.summary["overruns"]["count"], 3);
   EXPECT_EQ(r.summary["overruns"]["max_consecutive"], 3);
-  EXPECT_EQ(r.state, SupervisorState::Fault);
+  EXPECT_EQ(r.state, loop::SupervisorState::Fault);
 }
 
 TEST(Overruns, OneLongStallCountsAsTheOverrunsItSpans) {
@@ -416,7 +418,7 @@ TEST(Overruns, OneLongStallCountsAsTheOverrunsItSpans) {
   LateClock clock({1000}, 20'000'000);                      // 20 ms: ten periods
   const DaemonResult r = test::run_daemon(c, clock);
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->finding.reason, Reason::OverrunConsecutive);
+  EXPECT_EQ(r.fault->finding.reason, telemetry::Reason::OverrunConsecutive);
   EXPECT_EQ(r.summary["overruns"]["count"], 1);
 }
 
@@ -445,7 +447,7 @@ TEST(Overruns, ALongStallIsJudgedAtTheTimeItEnds) {
   LateClock clock({7500}, 17'000'000);
   const DaemonResult r = test::run_daemon(shipped, clock);
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->finding.reason, Reason::OverrunConsecutive);
+  EXPECT_EQ(r.fault->finding.reason, telemetry::Reason::OverrunConsecutive);
 }
 
 TEST(Overruns, TooManyWithinTheWindowStopTheArm) {
@@ -455,7 +457,7 @@ TEST(Overruns, TooManyWithinTheWindowStopTheArm) {
   LateClock clock(late, 3'000'000);
   const DaemonResult r = test::run_daemon(c, clock);
   ASSERT_TRUE(r.fault);
-  EXPECT_EQ(r.fault->finding.reason, Reason::OverrunWindow);
+  EXPECT_EQ(r.fault->finding.reason, telemetry::Reason::OverrunWindow);
   EXPECT_EQ(r.summary["overruns"]["count"], 10);
   EXPECT_EQ(r.summary["overruns"]["max_consecutive"], 1);
 }
@@ -472,7 +474,7 @@ TEST(Overruns, SpreadBeyondTheWindowAreTolerated) {
 
 TEST(Stop, DeceleratesAlongThePathHoldsThenTurnsTorqueOff) {
   const config::DaemonConfig c = test::daemon_config(3.0, false);  // stop: 0.5 s + 0.5 s
-  VirtualClock clock;
+  loop::VirtualClock clock;
   test::InjectedRun run = test::run_with_fault(c, clock, InjectedFault::None, 0, 0, 0.0);
   const DaemonResult& r = run.result;
   FaultInjectingHardware* probe = run.hardware.get();
@@ -527,7 +529,7 @@ TEST(Stop, TorqueOffRequestEndsAStopAtOnce) {
   c.safety.stop.hold_s = 60.0;
   test::RunningDaemon running(c);
   Daemon& d = running.daemon;
-  ASSERT_TRUE(test::wait_until([&] { return d.state() == SupervisorState::Stopping || d.finished(); }));
+  ASSERT_TRUE(test::wait_until([&] { return d.state() == loop::SupervisorState::Stopping || d.finished(); }));
   d.request_torque_off();
   const DaemonResult r = d.join();
   EXPECT_EQ(r.exit_code, kExitOk);
@@ -540,9 +542,9 @@ TEST(Stop, TorqueOffRequestEndsAStopAtOnce) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 // The loop driving the USB driver, which talks the protocol to the device emulator.
@@ -550,7 +552,7 @@ TEST(QarmdUsb, TenSecondsOfS2ThroughTheDriverAndTheDeviceEmulator) {
   config::DaemonConfig c = test::daemon_config(10.0);
   c.scenario.initial.position[1] = 0.1;  // S2
   c.scenario.initial.position[2] = 0.1;
-  VirtualClock clock;
+  loop::VirtualClock clock;
   sim::SimulatedPlant plant(c.scenario.robot, c.scenario.plant, c.scenario.initial);
   sim::QflexDeviceEmulator device(plant, c.scenario.robot);
   sim::InProcessTransport transport(device, [&clock] { return clock.now_ns() / 1000; });
@@ -573,4 +575,4 @@ TEST(QarmdUsb, TenSecondsOfS2ThroughTheDriverAndTheDeviceEmulator) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -32,7 +32,7 @@
 #include "test_paths.hpp"
 #include "wait_until.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 namespace {
 
 using nlohmann::json;
@@ -133,8 +133,8 @@ TEST(StreamLayout, ThePythonClientSpeaksTheSameLayout) {
   EXPECT_EQ(back.output, "holding 11 held 0.25\n");
 }
 
-StreamReference::Limits limits() {
-  StreamReference::Limits l;
+loop::StreamReference::Limits limits() {
+  loop::StreamReference::Limits l;
   l.position_min.fill(-1.0);
   l.position_max.fill(1.0);
   l.speed.fill(0.5);
@@ -161,37 +161,37 @@ stream::Setpoint setpoint(std::uint64_t sequence, double t_s, double q) {
 
 // Each check, each failing for its own reason; the reference keeps the last good setpoint.
 TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) {
-  StreamReference stream(limits());
-  EXPECT_EQ(stream.offer(setpoint(1, 0.0, 0.0), 0.0), StreamVerdict::NotStreaming);
+  loop::StreamReference stream(limits());
+  EXPECT_EQ(stream.offer(setpoint(1, 0.0, 0.0), 0.0), loop::StreamVerdict::NotStreaming);
   stream.begin(at_rest(0.2), 0.0);
   // The first: 0.0008 rad from the held 0.2 in one period is 0.4 rad/s, and 200 rad/s^2 from rest.
-  EXPECT_EQ(stream.offer(setpoint(1, 10.0, 0.2008), 0.0), StreamVerdict::Acceleration);
-  EXPECT_EQ(stream.offer(setpoint(1, 10.0, 0.2), 0.0), StreamVerdict::Accepted);
-  EXPECT_EQ(stream.offer(setpoint(1, 10.002, 0.2), 0.002), StreamVerdict::Stale);     // same sequence
-  EXPECT_EQ(stream.offer(setpoint(2, 10.0, 0.2), 0.002), StreamVerdict::Stale);       // same time
-  EXPECT_EQ(stream.offer(setpoint(2, 10.0005, 0.2), 0.002), StreamVerdict::TooFast);  // 0.5 ms on
+  EXPECT_EQ(stream.offer(setpoint(1, 10.0, 0.2008), 0.0), loop::StreamVerdict::Acceleration);
+  EXPECT_EQ(stream.offer(setpoint(1, 10.0, 0.2), 0.0), loop::StreamVerdict::Accepted);
+  EXPECT_EQ(stream.offer(setpoint(1, 10.002, 0.2), 0.002), loop::StreamVerdict::Stale);     // same sequence
+  EXPECT_EQ(stream.offer(setpoint(2, 10.0, 0.2), 0.002), loop::StreamVerdict::Stale);       // same time
+  EXPECT_EQ(stream.offer(setpoint(2, 10.0005, 0.2), 0.002), loop::StreamVerdict::TooFast);  // 0.5 ms on
   stream::Setpoint nan = setpoint(2, 10.002, 0.2);
   nan.q[2] = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(stream.offer(nan, 0.002), StreamVerdict::NonFinite);
+  EXPECT_EQ(stream.offer(nan, 0.002), loop::StreamVerdict::NonFinite);
   stream::Setpoint nan_velocity = setpoint(2, 10.002, 0.2);
   nan_velocity.flags = 1;  // a velocity given, one of it NaN: every comparison with it would pass
   nan_velocity.dq[1] = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(stream.offer(nan_velocity, 0.002), StreamVerdict::NonFinite);
-  EXPECT_EQ(stream.offer(setpoint(2, 10.002, 1.5), 0.002), StreamVerdict::OutsideLimits);
-  EXPECT_EQ(stream.offer(setpoint(2, 10.002, 0.21), 0.002), StreamVerdict::Jump);  // 10 mrad in a period
+  EXPECT_EQ(stream.offer(nan_velocity, 0.002), loop::StreamVerdict::NonFinite);
+  EXPECT_EQ(stream.offer(setpoint(2, 10.002, 1.5), 0.002), loop::StreamVerdict::OutsideLimits);
+  EXPECT_EQ(stream.offer(setpoint(2, 10.002, 0.21), 0.002), loop::StreamVerdict::Jump);  // 10 mrad in a period
   stream::Setpoint quick = setpoint(2, 10.002, 0.2);
   quick.flags = 1;  // a velocity given, above the 0.5 rad/s limit
   quick.dq.fill(0.6);
-  EXPECT_EQ(stream.offer(quick, 0.002), StreamVerdict::Velocity);
+  EXPECT_EQ(stream.offer(quick, 0.002), loop::StreamVerdict::Velocity);
   // A velocity given with the positions standing still: held to the acceleration limit all the same.
   quick.dq.fill(0.4);
-  EXPECT_EQ(stream.offer(quick, 0.002), StreamVerdict::Acceleration);
+  EXPECT_EQ(stream.offer(quick, 0.002), loop::StreamVerdict::Acceleration);
   // The client's clock may not stretch a jump: 0.1 rad 1000 s later by its clock is 0.002 s by the loop's.
-  EXPECT_EQ(stream.offer(setpoint(2, 1010.0, 0.3), 0.002), StreamVerdict::Jump);
+  EXPECT_EQ(stream.offer(setpoint(2, 1010.0, 0.3), 0.002), loop::StreamVerdict::Jump);
   stream::Setpoint given = setpoint(2, 10.002, 0.2);
   given.flags = 2;  // an acceleration given
   given.ddq.fill(3.0);
-  EXPECT_EQ(stream.offer(given, 0.002), StreamVerdict::Acceleration);
+  EXPECT_EQ(stream.offer(given, 0.002), loop::StreamVerdict::Acceleration);
   EXPECT_EQ(stream.rejected(), 12u);
   controller::ReferenceSample r = at_rest(0.0);
   EXPECT_FALSE(stream.evaluate(0.004, r));
@@ -199,20 +199,20 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
   EXPECT_EQ(stream.sequence(), 1u);
 
   // Near a limit, moving towards it: coasting 0.1 s and braking would pass it.
-  StreamReference edge(limits());
+  loop::StreamReference edge(limits());
   edge.begin(at_rest(0.95), 0.0);
-  EXPECT_EQ(edge.offer(setpoint(1, 0.0, 0.95), 0.0), StreamVerdict::Accepted);
+  EXPECT_EQ(edge.offer(setpoint(1, 0.0, 0.95), 0.0), loop::StreamVerdict::Accepted);
   stream::Setpoint fast = setpoint(2, 0.002, 0.95);
   fast.flags = 1;  // a velocity given
   fast.dq.fill(0.0018);
-  EXPECT_EQ(edge.offer(fast, 0.002), StreamVerdict::Accepted);
+  EXPECT_EQ(edge.offer(fast, 0.002), loop::StreamVerdict::Accepted);
   double v = 0.0018;
   double q = 0.95;
   double t = 0.002;
   std::uint64_t k = 3;
   // Speeding up at 0.9 rad/s^2 until it cannot stop in time.
-  StreamVerdict verdict = StreamVerdict::Accepted;
-  while (verdict == StreamVerdict::Accepted && k < 1000) {
+  loop::StreamVerdict verdict = loop::StreamVerdict::Accepted;
+  while (verdict == loop::StreamVerdict::Accepted && k < 1000) {
     t += 0.002;
     v += 0.9 * 0.002;
     q += v * 0.002;
@@ -221,7 +221,7 @@ TEST(StreamReference, RefusesEachBadSetpointForItsReasonAndKeepsTheLastGoodOne) 
     next.dq.fill(v);
     verdict = edge.offer(next, t);
   }
-  EXPECT_EQ(verdict, StreamVerdict::CannotStop);
+  EXPECT_EQ(verdict, loop::StreamVerdict::CannotStop);
   EXPECT_LT(q + v * 0.1 - 1.0, v * v / 2.0) << "refused only once the stop would pass the limit";
 }
 
@@ -236,7 +236,7 @@ TEST(StreamReference, NeitherAFastClockNorAGivenVelocityMakesAMotionLookSlower) 
     bool velocity_given;
   };
   for (const Case c : {Case{"a clock 50 times fast", 0.1, false}, Case{"a velocity of 0 given", 0.002, true}}) {
-    StreamReference stream(limits());
+    loop::StreamReference stream(limits());
     stream.begin(at_rest(0.0), 0.0);
     controller::ReferenceSample r = at_rest(0.0);
     for (std::uint64_t k = 0; k < 500; ++k) {
@@ -256,7 +256,7 @@ TEST(StreamReference, NeitherAFastClockNorAGivenVelocityMakesAMotionLookSlower) 
 // An honest client at 100 Hz whose setpoints reach the loop up to two periods late, at random, for
 // 20 s: its clock runs ahead of the loop's and falls behind again, and every setpoint is taken.
 TEST(StreamReference, SetpointsThatArriveWithJitterAreTakenForAsLongAsTheStreamLasts) {
-  StreamReference stream(limits());
+  loop::StreamReference stream(limits());
   stream.begin(at_rest(0.0), 0.0);
   std::mt19937 rng(7);
   std::uniform_int_distribution<int> late(0, 2);
@@ -264,7 +264,7 @@ TEST(StreamReference, SetpointsThatArriveWithJitterAreTakenForAsLongAsTheStreamL
     const double t_client = 0.01 * static_cast<double>(k);
     // From rest: at most 0.4 rad/s and 0.32 rad/s^2.
     const double q = 0.4 * (1.0 - std::cos(0.8 * t_client));
-    ASSERT_EQ(stream.offer(setpoint(k + 1, t_client, q), t_client + 0.002 * late(rng)), StreamVerdict::Accepted)
+    ASSERT_EQ(stream.offer(setpoint(k + 1, t_client, q), t_client + 0.002 * late(rng)), loop::StreamVerdict::Accepted)
         << "at " << t_client << " s";
   }
   EXPECT_EQ(stream.rejected(), 0u);
@@ -277,7 +277,7 @@ TEST(StreamReference, SetpointsThatArriveWithJitterAreTakenForAsLongAsTheStreamL
 // over the second interval alone, a short one after a long one looked like up to 6.5 times the
 // acceleration, and the loaded examples lost setpoints to `acceleration` refusals.
 TEST(StreamReference, SetpointsTakenFromBurstsAreNotRefusedForAnAccelerationThatIsNotThere) {
-  StreamReference stream(limits());
+  loop::StreamReference stream(limits());
   stream.begin(at_rest(0.0), 0.0);
   std::mt19937 rng(11);
   std::uniform_int_distribution<int> gap(1, 12);
@@ -288,7 +288,7 @@ TEST(StreamReference, SetpointsTakenFromBurstsAreNotRefusedForAnAccelerationThat
     t = 0.002 * static_cast<double>(k);
     // From rest: at most 0.45 rad/s and 0.81 rad/s^2 (the limits are 0.5 and 1).
     const double q = 0.45 / 1.8 * (1.0 - std::cos(1.8 * t));
-    ASSERT_EQ(stream.offer(setpoint(k, t, q), t), StreamVerdict::Accepted) << "at " << t << " s";
+    ASSERT_EQ(stream.offer(setpoint(k, t, q), t), loop::StreamVerdict::Accepted) << "at " << t << " s";
   }
   EXPECT_EQ(stream.rejected(), 0u);
 }
@@ -296,7 +296,7 @@ TEST(StreamReference, SetpointsTakenFromBurstsAreNotRefusedForAnAccelerationThat
 // Silence for the timeout: each joint slows to rest at the acceleration limit, where
 // v^2 / 2a from where it was, and stays there.
 TEST(StreamReference, ASilentStreamSlowsToRestAtTheAccelerationLimitAndHolds) {
-  StreamReference stream(limits());
+  loop::StreamReference stream(limits());
   stream.begin(at_rest(0.0), 0.0);
   controller::ReferenceSample r = at_rest(0.0);
   EXPECT_FALSE(stream.evaluate(5.0, r)) << "before its first setpoint a stream waits, at rest";
@@ -313,7 +313,7 @@ TEST(StreamReference, ASilentStreamSlowsToRestAtTheAccelerationLimitAndHolds) {
     stream::Setpoint s = setpoint(k, t, q);
     s.flags = 1;
     s.dq.fill(v);
-    ASSERT_EQ(stream.offer(s, t), StreamVerdict::Accepted) << k;
+    ASSERT_EQ(stream.offer(s, t), loop::StreamVerdict::Accepted) << k;
   }
   const double last = t;
   EXPECT_FALSE(stream.evaluate(last + 0.05, r));
@@ -328,7 +328,7 @@ TEST(StreamReference, ASilentStreamSlowsToRestAtTheAccelerationLimitAndHolds) {
   EXPECT_EQ(stream.mode(), stream::StreamMode::Held);
   EXPECT_NEAR(r.position[3], from + 0.4 * 0.4 / 2.0, 1e-12);
   EXPECT_EQ(r.velocity[3], 0.0);
-  EXPECT_EQ(stream.offer(setpoint(k, last + 2.0, r.position[0]), last + 2.0), StreamVerdict::NotStreaming);
+  EXPECT_EQ(stream.offer(setpoint(k, last + 2.0, r.position[0]), last + 2.0), loop::StreamVerdict::NotStreaming);
 }
 
 // Hardware that lets the loop run only as many cycles as the test allows: a client and the
@@ -402,7 +402,7 @@ struct StreamService {
   }
   json ask(const json& body) const { return test::request(config.commands.socket_path, body); }
   [[nodiscard]] long received() const { return daemon.stream_counters()->setpoints_received.load(); }
-  [[nodiscard]] long verdicts(StreamVerdict v) const {
+  [[nodiscard]] long verdicts(loop::StreamVerdict v) const {
     return daemon.stream_counters()->verdicts[static_cast<std::size_t>(v)].load();
   }
   /// Sends `s`, waits until the stream thread has handed it to the loop, then runs one cycle.
@@ -434,8 +434,8 @@ struct StreamService {
   }
 
   config::DaemonConfig config;
-  VirtualClock clock;
-  SimulatedBackend backend;
+  loop::VirtualClock clock;
+  backends::SimulatedBackend backend;
   SteppedHardware hardware;
   Daemon daemon;
 };
@@ -498,7 +498,7 @@ TEST(StreamSocket, TenSecondsAt500HzStayInsideTheEnvelope) {
       }
     }
   }
-  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), kSetpoints);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::Accepted), kSetpoints);
   EXPECT_EQ(s.daemon.stream_counters()->timeouts.load(), 0);
   const std::optional<stream::State> last = s.newest(client, first->cycle + kSetpoints);
   ASSERT_TRUE(last);
@@ -543,12 +543,12 @@ TEST(StreamSocket, BadSetpointsCountedLastGoodKept) {
   nan.t_s = 0.008;
   nan.q[3] = std::numeric_limits<double>::infinity();
   s.send_and_step(client, nan);
-  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), 1);
-  EXPECT_EQ(s.verdicts(StreamVerdict::Stale), 1);
-  EXPECT_EQ(s.verdicts(StreamVerdict::TooFast), 1);
-  EXPECT_EQ(s.verdicts(StreamVerdict::OutsideLimits), 1);
-  EXPECT_EQ(s.verdicts(StreamVerdict::Jump), 1);
-  EXPECT_EQ(s.verdicts(StreamVerdict::NonFinite), 1);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::Accepted), 1);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::Stale), 1);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::TooFast), 1);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::OutsideLimits), 1);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::Jump), 1);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::NonFinite), 1);
   const std::optional<stream::State> after = s.newest(client, first->cycle + 6);
   ASSERT_TRUE(after);
   EXPECT_EQ(after->rejected, 5u);
@@ -566,8 +566,8 @@ TEST(StreamSocket, BadSetpointsCountedLastGoodKept) {
   ASSERT_TRUE(client.send(one) && client.send(two));
   ASSERT_TRUE(spin_until([&] { return s.received() == before + 2; }));
   s.hardware.step();
-  EXPECT_EQ(s.verdicts(StreamVerdict::Superseded), 1);
-  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), 2);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::Superseded), 1);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::Accepted), 2);
   const std::optional<stream::State> newest = s.newest(client, after->cycle + 1);
   ASSERT_TRUE(newest);
   EXPECT_EQ(newest->sequence, 7u);
@@ -705,7 +705,7 @@ TEST(StreamSocket, AStreamDrivingAJointToItsLimitStopsTheArmInsideIt) {
     scan();
     return last_cycle >= through;
   });
-  EXPECT_GT(s.verdicts(StreamVerdict::CannotStop), 0) << "the setpoints that could not stop were refused";
+  EXPECT_GT(s.verdicts(loop::StreamVerdict::CannotStop), 0) << "the setpoints that could not stop were refused";
   EXPECT_FALSE(faulted);
   EXPECT_LE(max_ref, top + 1e-9) << "the reference stayed in the goal range";
   EXPECT_LT(max_q, limit) << "the arm stayed inside its limit";
@@ -732,16 +732,16 @@ TEST(StreamSocket, AFloodFillsTheQueueTheRestIsDroppedAndOneCycleTakesOne) {
     sp.t_s = 0.002 * static_cast<double>(k);
     ASSERT_TRUE(client.send(sp)) << client.error();
   }
-  const StreamCounters& c = *s.daemon.stream_counters();
+  const loop::StreamCounters& c = *s.daemon.stream_counters();
   ASSERT_TRUE(spin_until([&] { return c.setpoints_received.load() + c.setpoints_dropped.load() == kSent; }));
   const long queued = c.setpoints_received.load();
-  EXPECT_LE(queued, static_cast<long>(StreamChannel::kSetpointCapacity));
-  EXPECT_GE(queued, static_cast<long>(StreamChannel::kSetpointCapacity) - 1);
+  EXPECT_LE(queued, static_cast<long>(loop::StreamChannel::kSetpointCapacity));
+  EXPECT_GE(queued, static_cast<long>(loop::StreamChannel::kSetpointCapacity) - 1);
   EXPECT_EQ(c.setpoints_dropped.load(), kSent - queued);
   const std::optional<stream::State> after = s.step_and_read(client);
   ASSERT_TRUE(after);
-  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), 1);
-  EXPECT_EQ(s.verdicts(StreamVerdict::Superseded), queued - 1);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::Accepted), 1);
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::Superseded), queued - 1);
   EXPECT_EQ(after->sequence, static_cast<std::uint64_t>(queued)) << "the newest that was queued";
   EXPECT_EQ(after->state, 2u);
 }
@@ -787,7 +787,7 @@ TEST(StreamSocket, TheLargestStepASetpointMayMakeStaysInsideTheEnvelope) {
   sp.flags = 1;
   s.send_and_step(client, sp);
   sp.flags = 0;
-  EXPECT_EQ(s.verdicts(StreamVerdict::Accepted), static_cast<long>(k) - 1) << "every setpoint and the step taken";
+  EXPECT_EQ(s.verdicts(loop::StreamVerdict::Accepted), static_cast<long>(k) - 1) << "every setpoint and the step taken";
   std::array<double, 4> worst{};
   for (int n = 0; n < 100; ++n, ++k) {
     sp.sequence = k;
@@ -903,4 +903,4 @@ TEST(StreamSocket, OnlyRootAndTheGroupGetInOneAtATimeAndRootTakesTheSlot) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

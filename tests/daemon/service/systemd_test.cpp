@@ -102,7 +102,7 @@ TEST(SystemdUnit, RestartsComeUpWithTheTorqueOffAndMemoryIsBounded) {
 
 TEST(ServiceNotifier, PingsTheWatchdogOnlyWhileTheLoopProgresses) {
   std::vector<std::string> sent;
-  qarm::daemon::ServiceNotifier n([&](std::string_view m) { sent.emplace_back(m); }, 100'000);  // 100 ms
+  qarm::daemon::service::ServiceNotifier n([&](std::string_view m) { sent.emplace_back(m); }, 100'000);  // 100 ms
   n.tick(10, 0);
   EXPECT_EQ(n.pings(), 1);
   n.tick(20, 10'000'000);  // too soon: half the interval has not passed
@@ -119,7 +119,7 @@ TEST(ServiceNotifier, PingsTheWatchdogOnlyWhileTheLoopProgresses) {
   EXPECT_EQ(sent[0], "WATCHDOG=1");
   EXPECT_EQ(sent[3], "READY=1\nSTATUS=running");
   EXPECT_EQ(sent[4], "STOPPING=1");
-  qarm::daemon::ServiceNotifier off([&](std::string_view m) { sent.emplace_back(m); }, 0);
+  qarm::daemon::service::ServiceNotifier off([&](std::string_view m) { sent.emplace_back(m); }, 0);
   off.tick(1, 0);
   EXPECT_EQ(off.pings(), 0);
 }

@@ -6,7 +6,7 @@
 #include "daemon_test_support.hpp"
 #include "qarm/daemon/setup/loop_setup.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::setup {
 namespace {
 
 TEST(LoopSetup, TheLawTheEstimatorAndTheStreamRunAtTheLoopsOnePeriod) {
@@ -14,7 +14,7 @@ TEST(LoopSetup, TheLawTheEstimatorAndTheStreamRunAtTheLoopsOnePeriod) {
   c.scenario.period_ns = 1'000'000;  // 1 kHz, as `loop.rate_hz: 1000` says
   c.commands.stream_timeout_s = 0.25;
   const LoopParts parts = loop_parts(c);
-  const LoopSettings& s = parts.settings;
+  const loop::LoopSettings& s = parts.settings;
   EXPECT_EQ(s.period_ns, 1'000'000);
   EXPECT_DOUBLE_EQ(s.period_s(), 0.001);
   EXPECT_DOUBLE_EQ(s.law.control_period_s, 0.001) << "the law's period is the loop's";
@@ -32,10 +32,10 @@ TEST(LoopSetup, TheLawTheEstimatorAndTheStreamRunAtTheLoopsOnePeriod) {
   }
   EXPECT_DOUBLE_EQ(s.safety.position_margin_rad, c.safety.position_margin_rad);
   EXPECT_DOUBLE_EQ(s.safety.stop.decelerate_s, c.safety.stop.decelerate_s);
-  EXPECT_EQ(s.overruns.action, OverrunAction::Fault);
+  EXPECT_EQ(s.overruns.action, loop::OverrunAction::Fault);
   c.loop.overruns.action = config::OverrunAction::Count;
-  EXPECT_EQ(loop_settings(c).overruns.action, OverrunAction::Count);
+  EXPECT_EQ(loop_settings(c).overruns.action, loop::OverrunAction::Count);
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::setup

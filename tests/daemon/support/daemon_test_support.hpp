@@ -66,15 +66,15 @@ inline std::vector<std::string> telemetry_rows(const config::DaemonConfig& c) {
 }
 
 /// Telemetry into the configured directory, logs discarded.
-inline daemon::DaemonOptions quiet_options(const config::DaemonConfig& c) {
-  daemon::DaemonOptions options;
+inline daemon::service::DaemonOptions quiet_options(const config::DaemonConfig& c) {
+  daemon::service::DaemonOptions options;
   options.telemetry_directory = c.telemetry.directory;
   options.logger = quiet_logger();
   return options;
 }
 
 /// Wakes late by `late_ns` on the listed cycles (counted as sleeps: one a cycle run).
-class LateClock final : public daemon::VirtualClock {
+class LateClock final : public daemon::loop::VirtualClock {
  public:
   LateClock(std::set<long> late_cycles, std::int64_t late_ns) : late_(std::move(late_cycles)), late_ns_(late_ns) {}
   void sleep_until(std::int64_t deadline_ns) noexcept override {
@@ -95,32 +95,33 @@ struct RunningDaemon {
       : backend(c.scenario, clock), daemon(c, backend, clock, &backend, quiet_options(c)) {
     daemon.start();
   }
-  daemon::VirtualClock clock;
-  daemon::SimulatedBackend backend;
-  daemon::Daemon daemon;
+  daemon::loop::VirtualClock clock;
+  daemon::backends::SimulatedBackend backend;
+  daemon::service::Daemon daemon;
 };
 
 /// Runs the daemon on the simulated plant; `wrap` may put a hardware in front of the plant
 /// (it gets the plant's backend and returns what the loop talks to).
-inline daemon::DaemonResult run_daemon(const config::DaemonConfig& c, daemon::LoopClock& clock,
-                                       const std::function<hal::JointHardware&(daemon::SimulatedBackend&)>& wrap = {}) {
-  daemon::SimulatedBackend backend(c.scenario, clock);
+inline daemon::service::DaemonResult run_daemon(
+    const config::DaemonConfig& c, daemon::loop::LoopClock& clock,
+    const std::function<hal::JointHardware&(daemon::backends::SimulatedBackend&)>& wrap = {}) {
+  daemon::backends::SimulatedBackend backend(c.scenario, clock);
   hal::JointHardware& hardware = wrap ? wrap(backend) : backend;
-  daemon::Daemon d(c, hardware, clock, &backend, quiet_options(c));
+  daemon::service::Daemon d(c, hardware, clock, &backend, quiet_options(c));
   d.start();
   return d.join();
 }
 
 /// A run with a FaultInjectingHardware in front of the plant, kept for inspection.
 struct InjectedRun {
-  daemon::DaemonResult result;
+  daemon::service::DaemonResult result;
   std::unique_ptr<FaultInjectingHardware> hardware;
 };
 
-inline InjectedRun run_with_fault(const config::DaemonConfig& c, daemon::LoopClock& clock, InjectedFault fault,
+inline InjectedRun run_with_fault(const config::DaemonConfig& c, daemon::loop::LoopClock& clock, InjectedFault fault,
                                   long from_cycle, int joint, double size) {
   InjectedRun run;
-  run.result = run_daemon(c, clock, [&](daemon::SimulatedBackend& backend) -> hal::JointHardware& {
+  run.result = run_daemon(c, clock, [&](daemon::backends::SimulatedBackend& backend) -> hal::JointHardware& {
     run.hardware = std::make_unique<FaultInjectingHardware>(backend, fault, from_cycle, joint, size);
     return *run.hardware;
   });

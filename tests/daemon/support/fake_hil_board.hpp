@@ -64,7 +64,7 @@ struct FakeHilBoard {
       : library(kFakeHilLibrary) {
     if (control.reset != nullptr) control.reset();
     set_fake_hil_environment(q, faults);
-    driver = std::make_unique<hal::HilDriver>(library, c.scenario.robot, daemon::hil_driver_options(c.hil));
+    driver = std::make_unique<hal::HilDriver>(library, c.scenario.robot, daemon::backends::hil_driver_options(c.hil));
     driver->connect();
   }
   const fake_hil::FakeHilApi& control = fake_hil::fake_hil();  ///< the fake's own functions

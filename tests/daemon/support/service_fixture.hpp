@@ -18,7 +18,7 @@
 #include "command_client.hpp"
 #include "daemon_test_support.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 /// The state a status reply names.
 inline std::string state_of(const nlohmann::json& status) { return status.value("state", std::string()); }
@@ -129,11 +129,11 @@ struct Service {
   }
 
   config::DaemonConfig config;
-  VirtualClock clock;
-  SimulatedBackend backend;
+  loop::VirtualClock clock;
+  backends::SimulatedBackend backend;
   SwitchableHardware hardware;
   Daemon daemon;
   bool joined = false;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

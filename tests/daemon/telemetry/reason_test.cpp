@@ -8,7 +8,7 @@
 #include <set>
 #include <string>
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 namespace {
 
 TEST(Reason, EveryReasonHasItsOwnNameAndAnExplanation) {
@@ -40,4 +40,4 @@ TEST(Reason, AFindingPassesOnlyWithoutAReason) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

@@ -11,7 +11,7 @@
 
 #include "test_paths.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 namespace {
 
 controller::PerformanceSpec two_joint_spec() {
@@ -124,4 +124,4 @@ TEST(Summary, HasEveryFieldAndNullForNoFault) {
 }
 
 }  // namespace
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

@@ -8,7 +8,7 @@
 #include <cstdlib>
 #include <string>
 
-namespace qarm::daemon {
+namespace qarm::daemon::apps {
 
 /// Refuses a value that is not a finite number (nan, inf, 1e999); chain it before a range.
 inline CLI::Validator finite_number() {
@@ -22,4 +22,4 @@ inline CLI::Validator finite_number() {
       "FINITE");
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::apps

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <exception>
 
-namespace qarm::daemon {
+namespace qarm::daemon::apps {
 
 /// Returns body()'s exit status; if an exception escapes it, prints "<tool>: <what>" on
 /// stderr and returns `status`.
@@ -21,4 +21,4 @@ int guarded_main(const char* tool, int status, Body&& body) noexcept {
   return status;
 }
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::apps

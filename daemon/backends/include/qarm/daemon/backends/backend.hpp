@@ -13,7 +13,7 @@
 #include "qarm/hal/hil_driver.hpp"
 #include "qarm/hal/joint_hardware.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::backends {
 
 /// The configured device is not there or does not answer as it should (qarmd exits 5).
 class HardwareUnavailable : public std::runtime_error {
@@ -31,7 +31,7 @@ class Backend {
 
   [[nodiscard]] virtual hal::JointHardware& hardware() noexcept = 0;
   /// What only a simulation knows, for telemetry; null for a real arm.
-  [[nodiscard]] virtual GroundTruth* truth() noexcept { return nullptr; }
+  [[nodiscard]] virtual loop::GroundTruth* truth() noexcept { return nullptr; }
   /// For the log: "the simulated plant", "USB device 1209:0001".
   [[nodiscard]] virtual std::string description() const = 0;
 };
@@ -41,6 +41,6 @@ hal::HilDriverOptions hil_driver_options(const config::HilBackendConfig& hil);
 
 /// The backend `config` names; the simulated plant runs on `clock`, which must outlive it.
 /// Throws HardwareUnavailable naming the device and why (not found, handshake failed).
-std::unique_ptr<Backend> make_backend(const config::DaemonConfig& config, LoopClock& clock);
+std::unique_ptr<Backend> make_backend(const config::DaemonConfig& config, loop::LoopClock& clock);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::backends

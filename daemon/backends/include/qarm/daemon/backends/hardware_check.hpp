@@ -8,7 +8,7 @@
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/hal/joint_hardware.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::backends {
 
 struct HardwareCheck {
   bool device_ok = false;    ///< every read answered
@@ -21,4 +21,4 @@ struct HardwareCheck {
 HardwareCheck check_hardware(hal::JointHardware& hardware, const std::string& name, const config::DaemonConfig& config,
                              int reads = 5, double interval_s = 0.01);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::backends

@@ -11,12 +11,12 @@
 #include "qarm/hal/joint_hardware.hpp"
 #include "qarm/sim_backend/simulated_hardware.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::backends {
 
-class SimulatedBackend final : public hal::JointHardware, public GroundTruth {
+class SimulatedBackend final : public hal::JointHardware, public loop::GroundTruth {
  public:
   /// The plant of `run` (its options, initial state, control period); `clock` must outlive it.
-  SimulatedBackend(const config::Scenario& run, LoopClock& clock);
+  SimulatedBackend(const config::Scenario& run, loop::LoopClock& clock);
 
   [[nodiscard]] int joint_count() const noexcept override { return hardware_.joint_count(); }
   /// The first read fixes the plant's time origin; later reads integrate up to now (while
@@ -27,7 +27,7 @@ class SimulatedBackend final : public hal::JointHardware, public GroundTruth {
   hal::HalStatus disable() noexcept override { return hardware_.disable(); }
   [[nodiscard]] bool enabled() const noexcept override { return hardware_.enabled(); }
 
-  void fill(TelemetrySample& sample) noexcept override;
+  void fill(telemetry::TelemetrySample& sample) noexcept override;
 
   [[nodiscard]] sim::SimulatedPlant& plant() noexcept { return plant_; }
   /// Control periods the plant has been integrated over.
@@ -36,7 +36,7 @@ class SimulatedBackend final : public hal::JointHardware, public GroundTruth {
  private:
   sim::SimulatedPlant plant_;
   sim::SimulatedJointHardware hardware_;
-  LoopClock& clock_;
+  loop::LoopClock& clock_;
   double period_s_;
   std::int64_t period_ns_;
   std::int64_t origin_ns_ = 0;
@@ -45,4 +45,4 @@ class SimulatedBackend final : public hal::JointHardware, public GroundTruth {
   bool integration_failed_ = false;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::backends

@@ -23,7 +23,7 @@
 #include "qarm/daemon/loop/supervisor_state.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 struct LoopCommand {
   enum class Kind : std::uint8_t {
@@ -52,7 +52,7 @@ struct CommandAck {
   std::uint64_t id = 0;
   LoopCommand::Kind kind = LoopCommand::Kind::Start;
   bool accepted = false;
-  Finding result;  ///< what happened, or why not, with the joint, value and limit of a refusal
+  telemetry::Finding result;  ///< what happened, or why not, with the joint, value and limit of a refusal
   long cycle = 0;
   double t_s = 0.0;  ///< run time of the cycle that handled it
   long run = 0;      ///< runs started so far (a start's own number when it is accepted)
@@ -80,7 +80,7 @@ struct LoopStatus {
   bool has_fault = false;  ///< a fault was latched at some point (the latest is below)
   double fault_t_s = 0.0;
   int fault_joint = -1;
-  Reason fault_reason = Reason::None;
+  telemetry::Reason fault_reason = telemetry::Reason::None;
   long faults = 0;
   long faults_cleared = 0;
   long overruns = 0;
@@ -161,4 +161,4 @@ class CommandChannel {
   std::atomic<long> dropped_{0};
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -36,7 +36,7 @@
 #include "qarm/daemon/telemetry/run_statistics.hpp"
 #include "qarm/hal/timed_hardware.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 /// How the loop acts on the supervisor's findings. qarmd always enforces them; the offline
 /// tools may only observe them, to run a law exactly as published (the paper's reproduction)
@@ -53,7 +53,7 @@ constexpr std::string_view to_string(SupervisorMode mode) noexcept {
 struct ObservedFindings {
   long count = 0;          ///< cycles with a finding
   double first_t_s = 0.0;  ///< run time of the first
-  Finding first;
+  telemetry::Finding first;
 };
 
 struct LoopOptions {
@@ -102,9 +102,9 @@ class ControlLoop {
   [[nodiscard]] SupervisorState state() const noexcept { return supervisor_state_.load(std::memory_order_acquire); }
 
   // After run() has returned:
-  [[nodiscard]] const std::optional<FaultRecord>& fault() const noexcept { return fault_; }
+  [[nodiscard]] const std::optional<telemetry::FaultRecord>& fault() const noexcept { return fault_; }
   [[nodiscard]] long cycles() const noexcept { return cycles_run_; }
-  [[nodiscard]] const RunStatistics& statistics() const noexcept { return statistics_; }
+  [[nodiscard]] const telemetry::RunStatistics& statistics() const noexcept { return statistics_; }
   [[nodiscard]] const LoopTiming& timing() const noexcept { return timing_; }
   [[nodiscard]] int transition_count() const noexcept { return transition_count_; }
   [[nodiscard]] const std::array<Transition, kRecordedTransitions>& transitions() const noexcept {
@@ -116,7 +116,7 @@ class ControlLoop {
   [[nodiscard]] const ObservedFindings& observed() const noexcept { return observed_; }
   /// Why the last start was refused before any torque (the envelope could not carry its
   /// error, docs/control.md); ok() if it was not.
-  [[nodiscard]] const Finding& start_refused() const noexcept { return start_refused_; }
+  [[nodiscard]] const telemetry::Finding& start_refused() const noexcept { return start_refused_; }
   /// The envelope the last accepted run started with (T_p and h_u as planned).
   [[nodiscard]] const controller::PerformanceSpec& run_performance() const noexcept { return run_performance_; }
   /// From any thread: the nominal model the loop's laws run on, to build a reload's law on
@@ -143,7 +143,7 @@ class ControlLoop {
   bool judge_lateness(const CycleTimer::Wake& wake) noexcept;
   /// The supervisor's `finding` as the loop acts on it: as it is when enforced; when only
   /// observed, counted and passed.
-  Finding supervise(const Finding& finding, long index, double t_s) noexcept;
+  telemetry::Finding supervise(const telemetry::Finding& finding, long index, double t_s) noexcept;
   controller::StepResult step_law(double t_s) noexcept;
   void record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns, std::int64_t io_ns,
                      bool final) noexcept;
@@ -159,12 +159,12 @@ class ControlLoop {
 
   // Requests, stops and faults (control_loop.cpp).
   bool handle_requests(long index, double t_s) noexcept;
-  void begin_stop(long index, double t_s, Reason cause) noexcept;
+  void begin_stop(long index, double t_s, telemetry::Reason cause) noexcept;
   /// Zero torque written and the hardware disabled; false if neither call reached it.
   bool remove_torque() noexcept;
-  void torque_off(long index, double t_s, SupervisorState to, Reason cause) noexcept;
-  void enter_fault(long index, double t_s, const Finding& finding) noexcept;
-  void transition(long index, double t_s, SupervisorState to, const Finding& cause) noexcept;
+  void torque_off(long index, double t_s, SupervisorState to, telemetry::Reason cause) noexcept;
+  void enter_fault(long index, double t_s, const telemetry::Finding& finding) noexcept;
+  void transition(long index, double t_s, SupervisorState to, const telemetry::Finding& cause) noexcept;
   [[nodiscard]] bool torque_on() const noexcept;
   /// Whether reaching the torque-off state `to` ends run().
   [[nodiscard]] bool ends_in(SupervisorState to) const noexcept;
@@ -176,10 +176,11 @@ class ControlLoop {
   /// Every command waiting, in order (at most the channel's capacity).
   void handle_commands(long index, double t_s) noexcept;
   void handle_command(long index, double t_s) noexcept;
-  void acknowledge(long index, double t_s, bool accepted, const Finding& result) noexcept;
+  void acknowledge(long index, double t_s, bool accepted, const telemetry::Finding& result) noexcept;
   /// From ready (or, recovering, from the fault): a new run on the command's trajectory, or
   /// the last one started, with `cause` as the state change's and `result` as the answer's.
-  void start_run(long index, double t_s, Reason cause = Reason::StartCommand, Reason result = Reason::Started) noexcept;
+  void start_run(long index, double t_s, telemetry::Reason cause = telemetry::Reason::StartCommand,
+                 telemetry::Reason result = telemetry::Reason::Started) noexcept;
   /// Move: from ready a new run; from holding the new trajectory, if it starts where the
   /// reference holds, at rest.
   void move(long index, double t_s) noexcept;
@@ -187,7 +188,8 @@ class ControlLoop {
   void start_stream(long index, double t_s) noexcept;
   /// Whether the reference is at rest now (a move or a stream may begin from it), and if not,
   /// the finding that refuses `why` (the joint and how far it is from `start`, if given).
-  [[nodiscard]] bool reference_at_rest(const controller::ReferenceSample* start, Finding& refusal) const noexcept;
+  [[nodiscard]] bool reference_at_rest(const controller::ReferenceSample* start,
+                                       telemetry::Finding& refusal) const noexcept;
   /// Plans the envelope's start for `trajectory` from the state just read; on acceptance the
   /// law, supervisor and statistics take it, on refusal start_refused_ says why and the event
   /// is pushed. Real-time safe.
@@ -222,7 +224,7 @@ class ControlLoop {
   LatencyHistogram stream_latency_;  ///< a setpoint's send to the cycle that takes it
   controller::VelocityEstimator estimator_;
   Supervisor supervisor_;
-  RunStatistics statistics_;
+  telemetry::RunStatistics statistics_;
   LoopTiming timing_;
   CycleTimer timer_;
 
@@ -232,10 +234,10 @@ class ControlLoop {
   controller::ReferenceSample reference_scratch_;  ///< a move's start, checked against reference_
   controller::JointVector torque_, zero_torque_, checked_torque_;
   TelemetryRecord record_;
-  std::optional<FaultRecord> fault_;
+  std::optional<telemetry::FaultRecord> fault_;
   ObservedFindings observed_;
   controller::PerformanceSpec run_performance_;  ///< the configured one, with the run's h_u and T_p
-  Finding start_refused_;
+  telemetry::Finding start_refused_;
   long last_observed_cycle_ = -1;
 
   double period_s_;
@@ -262,4 +264,4 @@ class ControlLoop {
   std::atomic<long> progress_{0};
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -13,7 +13,7 @@
 #include "qarm/daemon/loop/loop_settings.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 struct LoopTiming {
   LatencyHistogram wake_latency;  ///< actual wake minus deadline
@@ -43,7 +43,7 @@ class CycleTimer {
   struct Lateness {
     bool overran = false;
     double late_s = 0.0;
-    Finding policy;
+    telemetry::Finding policy;
   };
 
   /// `clock` and `timing` (which gets the overrun counts) must outlive the timer.
@@ -75,4 +75,4 @@ class CycleTimer {
   int window_size_ = 0;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

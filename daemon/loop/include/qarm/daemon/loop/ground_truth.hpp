@@ -4,7 +4,7 @@
 
 #include "qarm/daemon/telemetry/sample.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 class GroundTruth {
  public:
@@ -13,7 +13,7 @@ class GroundTruth {
   GroundTruth(const GroundTruth&) = delete;
   GroundTruth& operator=(const GroundTruth&) = delete;
   /// Fills has_true_state, q_true, dq_true and d; real-time safe.
-  virtual void fill(TelemetrySample& sample) noexcept = 0;
+  virtual void fill(telemetry::TelemetrySample& sample) noexcept = 0;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -5,7 +5,7 @@
 #include <array>
 #include <cstdint>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 class LatencyHistogram {
  public:
@@ -39,4 +39,4 @@ class LatencyHistogram {
   long double sum_ = 0.0L;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -9,7 +9,7 @@
 #include <atomic>
 #include <cstdint>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 template <class T>
 class LatestValue {
@@ -41,4 +41,4 @@ class LatestValue {
   std::uint8_t front_ = 2;               ///< the reader's
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -10,7 +10,7 @@
 #include "qarm/controller/types.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 class LawBlend {
  public:
@@ -38,4 +38,4 @@ class LawBlend {
   controller::JointVector old_torque_;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

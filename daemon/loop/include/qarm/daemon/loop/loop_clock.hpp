@@ -5,7 +5,7 @@
 #include <atomic>
 #include <cstdint>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 class LoopClock {
  public:
@@ -78,4 +78,4 @@ class VirtualClock : public LoopClock {
 /// CLOCK_MONOTONIC [ns], for measuring how long work takes whatever the loop clock; real-time safe.
 std::int64_t monotonic_now_ns() noexcept;
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -13,7 +13,7 @@
 #include "qarm/daemon/loop/reference_timing.hpp"
 #include "qarm/daemon/loop/stream_reference.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 class LoopReference {
  public:
@@ -69,4 +69,4 @@ class LoopReference {
   bool streaming_ = false;  ///< the reference is the stream's (from a start --stream until another start or move)
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

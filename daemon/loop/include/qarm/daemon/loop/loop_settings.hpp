@@ -15,7 +15,7 @@
 #include "qarm/controller/velocity_estimator.hpp"
 #include "qarm/daemon/loop/stream_reference.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 using Trajectory = std::vector<controller::JointTrajectory>;
 
@@ -76,4 +76,4 @@ struct LoopSettings {
   [[nodiscard]] double period_s() const noexcept { return static_cast<double>(period_ns) / 1e9; }
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 struct RealtimeReport {
   bool memory_locked = false;
@@ -29,4 +29,4 @@ void lock_and_prefault_memory(std::size_t heap_bytes, RealtimeReport& report);
 /// `stack_bytes` of stack touched.
 void make_this_thread_realtime(int priority, int cpu, std::size_t stack_bytes, RealtimeReport& report);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -9,7 +9,7 @@
 #include "qarm/controller/trajectory.hpp"
 #include "qarm/controller/types.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 class ReferenceTiming {
  public:
@@ -34,4 +34,4 @@ class ReferenceTiming {
   Scaling scaling_;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -15,7 +15,7 @@
 #include "qarm/daemon/telemetry/run_statistics.hpp"
 #include "qarm/daemon/telemetry/sample.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 /// A state change, kept for the run summary (the loop records at most kRecordedTransitions).
 struct Transition {
@@ -23,7 +23,7 @@ struct Transition {
   double t_s = 0.0;
   SupervisorState from = SupervisorState::Initialising;
   SupervisorState to = SupervisorState::Initialising;
-  Reason cause = Reason::None;
+  telemetry::Reason cause = telemetry::Reason::None;
 };
 
 struct RunSnapshot {
@@ -34,14 +34,14 @@ struct RunSnapshot {
   long faults_cleared = 0;
   long reloads = 0;
   int joint_count = 0;
-  std::array<JointStatistics, controller::kMaxJoints> joints{};  ///< the last run's figures
-  std::optional<FaultRecord> fault;                              ///< the latest fault
+  std::array<telemetry::JointStatistics, controller::kMaxJoints> joints{};  ///< the last run's figures
+  std::optional<telemetry::FaultRecord> fault;                              ///< the latest fault
   LoopTiming timing;
   int transition_count = 0;  ///< all of them; the first kRecordedTransitions are kept
   std::array<Transition, kRecordedTransitions> transitions{};
   double preset_time_s = 0.0;                        ///< the last run's planned T_p
   std::array<double, controller::kMaxJoints> h_u{};  ///< and h_u
-  Finding start_refused;                             ///< why the last start was refused, if it was
+  telemetry::Finding start_refused;                  ///< why the last start was refused, if it was
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

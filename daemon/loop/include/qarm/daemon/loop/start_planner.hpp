@@ -11,7 +11,7 @@
 #include "qarm/daemon/loop/loop_settings.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 class StartPlanner {
  public:
@@ -22,8 +22,8 @@ class StartPlanner {
   /// A start of `trajectory` with the arm at `position`: `reference` gets the trajectory at
   /// t = 0; accepted, `run` is the configured envelope with this run's h_u and T_p and the
   /// finding passes; refused, `run` is the configured envelope and the finding says why.
-  Finding plan(const Trajectory& trajectory, const controller::JointVector& position,
-               controller::ReferenceSample& reference, controller::PerformanceSpec& run) noexcept;
+  telemetry::Finding plan(const Trajectory& trajectory, const controller::JointVector& position,
+                          controller::ReferenceSample& reference, controller::PerformanceSpec& run) noexcept;
 
  private:
   const LoopSettings& settings_;
@@ -31,4 +31,4 @@ class StartPlanner {
   std::array<controller::StartJoint, controller::kMaxJoints> joints_{};
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

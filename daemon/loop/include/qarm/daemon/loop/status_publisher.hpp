@@ -16,7 +16,7 @@
 #include "qarm/daemon/loop/stream_reference.hpp"
 #include "qarm/daemon/telemetry/sample.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 /// The loop's counts since it started.
 struct LoopCounters {
@@ -32,11 +32,11 @@ struct LoopCounters {
 /// counts, the timing and the stream's latency.
 struct StatusSources {
   const controller::JointState& reading;
-  const TelemetrySample& sample;
+  const telemetry::TelemetrySample& sample;
   const controller::JointVector& torque;
   const controller::ReferenceSample& reference;
   const controller::PerformanceSpec& envelope;
-  const std::optional<FaultRecord>& fault;
+  const std::optional<telemetry::FaultRecord>& fault;
   const LoopCounters& counters;
   const LoopTiming& timing;
   const LatencyHistogram& stream_latency;
@@ -82,4 +82,4 @@ class StatusPublisher {
   SupervisorState published_state_ = SupervisorState::Initialising;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

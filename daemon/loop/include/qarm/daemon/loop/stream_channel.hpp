@@ -16,7 +16,7 @@
 #include "qarm/daemon/loop/supervisor_state.hpp"
 #include "qarm/stream/stream_layout.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 static_assert(stream::kJoints <= controller::kMaxJoints, "the stream's joints fit the loop's vectors");
 
@@ -112,4 +112,4 @@ class StreamChannel {
   boost::lockfree::spsc_queue<stream::State, boost::lockfree::capacity<256>> states_;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -15,7 +15,7 @@
 #include "qarm/controller/types.hpp"
 #include "qarm/daemon/loop/stream_channel.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 class StreamReference {
  public:
@@ -66,4 +66,4 @@ class StreamReference {
   std::uint32_t rejected_ = 0;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -15,7 +15,7 @@
 #include "qarm/daemon/telemetry/reason.hpp"
 #include "qarm/hal/joint_hardware.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 class Supervisor {
  public:
@@ -26,25 +26,25 @@ class Supervisor {
 
   /// The first reading, before any torque: finite, inside the position limits, below c2
   /// (Theorem 1 needs |x2(0)| < c2). Remembers it for the per-cycle checks. Real-time safe.
-  Finding check_start(const controller::JointState& state) noexcept;
+  telemetry::Finding check_start(const controller::JointState& state) noexcept;
 
   /// A reading as the hardware gave it, against the reference at t [s]: finite, no encoder
   /// jump, inside the position limits, below the hard velocity limit, not frozen, inside the
   /// envelope after T_p. Real-time safe.
-  Finding check_reading(double t_s, const controller::JointState& state,
-                        const controller::ReferenceSample& reference) noexcept;
+  telemetry::Finding check_reading(double t_s, const controller::JointState& state,
+                                   const controller::ReferenceSample& reference) noexcept;
 
   /// Velocities [rad/s] below the hard limit (for an estimated velocity); real-time safe.
-  Finding check_velocity(const controller::JointState& state) const noexcept;
+  telemetry::Finding check_velocity(const controller::JointState& state) const noexcept;
 
   /// The law's torque [N m]: finite, then clamped to the instantaneous ratings, and not above
   /// the continuous rating for longer than the overload allowance. Real-time safe.
-  Finding check_command(controller::JointVector& torque) noexcept;
+  telemetry::Finding check_command(controller::JointVector& torque) noexcept;
 
   /// What the motors report (usb, hil): no motor above the temperature limit, no current
   /// above the instantaneous rating (torque_instantaneous / torque_per_current) for longer
   /// than the overload allowance. Real-time safe.
-  Finding check_actuators(const hal::ActuatorReadings& readings) noexcept;
+  telemetry::Finding check_actuators(const hal::ActuatorReadings& readings) noexcept;
 
   [[nodiscard]] double hard_velocity_limit(int joint) const noexcept;
 
@@ -56,7 +56,7 @@ class Supervisor {
   /// where it stands and only ever moves inward, with it: every other check stays armed, and
   /// no joint may go further out. A RecoverTooFar finding for a joint further out (nothing
   /// changes then). recovering() says whether any joint was out. Real-time safe.
-  Finding begin_recovery(const controller::JointState& state, double max_outside_rad) noexcept;
+  telemetry::Finding begin_recovery(const controller::JointState& state, double max_outside_rad) noexcept;
   /// Back to the plain limits; real-time safe.
   void end_recovery() noexcept { recovering_ = false; }
   [[nodiscard]] bool recovering() const noexcept { return recovering_; }
@@ -82,4 +82,4 @@ class Supervisor {
   }
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <string_view>
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 enum class SupervisorState : std::uint8_t {
   Initialising,  ///< configuration loaded, hardware opened, no torque
@@ -18,4 +18,4 @@ enum class SupervisorState : std::uint8_t {
 
 std::string_view to_string(SupervisorState state) noexcept;
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -11,7 +11,7 @@
 #include "qarm/daemon/telemetry/reason.hpp"
 #include "qarm/daemon/telemetry/sample.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::loop {
 
 /// One cycle's sample with its timing.
 struct TelemetryRecord {
@@ -21,7 +21,7 @@ struct TelemetryRecord {
   std::int64_t wake_latency_ns = 0;
   std::int64_t compute_ns = 0;
   std::int64_t hal_io_ns = 0;
-  TelemetrySample sample;
+  telemetry::TelemetrySample sample;
 };
 
 /// Something the log should say: a state transition and its cause, an overrun, a failed read,
@@ -33,7 +33,7 @@ struct LoopEvent {
   double t_s = 0.0;
   SupervisorState from = SupervisorState::Initialising;
   SupervisorState to = SupervisorState::Initialising;
-  Finding finding;  ///< the cause, with its joint, value and limit
+  telemetry::Finding finding;  ///< the cause, with its joint, value and limit
 };
 
 /// Where the loop's records and events go. An implementation the real clock's loop uses must
@@ -85,4 +85,4 @@ class TelemetryChannel final : public TelemetrySink {
   bool wait_when_full_;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::loop

@@ -16,12 +16,12 @@
 #include "qarm/daemon/telemetry/run_statistics.hpp"
 #include "qarm/hal/joint_hardware.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::offline {
 
 struct SimulationOptions {
-  SupervisorMode supervisor = SupervisorMode::Enforce;
+  loop::SupervisorMode supervisor = loop::SupervisorMode::Enforce;
   /// Every scenario.telemetry_decimation-th sample goes here (and a fault's), if given.
-  CsvTelemetryWriter* telemetry = nullptr;
+  telemetry::CsvTelemetryWriter* telemetry = nullptr;
   /// Puts a hardware in front of the simulated backend (it gets the backend and returns what
   /// the loop talks to): for tests that count, inject or record.
   std::function<hal::JointHardware&(hal::JointHardware&)> hardware;
@@ -29,16 +29,16 @@ struct SimulationOptions {
 
 /// What a finished run reports.
 struct SimulationResult {
-  std::vector<JointStatistics> joints;
-  std::optional<FaultRecord> fault;
+  std::vector<telemetry::JointStatistics> joints;
+  std::optional<telemetry::FaultRecord> fault;
   long cycles = 0;   ///< control periods run; the statistics cover every one
   long samples = 0;  ///< telemetry rows (every decimation-th cycle, and the fault cycle)
   double sim_seconds = 0.0;
   double wall_seconds = 0.0;
-  SupervisorMode supervisor = SupervisorMode::Enforce;
-  ObservedFindings observed;      ///< what the supervisor found and, observing only, let pass
-  Finding start_refused;          ///< why the start was refused before any torque; ok() if it was not
-  nlohmann::json envelope_start;  ///< envelope_start_json of the run
+  loop::SupervisorMode supervisor = loop::SupervisorMode::Enforce;
+  loop::ObservedFindings observed;   ///< what the supervisor found and, observing only, let pass
+  telemetry::Finding start_refused;  ///< why the start was refused before any torque; ok() if it was not
+  nlohmann::json envelope_start;     ///< envelope_start_json of the run
 };
 
 /// The configuration qarmd would run `scenario` with: loop.mode run on the virtual clock at the
@@ -53,4 +53,4 @@ SimulationResult run_simulation(const config::Scenario& scenario, const Simulati
 /// (null when nothing): how many cycles, and the first with its time, joint and reason.
 nlohmann::json supervisor_json(const SimulationResult& result);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::offline

@@ -12,7 +12,7 @@
 #include "qarm/config/scenario.hpp"
 #include "qarm/daemon/offline/simulation.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::offline {
 
 /// Initial positions [rad] to try for one joint (0-based), or, when `plant_key` is set, the
 /// values of that key of the scenario's `plant:` section ("payload_kg", "model_error.delta_M").
@@ -27,7 +27,7 @@ struct SweepSpec {
   std::vector<SweepAxis> axes;          ///< cartesian product; joints not named keep the base
   std::vector<std::string> gain_files;  ///< empty: the base scenario's gains
   std::vector<std::uint64_t> seeds;     ///< empty: the base scenario's seed
-  SupervisorMode supervisor = SupervisorMode::Enforce;
+  loop::SupervisorMode supervisor = loop::SupervisorMode::Enforce;
 };
 
 struct SweepRun {
@@ -55,8 +55,8 @@ std::vector<SweepRun> expand_sweep(const SweepSpec& spec, std::vector<config::Sc
 std::vector<SweepRun> run_sweep(const SweepSpec& spec, int jobs, const std::function<void(long, long, long)>& progress);
 
 /// Runs an expanded grid with the supervisor in `mode`, filling each run's result.
-void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios, SupervisorMode mode,
-                  int jobs, const std::function<void(long, long, long)>& progress);
+void run_expanded(std::vector<SweepRun>& runs, const std::vector<config::Scenario>& scenarios,
+                  loop::SupervisorMode mode, int jobs, const std::function<void(long, long, long)>& progress);
 
 /// The plant keys the axes vary, in order ("payload_kg").
 std::vector<std::string> plant_axis_keys(const SweepSpec& spec);
@@ -67,4 +67,4 @@ std::string sweep_csv_header(int joint_count, const std::vector<std::string>& pl
 std::string sweep_csv_row(const SweepRun& run);
 nlohmann::json sweep_summary(const std::vector<SweepRun>& runs, double wall_seconds);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::offline

@@ -11,7 +11,7 @@
 
 #include "qarm/daemon/protocol/command_protocol.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::protocol {
 
 class CommandClient {
  public:
@@ -59,4 +59,4 @@ class CommandClient {
   End end_ = End::None;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::protocol

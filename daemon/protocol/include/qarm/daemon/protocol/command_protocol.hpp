@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace qarm::daemon {
+namespace qarm::daemon::protocol {
 
 /// Longest request line accepted, newline included [bytes].
 inline constexpr std::size_t kMaxRequestBytes = 4096;
@@ -62,4 +62,4 @@ std::string error_line(std::string_view message, const nlohmann::json& id = null
 /// `body` with "ok": true (and the id) added, as one line with its newline.
 std::string reply_line(nlohmann::json body, const nlohmann::json& id = nullptr);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::protocol

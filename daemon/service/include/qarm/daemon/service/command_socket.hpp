@@ -4,7 +4,7 @@
 
 #include <stdexcept>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 /// The command socket cannot be set up: no such group, another qarmd on it, bind or chmod.
 class CommandSocketError : public std::runtime_error {
@@ -24,4 +24,4 @@ struct CommandServerCounters {
   long evicted = 0;             ///< idle clients closed to let root or qarmd's user in
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -19,7 +19,7 @@ namespace spdlog {
 class logger;
 }
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 /// qarmd's exit status.
 enum ExitCode : int {
@@ -43,8 +43,8 @@ struct DaemonOptions {
 // NOLINTNEXTLINE(bugprone-exception-escape): clang-tidy 14 misreads nlohmann::json's noexcept move (llvm#54956)
 struct DaemonResult {
   int exit_code = kExitOk;
-  SupervisorState state = SupervisorState::Initialising;
-  std::optional<FaultRecord> fault;
+  loop::SupervisorState state = loop::SupervisorState::Initialising;
+  std::optional<telemetry::FaultRecord> fault;
   long cycles = 0;
   long samples_written = 0;
   long samples_dropped = 0;
@@ -57,8 +57,8 @@ class Daemon {
   /// Opens the telemetry file and builds the loop; throws std::runtime_error (unwritable
   /// telemetry) or std::invalid_argument (a model the dynamics refuse). `config`,
   /// `hardware`, `clock` and `truth` (may be null) must outlive it.
-  Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, LoopClock& clock, GroundTruth* truth,
-         DaemonOptions options);
+  Daemon(const config::DaemonConfig& config, hal::JointHardware& hardware, loop::LoopClock& clock,
+         loop::GroundTruth* truth, DaemonOptions options);
   ~Daemon();
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;
@@ -74,16 +74,16 @@ class Daemon {
   /// From any thread: the torque off at once, then the end.
   void request_torque_off() noexcept;
   [[nodiscard]] bool finished() const noexcept;
-  [[nodiscard]] SupervisorState state() const noexcept;
+  [[nodiscard]] loop::SupervisorState state() const noexcept;
   /// Waits for every thread, writes summary.json and returns what happened. Call once.
   DaemonResult join();
 
-  [[nodiscard]] const ControlLoop& loop() const noexcept;
+  [[nodiscard]] const loop::ControlLoop& loop() const noexcept;
   /// Counters of the command socket; after join().
   [[nodiscard]] CommandServerCounters command_counters() const;
   /// The setpoint stream's counters (commands.stream_socket), null without one.
-  [[nodiscard]] const StreamCounters* stream_counters() const noexcept;
-  [[nodiscard]] const RealtimeReport& realtime() const noexcept;
+  [[nodiscard]] const loop::StreamCounters* stream_counters() const noexcept;
+  [[nodiscard]] const loop::RealtimeReport& realtime() const noexcept;
 
  private:
   struct Impl;
@@ -91,10 +91,10 @@ class Daemon {
 };
 
 /// Times [ns] of a histogram as JSON [us]: p50, p90, p99, p99.9, p99.99, max, mean, count.
-nlohmann::json histogram_json(const LatencyHistogram& histogram);
+nlohmann::json histogram_json(const loop::LatencyHistogram& histogram);
 
 /// Whether the running kernel is PREEMPT_RT (/sys/kernel/realtime is 1, or uname's version
 /// says PREEMPT_RT); `version` gets uname's version string.
 bool kernel_is_preempt_rt(std::string& version);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

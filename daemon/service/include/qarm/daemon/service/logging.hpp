@@ -8,7 +8,7 @@ namespace spdlog {
 class logger;
 }
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 /// Whether stderr is connected to the journal (systemd sets JOURNAL_STREAM for it).
 bool journal_requested();
@@ -16,4 +16,4 @@ bool journal_requested();
 /// The daemon's logger; `journal` picks the journal sink. Call once, before the threads start.
 std::shared_ptr<spdlog::logger> make_logger(bool journal);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

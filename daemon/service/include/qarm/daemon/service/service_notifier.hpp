@@ -8,7 +8,7 @@
 #include <string>
 #include <string_view>
 
-namespace qarm::daemon {
+namespace qarm::daemon::service {
 
 class ServiceNotifier {
  public:
@@ -33,4 +33,4 @@ class ServiceNotifier {
   long pings_ = 0;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::service

@@ -6,7 +6,7 @@
 
 #include "qarm/daemon/telemetry/sample.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 /// Writes telemetry.csv: a header, then one row a sample. Not real-time safe (file I/O).
 class CsvTelemetryWriter {
@@ -29,4 +29,4 @@ class CsvTelemetryWriter {
   int joint_count_;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

@@ -6,7 +6,7 @@
 
 #include <string>
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 /// A new file at `path`, mode 0640, open for writing; throws std::runtime_error naming the
 /// path and the cause (a directory there, a name another user owns in a sticky directory, a
@@ -22,4 +22,4 @@ void write_output_file(const std::string& path, const std::string& text);
 /// std::runtime_error.
 void replace_output_file(const std::string& path, const std::string& text);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 enum class Reason : std::uint8_t {
   None,
@@ -123,4 +123,4 @@ struct Finding {
 /// filled in, and `detail` where the explanation asks for it. Not real-time safe.
 std::string describe(const Finding& finding, std::string_view detail = {});
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

@@ -7,7 +7,7 @@
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/daemon/telemetry/sample.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 struct JointStatistics {
   long envelope_violations_after_tp = 0;
@@ -57,4 +57,4 @@ class RunStatistics {
 /// The instantaneous torque ratings [N m] of the robot's joints, for RunStatistics.
 std::vector<double> instantaneous_torque_limits(const controller::RobotModel& robot);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

@@ -11,7 +11,7 @@
 #include "qarm/daemon/telemetry/run_statistics.hpp"
 #include "qarm/daemon/telemetry/sample.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 /// Prints "FAULT at t = ..., joint ...: reason" or "no fault".
 void print_fault(std::FILE* out, const std::optional<FaultRecord>& fault);
@@ -31,4 +31,4 @@ nlohmann::json summary_json(const std::vector<JointStatistics>& joints, const st
 /// The per-joint figures as a table, one row a joint, for a terminal.
 void print_joint_table(std::FILE* out, const std::vector<JointStatistics>& joints);
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry

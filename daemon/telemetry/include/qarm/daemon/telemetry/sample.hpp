@@ -6,7 +6,7 @@
 #include "qarm/controller/types.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
 
-namespace qarm::daemon {
+namespace qarm::daemon::telemetry {
 
 using controller::JointVector;
 
@@ -35,4 +35,4 @@ struct FaultRecord {
   Finding finding;
 };
 
-}  // namespace qarm::daemon
+}  // namespace qarm::daemon::telemetry
