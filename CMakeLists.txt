@@ -82,7 +82,7 @@ install(FILES systemd/70-qarm.rules DESTINATION lib/udev/rules.d)
 install(FILES systemd/qarmd.sysusers DESTINATION lib/sysusers.d RENAME qarmd.conf)
 install(FILES systemd/qarmd.tmpfiles DESTINATION lib/tmpfiles.d RENAME qarmd.conf)
 install(FILES README.md docs/daemon.md docs/commands.md docs/configuration.md docs/usb_protocol.md docs/control.md
-        docs/hardware.md docs/streaming.md
+        docs/hardware.md docs/streaming.md docs/operation.md docs/security.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # cpack -G DEB: the robot-PC package. Everything under /etc is a conffile, so a local edit of

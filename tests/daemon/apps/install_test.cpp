@@ -33,6 +33,8 @@ const char* kLayout[] = {
     "usr/share/doc/qarmd/daemon.md",
     "usr/share/doc/qarmd/hardware.md",
     "usr/share/doc/qarmd/streaming.md",
+    "usr/share/doc/qarmd/operation.md",
+    "usr/share/doc/qarmd/security.md",
     "usr/include/qarm/stream/stream_layout.hpp",
     "usr/include/qarm/stream/stream_client.hpp",
     "usr/lib/python3/dist-packages/qarm_stream.py",

@@ -52,7 +52,7 @@ TEST(SystemdUnit, KeepsItsExposureScoreLow) {
   std::smatch m;
   ASSERT_TRUE(std::regex_search(o.output, m, std::regex(R"(Overall exposure level for qarmd\.service: ([0-9.]+))")))
       << o.output;
-  EXPECT_LE(std::stod(m[1].str()), 1.5) << o.output;  // 1.1 when written (README)
+  EXPECT_LE(std::stod(m[1].str()), 1.5) << o.output;  // 1.4 when written (docs/operation.md)
 }
 
 TEST(SystemdUnit, DeclaresWhatTheDaemonNeeds) {

@@ -1,5 +1,5 @@
 #pragma once
-// telemetry.csv: a header, then one row a sample, in SI units (README, "Running a scenario").
+// telemetry.csv: a header, then one row a sample, in SI units (docs/operation.md, "The offline tools").
 
 #include <cstdio>
 #include <string>
