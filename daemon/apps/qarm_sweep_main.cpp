@@ -121,7 +121,7 @@ nlohmann::json write_results(const std::string& out_dir, const qarm::daemon::off
   csv << qarm::daemon::offline::sweep_csv_header(spec.base.robot.joint_count(),
                                                  qarm::daemon::offline::plant_axis_keys(spec));
   for (const auto& r : runs) csv << qarm::daemon::offline::sweep_csv_row(r);
-  const nlohmann::json summary = qarm::daemon::offline::sweep_summary(runs, wall);
+  nlohmann::json summary = qarm::daemon::offline::sweep_summary(runs, wall);
   std::ofstream(std::filesystem::path(out_dir) / "summary.json") << summary.dump(2) << "\n";
   if (!csv) throw std::runtime_error("could not write " + out_dir + "/runs.csv");
   std::printf(

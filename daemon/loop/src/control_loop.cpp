@@ -42,15 +42,15 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       snapshot_cycles_(std::max(1L, std::lround(kSnapshotPeriodS / period_s_))),
       duration_cycles_(settings_.duration_s > 0.0 ? std::lround(settings_.duration_s / period_s_) : 0),
       status_(commands, options.stream, period_s_, settings_.law.performance,
-              StatusSources{state_, record_.sample, torque_, reference_, run_performance_, fault_, counters_, timing_,
-                            stream_latency_}) {
+              StatusSources{cycle_.state, record_.sample, cycle_.torque, cycle_.reference, run_performance_, fault_,
+                            counters_, timing_, stream_latency_}) {
   const int n = settings_.robot.joint_count();
-  state_.set_zero(n);
-  actuators_.current_a.setZero(n);
-  actuators_.temperature_c.setZero(n);
-  reference_.set_zero(n);
-  reference_scratch_.set_zero(n);
-  for (controller::JointVector* v : {&torque_, &zero_torque_, &checked_torque_}) v->setZero(n);
+  cycle_.state.set_zero(n);
+  cycle_.actuators.current_a.setZero(n);
+  cycle_.actuators.temperature_c.setZero(n);
+  cycle_.reference.set_zero(n);
+  cycle_.reference_scratch.set_zero(n);
+  for (controller::JointVector* v : {&cycle_.torque, &cycle_.zero_torque, &cycle_.checked_torque}) v->setZero(n);
   record_.sample.prepare(settings_.law.performance);
 }
 
@@ -72,7 +72,7 @@ void ControlLoop::run() noexcept {
     }
   }
   telemetry_.close();
-  finished_.store(true, std::memory_order_release);
+  shared_.finished.store(true, std::memory_order_release);
 }
 
 void ControlLoop::snapshot(RunSnapshot& out) const noexcept {
@@ -122,7 +122,7 @@ bool ControlLoop::torque_on() const noexcept {
 bool ControlLoop::ends_in(SupervisorState to) const noexcept {
   if (!service_) return true;
   // A service ends only when asked to, once its torque is off.
-  return stop_requested_.load(std::memory_order_acquire) &&
+  return shared_.stop_requested.load(std::memory_order_acquire) &&
          (to == SupervisorState::Ready || to == SupervisorState::Fault);
 }
 
@@ -141,22 +141,22 @@ telemetry::Finding ControlLoop::supervise(const telemetry::Finding& finding, lon
 
 bool ControlLoop::start_up() noexcept {
   // Nothing is enabled before the state has been read and checked.
-  const hal::HalStatus status = hardware_.read(state_);
+  const hal::HalStatus status = hardware_.read(cycle_.state);
   if (status != hal::HalStatus::Ok) {
     enter_fault(0, 0.0, finding_of(status));
     return service_;  // a service stays up, latched, for clear-fault
   }
-  telemetry::Finding checked = supervise(supervisor_.check_start(state_), 0, 0.0);
-  if (checked.ok() && hardware_.read_actuators(actuators_)) {
-    checked = supervise(supervisor_.check_actuators(actuators_), 0, 0.0);
+  telemetry::Finding checked = supervise(supervisor_.check_start(cycle_.state), 0, 0.0);
+  if (checked.ok() && hardware_.read_actuators(cycle_.actuators)) {
+    checked = supervise(supervisor_.check_actuators(cycle_.actuators), 0, 0.0);
   }
   if (!checked.ok()) {
     enter_fault(0, 0.0, checked);
     return service_;
   }
-  estimator_.reset(state_.position);
-  estimator_.update(state_);
-  law_->reset(state_);
+  estimator_.reset(cycle_.state.position);
+  estimator_.update(cycle_.state);
+  law_->reset(cycle_.state);
   transition(0, 0.0, SupervisorState::Ready, telemetry::Finding::of(telemetry::Reason::StateReadAndChecked));
   if (service_) return true;  // torque on with the first start command
   if (!plan_start(source_.trajectory(), 0, 0.0)) return false;
@@ -172,7 +172,7 @@ bool ControlLoop::start_up() noexcept {
 
 ControlLoop::CycleResult ControlLoop::cycle(const CycleTimer::Wake& wake) noexcept {
   const long index = wake.index;
-  progress_.store(index + 1, std::memory_order_relaxed);
+  shared_.progress.store(index + 1, std::memory_order_relaxed);
   const double t = run_time(index);
   if (!handle_requests(index, t)) return CycleResult::Stop;
   ++cycles_run_;
@@ -214,7 +214,7 @@ void ControlLoop::evaluate_reference(long index, double t_s) noexcept {
   // Setpoints are taken (or, with no stream, counted as not streaming, so none waits for a
   // later stream) before the reference is evaluated.
   take_setpoints(t_s);
-  if (!source_.evaluate(t_s, reference_)) return;
+  if (!source_.evaluate(t_s, cycle_.reference)) return;
   if (options_.stream != nullptr) options_.stream->counters.timeouts.fetch_add(1, std::memory_order_relaxed);
   if (state() == SupervisorState::Running) {
     transition(index, t_s, SupervisorState::Holding, telemetry::Finding::of(telemetry::Reason::StreamTimeout));
@@ -238,7 +238,7 @@ CycleStatus ControlLoop::cycle_status(long index, double t_s) const noexcept {
 // Read, check the reading, run the law, check the command, write, record.
 ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::int64_t latency) noexcept {
   const std::int64_t work_start = monotonic_now_ns();
-  hal::HalStatus status = hardware_.read(state_);
+  hal::HalStatus status = hardware_.read(cycle_.state);
   std::int64_t io_ns = hardware_.last_read_ns();
   if (status != hal::HalStatus::Ok) {
     ++counters_.hal_errors;
@@ -261,15 +261,15 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   handle_commands(index, t);
 
   evaluate_reference(index, t);
-  telemetry::Finding finding = supervise(supervisor_.check_reading(t, state_, reference_), index, t);
-  if (finding.ok() && hardware_.read_actuators(actuators_)) {
-    finding = supervise(supervisor_.check_actuators(actuators_), index, t);
+  telemetry::Finding finding = supervise(supervisor_.check_reading(t, cycle_.state, cycle_.reference), index, t);
+  if (finding.ok() && hardware_.read_actuators(cycle_.actuators)) {
+    finding = supervise(supervisor_.check_actuators(cycle_.actuators), index, t);
   }
   if (finding.ok()) {
-    estimator_.update(state_);
+    estimator_.update(cycle_.state);
     // An estimated velocity (no velocity channel) is held to the hard limit too.
     if (settings_.velocity_estimator.kind != controller::VelocityEstimatorKind::Channel) {
-      finding = supervise(supervisor_.check_velocity(state_), index, t);
+      finding = supervise(supervisor_.check_velocity(cycle_.state), index, t);
     }
   }
   if (finding.ok()) {
@@ -277,15 +277,15 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
     finding = finding_of(step_law(t));
     if (finding.ok()) {
       if (options_.supervisor == SupervisorMode::Enforce) {
-        finding = supervisor_.check_command(torque_);  // clamps to the ratings
+        finding = supervisor_.check_command(cycle_.torque);  // clamps to the ratings
       } else {
-        checked_torque_ = torque_;  // observed on a copy: the law's own torque is written
-        finding = supervise(supervisor_.check_command(checked_torque_), index, t);
+        cycle_.checked_torque = cycle_.torque;  // observed on a copy: the law's own torque is written
+        finding = supervise(supervisor_.check_command(cycle_.checked_torque), index, t);
       }
     }
   }
   if (finding.ok()) {
-    status = hardware_.write(torque_);
+    status = hardware_.write(cycle_.torque);
     io_ns += hardware_.last_write_ns();
     finding = finding_of(status);
   }
@@ -296,7 +296,7 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
 }
 
 controller::StepResult ControlLoop::step_law(double t_s) noexcept {
-  return blend_.step(*law_, t_s, period_s_, state_, reference_, torque_);
+  return blend_.step(*law_, t_s, period_s_, cycle_.state, cycle_.reference, cycle_.torque);
 }
 
 ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcept {
@@ -305,7 +305,7 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
   // fault latched here changes nothing this cycle: the next one's requests end the loop, if
   // it is to end.
   if (!hardware_parked_) {
-    const hal::HalStatus status = hardware_.read(state_);
+    const hal::HalStatus status = hardware_.read(cycle_.state);
     if (status != hal::HalStatus::Ok) {
       ++counters_.hal_errors;
       if (state() == SupervisorState::Ready &&
@@ -315,7 +315,7 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
     } else {
       consecutive_hal_errors_ = 0;
     }
-    hardware_.write(zero_torque_);
+    hardware_.write(cycle_.zero_torque);
   }
   handle_commands(index, t_s);
   // A start in this cycle moved the run's origin to the next one.
@@ -324,7 +324,7 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
 }
 
 bool ControlLoop::handle_requests(long index, double t_s) noexcept {
-  if (torque_off_requested_.load(std::memory_order_acquire)) {
+  if (shared_.torque_off_requested.load(std::memory_order_acquire)) {
     if (torque_on()) {
       torque_off(index, t_s, SupervisorState::Ready, telemetry::Reason::TorqueOffRequested);
     } else if (!hardware_parked_) {  // parked: off already, and the command thread is recovering it
@@ -332,7 +332,7 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
     }
     return false;
   }
-  const bool stop = stop_requested_.load(std::memory_order_acquire);
+  const bool stop = shared_.stop_requested.load(std::memory_order_acquire);
   if (stop && (state() == SupervisorState::Running || state() == SupervisorState::Holding)) {
     begin_stop(index, t_s, telemetry::Reason::StopRequested);
   } else if ((state() == SupervisorState::Running || state() == SupervisorState::Holding) && duration_cycles_ > 0 &&
@@ -376,7 +376,7 @@ void ControlLoop::begin_stop(long index, double t_s, telemetry::Reason cause) no
 void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns,
                                 std::int64_t io_ns, bool final) noexcept {
   telemetry::TelemetrySample& s = record_.sample;
-  s.record(t_s, reference_, state_, torque_, run_performance_);
+  s.record(t_s, cycle_.reference, cycle_.state, cycle_.torque, run_performance_);
   if (truth_ != nullptr) {
     truth_->fill(s);
   } else {
@@ -397,8 +397,8 @@ void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latenc
 }
 
 bool ControlLoop::remove_torque() noexcept {
-  torque_.setZero();
-  const hal::HalStatus written = hardware_.write(zero_torque_);
+  cycle_.torque.setZero();
+  const hal::HalStatus written = hardware_.write(cycle_.zero_torque);
   const hal::HalStatus disabled = hardware_.disable();
   return written == hal::HalStatus::Ok || disabled == hal::HalStatus::Ok;
 }
@@ -434,7 +434,7 @@ void ControlLoop::transition(long index, double t_s, SupervisorState to, const t
     transitions_[static_cast<std::size_t>(transition_count_)] = Transition{index, t_s, from, to, cause.reason};
   }
   ++transition_count_;
-  supervisor_state_.store(to, std::memory_order_release);
+  shared_.state.store(to, std::memory_order_release);
   telemetry_.push(LoopEvent{LoopEvent::Kind::Transition, index, t_s, from, to, cause});
 }
 

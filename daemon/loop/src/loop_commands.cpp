@@ -95,7 +95,7 @@ void ControlLoop::acknowledge(long index, double t_s, bool accepted, const telem
 }
 
 void ControlLoop::start_run(long index, double t_s, telemetry::Reason cause, telemetry::Reason result) noexcept {
-  const telemetry::Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
+  const telemetry::Finding checked = supervise(supervisor_.check_start(cycle_.state), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   // The envelope's start is planned from the state just read; a start it cannot carry is
   // refused before any torque (docs/control.md, "Any start").
@@ -121,11 +121,11 @@ void ControlLoop::start_run(long index, double t_s, telemetry::Reason cause, tel
   // sent before is not part of it.
   if (command_.stream) {
     take_setpoints(0.0);
-    source_.begin_stream(reference_, 0.0);
+    source_.begin_stream(cycle_.reference, 0.0);
   }
-  estimator_.reset(state_.position);
-  estimator_.update(state_);
-  law_->reset(state_);
+  estimator_.reset(cycle_.state.position);
+  estimator_.update(cycle_.state);
+  law_->reset(cycle_.state);
   statistics_.reset();
   source_.timing().reset();
   run_origin_ = index + 1;  // the next cycle is the run's t = 0
@@ -146,9 +146,9 @@ void ControlLoop::move(long index, double t_s) noexcept {
   }
   // The move was planned from the held reference the command thread last saw: it takes over
   // only if the reference is still there, at rest, so the reference never jumps.
-  controller::evaluate_trajectory(*command_.trajectory, 0.0, reference_scratch_);
+  controller::evaluate_trajectory(*command_.trajectory, 0.0, cycle_.reference_scratch);
   telemetry::Finding refusal;
-  if (!reference_at_rest(&reference_scratch_, refusal)) return acknowledge(index, t_s, false, refusal);
+  if (!reference_at_rest(&cycle_.reference_scratch, refusal)) return acknowledge(index, t_s, false, refusal);
   source_.follow(std::move(command_.trajectory), true);
   source_.timing().restart(t_s);
   recovering_ = false;  // a move from a recovery's hold ends at its goal, holding, as every move
@@ -158,9 +158,9 @@ void ControlLoop::move(long index, double t_s) noexcept {
 
 bool ControlLoop::reference_at_rest(const controller::ReferenceSample* start,
                                     telemetry::Finding& refusal) const noexcept {
-  for (Eigen::Index i = 0; i < reference_.position.size(); ++i) {
-    const double off = start != nullptr ? std::abs(start->position[i] - reference_.position[i]) : 0.0;
-    if (!(off <= kMoveStartToleranceRad) || reference_.velocity[i] != 0.0) {
+  for (Eigen::Index i = 0; i < cycle_.reference.position.size(); ++i) {
+    const double off = start != nullptr ? std::abs(start->position[i] - cycle_.reference.position[i]) : 0.0;
+    if (!(off <= kMoveStartToleranceRad) || cycle_.reference.velocity[i] != 0.0) {
       refusal =
           telemetry::Finding::of(telemetry::Reason::MoveNotFromHold, static_cast<int>(i), off, kMoveStartToleranceRad);
       return false;
@@ -174,13 +174,13 @@ void ControlLoop::start_stream(long index, double t_s) noexcept {
   if (!reference_at_rest(nullptr, refusal)) return acknowledge(index, t_s, false, refusal);
   retire(std::move(command_.trajectory));  // planned for a start from ready; holding needs none
   take_setpoints(t_s);                     // what a client sent before is not part of this stream
-  source_.begin_stream(reference_, t_s);
+  source_.begin_stream(cycle_.reference, t_s);
   transition(index, t_s, SupervisorState::Running, telemetry::Finding::of(telemetry::Reason::StreamStart));
   acknowledge(index, t_s, true, telemetry::Finding::of(telemetry::Reason::Streaming));
 }
 
 bool ControlLoop::plan_start(const Trajectory& trajectory, long index, double t_s) noexcept {
-  start_refused_ = planner_.plan(trajectory, state_.position, reference_, run_performance_);
+  start_refused_ = planner_.plan(trajectory, cycle_.state.position, cycle_.reference, run_performance_);
   if (!start_refused_.ok()) {
     telemetry_.push(LoopEvent{LoopEvent::Kind::StartRefused, index, t_s, state(), state(), start_refused_});
     return false;
@@ -197,13 +197,13 @@ void ControlLoop::clear_fault(long index, double t_s) noexcept {
   if (!fault) return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::NoFault));
   if (!command_.recovered)
     return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::RecoveryFailed));
-  const hal::HalStatus status = hardware_.read(state_);
+  const hal::HalStatus status = hardware_.read(cycle_.state);
   if (status != hal::HalStatus::Ok) return acknowledge(index, t_s, false, finding_of(status));
   latch_ready(index, t_s);
 }
 
 void ControlLoop::latch_ready(long index, double t_s) noexcept {
-  const telemetry::Finding checked = supervise(supervisor_.check_start(state_), index, t_s);
+  const telemetry::Finding checked = supervise(supervisor_.check_start(cycle_.state), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   consecutive_hal_errors_ = 0;
   ++counters_.faults_cleared;
@@ -218,9 +218,9 @@ void ControlLoop::recover(long index, double t_s) noexcept {
   if (!command_.recovered || !command_.trajectory) {
     return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::RecoveryFailed));
   }
-  const hal::HalStatus status = hardware_.read(state_);
+  const hal::HalStatus status = hardware_.read(cycle_.state);
   if (status != hal::HalStatus::Ok) return acknowledge(index, t_s, false, finding_of(status));
-  const telemetry::Finding outside = supervisor_.begin_recovery(state_, settings_.safety.recover_max_rad);
+  const telemetry::Finding outside = supervisor_.begin_recovery(cycle_.state, settings_.safety.recover_max_rad);
   if (!outside.ok()) return acknowledge(index, t_s, false, outside);
   // Back inside already (it may have been moved by hand): as a clear-fault.
   if (!supervisor_.recovering()) return latch_ready(index, t_s);

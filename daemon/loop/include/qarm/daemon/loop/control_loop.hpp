@@ -92,14 +92,14 @@ class ControlLoop {
 
   /// From any thread: request_stop asks for a controlled stop and then the end of run();
   /// request_torque_off takes the torque off at once and ends it.
-  void request_stop() noexcept { stop_requested_.store(true, std::memory_order_release); }
-  void request_torque_off() noexcept { torque_off_requested_.store(true, std::memory_order_release); }
+  void request_stop() noexcept { shared_.stop_requested.store(true, std::memory_order_release); }
+  void request_torque_off() noexcept { shared_.torque_off_requested.store(true, std::memory_order_release); }
   /// From any thread: whether run() has returned.
-  [[nodiscard]] bool finished() const noexcept { return finished_.load(std::memory_order_acquire); }
+  [[nodiscard]] bool finished() const noexcept { return shared_.finished.load(std::memory_order_acquire); }
   /// From any thread: cycles run so far (the watchdog's measure of progress).
-  [[nodiscard]] long progress() const noexcept { return progress_.load(std::memory_order_relaxed); }
+  [[nodiscard]] long progress() const noexcept { return shared_.progress.load(std::memory_order_relaxed); }
   /// From any thread: the state, updated every transition.
-  [[nodiscard]] SupervisorState state() const noexcept { return supervisor_state_.load(std::memory_order_acquire); }
+  [[nodiscard]] SupervisorState state() const noexcept { return shared_.state.load(std::memory_order_acquire); }
 
   // After run() has returned:
   [[nodiscard]] const std::optional<telemetry::FaultRecord>& fault() const noexcept { return fault_; }
@@ -228,11 +228,17 @@ class ControlLoop {
   LoopTiming timing_;
   CycleTimer timer_;
 
-  controller::JointState state_;
-  hal::ActuatorReadings actuators_;  ///< currents and temperatures, where the device reports them
-  controller::ReferenceSample reference_;
-  controller::ReferenceSample reference_scratch_;  ///< a move's start, checked against reference_
-  controller::JointVector torque_, zero_torque_, checked_torque_;
+  /// The cycle's working set, sized before the loop starts.
+  struct CycleData {
+    controller::JointState state;     ///< the reading
+    hal::ActuatorReadings actuators;  ///< currents and temperatures, where the device reports them
+    controller::ReferenceSample reference;
+    controller::ReferenceSample reference_scratch;  ///< a move's start, checked against reference
+    controller::JointVector torque;                 ///< what is written
+    controller::JointVector zero_torque;
+    controller::JointVector checked_torque;  ///< supervisor observe: the law's torque checked on a copy
+  };
+  CycleData cycle_;
   TelemetryRecord record_;
   std::optional<telemetry::FaultRecord> fault_;
   ObservedFindings observed_;
@@ -257,11 +263,15 @@ class ControlLoop {
   std::array<Transition, kRecordedTransitions> transitions_{};
   int transition_count_ = 0;
 
-  std::atomic<SupervisorState> supervisor_state_{SupervisorState::Initialising};
-  std::atomic<bool> stop_requested_{false};  ///< the end of run(), after a controlled stop
-  std::atomic<bool> torque_off_requested_{false};
-  std::atomic<bool> finished_{false};
-  std::atomic<long> progress_{0};
+  /// What other threads read of the loop or ask of it; everything else is the loop thread's.
+  struct Shared {
+    std::atomic<SupervisorState> state{SupervisorState::Initialising};
+    std::atomic<bool> stop_requested{false};  ///< the end of run(), after a controlled stop
+    std::atomic<bool> torque_off_requested{false};
+    std::atomic<bool> finished{false};
+    std::atomic<long> progress{0};
+  };
+  Shared shared_;
 };
 
 }  // namespace qarm::daemon::loop
