@@ -81,8 +81,10 @@ install(FILES systemd/qarmd.service DESTINATION lib/systemd/system)
 install(FILES systemd/70-qarm.rules DESTINATION lib/udev/rules.d)
 install(FILES systemd/qarmd.sysusers DESTINATION lib/sysusers.d RENAME qarmd.conf)
 install(FILES systemd/qarmd.tmpfiles DESTINATION lib/tmpfiles.d RENAME qarmd.conf)
+# The README and every page it links to (its figures stay in the source tree).
 install(FILES README.md docs/daemon.md docs/commands.md docs/configuration.md docs/usb_protocol.md docs/control.md
-        docs/hardware.md docs/streaming.md docs/operation.md docs/security.md
+        docs/hardware.md docs/streaming.md docs/operation.md docs/security.md docs/results.md docs/testing.md
+        docs/development.md docs/reliability.md docs/performance.md docs/reproduction.md docs/robustness.md
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # cpack -G DEB: the robot-PC package. Everything under /etc is a conffile, so a local edit of

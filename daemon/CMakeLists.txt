@@ -1,6 +1,6 @@
 # daemon/: one library a subfolder, dependencies pointing one way (docs/daemon.md, Layout):
-#   telemetry <- loop <- setup (with config) <- backends <- offline
-#   protocol <- service (with loop and telemetry)
+#   stream, telemetry <- loop <- setup (with config), backends (with config, sim_backend, hal)
+#   loop, setup, backends <- offline;  loop, setup, telemetry, protocol <- service
 #   apps: the five executables, each linking only what it runs.
 find_package(Threads REQUIRED)
 find_package(spdlog REQUIRED)

@@ -1,13 +1,13 @@
 #!/usr/bin/python3
 """Figures like the paper's Figs. 3-5 from qarm-sim telemetry, and a grid map from qarm-sweep.
 
-  plot_figures.py runs  --out PREFIX  LABEL=DIR [LABEL=DIR ...]
+  scripts/study/plot_figures.py runs  --out PREFIX  LABEL=DIR [LABEL=DIR ...]
       PREFIX_tracking.png (Fig. 3: x_d and q, and e inside +-bound, for Q2 and Q3),
       PREFIX_velocity.png (Fig. 4: dq against +-c2), PREFIX_uncertainty.png (Fig. 5: d and
       d_hat for the first run, and d - d_hat), from DIR/telemetry.csv of each run.
-  plot_figures.py compare  --out FILE.png  LABEL=DIR [LABEL=DIR ...]
+  scripts/study/plot_figures.py compare  --out FILE.png  LABEL=DIR [LABEL=DIR ...]
       |e| of Q2 and Q3 on a log scale against lambda(t), one line per run (one per controller).
-  plot_figures.py grid  --out FILE.png  SWEEP_DIR [TITLE]
+  scripts/study/plot_figures.py grid  --out FILE.png  SWEEP_DIR [TITLE]
       worst |e|/lambda after T_p of Q2 and Q3 over the initial positions, faults marked.
 """
 import argparse

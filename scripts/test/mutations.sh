@@ -5,13 +5,15 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 build="$root/build/release"
-law="$root/controller/src/ppc_controller.cpp"
-saved="$(mktemp)"
-cp "$law" "$saved"
-trap 'cp "$saved" "$law"' EXIT
+# Every file a mutation plants in, saved once and restored after each round and at exit.
+files=(controller/src/ppc_controller.cpp controller/src/envelope_start.cpp)
+saved="$(mktemp -d)"
+for f in "${files[@]}"; do cp "$root/$f" "$saved/$(basename "$f")"; done
+restore() { for f in "${files[@]}"; do cp "$saved/$(basename "$f")" "$root/$f"; done; }
+trap 'restore; rm -rf "$saved"' EXIT
 
-# name | sed expression on controller/src/ppc_controller.cpp (each must change it); every
-# mutation is in that one file, so a round recompiles it alone and relinks the tests.
+# name | sed expression | file (default controller/src/ppc_controller.cpp); each must change
+# its file, and a round recompiles that file alone and relinks the tests.
 mutations=(
   "(24) without Omega_2, implicit Euler and exponential|s/const double drive = g.kd \* d.omega2 \* d.z2;/const double drive = g.kd * d.z2;/"
   "(24) without Omega_2, explicit Euler|s/adaptive_law_rate(g.kd, g.bd, d.omega2, d.z2/adaptive_law_rate(g.kd, g.bd, 1.0, d.z2/"
@@ -19,14 +21,17 @@ mutations=(
   "B_d five times too large, implicit Euler|s/(1.0 + period \* g.bd)/(1.0 + period * 5.0 * g.bd)/"
   "B_d five times too large, exponential|s/std::exp(-g.bd \* period)/std::exp(-5.0 * g.bd * period)/"
   "consistent prediction's denominator sign|s/const double denominator = d.omega2 - a1;/const double denominator = d.omega2 + a1;/"
+  "the slewed demand's rate with its sign flipped|s/rate = std::copysign(limit, change);/rate = -std::copysign(limit, change);/"
+  "the start's velocity room taken as c_2 instead of rho c_2|s/velocity_room_rad_s = rho \* c2 - /velocity_room_rad_s = c2 - /|controller/src/envelope_start.cpp"
 )
 
 survived=0
 for m in "${mutations[@]}"; do
-  IFS='|' read -r name expression <<<"$m"
-  cp "$saved" "$law"
-  sed -i "$expression" "$law"
-  if cmp -s "$law" "$saved"; then
+  IFS='|' read -r name expression file <<<"$m"
+  file="$root/${file:-controller/src/ppc_controller.cpp}"
+  restore
+  sed -i "$expression" "$file"
+  if cmp -s "$file" "$saved/$(basename "$file")"; then
     echo "mutation '$name' did not apply: the source changed, update this script" >&2
     exit 2
   fi
@@ -40,6 +45,6 @@ for m in "${mutations[@]}"; do
     survived=$((survived + 1))
   fi
 done
-cp "$saved" "$law"
+restore
 cmake --build "$build" --target controller_tests >/dev/null
 exit "$survived"

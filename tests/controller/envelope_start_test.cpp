@@ -4,9 +4,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <vector>
 
+#include "qarm/config/robot_loader.hpp"
+#include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/performance_envelope.hpp"
+#include "test_paths.hpp"
 
 namespace qarm::controller {
 namespace {
@@ -139,6 +145,56 @@ TEST(EnvelopeStart, FixedKeepsTheConfiguredEnvelopeAndChecksRemarkTwo) {
   const StartPlan plan = plan_envelope_start(configured, &outside, 1, run);
   EXPECT_EQ(plan.verdict, StartVerdict::OutsideEnvelope);
   EXPECT_NEAR(plan.needed, 0.6, 1e-12);
+}
+
+// measure_start against its formulas (envelope_start.hpp) on the QArm, off its reference: the
+// error; the velocity room rho c_2 (the capped demand's speed, not c_2) less the trajectory's
+// peak speed; the acceleration room, half of what the continuous rating leaves over 1.3 x
+// gravity and the friction at rho c_2, per M_ii, and never more than the demand's slew rate.
+TEST(EnvelopeStart, MeasuresEachJointsErrorAndRoomAsItsFormulasSay) {
+  const RobotModel robot = config::load_robot_model(test::source_path("config/robots/qarm.yaml"));
+  RigidBodyDynamics model(robot, {});
+  PpcParameters law;
+  law.performance = hardware_like(4);
+  for (auto& j : law.performance.joints) j.velocity_bound_rad_s = 1.0;
+  law.velocity_demand_limit = 0.8;  // rho
+  std::vector<JointTrajectory> trajectory(4);
+  trajectory[1].kind = TrajectoryKind::Sinusoid;
+  trajectory[1].amplitude_rad = 0.1;
+  trajectory[1].period_s = 2.0 * M_PI;  // 0.1 rad/s at its peak
+  const JointVector q = Eigen::Vector4d(0.2, -0.3, 0.4, 0.1);
+  ReferenceSample reference;
+  reference.set_zero(4);
+  evaluate_trajectory(trajectory, 0.0, reference);
+
+  JointMatrix mass(4, 4);
+  JointVector gravity_here(4), gravity_there(4);
+  ASSERT_TRUE(model.mass_matrix(q, mass));
+  ASSERT_TRUE(model.gravity_torques(q, gravity_here));
+  ASSERT_TRUE(model.gravity_torques(reference.position, gravity_there));
+  std::array<double, 4> unslewed{};
+  for (const double slew : {0.0, 0.05}) {
+    law.velocity_demand_rate_rad_s2 = slew;
+    std::array<StartJoint, 4> out{};
+    ASSERT_TRUE(measure_start(model, law, robot, trajectory, q, reference, out.data()));
+    for (int i = 0; i < 4; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      EXPECT_DOUBLE_EQ(out[k].error_rad, q[i] - reference.position[i]) << i;
+      EXPECT_NEAR(out[k].velocity_room_rad_s, 0.8 * 1.0 - peak_velocity(trajectory[k]), 1e-12)
+          << "joint " << i << ": rho c_2 less the peak speed";
+      const double sustained = 1.3 * std::max(std::abs(gravity_here[i]), std::abs(gravity_there[i])) +
+                               robot.friction[k].viscous_nm_s_per_rad * 0.8 + robot.friction[k].coulomb_nm;
+      const double room = 0.5 * (robot.limits[k].torque_continuous_nm - sustained) / mass(i, i);
+      if (slew == 0.0) {
+        EXPECT_NEAR(out[k].acceleration_room_rad_s2, room, 1e-9 * std::abs(room)) << i;
+        unslewed[k] = room;
+      } else {
+        ASSERT_GT(unslewed[k], slew) << "joint " << i << ": the case needs room above the slew rate";
+        EXPECT_DOUBLE_EQ(out[k].acceleration_room_rad_s2, slew) << "joint " << i << ": at most the slew rate";
+      }
+    }
+  }
+  EXPECT_DOUBLE_EQ(peak_velocity(trajectory[1]), 0.1);
 }
 
 TEST(EnvelopeStart, PeakVelocityBoundsTheTrajectory) {

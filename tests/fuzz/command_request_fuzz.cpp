@@ -13,7 +13,7 @@
 
 #include "qarm/daemon/protocol/command_protocol.hpp"
 
-namespace d = qarm::daemon;
+namespace d = qarm::daemon::protocol;
 
 namespace {
 

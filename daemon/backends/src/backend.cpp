@@ -13,7 +13,7 @@ namespace {
 
 class SimulatedPlantBackend final : public Backend {
  public:
-  SimulatedPlantBackend(const config::Scenario& run, loop::LoopClock& clock) : plant_(run, clock) {}
+  SimulatedPlantBackend(const config::Scenario& scenario, loop::LoopClock& clock) : plant_(scenario, clock) {}
   hal::JointHardware& hardware() noexcept override { return plant_; }
   loop::GroundTruth* truth() noexcept override { return &plant_; }
   [[nodiscard]] std::string description() const override { return "simulated plant"; }

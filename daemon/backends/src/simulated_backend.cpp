@@ -4,12 +4,12 @@
 
 namespace qarm::daemon::backends {
 
-SimulatedBackend::SimulatedBackend(const config::Scenario& run, loop::LoopClock& clock)
-    : plant_(run.robot, run.plant, run.initial),
+SimulatedBackend::SimulatedBackend(const config::Scenario& scenario, loop::LoopClock& clock)
+    : plant_(scenario.robot, scenario.plant, scenario.initial),
       hardware_(plant_),
       clock_(clock),
-      period_s_(run.period_s()),
-      period_ns_(run.period_ns) {}
+      period_s_(scenario.period_s()),
+      period_ns_(scenario.period_ns) {}
 
 hal::HalStatus SimulatedBackend::read(controller::JointState& state) noexcept {
   const std::int64_t now = clock_.now_ns();

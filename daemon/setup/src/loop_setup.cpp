@@ -45,20 +45,20 @@ loop::StreamReference::Limits stream_limits(const config::DaemonConfig& config, 
 }  // namespace
 
 loop::LoopSettings loop_settings(const config::DaemonConfig& config) {
-  const config::Scenario& run = config.scenario;
+  const config::Scenario& scenario = config.scenario;
   loop::LoopSettings s;
-  s.period_ns = run.period_ns;
+  s.period_ns = scenario.period_ns;
   s.service = config.loop.mode == config::DaemonMode::Service;
-  s.duration_s = run.duration_s;
-  s.telemetry_decimation = run.telemetry_decimation;
+  s.duration_s = scenario.duration_s;
+  s.telemetry_decimation = scenario.telemetry_decimation;
   s.overruns = overrun_policy(config.loop.overruns);
   s.safety = safety_settings(config.safety);
   s.stream = stream_limits(config, s.period_s());
-  s.robot = run.robot;
-  s.law = run.controller.ppc;
+  s.robot = scenario.robot;
+  s.law = scenario.controller.ppc;
   s.law.control_period_s = s.period_s();
-  s.trajectory = run.trajectory;
-  s.velocity_estimator = run.velocity_estimator;
+  s.trajectory = scenario.trajectory;
+  s.velocity_estimator = scenario.velocity_estimator;
   s.velocity_estimator.period_s = s.period_s();
   return s;
 }

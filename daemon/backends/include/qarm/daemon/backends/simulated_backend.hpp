@@ -15,8 +15,8 @@ namespace qarm::daemon::backends {
 
 class SimulatedBackend final : public hal::JointHardware, public loop::GroundTruth {
  public:
-  /// The plant of `run` (its options, initial state, control period); `clock` must outlive it.
-  SimulatedBackend(const config::Scenario& run, loop::LoopClock& clock);
+  /// The plant of `scenario` (its options, initial state, control period); `clock` must outlive it.
+  SimulatedBackend(const config::Scenario& scenario, loop::LoopClock& clock);
 
   [[nodiscard]] int joint_count() const noexcept override { return hardware_.joint_count(); }
   /// The first read fixes the plant's time origin; later reads integrate up to now (while
