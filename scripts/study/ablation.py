@@ -12,7 +12,6 @@ import collections
 import json
 import pathlib
 import re
-import subprocess
 import tempfile
 
 import sys
@@ -54,10 +53,9 @@ def main():
             gains = pathlib.Path(tmp) / "gains.yaml"
             gains.write_text(text)
             out = pathlib.Path(tmp) / "out"
-            subprocess.run([str(args.build / "daemon/qarm-sweep"), str(ROOT / "config/scenarios/qarm_sim_500hz.yaml"),
-                            "--gains", str(gains), "--grid", "q2=-0.5:0.5:0.25", "--grid", "q3=-0.5:0.5:0.25",
-                            "--duration", args.duration, "--out", str(out), "--supervisor", "observe"],
-                           check=False, stdout=subprocess.DEVNULL)
+            qarm_scripts.sweep(args.build, ROOT / "config/scenarios/qarm_sim_500hz.yaml", out, "--gains", gains,
+                               "--grid", "q2=-0.5:0.5:0.25", "--grid", "q3=-0.5:0.5:0.25", "--duration", args.duration,
+                               "--supervisor", "observe")
             s = json.loads((out / "summary.json").read_text())
             reasons = collections.Counter(f["fault"]["reason"] for f in s["failures"] if f["fault"])
             faults = ", ".join(f"{r}: {n}" for r, n in sorted(reasons.items())) or "none"

@@ -63,8 +63,8 @@ def sim(args, scenario, out, *extra):
 
 def sweep(args, scenario, out, *extra, supervisor="observe"):
     if not reuse(args, out):
-        run([args.build / "daemon/qarm-sweep", ROOT / scenario, "--out", out, "--jobs", args.jobs, *GRID,
-             "--supervisor", supervisor, *extra])
+        qarm_scripts.sweep(args.build, ROOT / scenario, out, "--jobs", args.jobs, *GRID, "--supervisor", supervisor,
+                           *extra)
     s = summary(out)
     # Mean over the runs that did not fault of their RMS error after T_p, from runs.csv.
     with open(pathlib.Path(out) / "runs.csv", newline="") as f:

@@ -27,7 +27,6 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       telemetry_(telemetry),
       truth_(truth),
       commands_(commands),
-      service_(settings_.service),
       nominal_(std::move(nominal)),
       law_(std::move(law)),
       source_(settings_.trajectory, settings_.stream, commands),
@@ -38,10 +37,9 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       statistics_(settings_.law.performance, telemetry::instantaneous_torque_limits(settings_.robot)),
       timer_(clock, settings_.period_ns, settings_.overruns, timing_),
       run_performance_(settings_.law.performance),
-      period_s_(settings_.period_s()),
-      snapshot_cycles_(std::max(1L, std::lround(kSnapshotPeriodS / period_s_))),
-      duration_cycles_(settings_.duration_s > 0.0 ? std::lround(settings_.duration_s / period_s_) : 0),
-      status_(commands, options.stream, period_s_, settings_.law.performance,
+      snapshot_cycles_(std::max(1L, std::lround(kSnapshotPeriodS / settings_.period_s()))),
+      duration_cycles_(settings_.duration_s > 0.0 ? std::lround(settings_.duration_s / settings_.period_s()) : 0),
+      status_(commands, options.stream, settings_.period_s(), settings_.law.performance,
               StatusSources{cycle_.state, record_.sample, cycle_.torque, cycle_.reference, run_performance_, fault_,
                             counters_, timing_, stream_latency_}) {
   const int n = settings_.robot.joint_count();
@@ -103,8 +101,9 @@ bool ControlLoop::judge_lateness(const CycleTimer::Wake& wake) noexcept {
   const CycleTimer::Lateness late = timer_.account(wake, end, torque_on());
   if (late.overran) {
     const double t = run_time(wake.index);
-    telemetry_.push(LoopEvent{LoopEvent::Kind::Overrun, wake.index, t, state(), state(),
-                              telemetry::Finding::of(telemetry::Reason::Overrun, -1, late.late_s, period_s_)});
+    telemetry_.push(
+        LoopEvent{LoopEvent::Kind::Overrun, wake.index, t, state(), state(),
+                  telemetry::Finding::of(telemetry::Reason::Overrun, -1, late.late_s, settings_.period_s())});
     if (!late.policy.ok()) {
       enter_fault(wake.index, t, late.policy);
       if (ends_in(SupervisorState::Fault)) return false;
@@ -120,7 +119,7 @@ bool ControlLoop::torque_on() const noexcept {
 }
 
 bool ControlLoop::ends_in(SupervisorState to) const noexcept {
-  if (!service_) return true;
+  if (!settings_.service) return true;
   // A service ends only when asked to, once its torque is off.
   return shared_.stop_requested.load(std::memory_order_acquire) &&
          (to == SupervisorState::Ready || to == SupervisorState::Fault);
@@ -144,7 +143,7 @@ bool ControlLoop::start_up() noexcept {
   const hal::HalStatus status = hardware_.read(cycle_.state);
   if (status != hal::HalStatus::Ok) {
     enter_fault(0, 0.0, finding_of(status));
-    return service_;  // a service stays up, latched, for clear-fault
+    return settings_.service;  // a service stays up, latched, for clear-fault
   }
   telemetry::Finding checked = supervise(supervisor_.check_start(cycle_.state), 0, 0.0);
   if (checked.ok() && hardware_.read_actuators(cycle_.actuators)) {
@@ -152,13 +151,13 @@ bool ControlLoop::start_up() noexcept {
   }
   if (!checked.ok()) {
     enter_fault(0, 0.0, checked);
-    return service_;
+    return settings_.service;
   }
   estimator_.reset(cycle_.state.position);
   estimator_.update(cycle_.state);
   law_->reset(cycle_.state);
   transition(0, 0.0, SupervisorState::Ready, telemetry::Finding::of(telemetry::Reason::StateReadAndChecked));
-  if (service_) return true;  // torque on with the first start command
+  if (settings_.service) return true;  // torque on with the first start command
   if (!plan_start(source_.trajectory(), 0, 0.0)) return false;
   const hal::HalStatus enabled = hardware_.enable();
   if (enabled != hal::HalStatus::Ok) {
@@ -176,14 +175,18 @@ ControlLoop::CycleResult ControlLoop::cycle(const CycleTimer::Wake& wake) noexce
   const double t = run_time(index);
   if (!handle_requests(index, t)) return CycleResult::Stop;
   ++cycles_run_;
-  if (!torque_on()) {
+  CycleResult result = CycleResult::Ok;
+  if (torque_on()) {
+    result = active_cycle(index, t, wake.wake_ns - wake.deadline_ns);
+  } else {
     take_setpoints(t);
-    const CycleResult result = idle_cycle(index, t);
-    status_.publish_stream(cycle_status(index, std::max(0.0, run_time(index))), source_.stream());
-    return result;
+    result = idle_cycle(index, t);
   }
-  const CycleResult result = active_cycle(index, t, wake.wake_ns - wake.deadline_ns);
-  status_.publish_stream(cycle_status(index, t), source_.stream());
+  // What the other threads are told, once the cycle is done; a start in this cycle moved the
+  // run's origin to the next one.
+  const CycleStatus status = cycle_status(index, std::max(0.0, run_time(index)));
+  status_.publish(status);
+  status_.publish_stream(status, source_.stream());
   return result;
 }
 
@@ -248,12 +251,10 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
                   telemetry::Finding::of(reason_of(status), -1, static_cast<double>(consecutive_hal_errors_),
                                          static_cast<double>(settings_.safety.hal_error_cycles)));
       record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, true);
-      status_.publish(cycle_status(index, t));
       return CycleResult::Fault;
     }
     // Within the tolerance the device holds the last torque; a stale reading runs no law.
     record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, false);
-    status_.publish(cycle_status(index, t));
     return CycleResult::Ok;
   }
   consecutive_hal_errors_ = 0;
@@ -291,12 +292,11 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   }
   if (!finding.ok()) enter_fault(index, t, finding);
   record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, !finding.ok());
-  status_.publish(cycle_status(index, t));
   return finding.ok() ? CycleResult::Ok : CycleResult::Fault;
 }
 
 controller::StepResult ControlLoop::step_law(double t_s) noexcept {
-  return blend_.step(*law_, t_s, period_s_, cycle_.state, cycle_.reference, cycle_.torque);
+  return blend_.step(*law_, t_s, settings_.period_s(), cycle_.state, cycle_.reference, cycle_.torque);
 }
 
 ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcept {
@@ -318,8 +318,6 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
     hardware_.write(cycle_.zero_torque);
   }
   handle_commands(index, t_s);
-  // A start in this cycle moved the run's origin to the next one.
-  status_.publish(cycle_status(index, std::max(0.0, run_time(index))));
   return CycleResult::Ok;
 }
 

@@ -32,7 +32,7 @@ controller::StepResult LawBlend::step(controller::JointController& law, double t
 }
 
 void LawBlend::end() noexcept {
-  if (old_ && retire_to_ != nullptr) retire_to_->retire(std::move(old_));
+  retire_through(retire_to_, std::move(old_));
   old_.reset();
 }
 

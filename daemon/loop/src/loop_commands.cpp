@@ -87,8 +87,8 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
 
 void ControlLoop::acknowledge(long index, double t_s, bool accepted, const telemetry::Finding& result) noexcept {
   // Whatever the command carried and was not put to use goes back to be freed.
-  retire(std::move(command_.trajectory));
-  retire(std::move(command_.law));
+  retire_through(commands_, std::move(command_.trajectory));
+  retire_through(commands_, std::move(command_.law));
   commands_->push(CommandAck{command_.id, command_.kind, accepted, result, index, t_s, counters_.runs});
   have_command_ = false;
   status_.publish_next();  // the status the answer leads to goes out this cycle
@@ -172,8 +172,8 @@ bool ControlLoop::reference_at_rest(const controller::ReferenceSample* start,
 void ControlLoop::start_stream(long index, double t_s) noexcept {
   telemetry::Finding refusal;
   if (!reference_at_rest(nullptr, refusal)) return acknowledge(index, t_s, false, refusal);
-  retire(std::move(command_.trajectory));  // planned for a start from ready; holding needs none
-  take_setpoints(t_s);                     // what a client sent before is not part of this stream
+  retire_through(commands_, std::move(command_.trajectory));  // planned for a start from ready; holding needs none
+  take_setpoints(t_s);                                        // what a client sent before is not part of this stream
   source_.begin_stream(cycle_.reference, t_s);
   transition(index, t_s, SupervisorState::Running, telemetry::Finding::of(telemetry::Reason::StreamStart));
   acknowledge(index, t_s, true, telemetry::Finding::of(telemetry::Reason::Streaming));
@@ -251,22 +251,12 @@ void ControlLoop::reload(long index, double t_s) noexcept {
   if (blend) {
     blend_.begin(std::move(law_), t_s, command_.blend_s);
   } else {
-    retire(std::move(law_));
+    retire_through(commands_, std::move(law_));
   }
   law_ = std::move(command_.law);
   ++counters_.reloads;
   acknowledge(index, t_s, true,
               telemetry::Finding::of(blend ? telemetry::Reason::Blending : telemetry::Reason::Swapped));
-}
-
-// Objects reach the loop only through the command channel, so there is always one to hand
-// them back through.
-void ControlLoop::retire(std::unique_ptr<controller::JointController> law) noexcept {
-  if (law && commands_ != nullptr) commands_->retire(std::move(law));
-}
-
-void ControlLoop::retire(std::unique_ptr<Trajectory> trajectory) noexcept {
-  if (trajectory && commands_ != nullptr) commands_->retire(std::move(trajectory));
 }
 
 }  // namespace qarm::daemon::loop

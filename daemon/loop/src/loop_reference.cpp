@@ -12,18 +12,14 @@ LoopReference::LoopReference(const Trajectory& configured, const StreamReference
       end_s_(controller::trajectory_end(configured)),
       stream_(stream) {}
 
-void LoopReference::retire(std::unique_ptr<Trajectory> trajectory) noexcept {
-  if (trajectory && retire_to_ != nullptr) retire_to_->retire(std::move(trajectory));
-}
-
 void LoopReference::follow(std::unique_ptr<Trajectory> trajectory, bool transient) noexcept {
   streaming_ = false;
-  retire(std::move(transient_));
+  retire_through(retire_to_, std::move(transient_));
   if (transient) {
     transient_ = std::move(trajectory);
     trajectory_ = transient_.get();
   } else {
-    retire(std::move(started_));
+    retire_through(retire_to_, std::move(started_));
     started_ = std::move(trajectory);
     trajectory_ = started_.get();
   }
@@ -32,7 +28,7 @@ void LoopReference::follow(std::unique_ptr<Trajectory> trajectory, bool transien
 
 void LoopReference::follow_base() noexcept {
   streaming_ = false;
-  retire(std::move(transient_));
+  retire_through(retire_to_, std::move(transient_));
   trajectory_ = &base();
   end_s_ = controller::trajectory_end(*trajectory_);
 }

@@ -161,4 +161,11 @@ class CommandChannel {
   std::atomic<long> dropped_{0};
 };
 
+/// Hands `object` back through `channel` to be freed off the loop. Without a channel (no
+/// command ever handed the loop an object then) it is freed here.
+template <class T>
+void retire_through(CommandChannel* channel, std::unique_ptr<T> object) noexcept {
+  if (object && channel != nullptr) channel->retire(std::move(object));
+}
+
 }  // namespace qarm::daemon::loop

@@ -169,7 +169,7 @@ class ControlLoop {
   /// Whether reaching the torque-off state `to` ends run().
   [[nodiscard]] bool ends_in(SupervisorState to) const noexcept;
   [[nodiscard]] double run_time(long index) const noexcept {
-    return static_cast<double>(index - run_origin_) * period_s_;
+    return static_cast<double>(index - run_origin_) * settings_.period_s();
   }
 
   // Commands (loop_commands.cpp).
@@ -202,8 +202,6 @@ class ControlLoop {
   void recover(long index, double t_s) noexcept;
   void end_recovery() noexcept;
   void reload(long index, double t_s) noexcept;
-  void retire(std::unique_ptr<controller::JointController> law) noexcept;
-  void retire(std::unique_ptr<Trajectory> trajectory) noexcept;
 
   // The loop's parts, each with one job: where the reference comes from, a reload's blend,
   // each run's envelope start, what the other threads are told.
@@ -215,7 +213,6 @@ class ControlLoop {
   TelemetrySink& telemetry_;
   GroundTruth* truth_;
   CommandChannel* commands_;
-  bool service_;
   std::unique_ptr<controller::RigidBodyDynamics> nominal_;
   std::unique_ptr<controller::JointController> law_;
   LoopReference source_;  ///< where the reference comes from: a trajectory on its own time, or the stream
@@ -246,7 +243,6 @@ class ControlLoop {
   telemetry::Finding start_refused_;
   long last_observed_cycle_ = -1;
 
-  double period_s_;
   long snapshot_cycles_;  ///< a RunSnapshot is published every this many cycles (kSnapshotPeriodS)
   long duration_cycles_;  ///< 0: unlimited
   long cycles_run_ = 0;

@@ -56,8 +56,6 @@ class LoopReference {
   [[nodiscard]] double reference_time(double t_s) const noexcept;
 
  private:
-  void retire(std::unique_ptr<Trajectory> trajectory) noexcept;
-
   const Trajectory& configured_;
   CommandChannel* retire_to_;
   std::unique_ptr<Trajectory> started_;    ///< the trajectory a start FILE handed over, if any
