@@ -16,8 +16,21 @@ hal::HalStatus SimulatedBackend::read(controller::JointState& state) noexcept {
   if (!started_) {
     started_ = true;
     origin_ns_ = now;
+    last_read_ns_ = now;
   }
-  const std::int64_t due = (now - origin_ns_) / period_ns_;
+  std::int64_t due = (now - origin_ns_) / period_ns_;
+  // On a real clock each cycle reads at its deadline plus a wake-up latency that varies, and
+  // the first read (before the loop's first deadline) need not lie on the loop's grid: a
+  // cycle woken earlier in its period than the one that set the grid would find no period
+  // due, and the arm would read as standing still while its velocity says it moves (and the
+  // next cycle would move it two). A later read always moves the plant at least one period,
+  // and the grid moves back to that read. Two reads at one instant (the virtual clock's
+  // start-up and first cycle) move it none.
+  if (now > last_read_ns_ && due <= periods_) {
+    due = periods_ + 1;
+    origin_ns_ = now - due * period_ns_;
+  }
+  last_read_ns_ = now;
   while (periods_ < due && !integration_failed_) {
     // With the torque off the simulated arm rests where it is (SimulatedPlant::rest).
     if (hardware_.enabled()) {

@@ -19,8 +19,9 @@ class SimulatedBackend final : public hal::JointHardware, public loop::GroundTru
   SimulatedBackend(const config::Scenario& scenario, loop::LoopClock& clock);
 
   [[nodiscard]] int joint_count() const noexcept override { return hardware_.joint_count(); }
-  /// The first read fixes the plant's time origin; later reads integrate up to now (while
-  /// the torque is off the arm rests, see SimulatedPlant::rest). Real-time safe.
+  /// The first read fixes the plant's time origin; later reads integrate up to now in whole
+  /// periods, at least one for a read later than the last (while the torque is off the arm
+  /// rests, see SimulatedPlant::rest). Real-time safe.
   hal::HalStatus read(controller::JointState& state) noexcept override;
   hal::HalStatus write(const controller::JointVector& torque) noexcept override;
   hal::HalStatus enable() noexcept override { return hardware_.enable(); }
@@ -40,6 +41,7 @@ class SimulatedBackend final : public hal::JointHardware, public loop::GroundTru
   double period_s_;
   std::int64_t period_ns_;
   std::int64_t origin_ns_ = 0;
+  std::int64_t last_read_ns_ = 0;
   std::int64_t periods_ = 0;
   bool started_ = false;
   bool integration_failed_ = false;
