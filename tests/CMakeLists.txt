@@ -83,7 +83,7 @@ qarm_add_test_executable(daemon_tests
   SOURCES daemon/offline/closed_loop_test.cpp daemon/offline/qarm_sim_cli_test.cpp daemon/offline/sweep_test.cpp
           daemon/offline/grid_test.cpp daemon/telemetry/telemetry_test.cpp daemon/apps/guarded_main_test.cpp
           daemon/layering_test.cpp daemon/setup/loop_setup_test.cpp daemon/loop/loop_parts_test.cpp
-          daemon/backends/simulated_backend_test.cpp
+          daemon/backends/simulated_backend_test.cpp daemon/loop/motor_heat_test.cpp
   LIBS qarm::daemon)
 add_dependencies(daemon_tests qarm-sim qarm-model qarm-sweep)
 # Runs a command under the seccomp part of a unit's sandbox, without systemd (daemon/service/sandbox_test.cpp).

@@ -27,6 +27,8 @@ joints:
       encoder_counts_per_rev: 4096
       armature_resistance_ohm: 2.727          # PWM drive's motor model, through the gear:
       back_emf_v_s_per_rad: 3.820             # 12 V / 4.4 A stall; 12 V / 30 rev/min no-load (XM540-W270-R at 12 V)
+      thermal_time_constant_s: 30            # the motor heat model (docs/hardware.md): no thermal data is
+      cooling_time_constant_s: 600           # public for these servos; a winding's fast heating, a housing's slow cooling
 
   - name: Q2 shoulder
     dh: {a_m: 0.35355339059327373, alpha_rad: 0.0, d_m: 0.0, theta_offset_rad: -1.4288992721907325}  # a = lambda2 = sqrt(L2^2 + L3^2)
@@ -45,6 +47,8 @@ joints:
       encoder_counts_per_rev: 4096
       armature_resistance_ohm: 1.364          # PWM drive's motor model, through the gear:
       back_emf_v_s_per_rad: 3.820             # two XM540-W270-R as one: 12 V / 8.8 A; the same no-load speed
+      thermal_time_constant_s: 30
+      cooling_time_constant_s: 600
 
   - name: Q3 elbow
     dh: {a_m: 0.0, alpha_rad: -1.5707963267948966, d_m: 0.0, theta_offset_rad: -0.14189705460416394}
@@ -62,6 +66,8 @@ joints:
       encoder_counts_per_rev: 4096
       armature_resistance_ohm: 2.727          # PWM drive's motor model, through the gear:
       back_emf_v_s_per_rad: 3.820             # 12 V / 4.4 A; 12 V / 30 rev/min
+      thermal_time_constant_s: 30
+      cooling_time_constant_s: 600
 
   - name: Q4 wrist
     dh: {a_m: 0.0, alpha_rad: 0.0, d_m: 0.40, theta_offset_rad: 0.0}   # d = lambda3 = L4 + L5
@@ -79,3 +85,5 @@ joints:
       encoder_counts_per_rev: 4096
       armature_resistance_ohm: 5.217          # PWM drive's motor model, through the gear:
       back_emf_v_s_per_rad: 2.491             # 12 V / 2.3 A stall; 12 V / 46 rev/min no-load (XM430-W350-R at 12 V)
+      thermal_time_constant_s: 30
+      cooling_time_constant_s: 600

@@ -92,7 +92,20 @@ const KeyTable<SafetyConfig> kSafetyKeys{
            "error the envelope allows after T_p, and the servo's overshoot beyond it); at least 2 encoder counts on "
            "usb and hil"),
     number("torque_overload_s", &SafetyConfig::torque_overload_s, in_range(0.0, 0.1), "number, s",
-           "|tau| above the continuous rating for longer than this: fault (the actuators allow 0.1 s)"),
+           "the law asking for more than the instantaneous rating (never written: clamped) for longer than this: "
+           "fault (the actuators allow the instantaneous rating 0.1 s); between the continuous and the "
+           "instantaneous rating the motor heat model judges"),
+    number("thermal_warning_pct", &SafetyConfig::thermal_warning_pct, in_range(10.0, 100.0), "number, %",
+           "a motor's modelled heat at this % of its limit: a warning"),
+    number("thermal_fault_pct", &SafetyConfig::thermal_fault_pct, in_range(100.0, 150.0), "number, %",
+           "at 100 % a running arm slows to rest and holds (`thermal_limit`, not a fault); if it still reaches this "
+           "%, holding, the torque goes off: fault `thermal_overload`"),
+    number("thermal_start_pct", &SafetyConfig::thermal_start_pct, in_range(0.0, 100.0), "number, %",
+           "the heat a freshly started qarmd assumes of each motor (warmer where the device reports a higher "
+           "temperature); a service keeps its model from run to run"),
+    number("ambient_temperature_c", &SafetyConfig::ambient_temperature_c, in_range(-10.0, 45.0), "number, C",
+           "the room's temperature: the modelled winding temperature is this + heat x (motor_temperature_max_c - "
+           "this)"),
     flag("envelope_fault", &SafetyConfig::envelope_fault, "|e| >= lambda(t) after T_p: fault"),
     number("encoder_jump_rad", &SafetyConfig::encoder_jump_rad, positive(), "number, rad",
            "a position step larger than this in one cycle: fault"),

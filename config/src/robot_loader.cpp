@@ -77,6 +77,8 @@ controller::RobotModel read_robot_model(const ParsedFile& file) {
     a.encoder_counts_per_rev = static_cast<int>(actuator.integer("encoder_counts_per_rev", in_range(2, 1 << 30)));
     a.armature_resistance_ohm = actuator.number_or("armature_resistance_ohm", 0.0, non_negative());
     a.back_emf_v_s_per_rad = actuator.number_or("back_emf_v_s_per_rad", 0.0, non_negative());
+    a.thermal_time_constant_s = actuator.number_or("thermal_time_constant_s", 30.0, in_range(1.0, 3600.0));
+    a.cooling_time_constant_s = actuator.number_or("cooling_time_constant_s", 600.0, in_range(1.0, 36000.0));
     actuator.finish();
     model.actuators.push_back(a);
     joint.finish();

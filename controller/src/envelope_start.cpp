@@ -44,6 +44,9 @@ bool measure_start(RigidBodyDynamics& model, const PpcParameters& law, const Rob
     const double sustained = kStartGravityMargin * gravity + f.viscous_nm_s_per_rad * cruise + f.coulomb_nm;
     out[i].error_rad = q[i] - reference_at_start.position[i];
     out[i].velocity_room_rad_s = rho * c2 - peak_velocity(trajectory[k]);
+    // e = x_d - x_1 grows while the reference moves away from an arm that is still at rest.
+    const double away = out[i].error_rad < 0.0 ? reference_at_start.velocity[i] : -reference_at_start.velocity[i];
+    out[i].drift_rad_s = std::max(0.0, away);
     out[i].acceleration_room_rad_s2 =
         kStartAccelerationShare * (robot.limits[k].torque_continuous_nm - sustained) / mass(i, i);
     // The law's demand moves no faster than its slew rate, whatever the torque would allow.
@@ -66,16 +69,20 @@ bool start_is_carried(const StartJoint& start, const JointPerformance& performan
   const double e0 = std::abs(start.error_rad);
   const double v = start.velocity_room_rad_s;
   const double a = start.acceleration_room_rad_s2;
+  const double w = start.drift_rad_s;
   if (e0 == 0.0) return true;
   if (!(v > 0.0) || !(a > 0.0)) return false;
+  // The closing speed starts at -w and grows at a up to v: what it covers by t is what a speed
+  // growing from 0 to v + w covers, less w t.
+  const auto closed = [&](double t) { return coverable_distance(v + w, a, t) - w * t; };
   for (int k = 1; k <= kSamples; ++k) {
     const double t = preset_time_s * k / kSamples;
-    const double left = e0 - coverable_distance(v, a, t);
+    const double left = e0 - closed(t);
     const double barrier = position_shape_parameter(performance.h_u, t, preset_time_s).value *
                            performance_envelope(performance.envelope, t).value;
     if (left > kTrackingBarrierFraction * barrier) return false;
   }
-  return coverable_distance(v, a, preset_time_s) >= e0;
+  return closed(preset_time_s) >= e0;
 }
 
 StartPlan plan_envelope_start(const PerformanceSpec& configured, const StartJoint* joints, int joint_count,
@@ -140,6 +147,14 @@ StartPlan plan_envelope_start(const PerformanceSpec& configured, const StartJoin
   }
   if (longest.verdict == StartVerdict::NeedsLongerPresetTime) return longest;
   if (longest.joint >= 0) run.preset_time_s = std::max(run.preset_time_s, longest.needed);
+  // Until T_p the law's demand may use the whole room the plan took its share of: the torque
+  // then stays within the continuous rating over the plan's sustained torque.
+  for (int i = 0; i < joint_count; ++i) {
+    if (joints[i].error_rad != 0.0) {
+      run.joints[static_cast<std::size_t>(i)].start_acceleration_rad_s2 =
+          joints[i].acceleration_room_rad_s2 / kStartAccelerationShare;
+    }
+  }
   return {};
 }
 

@@ -26,7 +26,10 @@ double PerformanceSpec::envelope(int joint, double t_s) const noexcept {
 
 void PerformanceSpec::take_envelope_start(const PerformanceSpec& run) noexcept {
   preset_time_s = run.preset_time_s;
-  for (std::size_t i = 0; i < joints.size() && i < run.joints.size(); ++i) joints[i].h_u = run.joints[i].h_u;
+  for (std::size_t i = 0; i < joints.size() && i < run.joints.size(); ++i) {
+    joints[i].h_u = run.joints[i].h_u;
+    joints[i].start_acceleration_rad_s2 = run.joints[i].start_acceleration_rad_s2;
+  }
 }
 
 void AdaptivePpcController::use_envelope_start(const PerformanceSpec& run) noexcept {
@@ -115,7 +118,7 @@ StepResult AdaptivePpcController::transform_joint(int i, double t_s, const Joint
   double demand = inverse_velocity_transform(alpha1.value, gains.h2, perf.velocity_bound_rad_s);
   double demand_rate = 0.0;
   d.velocity_demand_limited = cap_velocity_demand(i, demand);
-  d.velocity_demand_slewed = slew_velocity_demand(i, x2, demand, demand_rate);
+  d.velocity_demand_slewed = slew_velocity_demand(i, t_s, x2, demand, demand_rate);
   if (d.velocity_demand_limited || d.velocity_demand_slewed) {
     const VelocityTerms<double> shaped = velocity_terms<double>(demand, gains.h2, perf.velocity_bound_rad_s);
     alpha1 = Dual(shaped.psi2, demand_rate * shaped.omega2);
@@ -150,10 +153,14 @@ bool AdaptivePpcController::cap_velocity_demand(int i, double& demand) const noe
 // period, from the measured velocity at the first step. A start far from its reference, or a cap
 // reached, then asks for its speed at a bounded acceleration instead of in one step: behind a
 // read delay and a current loop's lag, a step of demand overshoots by the acceleration it
-// commands times the lag. A slewed demand moves at +-rate (`rate`). Records the demand used,
-// slewed or not.
-bool AdaptivePpcController::slew_velocity_demand(int i, double velocity, double& demand, double& rate) noexcept {
-  const double limit = parameters_.velocity_demand_rate_rad_s2;
+// commands times the lag. Until T_p a planned start's acceleration room takes the rate's place
+// where it is lower (or where the law has no rate): the start then accelerates as planned. A
+// slewed demand moves at +-rate (`rate`). Records the demand used, slewed or not.
+bool AdaptivePpcController::slew_velocity_demand(int i, double t_s, double velocity, double& demand,
+                                                 double& rate) noexcept {
+  double limit = parameters_.velocity_demand_rate_rad_s2;
+  const double start = parameters_.performance.joints[static_cast<std::size_t>(i)].start_acceleration_rad_s2;
+  if (start > 0.0 && t_s < parameters_.performance.preset_time_s && (!(limit > 0.0) || start < limit)) limit = start;
   if (first_step_) previous_demand_[i] = velocity;
   const double change = demand - previous_demand_[i];
   const bool slewed = limit > 0.0 && std::abs(change) > limit * parameters_.control_period_s;

@@ -80,14 +80,18 @@ void print_status(const json& s) {
               s.value("runs", 0L), s.value("t", 0.0), s.value("mode", "?").c_str(), s.value("uptime", 0.0),
               s.value("cycle", 0L));
   std::printf(
-      "joint    q [rad]  ref [rad]    e [rad]  bound [rad]  |e|/bound  dq [rad/s]  c2 [rad/s]  tau [N m]    d_hat\n");
+      "joint    q [rad]  ref [rad]    e [rad]  bound [rad]  |e|/bound  dq [rad/s]  c2 [rad/s]  tau [N m]    d_hat  "
+      "heat room\n");
   for (const json& j : s["joints"]) {
     const double bound = j.value("bound", 0.0);
     const std::string ratio = bound > 0.0 ? number(std::abs(j.value("e", 0.0)) / bound, 3) : "-";
-    std::printf("%5d %10s %10s %10s %12s %10s %11s %11s %10s %8s\n", j.value("joint", 0), number(j["q"]).c_str(),
-                number(j["q_ref"]).c_str(), number(j["e"]).c_str(), number(j["bound"]).c_str(), ratio.c_str(),
-                number(j["dq"], 3).c_str(), number(j["dq_bound"], 2).c_str(), number(j["tau"], 3).c_str(),
-                number(j["d_hat"], 2).c_str());
+    const std::string room = j.contains("thermal_headroom_pct") && j["thermal_headroom_pct"].is_number()
+                                 ? number(j["thermal_headroom_pct"], 1) + " %"
+                                 : "-";
+    std::printf("%5d %10s %10s %10s %12s %10s %11s %11s %10s %8s %10s\n", j.value("joint", 0),
+                number(j["q"]).c_str(), number(j["q_ref"]).c_str(), number(j["e"]).c_str(), number(j["bound"]).c_str(),
+                ratio.c_str(), number(j["dq"], 3).c_str(), number(j["dq_bound"], 2).c_str(),
+                number(j["tau"], 3).c_str(), number(j["d_hat"], 2).c_str(), room.c_str());
   }
   std::printf("timing [us]:\n");
   print_timing("wake latency", s["latency_us"]["wake"]);

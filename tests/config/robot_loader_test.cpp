@@ -89,6 +89,8 @@ TEST(RobotLoader, LoadsShippedQarmModel) {
   EXPECT_DOUBLE_EQ(m.actuators[1].reflected_rotor_inertia_kg_m2, 0.56);
   EXPECT_DOUBLE_EQ(m.actuators[3].torque_per_current_nm_per_a, 1.783);
   for (const auto& a : m.actuators) EXPECT_EQ(a.encoder_counts_per_rev, 4096);
+  for (const auto& a : m.actuators) EXPECT_DOUBLE_EQ(a.thermal_time_constant_s, 30.0);
+  for (const auto& a : m.actuators) EXPECT_DOUBLE_EQ(a.cooling_time_constant_s, 600.0);
 }
 
 TEST(RobotLoader, OptionalKeysDefaultToZero) {
@@ -176,7 +178,9 @@ TEST(RobotLoader, RejectsMissingActuator) {
                "      reflected_rotor_inertia_kg_m2: 0.14\n"
                "      encoder_counts_per_rev: 4096\n"
                "      armature_resistance_ohm: 2.727          # PWM drive's motor model, through the gear:\n"
-               "      back_emf_v_s_per_rad: 3.820             # 12 V / 4.4 A; 12 V / 30 rev/min\n",
+               "      back_emf_v_s_per_rad: 3.820             # 12 V / 4.4 A; 12 V / 30 rev/min\n"
+               "      thermal_time_constant_s: 30\n"
+               "      cooling_time_constant_s: 600\n",
                "");
   expect_robot_error(text, "joints[2].actuator", "is required", "name: Q3 elbow");
 }

@@ -34,6 +34,7 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       planner_(settings_, *nominal_),
       estimator_(settings_.velocity_estimator, settings_.robot.joint_count()),
       supervisor_(settings_.safety, settings_.robot, settings_.law.performance, settings_.period_s()),
+      heat_(settings_.safety.heat, settings_.robot, settings_.period_s()),
       statistics_(settings_.law.performance, telemetry::instantaneous_torque_limits(settings_.robot)),
       timer_(clock, settings_.period_ns, settings_.overruns, timing_),
       run_performance_(settings_.law.performance),
@@ -41,7 +42,7 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       duration_cycles_(settings_.duration_s > 0.0 ? std::lround(settings_.duration_s / settings_.period_s()) : 0),
       status_(commands, options.stream, settings_.period_s(), settings_.law.performance,
               StatusSources{cycle_.state, record_.sample, cycle_.torque, cycle_.reference, run_performance_, fault_,
-                            counters_, timing_, stream_latency_}) {
+                            counters_, timing_, stream_latency_, heat_}) {
   const int n = settings_.robot.joint_count();
   cycle_.state.set_zero(n);
   cycle_.actuators.current_a.setZero(n);
@@ -138,6 +139,38 @@ telemetry::Finding ControlLoop::supervise(const telemetry::Finding& finding, lon
   return telemetry::Finding::pass();
 }
 
+telemetry::Finding ControlLoop::heat_cycle(long index, double t_s, bool measured) noexcept {
+  const MotorHeat::Crossing c = measured ? heat_.step(cycle_.actuators.current_a) : heat_.step_torque(cycle_.torque);
+  const auto finding = [&](telemetry::Reason why) {
+    return telemetry::Finding::of(why, c.joint, 100.0 * c.load, 100.0 * c.limit);
+  };
+  switch (c.level) {
+    case MotorHeat::Level::None: break;
+    case MotorHeat::Level::Warning:
+      telemetry_.push(LoopEvent{LoopEvent::Kind::Notice, index, t_s, state(), state(),
+                                finding(telemetry::Reason::ThermalWarning)});
+      break;
+    case MotorHeat::Level::Limit:
+      // Not a fault: the arm is brought to rest where it is and held, as by qarmctl hold.
+      if (state() != SupervisorState::Running) break;
+      if (options_.supervisor == SupervisorMode::Enforce) {
+        source_.slow_to_rest(t_s, settings_.safety.stop.decelerate_s);
+        transition(index, t_s, SupervisorState::Holding, finding(telemetry::Reason::ThermalLimit));
+      } else {
+        supervise(finding(telemetry::Reason::ThermalLimit), index, t_s);
+      }
+      break;
+    case MotorHeat::Level::Fault: return supervise(finding(telemetry::Reason::ThermalOverload), index, t_s);
+  }
+  return telemetry::Finding::pass();
+}
+
+telemetry::Finding ControlLoop::too_hot_to_start() const noexcept {
+  const int i = heat_.hottest();
+  if (i < 0 || heat_.load(i) < 1.0) return telemetry::Finding::pass();
+  return telemetry::Finding::of(telemetry::Reason::ThermalLimit, i, 100.0 * heat_.load(i), 100.0);
+}
+
 bool ControlLoop::start_up() noexcept {
   // Nothing is enabled before the state has been read and checked.
   const hal::HalStatus status = hardware_.read(cycle_.state);
@@ -147,6 +180,7 @@ bool ControlLoop::start_up() noexcept {
   }
   telemetry::Finding checked = supervise(supervisor_.check_start(cycle_.state), 0, 0.0);
   if (checked.ok() && hardware_.read_actuators(cycle_.actuators)) {
+    heat_.start(&cycle_.actuators);  // no warmer than the motors say they are
     checked = supervise(supervisor_.check_actuators(cycle_.actuators), 0, 0.0);
   }
   if (!checked.ok()) {
@@ -159,6 +193,11 @@ bool ControlLoop::start_up() noexcept {
   transition(0, 0.0, SupervisorState::Ready, telemetry::Finding::of(telemetry::Reason::StateReadAndChecked));
   if (settings_.service) return true;  // torque on with the first start command
   if (!plan_start(source_.trajectory(), 0, 0.0)) return false;
+  if (const telemetry::Finding hot = too_hot_to_start(); !hot.ok()) {
+    start_refused_ = hot;
+    telemetry_.push(LoopEvent{LoopEvent::Kind::StartRefused, 0, 0.0, state(), state(), hot});
+    return false;
+  }
   const hal::HalStatus enabled = hardware_.enable();
   if (enabled != hal::HalStatus::Ok) {
     enter_fault(0, 0.0, finding_of(enabled));
@@ -263,9 +302,8 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
 
   evaluate_reference(index, t);
   telemetry::Finding finding = supervise(supervisor_.check_reading(t, cycle_.state, cycle_.reference), index, t);
-  if (finding.ok() && hardware_.read_actuators(cycle_.actuators)) {
-    finding = supervise(supervisor_.check_actuators(cycle_.actuators), index, t);
-  }
+  const bool measured = finding.ok() && hardware_.read_actuators(cycle_.actuators);
+  if (measured) finding = supervise(supervisor_.check_actuators(cycle_.actuators), index, t);
   if (finding.ok()) {
     estimator_.update(cycle_.state);
     // An estimated velocity (no velocity channel) is held to the hard limit too.
@@ -290,6 +328,7 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
     io_ns += hardware_.last_write_ns();
     finding = finding_of(status);
   }
+  if (finding.ok()) finding = heat_cycle(index, t, measured);
   if (!finding.ok()) enter_fault(index, t, finding);
   record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, !finding.ok());
   return finding.ok() ? CycleResult::Ok : CycleResult::Fault;
@@ -317,6 +356,7 @@ ControlLoop::CycleResult ControlLoop::idle_cycle(long index, double t_s) noexcep
     }
     hardware_.write(cycle_.zero_torque);
   }
+  heat_.step_torque(cycle_.zero_torque);  // torque off: the motors cool
   handle_commands(index, t_s);
   return CycleResult::Ok;
 }
@@ -375,6 +415,7 @@ void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latenc
                                 std::int64_t io_ns, bool final) noexcept {
   telemetry::TelemetrySample& s = record_.sample;
   s.record(t_s, cycle_.reference, cycle_.state, cycle_.torque, run_performance_);
+  s.heat = heat_.loads();
   if (truth_ != nullptr) {
     truth_->fill(s);
   } else {

@@ -31,7 +31,9 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
   const SupervisorState s = state();
   switch (command_.kind) {
     case LoopCommand::Kind::Start:
-      if (s == SupervisorState::Holding && command_.stream) {
+      if (s == SupervisorState::Holding && !too_hot_to_start().ok()) {
+        acknowledge(index, t_s, false, too_hot_to_start());  // held until the motor has cooled
+      } else if (s == SupervisorState::Holding && command_.stream) {
         start_stream(index, t_s);
       } else if (s == SupervisorState::Holding && !command_.trajectory && source_.streaming()) {
         acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::StreamEnded));
@@ -97,6 +99,7 @@ void ControlLoop::acknowledge(long index, double t_s, bool accepted, const telem
 void ControlLoop::start_run(long index, double t_s, telemetry::Reason cause, telemetry::Reason result) noexcept {
   const telemetry::Finding checked = supervise(supervisor_.check_start(cycle_.state), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
+  if (const telemetry::Finding hot = too_hot_to_start(); !hot.ok()) return acknowledge(index, t_s, false, hot);
   // The envelope's start is planned from the state just read; a start it cannot carry is
   // refused before any torque (docs/control.md, "Any start").
   // Without a trajectory a start runs the last one started from a file, or the configured one,
@@ -144,6 +147,7 @@ void ControlLoop::move(long index, double t_s) noexcept {
                                                                   : telemetry::Reason::AlreadyRunning;
     return acknowledge(index, t_s, false, telemetry::Finding::of(why));
   }
+  if (const telemetry::Finding hot = too_hot_to_start(); !hot.ok()) return acknowledge(index, t_s, false, hot);
   // The move was planned from the held reference the command thread last saw: it takes over
   // only if the reference is still there, at rest, so the reference never jumps.
   controller::evaluate_trajectory(*command_.trajectory, 0.0, cycle_.reference_scratch);

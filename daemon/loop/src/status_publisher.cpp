@@ -36,6 +36,7 @@ void StatusPublisher::publish(const CycleStatus& c) noexcept {
     st.envelope[k] = active ? src.envelope.envelope(i, c.t_s) : 0.0;
     st.tau[k] = active ? src.torque[i] : 0.0;
     st.dhat[k] = c.dhat != nullptr ? (*c.dhat)[i] : 0.0;
+    st.heat[k] = src.heat.load(i);
   }
   st.has_fault = src.fault.has_value();
   if (src.fault) {

@@ -22,7 +22,7 @@ Supervisor::Supervisor(const SafetySettings& safety, const controller::RobotMode
     : safety_(safety), performance_(performance), period_s_(period_s), n_(robot.joint_count()) {
   for (controller::JointVector* v :
        {&position_min_, &position_max_, &velocity_limit_, &start_velocity_limit_, &torque_instantaneous_,
-        &torque_continuous_, &current_instantaneous_a_, &previous_position_, &frozen_motion_, &overload_s_,
+        &current_instantaneous_a_, &previous_position_, &frozen_motion_, &overload_s_,
         &current_overload_s_, &recovery_min_, &recovery_max_}) {
     v->setZero(n_);
   }
@@ -37,7 +37,6 @@ Supervisor::Supervisor(const SafetySettings& safety, const controller::RobotMode
     velocity_limit_[i] = safety.velocity_limit_factor * base;
     start_velocity_limit_[i] = std::isfinite(c2) ? c2 : velocity_limit_[i];
     torque_instantaneous_[i] = lim.torque_instantaneous_nm;
-    torque_continuous_[i] = lim.torque_continuous_nm;
     current_instantaneous_a_[i] = robot.current_instantaneous_a(i);
   }
 }
@@ -167,9 +166,11 @@ telemetry::Finding Supervisor::check_command(controller::JointVector& torque) no
       return telemetry::Finding::of(telemetry::Reason::NonFiniteCommand, i, torque[i], 0.0);
   }
   for (int i = 0; i < n_; ++i) {
+    // More than the instantaneous rating is never written; asked for longer than the actuators
+    // allow it (torque_overload_s), it is a fault. Between the continuous and the instantaneous
+    // rating the motor's heat judges (MotorHeat).
+    overload_s_[i] = std::abs(torque[i]) >= torque_instantaneous_[i] ? overload_s_[i] + period_s_ : 0.0;
     torque[i] = std::clamp(torque[i], -torque_instantaneous_[i], torque_instantaneous_[i]);
-    // Above the continuous rating the actuator allows at most torque_overload_s at a time.
-    overload_s_[i] = std::abs(torque[i]) > torque_continuous_[i] ? overload_s_[i] + period_s_ : 0.0;
     if (overload_s_[i] > safety_.torque_overload_s + 1e-9) {
       return telemetry::Finding::of(telemetry::Reason::TorqueOverload, i, overload_s_[i], safety_.torque_overload_s);
     }

@@ -53,7 +53,8 @@ nlohmann::json status_json(const loop::LoopStatus& s, loop::SupervisorState stat
                       {"dq", s.dq[k]},
                       {"dq_bound", finite_or_null(s.dq_bound[k])},
                       {"tau", s.tau[k]},
-                      {"d_hat", s.dhat[k]}});
+                      {"d_hat", s.dhat[k]},
+                      {"thermal_headroom_pct", 100.0 * (1.0 - s.heat[k])}});
   }
   nlohmann::json fault = nullptr;
   if (s.has_fault) {

@@ -182,6 +182,10 @@ void TelemetryWriter::log_event(const loop::LoopEvent& e) noexcept {
       logger_->warn("supervisor, observing only, let pass at t = {:.3f} s (cycle {}): {}", e.t_s, e.cycle,
                     telemetry::describe(e.finding));
       break;
+    case loop::LoopEvent::Kind::Notice:
+      logger_->warn("at t = {:.3f} s (cycle {}): {}: {}", e.t_s, e.cycle, to_string(e.finding.reason),
+                    telemetry::describe(e.finding));
+      break;
     case loop::LoopEvent::Kind::StartRefused:
       logger_->error("start refused before any torque (cycle {}): {}: {}", e.cycle, to_string(e.finding.reason),
                      telemetry::describe(e.finding));

@@ -15,6 +15,11 @@ loop::SafetySettings safety_settings(const config::SafetyConfig& s) {
   out.hal_error_cycles = s.hal_error_cycles;
   out.motor_temperature_max_c = s.motor_temperature_max_c;
   out.current_overload_s = s.current_overload_s;
+  out.heat.warning = s.thermal_warning_pct / 100.0;
+  out.heat.fault = s.thermal_fault_pct / 100.0;
+  out.heat.initial = s.thermal_start_pct / 100.0;
+  out.heat.ambient_c = s.ambient_temperature_c;
+  out.heat.limit_c = s.motor_temperature_max_c;
   out.recover_max_rad = s.recover_max_rad;
   out.stop = {s.stop.decelerate_s, s.stop.hold_s};
   return out;

@@ -29,7 +29,8 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::StartVelocity, "start_velocity", "{joint} moves at {value} rad/s, not below {limit} rad/s"},
     ReasonEntry{Reason::NonFiniteCommand, "non_finite_command", "the law's torque for {joint} is not finite"},
     ReasonEntry{Reason::TorqueOverload, "torque_overload",
-                "{joint}'s torque stayed above its continuous rating for {value} s, longer than {limit} s"},
+                "the law asked {joint} for more than its instantaneous rating (clamped to it) for {value} s, longer "
+                "than {limit} s"},
     ReasonEntry{Reason::MotorOverTemperature, "motor_over_temperature",
                 "{joint}'s motor is at {value} C, above its limit {limit} C"},
     ReasonEntry{Reason::CurrentOverload, "current_overload",
@@ -119,13 +120,20 @@ constexpr std::array kReasons{
                 "the arm moves back inside its limits at safety.recover_speed_rad_s, then stops"},
     ReasonEntry{Reason::RecoverCommand, "recover_command", "qarmctl recover"},
     ReasonEntry{Reason::RecoveryComplete, "recovery_complete", "the arm is back inside its limits"},
+    ReasonEntry{Reason::ThermalWarning, "thermal_warning",
+                "{joint}'s motor heat model is at {value} % of its limit, past the warning at {limit} %"},
+    ReasonEntry{Reason::ThermalLimit, "thermal_limit",
+                "{joint}'s motor heat model is at {value} % of its limit ({limit} %): the arm slows to rest and holds "
+                "until it cools; qarmctl stop takes the torque off"},
+    ReasonEntry{Reason::ThermalOverload, "thermal_overload",
+                "{joint}'s motor heat model reached {value} % of its limit while holding (at most {limit} %): torque off"},
 };
 
 constexpr bool in_enum_order() {
   for (std::size_t i = 0; i < kReasons.size(); ++i) {
     if (static_cast<std::size_t>(kReasons[i].reason) != i) return false;
   }
-  return static_cast<std::size_t>(Reason::RecoveryComplete) + 1 == kReasons.size();
+  return static_cast<std::size_t>(Reason::ThermalOverload) + 1 == kReasons.size();
 }
 static_assert(in_enum_order(), "kReasons lists every reason once, in the enum's order");
 

@@ -101,8 +101,8 @@ TEST(Allocation, PlantWithEveryEffectOnIsAllocationFree) {
   s.plant.true_model = {true, 0.2};
   s.controller_model = s.plant.true_model;
   s.plant.nominal_model = s.plant.true_model;
-  // The paper's gains hold Q3 above its continuous rating a little too long here for qarmd's
-  // supervisor (torque_overload at 3.97 s); observed only, the run goes on, and so does the count.
+  // Observed only: whatever the supervisor finds on the paper's gains here, the run goes on, and
+  // so does the count.
   EXPECT_EQ(allocations_during_run(s, 2000, false, SupervisorMode::Observe), 0);
 }
 

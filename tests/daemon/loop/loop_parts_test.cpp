@@ -255,6 +255,7 @@ struct StatusBench {
   LoopCounters counters;
   LoopTiming timing;
   LatencyHistogram stream_latency;
+  MotorHeat heat{HeatSettings{}, setup::loop_settings(test::daemon_config(1.0)).robot, 0.002};
   CommandChannel commands;
   StreamChannel stream;
 
@@ -271,7 +272,8 @@ struct StatusBench {
   }
   StatusPublisher publisher() {
     return {&commands, &stream, 0.002, envelope,
-            StatusSources{reading, sample, torque, reference, envelope, fault, counters, timing, stream_latency}};
+            StatusSources{reading, sample, torque, reference, envelope, fault, counters, timing, stream_latency,
+                          heat}};
   }
   int drain() {
     int n = 0;

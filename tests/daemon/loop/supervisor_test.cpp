@@ -208,17 +208,27 @@ TEST_F(SupervisorChecks, AllowsTheInstantaneousRatingForATenthOfASecondOnly) {
   int cycles = 0;
   telemetry::Finding v;
   while (v.ok() && cycles < 1000) {
-    torque_ << 0.0, 10.0, 0.0, 0.0;  // above Q2's continuous 5.3 N m
+    torque_ << 0.0, 30.0, 0.0, 0.0;  // above Q2's instantaneous 21.2 N m
     v = supervisor_.check_command(torque_);
+    EXPECT_DOUBLE_EQ(torque_[1], 21.2) << "never written above the rating";
     ++cycles;
   }
   EXPECT_EQ(v.reason, telemetry::Reason::TorqueOverload);
   EXPECT_EQ(v.joint, 1);
   EXPECT_EQ(cycles, 51);  // 50 cycles are 0.1 s: the 51st is beyond it
-  // A cycle below the continuous rating resets the allowance.
+  // A cycle within the rating resets the allowance.
   for (int k = 0; k < 500; ++k) {
-    torque_ << 0.0, k % 40 == 0 ? 1.0 : 10.0, 0.0, 0.0;
+    torque_ << 0.0, k % 40 == 0 ? 1.0 : 30.0, 0.0, 0.0;
     ASSERT_TRUE(supervisor_.check_command(torque_).ok()) << k;
+  }
+}
+
+TEST_F(SupervisorChecks, BetweenTheContinuousAndTheInstantaneousRatingTheHeatJudgesNotATimer) {
+  // Twice Q2's continuous 5.3 N m for 10 s: the old 0.1 s rule faulted this after 51 cycles.
+  for (int k = 0; k < 5000; ++k) {
+    torque_ << 0.0, 10.6, 0.0, 0.0;
+    ASSERT_TRUE(supervisor_.check_command(torque_).ok()) << k;
+    ASSERT_DOUBLE_EQ(torque_[1], 10.6);
   }
 }
 

@@ -83,3 +83,27 @@ TEST(ClosedLoop, RunsAreDeterministicForASeed) {
 
 }  // namespace
 }  // namespace qarm::daemon::offline
+
+namespace qarm::daemon::offline {
+namespace {
+
+// The start keeps to its plan: until T_p the law's demand accelerates no faster than the room
+// the planner measured under the continuous ratings, so no joint runs far above its continuous
+// torque while closing its initial error. The plan keeps half that room for coupling, model
+// error and d_hat; 25 % over the rating is what that margin allows here (the plant's M is 20 %
+// off the law's). The law slewing at its configured 10 rad/s^2 instead ran Q1, Q2, Q3 at 1.45,
+// 1.74 and 1.49 x continuous.
+TEST(ClosedLoop, AStartOnTheHardwareGainsStaysNearItsContinuousTorqueUntilTp) {
+  config::Scenario s = scenario("qarm_hw");
+  s.initial.position = Eigen::Vector4d(-0.3, -0.4, 0.4, -0.3);
+  s.duration_s = 1.5;
+  const SimulationResult r = run_simulation(s);
+  ASSERT_FALSE(r.fault.has_value()) << to_string(r.fault->finding.reason);
+  ASSERT_GT(r.envelope_start["preset_time_s"].get<double>(), s.duration_s) << "the run ends before T_p";
+  for (std::size_t i = 0; i < r.joints.size(); ++i) {
+    EXPECT_LE(r.joints[i].peak_abs_torque, 1.25 * s.robot.limits[i].torque_continuous_nm) << "joint " << i + 1;
+  }
+}
+
+}  // namespace
+}  // namespace qarm::daemon::offline

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <set>
@@ -319,8 +320,7 @@ INSTANTIATE_TEST_SUITE_P(
                       FaultCase{"EncoderJump", InjectedFault::EncoderJump, 1000, 2, 0.2, "encoder_jump", 0},
                       FaultCase{"FrozenSensor", InjectedFault::FrozenSensor, 3750, 1, 0.0, "frozen_sensor", 6},
                       FaultCase{"EnvelopeExit", InjectedFault::PositionOffset, 2500, 2, 0.02, "envelope_exit", 0},
-                      FaultCase{"TorqueSaturationHeld", InjectedFault::WeakActuator, 100, 1, 0.2, "torque_overload",
-                                80},
+                      FaultCase{"WeakActuator", InjectedFault::WeakActuator, 100, 1, 0.2, "envelope_exit", 800},
                       FaultCase{"VelocityLimit", InjectedFault::VelocityOffset, 1000, 1, 5.0, "velocity_limit", 0},
                       FaultCase{"ReadTimeout", InjectedFault::ReadTimeout, 1000, -1, 0.0, "hal_timeout", 0}),
     [](const ::testing::TestParamInfo<FaultCase>& param) { return std::string(param.param.name); });
@@ -572,6 +572,70 @@ TEST(QarmdUsb, TenSecondsOfS2ThroughTheDriverAndTheDeviceEmulator) {
   EXPECT_EQ(driver.counters().timeouts, 0);
   EXPECT_EQ(device.counters().watchdog_trips, 0);
   EXPECT_FALSE(device.torque_enabled());  // off at the end
+}
+
+}  // namespace
+}  // namespace qarm::daemon::service
+
+namespace qarm::daemon::service {
+namespace {
+
+// A motor that reaches its modelled limit is brought to rest and held, not faulted; only a hold
+// that still heats it on to safety.thermal_fault_pct takes the torque off. Here the motors start
+// at 85 % of the limit with a 3 s heating constant, and the arm, starting on its reference,
+// carries an unmodelled 0.35 kg, which the hold needs more than the continuous rating for.
+TEST(MotorHeatInTheLoop, AtTheLimitTheArmSlowsToRestAndHoldsAndOnlyAHoldThatStillHeatsFaults) {
+  config::DaemonConfig c = test::daemon_config(6.0);
+  c.scenario.initial.position.setZero();
+  c.safety.thermal_start_pct = 85.0;
+  for (auto& a : c.scenario.robot.actuators) a.thermal_time_constant_s = 3.0;
+  c.scenario.plant.true_model.payload_kg = 0.35;
+  loop::VirtualClock clock;
+  const DaemonResult r = test::run_daemon(c, clock);
+  const auto& t = r.summary["transitions"];
+  ASSERT_GE(t.size(), 3u) << t.dump();
+  EXPECT_EQ(t[2]["to"], "holding") << t.dump();
+  EXPECT_EQ(t[2]["cause"], "thermal_limit");
+  const double held_at = t[2]["time"].get<double>();
+  EXPECT_GT(held_at, 1.0) << "from 85 %, not at once";
+  ASSERT_EQ(t.size(), 4u) << t.dump();
+  EXPECT_EQ(t[3]["cause"], "thermal_overload");
+  EXPECT_GT(t[3]["time"].get<double>(), held_at + 0.3) << "held first, for as long as the heat allowed";
+  // The heat is in the telemetry, each motor's after the joints' columns.
+  const auto rows = test::telemetry_rows(c);
+  ASSERT_FALSE(rows.empty());
+  std::stringstream last(rows.back());
+  std::vector<double> fields;
+  for (std::string f; std::getline(last, f, ',');) fields.push_back(std::stod(f));
+  ASSERT_EQ(fields.size(), 1u + 4u * 9u + 4u);
+  EXPECT_GE(*std::max_element(fields.end() - 4, fields.end()), 1.2);
+}
+
+// Without the payload the same warm arm runs its 6 s and is never slowed.
+TEST(MotorHeatInTheLoop, TheSameWarmArmWithoutThePayloadIsNeverSlowed) {
+  config::DaemonConfig c = test::daemon_config(6.0);
+  c.scenario.initial.position.setZero();
+  c.safety.thermal_start_pct = 85.0;
+  for (auto& a : c.scenario.robot.actuators) a.thermal_time_constant_s = 3.0;
+  loop::VirtualClock clock;
+  const DaemonResult r = test::run_daemon(c, clock);
+  EXPECT_FALSE(r.fault) << r.summary["transitions"].dump();
+  for (const auto& x : r.summary["transitions"]) EXPECT_NE(x["cause"], "thermal_limit");
+}
+
+// A cold arm under the same run is never slowed: the shipped run's load is within the ratings.
+TEST(MotorHeatInTheLoop, TheShippedRunNeverReachesTheWarning) {
+  const config::DaemonConfig c = test::daemon_config(20.0);
+  loop::VirtualClock clock;
+  const DaemonResult r = test::run_daemon(c, clock);
+  EXPECT_FALSE(r.fault);
+  for (const auto& x : r.summary["transitions"]) EXPECT_NE(x["cause"], "thermal_limit");
+  for (const std::string& row : test::telemetry_rows(c)) {
+    std::stringstream in(row);
+    std::vector<double> fields;
+    for (std::string f; std::getline(in, f, ',');) fields.push_back(std::stod(f));
+    ASSERT_LT(*std::max_element(fields.end() - 4, fields.end()), 0.9) << row;
+  }
 }
 
 }  // namespace

@@ -89,7 +89,11 @@ struct SafetyConfig {
   double velocity_limit_factor = 1.2;       ///< hard limit = factor * c2 (factor * the robot's speed where c2 = inf)
   double position_margin_rad = 0.0;         ///< the position limits, shrunk by this
   double overshoot_margin_rad = 0.004;      ///< goals stay lambda_inf + this inside those limits
-  double torque_overload_s = 0.1;           ///< |tau| above the continuous rating longer than this: fault
+  double torque_overload_s = 0.1;           ///< the law above the instantaneous rating longer than this: fault
+  double thermal_warning_pct = 90.0;        ///< the motor heat model's warning [% of its limit]
+  double thermal_fault_pct = 120.0;         ///< held there and still heating: fault [%]
+  double thermal_start_pct = 50.0;          ///< what a fresh start assumes [%]
+  double ambient_temperature_c = 25.0;      ///< the room
   bool envelope_fault = true;               ///< |e| >= lambda after T_p: fault
   double encoder_jump_rad = 0.05;           ///< a position step larger than this in one cycle: fault
   double frozen_sensor_motion_rad = 0.003;  ///< motion the reported velocity implies while the position stays put

@@ -23,6 +23,9 @@ struct StartJoint {
   double error_rad = 0.0;                 ///< e(0) = x_1(0) - x_d(0)
   double velocity_room_rad_s = 0.0;       ///< speed left to close it: capped demand minus |xdot_d|
   double acceleration_room_rad_s2 = 0.0;  ///< what the continuous rating leaves, per M_ii
+  /// How fast the error first grows [rad/s], >= 0: the reference's speed away from the arm at
+  /// t = 0, which the arm, starting at rest, must first overtake.
+  double drift_rad_s = 0.0;
 };
 
 enum class StartVerdict {
@@ -55,9 +58,11 @@ inline constexpr double kStartGravityMargin = 1.3;
 ///   sustained torque   tau_s = 1.3 max(|G(q)|, |G(x_d(0))|) + B_v min(rho c_2, c_2) + B_c
 ///   acceleration room  a = 0.5 (tau_continuous - tau_s) / M_ii(q), at most the law's
 ///                      velocity_demand_rate_rad_s2 when it has one
-/// The continuous rating, not the instantaneous one: the supervisor allows the latter for
-/// torque_overload_s (0.1 s) at a time, and closing a large error takes longer. Real-time safe;
-/// false if the model refused the state.
+///   drift              w = max(0, the speed of x_d(0) away from q)
+/// The continuous rating, not the instantaneous one: above it the motor heats, and closing a
+/// large error takes longer than a moment. The plan's acceleration is the one the law then
+/// uses until T_p (JointPerformance::start_acceleration_rad_s2). Real-time safe; false if the
+/// model refused the state.
 bool measure_start(RigidBodyDynamics& model, const PpcParameters& law, const RobotModel& robot,
                    const std::vector<JointTrajectory>& trajectory, const JointVector& q,
                    const ReferenceSample& reference_at_start, StartJoint* out) noexcept;
@@ -66,7 +71,8 @@ bool measure_start(RigidBodyDynamics& model, const PpcParameters& law, const Rob
 double coverable_distance(double velocity, double acceleration, double t_s) noexcept;
 
 /// True if a joint with `start` is carried inside kTrackingBarrierFraction of the barrier of
-/// `performance` (its h_u) over [0, preset_time_s] and has closed its error by then.
+/// `performance` (its h_u) over [0, preset_time_s] and has closed its error by then: its closing
+/// speed starts at -drift and grows at the acceleration room up to the velocity room.
 bool start_is_carried(const StartJoint& start, const JointPerformance& performance, double preset_time_s) noexcept;
 
 /// Writes the run's h_u and T_p into `run` (same joint count as `configured`, values only, so

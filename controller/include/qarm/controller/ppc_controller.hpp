@@ -88,6 +88,10 @@ struct JointPerformance {
   EnvelopeParameters envelope;
   double h_u = 1.0;                 ///< h_1(0); > 1 lets the initial error be arbitrary
   double velocity_bound_rad_s = 0;  ///< c_2 [rad/s]; +infinity leaves the joint unconstrained
+  /// A planned start's acceleration room [rad/s^2] (plan_envelope_start): until T_p the velocity
+  /// demand moves no faster than this, so the law asks the start for no more acceleration than
+  /// the plan that accepted it assumed. 0: no start of its own (the law's slew rate, if any).
+  double start_acceleration_rad_s2 = 0.0;
 };
 
 /// How a run's envelope starts (docs/control.md, "Any start").
@@ -184,7 +188,7 @@ class AdaptivePpcController final : public JointController {
   StepResult transform_joint(int i, double t_s, const JointState& state, const ReferenceSample& reference) noexcept;
   StepResult predict_alphadot() noexcept;
   bool cap_velocity_demand(int i, double& demand) const noexcept;
-  bool slew_velocity_demand(int i, double velocity, double& demand, double& rate) noexcept;
+  bool slew_velocity_demand(int i, double t_s, double velocity, double& demand, double& rate) noexcept;
   void update_adaptive_law() noexcept;
   void clip_torque(JointVector& torque) noexcept;
 

@@ -41,6 +41,10 @@ struct JointActuator {
   /// the joint as one: V = R i + k_e dq. 0: not given (PWM drive refused).
   double armature_resistance_ohm = 0.0;
   double back_emf_v_s_per_rad = 0.0;
+  /// The motor's heat (daemon::loop::MotorHeat): how fast its winding heats towards the steady
+  /// state of its current, and how fast it cools [s].
+  double thermal_time_constant_s = 30.0;
+  double cooling_time_constant_s = 600.0;
 };
 
 struct RobotModel {

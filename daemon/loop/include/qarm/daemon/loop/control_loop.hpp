@@ -25,6 +25,7 @@
 #include "qarm/daemon/loop/loop_clock.hpp"
 #include "qarm/daemon/loop/loop_reference.hpp"
 #include "qarm/daemon/loop/loop_settings.hpp"
+#include "qarm/daemon/loop/motor_heat.hpp"
 #include "qarm/daemon/loop/run_snapshot.hpp"
 #include "qarm/daemon/loop/start_planner.hpp"
 #include "qarm/daemon/loop/status_publisher.hpp"
@@ -144,6 +145,12 @@ class ControlLoop {
   /// The supervisor's `finding` as the loop acts on it: as it is when enforced; when only
   /// observed, counted and passed.
   telemetry::Finding supervise(const telemetry::Finding& finding, long index, double t_s) noexcept;
+  /// One period of the motors' heat, from the currents they report (`measured`) or the torque
+  /// written: a warning is logged; at the limit a running arm slows to rest and holds; past
+  /// the fault level, the finding to fault on.
+  telemetry::Finding heat_cycle(long index, double t_s, bool measured) noexcept;
+  /// ThermalLimit for the hottest motor if it is at its limit (no run starts or resumes then).
+  [[nodiscard]] telemetry::Finding too_hot_to_start() const noexcept;
   controller::StepResult step_law(double t_s) noexcept;
   void record_sample(long index, double t_s, std::int64_t wake_latency_ns, std::int64_t work_ns, std::int64_t io_ns,
                      bool final) noexcept;
@@ -221,6 +228,7 @@ class ControlLoop {
   LatencyHistogram stream_latency_;  ///< a setpoint's send to the cycle that takes it
   controller::VelocityEstimator estimator_;
   Supervisor supervisor_;
+  MotorHeat heat_;  ///< lives as long as the loop: a service's motors stay warm from run to run
   telemetry::RunStatistics statistics_;
   LoopTiming timing_;
   CycleTimer timer_;

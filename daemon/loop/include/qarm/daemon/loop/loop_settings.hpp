@@ -13,6 +13,7 @@
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/controller/trajectory.hpp"
 #include "qarm/controller/velocity_estimator.hpp"
+#include "qarm/daemon/loop/motor_heat.hpp"
 #include "qarm/daemon/loop/stream_reference.hpp"
 
 namespace qarm::daemon::loop {
@@ -46,7 +47,8 @@ struct SafetySettings {
   double velocity_limit_factor = 1.2;       ///< hard limit = factor x c2 (x the rated speed where c2 = inf)
   double position_margin_rad = 0.0;         ///< the position limits, shrunk by this
   double overshoot_margin_rad = 0.004;      ///< a recovering joint may stand this far beyond its bound [rad]
-  double torque_overload_s = 0.1;           ///< |tau| above the continuous rating longer than this: fault
+  double torque_overload_s = 0.1;           ///< the law above the instantaneous rating longer than this: fault
+  HeatSettings heat;                        ///< the motor heat model's levels
   bool envelope_fault = true;               ///< |e| >= lambda after T_p: fault
   double encoder_jump_rad = 0.05;           ///< a position step larger than this in one cycle: fault
   double frozen_sensor_motion_rad = 0.003;  ///< motion the velocity implies while the position stays put

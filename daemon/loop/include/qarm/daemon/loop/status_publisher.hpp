@@ -10,6 +10,7 @@
 #include "qarm/controller/ppc_controller.hpp"
 #include "qarm/controller/types.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
+#include "qarm/daemon/loop/motor_heat.hpp"
 #include "qarm/daemon/loop/cycle_timer.hpp"
 #include "qarm/daemon/loop/latency_histogram.hpp"
 #include "qarm/daemon/loop/stream_channel.hpp"
@@ -40,6 +41,7 @@ struct StatusSources {
   const LoopCounters& counters;
   const LoopTiming& timing;
   const LatencyHistogram& stream_latency;
+  const MotorHeat& heat;
 };
 
 /// What changes cycle by cycle.

@@ -37,8 +37,8 @@ class Supervisor {
   /// Velocities [rad/s] below the hard limit (for an estimated velocity); real-time safe.
   telemetry::Finding check_velocity(const controller::JointState& state) const noexcept;
 
-  /// The law's torque [N m]: finite, then clamped to the instantaneous ratings, and not above
-  /// the continuous rating for longer than the overload allowance. Real-time safe.
+  /// The law's torque [N m]: finite, then clamped to the instantaneous ratings; asked above them
+  /// for longer than the overload allowance, a fault. Real-time safe.
   telemetry::Finding check_command(controller::JointVector& torque) noexcept;
 
   /// What the motors report (usb, hil): no motor above the temperature limit, no current
@@ -67,7 +67,7 @@ class Supervisor {
   double period_s_;
   int n_;
   controller::JointVector position_min_, position_max_, velocity_limit_, start_velocity_limit_;
-  controller::JointVector torque_instantaneous_, torque_continuous_;
+  controller::JointVector torque_instantaneous_;
   controller::JointVector current_instantaneous_a_;
   controller::JointVector previous_position_, frozen_motion_, overload_s_, current_overload_s_;
   bool first_reading_ = true;  ///< the first cycle may return the start-up frame itself

@@ -27,7 +27,7 @@ struct TelemetryRecord {
 /// Something the log should say: a state transition and its cause, an overrun, a failed read,
 /// a supervisor finding the loop only observed.
 struct LoopEvent {
-  enum class Kind : std::uint8_t { Transition, Overrun, HalError, Observed, StartRefused };
+  enum class Kind : std::uint8_t { Transition, Overrun, HalError, Observed, StartRefused, Notice };
   Kind kind = Kind::Transition;
   long cycle = 0;
   double t_s = 0.0;

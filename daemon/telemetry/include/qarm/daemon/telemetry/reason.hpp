@@ -93,6 +93,10 @@ enum class Reason : std::uint8_t {
   Recovering,
   RecoverCommand,
   RecoveryComplete,
+  // The motor heat model (loop::MotorHeat).
+  ThermalWarning,
+  ThermalLimit,
+  ThermalOverload,
 };
 
 /// The machine name: `position_limit`, `hal_timeout`, ...; real-time safe.
