@@ -88,10 +88,10 @@ void print_status(const json& s) {
     const std::string room = j.contains("thermal_headroom_pct") && j["thermal_headroom_pct"].is_number()
                                  ? number(j["thermal_headroom_pct"], 1) + " %"
                                  : "-";
-    std::printf("%5d %10s %10s %10s %12s %10s %11s %11s %10s %8s %10s\n", j.value("joint", 0),
-                number(j["q"]).c_str(), number(j["q_ref"]).c_str(), number(j["e"]).c_str(), number(j["bound"]).c_str(),
-                ratio.c_str(), number(j["dq"], 3).c_str(), number(j["dq_bound"], 2).c_str(),
-                number(j["tau"], 3).c_str(), number(j["d_hat"], 2).c_str(), room.c_str());
+    std::printf("%5d %10s %10s %10s %12s %10s %11s %11s %10s %8s %10s\n", j.value("joint", 0), number(j["q"]).c_str(),
+                number(j["q_ref"]).c_str(), number(j["e"]).c_str(), number(j["bound"]).c_str(), ratio.c_str(),
+                number(j["dq"], 3).c_str(), number(j["dq_bound"], 2).c_str(), number(j["tau"], 3).c_str(),
+                number(j["d_hat"], 2).c_str(), room.c_str());
   }
   std::printf("timing [us]:\n");
   print_timing("wake latency", s["latency_us"]["wake"]);

@@ -147,8 +147,8 @@ telemetry::Finding ControlLoop::heat_cycle(long index, double t_s, bool measured
   switch (c.level) {
     case MotorHeat::Level::None: break;
     case MotorHeat::Level::Warning:
-      telemetry_.push(LoopEvent{LoopEvent::Kind::Notice, index, t_s, state(), state(),
-                                finding(telemetry::Reason::ThermalWarning)});
+      telemetry_.push(
+          LoopEvent{LoopEvent::Kind::Notice, index, t_s, state(), state(), finding(telemetry::Reason::ThermalWarning)});
       break;
     case MotorHeat::Level::Limit:
       // Not a fault: the arm is brought to rest where it is and held, as by qarmctl hold.

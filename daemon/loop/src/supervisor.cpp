@@ -22,8 +22,8 @@ Supervisor::Supervisor(const SafetySettings& safety, const controller::RobotMode
     : safety_(safety), performance_(performance), period_s_(period_s), n_(robot.joint_count()) {
   for (controller::JointVector* v :
        {&position_min_, &position_max_, &velocity_limit_, &start_velocity_limit_, &torque_instantaneous_,
-        &current_instantaneous_a_, &previous_position_, &frozen_motion_, &overload_s_,
-        &current_overload_s_, &recovery_min_, &recovery_max_}) {
+        &current_instantaneous_a_, &previous_position_, &frozen_motion_, &overload_s_, &current_overload_s_,
+        &recovery_min_, &recovery_max_}) {
     v->setZero(n_);
   }
   for (int i = 0; i < n_; ++i) {

@@ -125,8 +125,9 @@ constexpr std::array kReasons{
     ReasonEntry{Reason::ThermalLimit, "thermal_limit",
                 "{joint}'s motor heat model is at {value} % of its limit ({limit} %): the arm slows to rest and holds "
                 "until it cools; qarmctl stop takes the torque off"},
-    ReasonEntry{Reason::ThermalOverload, "thermal_overload",
-                "{joint}'s motor heat model reached {value} % of its limit while holding (at most {limit} %): torque off"},
+    ReasonEntry{
+        Reason::ThermalOverload, "thermal_overload",
+        "{joint}'s motor heat model reached {value} % of its limit while holding (at most {limit} %): torque off"},
 };
 
 constexpr bool in_enum_order() {

@@ -272,8 +272,7 @@ struct StatusBench {
   }
   StatusPublisher publisher() {
     return {&commands, &stream, 0.002, envelope,
-            StatusSources{reading, sample, torque, reference, envelope, fault, counters, timing, stream_latency,
-                          heat}};
+            StatusSources{reading, sample, torque, reference, envelope, fault, counters, timing, stream_latency, heat}};
   }
   int drain() {
     int n = 0;

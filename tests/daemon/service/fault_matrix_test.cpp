@@ -356,8 +356,8 @@ TEST(FaultMatrix, EveryFaultEndsSafeWithCompleteTelemetry) {
   // Q2 giving a fifth of its torque: the law asks for more than the continuous rating but less
   // than the instantaneous one, which heats the motor slowly; the arm sags out of its envelope
   // once T_p (cycle 500) has passed.
-  rows.push_back(plant_row("actuator weakened (Q2 at 20 %)", InjectedFault::WeakActuator, 100, 1, 0.2,
-                           "envelope_exit", 800));
+  rows.push_back(
+      plant_row("actuator weakened (Q2 at 20 %)", InjectedFault::WeakActuator, 100, 1, 0.2, "envelope_exit", 800));
   rows.push_back(hil_row("HIL board unplugged mid-run", "unplug@now", "hal_disconnected", 0));
   rows.push_back(hil_row("HIL read timeouts (every call)", "timeout@now+10", "hal_timeout", 2));
   rows.push_back(hil_row("HIL error code (QERR_INVALID_STATE, every call)", "error:63@now+10", "hal_device_fault", 0));

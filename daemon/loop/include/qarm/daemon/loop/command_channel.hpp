@@ -77,7 +77,7 @@ struct LoopStatus {
   long runs = 0;  ///< runs started
   int joint_count = 0;
   Joints q{}, dq{}, q_ref{}, e{}, bound{}, envelope{}, tau{}, dhat{}, dq_bound{};
-  Joints heat{};  ///< each motor's modelled heat, 1 = its limit (MotorHeat)
+  Joints heat{};           ///< each motor's modelled heat, 1 = its limit (MotorHeat)
   bool has_fault = false;  ///< a fault was latched at some point (the latest is below)
   double fault_t_s = 0.0;
   int fault_joint = -1;
