@@ -92,14 +92,16 @@ const KeyTable<SafetyConfig> kSafetyKeys{
            "error the envelope allows after T_p, and the servo's overshoot beyond it); at least 2 encoder counts on "
            "usb and hil"),
     number("torque_overload_s", &SafetyConfig::torque_overload_s, in_range(0.0, 0.1), "number, s",
-           "the law asking for more than the instantaneous rating (never written: clamped) for longer than this: "
+           "the law asking for the instantaneous rating or more (never more written: clamped) for longer than this: "
            "fault (the actuators allow the instantaneous rating 0.1 s); between the continuous and the "
            "instantaneous rating the motor heat model judges"),
     number("thermal_warning_pct", &SafetyConfig::thermal_warning_pct, in_range(10.0, 100.0), "number, %",
            "a motor's modelled heat at this % of its limit: a warning"),
-    number("thermal_fault_pct", &SafetyConfig::thermal_fault_pct, in_range(100.0, 150.0), "number, %",
-           "at 100 % a running arm slows to rest and holds (`thermal_limit`, not a fault); if it still reaches this "
-           "%, holding, the torque goes off: fault `thermal_overload`"),
+    number("thermal_fault_pct", &SafetyConfig::thermal_fault_pct, Rule{100.0, true, std::nullopt, true, true, {}},
+           "number, %",
+           "at 100 % a running arm slows to rest and holds (`thermal_limit`, not a fault) and stays holding; a "
+           "finite value faults a hold that still heats the motor to it (`thermal_overload`: torque off, and an arm "
+           "without brakes falls); .inf: never (on usb and hil the measured motor_temperature_max_c is the fault)"),
     number("thermal_start_pct", &SafetyConfig::thermal_start_pct, in_range(0.0, 100.0), "number, %",
            "the heat a freshly started qarmd assumes of each motor (warmer where the device reports a higher "
            "temperature); a service keeps its model from run to run"),
@@ -409,9 +411,11 @@ namespace {
 
 std::vector<controller::JointTrajectory> read_trajectory_file(const YAML::Node& root, const std::string& path,
                                                               int joint_count, const FileReader& read,
-                                                              const std::stop_token& stop = {}) {
+                                                              const std::stop_token& stop, double* payload_kg) {
   MapReader top(root, path, "");
   top.text_or("name", "");
+  const double payload = top.number_or("payload_kg", std::nan(""), in_range(0.0, 10.0));
+  if (payload_kg != nullptr) *payload_kg = payload;
   auto trajectory = read_trajectory(top, joint_count, read, stop);
   top.finish();
   return trajectory;
@@ -419,14 +423,15 @@ std::vector<controller::JointTrajectory> read_trajectory_file(const YAML::Node& 
 
 }  // namespace
 
-std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count) {
-  return read_trajectory_file(load_yaml_file(path), path, joint_count, read_config_file);
+std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count,
+                                                              double* payload_kg) {
+  return read_trajectory_file(load_yaml_file(path), path, joint_count, read_config_file, {}, payload_kg);
 }
 
 std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
                                                               int joint_count, const TrajectoryFileReader& read,
-                                                              const std::stop_token& stop) {
-  return read_trajectory_file(parse_yaml_text(text, path), path, joint_count, read, stop);
+                                                              const std::stop_token& stop, double* payload_kg) {
+  return read_trajectory_file(parse_yaml_text(text, path), path, joint_count, read, stop, payload_kg);
 }
 
 ControllerConfig load_reload_gains(const DaemonConfig& config, const std::string& path) {

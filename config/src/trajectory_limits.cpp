@@ -12,6 +12,7 @@
 
 #include "qarm/config/daemon_config.hpp"
 #include "qarm/config/qarm_ratings.hpp"
+#include "qarm/controller/dynamics.hpp"
 
 namespace qarm::config {
 namespace {
@@ -263,6 +264,51 @@ controller::MoveLimits move_limits(const DaemonConfig& config) {
     limits.acceleration_rad_s2.push_back(config.motion.acceleration_max_rad_s2);
   }
   return limits;
+}
+
+std::optional<StaticTorqueExcess> static_torque_excess(const DaemonConfig& config,
+                                                       const std::vector<controller::JointTrajectory>& trajectory,
+                                                       double payload_kg, const std::stop_token& stop) {
+  const Scenario& s = config.scenario;
+  controller::RigidBodyDynamics model(s.robot, s.controller_model);
+  model.set_added_payload(payload_kg);
+  // How long the trajectory takes to show every pose it reaches: its waypoints, one period of
+  // each sinusoid, or the run (bounded: a ramp may go on for ever).
+  constexpr double kStep = 0.01;
+  constexpr double kLongest = 600.0;
+  double horizon = 0.0;
+  for (const controller::JointTrajectory& j : trajectory) {
+    if (j.kind == controller::TrajectoryKind::Waypoints) {
+      for (const auto& seg : j.segments) horizon = std::max(horizon, seg.t0_s + seg.duration_s);
+    } else if (j.kind != controller::TrajectoryKind::Constant) {
+      horizon = std::max(horizon, j.slope_rad_s != 0.0 ? kLongest : j.period_s);
+    }
+  }
+  if (s.duration_s > 0.0) horizon = std::min(horizon, s.duration_s);
+  horizon = std::min(horizon, kLongest);
+  controller::ReferenceSample r;
+  controller::JointVector gravity(s.robot.joint_count());
+  const auto samples = static_cast<long>(std::ceil(horizon / kStep));
+  for (long k = 0; k <= samples; ++k) {
+    if (k % 1024 == 0) throw_if_cancelled(stop);
+    const double t = std::min(horizon, static_cast<double>(k) * kStep);
+    controller::evaluate_trajectory(trajectory, t, r);
+    if (!model.gravity_torques(r.position, gravity)) continue;
+    for (int i = 0; i < s.robot.joint_count(); ++i) {
+      const double limit = s.robot.limits[static_cast<std::size_t>(i)].torque_continuous_nm;
+      if (std::abs(gravity[i]) > limit) {
+        StaticTorqueExcess out{i + 1, t, std::abs(gravity[i]), limit, {}};
+        char text[256];
+        std::snprintf(text, sizeof text,
+                      "joint %d at t = %.3f s needs %.3f N m to hold against gravity with the %.3g kg payload, more "
+                      "than its continuous rating %.3g N m",
+                      out.joint, t, out.torque_nm, payload_kg, limit);
+        out.text = text;
+        return out;
+      }
+    }
+  }
+  return std::nullopt;
 }
 
 }  // namespace qarm::config

@@ -39,6 +39,21 @@ KDL::Chain build_chain(const RobotModel& model, const DynamicsOptions& options) 
   return chain;
 }
 
+/// The same joints and frames with no mass but 1 kg at the origin of the last DH frame.
+KDL::Chain unit_payload_chain(const RobotModel& model) {
+  KDL::Chain chain;
+  const auto n = model.links.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const LinkModel& link = model.links[i];
+    const KDL::Frame tip = KDL::Frame::DH(link.dh_a_m, link.dh_alpha_rad, link.dh_d_m, link.theta_offset_rad);
+    const KDL::RigidBodyInertia inertia =
+        i + 1 == n ? KDL::RigidBodyInertia(1.0, KDL::Vector::Zero(), KDL::RotationalInertia::Zero())
+                   : KDL::RigidBodyInertia::Zero();
+    chain.addSegment(KDL::Segment("unit" + std::to_string(i + 1), KDL::Joint(KDL::Joint::RotZ), tip, inertia));
+  }
+  return chain;
+}
+
 }  // namespace
 
 struct RigidBodyDynamics::Impl {
@@ -47,10 +62,14 @@ struct RigidBodyDynamics::Impl {
         gravity(model.gravity_m_s2[0], model.gravity_m_s2[1], model.gravity_m_s2[2]),
         dyn_param(chain, gravity),
         fk(chain),
+        unit(unit_payload_chain(model)),
+        unit_dyn_param(unit, gravity),
         q(chain.getNrOfJoints()),
         dq(chain.getNrOfJoints()),
         torques(chain.getNrOfJoints()),
-        mass(static_cast<int>(chain.getNrOfJoints())) {
+        unit_torques(chain.getNrOfJoints()),
+        mass(static_cast<int>(chain.getNrOfJoints())),
+        unit_mass(static_cast<int>(chain.getNrOfJoints())) {
     segment_mass.reserve(chain.getNrOfSegments());
     segment_com.reserve(chain.getNrOfSegments());
     for (unsigned int s = 0; s < chain.getNrOfSegments(); ++s) {
@@ -67,10 +86,14 @@ struct RigidBodyDynamics::Impl {
   KDL::Vector gravity;
   KDL::ChainDynParam dyn_param;
   KDL::ChainFkSolverPos_recursive fk;
+  KDL::Chain unit;  ///< 1 kg at the last frame's origin: a declared payload's share, per kg
+  KDL::ChainDynParam unit_dyn_param;
   KDL::JntArray q;
   KDL::JntArray dq;
   KDL::JntArray torques;
+  KDL::JntArray unit_torques;
   KDL::JntSpaceInertiaMatrix mass;
+  KDL::JntSpaceInertiaMatrix unit_mass;
   std::vector<double> segment_mass;
   std::vector<KDL::Vector> segment_com;
   KDL::Frame frame;
@@ -94,6 +117,10 @@ bool RigidBodyDynamics::mass_matrix(const JointVector& q, JointMatrix& mass) noe
   impl_->load(q, impl_->q);
   if (impl_->dyn_param.JntToMass(impl_->q, impl_->mass) != 0) return false;
   mass = impl_->mass.data;
+  if (added_payload_kg_ > 0.0) {
+    if (impl_->unit_dyn_param.JntToMass(impl_->q, impl_->unit_mass) != 0) return false;
+    mass += added_payload_kg_ * impl_->unit_mass.data;
+  }
   return true;
 }
 
@@ -102,6 +129,10 @@ bool RigidBodyDynamics::coriolis_torques(const JointVector& q, const JointVector
   impl_->load(dq, impl_->dq);
   if (impl_->dyn_param.JntToCoriolis(impl_->q, impl_->dq, impl_->torques) != 0) return false;
   coriolis = impl_->torques.data;
+  if (added_payload_kg_ > 0.0) {
+    if (impl_->unit_dyn_param.JntToCoriolis(impl_->q, impl_->dq, impl_->unit_torques) != 0) return false;
+    coriolis += added_payload_kg_ * impl_->unit_torques.data;
+  }
   return true;
 }
 
@@ -109,6 +140,10 @@ bool RigidBodyDynamics::gravity_torques(const JointVector& q, JointVector& gravi
   impl_->load(q, impl_->q);
   if (impl_->dyn_param.JntToGravity(impl_->q, impl_->torques) != 0) return false;
   gravity = impl_->torques.data;
+  if (added_payload_kg_ > 0.0) {
+    if (impl_->unit_dyn_param.JntToGravity(impl_->q, impl_->unit_torques) != 0) return false;
+    gravity += added_payload_kg_ * impl_->unit_torques.data;
+  }
   return true;
 }
 
@@ -128,6 +163,10 @@ bool RigidBodyDynamics::potential_energy(const JointVector& q, double& energy) n
     if (impl_->fk.JntToCart(impl_->q, impl_->frame, s + 1) < 0) return false;
     const KDL::Vector com = impl_->frame * impl_->segment_com[static_cast<std::size_t>(s)];
     energy -= impl_->segment_mass[static_cast<std::size_t>(s)] * KDL::dot(impl_->gravity, com);
+  }
+  if (added_payload_kg_ > 0.0) {
+    if (impl_->fk.JntToCart(impl_->q, impl_->frame) < 0) return false;
+    energy -= added_payload_kg_ * KDL::dot(impl_->gravity, impl_->frame.p);
   }
   return true;
 }

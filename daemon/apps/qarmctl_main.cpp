@@ -182,6 +182,7 @@ struct Options {
   double timeout_s = 5.0;
   std::string trajectory, gains;
   bool stream = false;
+  double payload_kg = -1.0;  ///< start --payload; < 0: not given
   double rate_hz = 10.0;
   long count = 0;
   std::vector<std::string> goal_text;
@@ -206,6 +207,12 @@ void add_options(CLI::App& app, Options& o) {
   start->add_option("trajectory", o.trajectory, "A trajectory file (config/trajectories/); default: the current one");
   start->add_flag("--stream", o.stream,
                   "The reference comes from the setpoint stream (commands.stream_socket, docs/streaming.md)");
+  start
+      ->add_option("--payload", o.payload_kg,
+                   "The payload the arm carries in this run [kg], put into the law's model (default: the trajectory "
+                   "file's payload_kg, else none)")
+      ->check(qarm::daemon::apps::finite_number())
+      ->check(CLI::Range(0.0, 10.0));
   app.add_subcommand("stop", "Slow to rest along the path, hold, then torque off");
   app.add_subcommand("hold", "Slow to rest along the path and hold there, torque on, until start or stop");
   app.add_subcommand("clear-fault", "Recover the hardware and clear a latched fault (torque stays off)");
@@ -241,6 +248,7 @@ std::optional<qarm::daemon::protocol::Request> request_of(const std::string& nam
   request.kind = qarm::daemon::protocol::parse_kind(name).value_or(Kind::Status);
   if (request.kind == Kind::Start) request.path = absolute(o.trajectory);
   if (request.kind == Kind::Start) request.stream = o.stream;
+  if (request.kind == Kind::Start && o.payload_kg >= 0.0) request.payload_kg = o.payload_kg;
   if (request.kind == Kind::Reload) request.path = absolute(o.gains);
   if (request.kind == Kind::Tail) request.rate_hz = o.rate_hz;
   if (request.kind == Kind::MoveTo || request.kind == Kind::Home) request.duration_s = o.move_s;

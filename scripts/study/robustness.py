@@ -35,10 +35,11 @@ START_SETS = [("near the limits", NEAR_LIMITS, 36), ("moderate", MODERATE, 16)]
 PERTURBATIONS = [
     ("nominal", []),
     ("payload 0.1 kg", ["payload_kg=0.1"]),
-    ("payload 0.175 kg", ["payload_kg=0.175"]),
+    ("payload 0.2 kg", ["payload_kg=0.2"]),
     ("payload 0.35 kg", ["payload_kg=0.35"]),
     ("friction 0.5x", ["friction_scale=0.5"]),
     ("friction 1.5x", ["friction_scale=1.5"]),
+    ("friction 2.0x", ["friction_scale=2.0"]),
     ("stiction 0.1 N m", ["stiction_nm=0.1"]),
     ("stiction 0.2 N m", ["stiction_nm=0.2"]),
     ("speed resolution 0.024 rad/s", ["velocity_resolution_rad_s=0.024"]),
@@ -46,11 +47,14 @@ PERTURBATIONS = [
     ("read delay 2 cycles", ["read_delay_cycles=2"]),
     ("current loop 1 ms", ["current_lag_s=0.001"]),
     ("current loop 2 ms", ["current_lag_s=0.002"]),
+    ("torque constant 0.8x", ["torque_constant_scale=0.8"]),
     ("torque constant 0.85x", ["torque_constant_scale=0.85"]),
     ("torque constant 1.15x", ["torque_constant_scale=1.15"]),
     ("sensing combined: delay 2, current loop 2 ms, speed resolution", ["read_delay_cycles=2", "current_lag_s=0.002",
                                                                        "velocity_resolution_rad_s=0.024"]),
     ("stiction 0.2 N m with read delay 2 cycles", ["stiction_nm=0.2", "read_delay_cycles=2"]),
+    ("combined: delay 2, current loop 3 ms, friction 1.3x, Kt 0.9x",
+     ["read_delay_cycles=2", "current_lag_s=0.003", "friction_scale=1.3", "torque_constant_scale=0.9"]),
     ("combined: sensing, friction 1.5x, stiction 0.1 N m, Kt 0.85x",
      ["read_delay_cycles=2", "current_lag_s=0.002", "velocity_resolution_rad_s=0.024", "friction_scale=1.5",
       "stiction_nm=0.1", "torque_constant_scale=0.85"]),
@@ -63,7 +67,7 @@ PERTURBATIONS = [
 ]
 
 # The baselines are measured on these only.
-BASELINE_PERTURBATIONS = ["nominal", "payload 0.175 kg", "friction 1.5x", "read delay 2 cycles",
+BASELINE_PERTURBATIONS = ["nominal", "payload 0.2 kg", "friction 1.5x", "read delay 2 cycles",
                           "combined: sensing, friction 1.5x, stiction 0.1 N m, Kt 0.85x",
                           "combined, payload 0.1 kg"]
 
@@ -266,6 +270,55 @@ def example(args):
     return json.loads((out / "summary.json").read_text())
 
 
+HOLD_PAYLOAD_KG = 0.35
+HOLD_SECONDS = 120
+
+
+def hold_heat(args):
+    """qarm_hw holding the home pose for 120 s with an unmodelled 0.35 kg: each motor's modelled
+    winding temperature (telemetry heat_j: 25 C + heat x 25 C), against the warning and the limit
+    at which the arm would slow to rest and hold."""
+    out = OUT / "hold_heat"
+    if not (args.reuse and (out / "telemetry.csv").exists()):
+        text = (ROOT / "config/scenarios/qarm_hw.yaml").read_text()
+        text = text.replace("../robots/", str(ROOT / "config/robots") + "/").replace(
+            "../gains/", str(ROOT / "config/gains") + "/")
+        text = text.replace("plant:\n", f"plant:\n  payload_kg: {HOLD_PAYLOAD_KG}\n", 1)
+        text = text.replace("duration_s: 60", f"duration_s: {HOLD_SECONDS}", 1)
+        text = text[:text.index("initial_state:")] + "initial_state:\n  q_rad: [0.0, 0.0, 0.0, 0.0]\ntrajectory:\n" + \
+            "".join("  - {type: constant, value_rad: 0.0}\n" for _ in range(4))
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "scenario.yaml").write_text(text)
+        cmd = [args.build / "daemon/qarm-sim", out / "scenario.yaml", "--out", out, "--quiet"]
+        subprocess.run([str(c) for c in cmd], check=False)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(out / "telemetry.csv")))
+    t = [float(r["t"]) for r in rows]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    peak = {}
+    for j in range(1, 5):
+        heat = [float(r[f"heat_{j}"]) for r in rows]
+        peak[j] = max(heat)
+        ax.plot(t, [25.0 + 25.0 * h for h in heat], lw=1.2, label=f"Q{j}")
+    ax.axhline(25.0 + 25.0 * 0.9, color="tab:orange", ls=":", lw=1, label="warning (90 %)")
+    ax.axhline(50.0, color="tab:red", ls="--", lw=1, label="limit: slow to rest and hold")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("modelled winding temperature [C]")
+    ax.set_title(f"qarm_hw holding home with an unmodelled {HOLD_PAYLOAD_KG} kg for {HOLD_SECONDS} s "
+                 "(started at 50 %, 37.5 C)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(FIGURES / "robustness_hold_heat.png", dpi=110)
+    plt.close(fig)
+    summary = json.loads((out / "summary.json").read_text())
+    return {"fault": summary["fault"], "peak_heat": peak,
+            "rms_torque_q3": (sum(float(r["tau_3"]) ** 2 for r in rows) / len(rows)) ** 0.5}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--build", type=pathlib.Path, default=ROOT / "build" / "release")
@@ -292,6 +345,7 @@ def main():
     ratio_plot(every["moderate"], FIGURES / "robustness_error_ratio.png")
     summary = example(args)
     print(f"\nexample run: fault {summary['fault']}, envelope start {summary.get('envelope_start')}")
+    print(f"\nhold at home with {HOLD_PAYLOAD_KG} kg for {HOLD_SECONDS} s: {hold_heat(args)}")
 
 
 def print_tables(results, title):

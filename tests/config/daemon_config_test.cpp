@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <numbers>
 #include <string>
 #include <tuple>
@@ -632,3 +633,60 @@ TEST(DaemonConfig, AReloadKeepsTheLawAndThePerformance) {
 
 }  // namespace
 }  // namespace qarm::test
+
+namespace qarm::config {
+namespace {
+
+TEST(TrajectoryFile, ReadsItsPayloadAndRefusesAHostileOne) {
+  const std::string path = test::write_file("carry.yaml", R"(payload_kg: 0.2
+trajectory:
+  - {type: constant, value_rad: 0.0}
+  - {type: constant, value_rad: 0.3}
+  - {type: constant, value_rad: 0.3}
+  - {type: constant, value_rad: 0.0}
+)");
+  double payload = 0.0;
+  const auto t = load_trajectory_file(path, 4, &payload);
+  EXPECT_EQ(t.size(), 4u);
+  EXPECT_DOUBLE_EQ(payload, 0.2);
+  const std::string none = test::write_file("none.yaml",
+                                            "trajectory:\n  - {type: constant, value_rad: 0.0}\n"
+                                            "  - {type: constant, value_rad: 0.0}\n"
+                                            "  - {type: constant, value_rad: 0.0}\n"
+                                            "  - {type: constant, value_rad: 0.0}\n");
+  load_trajectory_file(none, 4, &payload);
+  EXPECT_TRUE(std::isnan(payload));
+  for (const char* bad : {"-0.1", "1e308", ".nan", "heavy"}) {
+    const std::string file = test::write_file(
+        "bad.yaml", std::string("payload_kg: ") + bad + "\n" + "trajectory:\n  - {type: constant, value_rad: 0.0}\n");
+    try {
+      load_trajectory_file(file, 1, &payload);
+      ADD_FAILURE() << bad;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.key(), "payload_kg") << bad;
+      EXPECT_EQ(e.line(), 1) << bad;
+    }
+  }
+}
+
+TEST(StaticTorque, APayloadTheArmCannotHoldIsFoundWithItsJointTimeAndTorque) {
+  const DaemonConfig c = load_daemon_config(test::source_path("config/qarmd_hw.yaml"));
+  // Q2 swinging out to 1.3 rad over a 20 s period: horizontal enough at t = 5 s.
+  std::vector<controller::JointTrajectory> t(4);
+  t[1].kind = controller::TrajectoryKind::Sinusoid;
+  t[1].amplitude_rad = 1.3;
+  t[1].period_s = 20.0;
+  t[2].offset_rad = -0.3;
+  EXPECT_FALSE(static_torque_excess(c, t, 0.0).has_value()) << "the arm alone holds it";
+  const auto excess = static_torque_excess(c, t, 0.35);
+  ASSERT_TRUE(excess.has_value());
+  EXPECT_EQ(excess->joint, 2);
+  EXPECT_GT(excess->t_s, 0.0);
+  EXPECT_LT(excess->t_s, 5.0 + 1e-9);
+  EXPECT_GT(excess->torque_nm, excess->limit_nm);
+  EXPECT_DOUBLE_EQ(excess->limit_nm, 5.3);
+  EXPECT_NE(excess->text.find("joint 2 at t = "), std::string::npos) << excess->text;
+}
+
+}  // namespace
+}  // namespace qarm::config

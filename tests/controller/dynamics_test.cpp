@@ -41,6 +41,34 @@ double hand_potential_energy(const RobotModel& model, const JointVector& q) {
   return energy;
 }
 
+// A payload declared for a run, added through the unit-mass chain, is the model built with it.
+TEST(RigidBodyDynamics, ADeclaredPayloadIsTheModelBuiltWithIt) {
+  const RobotModel model = qarm_model();
+  RigidBodyDynamics built(model, {true, 0.25});
+  RigidBodyDynamics added(model, {true, 0.1});
+  added.set_added_payload(0.15);
+  EXPECT_DOUBLE_EQ(added.added_payload_kg(), 0.15);
+  const JointVector q = (JointVector(4) << 0.3, -0.7, 0.9, 1.1).finished();
+  const JointVector dq = (JointVector(4) << 0.4, -0.2, 0.5, -0.3).finished();
+  JointMatrix m_built(4, 4), m_added(4, 4);
+  JointVector a(4), b(4);
+  ASSERT_TRUE(built.mass_matrix(q, m_built));
+  ASSERT_TRUE(added.mass_matrix(q, m_added));
+  EXPECT_LT((m_built - m_added).cwiseAbs().maxCoeff(), 1e-12);
+  ASSERT_TRUE(built.gravity_torques(q, a));
+  ASSERT_TRUE(added.gravity_torques(q, b));
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-12);
+  ASSERT_TRUE(built.coriolis_torques(q, dq, a));
+  ASSERT_TRUE(added.coriolis_torques(q, dq, b));
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-12);
+  double e_built = 0.0, e_added = 0.0;
+  ASSERT_TRUE(built.potential_energy(q, e_built));
+  ASSERT_TRUE(added.potential_energy(q, e_added));
+  EXPECT_NEAR(e_built, e_added, 1e-12);
+  added.set_added_payload(-1.0);
+  EXPECT_DOUBLE_EQ(added.added_payload_kg(), 0.0) << "no negative mass";
+}
+
 TEST(RigidBodyDynamics, HomePoseEndEffectorIsWherePublished) {
   RigidBodyDynamics dyn(qarm_model(), {});
   Eigen::Vector3d tip;

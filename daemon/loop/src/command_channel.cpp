@@ -23,8 +23,8 @@ CommandChannel::~CommandChannel() { discard_pending(); }
 bool CommandChannel::push(LoopCommand& command) noexcept {
   const long carried = (command.trajectory ? 1 : 0) + (command.law ? 1 : 0);
   if (objects_out_ + carried > static_cast<long>(kObjectCapacity)) return false;
-  const Queued queued{command.kind,      command.id,    command.trajectory.get(), command.law.get(), command.blend_s,
-                      command.recovered, command.stream};
+  const Queued queued{command.kind,    command.id,        command.trajectory.get(), command.law.get(),
+                      command.blend_s, command.recovered, command.stream,           command.payload_kg};
   if (!commands_.push(queued)) return false;
   // The queue has them now: the boundary, the one place ownership is released.
   static_cast<void>(command.trajectory.release());
@@ -43,6 +43,7 @@ bool CommandChannel::pop(LoopCommand& command) noexcept {
   command.blend_s = queued.blend_s;
   command.recovered = queued.recovered;
   command.stream = queued.stream;
+  command.payload_kg = queued.payload_kg;
   return true;
 }
 

@@ -42,7 +42,7 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       duration_cycles_(settings_.duration_s > 0.0 ? std::lround(settings_.duration_s / settings_.period_s()) : 0),
       status_(commands, options.stream, settings_.period_s(), settings_.law.performance,
               StatusSources{cycle_.state, record_.sample, cycle_.torque, cycle_.reference, run_performance_, fault_,
-                            counters_, timing_, stream_latency_, heat_}) {
+                            counters_, timing_, stream_latency_, heat_, *nominal_}) {
   const int n = settings_.robot.joint_count();
   cycle_.state.set_zero(n);
   cycle_.actuators.current_a.setZero(n);

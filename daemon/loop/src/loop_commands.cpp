@@ -33,6 +33,10 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
     case LoopCommand::Kind::Start:
       if (s == SupervisorState::Holding && !too_hot_to_start().ok()) {
         acknowledge(index, t_s, false, too_hot_to_start());  // held until the motor has cooled
+      } else if (s == SupervisorState::Holding && !std::isnan(command_.payload_kg) &&
+                 command_.payload_kg != nominal_->added_payload_kg()) {
+        // A payload changes with a new run only: the held run's law and plan assumed its own.
+        acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::HoldingStopFirst));
       } else if (s == SupervisorState::Holding && command_.stream) {
         start_stream(index, t_s);
       } else if (s == SupervisorState::Holding && !command_.trajectory && source_.streaming()) {
@@ -100,15 +104,22 @@ void ControlLoop::start_run(long index, double t_s, telemetry::Reason cause, tel
   const telemetry::Finding checked = supervise(supervisor_.check_start(cycle_.state), index, t_s);
   if (!checked.ok()) return acknowledge(index, t_s, false, checked);
   if (const telemetry::Finding hot = too_hot_to_start(); !hot.ok()) return acknowledge(index, t_s, false, hot);
+  // A start declares the run's payload (none: 0): the law's model and the plan carry it.
+  const double previous_payload = nominal_->added_payload_kg();
+  if (command_.kind == LoopCommand::Kind::Start) {
+    nominal_->set_added_payload(std::isnan(command_.payload_kg) ? 0.0 : command_.payload_kg);
+  }
   // The envelope's start is planned from the state just read; a start it cannot carry is
   // refused before any torque (docs/control.md, "Any start").
   // Without a trajectory a start runs the last one started from a file, or the configured one,
   // never a move or a stream's hold from an earlier run.
   if (!plan_start(command_.trajectory ? *command_.trajectory : source_.base(), index, t_s)) {
+    nominal_->set_added_payload(previous_payload);
     return acknowledge(index, t_s, false, start_refused_);
   }
   const hal::HalStatus enabled = hardware_.enable();
   if (enabled != hal::HalStatus::Ok) {
+    nominal_->set_added_payload(previous_payload);
     acknowledge(index, t_s, false, finding_of(enabled));
     enter_fault(index, t_s, finding_of(enabled));
     return;

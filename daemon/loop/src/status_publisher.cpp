@@ -25,6 +25,7 @@ void StatusPublisher::publish(const CycleStatus& c) noexcept {
   st.reference_s = active ? c.reference_s : st.reference_s;
   st.state = c.state;
   st.runs = src.counters.runs;
+  st.payload_kg = src.nominal.added_payload_kg();
   const telemetry::TelemetrySample& sample = src.sample;
   for (int i = 0; i < st.joint_count && i < LoopStatus::kMaxJoints; ++i) {
     const auto k = static_cast<std::size_t>(i);

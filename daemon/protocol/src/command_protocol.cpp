@@ -10,13 +10,13 @@ namespace {
 struct Command {
   std::string_view name;
   Request::Kind kind;
-  std::array<std::string_view, 2> arguments;  ///< the optional argument keys (empty: none)
+  std::array<std::string_view, 3> arguments;  ///< the optional argument keys (empty: none)
   bool goal_required = false;
 };
 
 constexpr std::array<Command, 11> kCommands{{
     {"status", Request::Kind::Status, {}},
-    {"start", Request::Kind::Start, {"trajectory", "stream"}},
+    {"start", Request::Kind::Start, {"trajectory", "stream", "payload_kg"}},
     {"stop", Request::Kind::Stop, {}},
     {"hold", Request::Kind::Hold, {}},
     {"clear-fault", Request::Kind::ClearFault, {}},
@@ -29,13 +29,15 @@ constexpr std::array<Command, 11> kCommands{{
 }};
 
 bool takes(const Command& c, std::string_view key) noexcept {
-  return !key.empty() && (c.arguments[0] == key || c.arguments[1] == key);
+  return !key.empty() && (c.arguments[0] == key || c.arguments[1] == key || c.arguments[2] == key);
 }
 
 std::string arguments_text(const Command& c) {
   if (c.arguments[0].empty()) return "no arguments";
   std::string out = "only \"" + std::string(c.arguments[0]) + '"';
-  if (!c.arguments[1].empty()) out += " and \"" + std::string(c.arguments[1]) + '"';
+  if (!c.arguments[2].empty()) out += ", \"" + std::string(c.arguments[1]) + '"';
+  const std::string_view last = !c.arguments[2].empty() ? c.arguments[2] : c.arguments[1];
+  if (!last.empty()) out += " and \"" + std::string(last) + '"';
   return out;
 }
 
@@ -111,6 +113,16 @@ ParsedRequest parse_request(std::string_view line) {
     } else if (key == "stream") {
       if (!value.is_boolean()) return refuse("\"stream\" must be true or false", id);
       out.request.stream = value.get<bool>();
+    } else if (key == "payload_kg") {
+      if (!value.is_number()) return refuse("\"payload_kg\" must be a number of kilograms", id);
+      const double kg = value.get<double>();
+      if (!(kg >= 0.0 && kg <= kMaxPayloadKg)) {
+        return refuse(
+            "\"payload_kg\" must be between 0 and 10 kg (the robot file's payload_max_kg is the arm's "
+            "rating)",
+            id);
+      }
+      out.request.payload_kg = kg;
     } else if (key == "duration_s") {
       if (!value.is_number()) return refuse("\"duration_s\" must be a number of seconds", id);
       const double d = value.get<double>();
@@ -159,6 +171,7 @@ std::string request_line(const Request& request) {
     body[std::string(command.arguments[0])] = request.path;
   }
   if (request.kind == Request::Kind::Start && request.stream) body["stream"] = true;
+  if (request.kind == Request::Kind::Start && request.payload_kg) body["payload_kg"] = *request.payload_kg;
   if (!request.id.is_null()) body["id"] = request.id;
   return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }

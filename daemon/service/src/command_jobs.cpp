@@ -82,6 +82,7 @@ struct CommandJobs::Job {
   double move_s = 0.0;                     ///< and its duration
   std::int64_t not_before_ns = 0;          ///< a move planned again waits for this
   std::int64_t retry_until_ns = 0;         ///< and is planned again until this
+  double file_payload_kg = std::nan("");   ///< a start's trajectory file's payload_kg (NaN: none)
 };
 
 CommandJobs::CommandJobs(const config::DaemonConfig& config, loop::ControlLoop& loop, loop::CommandChannel& channel,
@@ -247,6 +248,7 @@ void CommandJobs::prepare(Job& job, const std::stop_token& stop) const {
         } else if (!job.request.path.empty()) {
           prepare_file(job, stop);
         }
+        declare_payload(job, stop);
         break;
       case protocol::Request::Kind::MoveTo:
       case protocol::Request::Kind::Home:
@@ -297,14 +299,32 @@ void CommandJobs::prepare_file(Job& job, const std::stop_token& stop) const {
   job.path = file.path;
   // A waypoint CSV the file names is read under the same rules as the file itself.
   const auto read = [this](const std::string& csv) { return read_client_file(csv).text; };
-  command.trajectory = std::make_unique<loop::Trajectory>(
-      config::load_trajectory_text(file.path, file.text, config_.scenario.robot.joint_count(), read, stop));
+  command.trajectory = std::make_unique<loop::Trajectory>(config::load_trajectory_text(
+      file.path, file.text, config_.scenario.robot.joint_count(), read, stop, &job.file_payload_kg));
   // Checked whole before any motion: the arm has no brakes, and a reference that leaves the
   // limits would run until the position limit cut the torque.
   const auto beyond = config::trajectory_violation(config_, *command.trajectory, config::TrajectoryCheck::Whole, stop);
   if (beyond) {
     throw config::ConfigError(file.path, 0, 0, "trajectory",
                               "leaves the goal range, c_2 or the rated speed or acceleration: " + beyond->text, "");
+  }
+}
+
+void CommandJobs::declare_payload(Job& job, const std::stop_token& stop) const {
+  loop::LoopCommand& command = job.command;
+  const double declared = job.request.payload_kg ? *job.request.payload_kg : job.file_payload_kg;
+  command.payload_kg = declared;  // NaN: none declared (a new run: none; a resume: the held run's)
+  if (!(declared > 0.0)) return;
+  const double rating = config_.scenario.robot.payload_max_kg;
+  if (!(declared <= rating)) {
+    throw std::runtime_error("a payload of " + general(declared) + " kg is more than the arm's rating, the robot " +
+                             "file's payload_max_kg " + general(rating) + " kg");
+  }
+  // The arm must be able to hold the payload anywhere along the run within its continuous
+  // ratings. Without a file a start with a payload runs the configured trajectory.
+  if (!command.trajectory) command.trajectory = std::make_unique<loop::Trajectory>(config_.scenario.trajectory);
+  if (const auto excess = config::static_torque_excess(config_, *command.trajectory, declared, stop)) {
+    throw std::runtime_error("the payload cannot be held along this trajectory: " + excess->text);
   }
 }
 

@@ -84,6 +84,9 @@ class CommandJobs {
   /// its cancellation), on the command thread for the others.
   void prepare(Job& job, const std::stop_token& stop) const;
   void prepare_file(Job& job, const std::stop_token& stop) const;
+  /// A start's payload: the request's, else its trajectory file's, else none; refused above the
+  /// robot's rating or where its static torque exceeds a continuous rating along the trajectory.
+  void declare_payload(Job& job, const std::stop_token& stop) const;
   /// Pushes `job`'s command to the loop; it is then in flight, or refused.
   void hand_over(std::unique_ptr<Job> job);
   /// Gives `job`'s command its id and pushes it, with the deadline for the loop's answer; false,

@@ -71,6 +71,7 @@ nlohmann::json status_json(const loop::LoopStatus& s, loop::SupervisorState stat
           {"t", s.t_s},
           {"reference_time", s.reference_s},
           {"runs", s.runs},
+          {"payload_kg", s.payload_kg},
           {"joints", joints},
           {"fault", fault},
           {"faults", s.faults},

@@ -256,6 +256,7 @@ struct StatusBench {
   LoopTiming timing;
   LatencyHistogram stream_latency;
   MotorHeat heat{HeatSettings{}, setup::loop_settings(test::daemon_config(1.0)).robot, 0.002};
+  controller::RigidBodyDynamics nominal{setup::loop_settings(test::daemon_config(1.0)).robot, {}};
   CommandChannel commands;
   StreamChannel stream;
 
@@ -272,7 +273,8 @@ struct StatusBench {
   }
   StatusPublisher publisher() {
     return {&commands, &stream, 0.002, envelope,
-            StatusSources{reading, sample, torque, reference, envelope, fault, counters, timing, stream_latency, heat}};
+            StatusSources{reading, sample, torque, reference, envelope, fault, counters, timing, stream_latency, heat,
+                          nominal}};
   }
   int drain() {
     int n = 0;

@@ -48,7 +48,9 @@ TEST(MotorHeat, TheContinuousRatingHeldForeverIsTheLimitAndHeatingFollowsItsTime
 }
 
 TEST(MotorHeat, AnOverloadWarnsThenReachesTheLimitThenTheFaultEachOnce) {
-  MotorHeat heat(HeatSettings{}, robot(), kPeriod);
+  HeatSettings settings;
+  settings.fault = 1.2;  // safety.thermal_fault_pct: 120
+  MotorHeat heat(settings, robot(), kPeriod);
   // 1.5 x continuous: theta -> 2.25. From 0.5: 0.9 at 30 ln(1.75 / 1.35) = 7.8 s, 1.0 at
   // 30 ln(1.75 / 1.25) = 10.1 s, 1.2 at 30 ln(1.75 / 1.05) = 15.3 s.
   MotorHeat::Crossing first;
@@ -64,6 +66,12 @@ TEST(MotorHeat, AnOverloadWarnsThenReachesTheLimitThenTheFaultEachOnce) {
   EXPECT_NEAR(limit.load, 1.0, 1e-3);
   EXPECT_EQ(hold_q3(heat, 1.5 * 2.65, 4.9).level, MotorHeat::Level::None);
   EXPECT_EQ(hold_q3(heat, 1.5 * 2.65, 0.4).level, MotorHeat::Level::Fault);
+
+  MotorHeat unbounded(HeatSettings{}, robot(), kPeriod);  // the default: no fault level
+  MotorHeat::Crossing worst;
+  hold_q3(unbounded, 1.5 * 2.65, 60.0, &worst);
+  EXPECT_EQ(hold_q3(unbounded, 1.5 * 2.65, 60.0).level, MotorHeat::Level::None);
+  EXPECT_GT(unbounded.load(2), 2.0);
 }
 
 TEST(MotorHeat, ItCoolsWithTheTorqueOffAndStartsNoColderThanTheMotorsSay) {

@@ -106,6 +106,7 @@ TEST(CommandProtocol, EveryRequestLineIsReadBackAsTheSameRequest) {
       if (random.integer<int>(0, 1) == 1) r.path = "/etc/qarmd/file-" + std::to_string(k) + ".yaml";
     }
     if (r.kind == Request::Kind::Tail) r.rate_hz = random.uniform(kMinTailRateHz, kMaxTailRateHz);
+    if (r.kind == Request::Kind::Start && random.integer<int>(0, 1) == 1) r.payload_kg = random.uniform(0.0, 0.35);
     switch (random.integer<int>(0, 2)) {
       case 0: break;
       case 1: r.id = k; break;
@@ -119,6 +120,23 @@ TEST(CommandProtocol, EveryRequestLineIsReadBackAsTheSameRequest) {
     EXPECT_EQ(p.request.path, r.path) << line;
     EXPECT_EQ(p.request.rate_hz, r.rate_hz) << line;
     EXPECT_EQ(p.request.id, r.id) << line;
+    EXPECT_EQ(p.request.payload_kg, r.payload_kg) << line;
+  }
+}
+
+TEST(CommandProtocol, AStartDeclaresItsPayloadInKilogramsAndNothingHostile) {
+  const ParsedRequest ok = parse_request(R"({"cmd": "start", "payload_kg": 0.2})");
+  ASSERT_TRUE(ok.ok) << ok.error;
+  ASSERT_TRUE(ok.request.payload_kg.has_value());
+  EXPECT_DOUBLE_EQ(*ok.request.payload_kg, 0.2);
+  EXPECT_FALSE(parse_request(R"({"cmd": "start"})").request.payload_kg.has_value());
+  for (const char* bad :
+       {R"({"cmd": "start", "payload_kg": -0.1})", R"({"cmd": "start", "payload_kg": 1e308})",
+        R"({"cmd": "start", "payload_kg": "0.2"})", R"({"cmd": "start", "payload_kg": null})",
+        R"({"cmd": "start", "payload_kg": [0.2]})", R"({"cmd": "move-to", "q_rad": [0], "payload_kg": 0.1})"}) {
+    const ParsedRequest p = parse_request(bad);
+    EXPECT_FALSE(p.ok) << bad;
+    EXPECT_NE(p.error.find("payload_kg"), std::string::npos) << bad << ": " << p.error;
   }
 }
 

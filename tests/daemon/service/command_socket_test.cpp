@@ -549,3 +549,93 @@ TEST(CommandSocket, AStaleSocketFileIsReplaced) {
 }
 }  // namespace
 }  // namespace qarm::daemon::service
+
+namespace qarm::daemon::service {
+namespace {
+
+using nlohmann::json;
+
+// A payload declared by the operator goes into the law's model for that run, is refused above
+// the arm's rating, and a trajectory the arm could not hold with it is refused at load, with the
+// time, joint and torque.
+TEST(CommandSocket, AStartDeclaresAPayloadThatTheArmMustBeAbleToHold) {
+  Service s(service_config());
+  s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
+  json r = s.ask({{"cmd", "start"}, {"payload_kg", 0.5}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_NE(r["error"].get<std::string>().find("payload_max_kg 0.35"), std::string::npos) << r.dump();
+  // Q2 held out at 1.3 rad with 0.35 kg at the tool: more than Q2's continuous 5.3 N m? Q3 at
+  // 0.8 rad adds its share; the check names the first joint and time it finds.
+  const std::string reach = test::write_file("reach.yaml", R"(payload_kg: 0.35
+trajectory:
+  - {type: constant, value_rad: 0.0}
+  - {type: constant, value_rad: 1.3}
+  - {type: constant, value_rad: -0.3}
+  - {type: constant, value_rad: 0.0}
+)");
+  r = s.ask({{"cmd", "start"}, {"trajectory", reach}});
+  EXPECT_FALSE(r.value("ok", true));
+  const std::string why = r.value("error", std::string());
+  EXPECT_NE(why.find("cannot be held"), std::string::npos) << r.dump();
+  EXPECT_NE(why.find("at t = 0.000 s"), std::string::npos) << r.dump();
+  EXPECT_NE(why.find("continuous rating"), std::string::npos) << r.dump();
+  EXPECT_EQ(s.status([](const json&) { return true; })["runs"], 0) << "refused before any torque";
+  EXPECT_FALSE(s.backend.enabled());
+
+  // The start's plan carries the payload too (its gravity taken 30 % above the model, as the
+  // arm's): at this start 0.2 kg leaves Q3 no room to accelerate, 0.05 kg does.
+  r = s.ask({{"cmd", "start"}, {"payload_kg", 0.2}});
+  EXPECT_EQ(r.value("reason", std::string()), "start_no_acceleration_room") << r.dump();
+  r = s.ask({{"cmd", "start"}, {"payload_kg", 0.05}});
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  json st = s.status([](const json& x) { return state_of(x) == "running" && x.value("t", 0.0) > 0.5; });
+  EXPECT_DOUBLE_EQ(st["payload_kg"].get<double>(), 0.05);
+  EXPECT_TRUE(st["joints"][0].contains("thermal_headroom_pct"));
+  // Holding, a resume keeps the run's payload and another one is refused.
+  ASSERT_TRUE(s.ask({{"cmd", "hold"}}).value("ok", false));
+  s.status([](const json& x) { return state_of(x) == "holding"; });
+  r = s.ask({{"cmd", "start"}, {"payload_kg", 0.1}});
+  EXPECT_FALSE(r.value("ok", true));
+  EXPECT_EQ(r.value("reason", std::string()), "holding_stop_first") << r.dump();
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  ASSERT_TRUE(s.ask({{"cmd", "stop"}}).value("ok", false));
+  s.status([](const json& x) { return state_of(x) == "ready"; });
+  // A new run without one carries none.
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  st = s.status([](const json& x) { return state_of(x) == "running" && x.value("runs", 0) == 2; });
+  EXPECT_DOUBLE_EQ(st["payload_kg"].get<double>(), 0.0);
+  EXPECT_EQ(s.finish().exit_code, kExitOk);
+}
+
+// The motors' heat is the service's, not a run's: a second run starts as warm as the first left
+// the motors, and they cool with the torque off. Here Q3 holds an unmodelled 0.35 kg with a 3 s
+// heating constant.
+TEST(CommandSocket, TheMotorsStayWarmFromOneRunToTheNext) {
+  config::DaemonConfig c = service_config();
+  for (auto& a : c.scenario.robot.actuators) a.thermal_time_constant_s = 3.0;
+  c.scenario.plant.true_model.payload_kg = 0.35;
+  Service s(c);
+  const auto q3_heat = [](const json& st) {
+    return 1.0 - st["joints"][2]["thermal_headroom_pct"].get<double>() / 100.0;
+  };
+  const json fresh = s.status([](const json& st) { return st.value("cycle", 0L) > 10; });
+  EXPECT_LE(q3_heat(fresh), 0.5) << "a fresh qarmd assumes half the limit, and idle it cools";
+  EXPECT_GT(q3_heat(fresh), 0.45);
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  s.status([](const json& x) { return state_of(x) == "running" && x.value("t", 0.0) > 2.0; });
+  ASSERT_TRUE(s.ask({{"cmd", "stop"}}).value("ok", false));
+  const json after = s.status([](const json& x) { return state_of(x) == "ready"; });
+  const double warm = q3_heat(after);
+  EXPECT_GT(warm, 0.6) << after.dump();
+  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  const json second = s.status([](const json& x) { return state_of(x) == "running" && x.value("runs", 0) == 2; });
+  EXPECT_GT(q3_heat(second), warm - 0.01) << "the second run starts warm";
+  ASSERT_TRUE(s.ask({{"cmd", "stop"}}).value("ok", false));
+  const json stopped = s.status([](const json& x) { return state_of(x) == "ready"; });
+  const json later = s.status([&](const json& x) { return x.value("cycle", 0L) > stopped.value("cycle", 0L) + 500; });
+  EXPECT_LT(q3_heat(later), q3_heat(stopped)) << "torque off, it cools";
+  EXPECT_EQ(s.finish().exit_code, kExitOk);
+}
+
+}  // namespace
+}  // namespace qarm::daemon::service

@@ -580,43 +580,61 @@ TEST(QarmdUsb, TenSecondsOfS2ThroughTheDriverAndTheDeviceEmulator) {
 namespace qarm::daemon::service {
 namespace {
 
-// A motor that reaches its modelled limit is brought to rest and held, not faulted; only a hold
-// that still heats it on to safety.thermal_fault_pct takes the torque off. Here the motors start
-// at 85 % of the limit with a 3 s heating constant, and the arm, starting on its reference,
-// carries an unmodelled 0.35 kg, which the hold needs more than the continuous rating for.
-TEST(MotorHeatInTheLoop, AtTheLimitTheArmSlowsToRestAndHoldsAndOnlyAHoldThatStillHeatsFaults) {
+// A motor that reaches its modelled limit is brought to rest and held, not faulted, even when
+// the hold heats it on (the arm has no brakes: taking the torque off would drop the payload).
+// Here the motors start at 85 % of the limit with a 3 s heating constant, and the arm, starting
+// on its reference, carries an unmodelled 0.35 kg, which the hold needs more than Q3's
+// continuous rating for.
+config::DaemonConfig warm_arm_with_a_payload() {
   config::DaemonConfig c = test::daemon_config(6.0);
   c.scenario.initial.position.setZero();
   c.safety.thermal_start_pct = 85.0;
   for (auto& a : c.scenario.robot.actuators) a.thermal_time_constant_s = 3.0;
   c.scenario.plant.true_model.payload_kg = 0.35;
+  return c;
+}
+
+double last_heat(const config::DaemonConfig& c) {
+  const auto rows = test::telemetry_rows(c);
+  if (rows.empty()) return 0.0;
+  std::stringstream last(rows.back());
+  std::vector<double> fields;
+  for (std::string f; std::getline(last, f, ',');) fields.push_back(std::stod(f));
+  if (fields.size() != 1u + 4u * 9u + 4u) return 0.0;
+  return *std::max_element(fields.end() - 4, fields.end());
+}
+
+TEST(MotorHeatInTheLoop, AtTheLimitTheArmSlowsToRestAndHoldsWithoutAFault) {
+  const config::DaemonConfig c = warm_arm_with_a_payload();
   loop::VirtualClock clock;
   const DaemonResult r = test::run_daemon(c, clock);
+  EXPECT_FALSE(r.fault) << r.summary["transitions"].dump();
+  EXPECT_EQ(r.exit_code, kExitOk);
   const auto& t = r.summary["transitions"];
   ASSERT_GE(t.size(), 3u) << t.dump();
   EXPECT_EQ(t[2]["to"], "holding") << t.dump();
   EXPECT_EQ(t[2]["cause"], "thermal_limit");
-  const double held_at = t[2]["time"].get<double>();
-  EXPECT_GT(held_at, 1.0) << "from 85 %, not at once";
+  EXPECT_GT(t[2]["time"].get<double>(), 1.0) << "from 85 %, not at once";
+  EXPECT_GT(last_heat(c), 1.0) << "the heat, in telemetry after the joints' columns, went on rising while held";
+}
+
+TEST(MotorHeatInTheLoop, AFaultLevelEndsAHoldThatStillHeats) {
+  config::DaemonConfig c = warm_arm_with_a_payload();
+  c.safety.thermal_fault_pct = 120.0;
+  loop::VirtualClock clock;
+  const DaemonResult r = test::run_daemon(c, clock);
+  const auto& t = r.summary["transitions"];
   ASSERT_EQ(t.size(), 4u) << t.dump();
+  EXPECT_EQ(t[2]["cause"], "thermal_limit");
   EXPECT_EQ(t[3]["cause"], "thermal_overload");
-  EXPECT_GT(t[3]["time"].get<double>(), held_at + 0.3) << "held first, for as long as the heat allowed";
-  // The heat is in the telemetry, each motor's after the joints' columns.
-  const auto rows = test::telemetry_rows(c);
-  ASSERT_FALSE(rows.empty());
-  std::stringstream last(rows.back());
-  std::vector<double> fields;
-  for (std::string f; std::getline(last, f, ',');) fields.push_back(std::stod(f));
-  ASSERT_EQ(fields.size(), 1u + 4u * 9u + 4u);
-  EXPECT_GE(*std::max_element(fields.end() - 4, fields.end()), 1.2);
+  EXPECT_GT(t[3]["time"].get<double>(), t[2]["time"].get<double>() + 0.3) << "held first";
+  EXPECT_GE(last_heat(c), 1.2);
 }
 
 // Without the payload the same warm arm runs its 6 s and is never slowed.
 TEST(MotorHeatInTheLoop, TheSameWarmArmWithoutThePayloadIsNeverSlowed) {
-  config::DaemonConfig c = test::daemon_config(6.0);
-  c.scenario.initial.position.setZero();
-  c.safety.thermal_start_pct = 85.0;
-  for (auto& a : c.scenario.robot.actuators) a.thermal_time_constant_s = 3.0;
+  config::DaemonConfig c = warm_arm_with_a_payload();
+  c.scenario.plant.true_model.payload_kg = 0.0;
   loop::VirtualClock clock;
   const DaemonResult r = test::run_daemon(c, clock);
   EXPECT_FALSE(r.fault) << r.summary["transitions"].dump();

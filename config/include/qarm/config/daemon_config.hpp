@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <stop_token>
@@ -86,15 +87,15 @@ struct StopConfig {
 
 /// What the supervisor checks every cycle.
 struct SafetyConfig {
-  double velocity_limit_factor = 1.2;       ///< hard limit = factor * c2 (factor * the robot's speed where c2 = inf)
-  double position_margin_rad = 0.0;         ///< the position limits, shrunk by this
-  double overshoot_margin_rad = 0.004;      ///< goals stay lambda_inf + this inside those limits
-  double torque_overload_s = 0.1;           ///< the law above the instantaneous rating longer than this: fault
-  double thermal_warning_pct = 90.0;        ///< the motor heat model's warning [% of its limit]
-  double thermal_fault_pct = 120.0;         ///< held there and still heating: fault [%]
-  double thermal_start_pct = 50.0;          ///< what a fresh start assumes [%]
-  double ambient_temperature_c = 25.0;      ///< the room
-  bool envelope_fault = true;               ///< |e| >= lambda after T_p: fault
+  double velocity_limit_factor = 1.2;   ///< hard limit = factor * c2 (factor * the robot's speed where c2 = inf)
+  double position_margin_rad = 0.0;     ///< the position limits, shrunk by this
+  double overshoot_margin_rad = 0.004;  ///< goals stay lambda_inf + this inside those limits
+  double torque_overload_s = 0.1;       ///< the law above the instantaneous rating longer than this: fault
+  double thermal_warning_pct = 90.0;    ///< the motor heat model's warning [% of its limit]
+  double thermal_fault_pct = std::numeric_limits<double>::infinity();  ///< held, still heating: fault [%]
+  double thermal_start_pct = 50.0;                                     ///< what a fresh start assumes [%]
+  double ambient_temperature_c = 25.0;                                 ///< the room
+  bool envelope_fault = true;                                          ///< |e| >= lambda after T_p: fault
   double encoder_jump_rad = 0.05;           ///< a position step larger than this in one cycle: fault
   double frozen_sensor_motion_rad = 0.003;  ///< motion the reported velocity implies while the position stays put
   int hal_error_cycles = 1;                 ///< this many failed reads in a row: fault
@@ -191,15 +192,32 @@ DaemonConfig load_daemon_config(const std::string& path);
 std::string clock_rule_broken(const DaemonConfig& config);
 
 /// A trajectory file for `qarmctl start FILE`: `trajectory:`, one entry per joint of the
-/// robot or a map of waypoints, as in qarmd.yaml; throws ConfigError.
-std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count);
+/// robot or a map of waypoints, as in qarmd.yaml, and optionally the `payload_kg` the arm
+/// carries along it (into `payload_kg`, NaN when the file gives none); throws ConfigError.
+std::vector<controller::JointTrajectory> load_trajectory_file(const std::string& path, int joint_count,
+                                                              double* payload_kg = nullptr);
 /// Reads a file a trajectory file names (its waypoints' CSV), given its resolved path.
 using TrajectoryFileReader = std::function<std::string(const std::string& path)>;
 /// The same from text already read from `path` (a file a client named); a CSV it names is read
 /// through `read`, under the same rules. Throws LoadCancelled once `stop` is requested.
 std::vector<controller::JointTrajectory> load_trajectory_text(const std::string& path, const std::string& text,
                                                               int joint_count, const TrajectoryFileReader& read,
-                                                              const std::stop_token& stop = {});
+                                                              const std::stop_token& stop = {},
+                                                              double* payload_kg = nullptr);
+
+/// Where the static torque, the gravity of the law's model with `payload_kg` more at the tool,
+/// first exceeds a joint's continuous rating along `trajectory`: sampled every 10 ms over each
+/// waypoint list, one period of each sinusoid, or the run's duration (at most 10 minutes).
+struct StaticTorqueExcess {
+  int joint = 0;  ///< 1-based
+  double t_s = 0.0;
+  double torque_nm = 0.0;
+  double limit_nm = 0.0;
+  std::string text;  ///< "joint J at t = T s needs N N m to hold against gravity with the P kg payload, ..."
+};
+std::optional<StaticTorqueExcess> static_torque_excess(const DaemonConfig& config,
+                                                       const std::vector<controller::JointTrajectory>& trajectory,
+                                                       double payload_kg, const std::stop_token& stop = {});
 
 /// Where a goal may lie for one joint [rad].
 struct PositionRange {

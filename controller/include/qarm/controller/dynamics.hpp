@@ -36,10 +36,18 @@ class RigidBodyDynamics {
   /// Potential energy of all links in the gravity field [J], zero at base height; real-time safe.
   bool potential_energy(const JointVector& q, double& energy) noexcept;
 
+  /// A payload declared for a run [kg]: a point mass at the origin of the last DH frame, on top
+  /// of the one the options built in. M, C dq and G are linear in it, so it is added through a
+  /// second chain that carries a unit mass there and nothing else; 0 leaves the model as built.
+  /// Real-time safe.
+  void set_added_payload(double kg) noexcept { added_payload_kg_ = kg > 0.0 ? kg : 0.0; }
+  [[nodiscard]] double added_payload_kg() const noexcept { return added_payload_kg_; }
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
   int joint_count_ = 0;
+  double added_payload_kg_ = 0.0;
 };
 
 }  // namespace qarm::controller

@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string_view>
 #include <vector>
@@ -43,6 +44,10 @@ struct LoopCommand {
   double blend_s = 0.0;                              ///< Reload
   bool recovered = true;                             ///< ClearFault, Recover: false when recovery failed
   bool stream = false;                               ///< Start: the reference comes from the stream
+  /// Start: the payload the operator declares for the run [kg], put into the law's model (and the
+  /// start's plan) until the next start; its static torque was checked. NaN: none declared (a new
+  /// run carries none, a resume the held run's).
+  double payload_kg = std::numeric_limits<double>::quiet_NaN();
 };
 
 std::string_view to_string(LoopCommand::Kind kind) noexcept;
@@ -77,8 +82,9 @@ struct LoopStatus {
   long runs = 0;  ///< runs started
   int joint_count = 0;
   Joints q{}, dq{}, q_ref{}, e{}, bound{}, envelope{}, tau{}, dhat{}, dq_bound{};
-  Joints heat{};           ///< each motor's modelled heat, 1 = its limit (MotorHeat)
-  bool has_fault = false;  ///< a fault was latched at some point (the latest is below)
+  Joints heat{};            ///< each motor's modelled heat, 1 = its limit (MotorHeat)
+  double payload_kg = 0.0;  ///< the payload declared for the run, in the law's model
+  bool has_fault = false;   ///< a fault was latched at some point (the latest is below)
   double fault_t_s = 0.0;
   int fault_joint = -1;
   telemetry::Reason fault_reason = telemetry::Reason::None;
@@ -147,6 +153,7 @@ class CommandChannel {
     double blend_s = 0.0;
     bool recovered = true;
     bool stream = false;
+    double payload_kg = std::numeric_limits<double>::quiet_NaN();
   };
   struct Retired {
     controller::JointController* law = nullptr;

@@ -7,6 +7,8 @@
 // The modelled winding temperature is T_ambient + theta (T_limit - T_ambient). Real-time safe
 // once built: no allocation, no locks.
 
+#include <limits>
+
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/controller/types.hpp"
 #include "qarm/daemon/telemetry/reason.hpp"
@@ -16,8 +18,9 @@ namespace qarm::daemon::loop {
 
 /// The model's levels, as fractions of the limit (1 = at the limit) and the temperatures it maps onto.
 struct HeatSettings {
-  double warning = 0.9;     ///< a warning when a motor reaches this
-  double fault = 1.2;       ///< a fault (torque off) if, slowed and holding, it still reaches this
+  double warning = 0.9;  ///< a warning when a motor reaches this
+  /// A fault (torque off) if, slowed and holding, it still reaches this; infinity: never.
+  double fault = std::numeric_limits<double>::infinity();
   double initial = 0.5;     ///< what a fresh start assumes of a motor it has not seen
   double ambient_c = 25.0;  ///< the room
   double limit_c = 50.0;    ///< the temperature theta = 1 stands for (safety.motor_temperature_max_c)

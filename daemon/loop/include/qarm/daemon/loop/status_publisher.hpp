@@ -7,6 +7,7 @@
 
 #include <optional>
 
+#include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/ppc_controller.hpp"
 #include "qarm/controller/types.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
@@ -42,6 +43,7 @@ struct StatusSources {
   const LoopTiming& timing;
   const LatencyHistogram& stream_latency;
   const MotorHeat& heat;
+  const controller::RigidBodyDynamics& nominal;  ///< the law's model, with the run's declared payload
 };
 
 /// What changes cycle by cycle.

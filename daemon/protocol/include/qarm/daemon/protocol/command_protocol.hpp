@@ -30,11 +30,15 @@ struct Request {
   std::vector<double> goal_rad;  ///< move-to: one angle per joint
   double duration_s = 0.0;       ///< move-to, home: 0 for the shortest the limits allow
   bool stream = false;           ///< start: the reference comes from the setpoint stream
+  /// start: the payload the operator declares [kg]; none: the trajectory file's, or none at all
+  std::optional<double> payload_kg;
 };
 
 /// The most joints a move-to may name, and its longest duration [s].
 inline constexpr std::size_t kMaxGoalJoints = 8;
 inline constexpr double kMaxMoveDurationS = 3600.0;
+/// The heaviest payload a start may declare at all [kg]; the robot file's rating decides.
+inline constexpr double kMaxPayloadKg = 10.0;
 
 /// The command's name: "status", "clear-fault", ...
 std::string_view to_string(Request::Kind kind) noexcept;
