@@ -44,7 +44,7 @@ telemetry:
 safety:
   velocity_limit_factor: 1.2      # hard limit 1.2 c2 (1.2 x the rated speed where c2 = inf)
   position_margin_rad: 0.0
-  torque_overload_s: 0.1          # above the continuous rating for longer: fault
+  torque_overload_s: 0.1          # the law at the instantaneous rating or more for longer: fault (below it, the motor heat model)
   envelope_fault: true            # |e| >= lambda after T_p: fault
   encoder_jump_rad: 0.05          # one cycle's step larger than this: fault
   frozen_sensor_motion_rad: 0.003 # about 2 counts implied by the velocity with no count change
