@@ -23,6 +23,9 @@ mutations=(
   "consistent prediction's denominator sign|s/const double denominator = d.omega2 - a1;/const double denominator = d.omega2 + a1;/"
   "the slewed demand's rate with its sign flipped|s/rate = std::copysign(limit, change);/rate = -std::copysign(limit, change);/"
   "the start's velocity room taken as c_2 instead of rho c_2|s/velocity_room_rad_s = rho \* c2 - /velocity_room_rad_s = c2 - /|controller/src/envelope_start.cpp"
+  "the start's acceleration room not used by the law until T_p|s/if (start > 0.0 \&\& t_s/if (false \&\& start > 0.0 \&\& t_s/"
+  "the reference's drift at the start ignored by the planner|s/const double w = start.drift_rad_s;/const double w = 0.0;/|controller/src/envelope_start.cpp"
+  "the law handed the plan's share of the room instead of the whole|s/acceleration_room_rad_s2 \/ kStartAccelerationShare/acceleration_room_rad_s2/|controller/src/envelope_start.cpp"
 )
 
 survived=0

@@ -195,6 +195,34 @@ TEST(EnvelopeStart, MeasuresEachJointsErrorAndRoomAsItsFormulasSay) {
     }
   }
   EXPECT_DOUBLE_EQ(peak_velocity(trajectory[1]), 0.1);
+  // Q2 stands 0.3 rad below a reference rising at 0.1 rad/s: the error first grows at that
+  // speed. The others' references stand still.
+  std::array<StartJoint, 4> out{};
+  ASSERT_TRUE(measure_start(model, law, robot, trajectory, q, reference, out.data()));
+  EXPECT_NEAR(out[1].drift_rad_s, 0.1, 1e-12);
+  for (int i : {0, 2, 3}) EXPECT_EQ(out[static_cast<std::size_t>(i)].drift_rad_s, 0.0) << i;
+  const JointVector above = Eigen::Vector4d(0.2, 0.3, 0.4, 0.1);  // above it, it comes towards the arm
+  ASSERT_TRUE(measure_start(model, law, robot, trajectory, above, reference, out.data()));
+  EXPECT_EQ(out[1].drift_rad_s, 0.0);
+}
+
+TEST(EnvelopeStart, ADriftNeedsALongerTpAndThePlanHandsTheLawItsRoom) {
+  const PerformanceSpec configured = hardware_like(2);
+  PerformanceSpec run = configured;
+  StartJoint joints[2] = {{0.0, 0.49, 3.0}, {0.6, 0.3, 1.5}};
+  ASSERT_TRUE(plan_envelope_start(configured, joints, 2, run).accepted());
+  const double still = run.preset_time_s;
+  EXPECT_EQ(run.joints[0].start_acceleration_rad_s2, 0.0) << "no error: the law's own slew rate";
+  EXPECT_DOUBLE_EQ(run.joints[1].start_acceleration_rad_s2, 1.5 / kStartAccelerationShare)
+      << "the whole room the plan took its share of";
+  joints[1].drift_rad_s = 0.1;
+  ASSERT_TRUE(plan_envelope_start(configured, joints, 2, run).accepted());
+  EXPECT_GT(run.preset_time_s, still + 0.1) << "0.1 rad/s to overtake first";
+  PerformanceSpec fixed = configured;
+  fixed.start_rule = EnvelopeStartRule::Fixed;
+  for (auto& j : fixed.joints) j.h_u = 10.0;
+  ASSERT_TRUE(plan_envelope_start(fixed, joints, 2, run).accepted());
+  EXPECT_EQ(run.joints[1].start_acceleration_rad_s2, 0.0) << "a fixed envelope plans nothing";
 }
 
 TEST(EnvelopeStart, PeakVelocityBoundsTheTrajectory) {

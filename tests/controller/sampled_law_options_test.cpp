@@ -207,6 +207,33 @@ TEST_F(SampledLawTest, TheVelocityDemandMovesAtItsSlewRateAndAlphadotFollows) {
   EXPECT_FALSE(unslewed.diagnostics(1).velocity_demand_slewed);
 }
 
+// A planned start's acceleration room takes the slew rate's place until T_p: Q2's demand moves
+// at 2 rad/s^2 (its room) and Q3's at the law's 5 (its room is wider); from T_p Q2's at 5 too.
+// 1 cm of error asks for about 0.1 rad/s, more than either reaches in the periods checked.
+TEST_F(SampledLawTest, UntilTpTheDemandMovesNoFasterThanTheStartsRoom) {
+  reference_.velocity.setZero();
+  state_.position = Eigen::Vector4d(0.0, 0.01, 0.01, 0.0);
+  state_.velocity.setZero();
+  params_.velocity_demand_limit = 0.5;
+  params_.velocity_demand_rate_rad_s2 = 5.0;
+  params_.performance.preset_time_s = 0.02;  // 10 periods
+  params_.performance.joints[1].start_acceleration_rad_s2 = 2.0;
+  params_.performance.joints[2].start_acceleration_rad_s2 = 8.0;
+  AdaptivePpcController law(params_, dynamics_);
+  double previous[4] = {0.0, 0.0, 0.0, 0.0};
+  for (int k = 1; k <= 14; ++k) {
+    const double t = 0.002 * (k - 1);
+    ASSERT_TRUE(law.step(t, state_, reference_, torque_).is_ok()) << k;
+    for (int i : {1, 2}) {
+      if (i == 2 && k > 8) continue;  // Q3's demand nears what it asks for
+      const double demand = law.diagnostics(i).velocity_demand;
+      const double rate = t < 0.02 - 1e-12 && i == 1 ? 2.0 : 5.0;
+      EXPECT_NEAR(std::abs(demand - previous[i]) / 0.002, rate, 1e-9) << "joint " << i << ", period " << k;
+      previous[i] = demand;
+    }
+  }
+}
+
 TEST_F(SampledLawTest, DefaultsAreThePapersLaw) {
   const PpcParameters defaults;
   EXPECT_EQ(defaults.velocity_step, VelocityStep::Tangent);
