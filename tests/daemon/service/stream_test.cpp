@@ -423,9 +423,12 @@ struct StreamService {
     if (auto later = client.latest()) newest = later;
     return newest;
   }
-  /// The newest state the client has, after the stream thread has passed the last cycle's on.
-  std::optional<stream::State> newest(stream::Client& client, std::uint64_t cycle_at_least) {
-    std::optional<stream::State> last;
+  /// The newest state the client has, after the stream thread has passed the last cycle's on;
+  /// `seen` is the newest one the caller has already taken from the client, if any (the state it
+  /// waits for may have come in before).
+  std::optional<stream::State> newest(stream::Client& client, std::uint64_t cycle_at_least,
+                                      std::optional<stream::State> seen = {}) {
+    std::optional<stream::State> last = seen;
     spin_until([&] {
       while (auto s = client.receive(0)) last = s;
       return last && last->cycle >= cycle_at_least;
@@ -479,6 +482,7 @@ TEST(StreamSocket, TenSecondsAt500HzStayInsideTheEnvelope) {
   constexpr double dt = 0.002;
   const double w = 2.0 * std::numbers::pi / 5.0;
   std::uint64_t checked = 0;
+  std::optional<stream::State> seen;
   for (int k = 1; k <= kSetpoints; ++k) {
     const double t = k * dt;
     const double ramp = std::clamp(std::min(t, kSetpoints * dt - t), 0.0, 1.0);
@@ -491,6 +495,7 @@ TEST(StreamSocket, TenSecondsAt500HzStayInsideTheEnvelope) {
     sp.q[2] = centre[2] + r * (1.0 - std::cos(w * t));
     s.send_and_step(client, sp);
     while (auto st = client.receive(0)) {
+      seen = st;
       if (st->mode != stream::StreamMode::Following) continue;
       ++checked;
       for (std::size_t i = 0; i < 4; ++i) {
@@ -500,7 +505,7 @@ TEST(StreamSocket, TenSecondsAt500HzStayInsideTheEnvelope) {
   }
   EXPECT_EQ(s.verdicts(loop::StreamVerdict::Accepted), kSetpoints);
   EXPECT_EQ(s.daemon.stream_counters()->timeouts.load(), 0);
-  const std::optional<stream::State> last = s.newest(client, first->cycle + kSetpoints);
+  const std::optional<stream::State> last = s.newest(client, first->cycle + kSetpoints, seen);
   ASSERT_TRUE(last);
   EXPECT_EQ(last->sequence, static_cast<std::uint64_t>(kSetpoints));
   EXPECT_EQ(last->mode, stream::StreamMode::Following);
