@@ -47,6 +47,16 @@ class SampledLawTest : public ::testing::Test {
     reference_.acceleration = Eigen::Vector4d::Zero();
   }
 
+  /// Q2 and Q3 at rest `offset` rad from a reference standing still at 0, with the demand capped
+  /// at `cap` c_2 and slewed at `rate` rad/s^2.
+  void at_rest_towards_a_still_reference(double offset, double cap, double rate) {
+    reference_.velocity.setZero();
+    state_.position = Eigen::Vector4d(0.0, offset, offset, 0.0);
+    state_.velocity.setZero();
+    params_.velocity_demand_limit = cap;
+    params_.velocity_demand_rate_rad_s2 = rate;
+  }
+
   // The torque of one step of a new law with params_ from state_ towards reference_.
   JointVector first_torque() {
     AdaptivePpcController law(params_, dynamics_);
@@ -173,11 +183,7 @@ TEST_F(SampledLawTest, FrictionAtTheDemandedVelocityPushesTheWayTheLawDrives) {
 // From rest, a capped demand of -0.1 c_2 = -0.25 rad/s reached at 5 rad/s^2: 0.01 rad/s a period
 // for 24 periods, each with alphadot_1 = Omega_2 (-5); then the cap, unslewed, with no derivative.
 TEST_F(SampledLawTest, TheVelocityDemandMovesAtItsSlewRateAndAlphadotFollows) {
-  reference_.velocity.setZero();
-  state_.position = Eigen::Vector4d(0.0, 0.4, 0.4, 0.0);
-  state_.velocity.setZero();
-  params_.velocity_demand_limit = 0.1;
-  params_.velocity_demand_rate_rad_s2 = 5.0;
+  at_rest_towards_a_still_reference(0.4, 0.1, 5.0);
   AdaptivePpcController law(params_, dynamics_);
   for (int k = 1; k <= 30; ++k) {
     ASSERT_TRUE(law.step(0.002 * (k - 1), state_, reference_, torque_).is_ok()) << k;
@@ -211,11 +217,7 @@ TEST_F(SampledLawTest, TheVelocityDemandMovesAtItsSlewRateAndAlphadotFollows) {
 // at 2 rad/s^2 (its room) and Q3's at the law's 5 (its room is wider); from T_p Q2's at 5 too.
 // 1 cm of error asks for about 0.1 rad/s, more than either reaches in the periods checked.
 TEST_F(SampledLawTest, UntilTpTheDemandMovesNoFasterThanTheStartsRoom) {
-  reference_.velocity.setZero();
-  state_.position = Eigen::Vector4d(0.0, 0.01, 0.01, 0.0);
-  state_.velocity.setZero();
-  params_.velocity_demand_limit = 0.5;
-  params_.velocity_demand_rate_rad_s2 = 5.0;
+  at_rest_towards_a_still_reference(0.01, 0.5, 5.0);
   params_.performance.preset_time_s = 0.02;  // 10 periods
   params_.performance.joints[1].start_acceleration_rad_s2 = 2.0;
   params_.performance.joints[2].start_acceleration_rad_s2 = 8.0;

@@ -31,8 +31,8 @@ void ControlLoop::handle_command(long index, double t_s) noexcept {
   const SupervisorState s = state();
   switch (command_.kind) {
     case LoopCommand::Kind::Start:
-      if (s == SupervisorState::Holding && !too_hot_to_start().ok()) {
-        acknowledge(index, t_s, false, too_hot_to_start());  // held until the motor has cooled
+      if (const telemetry::Finding hot = too_hot_to_start(); s == SupervisorState::Holding && !hot.ok()) {
+        acknowledge(index, t_s, false, hot);  // held until the motor has cooled
       } else if (s == SupervisorState::Holding && !std::isnan(command_.payload_kg) &&
                  command_.payload_kg != nominal_->added_payload_kg()) {
         // A payload changes with a new run only: the held run's law and plan assumed its own.

@@ -12,7 +12,7 @@ constexpr double kWarningRearm = 0.05;
 }  // namespace
 
 MotorHeat::MotorHeat(const HeatSettings& settings, const controller::RobotModel& robot, double period_s)
-    : settings_(settings), period_s_(period_s), n_(robot.joint_count()) {
+    : settings_(settings), n_(robot.joint_count()) {
   for (controller::JointVector* v :
        {&theta_, &current_continuous_a_, &torque_per_current_, &heat_rate_, &cool_rate_, &scratch_, &warned_}) {
     v->setZero(n_);

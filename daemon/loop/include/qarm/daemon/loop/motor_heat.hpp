@@ -55,7 +55,6 @@ class MotorHeat {
 
  private:
   HeatSettings settings_;
-  double period_s_;
   int n_;
   controller::JointVector theta_, current_continuous_a_, torque_per_current_, heat_rate_, cool_rate_;
   controller::JointVector scratch_;
