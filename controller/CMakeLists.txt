@@ -4,6 +4,7 @@ add_library(qarm_controller
   src/dynamics.cpp
   src/envelope_start.cpp
   src/joint_controller.cpp
+  src/momentum_observer.cpp
   src/performance_envelope.cpp
   src/ppc_controller.cpp
   src/trajectory.cpp

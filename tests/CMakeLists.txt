@@ -51,7 +51,7 @@ qarm_add_test_executable(hal_tests
   SOURCES hal/qflex_protocol_test.cpp hal/qflex_driver_test.cpp
   LIBS qarm::hal qarm::sim_backend qarm::config)
 qarm_add_test_executable(sim_backend_tests
-  SOURCES sim_backend/plant_test.cpp
+  SOURCES sim_backend/plant_test.cpp sim_backend/momentum_observer_test.cpp
   LIBS qarm::sim_backend qarm::config)
 # The fake HIL SDK (libqarm_fake_hil.so) and its suite, which dlopens it by path as the hil
 # backend does; it counts allocations in hil_read/hil_write_other where no sanitizer owns malloc.
@@ -98,6 +98,7 @@ qarm_add_test_executable(qarmd_tests
           daemon/loop/command_channel_test.cpp daemon/protocol/command_protocol_test.cpp
           daemon/telemetry/reason_test.cpp daemon/service/qarmd_test.cpp daemon/service/systemd_test.cpp
           daemon/service/command_socket_test.cpp daemon/service/motion_commands_test.cpp
+          daemon/service/collision_reflex_test.cpp
           daemon/service/command_surface_test.cpp daemon/service/fault_matrix_test.cpp
           daemon/service/sandbox_test.cpp daemon/service/stream_test.cpp daemon/apps/qarmd_cli_test.cpp
           daemon/apps/install_test.cpp daemon/apps/live_plot_test.cpp

@@ -83,6 +83,10 @@ void document_scenario_keys(std::vector<DocumentedKey>& out) {
   document_keys(kControllerModelKeys, "controller_model.", out);
   document_keys(kPlantKeys, "plant.", out);
   document_keys(kModelErrorKeys, "plant.model_error.", out);
+  out.push_back(
+      {"plant.walls", "list of maps", "none", "at most 8",
+       "obstacles in the joints' way: `{joint: J, position_rad: P, side: above or below, stiffness_nm_per_rad: "
+       "K (1000), damping_nm_s_per_rad: D (0)}`, a spring-damper that only pushes, met past P (docs/safety.md)"});
 }
 
 void read_plant(MapReader& top, const controller::RobotModel& robot, sim::PlantOptions& plant) {
@@ -103,6 +107,19 @@ void read_plant(MapReader& top, const controller::RobotModel& robot, sim::PlantO
     if (values->size() != 1 && values->size() != n) {
       p.fail(key, "must be one number, or a list of " + std::to_string(n) + " (one per joint; got " +
                       std::to_string(values->size()) + ")");
+    }
+  }
+  if (p.has("walls")) {
+    plant.walls.clear();
+    for (MapReader& w : p.map_sequence("walls", 1, static_cast<std::size_t>(sim::kMaxWalls))) {
+      sim::JointWall wall;
+      wall.joint = static_cast<int>(w.integer("joint", in_range(1, robot.joint_count()))) - 1;
+      wall.position_rad = w.number("position_rad", finite());
+      wall.above = w.choice("side", {"above", "below"}, "above") == "above";
+      wall.stiffness_nm_per_rad = w.number_or("stiffness_nm_per_rad", wall.stiffness_nm_per_rad, in_range(0.0, 1e5));
+      wall.damping_nm_s_per_rad = w.number_or("damping_nm_s_per_rad", wall.damping_nm_s_per_rad, in_range(0.0, 100.0));
+      w.finish();
+      plant.walls.push_back(wall);
     }
   }
   if (plant.true_model.payload_kg > robot.payload_max_kg) {

@@ -37,6 +37,16 @@ SimulatedPlant::SimulatedPlant(const controller::RobotModel& model, const PlantO
   per_joint(options.friction_scale, "friction_scale", 0.0, friction_scale_);
   per_joint(options.stiction_nm, "stiction_nm", 0.0, stiction_nm_);
   per_joint(options.torque_constant_scale, "torque_constant_scale", 0.0, torque_constant_scale_);
+  if (options.walls.size() > static_cast<std::size_t>(kMaxWalls)) {
+    throw std::invalid_argument("plant walls: at most " + std::to_string(kMaxWalls));
+  }
+  for (const JointWall& w : options.walls) {
+    if (w.joint < 0 || w.joint >= n_ || !std::isfinite(w.position_rad) || !(w.stiffness_nm_per_rad >= 0.0) ||
+        !std::isfinite(w.stiffness_nm_per_rad) || !(w.damping_nm_s_per_rad >= 0.0) ||
+        !std::isfinite(w.damping_nm_s_per_rad)) {
+      throw std::invalid_argument("plant wall out of range");
+    }
+  }
   if (options.read_delay_cycles < 0 || options.read_delay_cycles > kMaxReadDelayCycles) {
     throw std::invalid_argument("plant read_delay_cycles must be in 0.." + std::to_string(kMaxReadDelayCycles));
   }
@@ -107,10 +117,27 @@ void SimulatedPlant::saturate(const JointVector& torque, JointVector& applied) c
   }
 }
 
+void SimulatedPlant::add_contact(const JointVector& q, const JointVector& dq, JointVector& torque) const noexcept {
+  for (const JointWall& w : options_.walls) {
+    const double side = w.above ? 1.0 : -1.0;
+    const double depth = side * (q[w.joint] - w.position_rad);
+    if (depth <= 0.0) continue;
+    // A wall pushes the joint back out and never holds it in.
+    const double push = w.stiffness_nm_per_rad * depth + w.damping_nm_s_per_rad * side * dq[w.joint];
+    if (push > 0.0) torque[w.joint] -= side * push;
+  }
+}
+
+void SimulatedPlant::contact_torque(JointVector& torque) const noexcept {
+  torque.setZero(n_);
+  add_contact(state_.position, state_.velocity, torque);
+}
+
 bool SimulatedPlant::acceleration(const JointVector& q, const JointVector& dq, const JointVector& torque,
                                   JointVector& qdd) noexcept {
   if (!true_dynamics_.evaluate(q, dq, mass_, coriolis_, gravity_)) return false;
   rhs_ = torque - (1.0 + options_.delta_coriolis) * coriolis_ - (1.0 + options_.delta_gravity) * gravity_;
+  add_contact(q, dq, rhs_);
   for (int i = 0; i < n_; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const double direction = std::tanh(dq[i] / options_.coulomb_smoothing_velocity_rad_s);

@@ -35,6 +35,7 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       estimator_(settings_.velocity_estimator, settings_.robot.joint_count()),
       supervisor_(settings_.safety, settings_.robot, settings_.law.performance, settings_.period_s()),
       heat_(settings_.safety.heat, settings_.robot, settings_.period_s()),
+      observer_(settings_.robot, settings_.safety.collision.observer_gain_per_s),
       statistics_(settings_.law.performance, telemetry::instantaneous_torque_limits(settings_.robot)),
       timer_(clock, settings_.period_ns, settings_.overruns, timing_),
       run_performance_(settings_.law.performance),
@@ -42,14 +43,17 @@ ControlLoop::ControlLoop(LoopSettings settings, std::unique_ptr<controller::Rigi
       duration_cycles_(settings_.duration_s > 0.0 ? std::lround(settings_.duration_s / settings_.period_s()) : 0),
       status_(commands, options.stream, settings_.period_s(), settings_.law.performance,
               StatusSources{cycle_.state, record_.sample, cycle_.torque, cycle_.reference, run_performance_, fault_,
-                            counters_, timing_, stream_latency_, heat_, *nominal_}) {
+                            counters_, timing_, stream_latency_, heat_, observer_, *nominal_}) {
   const int n = settings_.robot.joint_count();
   cycle_.state.set_zero(n);
   cycle_.actuators.current_a.setZero(n);
   cycle_.actuators.temperature_c.setZero(n);
   cycle_.reference.set_zero(n);
   cycle_.reference_scratch.set_zero(n);
-  for (controller::JointVector* v : {&cycle_.torque, &cycle_.zero_torque, &cycle_.checked_torque}) v->setZero(n);
+  for (controller::JointVector* v : {&cycle_.torque, &cycle_.zero_torque, &cycle_.checked_torque, &reflex_.anchor,
+                                     &reflex_.offset, &reflex_.gravity}) {
+    v->setZero(n);
+  }
   record_.sample.prepare(settings_.law.performance);
 }
 
@@ -116,7 +120,8 @@ bool ControlLoop::judge_lateness(const CycleTimer::Wake& wake) noexcept {
 
 bool ControlLoop::torque_on() const noexcept {
   const SupervisorState s = state();
-  return s == SupervisorState::Running || s == SupervisorState::Holding || s == SupervisorState::Stopping;
+  return s == SupervisorState::Running || s == SupervisorState::Holding || s == SupervisorState::Stopping ||
+         s == SupervisorState::Reflex;
 }
 
 bool ControlLoop::ends_in(SupervisorState to) const noexcept {
@@ -161,6 +166,81 @@ telemetry::Finding ControlLoop::heat_cycle(long index, double t_s, bool measured
       }
       break;
     case MotorHeat::Level::Fault: return supervise(finding(telemetry::Reason::ThermalOverload), index, t_s);
+  }
+  return telemetry::Finding::pass();
+}
+
+void ControlLoop::watch_for_contact(long index, double t_s) noexcept {
+  const CollisionSettings& c = settings_.safety.collision;
+  if (!c.enabled) return;
+  // The torque written last cycle was held over the period this reading ends; after a gap (the
+  // torque just on, a stale reading) the observer starts over from this reading.
+  if (observer_cycle_ != index - 1) observer_.reset();
+  observer_cycle_ = index;
+  if (!observer_.update(*nominal_, cycle_.state, cycle_.torque, settings_.period_s())) {
+    observer_.reset();
+    return;
+  }
+  if (state() == SupervisorState::Reflex) return;  // latched already
+  const controller::JointVector& r = observer_.external_torque();
+  const double scale = t_s < run_performance_.preset_time_s - 1e-9 ? c.preset_time_scale : 1.0;
+  int joint = -1;
+  double worst = 0.0;
+  for (int i = 0; i < r.size(); ++i) {
+    const double over = std::abs(r[i]) / (scale * c.threshold_nm[static_cast<std::size_t>(i)]);
+    if (over > 1.0 && over > worst) {
+      worst = over;
+      joint = i;
+    }
+  }
+  if (joint < 0) return;
+  const telemetry::Finding found = telemetry::Finding::of(telemetry::Reason::Collision, joint, r[joint],
+                                                          scale * c.threshold_nm[static_cast<std::size_t>(joint)]);
+  if (options_.supervisor != SupervisorMode::Enforce) {
+    supervise(found, index, t_s);
+    return;
+  }
+  // The run is abandoned: no reference, no law (its adaptive estimate stays as it was), no blend.
+  blend_.end();
+  end_recovery();
+  reflex_.anchor = cycle_.state.position;
+  reflex_.start_s = t_s;
+  reflex_.offset.setZero();
+  if (c.reaction == CollisionReaction::BackOff && c.back_off_rad > 0.0) {
+    // Along the world's push on the joints that felt it past their threshold: back the way they came.
+    for (int i = 0; i < r.size(); ++i) {
+      const bool felt = std::abs(r[i]) > scale * c.threshold_nm[static_cast<std::size_t>(i)];
+      reflex_.offset[i] = felt ? r[i] : 0.0;
+    }
+    if (const double push = reflex_.offset.norm(); push > 0.0) reflex_.offset *= c.back_off_rad / push;
+    for (int i = 0; i < reflex_.offset.size(); ++i) {
+      // The spring's end stays inside the limits the supervisor holds the arm to.
+      const auto& l = settings_.robot.limits[static_cast<std::size_t>(i)];
+      const double inside = settings_.safety.position_margin_rad + settings_.safety.overshoot_margin_rad;
+      const double low = l.position_min_rad + inside;
+      const double high = l.position_max_rad - inside;
+      const double from = reflex_.anchor[i];
+      reflex_.offset[i] = from >= low && from <= high ? std::clamp(from + reflex_.offset[i], low, high) - from : 0.0;
+    }
+  }
+  fault_ = telemetry::FaultRecord{t_s, found};  // what status and the summary report, until the next
+  ++counters_.collisions;
+  transition(index, t_s, SupervisorState::Reflex, found);
+}
+
+telemetry::Finding ControlLoop::reflex_torque(double t_s) noexcept {
+  const CollisionSettings& c = settings_.safety.collision;
+  if (!nominal_->gravity_torques(cycle_.state.position, reflex_.gravity)) {
+    return telemetry::Finding::of(telemetry::Reason::DynamicsFailure);
+  }
+  // Minimum jerk from the anchor to the backed-off point; a hold has no offset.
+  const double u = std::clamp((t_s - reflex_.start_s) / c.back_off_s, 0.0, 1.0);
+  const double s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+  for (int i = 0; i < cycle_.torque.size(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const double target = reflex_.anchor[i] + s * reflex_.offset[i];
+    cycle_.torque[i] = reflex_.gravity[i] + c.stiffness_nm_per_rad[k] * (target - cycle_.state.position[i]) -
+                       c.damping_nm_s_per_rad[k] * cycle_.state.velocity[i];
   }
   return telemetry::Finding::pass();
 }
@@ -300,8 +380,10 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
   // Commands take effect here, between the reading and the law: at a cycle boundary.
   handle_commands(index, t);
 
-  evaluate_reference(index, t);
-  telemetry::Finding finding = supervise(supervisor_.check_reading(t, cycle_.state, cycle_.reference), index, t);
+  const bool reflex = state() == SupervisorState::Reflex;
+  if (!reflex) evaluate_reference(index, t);
+  telemetry::Finding finding =
+      supervise(supervisor_.check_reading(t, cycle_.state, cycle_.reference, !reflex), index, t);
   const bool measured = finding.ok() && hardware_.read_actuators(cycle_.actuators);
   if (measured) finding = supervise(supervisor_.check_actuators(cycle_.actuators), index, t);
   if (finding.ok()) {
@@ -311,9 +393,10 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
       finding = supervise(supervisor_.check_velocity(cycle_.state), index, t);
     }
   }
+  if (finding.ok()) watch_for_contact(index, t);
   if (finding.ok()) {
     record_.sample.dhat = law_->lumped_uncertainty_estimate();  // the d_hat this torque uses
-    finding = finding_of(step_law(t));
+    finding = state() == SupervisorState::Reflex ? reflex_torque(t) : finding_of(step_law(t));
     if (finding.ok()) {
       if (options_.supervisor == SupervisorMode::Enforce) {
         finding = supervisor_.check_command(cycle_.torque);  // clamps to the ratings
@@ -371,7 +454,12 @@ bool ControlLoop::handle_requests(long index, double t_s) noexcept {
     return false;
   }
   const bool stop = shared_.stop_requested.load(std::memory_order_acquire);
-  if (stop && (state() == SupervisorState::Running || state() == SupervisorState::Holding)) {
+  if (state() == SupervisorState::Reflex &&
+      (stop || (duration_cycles_ > 0 && index - run_origin_ >= duration_cycles_))) {
+    // The reflex follows no reference to slow along: the torque goes off where the arm is held.
+    torque_off(index, t_s, SupervisorState::Ready,
+               stop ? telemetry::Reason::StopRequested : telemetry::Reason::DurationReached);
+  } else if (stop && (state() == SupervisorState::Running || state() == SupervisorState::Holding)) {
     begin_stop(index, t_s, telemetry::Reason::StopRequested);
   } else if ((state() == SupervisorState::Running || state() == SupervisorState::Holding) && duration_cycles_ > 0 &&
              index - run_origin_ >= duration_cycles_) {
@@ -416,6 +504,7 @@ void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latenc
   telemetry::TelemetrySample& s = record_.sample;
   s.record(t_s, cycle_.reference, cycle_.state, cycle_.torque, run_performance_);
   s.heat = heat_.loads();
+  s.external = observer_.external_torque();
   if (truth_ != nullptr) {
     truth_->fill(s);
   } else {

@@ -29,6 +29,17 @@ void ControlLoop::end_recovery() noexcept {
 
 void ControlLoop::handle_command(long index, double t_s) noexcept {
   const SupervisorState s = state();
+  // A collision latched takes only a clear-fault, a stop (torque off) or a reload.
+  const bool latched = s == SupervisorState::Reflex;
+  if (latched && (command_.kind == LoopCommand::Kind::Start || command_.kind == LoopCommand::Kind::Hold ||
+                  command_.kind == LoopCommand::Kind::Move || command_.kind == LoopCommand::Kind::Recover)) {
+    return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::CollisionLatched));
+  }
+  if (latched && command_.kind == LoopCommand::Kind::Stop) {
+    torque_off(index, t_s, SupervisorState::Ready, telemetry::Reason::StopCommand);
+    return acknowledge(index, t_s, state() == SupervisorState::Ready,
+                       telemetry::Finding::of(telemetry::Reason::StopComplete));
+  }
   switch (command_.kind) {
     case LoopCommand::Kind::Start:
       if (const telemetry::Finding hot = too_hot_to_start(); s == SupervisorState::Holding && !hot.ok()) {
@@ -124,8 +135,8 @@ void ControlLoop::start_run(long index, double t_s, telemetry::Reason cause, tel
     enter_fault(index, t_s, finding_of(enabled));
     return;
   }
-  const bool transient =
-      command_.kind == LoopCommand::Kind::Move || command_.kind == LoopCommand::Kind::Recover || command_.stream;
+  const bool transient = command_.kind == LoopCommand::Kind::Move || command_.kind == LoopCommand::Kind::Recover ||
+                         command_.kind == LoopCommand::Kind::ClearFault || command_.stream;
   if (command_.trajectory) {
     source_.follow(std::move(command_.trajectory), transient);
   } else {
@@ -207,6 +218,16 @@ bool ControlLoop::plan_start(const Trajectory& trajectory, long index, double t_
 }
 
 void ControlLoop::clear_fault(long index, double t_s) noexcept {
+  if (state() == SupervisorState::Reflex) {
+    // After a collision the law takes the arm back where it stands, at rest, as a new run.
+    if (!command_.trajectory) {
+      return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::CollisionLatched));
+    }
+    const long runs = counters_.runs;
+    start_run(index, t_s, telemetry::Reason::CollisionCleared, telemetry::Reason::Cleared);
+    if (counters_.runs != runs) ++counters_.faults_cleared;
+    return;
+  }
   const bool fault = state() == SupervisorState::Fault;
   hardware_parked_ = false;  // the command thread is done with it, whatever the outcome
   if (!fault) return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::NoFault));

@@ -38,6 +38,7 @@ void StatusPublisher::publish(const CycleStatus& c) noexcept {
     st.tau[k] = active ? src.torque[i] : 0.0;
     st.dhat[k] = c.dhat != nullptr ? (*c.dhat)[i] : 0.0;
     st.heat[k] = src.heat.load(i);
+    st.external[k] = active && src.observer.primed() ? src.observer.external_torque()[i] : 0.0;
   }
   st.has_fault = src.fault.has_value();
   if (src.fault) {
@@ -47,6 +48,7 @@ void StatusPublisher::publish(const CycleStatus& c) noexcept {
   }
   st.faults = src.counters.faults;
   st.faults_cleared = src.counters.faults_cleared;
+  st.collisions = src.counters.collisions;
   st.overruns = src.timing.overruns;
   st.missed_periods = src.timing.missed_periods;
   st.hal_errors = src.counters.hal_errors;

@@ -13,6 +13,7 @@ std::string_view to_string(SupervisorState state) noexcept {
     case SupervisorState::Stopping: return "stopping";
     case SupervisorState::Holding: return "holding";
     case SupervisorState::Fault: return "fault";
+    case SupervisorState::Reflex: return "reflex";
   }
   return "unknown";
 }
@@ -88,8 +89,8 @@ telemetry::Finding Supervisor::check_start(const controller::JointState& state) 
 }
 
 telemetry::Finding Supervisor::check_reading(double t_s, const controller::JointState& state,
-                                             const controller::ReferenceSample& reference) noexcept {
-  const bool after_tp = t_s >= performance_.preset_time_s - 1e-9;
+                                             const controller::ReferenceSample& reference, bool envelope) noexcept {
+  const bool after_tp = envelope && t_s >= performance_.preset_time_s - 1e-9;
   telemetry::Finding verdict = telemetry::Finding::pass();
   for (int i = 0; i < n_ && verdict.ok(); ++i) {
     const double q = state.position[i];

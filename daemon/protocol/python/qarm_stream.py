@@ -26,7 +26,7 @@ _SETPOINT = struct.Struct("<HHIQdQ4d4d4d")
 _STATE = struct.Struct("<HHIQQdII4d4d4d4d4d4d")
 assert _SETPOINT.size == 128 and _STATE.size == 232
 
-STATES = ("initialising", "ready", "running", "holding", "stopping", "fault")
+STATES = ("initialising", "ready", "running", "holding", "stopping", "fault", "reflex")
 MODES = ("off", "following", "slowing", "held")
 
 State = namedtuple("State", "state cycle sequence t_s mode rejected q dq q_ref e bound tau")

@@ -255,7 +255,21 @@ void CommandJobs::prepare(Job& job, const std::stop_token& stop) const {
         command.kind = loop::LoopCommand::Kind::Move;
         command.trajectory = plan_move(job);
         break;
-      case protocol::Request::Kind::ClearFault: command.kind = loop::LoopCommand::Kind::ParkHardware; break;
+      case protocol::Request::Kind::ClearFault:
+        if (const loop::LoopStatus* status = status_();
+            status != nullptr && status->state == loop::SupervisorState::Reflex) {
+          // After a collision the hardware stays the loop's: the law takes the arm back where it stands.
+          command.kind = loop::LoopCommand::Kind::ClearFault;
+          const auto n = static_cast<std::size_t>(config_.scenario.robot.joint_count());
+          job.from_rad = positions(*status, n, false);
+          job.goal_rad = job.from_rad;
+          job.move_s = kShortestMoveS;
+          command.trajectory =
+              std::make_unique<loop::Trajectory>(controller::joint_move(job.from_rad, job.goal_rad, job.move_s));
+        } else {
+          command.kind = loop::LoopCommand::Kind::ParkHardware;
+        }
+        break;
       case protocol::Request::Kind::Recover:
         check_recoverable();
         command.kind = loop::LoopCommand::Kind::ParkHardware;
@@ -336,8 +350,10 @@ long CommandJobs::next_run() const {
 void CommandJobs::hand_over(std::unique_ptr<Job> job) {
   loop::LoopCommand& command = job->command;
   // A run whose telemetry cannot be recorded does not start: its file is made before the torque.
-  if ((command.kind == loop::LoopCommand::Kind::Start || command.kind == loop::LoopCommand::Kind::Move) &&
-      prepare_run_file_) {
+  const bool new_run = command.kind == loop::LoopCommand::Kind::Start ||
+                       command.kind == loop::LoopCommand::Kind::Move ||
+                       (command.kind == loop::LoopCommand::Kind::ClearFault && command.trajectory);
+  if (new_run && prepare_run_file_) {
     const std::string why = prepare_run_file_(next_run());
     if (!why.empty()) {
       refuse(*job, std::string(to_string(job->request.kind)) + " refused before any torque: " + why);
@@ -558,9 +574,10 @@ nlohmann::json CommandJobs::accepted_reply(const Job& job, const loop::CommandAc
                        fixed(job.move_s) + " s)";
     body["trajectory"] = files_.following;
   }
-  const bool new_run = (ack.kind == loop::LoopCommand::Kind::Start || ack.kind == loop::LoopCommand::Kind::Move ||
-                        ack.kind == loop::LoopCommand::Kind::Recover) &&
-                       (result == telemetry::Reason::Started || result == telemetry::Reason::Recovering);
+  const bool new_run = ((ack.kind == loop::LoopCommand::Kind::Start || ack.kind == loop::LoopCommand::Kind::Move ||
+                         ack.kind == loop::LoopCommand::Kind::Recover) &&
+                        (result == telemetry::Reason::Started || result == telemetry::Reason::Recovering)) ||
+                       (ack.kind == loop::LoopCommand::Kind::ClearFault && !job.from_rad.empty());
   if (new_run) {
     body["telemetry"] = (std::filesystem::path(config_.telemetry.directory) /
                          telemetry_file_name(ack.run, config_.loop.mode == config::DaemonMode::Service))

@@ -54,14 +54,15 @@ nlohmann::json status_json(const loop::LoopStatus& s, loop::SupervisorState stat
                       {"dq_bound", finite_or_null(s.dq_bound[k])},
                       {"tau", s.tau[k]},
                       {"d_hat", s.dhat[k]},
-                      {"thermal_headroom_pct", 100.0 * (1.0 - s.heat[k])}});
+                      {"thermal_headroom_pct", 100.0 * (1.0 - s.heat[k])},
+                      {"external_torque_nm", s.external[k]}});
   }
   nlohmann::json fault = nullptr;
   if (s.has_fault) {
     fault = {{"reason", std::string(to_string(s.fault_reason))},
              {"joint", s.fault_joint >= 0 ? nlohmann::json(s.fault_joint + 1) : nlohmann::json()},
              {"time", s.fault_t_s},
-             {"latched", s.state == loop::SupervisorState::Fault}};
+             {"latched", s.state == loop::SupervisorState::Fault || s.state == loop::SupervisorState::Reflex}};
   }
   return {{"state", std::string(to_string(state))},
           {"mode", config::to_string(config.loop.mode)},
@@ -76,6 +77,7 @@ nlohmann::json status_json(const loop::LoopStatus& s, loop::SupervisorState stat
           {"fault", fault},
           {"faults", s.faults},
           {"faults_cleared", s.faults_cleared},
+          {"collisions", s.collisions},
           {"latency_us", latency_json(s)},
           {"overruns", s.overruns},
           {"gains", files.gains},

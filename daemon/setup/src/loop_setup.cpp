@@ -1,7 +1,30 @@
 #include "qarm/daemon/setup/loop_setup.hpp"
 
+#include <algorithm>
+#include <array>
+
 namespace qarm::daemon::setup {
 namespace {
+
+// One value a joint: a list shorter than the robot (a configuration built in code) repeats its last.
+void per_joint(const std::vector<double>& from, std::array<double, controller::kMaxJoints>& to) {
+  for (std::size_t i = 0; i < to.size(); ++i) to[i] = from.empty() ? 0.0 : from[std::min(i, from.size() - 1)];
+}
+
+loop::CollisionSettings collision_settings(const config::CollisionConfig& c) {
+  loop::CollisionSettings out;
+  out.enabled = c.enabled;
+  per_joint(c.threshold_nm, out.threshold_nm);
+  per_joint(c.stiffness_nm_per_rad, out.stiffness_nm_per_rad);
+  per_joint(c.damping_nm_s_per_rad, out.damping_nm_s_per_rad);
+  out.preset_time_scale = c.preset_time_scale;
+  out.observer_gain_per_s = c.observer_gain_per_s;
+  out.reaction = c.reaction == config::CollisionReaction::BackOff ? loop::CollisionReaction::BackOff
+                                                                  : loop::CollisionReaction::Hold;
+  out.back_off_rad = c.back_off_rad;
+  out.back_off_s = c.back_off_s;
+  return out;
+}
 
 loop::SafetySettings safety_settings(const config::SafetyConfig& s) {
   loop::SafetySettings out;
@@ -22,6 +45,7 @@ loop::SafetySettings safety_settings(const config::SafetyConfig& s) {
   out.heat.limit_c = s.motor_temperature_max_c;
   out.recover_max_rad = s.recover_max_rad;
   out.stop = {s.stop.decelerate_s, s.stop.hold_s};
+  out.collision = collision_settings(s.collision);
   return out;
 }
 

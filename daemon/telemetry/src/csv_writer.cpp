@@ -40,6 +40,8 @@ std::string CsvTelemetryWriter::header(int joint_count) {
   }
   // Each motor's modelled heat after the joints' columns (1 = its limit; docs/daemon.md).
   for (int i = 1; i <= joint_count; ++i) h += ",heat_" + std::to_string(i);
+  // Then the momentum observer's external torque [N m] (docs/safety.md).
+  for (int i = 1; i <= joint_count; ++i) h += ",ext_" + std::to_string(i);
   return h + "\n";
 }
 
@@ -56,6 +58,9 @@ void CsvTelemetryWriter::write(const TelemetrySample& s) {
     }
   }
   for (Eigen::Index i = 0; i < joint_count_; ++i) std::fprintf(file_, ",%.6g", i < s.heat.size() ? s.heat[i] : 0.0);
+  for (Eigen::Index i = 0; i < joint_count_; ++i) {
+    std::fprintf(file_, ",%.6g", i < s.external.size() ? s.external[i] : 0.0);
+  }
   std::fputc('\n', file_);
 }
 

@@ -128,13 +128,21 @@ constexpr std::array kReasons{
     ReasonEntry{
         Reason::ThermalOverload, "thermal_overload",
         "{joint}'s motor heat model reached {value} % of its limit while holding (at most {limit} %): torque off"},
+    ReasonEntry{Reason::Collision, "collision",
+                "{joint} met something: an external torque of {value} N m estimated, past the threshold {limit} N m; "
+                "the run is abandoned and the arm held compliantly (safety.collision.reaction) until qarmctl "
+                "clear-fault"},
+    ReasonEntry{Reason::CollisionLatched, "collision_latched",
+                "a collision is latched: the arm is held compliantly; clear what it met, then qarmctl clear-fault"},
+    ReasonEntry{Reason::CollisionCleared, "collision_cleared",
+                "qarmctl clear-fault after a collision: the law holds the arm where it stands"},
 };
 
 constexpr bool in_enum_order() {
   for (std::size_t i = 0; i < kReasons.size(); ++i) {
     if (static_cast<std::size_t>(kReasons[i].reason) != i) return false;
   }
-  return static_cast<std::size_t>(Reason::ThermalOverload) + 1 == kReasons.size();
+  return static_cast<std::size_t>(Reason::CollisionCleared) + 1 == kReasons.size();
 }
 static_assert(in_enum_order(), "kReasons lists every reason once, in the enum's order");
 

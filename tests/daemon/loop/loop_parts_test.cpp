@@ -257,6 +257,7 @@ struct StatusBench {
   LatencyHistogram stream_latency;
   MotorHeat heat{HeatSettings{}, setup::loop_settings(test::daemon_config(1.0)).robot, 0.002};
   controller::RigidBodyDynamics nominal{setup::loop_settings(test::daemon_config(1.0)).robot, {}};
+  controller::MomentumObserver observer{setup::loop_settings(test::daemon_config(1.0)).robot, 50.0};
   CommandChannel commands;
   StreamChannel stream;
 
@@ -274,7 +275,7 @@ struct StatusBench {
   StatusPublisher publisher() {
     return {&commands, &stream, 0.002, envelope,
             StatusSources{reading, sample, torque, reference, envelope, fault, counters, timing, stream_latency, heat,
-                          nominal}};
+                          observer, nominal}};
   }
   int drain() {
     int n = 0;

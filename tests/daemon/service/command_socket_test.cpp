@@ -614,6 +614,7 @@ TEST(CommandSocket, TheMotorsStayWarmFromOneRunToTheNext) {
   config::DaemonConfig c = service_config();
   for (auto& a : c.scenario.robot.actuators) a.thermal_time_constant_s = 3.0;
   c.scenario.plant.true_model.payload_kg = 0.35;
+  c.safety.collision.enabled = false;  // an unmodelled payload is a push the reflex would take for a contact
   Service s(c);
   const auto q3_heat = [](const json& st) {
     return 1.0 - st["joints"][2]["thermal_headroom_pct"].get<double>() / 100.0;

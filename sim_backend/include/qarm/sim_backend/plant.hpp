@@ -26,6 +26,16 @@ using controller::JointMatrix;
 using controller::JointState;
 using controller::JointVector;
 
+/// Something in a joint's way: past `position_rad` (above it, or below) the joint meets a
+/// spring-damper that only pushes, never pulls (a table, a hand, a padded obstacle).
+struct JointWall {
+  int joint = 0;  ///< 0-based
+  double position_rad = 0.0;
+  bool above = true;  ///< the wall is met moving up through position_rad
+  double stiffness_nm_per_rad = 1000.0;
+  double damping_nm_s_per_rad = 0.0;
+};
+
 struct PlantOptions {
   controller::DynamicsOptions true_model;     ///< what the plant has (rotor inertia, payload)
   controller::DynamicsOptions nominal_model;  ///< what the controller believes, for d
@@ -49,7 +59,11 @@ struct PlantOptions {
   int read_delay_cycles = 0;                       ///< the measurement is this many periods old
   double current_lag_s = 0.0;                      ///< time constant of the current loop (0: none)
   std::vector<double> torque_constant_scale{1.0};  ///< torque produced over torque commanded
+  std::vector<JointWall> walls;                    ///< obstacles in the joints' way (at most kMaxWalls)
 };
+
+/// The most obstacles the plant models.
+inline constexpr int kMaxWalls = 8;
 
 /// The longest measurement delay the plant models, in control periods.
 inline constexpr int kMaxReadDelayCycles = 10;
@@ -93,6 +107,9 @@ class SimulatedPlant {
   /// keeps h c_i / M_ii <= 2, inside RK4's stability bound of 2.78 on a damping of slope c_i.
   [[nodiscard]] int substeps_for(double period_s) const noexcept;
 
+  /// The torque the walls put on the joints at the true state now [N m]; real-time safe.
+  void contact_torque(JointVector& torque) const noexcept;
+
   [[nodiscard]] const JointState& true_state() const noexcept { return state_; }
   [[nodiscard]] double time_s() const noexcept { return time_s_; }
   [[nodiscard]] const PlantOptions& options() const noexcept { return options_; }
@@ -104,6 +121,8 @@ class SimulatedPlant {
   /// The torque the joints produce `dt` [s] into a period that commands `applied_`.
   void produced_torque(double dt, JointVector& torque) const noexcept;
   void remember_state() noexcept;
+  /// Adds the walls' torque at (q, dq) to `torque`.
+  void add_contact(const JointVector& q, const JointVector& dq, JointVector& torque) const noexcept;
   double gaussian() noexcept;
 
   controller::RobotModel model_;

@@ -51,7 +51,7 @@ enum class StreamMode : std::uint32_t {
 
 /// qarmd's state at one control period.
 struct State {
-  std::uint32_t state = 0;  ///< 0 initialising, 1 ready, 2 running, 3 holding, 4 stopping, 5 fault
+  std::uint32_t state = 0;  ///< 0 initialising, 1 ready, 2 running, 3 holding, 4 stopping, 5 fault, 6 reflex
   std::uint64_t cycle = 0;
   std::uint64_t sequence = 0;  ///< the newest setpoint taken (0: none)
   double t_s = 0.0;            ///< run time

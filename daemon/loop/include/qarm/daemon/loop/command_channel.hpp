@@ -83,6 +83,7 @@ struct LoopStatus {
   int joint_count = 0;
   Joints q{}, dq{}, q_ref{}, e{}, bound{}, envelope{}, tau{}, dhat{}, dq_bound{};
   Joints heat{};            ///< each motor's modelled heat, 1 = its limit (MotorHeat)
+  Joints external{};        ///< the momentum observer's external torque [N m]
   double payload_kg = 0.0;  ///< the payload declared for the run, in the law's model
   bool has_fault = false;   ///< a fault was latched at some point (the latest is below)
   double fault_t_s = 0.0;
@@ -90,6 +91,7 @@ struct LoopStatus {
   telemetry::Reason fault_reason = telemetry::Reason::None;
   long faults = 0;
   long faults_cleared = 0;
+  long collisions = 0;
   long overruns = 0;
   long missed_periods = 0;
   long hal_errors = 0;

@@ -17,6 +17,7 @@
 #include "qarm/controller/dynamics.hpp"
 #include "qarm/controller/enum_names.hpp"
 #include "qarm/controller/joint_controller.hpp"
+#include "qarm/controller/momentum_observer.hpp"
 #include "qarm/controller/velocity_estimator.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
 #include "qarm/daemon/loop/cycle_timer.hpp"
@@ -149,6 +150,13 @@ class ControlLoop {
   /// written: a warning is logged; at the limit a running arm slows to rest and holds; past
   /// the fault level, the finding to fault on.
   telemetry::Finding heat_cycle(long index, double t_s, bool measured) noexcept;
+  /// One period of the momentum observer (the torque written last cycle, the reading just taken)
+  /// and its thresholds: past one, a running arm's run is abandoned for the reflex (enforced) or
+  /// the finding is counted (observed). Real-time safe.
+  void watch_for_contact(long index, double t_s) noexcept;
+  /// The reflex's torque: gravity compensation, the spring to where the arm stood (or backs off
+  /// to) and damping. A finding if the model refused the state.
+  telemetry::Finding reflex_torque(double t_s) noexcept;
   /// ThermalLimit for the hottest motor if it is at its limit (no run starts or resumes then).
   [[nodiscard]] telemetry::Finding too_hot_to_start() const noexcept;
   controller::StepResult step_law(double t_s) noexcept;
@@ -228,7 +236,17 @@ class ControlLoop {
   LatencyHistogram stream_latency_;  ///< a setpoint's send to the cycle that takes it
   controller::VelocityEstimator estimator_;
   Supervisor supervisor_;
-  MotorHeat heat_;  ///< lives as long as the loop: a service's motors stay warm from run to run
+  MotorHeat heat_;                         ///< lives as long as the loop: a service's motors stay warm from run to run
+  controller::MomentumObserver observer_;  ///< the external torque, every cycle the torque is on
+  long observer_cycle_ = -2;               ///< the last cycle it was updated in; a gap restarts it
+  /// The reflex's hold, from the cycle that saw the collision.
+  struct ReflexHold {
+    controller::JointVector anchor;  ///< where the arm stood
+    controller::JointVector offset;  ///< where its spring moves to from there (back_off)
+    controller::JointVector gravity;
+    double start_s = 0.0;
+  };
+  ReflexHold reflex_;
   telemetry::RunStatistics statistics_;
   LoopTiming timing_;
   CycleTimer timer_;

@@ -4,6 +4,7 @@
 // law's parameters and performance, the configured trajectory and the velocity estimator.
 // daemon/setup fills them from a validated configuration; nothing here knows the YAML schema.
 
+#include <array>
 #include <cstdint>
 #include <string_view>
 #include <vector>
@@ -42,6 +43,30 @@ struct StopSettings {
   double hold_s = 0.5;
 };
 
+/// What the loop does once the observer has seen a collision: hold the arm compliantly where it
+/// is, or first back it off along the reverse of its motion (docs/safety.md).
+enum class CollisionReaction : std::uint8_t { Hold, BackOff };
+inline constexpr controller::EnumNames<CollisionReaction, 2> kCollisionReactionNames{
+    {{CollisionReaction::Hold, "hold"}, {CollisionReaction::BackOff, "back_off"}}};
+constexpr std::string_view to_string(CollisionReaction v) noexcept {
+  return controller::name_in(kCollisionReactionNames, v);
+}
+
+/// The collision reflex (docs/safety.md): a momentum observer's estimate of the external torque
+/// against per-joint thresholds, every cycle the torque is on; past one, the run is abandoned
+/// and the arm held by gravity compensation, a spring to where it stood and damping.
+struct CollisionSettings {
+  bool enabled = false;
+  std::array<double, controller::kMaxJoints> threshold_nm{};  ///< |r_i| above this: a collision
+  double preset_time_scale = 1.0;                             ///< the thresholds are this much higher until T_p
+  double observer_gain_per_s = 50.0;
+  CollisionReaction reaction = CollisionReaction::Hold;
+  std::array<double, controller::kMaxJoints> stiffness_nm_per_rad{};  ///< the hold's spring
+  std::array<double, controller::kMaxJoints> damping_nm_s_per_rad{};  ///< and damping
+  double back_off_rad = 0.0;  ///< back_off: this far (joint-space norm) against the motion
+  double back_off_s = 0.2;    ///< over this long
+};
+
 /// What the supervisor checks every cycle (docs/daemon.md, "Supervisor").
 struct SafetySettings {
   double velocity_limit_factor = 1.2;       ///< hard limit = factor x c2 (x the rated speed where c2 = inf)
@@ -57,6 +82,7 @@ struct SafetySettings {
   double current_overload_s = 0.1;          ///< |i| above the instantaneous rating longer than this: fault
   double recover_max_rad = 0.05;            ///< a recover brings a joint back from at most this far out
   StopSettings stop;
+  CollisionSettings collision;
 };
 
 struct LoopSettings {

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "qarm/controller/dynamics.hpp"
+#include "qarm/controller/momentum_observer.hpp"
 #include "qarm/controller/ppc_controller.hpp"
 #include "qarm/controller/types.hpp"
 #include "qarm/daemon/loop/command_channel.hpp"
@@ -27,6 +28,7 @@ struct LoopCounters {
   long faults_cleared = 0;
   long hal_errors = 0;
   long reloads = 0;
+  long collisions = 0;
 };
 
 /// The loop's data the status is made from, by reference: the reading, the cycle's sample (its
@@ -43,6 +45,7 @@ struct StatusSources {
   const LoopTiming& timing;
   const LatencyHistogram& stream_latency;
   const MotorHeat& heat;
+  const controller::MomentumObserver& observer;
   const controller::RigidBodyDynamics& nominal;  ///< the law's model, with the run's declared payload
 };
 

@@ -21,7 +21,7 @@ namespace qarm::daemon::loop {
 static_assert(stream::kJoints <= controller::kMaxJoints, "the stream's joints fit the loop's vectors");
 
 /// The state a stream::State carries for `state`: the layout's own numbering (0 initialising,
-/// 1 ready, 2 running, 3 holding, 4 stopping, 5 fault); real-time safe.
+/// 1 ready, 2 running, 3 holding, 4 stopping, 5 fault, 6 reflex); real-time safe.
 constexpr std::uint32_t stream_state_number(SupervisorState state) noexcept {
   switch (state) {
     case SupervisorState::Initialising: return 0;
@@ -30,6 +30,7 @@ constexpr std::uint32_t stream_state_number(SupervisorState state) noexcept {
     case SupervisorState::Holding: return 3;
     case SupervisorState::Stopping: return 4;
     case SupervisorState::Fault: return 5;
+    case SupervisorState::Reflex: return 6;
   }
   return 0;
 }

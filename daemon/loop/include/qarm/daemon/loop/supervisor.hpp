@@ -31,8 +31,9 @@ class Supervisor {
   /// A reading as the hardware gave it, against the reference at t [s]: finite, no encoder
   /// jump, inside the position limits, below the hard velocity limit, not frozen, inside the
   /// envelope after T_p. Real-time safe.
+  /// `envelope` false leaves the envelope out (the reflex follows no reference).
   telemetry::Finding check_reading(double t_s, const controller::JointState& state,
-                                   const controller::ReferenceSample& reference) noexcept;
+                                   const controller::ReferenceSample& reference, bool envelope = true) noexcept;
 
   /// Velocities [rad/s] below the hard limit (for an estimated velocity); real-time safe.
   telemetry::Finding check_velocity(const controller::JointState& state) const noexcept;

@@ -14,6 +14,7 @@ enum class SupervisorState : std::uint8_t {
   Stopping,      ///< the reference slows to rest along its path and is held, the law still on
   Holding,       ///< the reference slowed to rest along its path and held until told otherwise
   Fault,         ///< latched, torque off
+  Reflex,        ///< a collision latched: the run abandoned, the arm held compliantly, torque on
 };
 
 std::string_view to_string(SupervisorState state) noexcept;

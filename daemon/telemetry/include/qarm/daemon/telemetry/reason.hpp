@@ -97,6 +97,10 @@ enum class Reason : std::uint8_t {
   ThermalWarning,
   ThermalLimit,
   ThermalOverload,
+  // The collision reflex (a contact the momentum observer saw).
+  Collision,
+  CollisionLatched,
+  CollisionCleared,
 };
 
 /// The machine name: `position_limit`, `hal_timeout`, ...; real-time safe.
