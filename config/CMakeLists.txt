@@ -1,5 +1,6 @@
 add_library(qarm_config
   src/client_file.cpp
+  src/collision_keys.cpp
   src/config_error.cpp
   src/config_schema.cpp
   src/daemon_config.cpp

@@ -26,3 +26,8 @@ velocity_estimator:
   kind: tracking_observer             # qhat' = vhat + l1 r, vhat' = l2 r, r = q - qhat
   bandwidth_rad_s: 200                # l2 = 200^2, l1 = 2 * damping * 200
   damping: 1.0
+# The collision reflex judges the momentum M(q) dq, and a velocity observed from 12-bit encoder
+# angles moves it by about 4 N m on Q2 and Q3 in the start's transient, above any threshold that
+# would still tell a contact (docs/safety.md): this run is without it.
+collision:
+  enabled: false

@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include "hardware_rules.hpp"
+#include "collision_keys.hpp"
 #include "key_table.hpp"
 #include "parsed_file.hpp"
 #include "qarm/config/qarm_ratings.hpp"
@@ -134,30 +135,6 @@ const KeyTable<StopConfig> kStopKeys{
            "on a stop, the reference slows to rest along its path over this time"),
     number("hold_s", &StopConfig::hold_s, in_range(0.0, 60.0), "number, s",
            "then holds for this long before the torque goes off; both 0: torque off at once"),
-};
-
-const KeyTable<CollisionConfig> kCollisionKeys{
-    flag("enabled", &CollisionConfig::enabled,
-         "the collision reflex: every cycle with the torque on, the momentum observer's estimate of the external "
-         "torque against the thresholds"),
-    per_joint("threshold_nm", &CollisionConfig::threshold_nm, positive(), "number, N m",
-              "an estimated external torque above this on a joint: `collision` (identified from runs without "
-              "contact, docs/safety.md)"),
-    number("preset_time_scale", &CollisionConfig::preset_time_scale, in_range(1.0, 10.0), "number",
-           "until the envelope's T_p the thresholds are this many times higher (the start's transient)"),
-    number("observer_gain_per_s", &CollisionConfig::observer_gain_per_s, in_range(1.0, 200.0), "number, 1/s",
-           "the observer's bandwidth K: the estimate reaches 63 % of a step of external torque in 1 / K"),
-    choice("reaction", &CollisionConfig::reaction, kCollisionReactionNames,
-           "on a collision the run is abandoned and the arm held by gravity compensation, a spring to where it "
-           "stood and damping: `hold` there, or `back_off` first, along the reverse of the motion"),
-    per_joint("stiffness_nm_per_rad", &CollisionConfig::stiffness_nm_per_rad, non_negative(), "number, N m/rad",
-              "the hold's spring to where the arm stood at the collision (or backed off to)"),
-    per_joint("damping_nm_s_per_rad", &CollisionConfig::damping_nm_s_per_rad, non_negative(), "number, N m s/rad",
-              "the hold's damping"),
-    number("back_off_rad", &CollisionConfig::back_off_rad, in_range(0.0, 0.2), "number, rad",
-           "`back_off`: how far the hold's spring moves back (joint-space length) against the motion"),
-    number("back_off_s", &CollisionConfig::back_off_s, in_range(0.01, 5.0), "number, s",
-           "`back_off`: over this long, minimum jerk"),
 };
 
 const KeyTable<CommandConfig> kCommandKeys{
@@ -337,18 +314,7 @@ void read_safety(MapReader& top, SafetyConfig& s, int joint_count) {
   MapReader stop = m.map_or_empty("stop");
   read_keys(stop, kStopKeys, s.stop);
   stop.finish();
-  MapReader collision = m.map_or_empty("collision");
-  read_keys(collision, kCollisionKeys, s.collision);
-  const auto n = static_cast<std::size_t>(joint_count);
-  for (auto [name, values] : {std::pair{"threshold_nm", &s.collision.threshold_nm},
-                              std::pair{"stiffness_nm_per_rad", &s.collision.stiffness_nm_per_rad},
-                              std::pair{"damping_nm_s_per_rad", &s.collision.damping_nm_s_per_rad}}) {
-    if (values->size() == 1 || !collision.has(name)) values->resize(n, values->back());  // a default: the QArm's
-    if (values->size() != n) {
-      collision.fail(name, "needs one number, or one per joint (" + std::to_string(n) + ")");
-    }
-  }
-  collision.finish();
+  read_collision(m, s.collision, joint_count);
   m.finish();
 }
 
@@ -430,7 +396,7 @@ void document_daemon_keys(std::vector<DocumentedKey>& out) {
   document_keys(kTelemetryKeys, "telemetry.", out);
   document_keys(kSafetyKeys, "safety.", out);
   document_keys(kStopKeys, "safety.stop.", out);
-  document_keys(kCollisionKeys, "safety.collision.", out);
+  document_collision_keys("safety.collision.", out);
   document_keys(kCommandKeys, "commands.", out);
   out.push_back({"commands.allowed_directories", "list of paths", "`[gains, trajectories]`", "1 to 16 entries",
                  "the only directories `qarmctl start FILE` and `reload FILE` read from (relative to this file); no "

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <utility>
 
+#include "collision_keys.hpp"
 #include "key_table.hpp"
 #include "qarm/config/robot_loader.hpp"
 #include "scenario_sections.hpp"
@@ -83,6 +84,8 @@ void document_scenario_keys(std::vector<DocumentedKey>& out) {
   document_keys(kControllerModelKeys, "controller_model.", out);
   document_keys(kPlantKeys, "plant.", out);
   document_keys(kModelErrorKeys, "plant.model_error.", out);
+  out.push_back({"collision", "map", "qarmd's defaults", "the keys of `safety.collision`",
+                 "the collision reflex qarm-sim and qarm-sweep run with, as qarmd's `safety.collision` (docs/safety.md)"});
   out.push_back(
       {"plant.walls", "list of maps", "none", "at most 8",
        "obstacles in the joints' way: `{joint: J, position_rad: P, side: above or below, stiffness_nm_per_rad: "
@@ -263,6 +266,8 @@ Scenario load_scenario(const std::string& path) {
 
   s.trajectory = read_trajectory(top, n, read_config_file);
   s.velocity_estimator = read_velocity_estimator(top, s.period_s());
+
+  read_collision(top, s.collision, n);
 
   MapReader telemetry = top.map_or_empty("telemetry");
   s.telemetry_decimation = static_cast<int>(telemetry.integer_or("decimation", 1, in_range(1, 1000000)));

@@ -175,9 +175,17 @@ void ControlLoop::watch_for_contact(long index, double t_s) noexcept {
   if (!c.enabled) return;
   // The torque written last cycle was held over the period this reading ends; after a gap (the
   // torque just on, a stale reading) the observer starts over from this reading.
-  if (observer_cycle_ != index - 1) observer_.reset();
+  const int size = static_cast<int>(written_.size());
+  if (observer_cycle_ != index - 1) {
+    observer_.reset();
+    for (controller::JointVector& w : written_) w.setZero(cycle_.torque.size());  // off before the gap
+  }
   observer_cycle_ = index;
-  if (!observer_.update(*nominal_, cycle_.state, cycle_.torque, settings_.period_s())) {
+  written_head_ = (written_head_ + 1) % size;
+  written_[static_cast<std::size_t>(written_head_)] = cycle_.torque;  // written last cycle
+  const int delay = std::clamp(c.read_delay_cycles, 0, size - 1);
+  const controller::JointVector& answered = written_[static_cast<std::size_t>((written_head_ - delay + size) % size)];
+  if (!observer_.update(*nominal_, cycle_.state, answered, settings_.period_s())) {
     observer_.reset();
     return;
   }

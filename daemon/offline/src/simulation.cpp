@@ -41,9 +41,7 @@ config::DaemonConfig offline_config(const config::Scenario& scenario) {
   c.loop.mode = config::DaemonMode::Run;
   c.loop.clock = config::ClockKind::Virtual;
   c.safety.stop = {0.0, 0.0};
-  // A scenario file has no safety section: its runs are the law's and the supervisor's without the
-  // collision reflex, whose thresholds are qarmd's (docs/safety.md).
-  c.safety.collision.enabled = false;
+  c.safety.collision = scenario.collision;  // the scenario's `collision` (qarmd's defaults when absent)
   return c;
 }
 

@@ -11,8 +11,9 @@ void per_joint(const std::vector<double>& from, std::array<double, controller::k
   for (std::size_t i = 0; i < to.size(); ++i) to[i] = from.empty() ? 0.0 : from[std::min(i, from.size() - 1)];
 }
 
-loop::CollisionSettings collision_settings(const config::CollisionConfig& c) {
+loop::CollisionSettings collision_settings(const config::CollisionConfig& c, int plant_read_delay_cycles) {
   loop::CollisionSettings out;
+  out.read_delay_cycles = c.read_delay_cycles >= 0 ? c.read_delay_cycles : plant_read_delay_cycles;
   out.enabled = c.enabled;
   per_joint(c.threshold_nm, out.threshold_nm);
   per_joint(c.stiffness_nm_per_rad, out.stiffness_nm_per_rad);
@@ -26,7 +27,7 @@ loop::CollisionSettings collision_settings(const config::CollisionConfig& c) {
   return out;
 }
 
-loop::SafetySettings safety_settings(const config::SafetyConfig& s) {
+loop::SafetySettings safety_settings(const config::SafetyConfig& s, int plant_read_delay_cycles) {
   loop::SafetySettings out;
   out.velocity_limit_factor = s.velocity_limit_factor;
   out.position_margin_rad = s.position_margin_rad;
@@ -45,7 +46,7 @@ loop::SafetySettings safety_settings(const config::SafetyConfig& s) {
   out.heat.limit_c = s.motor_temperature_max_c;
   out.recover_max_rad = s.recover_max_rad;
   out.stop = {s.stop.decelerate_s, s.stop.hold_s};
-  out.collision = collision_settings(s.collision);
+  out.collision = collision_settings(s.collision, plant_read_delay_cycles);
   return out;
 }
 
@@ -81,7 +82,10 @@ loop::LoopSettings loop_settings(const config::DaemonConfig& config) {
   s.duration_s = scenario.duration_s;
   s.telemetry_decimation = scenario.telemetry_decimation;
   s.overruns = overrun_policy(config.loop.overruns);
-  s.safety = safety_settings(config.safety);
+  // The simulated plant's measurement delay is known; a device's is the configuration's to say.
+  const int plant_delay =
+      config.backend == config::BackendKind::Simulated ? scenario.plant.read_delay_cycles : 0;
+  s.safety = safety_settings(config.safety, plant_delay);
   s.stream = stream_limits(config, s.period_s());
   s.robot = scenario.robot;
   s.law = scenario.controller.ppc;

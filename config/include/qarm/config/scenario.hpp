@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "qarm/config/collision_config.hpp"
 #include "qarm/config/gains_loader.hpp"
 #include "qarm/controller/robot_model.hpp"
 #include "qarm/controller/trajectory.hpp"
@@ -30,6 +31,7 @@ struct Scenario {
   std::vector<controller::JointTrajectory> trajectory;
   controller::VelocityEstimatorOptions velocity_estimator;  ///< where the law's velocity comes from
   int telemetry_decimation = 1;                             ///< write every k-th control period
+  CollisionConfig collision;  ///< the reflex qarm-sim and qarm-sweep run with (qarmd: safety.collision)
 
   /// Number of control periods the run lasts.
   [[nodiscard]] long cycles() const;

@@ -239,6 +239,9 @@ class ControlLoop {
   MotorHeat heat_;                         ///< lives as long as the loop: a service's motors stay warm from run to run
   controller::MomentumObserver observer_;  ///< the external torque, every cycle the torque is on
   long observer_cycle_ = -2;               ///< the last cycle it was updated in; a gap restarts it
+  /// The torques written, newest at written_head_: a reading read_delay_cycles old answers an older one.
+  std::array<controller::JointVector, 11> written_{};
+  int written_head_ = 0;
   /// The reflex's hold, from the cycle that saw the collision.
   struct ReflexHold {
     controller::JointVector anchor;  ///< where the arm stood

@@ -60,6 +60,7 @@ struct CollisionSettings {
   std::array<double, controller::kMaxJoints> threshold_nm{};  ///< |r_i| above this: a collision
   double preset_time_scale = 1.0;                             ///< the thresholds are this much higher until T_p
   double observer_gain_per_s = 50.0;
+  int read_delay_cycles = 0;  ///< a reading is this many periods old: the torque it answers is that much older
   CollisionReaction reaction = CollisionReaction::Hold;
   std::array<double, controller::kMaxJoints> stiffness_nm_per_rad{};  ///< the hold's spring
   std::array<double, controller::kMaxJoints> damping_nm_s_per_rad{};  ///< and damping
