@@ -185,6 +185,8 @@ std::string sweep_csv_header(int joint_count, const std::vector<std::string>& pl
       h += std::to_string(i);
     }
   }
+  // The momentum observer's peak per joint, after every joint's columns (docs/safety.md).
+  for (int i = 1; i <= joint_count; ++i) h += ",peak_abs_external_torque_" + std::to_string(i);
   return h + "\n";
 }
 
@@ -207,6 +209,7 @@ std::string sweep_csv_row(const SweepRun& run) {
     out << ',' << j.envelope_violations_after_tp << ',' << j.max_error_ratio_after_tp << ',' << j.rms_error_after_tp
         << ',' << j.peak_abs_velocity << ',' << j.velocity_bound_violations << ',' << j.peak_abs_torque;
   }
+  for (const telemetry::JointStatistics& j : run.result.joints) out << ',' << j.peak_abs_external;
   return out.str() + "\n";
 }
 

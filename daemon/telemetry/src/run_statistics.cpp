@@ -34,6 +34,7 @@ void RunStatistics::add(const TelemetrySample& s) noexcept {
     st.peak_abs_velocity = std::max(st.peak_abs_velocity, abs_dq);
     if (!(abs_dq < st.velocity_bound)) ++st.velocity_bound_violations;
     st.peak_abs_torque = std::max(st.peak_abs_torque, std::abs(s.tau[j]));
+    if (j < s.external.size()) st.peak_abs_external = std::max(st.peak_abs_external, std::abs(s.external[j]));
     if (s.has_true_state) {
       st.has_true_state = true;
       const double true_dq = std::abs(s.dq_true[j]);

@@ -96,8 +96,11 @@ TEST(Qarmd, QarmSimGivesTheFiguresOfTheRunnerItReplaced) {
   gains = test::replace_first(gains, "h_u: 5.0", "envelope_start: fixed\n  h_u: 5.0");
   config::use_gains(s, test::write_file("qarm_sim_500hz_then.yaml", gains));
   const offline::SimulationResult sim = offline::run_simulation(s);
-  const nlohmann::json now =
+  const nlohmann::json then =
       telemetry::summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
+  // The collision reflex came later: the old runner had no observer to report.
+  nlohmann::json now = then;
+  for (auto& joint : now["joints"]) joint.erase("peak_abs_external_torque");
   std::ifstream in(test::source_path("tests/daemon/golden/qarm_sim_500hz_summary.json"));
   const nlohmann::json before = nlohmann::json::parse(in, nullptr, false);
   ASSERT_TRUE(before.is_object());
