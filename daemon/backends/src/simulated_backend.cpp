@@ -54,6 +54,7 @@ void SimulatedBackend::fill(telemetry::TelemetrySample& sample) noexcept {
   sample.q_true = plant_.true_state().position;
   sample.dq_true = plant_.true_state().velocity;
   if (!plant_.lumped_uncertainty(hardware_.held_torque(), sample.d)) sample.d.setConstant(0.0);
+  plant_.contact_torque(sample.contact);
 }
 
 }  // namespace qarm::daemon::backends

@@ -518,6 +518,7 @@ void ControlLoop::record_sample(long index, double t_s, std::int64_t wake_latenc
   } else {
     s.has_true_state = false;
     s.d.setZero();
+    s.contact.setZero();
   }
   statistics_.add(s);
   record_.cycle = index;

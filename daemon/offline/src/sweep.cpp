@@ -187,6 +187,7 @@ std::string sweep_csv_header(int joint_count, const std::vector<std::string>& pl
   }
   // The momentum observer's peak per joint, after every joint's columns (docs/safety.md).
   for (int i = 1; i <= joint_count; ++i) h += ",peak_abs_external_torque_" + std::to_string(i);
+  for (int i = 1; i <= joint_count; ++i) h += ",peak_abs_external_torque_after_tp_" + std::to_string(i);
   return h + "\n";
 }
 
@@ -210,6 +211,7 @@ std::string sweep_csv_row(const SweepRun& run) {
         << ',' << j.peak_abs_velocity << ',' << j.velocity_bound_violations << ',' << j.peak_abs_torque;
   }
   for (const telemetry::JointStatistics& j : run.result.joints) out << ',' << j.peak_abs_external;
+  for (const telemetry::JointStatistics& j : run.result.joints) out << ',' << j.peak_abs_external_after_tp;
   return out.str() + "\n";
 }
 

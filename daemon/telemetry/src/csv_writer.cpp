@@ -42,6 +42,8 @@ std::string CsvTelemetryWriter::header(int joint_count) {
   for (int i = 1; i <= joint_count; ++i) h += ",heat_" + std::to_string(i);
   // Then the momentum observer's external torque [N m] (docs/safety.md).
   for (int i = 1; i <= joint_count; ++i) h += ",ext_" + std::to_string(i);
+  // And, in simulation, the torque the plant's walls put on the joints [N m].
+  for (int i = 1; i <= joint_count; ++i) h += ",contact_" + std::to_string(i);
   return h + "\n";
 }
 
@@ -61,6 +63,8 @@ void CsvTelemetryWriter::write(const TelemetrySample& s) {
   for (Eigen::Index i = 0; i < joint_count_; ++i) {
     std::fprintf(file_, ",%.6g", i < s.external.size() ? s.external[i] : 0.0);
   }
+  for (Eigen::Index i = 0; i < joint_count_; ++i)
+    std::fprintf(file_, ",%.6g", i < s.contact.size() ? s.contact[i] : 0.0);
   std::fputc('\n', file_);
 }
 

@@ -42,6 +42,9 @@ void RunStatistics::add(const TelemetrySample& s) noexcept {
       if (!(true_dq < st.velocity_bound)) ++st.true_velocity_bound_violations;
     }
     if (!after_tp) continue;
+    if (j < s.external.size()) {
+      st.peak_abs_external_after_tp = std::max(st.peak_abs_external_after_tp, std::abs(s.external[j]));
+    }
     const double lambda = performance_.envelope(static_cast<int>(i), s.t_s);
     const double ratio = std::abs(s.e[j]) / lambda;
     st.max_error_ratio_after_tp = std::max(st.max_error_ratio_after_tp, ratio);

@@ -65,6 +65,7 @@ nlohmann::json summary_json(const std::vector<JointStatistics>& joints, const st
                     {"peak_abs_torque", j.peak_abs_torque},
                     {"torque_limit", j.torque_limit},
                     {"peak_abs_external_torque", j.peak_abs_external},
+                    {"peak_abs_external_torque_after_tp", void_if_none(j.peak_abs_external_after_tp)},
                     {"mean_abs_uncertainty_error", void_if_none(j.mean_abs_uncertainty_error)}});
     if (j.has_true_state) {
       list.back()["true_state"] = {{"envelope_violations_after_tp", j.true_envelope_violations_after_tp},

@@ -3,7 +3,8 @@
 namespace qarm::daemon::telemetry {
 
 void TelemetrySample::resize(int n) {
-  for (JointVector* v : {&xd, &q, &e, &bound, &dq, &dq_bound, &tau, &dhat, &d, &heat, &external, &q_true, &dq_true}) {
+  for (JointVector* v :
+       {&xd, &q, &e, &bound, &dq, &dq_bound, &tau, &dhat, &d, &heat, &external, &contact, &q_true, &dq_true}) {
     v->setZero(n);
   }
 }

@@ -221,14 +221,19 @@ struct CountedService {
   service::Daemon daemon;
 };
 
-long loop_thread_allocations(config::DaemonConfig c, LoopClock& clock, long first, long last) {
+/// `collision`: the run is to end latched in the reflex, not faultless.
+long loop_thread_allocations(config::DaemonConfig c, LoopClock& clock, long first, long last, bool collision = false) {
   std::unique_ptr<CountingHardware> counter;
   const service::DaemonResult r =
       test::run_daemon(c, clock, [&](backends::SimulatedBackend& backend) -> hal::JointHardware& {
         counter = std::make_unique<CountingHardware>(backend, first, last);
         return *counter;
       });
-  EXPECT_FALSE(r.fault);
+  if (collision) {
+    EXPECT_TRUE(r.fault && r.fault->finding.reason == telemetry::Reason::Collision);
+  } else {
+    EXPECT_FALSE(r.fault);
+  }
   EXPECT_GT(counter->reads(), last) << "the run ended before the counted cycles did";
   return counter->counted.load();
 }
@@ -260,6 +265,15 @@ TEST(Allocation, TheLoopThreadDoesNotAllocateWhileRunning) {
   VirtualClock clock;
   // 5000 cycles from 2 s on: the law, the supervisor, the plant, telemetry and event pushes.
   EXPECT_EQ(loop_thread_allocations(test::daemon_config(15.0), clock, 1000, 6000), 0);
+}
+
+// The collision reflex's cycles too: the detection (a wall above Q3 at 0.35 rad, met at about
+// 1.85 s), the change of state and the compliant hold after it.
+TEST(Allocation, TheLoopThreadDoesNotAllocateThroughACollisionAndTheReflex) {
+  VirtualClock clock;
+  config::DaemonConfig c = test::daemon_config(4.0);
+  c.scenario.plant.walls = {sim::JointWall{2, 0.35, true, 2000.0, 5.0}};
+  EXPECT_EQ(loop_thread_allocations(c, clock, 600, 1900, true), 0);
 }
 
 TEST(Allocation, TheLoopThreadDoesNotAllocateOnTheRealClockEither) {

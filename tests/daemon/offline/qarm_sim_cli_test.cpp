@@ -69,9 +69,6 @@ TEST(QarmSimCli, AFaultedRunExitsNonZeroAndNamesTheFault) {
   text = replaced(text, "period_s: 0.0002", "period_s: 0.002");
   text = replaced(text, "q_rad: [0.0, 0.1, 0.1, 0.0]", "q_rad: [0.0, 0.3, 0.3, 0.0]");
   text = replaced(text, "substeps: 1 ", "substeps: 10 ");
-  // The velocity checks are tested here: the collision reflex, which reads the chattering law's
-  // torque as a push at t = 0.18 s, two periods before Q4's limit, is left out.
-  text += "collision: {enabled: false}\n";
   const std::string scenario = qarm::test::write_file("s1_500hz.yaml", text);
   // The paper's law at 500 Hz as it is (the supervisor observing): its own velocity barrier.
   const auto out = qarm::test::scratch_directory() / "out";

@@ -97,7 +97,7 @@ long detection_cycle(const DaemonResult& r) {
 }
 
 constexpr double kQ3ThresholdNm = 1.3;  ///< safety.collision.threshold_nm's default for Q3
-constexpr double kPressingNm = 1.5;     ///< 5 N at the tool, about 0.3 m from Q3
+constexpr double kPressingNm = 1.5;     ///< 3.75 N at the tool, 0.4 m from Q3
 
 // Without the reflex the law keeps its promise against the wall: with the wall 3 mrad below the
 // reference's peak (inside the envelope), nothing stops it, and it presses on for as long as the
@@ -112,9 +112,9 @@ TEST(CollisionReflex, WithoutItTheLawPressesOnAWallJustInsideTheEnvelope) {
       << *std::max_element(run.wall_nm.begin(), run.wall_nm.end());
 }
 
-// A wall in the way of the rising reference: seen within 20 ms of its push passing Q3's threshold
-// (the observer's bias from the model's error, about 0.25 N m the other way here, and its lag at
-// K = 150 /s add up to that; before, the push is below what it tells from the model), the run
+// A wall in the way of the rising reference: seen within 40 ms of its push passing Q3's threshold
+// (the observer's lag at K = 50 /s, 20 ms, and its bias from the model's error, about 0.25 N m the
+// other way here, add up to that; before, the push is below what it tells from the model), the run
 // abandoned; 60 ms after the detection the push is under 5 N at the tool, and nothing presses
 // longer than 100 ms. Held to the end of the run with the torque on, then off at its duration.
 TEST(CollisionReflex, TheHoldLetsGoOfAWallInTheWayWithinAHundredMilliseconds) {
@@ -124,7 +124,7 @@ TEST(CollisionReflex, TheHoldLetsGoOfAWallInTheWayWithinAHundredMilliseconds) {
   ASSERT_GE(detected, 0) << run.result.summary["transitions"].dump();
   const long pushed = run.first_above(kQ3ThresholdNm);
   ASSERT_GE(pushed, 0);
-  EXPECT_LE(static_cast<double>(detected - pushed) * kPeriodS, 0.020 + 1e-9)
+  EXPECT_LE(static_cast<double>(detected - pushed) * kPeriodS, 0.040 + 1e-9)
       << "contact at cycle " << run.first_contact << ", past the threshold at " << pushed << ", detected at "
       << detected;
   ASSERT_TRUE(run.result.fault);
@@ -155,9 +155,12 @@ TEST(CollisionReflex, BackOffLeavesTheWallTheHoldStaysOnIt) {
 }
 
 // The observer takes whatever pushes on the arm for a contact: an unmodelled payload at the rated
-// 0.35 kg is one. Declared (a start's payload_kg), the law's model carries it and it is not.
+// 0.35 kg, held at home, is one (seen at T_p, where the thresholds drop to their own). Declared (a
+// start's payload_kg), the law's model carries it and it is not: the run holds its 6 s.
 TEST(CollisionReflex, AnUndeclaredPayloadIsAPushADeclaredOneIsNot) {
   config::DaemonConfig c = test::daemon_config(6.0);
+  c.scenario.initial.position.setZero();
+  c.scenario.trajectory.assign(4, controller::JointTrajectory{});  // hold home
   c.scenario.plant.true_model.payload_kg = 0.35;
   loop::VirtualClock clock;
   const DaemonResult undeclared = test::run_daemon(c, clock);
@@ -166,6 +169,8 @@ TEST(CollisionReflex, AnUndeclaredPayloadIsAPushADeclaredOneIsNot) {
   loop::VirtualClock clock2;
   const DaemonResult declared = test::run_daemon(c, clock2);
   EXPECT_EQ(detection_cycle(declared), -1) << declared.summary["transitions"].dump();
+  EXPECT_FALSE(declared.fault) << declared.summary["transitions"].dump();
+  EXPECT_EQ(declared.cycles, 3000) << "the declared run started and held its 6 s";
 }
 
 }  // namespace

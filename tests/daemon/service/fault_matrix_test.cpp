@@ -357,7 +357,7 @@ TEST(FaultMatrix, EveryFaultEndsSafeWithCompleteTelemetry) {
   // than the instantaneous one, which heats the motor slowly; the arm sags out of its envelope
   // once T_p (cycle 500) has passed.
   rows.push_back(
-      plant_row("actuator weakened (Q2 at 20 %)", InjectedFault::WeakActuator, 100, 1, 0.2, "collision", 100, "ready"));
+      plant_row("actuator weakened (Q2 at 20 %)", InjectedFault::WeakActuator, 100, 1, 0.2, "collision", 200, "ready"));
   rows.back().note =
       "the momentum observer sees the torque missing as a push: the reflex holds the arm, torque on, "
       "until the run's end";

@@ -100,7 +100,10 @@ TEST(Qarmd, QarmSimGivesTheFiguresOfTheRunnerItReplaced) {
       telemetry::summary_json(sim.joints, sim.fault, sim.cycles, sim.samples, sim.sim_seconds, 0.0);
   // The collision reflex came later: the old runner had no observer to report.
   nlohmann::json now = then;
-  for (auto& joint : now["joints"]) joint.erase("peak_abs_external_torque");
+  for (auto& joint : now["joints"]) {
+    joint.erase("peak_abs_external_torque");
+    joint.erase("peak_abs_external_torque_after_tp");
+  }
   std::ifstream in(test::source_path("tests/daemon/golden/qarm_sim_500hz_summary.json"));
   const nlohmann::json before = nlohmann::json::parse(in, nullptr, false);
   ASSERT_TRUE(before.is_object());
@@ -605,8 +608,8 @@ double last_heat(const config::DaemonConfig& c) {
   std::stringstream last(rows.back());
   std::vector<double> fields;
   for (std::string f; std::getline(last, f, ',');) fields.push_back(std::stod(f));
-  if (fields.size() != 1u + 4u * 9u + 4u + 4u) return 0.0;
-  return *std::max_element(fields.end() - 8, fields.end() - 4);  // heat_1..4, before ext_1..4
+  if (fields.size() != 1u + 4u * 9u + 3u * 4u) return 0.0;
+  return *std::max_element(fields.end() - 12, fields.end() - 8);  // heat_1..4, before ext_ and contact_
 }
 
 TEST(MotorHeatInTheLoop, AtTheLimitTheArmSlowsToRestAndHoldsWithoutAFault) {
@@ -657,7 +660,7 @@ TEST(MotorHeatInTheLoop, TheShippedRunNeverReachesTheWarning) {
     std::stringstream in(row);
     std::vector<double> fields;
     for (std::string f; std::getline(in, f, ',');) fields.push_back(std::stod(f));
-    ASSERT_LT(*std::max_element(fields.end() - 8, fields.end() - 4), 0.9) << row;  // heat_1..4
+    ASSERT_LT(*std::max_element(fields.end() - 12, fields.end() - 8), 0.9) << row;  // heat_1..4
   }
 }
 

@@ -25,7 +25,7 @@ TEST(CsvTelemetry, HeaderNamesEveryColumnPerJoint) {
   const std::string h = CsvTelemetryWriter::header(2);
   EXPECT_EQ(h,
             "t,xd_1,q_1,e_1,bound_1,dq_1,dq_bound_1,tau_1,dhat_1,d_1,"
-            "xd_2,q_2,e_2,bound_2,dq_2,dq_bound_2,tau_2,dhat_2,d_2,heat_1,heat_2,ext_1,ext_2\n");
+            "xd_2,q_2,e_2,bound_2,dq_2,dq_bound_2,tau_2,dhat_2,d_2,heat_1,heat_2,ext_1,ext_2,contact_1,contact_2\n");
 }
 
 TEST(CsvTelemetry, WritesOneRowPerSampleWithInfinityForAnUnboundedJoint) {
@@ -38,6 +38,7 @@ TEST(CsvTelemetry, WritesOneRowPerSampleWithInfinityForAnUnboundedJoint) {
   s.tau[1] = -1.25;
   s.heat[1] = 0.625;
   s.external[0] = -0.375;
+  s.contact[1] = 1.5;
   {
     CsvTelemetryWriter w(path, 2);
     w.write(s);
@@ -50,7 +51,7 @@ TEST(CsvTelemetry, WritesOneRowPerSampleWithInfinityForAnUnboundedJoint) {
   std::getline(in, row);
   std::getline(in, second);
   EXPECT_FALSE(std::getline(in, extra));
-  EXPECT_EQ(row, "0.500000,0,0,0,0,0,2.5,0,0,0,0,0,0,0,0,inf,-1.25,0,0,0,0.625,-0.375,0");
+  EXPECT_EQ(row, "0.500000,0,0,0,0,0,2.5,0,0,0,0,0,0,0,0,inf,-1.25,0,0,0,0.625,-0.375,0,0,1.5");
   EXPECT_EQ(row, second);
 }
 

@@ -18,9 +18,9 @@ inline constexpr controller::EnumNames<CollisionReaction, 2> kCollisionReactionN
 /// (one number, or one per joint), and the compliant hold it hands the arm to.
 struct CollisionConfig {
   bool enabled = true;
-  std::vector<double> threshold_nm{2.0, 2.6, 1.3, 0.6};
-  double preset_time_scale = 1.5;
-  double observer_gain_per_s = 150.0;
+  std::vector<double> threshold_nm{2.0, 3.0, 1.3, 0.6};
+  double preset_time_scale = 2.0;
+  double observer_gain_per_s = 50.0;
   int read_delay_cycles = -1;  ///< how old a reading is, in periods; -1: the simulated plant's (0 on usb, hil)
   CollisionReaction reaction = CollisionReaction::Hold;
   std::vector<double> stiffness_nm_per_rad{40.0, 60.0, 40.0, 4.0};

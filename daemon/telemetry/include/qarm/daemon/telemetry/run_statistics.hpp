@@ -17,7 +17,8 @@ struct JointStatistics {
   long velocity_bound_violations = 0;
   double peak_abs_torque = 0.0;
   double torque_limit = 0.0;
-  double peak_abs_external = 0.0;  ///< the momentum observer's largest |external torque| [N m]
+  double peak_abs_external = 0.0;           ///< the momentum observer's largest |external torque| [N m]
+  double peak_abs_external_after_tp = 0.0;  ///< the same from T_p on
   double mean_abs_uncertainty_error = 0.0;
   double rms_error_after_tp = 0.0;
   long samples_after_tp = 0;  ///< 0 when the run ended before T_p: the after-T_p figures are void

@@ -16,6 +16,7 @@ struct TelemetrySample {
   JointVector xd, q, e, bound, dq, dq_bound, tau, dhat, d;
   JointVector heat;      ///< each motor's modelled heat, 1 = its limit
   JointVector external;  ///< the momentum observer's external torque [N m] (0 with the reflex off)
+  JointVector contact;   ///< the simulated plant's walls' torque on the joints [N m] (0 elsewhere)
   /// The plant's true position and velocity, when the run is simulated (not written to CSV;
   /// the statistics also judge the true state, which sensors see only up to quantisation).
   bool has_true_state = false;
