@@ -21,9 +21,10 @@ const KeyTable<CollisionConfig> kCollisionKeys{
            "until the envelope's T_p the thresholds are this many times higher (the start's transient)"),
     number("observer_gain_per_s", &CollisionConfig::observer_gain_per_s, in_range(1.0, 200.0), "number, 1/s",
            "the observer's bandwidth K: the estimate reaches 63 % of a step of external torque in 1 / K"),
-    integer("read_delay_cycles", &CollisionConfig::read_delay_cycles, in_range(-1, 10), "integer",
-            "how many periods old a reading is: the observer weighs each against the torque written that many "
-            "periods earlier; -1: the simulated plant's `read_delay_cycles` on the simulated backend, 0 on usb and hil"),
+    integer(
+        "read_delay_cycles", &CollisionConfig::read_delay_cycles, in_range(-1, 10), "integer",
+        "how many periods old a reading is: the observer weighs each against the torque written that many "
+        "periods earlier; -1: the simulated plant's `read_delay_cycles` on the simulated backend, 0 on usb and hil"),
     choice("reaction", &CollisionConfig::reaction, kCollisionReactionNames,
            "on a collision the run is abandoned and the arm held by gravity compensation, a spring to where it "
            "stood and damping: `hold` there, or `back_off` first, along the reverse of the motion"),
@@ -43,9 +44,9 @@ void read_collision(MapReader& parent, CollisionConfig& out, int joint_count) {
   MapReader collision = parent.map_or_empty("collision");
   read_keys(collision, kCollisionKeys, out);
   const auto n = static_cast<std::size_t>(joint_count);
-  for (auto [name, values] : {std::pair{"threshold_nm", &out.threshold_nm},
-                              std::pair{"stiffness_nm_per_rad", &out.stiffness_nm_per_rad},
-                              std::pair{"damping_nm_s_per_rad", &out.damping_nm_s_per_rad}}) {
+  for (auto [name, values] :
+       {std::pair{"threshold_nm", &out.threshold_nm}, std::pair{"stiffness_nm_per_rad", &out.stiffness_nm_per_rad},
+        std::pair{"damping_nm_s_per_rad", &out.damping_nm_s_per_rad}}) {
     // One number is every joint's; an absent key keeps the QArm's defaults, one a joint.
     if (values->size() == 1 || !collision.has(name)) values->resize(n, values->back());
     if (values->size() != n) collision.fail(name, "needs one number, or one per joint (" + std::to_string(n) + ")");

@@ -8,8 +8,8 @@
 #include <array>
 #include <cstdio>
 
-#include "hardware_rules.hpp"
 #include "collision_keys.hpp"
+#include "hardware_rules.hpp"
 #include "key_table.hpp"
 #include "parsed_file.hpp"
 #include "qarm/config/qarm_ratings.hpp"

@@ -84,8 +84,9 @@ void document_scenario_keys(std::vector<DocumentedKey>& out) {
   document_keys(kControllerModelKeys, "controller_model.", out);
   document_keys(kPlantKeys, "plant.", out);
   document_keys(kModelErrorKeys, "plant.model_error.", out);
-  out.push_back({"collision", "map", "qarmd's defaults", "the keys of `safety.collision`",
-                 "the collision reflex qarm-sim and qarm-sweep run with, as qarmd's `safety.collision` (docs/safety.md)"});
+  out.push_back(
+      {"collision", "map", "qarmd's defaults", "the keys of `safety.collision`",
+       "the collision reflex qarm-sim and qarm-sweep run with, as qarmd's `safety.collision` (docs/safety.md)"});
   out.push_back(
       {"plant.walls", "list of maps", "none", "at most 8",
        "obstacles in the joints' way: `{joint: J, position_rad: P, side: above or below, stiffness_nm_per_rad: "

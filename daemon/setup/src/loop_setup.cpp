@@ -83,8 +83,7 @@ loop::LoopSettings loop_settings(const config::DaemonConfig& config) {
   s.telemetry_decimation = scenario.telemetry_decimation;
   s.overruns = overrun_policy(config.loop.overruns);
   // The simulated plant's measurement delay is known; a device's is the configuration's to say.
-  const int plant_delay =
-      config.backend == config::BackendKind::Simulated ? scenario.plant.read_delay_cycles : 0;
+  const int plant_delay = config.backend == config::BackendKind::Simulated ? scenario.plant.read_delay_cycles : 0;
   s.safety = safety_settings(config.safety, plant_delay);
   s.stream = stream_limits(config, s.period_s());
   s.robot = scenario.robot;
