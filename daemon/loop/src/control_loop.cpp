@@ -177,15 +177,21 @@ void ControlLoop::watch_for_contact(long index, double t_s) noexcept {
   // torque just on, a stale reading) the observer starts over from this reading.
   const int size = static_cast<int>(written_.size());
   if (observer_cycle_ != index - 1) {
+    // The torque was off until now (remove_torque zeroed the last written), or the loop lost
+    // track: the observer starts over from this reading, with the last torque as the history.
     observer_.reset();
-    for (controller::JointVector& w : written_) w.setZero(cycle_.torque.size());  // off before the gap
+    observer_missed_ = 0;
+    for (controller::JointVector& w : written_) w = cycle_.torque;
   }
   observer_cycle_ = index;
   written_head_ = (written_head_ + 1) % size;
   written_[static_cast<std::size_t>(written_head_)] = cycle_.torque;  // written last cycle
   const int delay = std::clamp(c.read_delay_cycles, 0, size - 1);
   const controller::JointVector& answered = written_[static_cast<std::size_t>((written_head_ - delay + size) % size)];
-  if (!observer_.update(*nominal_, cycle_.state, answered, settings_.period_s())) {
+  // Periods without a reading (tolerated failed reads) are spanned by this one update.
+  const double span_s = settings_.period_s() * static_cast<double>(1 + observer_missed_);
+  observer_missed_ = 0;
+  if (!observer_.update(*nominal_, cycle_.state, answered, span_s)) {
     observer_.reset();
     return;
   }
@@ -234,6 +240,17 @@ void ControlLoop::watch_for_contact(long index, double t_s) noexcept {
   fault_ = telemetry::FaultRecord{t_s, found};  // what status and the summary report, until the next
   ++counters_.collisions;
   transition(index, t_s, SupervisorState::Reflex, found);
+}
+
+void ControlLoop::torque_held(long index) noexcept {
+  // The device held the last torque through this period without a reading: the observer's
+  // history takes it and its next update spans the period too.
+  if (!settings_.safety.collision.enabled || observer_cycle_ != index - 1) return;
+  const int size = static_cast<int>(written_.size());
+  observer_cycle_ = index;
+  written_head_ = (written_head_ + 1) % size;
+  written_[static_cast<std::size_t>(written_head_)] = cycle_.torque;
+  ++observer_missed_;
 }
 
 telemetry::Finding ControlLoop::reflex_torque(double t_s) noexcept {
@@ -330,8 +347,9 @@ void ControlLoop::take_setpoints(double t_s) noexcept {
     have = true;
   }
   if (!have) return;
-  const StreamVerdict verdict =
-      source_.streaming() && torque_on() ? source_.stream().offer(newest, t_s) : StreamVerdict::NotStreaming;
+  const StreamVerdict verdict = source_.streaming() && torque_on() && state() != SupervisorState::Reflex
+                                    ? source_.stream().offer(newest, t_s)
+                                    : StreamVerdict::NotStreaming;
   channel->count(verdict);
   if (verdict != StreamVerdict::Accepted || newest.sent_ns == 0) return;
   const auto now = static_cast<std::uint64_t>(monotonic_now_ns());
@@ -381,15 +399,29 @@ ControlLoop::CycleResult ControlLoop::active_cycle(long index, double t, std::in
       return CycleResult::Fault;
     }
     // Within the tolerance the device holds the last torque; a stale reading runs no law.
+    torque_held(index);
     record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, false);
     return CycleResult::Ok;
   }
   consecutive_hal_errors_ = 0;
   // Commands take effect here, between the reading and the law: at a cycle boundary.
+  const long origin = run_origin_;
   handle_commands(index, t);
+  // A stop that took the torque off ends the cycle here. A run started in this cycle (a
+  // clear-fault after a collision) begins with the next one, at its t = 0: until then the device
+  // holds the torque last written.
+  if (!torque_on() || run_origin_ != origin) {
+    if (torque_on()) torque_held(index);
+    record_sample(index, t, latency, monotonic_now_ns() - work_start, io_ns, false);
+    return CycleResult::Ok;
+  }
 
   const bool reflex = state() == SupervisorState::Reflex;
-  if (!reflex) evaluate_reference(index, t);
+  if (reflex) {
+    take_setpoints(t);  // counted, not followed
+  } else {
+    evaluate_reference(index, t);
+  }
   telemetry::Finding finding =
       supervise(supervisor_.check_reading(t, cycle_.state, cycle_.reference, !reflex), index, t);
   const bool measured = finding.ok() && hardware_.read_actuators(cycle_.actuators);

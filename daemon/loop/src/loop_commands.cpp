@@ -223,9 +223,7 @@ void ControlLoop::clear_fault(long index, double t_s) noexcept {
     if (!command_.trajectory) {
       return acknowledge(index, t_s, false, telemetry::Finding::of(telemetry::Reason::CollisionLatched));
     }
-    const long runs = counters_.runs;
     start_run(index, t_s, telemetry::Reason::CollisionCleared, telemetry::Reason::Cleared);
-    if (counters_.runs != runs) ++counters_.faults_cleared;
     return;
   }
   const bool fault = state() == SupervisorState::Fault;
@@ -283,7 +281,8 @@ void ControlLoop::reload(long index, double t_s) noexcept {
   // the start this run planned.
   command_.law->continue_from(*law_);
   command_.law->use_envelope_start(run_performance_);
-  const bool blend = torque_on() && command_.blend_s > 0.0;
+  // The reflex runs no law to blend from: there the new law simply takes the old one's place.
+  const bool blend = torque_on() && state() != SupervisorState::Reflex && command_.blend_s > 0.0;
   if (blend) {
     blend_.begin(std::move(law_), t_s, command_.blend_s);
   } else {

@@ -124,6 +124,7 @@ TEST(CollisionReflex, TheHoldLetsGoOfAWallInTheWayWithinAHundredMilliseconds) {
   ASSERT_GE(detected, 0) << run.result.summary["transitions"].dump();
   const long pushed = run.first_above(kQ3ThresholdNm);
   ASSERT_GE(pushed, 0);
+  EXPECT_GE(detected, run.first_contact) << "no detection before the contact";
   EXPECT_LE(static_cast<double>(detected - pushed) * kPeriodS, 0.040 + 1e-9)
       << "contact at cycle " << run.first_contact << ", past the threshold at " << pushed << ", detected at "
       << detected;
@@ -179,27 +180,39 @@ TEST(CollisionReflex, AnUndeclaredPayloadIsAPushADeclaredOneIsNot) {
 namespace qarm::daemon::service {
 namespace {
 
-// In a service a collision latches: start, hold and move are refused with collision_latched until
-// clear-fault, which hands the arm back to the law where it stands (a new run, holding), from
-// where a move away from the wall goes.
-TEST(CollisionReflex, AServiceLatchesUntilClearFault) {
+/// A service on config/qarmd.yaml with the wall above Q3 at 0.35 rad, started and run into it.
+nlohmann::json latch_a_collision(Service& s) {
+  s.status([](const nlohmann::json& st) { return st.value("cycle", 0L) > 10; });
+  EXPECT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
+  return s.status([](const nlohmann::json& x) { return x.value("state", "") == "reflex"; });
+}
+
+config::DaemonConfig service_with_a_wall() {
   config::DaemonConfig c = test::service_config();
   c.scenario.plant.walls = {sim::JointWall{kQ3, 0.35, true, 2000.0, 5.0}};
-  Service s(c);
-  s.status([](const nlohmann::json& st) { return st.value("cycle", 0L) > 10; });
-  ASSERT_TRUE(s.ask({{"cmd", "start"}}).value("ok", false));
-  const nlohmann::json latched = s.status([](const nlohmann::json& x) { return x.value("state", "") == "reflex"; });
+  return c;
+}
+
+// In a service a collision latches: start, hold, move-to and home are refused with
+// collision_latched until clear-fault, a reload swaps the law at once (there is nothing to blend
+// from), and clear-fault hands the arm back to the law where it stands (a new run, holding),
+// from where a move away from the wall goes, and a later reload blends again.
+TEST(CollisionReflex, AServiceLatchesUntilClearFault) {
+  Service s(service_with_a_wall());
+  const nlohmann::json latched = latch_a_collision(s);
   EXPECT_EQ(latched["fault"]["reason"], "collision") << latched.dump();
   EXPECT_EQ(latched["fault"]["joint"], kQ3 + 1);
   EXPECT_EQ(latched["collisions"], 1);
-  for (const nlohmann::json& refused : {nlohmann::json{{"cmd", "start"}}, nlohmann::json{{"cmd", "hold"}},
-                                        nlohmann::json{{"cmd", "move-to"}, {"q_rad", {0.0, 0.0, 0.0, 0.0}}}}) {
+  for (const nlohmann::json& refused :
+       {nlohmann::json{{"cmd", "start"}}, nlohmann::json{{"cmd", "hold"}}, nlohmann::json{{"cmd", "home"}},
+        nlohmann::json{{"cmd", "move-to"}, {"q_rad", {0.0, 0.0, 0.0, 0.0}}}}) {
     const nlohmann::json answer = s.ask(refused);
     EXPECT_FALSE(answer.value("ok", true)) << answer.dump();
-    if (refused["cmd"] != "move-to") {
-      EXPECT_EQ(answer.value("reason", ""), "collision_latched") << answer.dump();
-    }
+    EXPECT_EQ(answer.value("reason", ""), "collision_latched") << answer.dump();
   }
+  const nlohmann::json swapped = s.ask({{"cmd", "reload"}});
+  ASSERT_TRUE(swapped.value("ok", false)) << swapped.dump();
+  EXPECT_EQ(swapped.value("result", ""), "swapped") << swapped.dump();
   const nlohmann::json cleared = s.ask({{"cmd", "clear-fault"}});
   ASSERT_TRUE(cleared.value("ok", false)) << cleared.dump();
   const nlohmann::json held = s.status([](const nlohmann::json& x) { return x.value("state", "") == "holding"; });
@@ -208,6 +221,28 @@ TEST(CollisionReflex, AServiceLatchesUntilClearFault) {
   const nlohmann::json moved = s.ask({{"cmd", "move-to"}, {"q_rad", {0.0, 0.2, 0.2, 0.0}}});
   EXPECT_TRUE(moved.value("ok", false)) << moved.dump();
   s.status([](const nlohmann::json& x) { return x.value("state", "") == "holding" && x.value("t", 0.0) > 3.0; });
+  const nlohmann::json blended = s.ask({{"cmd", "reload"}});
+  EXPECT_EQ(blended.value("result", ""), "blending") << blended.dump();
+  const nlohmann::json last = s.status([](const nlohmann::json&) { return true; });
+  EXPECT_EQ(last["faults"], 0) << "a collision is latched, not a fault";
+  EXPECT_EQ(last["faults_cleared"], 0);
+  EXPECT_EQ(s.finish().exit_code, kExitOk);
+}
+
+// A stop in the reflex takes the torque off at once and leaves the loop ready: the abandoned
+// run is not picked up again in that cycle (its reference would have been far from the arm).
+TEST(CollisionReflex, AStopInTheReflexTakesTheTorqueOffAndNothingElse) {
+  Service s(service_with_a_wall());
+  latch_a_collision(s);
+  const nlohmann::json stopped = s.ask({{"cmd", "stop"}});
+  ASSERT_TRUE(stopped.value("ok", false)) << stopped.dump();
+  EXPECT_EQ(stopped.value("result", ""), "stop_complete");
+  const nlohmann::json ready = s.status([](const nlohmann::json& x) { return x.value("state", "") == "ready"; });
+  const nlohmann::json later =
+      s.status([&](const nlohmann::json& x) { return x.value("cycle", 0L) > ready.value("cycle", 0L) + 200; });
+  EXPECT_EQ(later.value("state", ""), "ready") << later.dump();
+  EXPECT_EQ(later["fault"]["reason"], "collision") << "the collision is still the last record, no fault after it";
+  EXPECT_EQ(later["collisions"], 1);
   EXPECT_EQ(s.finish().exit_code, kExitOk);
 }
 

@@ -154,6 +154,9 @@ class ControlLoop {
   /// and its thresholds: past one, a running arm's run is abandoned for the reflex (enforced) or
   /// the finding is counted (observed). Real-time safe.
   void watch_for_contact(long index, double t_s) noexcept;
+  /// A cycle with the torque on but no reading the observer can use (a tolerated failed read, a
+  /// run starting): the torque written last is held through it. Real-time safe.
+  void torque_held(long index) noexcept;
   /// The reflex's torque: gravity compensation, the spring to where the arm stood (or backs off
   /// to) and damping. A finding if the model refused the state.
   telemetry::Finding reflex_torque(double t_s) noexcept;
@@ -242,6 +245,7 @@ class ControlLoop {
   /// The torques written, newest at written_head_: a reading read_delay_cycles old answers an older one.
   std::array<controller::JointVector, 11> written_{};
   int written_head_ = 0;
+  int observer_missed_ = 0;  ///< periods since the last update without a reading
   /// The reflex's hold, from the cycle that saw the collision.
   struct ReflexHold {
     controller::JointVector anchor;  ///< where the arm stood
