@@ -288,14 +288,16 @@ void check_hardware_safety(const MapReader& top, const DaemonConfig& c) {
   if (s.motor_temperature_max_c > kQarmMotorTemperatureMaxC) {
     fail("motor_temperature_max_c", "must be at most the QArm's 50 C");
   }
-  const YAML::Node overruns = top.node()["loop"]["overruns"];
+  // Without inserting into the tree, and undefined where the file has no loop.overruns (a chained
+  // operator[] through a missing key would throw yaml-cpp's InvalidNode).
+  const YAML::Node overruns = node_at(top.node(), {"loop", "overruns"});
   const auto fail_overruns = [&](const std::string& key, int most) {
-    const YAML::Node node = overruns[key];
+    const YAML::Node node = node_at(overruns, {key});
     fail_at(top.file(), node.IsDefined() ? node : top.node(), "loop.overruns." + key,
             "must be at most " + std::to_string(most) + " on a real device (usb, hil)", describe_value(node));
   };
   if (c.loop.overruns.action != OverrunAction::Fault) {
-    const YAML::Node node = overruns["action"];
+    const YAML::Node node = node_at(overruns, {"action"});
     fail_at(top.file(), node.IsDefined() ? node : top.node(), "loop.overruns.action",
             "must be fault on a real device (usb, hil): a missed deadline leaves the arm on a stale torque",
             describe_value(node));

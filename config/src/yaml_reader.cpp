@@ -150,7 +150,10 @@ YAML::Node node_at(const YAML::Node& root, std::initializer_list<std::string_vie
       next.reset(current[index]);
     } else {
       if (!current.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
-      next.reset(current[std::string(key)]);
+      // A missing key gives yaml-cpp's invalid node, which reset() would throw on.
+      const YAML::Node child = current[std::string(key)];
+      if (!child.IsDefined()) return YAML::Node(YAML::NodeType::Undefined);
+      next.reset(child);
     }
     node.reset(next);
   }

@@ -116,6 +116,22 @@ TEST(DaemonConfig, RefusesARealDeviceWhoseEnvelopeStartIsNotPlanned) {
   EXPECT_DOUBLE_EQ(c.scenario.controller.ppc.performance.preset_time_max_s, 30.0);
 }
 
+// A real device's file without a `loop:` section (found by the config fuzzer): the loop takes its
+// defaults, the overrun rules look for loop.overruns without yaml-cpp throwing on the missing key.
+TEST(DaemonConfig, ARealDeviceFileWithoutALoopSectionTakesTheDefaults) {
+  std::string text = read_text(source_path("config/qarmd_hw.yaml"));
+  text = replaced(text, "robot: robots/qarm.yaml", "robot: " + source_path("config/robots/qarm.yaml"));
+  text = replaced(text, "gains: gains/qarm_hw.yaml", "gains: " + source_path("config/gains/qarm_hw.yaml"));
+  const std::size_t from = text.find("\nloop:\n");
+  const std::size_t to = text.find("\ntelemetry:\n");
+  ASSERT_NE(from, std::string::npos);
+  ASSERT_NE(to, std::string::npos);
+  text = text.substr(0, from) + text.substr(to);
+  const config::DaemonConfig c = load_daemon_config(write_file("qarmd.yaml", text));
+  EXPECT_EQ(c.loop.overruns.action, config::OverrunAction::Fault);
+  EXPECT_EQ(c.loop.mode, config::DaemonMode::Run);
+}
+
 // Probe 6 of docs/security.md: on a real device no file raises the QArm's ratings or switches
 // a safety check off; each is refused at its file, line and key with the rule.
 TEST(DaemonConfig, ARealDeviceCannotExceedTheArmsRatingsOrDropASafetyCheck) {
