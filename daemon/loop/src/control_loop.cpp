@@ -173,19 +173,16 @@ telemetry::Finding ControlLoop::heat_cycle(long index, double t_s, bool measured
 void ControlLoop::watch_for_contact(long index, double t_s) noexcept {
   const CollisionSettings& c = settings_.safety.collision;
   if (!c.enabled) return;
-  // The torque written last cycle was held over the period this reading ends; after a gap (the
-  // torque just on, a stale reading) the observer starts over from this reading.
+  // The torque written last cycle was held over the period this reading ends. After a gap the
+  // torque was off until now (remove_torque zeroed the last written), or the loop lost track:
+  // the observer starts over from this reading, with the last torque as the history.
   const int size = static_cast<int>(written_.size());
   if (observer_cycle_ != index - 1) {
-    // The torque was off until now (remove_torque zeroed the last written), or the loop lost
-    // track: the observer starts over from this reading, with the last torque as the history.
     observer_.reset();
     observer_missed_ = 0;
     for (controller::JointVector& w : written_) w = cycle_.torque;
   }
-  observer_cycle_ = index;
-  written_head_ = (written_head_ + 1) % size;
-  written_[static_cast<std::size_t>(written_head_)] = cycle_.torque;  // written last cycle
+  remember_written(index);
   const int delay = std::clamp(c.read_delay_cycles, 0, size - 1);
   const controller::JointVector& answered = written_[static_cast<std::size_t>((written_head_ - delay + size) % size)];
   // Periods without a reading (tolerated failed reads) are spanned by this one update.
@@ -198,18 +195,19 @@ void ControlLoop::watch_for_contact(long index, double t_s) noexcept {
   if (state() == SupervisorState::Reflex) return;  // latched already
   const controller::JointVector& r = observer_.external_torque();
   const double scale = t_s < run_performance_.preset_time_s - 1e-9 ? c.preset_time_scale : 1.0;
+  const auto threshold = [&](int i) { return scale * c.threshold_nm[static_cast<std::size_t>(i)]; };
   int joint = -1;
   double worst = 0.0;
   for (int i = 0; i < r.size(); ++i) {
-    const double over = std::abs(r[i]) / (scale * c.threshold_nm[static_cast<std::size_t>(i)]);
+    const double over = std::abs(r[i]) / threshold(i);
     if (over > 1.0 && over > worst) {
       worst = over;
       joint = i;
     }
   }
   if (joint < 0) return;
-  const telemetry::Finding found = telemetry::Finding::of(telemetry::Reason::Collision, joint, r[joint],
-                                                          scale * c.threshold_nm[static_cast<std::size_t>(joint)]);
+  const telemetry::Finding found =
+      telemetry::Finding::of(telemetry::Reason::Collision, joint, r[joint], threshold(joint));
   if (options_.supervisor != SupervisorMode::Enforce) {
     supervise(found, index, t_s);
     return;
@@ -222,34 +220,38 @@ void ControlLoop::watch_for_contact(long index, double t_s) noexcept {
   reflex_.offset.setZero();
   if (c.reaction == CollisionReaction::BackOff && c.back_off_rad > 0.0) {
     // Along the world's push on the joints that felt it past their threshold: back the way they came.
-    for (int i = 0; i < r.size(); ++i) {
-      const bool felt = std::abs(r[i]) > scale * c.threshold_nm[static_cast<std::size_t>(i)];
-      reflex_.offset[i] = felt ? r[i] : 0.0;
-    }
-    if (const double push = reflex_.offset.norm(); push > 0.0) reflex_.offset *= c.back_off_rad / push;
-    for (int i = 0; i < reflex_.offset.size(); ++i) {
-      // The spring's end stays inside the limits the supervisor holds the arm to.
-      const auto& l = settings_.robot.limits[static_cast<std::size_t>(i)];
-      const double inside = settings_.safety.position_margin_rad + settings_.safety.overshoot_margin_rad;
-      const double low = l.position_min_rad + inside;
-      const double high = l.position_max_rad - inside;
-      const double from = reflex_.anchor[i];
-      reflex_.offset[i] = from >= low && from <= high ? std::clamp(from + reflex_.offset[i], low, high) - from : 0.0;
-    }
+    for (int i = 0; i < r.size(); ++i) reflex_.offset[i] = std::abs(r[i]) > threshold(i) ? r[i] : 0.0;
+    plan_back_off(c.back_off_rad);
   }
   fault_ = telemetry::FaultRecord{t_s, found};  // what status and the summary report, until the next
   ++counters_.collisions;
   transition(index, t_s, SupervisorState::Reflex, found);
 }
 
+void ControlLoop::plan_back_off(double length_rad) noexcept {
+  if (const double push = reflex_.offset.norm(); push > 0.0) reflex_.offset *= length_rad / push;
+  for (int i = 0; i < reflex_.offset.size(); ++i) {
+    // The spring's end stays inside the limits the supervisor holds the arm to.
+    const auto& l = settings_.robot.limits[static_cast<std::size_t>(i)];
+    const double inside = settings_.safety.position_margin_rad + settings_.safety.overshoot_margin_rad;
+    const double low = l.position_min_rad + inside;
+    const double high = l.position_max_rad - inside;
+    const double from = reflex_.anchor[i];
+    reflex_.offset[i] = from >= low && from <= high ? std::clamp(from + reflex_.offset[i], low, high) - from : 0.0;
+  }
+}
+
+void ControlLoop::remember_written(long index) noexcept {
+  observer_cycle_ = index;
+  written_head_ = (written_head_ + 1) % static_cast<int>(written_.size());
+  written_[static_cast<std::size_t>(written_head_)] = cycle_.torque;  // written last cycle
+}
+
 void ControlLoop::torque_held(long index) noexcept {
   // The device held the last torque through this period without a reading: the observer's
   // history takes it and its next update spans the period too.
   if (!settings_.safety.collision.enabled || observer_cycle_ != index - 1) return;
-  const int size = static_cast<int>(written_.size());
-  observer_cycle_ = index;
-  written_head_ = (written_head_ + 1) % size;
-  written_[static_cast<std::size_t>(written_head_)] = cycle_.torque;
+  remember_written(index);
   ++observer_missed_;
 }
 

@@ -157,6 +157,11 @@ class ControlLoop {
   /// A cycle with the torque on but no reading the observer can use (a tolerated failed read, a
   /// run starting): the torque written last is held through it. Real-time safe.
   void torque_held(long index) noexcept;
+  /// The torque written last cycle into the observer's history, as of cycle `index`.
+  void remember_written(long index) noexcept;
+  /// `reflex_.offset`, the push's direction on the joints that felt it, scaled to `length_rad`
+  /// and kept inside the limits from reflex_.anchor.
+  void plan_back_off(double length_rad) noexcept;
   /// The reflex's torque: gravity compensation, the spring to where the arm stood (or backs off
   /// to) and damping. A finding if the model refused the state.
   telemetry::Finding reflex_torque(double t_s) noexcept;
